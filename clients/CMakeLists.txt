@@ -1,0 +1,10 @@
+# ilotctl: the operations CLI. One sub-command per clients/ilotctl/*_cmd.cc file.
+file(GLOB _cmds CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ilotctl/*_cmd.cc)
+add_executable(ilotctl ilotctl/main.cc ${_cmds})
+ilot_warnings(ilotctl)
+target_link_libraries(ilotctl PRIVATE ilot::util ilot::proto ilot::rpc_client)
+foreach(lib robot lut edt skeleton planning trajectory cspace perception sim)
+  if(TARGET ilot_${lib})
+    target_link_libraries(ilotctl PRIVATE ilot::${lib})
+  endif()
+endforeach()

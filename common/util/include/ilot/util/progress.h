@@ -1,0 +1,52 @@
+// Progress of long work: a thread-safe counter plus rate/ETA, and a terminal progress bar.
+//   ilot::util::Progress p(total); ... p.Add(n); ...
+//   ilot::util::ProgressBar bar(p, "LUT");  // redraws on stderr from its own thread until destroyed
+#pragma once
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <string>
+#include <thread>
+
+namespace ilot::util {
+
+class Progress {
+ public:
+  explicit Progress(uint64_t total = 0);
+  void SetTotal(uint64_t total) { total_.store(total); }
+  void Add(uint64_t n) { done_.fetch_add(n, std::memory_order_relaxed); }
+  [[nodiscard]] uint64_t done() const { return done_.load(std::memory_order_relaxed); }
+  [[nodiscard]] uint64_t total() const { return total_.load(); }
+  [[nodiscard]] double Fraction() const;
+  [[nodiscard]] double ElapsedSeconds() const;
+  [[nodiscard]] double RatePerSecond() const;
+  [[nodiscard]] double EtaSeconds() const;  ///< < 0 while unknown
+
+ private:
+  std::atomic<uint64_t> total_;
+  std::atomic<uint64_t> done_{0};
+  std::chrono::steady_clock::time_point start_;
+};
+
+class ProgressBar {
+ public:
+  /// Draws on stderr every `period` while alive; only if stderr is a terminal unless `force`.
+  ProgressBar(const Progress& progress, std::string label, bool force = false,
+              std::chrono::milliseconds period = std::chrono::milliseconds(200));
+  ~ProgressBar();  ///< draws the final state and a newline
+  ProgressBar(const ProgressBar&) = delete;
+  ProgressBar& operator=(const ProgressBar&) = delete;
+
+ private:
+  void Draw(bool final_line) const;
+  const Progress& progress_;
+  std::string label_;
+  bool tty_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+/// "1 h 02 min", "3.2 s" …
+std::string FormatDuration(double seconds);
+
+}  // namespace ilot::util

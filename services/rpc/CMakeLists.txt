@@ -1,0 +1,13 @@
+# Shared server and client plumbing for every service and client (not a service itself).
+add_library(ilot_rpc_server src/server.cc)
+add_library(ilot::rpc_server ALIAS ilot_rpc_server)
+target_include_directories(ilot_rpc_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ilot_rpc_server PUBLIC gRPC::grpc++ gRPC::grpc++_reflection
+                      prometheus-cpp::pull ilot::util absl::status absl::statusor)
+ilot_warnings(ilot_rpc_server)
+
+add_library(ilot_rpc_client src/client.cc)
+add_library(ilot::rpc_client ALIAS ilot_rpc_client)
+target_include_directories(ilot_rpc_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ilot_rpc_client PUBLIC gRPC::grpc++ absl::status)
+ilot_warnings(ilot_rpc_client)

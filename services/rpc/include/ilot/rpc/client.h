@@ -1,0 +1,26 @@
+// One way to open every client channel: address, message-size limits, keepalive; and deadlines.
+//   auto channel = ilot::rpc::MakeChannel("127.0.0.1:50051");
+//   grpc::ClientContext ctx; ilot::rpc::SetDeadline(ctx, std::chrono::seconds(5));
+#pragma once
+#include <grpcpp/grpcpp.h>
+
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include "absl/status/status.h"
+
+namespace ilot::rpc {
+
+std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address);
+
+inline void SetDeadline(grpc::ClientContext& ctx, std::chrono::milliseconds timeout) {
+  ctx.set_deadline(std::chrono::system_clock::now() + timeout);
+}
+
+/// grpc::Status -> absl::Status (codes map one to one).
+absl::Status ToAbsl(const grpc::Status& s);
+/// absl::Status -> grpc::Status.
+grpc::Status ToGrpc(const absl::Status& s);
+
+}  // namespace ilot::rpc
