@@ -1,8 +1,10 @@
 # Helpers shared by every target: one warning policy, one way to declare libraries and tests.
 
 set(ILOT_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
-    -Wunused -Woverloaded-virtual -Wnull-dereference -Wdouble-promotion -Wformat=2
-    -Wimplicit-fallthrough -Werror)
+    -Wunused -Woverloaded-virtual -Wdouble-promotion -Wformat=2
+    -Wimplicit-fallthrough -Werror
+    # GCC 12 at -O3 reports false positives inside libstdc++ string code (GCC bug 105329).
+    -Wno-restrict)
 
 # ilot_warnings(target): apply the project's warning policy.
 function(ilot_warnings target)

@@ -1,0 +1,425 @@
+#include "ilot/lut/cell_projector.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace ilot::lut {
+namespace {
+
+using robot::Shape;
+using robot::ShapeType;
+constexpr double kTwoPi = 2 * std::numbers::pi;
+constexpr double kEps = 1e-9;  // geometric slack, always on the conservative side
+
+double WrapTwoPi(double a) {
+  a = std::fmod(a, kTwoPi);
+  return a < 0 ? a + kTwoPi : a;
+}
+
+// A set of body-frame angles (radians), as closed arcs [lo, hi] with hi - lo <= 2 pi.
+struct Arcs {
+  std::array<std::pair<double, double>, 32> arc;
+  int n = 0;
+  bool all = false;
+  void Add(double lo, double hi) {
+    if (n < static_cast<int>(arc.size())) {
+      arc[static_cast<size_t>(n++)] = {lo, hi};
+    } else {
+      all = true;  // never drop an arc: over capacity, be conservative
+    }
+  }
+};
+
+// Body-frame angles psi at which the point rho*(cos psi, sin psi) lies in the disc of radius w
+// about the 2-D point c.
+void DiscArcs(double rho, const Eigen::Vector2d& c, double w, Arcs& out) {
+  const double rc = c.norm();
+  if (w < 0) return;
+  if (rho < kEps || rc < kEps) {
+    // Distance does not depend on the angle.
+    if (std::abs(rho - rc) <= w + kEps) out.all = true;
+    return;
+  }
+  const double cosv = (rho * rho + rc * rc - w * w) / (2 * rho * rc);
+  if (cosv <= -1) {
+    out.all = true;
+    return;
+  }
+  if (cosv > 1 + kEps) return;
+  const double h = std::acos(std::min(1.0, cosv)) + kEps;
+  const double phc = std::atan2(c.y(), c.x());
+  out.Add(phc - h, phc + h);
+}
+
+// Angles at which rho*(cos psi, sin psi) lies in the rectangle {|(x - c).u| <= hu, |(x - c).v| <= hv}
+// (v = u rotated by +90 degrees): the circle is cut by the four side lines, arcs between cuts are
+// classified by their mid-point (thesis Algorithm 3).
+void RectArcs(double rho, const Eigen::Vector2d& c, const Eigen::Vector2d& u, double hu, double hv,
+              Arcs& out) {
+  if (hu < 0 || hv < 0) return;
+  const Eigen::Vector2d v(-u.y(), u.x());
+  const double cu = c.dot(u), cv = c.dot(v);
+  auto inside = [&](double psi) {
+    const Eigen::Vector2d p(rho * std::cos(psi), rho * std::sin(psi));
+    return std::abs(p.dot(u) - cu) <= hu + kEps && std::abs(p.dot(v) - cv) <= hv + kEps;
+  };
+  if (rho < kEps) {
+    if (inside(0)) out.all = true;
+    return;
+  }
+  std::array<double, 8> cut{};
+  int nc = 0;
+  const double au = std::atan2(u.y(), u.x()), av = std::atan2(v.y(), v.x());
+  for (const auto& [a, vals] : {std::pair{au, std::array{cu - hu, cu + hu}},
+                                std::pair{av, std::array{cv - hv, cv + hv}}}) {
+    for (double val : vals) {
+      const double x = val / rho;
+      if (x < -1 || x > 1) continue;
+      const double h = std::acos(x);
+      cut[static_cast<size_t>(nc++)] = WrapTwoPi(a + h);
+      cut[static_cast<size_t>(nc++)] = WrapTwoPi(a - h);
+    }
+  }
+  if (nc == 0) {
+    if (inside(0)) out.all = true;
+    return;
+  }
+  for (int i = 1; i < nc; ++i) {  // insertion sort of at most 8 angles
+    const double key = cut[static_cast<size_t>(i)];
+    int j = i - 1;
+    for (; j >= 0 && cut[static_cast<size_t>(j)] > key; --j) cut[static_cast<size_t>(j) + 1] = cut[static_cast<size_t>(j)];
+    cut[static_cast<size_t>(j + 1)] = key;
+  }
+  bool any_out = false;
+  for (int i = 0; i < nc; ++i) {
+    const double lo = cut[static_cast<size_t>(i)];
+    const double hi = i + 1 < nc ? cut[static_cast<size_t>(i + 1)] : cut[0] + kTwoPi;
+    if (hi - lo < 1e-15) continue;
+    if (inside(0.5 * (lo + hi))) {
+      out.Add(lo - kEps, hi + kEps);
+    } else {
+      any_out = true;
+    }
+  }
+  if (!any_out) out.all = true;
+}
+
+double IntervalDistance(double z, double lo, double hi) {
+  return z < lo ? lo - z : (z > hi ? z - hi : 0.0);
+}
+
+}  // namespace
+
+void AxisMask::SetRange(int lo, int hi) {
+  for (int i = lo; i <= hi;) {
+    const int word = i >> 6, bit = i & 63;
+    const int span = std::min(hi - i + 1, 64 - bit);
+    const uint64_t bits = span == 64 ? ~uint64_t{0} : ((uint64_t{1} << span) - 1) << bit;
+    w[static_cast<size_t>(word)] |= bits;
+    i += span;
+  }
+}
+
+CellProjector::CellProjector(const robot::RobotModel& robot, const grid::WorkspaceGrid& grid,
+                             BodySelection bodies)
+    : grid_(grid) {
+  const auto shapes = robot.PlanningShapes(bodies.robot, bodies.parts);
+  const int n = robot.planning_dofs();
+  static_shapes_ = shapes[0];
+  levels_.resize(static_cast<size_t>(n));
+  for (int k = 0; k < n; ++k) {
+    const robot::Joint& j = robot.joints()[static_cast<size_t>(k)];
+    Level& lv = levels_[static_cast<size_t>(k)];
+    lv.type = j.type;
+    lv.offset = j.type == robot::JointType::kRevolute ? j.theta : 0.0;
+    lv.axis = robot.axes()[static_cast<size_t>(k)];
+    const Eigen::Isometry3d F = j.FixedPart();
+    for (const Shape& s : shapes[static_cast<size_t>(k) + 1]) {
+      LevelShape ls{s.Transformed(F), Method::kSampled};
+      const Shape& t = ls.shape;
+      const bool capsule_like = t.type == ShapeType::kCapsule || t.type == ShapeType::kCylinder;
+      const bool vertical = capsule_like && (t.a.head<2>() - t.b.head<2>()).norm() < 1e-12;
+      const bool horizontal = capsule_like && std::abs(t.a.z() - t.b.z()) < 1e-12;
+      int upright_col = -1;
+      for (int c = 0; c < 3 && t.type == ShapeType::kBox; ++c) {
+        if (std::abs(t.rotation(2, c)) > 1 - 1e-12) upright_col = c;
+      }
+      if (j.type == robot::JointType::kRevolute) {
+        if (t.type == ShapeType::kSphere) ls.method = Method::kDisc;
+        else if (vertical) ls.method = t.type == ShapeType::kCapsule ? Method::kVerticalCapsule
+                                                                      : Method::kVerticalCylinder;
+        else if (horizontal) ls.method = Method::kHorizontalCapsule;  // cylinder: its capsule
+        else if (upright_col >= 0) ls.method = Method::kUprightBox;
+      } else {
+        if (t.type == ShapeType::kSphere) ls.method = Method::kLineSphere;
+        else if (vertical) ls.method = Method::kLineVertical;
+      }
+      lv.shapes.push_back(ls);
+    }
+    for (int i = 0; i < lv.axis.cells; ++i) {
+      const double q = lv.axis.Center(i);
+      lv.centers.push_back(q);
+      const Eigen::Isometry3d T = j.Transform(q);
+      lv.inv_rot.push_back(T.linear().transpose());
+      lv.inv_trans.push_back(T.translation());
+    }
+  }
+  // Strides and reach bounds, deepest first. rho = radius of a ball about frame f's origin that
+  // holds every shape of frames >= f for every configuration.
+  uint32_t stride = 1;
+  double rho_next = -1;  // for frame k+1
+  for (int k = n - 1; k >= 0; --k) {
+    Level& lv = levels_[static_cast<size_t>(k)];
+    lv.stride = stride;
+    stride *= static_cast<uint32_t>(lv.axis.cells);
+    const robot::Joint& j = robot.joints()[static_cast<size_t>(k)];
+    // rho of frame k+1: its own shapes and what hangs below.
+    double rho = rho_next;
+    for (const Shape& s : shapes[static_cast<size_t>(k) + 1]) {
+      rho = std::max(rho, s.BoundingRadiusAboutOrigin());
+    }
+    if (rho >= 0) {
+      if (j.type == robot::JointType::kRevolute) {
+        lv.bound_z = j.d;
+        lv.bound_r = std::abs(j.r) + rho;
+      } else {
+        lv.bound_z = j.d + 0.5 * (j.min + j.max);
+        lv.bound_r = std::hypot(j.r, 0.5 * (j.max - j.min)) + rho;
+      }
+      lv.bound_r += kEps;
+    }
+    // rho of frame k: add the offset of frame k+1's origin.
+    if (rho >= 0) {
+      const double t = j.type == robot::JointType::kRevolute
+                           ? std::hypot(j.d, j.r)
+                           : std::hypot(j.r, std::max(std::abs(j.d + j.min), std::abs(j.d + j.max)));
+      rho_next = t + rho;
+    } else {
+      rho_next = -1;
+    }
+  }
+  ccells_ = stride;
+}
+
+std::vector<CellProjector::Method> CellProjector::Methods(int level) const {
+  std::vector<Method> m;
+  for (const auto& s : levels_[static_cast<size_t>(level)].shapes) m.push_back(s.method);
+  return m;
+}
+
+void CellProjector::AngleIntervalToMask(const Level& lv, double q_lo, double q_hi,
+                                        AxisMask& m) const {
+  const auto& ax = lv.axis;
+  const int n = ax.cells;
+  if (q_hi - q_lo >= kTwoPi - 1e-12) {
+    m.SetRange(0, n - 1);
+    return;
+  }
+  const double c_first = lv.centers.front(), c_last = lv.centers.back();
+  const int m_lo = static_cast<int>(std::floor((c_first - q_hi) / kTwoPi));
+  const int m_hi = static_cast<int>(std::ceil((c_last - q_lo) / kTwoPi));
+  for (int s = m_lo; s <= m_hi; ++s) {
+    const double lo = q_lo + s * kTwoPi, hi = q_hi + s * kTwoPi;
+    // Unclamped centres: cells 0..n-2 (cell n-1 may be clamped to the limit).
+    const int i_lo = std::max(0, static_cast<int>(std::ceil((lo - ax.min) / ax.step - 0.5)));
+    const int i_hi = std::min(n - 2, static_cast<int>(std::floor((hi - ax.min) / ax.step - 0.5)));
+    if (i_lo <= i_hi) m.SetRange(i_lo, i_hi);
+    if (c_last >= lo && c_last <= hi) m.Set(n - 1);
+  }
+}
+
+void CellProjector::ValueIntervalToMask(const Level& lv, double lo, double hi, AxisMask& m) const {
+  const auto& ax = lv.axis;
+  const int n = ax.cells;
+  lo -= kEps;
+  hi += kEps;
+  const int i_lo = std::max(0, static_cast<int>(std::ceil((lo - ax.min) / ax.step - 0.5)));
+  const int i_hi = std::min(n - 2, static_cast<int>(std::floor((hi - ax.min) / ax.step - 0.5)));
+  if (i_lo <= i_hi) m.SetRange(i_lo, i_hi);
+  const double c_last = lv.centers.back();
+  if (c_last >= lo && c_last <= hi) m.Set(n - 1);
+}
+
+AxisMask CellProjector::SolveLevelBySampling(int level, const Eigen::Vector3d& p,
+                                             double radius) const {
+  const Level& lv = levels_[static_cast<size_t>(level)];
+  AxisMask m;
+  for (int i = 0; i < lv.axis.cells; ++i) {
+    Eigen::Vector3d pb;
+    if (lv.type == robot::JointType::kRevolute) {
+      const double psi = lv.centers[static_cast<size_t>(i)] + lv.offset;
+      pb = Eigen::AngleAxisd(-psi, Eigen::Vector3d::UnitZ()) * p;
+    } else {
+      pb = p - Eigen::Vector3d(0, 0, lv.centers[static_cast<size_t>(i)]);
+    }
+    for (const LevelShape& s : lv.shapes) {
+      if (robot::DistanceToPoint(s.shape, pb) <= radius) {
+        m.Set(i);
+        break;
+      }
+    }
+  }
+  return m;
+}
+
+AxisMask CellProjector::SolveLevel(int level, const Eigen::Vector3d& p, double radius) const {
+  const Level& lv = levels_[static_cast<size_t>(level)];
+  AxisMask m;
+  const double R = radius + kEps;
+  if (lv.type == robot::JointType::kPrismatic) {
+    const double px = p.x(), py = p.y(), pz = p.z();
+    for (const LevelShape& ls : lv.shapes) {
+      const Shape& s = ls.shape;
+      if (ls.method == Method::kLineSphere) {
+        const double rs = s.radius + R;
+        const double d2 = (px - s.a.x()) * (px - s.a.x()) + (py - s.a.y()) * (py - s.a.y());
+        if (d2 > rs * rs) continue;
+        const double h = std::sqrt(rs * rs - d2);
+        ValueIntervalToMask(lv, pz - s.a.z() - h, pz - s.a.z() + h, m);
+      } else if (ls.method == Method::kLineVertical) {
+        const double dxy = std::hypot(px - s.a.x(), py - s.a.y());
+        const double zlo = std::min(s.a.z(), s.b.z()), zhi = std::max(s.a.z(), s.b.z());
+        double h = 0;
+        if (s.type == ShapeType::kCapsule) {
+          if (dxy > s.radius + R) continue;
+          h = std::sqrt((s.radius + R) * (s.radius + R) - dxy * dxy);
+        } else {
+          if (dxy > s.radius + R) continue;
+          const double e = std::max(0.0, dxy - s.radius);
+          h = std::sqrt(std::max(0.0, R * R - e * e));
+        }
+        ValueIntervalToMask(lv, pz - zhi - h, pz - zlo + h, m);
+      } else {
+        AxisMask one;
+        for (int i = 0; i < lv.axis.cells; ++i) {
+          const Eigen::Vector3d pb = p - Eigen::Vector3d(0, 0, lv.centers[static_cast<size_t>(i)]);
+          if (robot::DistanceToPoint(s, pb) <= radius) one.Set(i);
+        }
+        m |= one;
+      }
+    }
+    return m;
+  }
+
+  // Revolute: body-frame angles psi' where the point lies in the inflated shape; the joint then
+  // satisfies theta + q = phi - psi'.
+  const double rho = std::hypot(p.x(), p.y());
+  const double phi = std::atan2(p.y(), p.x());
+  Arcs arcs;
+  for (const LevelShape& ls : lv.shapes) {
+    const Shape& s = ls.shape;
+    switch (ls.method) {
+      case Method::kDisc: {
+        const double rs = s.radius + R, dz = p.z() - s.a.z();
+        if (std::abs(dz) > rs) break;
+        DiscArcs(rho, s.a.head<2>(), std::sqrt(rs * rs - dz * dz), arcs);
+        break;
+      }
+      case Method::kVerticalCapsule: {
+        const double rs = s.radius + R;
+        const double dz = IntervalDistance(p.z(), std::min(s.a.z(), s.b.z()), std::max(s.a.z(), s.b.z()));
+        if (dz > rs) break;
+        DiscArcs(rho, s.a.head<2>(), std::sqrt(rs * rs - dz * dz), arcs);
+        break;
+      }
+      case Method::kVerticalCylinder: {
+        const double dz = IntervalDistance(p.z(), std::min(s.a.z(), s.b.z()), std::max(s.a.z(), s.b.z()));
+        if (dz > R) break;
+        DiscArcs(rho, s.a.head<2>(), s.radius + std::sqrt(R * R - dz * dz), arcs);
+        break;
+      }
+      case Method::kHorizontalCapsule: {
+        const double rs = s.radius + R, dz = p.z() - s.a.z();
+        if (std::abs(dz) > rs) break;
+        const double w = std::sqrt(rs * rs - dz * dz);
+        const Eigen::Vector2d a2 = s.a.head<2>(), b2 = s.b.head<2>();
+        DiscArcs(rho, a2, w, arcs);
+        DiscArcs(rho, b2, w, arcs);
+        const double len = (b2 - a2).norm();
+        if (len > kEps) RectArcs(rho, 0.5 * (a2 + b2), (b2 - a2) / len, 0.5 * len, w, arcs);
+        break;
+      }
+      case Method::kUprightBox: {
+        int zc = 0;
+        for (int c = 0; c < 3; ++c) {
+          if (std::abs(s.rotation(2, c)) > 1 - 1e-12) zc = c;
+        }
+        const int uc = (zc + 1) % 3, vc = (zc + 2) % 3;
+        const double excess = std::abs(p.z() - s.a.z()) - s.half[zc];
+        if (excess > R) break;
+        const double w = excess <= 0 ? R : std::sqrt(R * R - excess * excess);
+        const Eigen::Vector2d u = s.rotation.col(uc).head<2>().normalized();
+        const Eigen::Vector2d v = s.rotation.col(vc).head<2>().normalized();
+        const double hu = s.half[uc], hv = s.half[vc];
+        const Eigen::Vector2d c = s.a.head<2>();
+        // rect (+) disc(w) = two expanded rectangles and four corner discs. RectArcs takes the
+        // second axis as u rotated by +90 degrees; a mirrored v only swaps the sides.
+        RectArcs(rho, c, u, hu + w, hv, arcs);
+        RectArcs(rho, c, u, hu, hv + w, arcs);
+        for (int sx = -1; sx <= 1; sx += 2) {
+          for (int sy = -1; sy <= 1; sy += 2) DiscArcs(rho, c + sx * hu * u + sy * hv * v, w, arcs);
+        }
+        break;
+      }
+      default: {
+        AxisMask one;
+        for (int i = 0; i < lv.axis.cells; ++i) {
+          const double psi = lv.centers[static_cast<size_t>(i)] + lv.offset;
+          const double cs = std::cos(psi), sn = std::sin(psi);
+          const Eigen::Vector3d pb(cs * p.x() + sn * p.y(), -sn * p.x() + cs * p.y(), p.z());
+          if (robot::DistanceToPoint(s, pb) <= radius) one.Set(i);
+        }
+        m |= one;
+      }
+    }
+    if (arcs.all) {
+      m.SetRange(0, lv.axis.cells - 1);
+      return m;
+    }
+    for (int i = 0; i < arcs.n; ++i) {
+      const auto [lo, hi] = arcs.arc[static_cast<size_t>(i)];
+      AngleIntervalToMask(lv, phi - hi - lv.offset, phi - lo - lv.offset, m);
+    }
+    arcs.n = 0;
+  }
+  return m;
+}
+
+void CellProjector::Recurse(int level, const Eigen::Vector3d& p, double radius, uint32_t prefix,
+                            std::vector<Run>& out) const {
+  const Level& lv = levels_[static_cast<size_t>(level)];
+  if (lv.bound_r < 0) return;
+  const double dz = p.z() - lv.bound_z;
+  const double reach = lv.bound_r + radius;
+  if (p.x() * p.x() + p.y() * p.y() + dz * dz > reach * reach) return;
+  const AxisMask hit = SolveLevel(level, p, radius);
+  const bool last = level + 1 == static_cast<int>(levels_.size());
+  const uint32_t n = static_cast<uint32_t>(lv.axis.cells);
+  for (uint32_t i = 0; i < n; ++i) {
+    const uint32_t idx = prefix * n + i;
+    if (hit.Test(static_cast<int>(i))) {
+      AppendRun(out, idx * lv.stride, lv.stride);
+    } else if (!last) {
+      const Eigen::Vector3d pn = lv.inv_rot[i] * (p - lv.inv_trans[i]);
+      Recurse(level + 1, pn, radius, idx, out);
+    }
+  }
+}
+
+void CellProjector::ProjectPoint(const Eigen::Vector3d& p0, double radius,
+                                 std::vector<Run>& out) const {
+  for (const Shape& s : static_shapes_) {
+    if (robot::DistanceToPoint(s, p0) <= radius + kEps) {
+      out.push_back({0, static_cast<uint32_t>(ccells_)});
+      return;
+    }
+  }
+  if (!levels_.empty()) Recurse(0, p0, radius, 0, out);
+}
+
+void CellProjector::Project(int64_t cell, std::vector<Run>& out) const {
+  ProjectPoint(grid_.Center(cell), grid_.CircumRadius(), out);
+}
+
+}  // namespace ilot::lut

@@ -1,0 +1,364 @@
+#include "ilot/lut/lut_file.h"
+
+#include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "ilot/util/atomic_file.h"
+#include "ilot/util/hash.h"
+
+namespace ilot::lut {
+namespace {
+
+constexpr char kMagic[8] = {'I', 'L', 'O', 'T', 'L', 'U', 'T', '\0'};
+constexpr uint64_t kChunkCells = 512;
+
+void PutVarint(uint32_t v, std::vector<uint8_t>& out) {
+  while (v >= 0x80) {
+    out.push_back(static_cast<uint8_t>(v | 0x80));
+    v >>= 7;
+  }
+  out.push_back(static_cast<uint8_t>(v));
+}
+
+uint64_t HeaderChecksum(const FileHeader& h) {
+  return util::Checksum64(&h, offsetof(FileHeader, header_checksum));
+}
+
+FileHeader MakeHeader(const robot::RobotModel& robot, const grid::WorkspaceGrid& grid,
+                      BodySelection bodies, uint64_t begin, uint64_t end) {
+  FileHeader h{};
+  std::memcpy(h.magic, kMagic, sizeof kMagic);
+  h.version = kFormatVersion;
+  h.header_bytes = sizeof(FileHeader);
+  const auto hash = ContentHash(robot, grid, bodies);
+  std::memcpy(h.content_hash, hash.data(), hash.size());
+  for (int i = 0; i < 3; ++i) {
+    h.grid_origin[i] = grid.origin[i];
+    h.grid_dims[i] = static_cast<uint32_t>(grid.dims[static_cast<size_t>(i)]);
+  }
+  h.grid_cell = grid.cell;
+  const auto dims = robot.CSpaceDims();
+  h.c_rank = static_cast<uint32_t>(dims.size());
+  for (size_t i = 0; i < dims.size(); ++i) h.c_dims[i] = static_cast<uint32_t>(dims[i]);
+  h.wcells = static_cast<uint64_t>(grid.Cells());
+  h.ccells = static_cast<uint64_t>(robot.CSpaceCells());
+  h.shard_begin = begin;
+  h.shard_end = end;
+  std::strncpy(h.builder, kBuilderVersion, sizeof h.builder - 1);
+  std::strncpy(h.robot, robot.name().c_str(), sizeof h.robot - 1);
+  return h;
+}
+
+// Writes header placeholder, data, index; then patches the header. `chunks(i)` must return the
+// encoded bytes and per-cell sizes of chunk i, in order.
+class LutWriter {
+ public:
+  LutWriter(const std::string& path, FileHeader header) : w_(path), h_(header) {
+    const FileHeader zero{};
+    w_.Write(&zero, sizeof zero);
+    index_.push_back(0);
+  }
+  void AddCell(const uint8_t* bytes, size_t n, uint64_t runs) {
+    w_.Write(bytes, n);
+    sum_.Update(bytes, n);
+    data_bytes_ += n;
+    index_.push_back(data_bytes_);
+    h_.total_runs += runs;
+    if (n > 0) ++h_.nonempty_cells;
+  }
+  absl::StatusOr<uint64_t> Finish() {
+    h_.index_offset = sizeof(FileHeader) + data_bytes_;
+    h_.index_bytes = index_.size() * sizeof(uint64_t);
+    h_.data_bytes = data_bytes_;
+    w_.Write(index_.data(), h_.index_bytes);
+    sum_.Update(index_.data(), h_.index_bytes);
+    h_.body_checksum = sum_.Digest();
+    h_.header_checksum = HeaderChecksum(h_);
+    w_.WriteAt(0, &h_, sizeof h_);
+    const uint64_t size = w_.size();
+    if (auto st = w_.Commit(); !st.ok()) return st;
+    return size;
+  }
+
+ private:
+  util::AtomicFileWriter w_;
+  FileHeader h_;
+  util::Checksum64Stream sum_;
+  uint64_t data_bytes_ = 0;
+  std::vector<uint64_t> index_;
+};
+
+}  // namespace
+
+void EncodeRuns(const std::vector<Run>& runs, std::vector<uint8_t>& out) {
+  uint32_t pos = 0;
+  for (const Run& r : runs) {
+    PutVarint(r.start - pos, out);
+    PutVarint(r.length - 1, out);
+    pos = r.start + r.length;
+  }
+}
+
+std::array<uint8_t, 32> ContentHash(const robot::RobotModel& robot, const grid::WorkspaceGrid& grid,
+                                    BodySelection bodies) {
+  util::Sha256 h;
+  h.Update(absl::StrCat(kBuilderVersion, "\n", robot.CanonicalText()));
+  h.Update(absl::StrFormat("bodies robot=%d parts=%d\n", bodies.robot ? 1 : 0, bodies.parts ? 1 : 0));
+  h.Update(absl::StrFormat("grid %.17g %.17g %.17g %.17g %d %d %d\n", grid.origin.x(), grid.origin.y(),
+                           grid.origin.z(), grid.cell, grid.dims[0], grid.dims[1], grid.dims[2]));
+  return h.Digest();
+}
+
+std::string ContentHashHex(const robot::RobotModel& robot, const grid::WorkspaceGrid& grid,
+                           BodySelection bodies) {
+  const auto d = ContentHash(robot, grid, bodies);
+  return util::ToHex(d);
+}
+
+std::pair<uint64_t, uint64_t> ShardRange(uint64_t wcells, int index, int count) {
+  const uint64_t n = static_cast<uint64_t>(count), i = static_cast<uint64_t>(index);
+  return {wcells * i / n, wcells * (i + 1) / n};
+}
+
+absl::StatusOr<BuildStats> BuildLut(const robot::RobotModel& robot, const BuildOptions& options,
+                                    const std::string& path) {
+  const auto& grid = options.grid;
+  if (grid.Cells() <= 0 || !(grid.cell > 0)) {
+    return absl::InvalidArgumentError("workspace grid is empty or has a non-positive cell edge");
+  }
+  if (options.shard_count < 1 || options.shard_index < 0 || options.shard_index >= options.shard_count) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("bad shard %d/%d", options.shard_index, options.shard_count));
+  }
+  if (robot.CSpaceCells() >= (int64_t{1} << 32)) {
+    return absl::InvalidArgumentError("C-space too large for 32-bit run indices");
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto [begin, end] = ShardRange(static_cast<uint64_t>(grid.Cells()), options.shard_index,
+                                       options.shard_count);
+  const CellProjector projector(robot, grid, options.bodies);
+  LutWriter writer(path, MakeHeader(robot, grid, options.bodies, begin, end));
+  if (options.progress != nullptr) options.progress->SetTotal(end - begin);
+
+  // Workers take chunks in order; the writer appends them in order. Workers may run ahead of the
+  // writer by at most `kMaxAhead` chunks (bounded memory).
+  struct Chunk {
+    std::vector<uint8_t> bytes;
+    std::vector<uint32_t> cell_bytes;
+    std::vector<uint32_t> cell_runs;
+  };
+  const uint64_t n_chunks = (end - begin + kChunkCells - 1) / kChunkCells;
+  const uint64_t kMaxAhead = 64;
+  std::mutex mu;
+  std::condition_variable cv;
+  std::map<uint64_t, Chunk> done;
+  uint64_t next_to_write = 0;
+  std::atomic<uint64_t> next_chunk{0};
+  const int threads = std::max(1, options.threads);
+  auto work = [&] {
+    std::vector<Run> runs;
+    while (true) {
+      const uint64_t c = next_chunk.fetch_add(1);
+      if (c >= n_chunks) return;
+      {
+        std::unique_lock<std::mutex> lock(mu);
+        cv.wait(lock, [&] { return c < next_to_write + kMaxAhead; });
+      }
+      Chunk ch;
+      const uint64_t cb = begin + c * kChunkCells, ce = std::min(end, cb + kChunkCells);
+      for (uint64_t cell = cb; cell < ce; ++cell) {
+        runs.clear();
+        projector.Project(static_cast<int64_t>(cell), runs);
+        const size_t before = ch.bytes.size();
+        EncodeRuns(runs, ch.bytes);
+        ch.cell_bytes.push_back(static_cast<uint32_t>(ch.bytes.size() - before));
+        ch.cell_runs.push_back(static_cast<uint32_t>(runs.size()));
+      }
+      if (options.progress != nullptr) options.progress->Add(ce - cb);
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        done.emplace(c, std::move(ch));
+      }
+      cv.notify_all();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) pool.emplace_back(work);
+  BuildStats stats;
+  for (uint64_t c = 0; c < n_chunks; ++c) {
+    Chunk ch;
+    {
+      std::unique_lock<std::mutex> lock(mu);
+      cv.wait(lock, [&] { return done.count(c) != 0; });
+      ch = std::move(done[c]);
+      done.erase(c);
+      next_to_write = c + 1;
+    }
+    cv.notify_all();
+    size_t off = 0;
+    for (size_t i = 0; i < ch.cell_bytes.size(); ++i) {
+      writer.AddCell(ch.bytes.data() + off, ch.cell_bytes[i], ch.cell_runs[i]);
+      off += ch.cell_bytes[i];
+      stats.runs += ch.cell_runs[i];
+    }
+  }
+  for (auto& t : pool) t.join();
+  auto size = writer.Finish();
+  if (!size.ok()) return size.status();
+  stats.cells = end - begin;
+  stats.file_bytes = *size;
+  stats.threads = threads;
+  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return stats;
+}
+
+absl::Status MergeLutShards(const std::vector<std::string>& shard_paths, const std::string& path) {
+  if (shard_paths.empty()) return absl::InvalidArgumentError("merge: no shard files given");
+  std::vector<LutFile> shards;
+  for (const auto& p : shard_paths) {
+    auto f = LutFile::Open(p);
+    if (!f.ok()) return f.status();
+    shards.push_back(*std::move(f));
+  }
+  std::sort(shards.begin(), shards.end(), [](const LutFile& a, const LutFile& b) {
+    return a.header().shard_begin < b.header().shard_begin;
+  });
+  const FileHeader& h0 = shards.front().header();
+  uint64_t expect = 0;
+  for (const auto& s : shards) {
+    const FileHeader& h = s.header();
+    if (std::memcmp(h.content_hash, h0.content_hash, sizeof h.content_hash) != 0) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "merge: ", s.path(), " belongs to another LUT (content hash ", s.content_hash_hex(), ")"));
+    }
+    if (h.shard_begin != expect) {
+      return absl::FailedPreconditionError(absl::StrFormat(
+          "merge: shards do not cover the grid: expected a shard starting at cell %d, got %s at %d",
+          expect, s.path(), h.shard_begin));
+    }
+    expect = h.shard_end;
+  }
+  if (expect != h0.wcells) {
+    return absl::FailedPreconditionError(
+        absl::StrFormat("merge: shards end at cell %d of %d", expect, h0.wcells));
+  }
+  FileHeader h = h0;
+  h.shard_begin = 0;
+  h.shard_end = h0.wcells;
+  h.total_runs = h.nonempty_cells = h.body_checksum = h.header_checksum = 0;
+  h.index_offset = h.index_bytes = h.data_bytes = 0;
+  LutWriter writer(path, h);
+  for (const auto& s : shards) {
+    for (uint64_t cell = s.header().shard_begin; cell < s.header().shard_end; ++cell) {
+      uint64_t runs = 0;
+      s.ForEachRun(cell, [&](uint32_t, uint32_t) { ++runs; });
+      const auto data = s.CellData(cell);
+      writer.AddCell(data.data(), data.size(), runs);
+    }
+  }
+  auto size = writer.Finish();
+  return size.ok() ? absl::OkStatus() : size.status();
+}
+
+absl::Status WriteSideFile(const std::string& lut_path, const BuildStats& stats) {
+  auto lut = LutFile::Open(lut_path, std::nullopt, /*verify_body=*/false);
+  if (!lut.ok()) return lut.status();
+  const FileHeader& h = lut->header();
+  std::string dims;
+  for (uint32_t i = 0; i < h.c_rank; ++i) absl::StrAppend(&dims, i ? "," : "", h.c_dims[i]);
+  const std::string json = absl::StrFormat(
+      "{\"robot\":\"%s\",\"content_hash\":\"%s\",\"grid_dims\":[%d,%d,%d],\"cell_m\":%.6g,"
+      "\"cspace_dims\":[%s],\"runs\":%d,\"bytes\":%d,\"build_seconds\":%.3f,\"threads\":%d}\n",
+      h.robot, lut->content_hash_hex(), h.grid_dims[0], h.grid_dims[1], h.grid_dims[2], h.grid_cell,
+      dims, h.total_runs, lut->file_bytes(), stats.seconds, stats.threads);
+  util::AtomicFileWriter w(lut_path + ".json");
+  w.Write(json.data(), json.size());
+  return w.Commit();
+}
+
+absl::StatusOr<LutFile> LutFile::Open(const std::string& path,
+                                      const std::optional<std::array<uint8_t, 32>>& expected,
+                                      bool verify_body) {
+  auto m = util::MappedFile::Open(path);
+  if (!m.ok()) return m.status();
+  LutFile f;
+  f.file_ = *std::move(m);
+  const auto bytes = f.file_.bytes();
+  auto bad = [&](const std::string& why) {
+    return absl::DataLossError(absl::StrCat(path, ": not a valid LUT: ", why));
+  };
+  if (bytes.size() < sizeof(FileHeader)) {
+    return bad(absl::StrFormat("truncated: %d bytes, the header alone is %d", bytes.size(),
+                               sizeof(FileHeader)));
+  }
+  const auto* h = reinterpret_cast<const FileHeader*>(bytes.data());
+  if (std::memcmp(h->magic, kMagic, sizeof kMagic) != 0) return bad("wrong magic (not an ilot LUT file)");
+  if (h->version != kFormatVersion) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "%s: LUT format version %d, this build reads version %d: rebuild the LUT", path, h->version,
+        kFormatVersion));
+  }
+  if (h->header_checksum != HeaderChecksum(*h)) return bad("header checksum mismatch (corrupt header)");
+  const uint64_t cells = h->shard_end - h->shard_begin;
+  const uint64_t want = sizeof(FileHeader) + h->data_bytes + (cells + 1) * sizeof(uint64_t);
+  if (h->shard_end > h->wcells || h->shard_begin > h->shard_end ||
+      h->index_offset != sizeof(FileHeader) + h->data_bytes ||
+      h->index_bytes != (cells + 1) * sizeof(uint64_t)) {
+    return bad("inconsistent section sizes in the header");
+  }
+  if (bytes.size() != want) {
+    return bad(absl::StrFormat("%s: expected %d bytes, the file has %d",
+                               bytes.size() < want ? "truncated" : "trailing bytes", want,
+                               bytes.size()));
+  }
+  if (verify_body &&
+      util::Checksum64(bytes.data() + sizeof(FileHeader), bytes.size() - sizeof(FileHeader)) !=
+          h->body_checksum) {
+    return bad("body checksum mismatch (corrupt data)");
+  }
+  if (expected && std::memcmp(expected->data(), h->content_hash, 32) != 0) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        path, ": LUT was built for other inputs (content hash ", util::ToHex({h->content_hash, 32}),
+        ", expected ", util::ToHex(*expected), "): robot, tool, grid or builder differ"));
+  }
+  f.header_ = h;
+  f.data_ = bytes.data() + sizeof(FileHeader);
+  f.index_ = reinterpret_cast<const uint64_t*>(bytes.data() + h->index_offset);
+  // Index sanity: monotone and inside the data section (cheap, catches corrupt offsets even when
+  // the body checksum is skipped).
+  if (f.index_[0] != 0 || f.index_[cells] != h->data_bytes) return bad("index does not span the data");
+  return f;
+}
+
+std::string LutFile::content_hash_hex() const { return util::ToHex({header_->content_hash, 32}); }
+
+grid::WorkspaceGrid LutFile::grid() const {
+  grid::WorkspaceGrid g;
+  g.origin = {header_->grid_origin[0], header_->grid_origin[1], header_->grid_origin[2]};
+  g.cell = header_->grid_cell;
+  g.dims = {static_cast<int>(header_->grid_dims[0]), static_cast<int>(header_->grid_dims[1]),
+            static_cast<int>(header_->grid_dims[2])};
+  return g;
+}
+
+std::vector<int> LutFile::cspace_dims() const {
+  std::vector<int> d;
+  for (uint32_t i = 0; i < header_->c_rank; ++i) d.push_back(static_cast<int>(header_->c_dims[i]));
+  return d;
+}
+
+std::vector<Run> LutFile::Runs(uint64_t cell) const {
+  std::vector<Run> out;
+  ForEachRun(cell, [&](uint32_t s, uint32_t l) { out.push_back({s, l}); });
+  return out;
+}
+
+}  // namespace ilot::lut

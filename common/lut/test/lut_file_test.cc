@@ -1,0 +1,141 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "ilot/lut/lut_file.h"
+#include "ilot/util/mapped_file.h"
+
+namespace ilot::lut {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Dir() {
+  static const std::string d = [] {
+    auto p = fs::temp_directory_path() / ("ilot_lut_test_" + std::to_string(::getpid()));
+    fs::create_directories(p);
+    return p.string();
+  }();
+  return d;
+}
+
+robot::RobotModel Scara() {
+  auto m = robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
+  EXPECT_TRUE(m.ok()) << m.status();
+  return *std::move(m);
+}
+
+grid::WorkspaceGrid SmallGrid() { return {{-0.6, -0.6, -0.2}, 0.05, {24, 24, 8}}; }
+
+std::string ReadAll(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+void WriteAll(const std::string& p, const std::string& s) {
+  std::ofstream out(p, std::ios::binary | std::ios::trunc);
+  out << s;
+}
+
+std::string Build(const std::string& name, int threads, int shard = 0, int shards = 1) {
+  const std::string path = Dir() + "/" + name;
+  BuildOptions o;
+  o.grid = SmallGrid();
+  o.threads = threads;
+  o.shard_index = shard;
+  o.shard_count = shards;
+  auto st = BuildLut(Scara(), o, path);
+  EXPECT_TRUE(st.ok()) << st.status();
+  return path;
+}
+
+TEST(LutFile, RoundTripEqualsProjector) {
+  const std::string path = Build("a.lut", 2);
+  auto dut = LutFile::Open(path);
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  EXPECT_TRUE(dut->complete());
+  const auto robot = Scara();
+  const CellProjector proj(robot, SmallGrid(), {});
+  uint64_t runs_total = 0, nonempty = 0;
+  for (int64_t c = 0; c < SmallGrid().Cells(); ++c) {
+    std::vector<lut::Run> want;
+    proj.Project(c, want);
+    ASSERT_EQ(dut->Runs(static_cast<uint64_t>(c)), want) << "cell " << c;
+    runs_total += want.size();
+    nonempty += want.empty() ? 0 : 1;
+  }
+  EXPECT_EQ(dut->header().total_runs, runs_total);
+  EXPECT_EQ(dut->header().nonempty_cells, nonempty);
+  EXPECT_GT(nonempty, 100u);
+  EXPECT_EQ(dut->content_hash_hex(), ContentHashHex(robot, SmallGrid(), {}));
+  EXPECT_EQ(dut->cspace_dims(), robot.CSpaceDims());
+}
+
+TEST(LutFile, ThreadsAndShardsGiveTheSameBytes) {
+  const std::string one = ReadAll(Build("t1.lut", 1));
+  EXPECT_EQ(one, ReadAll(Build("t2.lut", 2)));
+  std::vector<std::string> shards;
+  for (int i = 2; i >= 0; --i) shards.push_back(Build("s" + std::to_string(i) + ".lut", 1, i, 3));
+  const std::string merged = Dir() + "/merged.lut";
+  ASSERT_TRUE(MergeLutShards(shards, merged).ok());
+  EXPECT_EQ(one, ReadAll(merged));
+  // A missing shard is refused.
+  const auto st = MergeLutShards({shards[0], shards[2]}, Dir() + "/bad.lut");
+  EXPECT_EQ(st.code(), absl::StatusCode::kFailedPrecondition) << st;
+  EXPECT_FALSE(fs::exists(Dir() + "/bad.lut"));
+}
+
+TEST(LutFile, CorruptTruncatedAndMismatchedFilesAreRejected) {
+  const std::string good = ReadAll(Build("good.lut", 2));
+  const std::string p = Dir() + "/bad.lut";
+  auto expect_error = [&](const std::string& bytes, absl::StatusCode code, const std::string& what) {
+    WriteAll(p, bytes);
+    auto f = LutFile::Open(p);
+    ASSERT_FALSE(f.ok()) << what;
+    EXPECT_EQ(f.status().code(), code) << what << ": " << f.status();
+    EXPECT_NE(f.status().message().find(what), std::string::npos) << f.status();
+  };
+  expect_error(good.substr(0, good.size() - 100), absl::StatusCode::kDataLoss, "truncated");
+  expect_error(good.substr(0, 100), absl::StatusCode::kDataLoss, "truncated");
+  expect_error(good + "x", absl::StatusCode::kDataLoss, "trailing bytes");
+  std::string body = good;
+  body[600] = static_cast<char>(body[600] ^ 0x10);
+  expect_error(body, absl::StatusCode::kDataLoss, "body checksum");
+  std::string header = good;
+  header[60] = static_cast<char>(header[60] ^ 0x01);
+  expect_error(header, absl::StatusCode::kDataLoss, "header checksum");
+  std::string magic = good;
+  magic[0] = 'X';
+  expect_error(magic, absl::StatusCode::kDataLoss, "magic");
+  expect_error("", absl::StatusCode::kInvalidArgument, "empty");
+  // A valid LUT for other inputs.
+  WriteAll(p, good);
+  auto other = Scara();
+  auto tool = robot::Part::Load("robots/tools/suction-gripper.yaml");
+  ASSERT_TRUE(tool.ok());
+  ASSERT_TRUE(other.Attach(*tool).ok());
+  auto f = LutFile::Open(p, ContentHash(other, SmallGrid(), {}));
+  ASSERT_FALSE(f.ok());
+  EXPECT_EQ(f.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(LutFile::Open(p, ContentHash(Scara(), SmallGrid(), {})).ok());
+}
+
+TEST(LutFile, ContentHashCoversToolGridAndBodies) {
+  const auto robot = Scara();
+  auto with_tool = Scara();
+  auto tool = robot::Part::Load("robots/tools/suction-gripper.yaml");
+  ASSERT_TRUE(tool.ok());
+  ASSERT_TRUE(with_tool.Attach(*tool).ok());
+  auto g2 = SmallGrid();
+  g2.cell = 0.04;
+  const auto h = ContentHashHex(robot, SmallGrid(), {});
+  EXPECT_NE(h, ContentHashHex(with_tool, SmallGrid(), {}));
+  EXPECT_NE(h, ContentHashHex(robot, g2, {}));
+  EXPECT_NE(h, ContentHashHex(robot, SmallGrid(), {.robot = true, .parts = false}));
+  EXPECT_EQ(h, ContentHashHex(Scara(), SmallGrid(), {}));
+}
+
+}  // namespace
+}  // namespace ilot::lut
