@@ -31,25 +31,54 @@ struct Arcs {
   }
 };
 
-// Body-frame angles psi at which the point rho*(cos psi, sin psi) lies in the disc of radius w
-// about the 2-D point c.
-void DiscArcs(double rho, const Eigen::Vector2d& c, double w, Arcs& out) {
-  const double rc = c.norm();
-  if (w < 0) return;
+// A set of body-frame angles {psi : cos(psi - centre) >= c}: none, all, or one arc.
+enum class ArcKind { kNone, kAll, kArc };
+
+// Point rho*(cos psi, sin psi) within w of the 2-D point at polar (rc, centre) (Al-Kashi).
+ArcKind DiscCos(double rho, double rc, double w, double& c) {
+  if (w < 0) return ArcKind::kNone;
   if (rho < kEps || rc < kEps) {
-    // Distance does not depend on the angle.
-    if (std::abs(rho - rc) <= w + kEps) out.all = true;
-    return;
+    // The distance does not depend on the angle.
+    return std::abs(rho - rc) <= w + kEps ? ArcKind::kAll : ArcKind::kNone;
   }
-  const double cosv = (rho * rho + rc * rc - w * w) / (2 * rho * rc);
-  if (cosv <= -1) {
-    out.all = true;
-    return;
+  c = (rho * rho + rc * rc - w * w) / (2 * rho * rc);
+  if (c <= -1) return ArcKind::kAll;
+  return c > 1 + kEps ? ArcKind::kNone : ArcKind::kArc;
+}
+
+// Point rho*(cos psi, sin psi) within w of the segment [a, b] (0 <= a <= b) on the ray at angle
+// `centre`: the thesis's rectangle formula, corrected. The distance to such a segment grows
+// monotonically with the angle to the ray, so the set is one arc whose half-width solves
+// distance = w in the band, far-end or near-end regime.
+ArcKind RadialCos(double rho, double a, double b, double w, double& c) {
+  if (w < 0) return ArcKind::kNone;
+  if (rho + a <= w) return ArcKind::kAll;
+  const double f0 = rho < a ? a - rho : (rho > b ? rho - b : 0.0);
+  if (f0 > w + kEps) return ArcKind::kNone;
+  const double band = rho > w ? std::sqrt(rho * rho - w * w) : -1.0;  // rho cos(half-width)
+  if (band >= a && band <= b) {
+    c = band / rho;
+  } else if (band > b) {
+    c = (rho * rho + b * b - w * w) / (2 * rho * b);
+  } else if (a > 0) {
+    c = (rho * rho + a * a - w * w) / (2 * rho * a);
+  } else {
+    return ArcKind::kAll;
   }
-  if (cosv > 1 + kEps) return;
-  const double h = std::acos(std::min(1.0, cosv)) + kEps;
-  const double phc = std::atan2(c.y(), c.x());
-  out.Add(phc - h, phc + h);
+  return c <= -1 ? ArcKind::kAll : ArcKind::kArc;
+}
+
+void AddCosArc(ArcKind kind, double c, double centre, Arcs& out) {
+  if (kind == ArcKind::kAll) out.all = true;
+  if (kind != ArcKind::kArc) return;
+  const double h = std::acos(std::min(1.0, c)) + kEps;
+  out.Add(centre - h, centre + h);
+}
+
+void DiscArcs(double rho, const Eigen::Vector2d& ctr, double w, Arcs& out) {
+  double c = 0;
+  const ArcKind k = DiscCos(rho, ctr.norm(), w, c);
+  AddCosArc(k, c, std::atan2(ctr.y(), ctr.x()), out);
 }
 
 // Angles at which rho*(cos psi, sin psi) lies in the rectangle {|(x - c).u| <= hu, |(x - c).v| <= hv}
@@ -149,17 +178,41 @@ CellProjector::CellProjector(const robot::RobotModel& robot, const grid::Workspa
         if (t.type == ShapeType::kSphere) ls.method = Method::kDisc;
         else if (vertical) ls.method = t.type == ShapeType::kCapsule ? Method::kVerticalCapsule
                                                                       : Method::kVerticalCylinder;
-        else if (horizontal) ls.method = Method::kHorizontalCapsule;  // cylinder: its capsule
-        else if (upright_col >= 0) ls.method = Method::kUprightBox;
+        else if (horizontal) {
+          // Cylinders are solved as their enclosing capsule (conservative).
+          const Eigen::Vector2d a2 = t.a.head<2>(), b2 = t.b.head<2>();
+          const double cross = a2.x() * b2.y() - a2.y() * b2.x();
+          const bool radial = std::abs(cross) < 1e-12 && a2.dot(b2) >= -1e-12;
+          ls.method = radial ? Method::kRadialCapsule : Method::kHorizontalCapsule;
+        } else if (upright_col >= 0) {
+          ls.method = Method::kUprightBox;
+        }
       } else {
         if (t.type == ShapeType::kSphere) ls.method = Method::kLineSphere;
         else if (vertical) ls.method = Method::kLineVertical;
       }
+      ls.rho_a = t.a.head<2>().norm();
+      ls.phi_a = std::atan2(t.a.y(), t.a.x());
+      ls.rho_b = t.b.head<2>().norm();
+      ls.phi_b = std::atan2(t.b.y(), t.b.x());
+      ls.zlo = std::min(t.a.z(), t.b.z());
+      ls.zhi = std::max(t.a.z(), t.b.z());
+      if (ls.method == Method::kRadialCapsule && ls.rho_a > ls.rho_b) {
+        std::swap(ls.rho_a, ls.rho_b);
+        std::swap(ls.phi_a, ls.phi_b);
+      }
+      if (ls.method == Method::kRadialCapsule && ls.rho_b > 0 && ls.rho_a < 1e-12) {
+        ls.phi_a = ls.phi_b;  // the ray's direction is the far end's
+      }
+      ls.cos_a = std::cos(ls.phi_a);
+      ls.sin_a = std::sin(ls.phi_a);
       lv.shapes.push_back(ls);
     }
     for (int i = 0; i < lv.axis.cells; ++i) {
       const double q = lv.axis.Center(i);
       lv.centers.push_back(q);
+      lv.cos_psi.push_back(std::cos(q + lv.offset));
+      lv.sin_psi.push_back(std::sin(q + lv.offset));
       const Eigen::Isometry3d T = j.Transform(q);
       lv.inv_rot.push_back(T.linear().transpose());
       lv.inv_trans.push_back(T.translation());
@@ -200,6 +253,15 @@ CellProjector::CellProjector(const robot::RobotModel& robot, const grid::Workspa
     }
   }
   ccells_ = stride;
+  for (int k = 0; k + 1 < n; ++k) {
+    Level& lv = levels_[static_cast<size_t>(k)];
+    const Eigen::Isometry3d F = robot.joints()[static_cast<size_t>(k)].FixedPart();
+    lv.reach_o = F * Eigen::Vector3d(0, 0, levels_[static_cast<size_t>(k) + 1].bound_z);
+    lv.reach_rho = lv.reach_o.head<2>().norm();
+    const double ph = std::atan2(lv.reach_o.y(), lv.reach_o.x());
+    lv.reach_cos = std::cos(ph);
+    lv.reach_sin = std::sin(ph);
+  }
 }
 
 std::vector<CellProjector::Method> CellProjector::Methods(int level) const {
@@ -216,16 +278,20 @@ void CellProjector::AngleIntervalToMask(const Level& lv, double q_lo, double q_h
     m.SetRange(0, n - 1);
     return;
   }
+  // Shift the interval by whole turns so that it starts in [min, min + 2 pi); then try it one
+  // turn earlier, as is, and later while it can still meet a centre.
+  const double turns = std::floor((q_lo - ax.min) / kTwoPi);
+  const double lo = q_lo - turns * kTwoPi, hi = q_hi - turns * kTwoPi;
   const double c_first = lv.centers.front(), c_last = lv.centers.back();
-  const int m_lo = static_cast<int>(std::floor((c_first - q_hi) / kTwoPi));
-  const int m_hi = static_cast<int>(std::ceil((c_last - q_lo) / kTwoPi));
-  for (int s = m_lo; s <= m_hi; ++s) {
-    const double lo = q_lo + s * kTwoPi, hi = q_hi + s * kTwoPi;
-    // Unclamped centres: cells 0..n-2 (cell n-1 may be clamped to the limit).
-    const int i_lo = std::max(0, static_cast<int>(std::ceil((lo - ax.min) / ax.step - 0.5)));
-    const int i_hi = std::min(n - 2, static_cast<int>(std::floor((hi - ax.min) / ax.step - 0.5)));
+  const double inv_step = 1.0 / ax.step;
+  for (double off = -kTwoPi; lo + off <= c_last; off += kTwoPi) {
+    const double a = lo + off, b = hi + off;
+    if (b < c_first) continue;
+    // Unclamped centres: cells 0..n-2 (cell n-1 may be clamped to the joint limit).
+    const int i_lo = std::max(0, static_cast<int>(std::ceil((a - ax.min) * inv_step - 0.5)));
+    const int i_hi = std::min(n - 2, static_cast<int>(std::floor((b - ax.min) * inv_step - 0.5)));
     if (i_lo <= i_hi) m.SetRange(i_lo, i_hi);
-    if (c_last >= lo && c_last <= hi) m.Set(n - 1);
+    if (c_last >= a && c_last <= b) m.Set(n - 1);
   }
 }
 
@@ -263,6 +329,58 @@ AxisMask CellProjector::SolveLevelBySampling(int level, const Eigen::Vector3d& p
   return m;
 }
 
+void CellProjector::CosMask(const Level& lv, double cb, double sb, double c, AxisMask& m) {
+  // Cells whose joint angle psi has cos(psi - beta) >= c, with (cos beta, sin beta) = (cb, sb).
+  const double thr = c - 1e-13;
+  const int n = lv.axis.cells;
+  const double* cp = lv.cos_psi.data();
+  const double* sp = lv.sin_psi.data();
+  for (int w = 0; w * 64 < n; ++w) {
+    uint64_t bits = 0;
+    const int end = std::min(64, n - w * 64);
+    for (int i = 0; i < end; ++i) {
+      bits |= static_cast<uint64_t>(cp[w * 64 + i] * cb + sp[w * 64 + i] * sb >= thr) << i;
+    }
+    m.w[static_cast<size_t>(w)] |= bits;
+  }
+}
+
+AxisMask CellProjector::ReachMask(int level, const Eigen::Vector3d& p, double radius) const {
+  // Children i of this level whose sub-tree ball (level + 1's bound, centred at `reach_o` before
+  // the joint motion) comes within reach of the point.
+  const Level& lv = levels_[static_cast<size_t>(level)];
+  const Level& next = levels_[static_cast<size_t>(level) + 1];
+  AxisMask m;
+  if (next.bound_r < 0) return m;
+  const double r = next.bound_r + radius;
+  const Eigen::Vector3d& o = lv.reach_o;
+  if (lv.type == robot::JointType::kPrismatic) {
+    const double dxy2 = (p.x() - o.x()) * (p.x() - o.x()) + (p.y() - o.y()) * (p.y() - o.y());
+    if (dxy2 > r * r) return m;
+    const double h = std::sqrt(r * r - dxy2);
+    ValueIntervalToMask(lv, p.z() - o.z() - h, p.z() - o.z() + h, m);
+    return m;
+  }
+  const double rho2 = p.x() * p.x() + p.y() * p.y(), dz = p.z() - o.z();
+  const double rho = std::sqrt(rho2);
+  const double num = rho2 + lv.reach_rho * lv.reach_rho + dz * dz - r * r;
+  const double den = 2 * rho * lv.reach_rho;
+  if (den < kEps) {
+    if (num <= den) m.SetRange(0, lv.axis.cells - 1);
+    return m;
+  }
+  const double c = num / den;
+  if (c <= -1) {
+    m.SetRange(0, lv.axis.cells - 1);
+    return m;
+  }
+  if (c > 1) return m;
+  const double cphi = p.x() / rho, sphi = p.y() / rho;
+  // cos(phi - psi - phi_o) >= c  <=>  cos(psi - (phi - phi_o)) >= c
+  CosMask(lv, cphi * lv.reach_cos + sphi * lv.reach_sin, sphi * lv.reach_cos - cphi * lv.reach_sin, c, m);
+  return m;
+}
+
 AxisMask CellProjector::SolveLevel(int level, const Eigen::Vector3d& p, double radius) const {
   const Level& lv = levels_[static_cast<size_t>(level)];
   AxisMask m;
@@ -278,7 +396,7 @@ AxisMask CellProjector::SolveLevel(int level, const Eigen::Vector3d& p, double r
         const double h = std::sqrt(rs * rs - d2);
         ValueIntervalToMask(lv, pz - s.a.z() - h, pz - s.a.z() + h, m);
       } else if (ls.method == Method::kLineVertical) {
-        const double dxy = std::hypot(px - s.a.x(), py - s.a.y());
+        const double dxy = std::sqrt((px - s.a.x()) * (px - s.a.x()) + (py - s.a.y()) * (py - s.a.y()));
         const double zlo = std::min(s.a.z(), s.b.z()), zhi = std::max(s.a.z(), s.b.z());
         double h = 0;
         if (s.type == ShapeType::kCapsule) {
@@ -303,30 +421,57 @@ AxisMask CellProjector::SolveLevel(int level, const Eigen::Vector3d& p, double r
   }
 
   // Revolute: body-frame angles psi' where the point lies in the inflated shape; the joint then
-  // satisfies theta + q = phi - psi'.
-  const double rho = std::hypot(p.x(), p.y());
-  const double phi = std::atan2(p.y(), p.x());
+  // satisfies theta + q = psi = phi - psi'. Discs and radial capsules give one arc
+  // {cos(psi' - centre) >= c}, i.e. cos(psi - (phi - centre)) >= c, tested on every cell centre
+  // with two products (no trigonometry); other shapes go through explicit angle arcs.
+  const double rho = std::sqrt(p.x() * p.x() + p.y() * p.y());
+  const double cphi = rho > 0 ? p.x() / rho : 1.0, sphi = rho > 0 ? p.y() / rho : 0.0;
+  const int n = lv.axis.cells;
+  auto cos_mask = [&](ArcKind kind, double c, const LevelShape& ls) {
+    if (kind == ArcKind::kAll) {
+      m.SetRange(0, n - 1);
+      return true;
+    }
+    if (kind != ArcKind::kArc) return false;
+    const double cb = cphi * ls.cos_a + sphi * ls.sin_a;  // cos(phi - centre)
+    const double sb = sphi * ls.cos_a - cphi * ls.sin_a;  // sin(phi - centre)
+    CosMask(lv, cb, sb, c, m);
+    return false;
+  };
+  double phi = 0;
+  bool have_phi = false;
   Arcs arcs;
   for (const LevelShape& ls : lv.shapes) {
     const Shape& s = ls.shape;
+    double c = 0;  // cos threshold of an arc
     switch (ls.method) {
       case Method::kDisc: {
         const double rs = s.radius + R, dz = p.z() - s.a.z();
         if (std::abs(dz) > rs) break;
-        DiscArcs(rho, s.a.head<2>(), std::sqrt(rs * rs - dz * dz), arcs);
+        const ArcKind kind = DiscCos(rho, ls.rho_a, std::sqrt(rs * rs - dz * dz), c);
+        if (cos_mask(kind, c, ls)) return m;
         break;
       }
       case Method::kVerticalCapsule: {
         const double rs = s.radius + R;
-        const double dz = IntervalDistance(p.z(), std::min(s.a.z(), s.b.z()), std::max(s.a.z(), s.b.z()));
+        const double dz = IntervalDistance(p.z(), ls.zlo, ls.zhi);
         if (dz > rs) break;
-        DiscArcs(rho, s.a.head<2>(), std::sqrt(rs * rs - dz * dz), arcs);
+        const ArcKind kind = DiscCos(rho, ls.rho_a, std::sqrt(rs * rs - dz * dz), c);
+        if (cos_mask(kind, c, ls)) return m;
         break;
       }
       case Method::kVerticalCylinder: {
-        const double dz = IntervalDistance(p.z(), std::min(s.a.z(), s.b.z()), std::max(s.a.z(), s.b.z()));
+        const double dz = IntervalDistance(p.z(), ls.zlo, ls.zhi);
         if (dz > R) break;
-        DiscArcs(rho, s.a.head<2>(), s.radius + std::sqrt(R * R - dz * dz), arcs);
+        const ArcKind kind = DiscCos(rho, ls.rho_a, s.radius + std::sqrt(R * R - dz * dz), c);
+        if (cos_mask(kind, c, ls)) return m;
+        break;
+      }
+      case Method::kRadialCapsule: {
+        const double rs = s.radius + R, dz = p.z() - ls.zlo;
+        if (std::abs(dz) > rs) break;
+        const ArcKind kind = RadialCos(rho, ls.rho_a, ls.rho_b, std::sqrt(rs * rs - dz * dz), c);
+        if (cos_mask(kind, c, ls)) return m;
         break;
       }
       case Method::kHorizontalCapsule: {
@@ -342,8 +487,8 @@ AxisMask CellProjector::SolveLevel(int level, const Eigen::Vector3d& p, double r
       }
       case Method::kUprightBox: {
         int zc = 0;
-        for (int c = 0; c < 3; ++c) {
-          if (std::abs(s.rotation(2, c)) > 1 - 1e-12) zc = c;
+        for (int col = 0; col < 3; ++col) {
+          if (std::abs(s.rotation(2, col)) > 1 - 1e-12) zc = col;
         }
         const int uc = (zc + 1) % 3, vc = (zc + 2) % 3;
         const double excess = std::abs(p.z() - s.a.z()) - s.half[zc];
@@ -352,13 +497,13 @@ AxisMask CellProjector::SolveLevel(int level, const Eigen::Vector3d& p, double r
         const Eigen::Vector2d u = s.rotation.col(uc).head<2>().normalized();
         const Eigen::Vector2d v = s.rotation.col(vc).head<2>().normalized();
         const double hu = s.half[uc], hv = s.half[vc];
-        const Eigen::Vector2d c = s.a.head<2>();
+        const Eigen::Vector2d ctr = s.a.head<2>();
         // rect (+) disc(w) = two expanded rectangles and four corner discs. RectArcs takes the
         // second axis as u rotated by +90 degrees; a mirrored v only swaps the sides.
-        RectArcs(rho, c, u, hu + w, hv, arcs);
-        RectArcs(rho, c, u, hu, hv + w, arcs);
+        RectArcs(rho, ctr, u, hu + w, hv, arcs);
+        RectArcs(rho, ctr, u, hu, hv + w, arcs);
         for (int sx = -1; sx <= 1; sx += 2) {
-          for (int sy = -1; sy <= 1; sy += 2) DiscArcs(rho, c + sx * hu * u + sy * hv * v, w, arcs);
+          for (int sy = -1; sy <= 1; sy += 2) DiscArcs(rho, ctr + sx * hu * u + sy * hv * v, w, arcs);
         }
         break;
       }
@@ -377,6 +522,10 @@ AxisMask CellProjector::SolveLevel(int level, const Eigen::Vector3d& p, double r
       m.SetRange(0, lv.axis.cells - 1);
       return m;
     }
+    if (arcs.n > 0 && !have_phi) {
+      phi = std::atan2(p.y(), p.x());
+      have_phi = true;
+    }
     for (int i = 0; i < arcs.n; ++i) {
       const auto [lo, hi] = arcs.arc[static_cast<size_t>(i)];
       AngleIntervalToMask(lv, phi - hi - lv.offset, phi - lo - lv.offset, m);
@@ -389,18 +538,15 @@ AxisMask CellProjector::SolveLevel(int level, const Eigen::Vector3d& p, double r
 void CellProjector::Recurse(int level, const Eigen::Vector3d& p, double radius, uint32_t prefix,
                             std::vector<Run>& out) const {
   const Level& lv = levels_[static_cast<size_t>(level)];
-  if (lv.bound_r < 0) return;
-  const double dz = p.z() - lv.bound_z;
-  const double reach = lv.bound_r + radius;
-  if (p.x() * p.x() + p.y() * p.y() + dz * dz > reach * reach) return;
   const AxisMask hit = SolveLevel(level, p, radius);
   const bool last = level + 1 == static_cast<int>(levels_.size());
+  const AxisMask reach = last ? AxisMask{} : ReachMask(level, p, radius);
   const uint32_t n = static_cast<uint32_t>(lv.axis.cells);
   for (uint32_t i = 0; i < n; ++i) {
     const uint32_t idx = prefix * n + i;
     if (hit.Test(static_cast<int>(i))) {
       AppendRun(out, idx * lv.stride, lv.stride);
-    } else if (!last) {
+    } else if (reach.Test(static_cast<int>(i))) {
       const Eigen::Vector3d pn = lv.inv_rot[i] * (p - lv.inv_trans[i]);
       Recurse(level + 1, pn, radius, idx, out);
     }
@@ -415,7 +561,10 @@ void CellProjector::ProjectPoint(const Eigen::Vector3d& p0, double radius,
       return;
     }
   }
-  if (!levels_.empty()) Recurse(0, p0, radius, 0, out);
+  if (levels_.empty() || levels_[0].bound_r < 0) return;
+  const double dz = p0.z() - levels_[0].bound_z, reach = levels_[0].bound_r + radius;
+  if (p0.x() * p0.x() + p0.y() * p0.y() + dz * dz > reach * reach) return;
+  Recurse(0, p0, radius, 0, out);
 }
 
 void CellProjector::Project(int64_t cell, std::vector<Run>& out) const {

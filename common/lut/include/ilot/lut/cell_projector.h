@@ -70,14 +70,19 @@ class CellProjector {
   [[nodiscard]] uint64_t CSpaceCells() const { return ccells_; }
 
   /// How each shape of a level is solved (for tests and statistics).
-  enum class Method { kDisc, kVerticalCapsule, kVerticalCylinder, kHorizontalCapsule, kUprightBox,
-                      kLineSphere, kLineVertical, kSampled };
+  enum class Method { kDisc, kVerticalCapsule, kVerticalCylinder, kRadialCapsule,
+                      kHorizontalCapsule, kUprightBox, kLineSphere, kLineVertical, kSampled };
   [[nodiscard]] std::vector<Method> Methods(int level) const;
 
  private:
   struct LevelShape {
     robot::Shape shape;  ///< in frame `level` coordinates before the joint motion
     Method method = Method::kSampled;
+    // Precomputed 2-D (x, y) geometry, fixed for the shape:
+    double rho_a = 0, phi_a = 0;  ///< polar centre (discs) or first end (capsules)
+    double cos_a = 1, sin_a = 0;  ///< of phi_a
+    double rho_b = 0, phi_b = 0;  ///< polar second end (capsules)
+    double zlo = 0, zhi = 0;      ///< z extent of the axis (vertical) or height (horizontal)
   };
   struct Level {
     robot::JointType type = robot::JointType::kRevolute;
@@ -88,15 +93,21 @@ class CellProjector {
     std::vector<Eigen::Matrix3d> inv_rot;
     std::vector<Eigen::Vector3d> inv_trans;
     std::vector<double> centers;
+    std::vector<double> cos_psi, sin_psi;  ///< of centers + offset
     // Ball (centre on the joint axis, frame `level` coordinates) enclosing every shape of frames
     // > level for every configuration.
     double bound_z = 0;
     double bound_r = -1;  ///< < 0: nothing below
     uint32_t stride = 1;  ///< flat C-index stride of this axis
+    // Centre of the next level's ball in this level's coordinates before the joint motion.
+    Eigen::Vector3d reach_o = Eigen::Vector3d::Zero();
+    double reach_rho = 0, reach_cos = 1, reach_sin = 0;
   };
 
   void Recurse(int level, const Eigen::Vector3d& p, double radius, uint32_t prefix,
                std::vector<Run>& out) const;
+  static void CosMask(const Level& lv, double cb, double sb, double c, AxisMask& m);
+  [[nodiscard]] AxisMask ReachMask(int level, const Eigen::Vector3d& p, double radius) const;
   void AngleIntervalToMask(const Level& lv, double q_lo, double q_hi, AxisMask& m) const;
   void ValueIntervalToMask(const Level& lv, double lo, double hi, AxisMask& m) const;
 

@@ -1,0 +1,101 @@
+#include "ilot/lut/lut_request.h"
+
+#include <cstdlib>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+
+namespace ilot::lut {
+
+absl::StatusOr<grid::WorkspaceGrid> ParseGrid(const std::string& spec) {
+  const std::vector<std::string> f = absl::StrSplit(spec, ',');
+  if (f.size() != 7) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--grid '", spec, "': expected ox,oy,oz,cell,nx,ny,nz (metres, cells)"));
+  }
+  grid::WorkspaceGrid g;
+  double v[4];
+  for (int i = 0; i < 4; ++i) {
+    if (!absl::SimpleAtod(f[static_cast<size_t>(i)], &v[i])) {
+      return absl::InvalidArgumentError(absl::StrCat("--grid: '", f[static_cast<size_t>(i)], "' is not a number"));
+    }
+  }
+  g.origin = {v[0], v[1], v[2]};
+  g.cell = v[3];
+  for (int i = 0; i < 3; ++i) {
+    if (!absl::SimpleAtoi(f[static_cast<size_t>(4 + i)], &g.dims[static_cast<size_t>(i)]) ||
+        g.dims[static_cast<size_t>(i)] <= 0) {
+      return absl::InvalidArgumentError(absl::StrCat("--grid: cell count '", f[static_cast<size_t>(4 + i)], "' must be a positive integer"));
+    }
+  }
+  if (!(g.cell > 0)) return absl::InvalidArgumentError("--grid: cell edge must be > 0");
+  return g;
+}
+
+std::string FormatGrid(const grid::WorkspaceGrid& g) {
+  return absl::StrFormat("%.17g,%.17g,%.17g,%.17g,%d,%d,%d", g.origin.x(), g.origin.y(), g.origin.z(),
+                         g.cell, g.dims[0], g.dims[1], g.dims[2]);
+}
+
+absl::StatusOr<std::pair<int, int>> ParseShard(const std::string& spec) {
+  const std::vector<std::string> f = absl::StrSplit(spec, '/');
+  int i = 0, n = 0;
+  std::string first = f.empty() ? "" : f[0];
+  if (first == "env") {
+    const char* e = std::getenv("JOB_COMPLETION_INDEX");
+    if (e == nullptr) return absl::InvalidArgumentError("--shard env/N: JOB_COMPLETION_INDEX is not set");
+    first = e;
+  }
+  if (f.size() != 2 || !absl::SimpleAtoi(first, &i) || !absl::SimpleAtoi(f[1], &n) || n < 1 || i < 0 ||
+      i >= n) {
+    return absl::InvalidArgumentError(absl::StrCat("--shard '", spec, "': expected i/N with 0 <= i < N"));
+  }
+  return std::pair{i, n};
+}
+
+absl::StatusOr<LutInputs> ResolveInputs(const std::string& robot_path,
+                                        const std::vector<std::string>& part_paths,
+                                        const std::string& bodies, const std::string& grid_spec) {
+  auto robot = robot::RobotModel::Load(robot_path);
+  if (!robot.ok()) return robot.status();
+  for (const auto& p : part_paths) {
+    auto part = robot::Part::Load(p);
+    if (!part.ok()) return part.status();
+    if (auto st = robot->Attach(*part); !st.ok()) return st;
+  }
+  LutInputs in{*std::move(robot), {}, {}};
+  if (bodies == "all" || bodies.empty()) {
+    in.bodies = {true, true};
+  } else if (bodies == "robot") {
+    in.bodies = {true, false};
+  } else if (bodies == "parts") {
+    in.bodies = {false, true};
+    if (part_paths.empty()) return absl::InvalidArgumentError("--bodies parts needs at least one --tool");
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat("--bodies '", bodies, "': expected all, robot or parts"));
+  }
+  if (!grid_spec.empty()) {
+    auto g = ParseGrid(grid_spec);
+    if (!g.ok()) return g.status();
+    in.grid = *g;
+  } else if (in.robot.reference_grid()) {
+    in.grid = *in.robot.reference_grid();
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat(robot_path, ": no reference_grid; pass --grid"));
+  }
+  return in;
+}
+
+absl::StatusOr<LutInputs> InputsFromArgs(const cli::Args& args) {
+  const auto robot = cli::Flag(args, "--robot");
+  if (!robot) return absl::InvalidArgumentError("--robot FILE is required");
+  std::vector<std::string> parts;
+  for (size_t i = 0; i + 1 < args.size(); ++i) {
+    if (args[i] == "--tool") parts.push_back(args[i + 1]);
+  }
+  return ResolveInputs(*robot, parts, cli::FlagOr(args, "--bodies", "all"), cli::FlagOr(args, "--grid", ""));
+}
+
+}  // namespace ilot::lut
