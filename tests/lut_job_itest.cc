@@ -1,0 +1,246 @@
+// lut-job as a real process: builds, cache hits, shared identical builds, bad input, health,
+// reflection, metrics, restart with the cache kept, and a crash mid-build leaving nothing usable.
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <filesystem>
+#include <fstream>
+#include <future>
+#include <sstream>
+
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
+#include "ilot/lut/lut_file.h"
+#include "ilot/rpc/client.h"
+#include "ilot/v1/lut.grpc.pb.h"
+#include "service_process.h"
+
+namespace ilot {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::ServiceProcess;
+
+std::string Read(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string CacheDir(const std::string& name) {
+  const auto d = fs::temp_directory_path() / ("ilot_lutjob_" + std::to_string(::getpid()) + "_" + name);
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d.string();
+}
+
+v1::SubmitBuildRequest ScaraRequest(double cell = 0.05) {
+  v1::SubmitBuildRequest req;
+  req.set_robot_yaml(Read("robots/abb-irb910sc-2d.yaml"));
+  auto* g = req.mutable_grid();
+  g->mutable_origin_m()->set_x(-0.6);
+  g->mutable_origin_m()->set_y(-0.6);
+  g->mutable_origin_m()->set_z(-0.2);
+  g->set_cell_m(cell);
+  const uint32_t n = static_cast<uint32_t>(std::lround(1.2 / cell));
+  g->set_nx(n);
+  g->set_ny(n);
+  g->set_nz(static_cast<uint32_t>(std::lround(0.4 / cell)));
+  req.set_shards(3);
+  return req;
+}
+
+v1::SubmitBuildResponse Submit(v1::LutJobService::Stub& stub, const v1::SubmitBuildRequest& req,
+                               grpc::Status* status = nullptr) {
+  grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, std::chrono::seconds(30));
+  v1::SubmitBuildResponse resp;
+  const auto s = stub.SubmitBuild(&ctx, req, &resp);
+  if (status != nullptr) *status = s;
+  return resp;
+}
+
+v1::JobProgress WaitDone(v1::LutJobService::Stub& stub, const std::string& job, int* updates = nullptr) {
+  grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, std::chrono::minutes(5));
+  v1::WatchJobRequest req;
+  req.set_job_id(job);
+  auto reader = stub.WatchJob(&ctx, req);
+  v1::JobProgress p, last;
+  int n = 0;
+  while (reader->Read(&p)) {
+    last = p;
+    ++n;
+  }
+  EXPECT_TRUE(reader->Finish().ok());
+  if (updates != nullptr) *updates = n;
+  return last;
+}
+
+std::string HttpGet(int port, const std::string& path) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) return "";
+  const std::string req = "GET " + path + " HTTP/1.0\r\nHost: localhost\r\n\r\n";
+  ::write(fd, req.data(), req.size());
+  std::string out;
+  char buf[4096];
+  ssize_t n;
+  while ((n = ::read(fd, buf, sizeof buf)) > 0) out.append(buf, static_cast<size_t>(n));
+  ::close(fd);
+  return out;
+}
+
+TEST(LutJob, BuildsCachesSharesAndSurvivesRestart) {
+  const std::string cache = CacheDir("main");
+  ServiceProcess svc(ILOT_BIN_DIR "/lut-job", {"--cache", cache});
+  ASSERT_TRUE(svc.Start()) << svc.log();
+  auto stub = v1::LutJobService::NewStub(rpc::MakeChannel(svc.address()));
+
+  // Two identical concurrent requests share one build.
+  const auto req = ScaraRequest();
+  const auto first = Submit(*stub, req);
+  const auto second = Submit(*stub, req);
+  ASSERT_FALSE(first.job_id().empty());
+  EXPECT_FALSE(first.cached());
+  EXPECT_TRUE(second.joined());
+  EXPECT_EQ(first.job_id(), second.job_id());
+  int updates = 0;
+  const auto done = WaitDone(*stub, first.job_id(), &updates);
+  ASSERT_EQ(done.state(), v1::JobProgress::STATE_DONE) << done.error();
+  EXPECT_GE(updates, 2);
+  EXPECT_DOUBLE_EQ(done.fraction(), 1.0);
+
+  // The cached file is the very LUT a local build makes (same content hash, same bytes).
+  auto robot = robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
+  ASSERT_TRUE(robot.ok());
+  lut::BuildOptions o;
+  o.grid = {{-0.6, -0.6, -0.2}, 0.05, {24, 24, 8}};
+  const std::string local = cache + "/../local_" + std::to_string(::getpid()) + ".lut";
+  ASSERT_TRUE(lut::BuildLut(*robot, o, local).ok());
+  EXPECT_EQ(done.content_hash(), lut::ContentHashHex(*robot, o.grid, {}));
+  EXPECT_EQ(Read(done.lut().path()), Read(local));
+  fs::remove(local);
+
+  // Asked again: answered from the cache at once.
+  const auto again = Submit(*stub, req);
+  EXPECT_TRUE(again.cached());
+  {
+    grpc::ClientContext ctx;
+    v1::GetJobRequest g;
+    g.set_job_id(again.job_id());
+    v1::JobProgress p;
+    ASSERT_TRUE(stub->GetJob(&ctx, g, &p).ok());
+    EXPECT_EQ(p.state(), v1::JobProgress::STATE_DONE);
+  }
+
+  // Health, reflection and metrics.
+  auto channel = rpc::MakeChannel(svc.address());
+  {
+    grpc::ClientContext ctx;
+    ::grpc::health::v1::HealthCheckResponse h;
+    ASSERT_TRUE(::grpc::health::v1::Health::NewStub(channel)->Check(&ctx, {}, &h).ok());
+    EXPECT_EQ(h.status(), ::grpc::health::v1::HealthCheckResponse::SERVING);
+  }
+  {
+    grpc::ClientContext ctx;
+    auto stream = ::grpc::reflection::v1alpha::ServerReflection::NewStub(channel)->ServerReflectionInfo(&ctx);
+    ::grpc::reflection::v1alpha::ServerReflectionRequest r;
+    r.set_list_services("*");
+    stream->Write(r);
+    stream->WritesDone();
+    ::grpc::reflection::v1alpha::ServerReflectionResponse resp;
+    std::vector<std::string> names;
+    while (stream->Read(&resp)) {
+      for (const auto& s : resp.list_services_response().service()) names.push_back(s.name());
+    }
+    EXPECT_TRUE(stream->Finish().ok());
+    EXPECT_NE(std::find(names.begin(), names.end(), "ilot.v1.LutJobService"), names.end());
+  }
+  const std::string metrics = HttpGet(svc.metrics_port(), "/metrics");
+  EXPECT_NE(metrics.find("ilot_rpc_total{"), std::string::npos) << metrics.substr(0, 300);
+  EXPECT_NE(metrics.find("ilot_lut_cache_hits_total 1"), std::string::npos);
+
+  // Bad input: a clear error, nothing started.
+  {
+    auto bad = req;
+    bad.set_robot_yaml("name: x\njoints: []\n");
+    grpc::Status st;
+    Submit(*stub, bad, &st);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(st.error_message().find("joints"), std::string::npos) << st.error_message();
+  }
+
+  // Graceful stop, restart: the cache is still there.
+  EXPECT_EQ(svc.Stop(SIGTERM), 0);
+  ServiceProcess again_svc(ILOT_BIN_DIR "/lut-job", {"--cache", cache});
+  ASSERT_TRUE(again_svc.Start()) << again_svc.log();
+  auto stub2 = v1::LutJobService::NewStub(rpc::MakeChannel(again_svc.address()));
+  grpc::ClientContext lctx;
+  v1::ListLutsResponse list;
+  ASSERT_TRUE(stub2->ListLuts(&lctx, {}, &list).ok());
+  ASSERT_EQ(list.luts_size(), 1);
+  EXPECT_EQ(list.luts(0).content_hash(), done.content_hash());
+  grpc::ClientContext gctx;
+  v1::GetLutRequest gl;
+  gl.set_content_hash(done.content_hash());
+  v1::LutInfo info;
+  ASSERT_TRUE(stub2->GetLut(&gctx, gl, &info).ok());
+  EXPECT_EQ(info.runs(), done.lut().runs());
+  EXPECT_TRUE(Submit(*stub2, req).cached());
+}
+
+TEST(LutJob, CrashMidBuildLeavesNothingThatPassesForComplete) {
+  const std::string cache = CacheDir("crash");
+  auto req = ScaraRequest(0.0125);  // large enough to still be running when killed
+  std::string hash;
+  {
+    ServiceProcess svc(ILOT_BIN_DIR "/lut-job", {"--cache", cache});
+    ASSERT_TRUE(svc.Start()) << svc.log();
+    auto stub = v1::LutJobService::NewStub(rpc::MakeChannel(svc.address()));
+    const auto r = Submit(*stub, req);
+    hash = r.content_hash();
+    std::this_thread::sleep_for(std::chrono::milliseconds(700));
+    svc.Stop(SIGKILL);  // workers die with it (PDEATHSIG)
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_FALSE(fs::exists(cache + "/" + hash + ".lut"));
+  ServiceProcess svc(ILOT_BIN_DIR "/lut-job", {"--cache", cache});
+  ASSERT_TRUE(svc.Start()) << svc.log();
+  // Leftover shards were swept away at start-up.
+  EXPECT_TRUE(fs::is_empty(cache + "/jobs"));
+  auto stub = v1::LutJobService::NewStub(rpc::MakeChannel(svc.address()));
+  grpc::ClientContext lctx;
+  v1::ListLutsResponse list;
+  ASSERT_TRUE(stub->ListLuts(&lctx, {}, &list).ok());
+  EXPECT_EQ(list.luts_size(), 0);
+  // A truncated file planted under the final name is not served as complete.
+  req = ScaraRequest();
+  const auto r = Submit(*stub, req);
+  const auto done = WaitDone(*stub, r.job_id());
+  ASSERT_EQ(done.state(), v1::JobProgress::STATE_DONE);
+  const std::string path = done.lut().path();
+  const std::string bytes = Read(path);
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes.substr(0, bytes.size() / 2);
+  auto f = lut::LutFile::Open(path);
+  EXPECT_FALSE(f.ok());
+  grpc::ClientContext gctx;
+  v1::GetLutRequest gl;
+  gl.set_content_hash(done.content_hash());
+  v1::LutInfo info;
+  EXPECT_FALSE(stub->GetLut(&gctx, gl, &info).ok());
+  // Resubmitting rebuilds it.
+  const auto rebuilt = Submit(*stub, req);
+  EXPECT_FALSE(rebuilt.cached());
+  EXPECT_EQ(WaitDone(*stub, rebuilt.job_id()).state(), v1::JobProgress::STATE_DONE);
+  EXPECT_TRUE(lut::LutFile::Open(path).ok());
+}
+
+}  // namespace
+}  // namespace ilot
