@@ -19,12 +19,16 @@ double WrapTwoPi(double a) {
 
 // A set of body-frame angles (radians), as closed arcs [lo, hi] with hi - lo <= 2 pi.
 struct Arcs {
-  std::array<std::pair<double, double>, 32> arc;
+  // Left uninitialised on purpose: only the first n entries are ever read (hot path).
+  struct Bounds {
+    double first, second;
+  };
+  Bounds arc[32];
   int n = 0;
   bool all = false;
   void Add(double lo, double hi) {
-    if (n < static_cast<int>(arc.size())) {
-      arc[static_cast<size_t>(n++)] = {lo, hi};
+    if (n < 32) {
+      arc[n++] = {lo, hi};
     } else {
       all = true;  // never drop an arc: over capacity, be conservative
     }
@@ -527,7 +531,7 @@ AxisMask CellProjector::SolveLevel(int level, const Eigen::Vector3d& p, double r
       have_phi = true;
     }
     for (int i = 0; i < arcs.n; ++i) {
-      const auto [lo, hi] = arcs.arc[static_cast<size_t>(i)];
+      const auto [lo, hi] = arcs.arc[i];
       AngleIntervalToMask(lv, phi - hi - lv.offset, phi - lo - lv.offset, m);
     }
     arcs.n = 0;

@@ -1,0 +1,929 @@
+// Separable exact EDT. Axis order: the last (contiguous) axis first with a two-sweep 1-D scan,
+// then axes N-2 .. 1 inside each slab of axis 0 (a slab is independent of the others for those
+// passes and stays in cache), then one barrier, then axis 0. Strided passes gather kBlock
+// neighbouring lines into a line buffer (transposed), run the 1-D lower envelope in place and
+// scatter back. Periodic axes are processed on an unrolled line [-n/2, n + n/2): every cell q
+// in [0, n) has its nearest periodic image of every p inside that window, so the envelope over
+// the window is the exact wrapped distance.
+#include "ilot/edt/edt.h"
+
+#include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+
+namespace ilot::edt {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr int kBlock = 16;     // lines gathered per strided block (16 floats = 64 bytes)
+constexpr int kFar = 1 << 29;  // "no obstacle" sentinel distance in the 1-D scan
+constexpr int kDirectLimit = 1024;  // kDirect beyond this length falls back to FH (n^2 tables)
+// kAuto: the direct kernel up to kDirectMaxLen cells; on axes longer than kDirectNoBudgetLen a
+// block is handed to FH once it has tried more than kDirectBudget candidates per cell, and the
+// next blocks go to FH directly (tuned with `ilot-bench edt`, see ResolveAlgorithm).
+constexpr int kDirectMaxLen = 1024;
+constexpr int kDirectNoBudgetLen = 128;
+constexpr int64_t kDirectBudget = 32;
+
+struct Axis {
+  int n = 1;           // cells along the axis
+  int64_t stride = 1;  // flat-index step of one cell along the axis
+  float w2 = 1.0F;     // squared weight
+  bool periodic = false;
+  int half = 0;  // periodic: cells unrolled on each side ((n - 1) / 2)
+  int ext = 1;   // length of the unrolled line
+  Algorithm alg = Algorithm::kFelzenszwalb;  // for strided passes: kFelzenszwalb/kSegments/kDirect
+  // kDirect: for each q, the cells p in increasing distance order and that squared distance.
+  // direct_budget: candidates per cell (on average over a block) before handing the block to
+  // FH; < 0 = never (explicit kDirect).
+  int64_t direct_budget = -1;
+  std::vector<int> order_p;
+  std::vector<float> order_d2;
+};
+
+struct Plan {
+  int rank = 0;
+  int64_t cells = 0;
+  std::vector<Axis> axes;
+  int max_ext = 1;
+};
+
+Plan MakePlan(const GridShape& shape, Algorithm algorithm) {
+  Plan p;
+  p.rank = shape.Rank();
+  p.axes.resize(static_cast<size_t>(p.rank));
+  int64_t stride = 1;
+  for (int a = p.rank - 1; a >= 0; --a) {
+    Axis& ax = p.axes[static_cast<size_t>(a)];
+    ax.n = shape.dims[static_cast<size_t>(a)];
+    ax.stride = stride;
+    stride *= ax.n;
+    const float w = shape.weights.empty() ? 1.0F : shape.weights[static_cast<size_t>(a)];
+    ax.w2 = w * w;
+    ax.periodic = !shape.periodic.empty() && shape.periodic[static_cast<size_t>(a)];
+    ax.half = ax.periodic ? (ax.n - 1) / 2 : 0;
+    ax.ext = ax.n + 2 * ax.half;
+    p.max_ext = std::max(p.max_ext, ax.ext);
+    ax.alg = algorithm == Algorithm::kAuto ? ResolveAlgorithm(ax.n) : algorithm;
+    if (algorithm == Algorithm::kAuto && ax.alg == Algorithm::kDirect &&
+        ax.n > kDirectNoBudgetLen) {
+      ax.direct_budget = kDirectBudget;
+    }
+    if (ax.alg == Algorithm::kDirect && ax.n > kDirectLimit) ax.alg = Algorithm::kFelzenszwalb;
+    if (ax.alg == Algorithm::kDirect && a != p.rank - 1) {
+      // Candidates by increasing distance: q, q -+ 1, q -+ 2, ... (wrapping if periodic).
+      const int n = ax.n;
+      ax.order_p.reserve(static_cast<size_t>(n) * n);
+      ax.order_d2.reserve(static_cast<size_t>(n) * n);
+      for (int q = 0; q < n; ++q) {
+        const size_t begin = ax.order_p.size();
+        for (int r = 0; ax.order_p.size() - begin < static_cast<size_t>(n); ++r) {
+          const float d2 = ax.w2 * static_cast<float>(r * r);
+          for (int side = 0; side < 2; ++side) {
+            // The second side is the same cell for r = 0, and when both sides meet half-way
+            // round a periodic axis of even length.
+            if (side == 1 && (r == 0 || (ax.periodic && 2 * r == n))) continue;
+            int cell = side == 0 ? q - r : q + r;
+            if (ax.periodic) cell = ((cell % n) + n) % n;
+            if (cell < 0 || cell >= n) continue;
+            ax.order_p.push_back(cell);
+            ax.order_d2.push_back(d2);
+          }
+        }
+      }
+    }
+  }
+  p.cells = stride;
+  return p;
+}
+
+// Per-thread scratch: the gathered lines and the envelope of one line.
+struct Workspace {
+  explicit Workspace(int max_ext)
+      : f(static_cast<size_t>(kBlock * max_ext)),
+        nn(static_cast<size_t>(kBlock * max_ext)),
+        va(static_cast<size_t>(max_ext + 1)),
+        vb(static_cast<size_t>(max_ext + 1)),
+        key(static_cast<size_t>(max_ext + 1)),
+        h(static_cast<size_t>(max_ext + 1)),
+        z(static_cast<size_t>(max_ext + 2)),
+        na(static_cast<size_t>(max_ext + 1)),
+        nb(static_cast<size_t>(max_ext + 1)),
+        pos(static_cast<size_t>(max_ext)),
+        din(static_cast<size_t>(kBlock * max_ext)),
+        dout(static_cast<size_t>(kBlock * max_ext)),
+        dnin(static_cast<size_t>(kBlock * max_ext)),
+        dnout(static_cast<size_t>(kBlock * max_ext)) {}
+  std::vector<float> f;
+  std::vector<int32_t> nn;
+  std::vector<int> va, vb;
+  std::vector<float> key, h, z;
+  std::vector<int32_t> na, nb;
+  std::vector<int> pos;
+  // kDirect: a block of kBlock lines interleaved, [cell][lane].
+  std::vector<float> din, dout;
+  std::vector<int32_t> dnin, dnout;
+};
+
+// ---------------------------------------------------------------------------------------------
+// 1-D kernels. A line lives in f[0, m) (m = ext), the cells to produce are f[e0, e0 + n).
+// Values are squared distances (+inf = none); nn holds the nearest-obstacle flat indices.
+
+// Felzenszwalb-Huttenlocher: lower envelope of parabolas w2 (q - t)^2 + f[t]. Breakpoints are
+// kept scaled by 2 w2 so that building the envelope needs one division per intersection.
+template <bool kNearest>
+void FhLine(float* f, int32_t* nn, int m, int e0, int n, float w2, Workspace& ws) {
+  int* v = ws.va.data();
+  float* key = ws.key.data();
+  float* fv = ws.h.data();
+  float* z = ws.z.data();
+  int32_t* vn = ws.na.data();
+  int k = -1;
+  for (int t = 0; t < m; ++t) {
+    const float ft = f[t];
+    if (!(ft < kInf)) continue;
+    const float kt = ft + w2 * static_cast<float>(t * t);
+    float s = -kInf;
+    if (k >= 0) {
+      // z[0] = -inf, so the loop stops at k = 0 at the latest.
+      while (true) {
+        s = (kt - key[k]) / static_cast<float>(t - v[k]);
+        if (s > z[k]) break;
+        --k;
+      }
+    }
+    ++k;
+    v[k] = t;
+    key[k] = kt;
+    fv[k] = ft;
+    z[k] = s;
+    if constexpr (kNearest) vn[k] = nn[t];
+  }
+  z[k + 1] = kInf;
+  const float two_w2 = 2.0F * w2;
+  int j = 0;
+  for (int q = e0; q < e0 + n; ++q) {
+    const float qs = two_w2 * static_cast<float>(q);
+    while (z[j + 1] < qs) ++j;
+    const float d = static_cast<float>(q - v[j]);
+    f[q] = w2 * d * d + fv[j];
+    if constexpr (kNearest) nn[q] = vn[j];
+  }
+}
+
+// Where the flat-bottomed parabola of the new run [a2, b2] (height h2) drops below that of the
+// envelope's last run [a1, b1] (height h1), b1 < a2. g(x) = h + w2 dist(x, [a, b])^2; the
+// difference new - old is strictly decreasing, so there is exactly one crossing.
+inline float Cross(int a1, int b1, float h1, int a2, int b2, float h2, float w2, float inv_w2,
+                   float inv_2w2) {
+  const float fa2 = static_cast<float>(a2);
+  const float fb1 = static_cast<float>(b1);
+  // Left shoulder of the new run against the right shoulder of the old one.
+  const float s = ((h2 + w2 * fa2 * fa2) - (h1 + w2 * fb1 * fb1)) * inv_2w2 /
+                  static_cast<float>(a2 - b1);
+  if (s < fb1) {
+    // The new run is already lower at b1 (so h2 < h1): its left shoulder meets the old flat
+    // part at g = h1, i.e. x = a2 - sqrt((h1 - h2) / w2) (thesis: s = v - sqrt(g_seg^2 -
+    // g(v)^2), with g there the unsquared 1-D distance and w = 1).
+    if (a1 == b1) return s;
+    const float x = fa2 - std::sqrt((h1 - h2) * inv_w2);
+    if (x >= static_cast<float>(a1)) return x;
+    const float fa1 = static_cast<float>(a1);
+    return ((h2 + w2 * fa2 * fa2) - (h1 + w2 * fa1 * fa1)) * inv_2w2 /
+           static_cast<float>(a2 - a1);
+  }
+  if (s > fa2) {
+    // Still higher at a2 (h2 > h1): the old right shoulder meets the new flat part.
+    if (a2 == b2) return s;
+    const float x = fb1 + std::sqrt((h2 - h1) * inv_w2);
+    if (x <= static_cast<float>(b2)) return x;
+    const float fb2 = static_cast<float>(b2);
+    return ((h2 + w2 * fb2 * fb2) - (h1 + w2 * fb1 * fb1)) * inv_2w2 /
+           static_cast<float>(b2 - b1);
+  }
+  return s;
+}
+
+// Thesis Algorithm 6: each run of equal finite values is one element of the envelope.
+template <bool kNearest>
+void SegLine(float* f, int32_t* nn, int m, int e0, int n, float w2, Workspace& ws) {
+  int* a = ws.va.data();
+  int* b = ws.vb.data();
+  float* h = ws.h.data();
+  float* z = ws.z.data();
+  int32_t* na = ws.na.data();
+  int32_t* nb = ws.nb.data();
+  const float inv_w2 = 1.0F / w2;
+  const float inv_2w2 = 0.5F / w2;
+  int k = -1;
+  for (int t = 0; t < m; ++t) {
+    const float ft = f[t];
+    if (!(ft < kInf)) continue;
+    const int a2 = t;
+    while (t + 1 < m && f[t + 1] == ft) ++t;
+    const int b2 = t;
+    float s = -kInf;
+    if (k >= 0) {
+      while (true) {
+        s = Cross(a[k], b[k], h[k], a2, b2, ft, w2, inv_w2, inv_2w2);
+        if (s > z[k]) break;
+        --k;
+      }
+    }
+    ++k;
+    a[k] = a2;
+    b[k] = b2;
+    h[k] = ft;
+    z[k] = s;
+    if constexpr (kNearest) {
+      na[k] = nn[a2];
+      nb[k] = nn[b2];
+    }
+  }
+  z[k + 1] = kInf;
+  int j = 0;
+  for (int q = e0; q < e0 + n; ++q) {
+    const float fq = static_cast<float>(q);
+    while (z[j + 1] < fq) ++j;
+    if (q < a[j]) {
+      const float d = static_cast<float>(a[j] - q);
+      f[q] = h[j] + w2 * d * d;
+      if constexpr (kNearest) nn[q] = na[j];
+    } else if (q > b[j]) {
+      const float d = static_cast<float>(q - b[j]);
+      f[q] = h[j] + w2 * d * d;
+      if constexpr (kNearest) nn[q] = nb[j];
+    }  // else inside the run: f[q] is already h[j] and nn[q] its own nearest.
+  }
+}
+
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "FirstNonzero/LastNonzero");
+
+// Index of the first / last nonzero byte of p[0, n), -1 if none; 8 bytes at a time.
+inline int FirstNonzero(const uint8_t* p, int n) {
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    uint64_t w;
+    std::memcpy(&w, p + i, 8);
+    if (w != 0) return i + __builtin_ctzll(w) / 8;  // little-endian: lowest byte first
+  }
+  for (; i < n; ++i) {
+    if (p[i] != 0) return i;
+  }
+  return -1;
+}
+
+inline int LastNonzero(const uint8_t* p, int n) {
+  int i = n;
+  for (; i >= 8; i -= 8) {
+    uint64_t w;
+    std::memcpy(&w, p + i - 8, 8);
+    if (w != 0) return i - 1 - __builtin_clzll(w) / 8;
+  }
+  for (--i; i >= 0; --i) {
+    if (p[i] != 0) return i;
+  }
+  return -1;
+}
+
+// Two sweeps along a contiguous line of obstacle flags. Returns true if the line has one.
+template <bool kNearest>
+bool ScanLine(const uint8_t* obs, float* d2, int32_t* near, const Axis& ax, int32_t base,
+              int* pos) {
+  const int n = ax.n;
+  const int first = FirstNonzero(obs, n);
+  if (first < 0) {
+    std::fill(d2, d2 + n, kInf);
+    if constexpr (kNearest) std::fill(near, near + n, -1);
+    return false;
+  }
+  const int last = LastNonzero(obs, n);
+  int p = ax.periodic ? last - n : -kFar;
+  for (int i = 0; i < n; ++i) {
+    p = obs[i] != 0 ? i : p;
+    pos[i] = p;
+  }
+  p = ax.periodic ? first + n : kFar;
+  const float w2 = ax.w2;
+  for (int i = n - 1; i >= 0; --i) {
+    p = obs[i] != 0 ? i : p;
+    const int dl = i - pos[i];
+    const int dr = p - i;
+    const int d = std::min(dl, dr);
+    d2[i] = w2 * static_cast<float>(d * d);
+    if constexpr (kNearest) {
+      int src = dr < dl ? p : pos[i];
+      src = src < 0 ? src + n : (src >= n ? src - n : src);
+      near[i] = base + src;
+    }
+  }
+  return true;
+}
+
+// kDirect kernel: out[q][l] = min_p in[p][l] + d2(q, p) for kBlock interleaved lines. The
+// candidates p come in increasing d2 (order_p/order_d2), and the scan stops once d2 alone
+// reaches the largest current minimum over the lanes (values are >= 0, so nothing can improve).
+// Branch-free over lanes, so it vectorises; cloned for AVX-512/AVX2 with a baseline fallback.
+// (No clones under sanitizers: instrumented ifunc resolvers run before the runtime is set up.)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
+#define ILOT_EDT_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define ILOT_EDT_CLONES
+#endif
+
+// GCC vector extensions: one vector = the kBlock lanes (one zmm, two ymm or four xmm).
+typedef float VecF __attribute__((vector_size(kBlock * sizeof(float))));
+typedef int32_t VecI __attribute__((vector_size(kBlock * sizeof(int32_t))));
+
+#define ILOT_EDT_LOAD(T, v, p) \
+  T v;                         \
+  std::memcpy(&(v), (p), sizeof(T))
+
+#define ILOT_EDT_HMAX(w, v)                                                                    \
+  do {                                                                                         \
+    VecF m_ = (v);                                                                             \
+    VecF s_ = __builtin_shufflevector(m_, m_, 8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, \
+                                      6, 7);                                                   \
+    m_ = m_ > s_ ? m_ : s_;                                                                    \
+    s_ = __builtin_shufflevector(m_, m_, 4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10,    \
+                                 11);                                                          \
+    m_ = m_ > s_ ? m_ : s_;                                                                    \
+    s_ = __builtin_shufflevector(m_, m_, 2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12,    \
+                                 13);                                                          \
+    m_ = m_ > s_ ? m_ : s_;                                                                    \
+    (w) = m_[0] > m_[1] ? m_[0] : m_[1];                                                       \
+  } while (false)
+
+static_assert(kBlock == 16, "the shuffles above assume 16 lanes");
+
+// Copies the block (rows of `bw` lanes at stride S) into in[cell][lane], padding lanes with
+// +inf, and returns kIdentity when the pass would be the identity: all +inf (nothing reachable yet)
+// or all 0 (solid obstacle; a partial block never counts as that because of its padding).
+#define ILOT_EDT_GATHER()                                                  \
+  VecF lo_v = {};                                                          \
+  VecF hi_v = {};                                                          \
+  for (int l = 0; l < kBlock; ++l) lo_v[l] = kInf;                         \
+  for (int i = 0; i < n; ++i) {                                            \
+    const float* row = src + i * S;                                        \
+    float* dst = in + i * kBlock;                                          \
+    if (bw == kBlock) {                                                    \
+      std::memcpy(dst, row, sizeof(VecF));                                 \
+    } else {                                                               \
+      for (int l = 0; l < bw; ++l) dst[l] = row[l];                        \
+      for (int l = bw; l < kBlock; ++l) dst[l] = kInf;                     \
+    }                                                                      \
+    ILOT_EDT_LOAD(VecF, v, dst);                                           \
+    lo_v = v < lo_v ? v : lo_v;                                            \
+    hi_v = v > hi_v ? v : hi_v;                                            \
+  }                                                                        \
+  float lo = kInf;                                                         \
+  float hi = 0.0F;                                                         \
+  for (int l = 0; l < kBlock; ++l) {                                       \
+    lo = lo_v[l] < lo ? lo_v[l] : lo;                                      \
+    hi = hi_v[l] > hi ? hi_v[l] : hi;                                      \
+  }                                                                        \
+  if (lo == kInf || hi == 0.0F) return kIdentity
+
+// Returns kIdentity (nothing to do), kDone, or kGaveUp once more than `budget` candidates were
+// tried in total; the rows already written are then restored from `in` so that the envelope
+// pass can take over the block (the squared-distance min-plus is not idempotent: its input
+// must be the original).
+enum DirectResult { kIdentity, kDone, kGaveUp };
+
+ILOT_EDT_CLONES
+int DirectBlock(float* __restrict src, int64_t S, int bw, int n, float* __restrict in,
+                const int* __restrict order_p, const float* __restrict order_d2, int64_t budget) {
+  ILOT_EDT_GATHER();
+  int64_t tried = 0;
+  for (int q = 0; q < n; ++q) {
+    const int* op = order_p + q * n;
+    const float* od = order_d2 + q * n;
+    ILOT_EDT_LOAD(VecF, best, in + op[0] * kBlock);  // d2 = 0: the cell itself
+    float worst = kInf;
+    int k = 1;
+    for (; k < n; ++k) {
+      const float c = od[k];
+      if (c >= worst) break;
+      ILOT_EDT_LOAD(VecF, row, in + op[k] * kBlock);
+      const VecF v = row + c;
+      best = v < best ? v : best;
+      if ((k & 1) == 0) ILOT_EDT_HMAX(worst, best);
+    }
+    float* out = src + q * S;
+    if (bw == kBlock) {
+      std::memcpy(out, &best, sizeof(best));
+    } else {
+      for (int l = 0; l < bw; ++l) out[l] = best[l];
+    }
+    tried += k;
+    if (tried > budget) {
+      for (int i = 0; i <= q; ++i) {
+        for (int l = 0; l < bw; ++l) src[i * S + l] = in[i * kBlock + l];
+      }
+      return kGaveUp;
+    }
+  }
+  return kDone;
+}
+
+ILOT_EDT_CLONES
+int DirectBlockNearest(float* __restrict src, int32_t* __restrict nsrc, int64_t S, int bw, int n,
+                       float* __restrict in, int32_t* __restrict nin,
+                       const int* __restrict order_p, const float* __restrict order_d2,
+                       int64_t budget) {
+  ILOT_EDT_GATHER();
+  int64_t tried = 0;
+  for (int i = 0; i < n; ++i) {
+    std::copy(nsrc + i * S, nsrc + i * S + bw, nin + i * kBlock);
+    std::fill(nin + i * kBlock + bw, nin + (i + 1) * kBlock, -1);
+  }
+  for (int q = 0; q < n; ++q) {
+    const int* op = order_p + q * n;
+    const float* od = order_d2 + q * n;
+    ILOT_EDT_LOAD(VecF, best, in + op[0] * kBlock);
+    ILOT_EDT_LOAD(VecI, arg, nin + op[0] * kBlock);
+    float worst = kInf;
+    int k = 1;
+    for (; k < n; ++k) {
+      const float c = od[k];
+      if (c >= worst) break;
+      ILOT_EDT_LOAD(VecF, row, in + op[k] * kBlock);
+      ILOT_EDT_LOAD(VecI, nrow, nin + op[k] * kBlock);
+      const VecF v = row + c;
+      const VecI lt = v < best;
+      best = lt ? v : best;
+      arg = lt ? nrow : arg;
+      if ((k & 1) == 0) ILOT_EDT_HMAX(worst, best);
+    }
+    for (int l = 0; l < bw; ++l) {
+      src[q * S + l] = best[l];
+      nsrc[q * S + l] = arg[l];
+    }
+    tried += k;
+    if (tried > budget) {
+      for (int i = 0; i <= q; ++i) {
+        for (int l = 0; l < bw; ++l) {
+          src[i * S + l] = in[i * kBlock + l];
+          nsrc[i * S + l] = nin[i * kBlock + l];
+        }
+      }
+      return kGaveUp;
+    }
+  }
+  return kDone;
+}
+
+#undef ILOT_EDT_GATHER
+#undef ILOT_EDT_LOAD
+#undef ILOT_EDT_HMAX
+
+// One strided pass of axis `ax` over the lines starting at base + j, j in [j0, j1), for every
+// outer block o in [0, outer): line start = base + o * n * stride + j.
+template <bool kNearest>
+void StridedPassEnvelope(float* d2, int32_t* near, const Axis& ax, int64_t base, int64_t outer,
+                         int64_t j0, int64_t j1, Workspace& ws) {
+  const int n = ax.n;
+  const int m = ax.ext;
+  const int e0 = ax.half;
+  const int64_t S = ax.stride;
+  const bool segments = ax.alg == Algorithm::kSegments;
+  float* buf = ws.f.data();
+  int32_t* nbuf = ws.nn.data();
+  for (int64_t o = 0; o < outer; ++o) {
+    const int64_t obase = base + o * n * S;
+    for (int64_t j = j0; j < j1; j += kBlock) {
+      const int bw = static_cast<int>(std::min<int64_t>(kBlock, j1 - j));
+      float* src = d2 + obase + j;
+      // Gather (transpose) bw lines into buf[l * m + e0 + i].
+      for (int i = 0; i < n; ++i) {
+        const float* row = src + i * S;
+        for (int l = 0; l < bw; ++l) buf[l * m + e0 + i] = row[l];
+      }
+      if constexpr (kNearest) {
+        const int32_t* nsrc = near + obase + j;
+        for (int i = 0; i < n; ++i) {
+          const int32_t* row = nsrc + i * S;
+          for (int l = 0; l < bw; ++l) nbuf[l * m + e0 + i] = row[l];
+        }
+      }
+      bool any = false;
+      for (int l = 0; l < bw; ++l) {
+        float* line = buf + l * m;
+        int32_t* nline = nbuf + l * m;
+        float lo = kInf;
+        float hi = 0.0F;
+        for (int i = e0; i < e0 + n; ++i) {
+          lo = std::min(lo, line[i]);
+          hi = std::max(hi, line[i]);
+        }
+        // All +inf (nothing reachable yet) or all 0 (solid obstacle): the pass is the identity.
+        if (lo == kInf || hi == 0.0F) continue;
+        any = true;
+        if (ax.periodic) {
+          std::copy(line + n, line + e0 + n, line);           // cells n-half .. n-1 before 0
+          std::copy(line + e0, line + 2 * e0, line + e0 + n);  // cells 0 .. half-1 after n-1
+          if constexpr (kNearest) {
+            std::copy(nline + n, nline + e0 + n, nline);
+            std::copy(nline + e0, nline + 2 * e0, nline + e0 + n);
+          }
+        }
+        if (segments) {
+          SegLine<kNearest>(line, nline, m, e0, n, ax.w2, ws);
+        } else {
+          FhLine<kNearest>(line, nline, m, e0, n, ax.w2, ws);
+        }
+      }
+      if (!any) continue;
+      for (int i = 0; i < n; ++i) {
+        float* row = src + i * S;
+        for (int l = 0; l < bw; ++l) row[l] = buf[l * m + e0 + i];
+      }
+      if constexpr (kNearest) {
+        int32_t* nsrc = near + obase + j;
+        for (int i = 0; i < n; ++i) {
+          int32_t* row = nsrc + i * S;
+          for (int l = 0; l < bw; ++l) row[l] = nbuf[l * m + e0 + i];
+        }
+      }
+    }
+  }
+}
+
+template <bool kNearest>
+void StridedPassDirect(float* d2, int32_t* near, const Axis& ax, int64_t base, int64_t outer,
+                       int64_t j0, int64_t j1, Workspace& ws) {
+  const int n = ax.n;
+  const int64_t S = ax.stride;
+  const int64_t budget =
+      ax.direct_budget < 0 ? std::numeric_limits<int64_t>::max() : ax.direct_budget * n;
+  // After a block gave up, the next few neighbouring blocks (likely alike) go straight to FH.
+  int envelope_next = 0;
+  for (int64_t o = 0; o < outer; ++o) {
+    const int64_t obase = base + o * n * S;
+    for (int64_t j = j0; j < j1; j += kBlock) {
+      const int bw = static_cast<int>(std::min<int64_t>(kBlock, j1 - j));
+      if (envelope_next > 0) {
+        --envelope_next;
+        StridedPassEnvelope<kNearest>(d2, near, ax, obase, 1, j, j + bw, ws);
+        continue;
+      }
+      int r;
+      if constexpr (kNearest) {
+        r = DirectBlockNearest(d2 + obase + j, near + obase + j, S, bw, n, ws.din.data(),
+                               ws.dnin.data(), ax.order_p.data(), ax.order_d2.data(), budget);
+      } else {
+        r = DirectBlock(d2 + obase + j, S, bw, n, ws.din.data(), ax.order_p.data(),
+                        ax.order_d2.data(), budget);
+      }
+      if (r == kGaveUp) {
+        StridedPassEnvelope<kNearest>(d2, near, ax, obase, 1, j, j + bw, ws);
+        envelope_next = 7;
+      }
+    }
+  }
+}
+
+template <bool kNearest>
+void StridedPass(float* d2, int32_t* near, const Axis& ax, int64_t base, int64_t outer,
+                 int64_t j0, int64_t j1, Workspace& ws) {
+  if (ax.alg == Algorithm::kDirect) {
+    StridedPassDirect<kNearest>(d2, near, ax, base, outer, j0, j1, ws);
+  } else {
+    StridedPassEnvelope<kNearest>(d2, near, ax, base, outer, j0, j1, ws);
+  }
+}
+
+struct MapRef {
+  const uint8_t* obstacle = nullptr;
+  float* d2 = nullptr;
+  int32_t* nearest = nullptr;  // null: not requested
+};
+
+// Phase 1 on slab `i0` of axis 0 (or the whole grid for rank 1): the scan along the last axis,
+// then the strided passes of axes rank-2 .. 1.
+template <bool kNearest>
+void SlabPasses(const Plan& plan, const MapRef& map, int64_t slab_begin, int64_t slab_cells,
+                Workspace& ws) {
+  const Axis& last = plan.axes.back();
+  bool any = false;
+  for (int64_t off = slab_begin; off < slab_begin + slab_cells; off += last.n) {
+    any |= ScanLine<kNearest>(map.obstacle + off, map.d2 + off,
+                              kNearest ? map.nearest + off : nullptr, last,
+                              static_cast<int32_t>(off), ws.pos.data());
+  }
+  if (!any) return;  // no obstacle in the slab: everything stays +inf for these axes
+  for (int a = plan.rank - 2; a >= 1; --a) {
+    const Axis& ax = plan.axes[static_cast<size_t>(a)];
+    const int64_t outer = slab_cells / (ax.n * ax.stride);
+    StridedPass<kNearest>(map.d2, map.nearest, ax, slab_begin, outer, 0, ax.stride,
+                                     ws);
+  }
+}
+
+int ThreadCount(const Options& options) {
+  int t = options.threads;
+  if (t <= 0) t = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+  return std::min(t, 64);
+}
+
+// Two phases of work units; every unit of phase 2 may start only when all of phase 1 is done.
+// Units are claimed with atomic counters, so a helper thread that starts late (the machine is
+// busy) simply finds nothing left: the caller never waits for a thread that has not claimed
+// work, only for claimed units. The job lives in a shared_ptr so such a late helper may still
+// look at the counters after the caller has returned; `run` is only called for claimed units.
+struct Job {
+  std::function<void(int phase, int64_t unit, Workspace& ws)> run;
+  int max_ext = 1;
+  int64_t units[2] = {0, 0};
+  std::atomic<int64_t> next[2] = {0, 0};
+  std::atomic<int64_t> done[2] = {0, 0};
+};
+
+Workspace& ThreadWorkspace(int max_ext) {
+  thread_local std::unique_ptr<Workspace> ws;
+  if (!ws || static_cast<int>(ws->pos.size()) < max_ext) ws = std::make_unique<Workspace>(max_ext);
+  return *ws;
+}
+
+void WaitFor(const std::atomic<int64_t>& counter, int64_t value) {
+  for (int spin = 0; counter.load(std::memory_order_acquire) < value; ++spin) {
+    if (spin > 64) std::this_thread::yield();
+  }
+}
+
+void Work(Job& job) {
+  Workspace& ws = ThreadWorkspace(job.max_ext);
+  for (int phase = 0; phase < 2; ++phase) {
+    bool waited = false;
+    for (int64_t u; (u = job.next[phase].fetch_add(1, std::memory_order_relaxed)) <
+                    job.units[phase];) {
+      if (phase == 1 && !waited) {
+        WaitFor(job.done[0], job.units[0]);
+        waited = true;
+      }
+      job.run(phase, u, ws);
+      job.done[phase].fetch_add(1, std::memory_order_acq_rel);
+    }
+  }
+}
+
+// Process-wide helper threads, started on first use and kept (never destroyed, so no static
+// destruction order issue at exit). Each job posts one ticket per wanted helper.
+class HelperPool {
+ public:
+  static HelperPool& Get() {
+    static auto* pool = new HelperPool();
+    return *pool;
+  }
+  void Post(const std::shared_ptr<Job>& job, int helpers) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      while (static_cast<int>(workers_) < helpers) {
+        std::thread([this] { Loop(); }).detach();
+        ++workers_;
+      }
+      for (int i = 0; i < helpers; ++i) tickets_.push_back(job);
+    }
+    if (helpers == 1) {
+      cv_.notify_one();
+    } else {
+      cv_.notify_all();
+    }
+  }
+
+ private:
+  void Loop() {
+    while (true) {
+      std::shared_ptr<Job> job;
+      {
+        std::unique_lock<std::mutex> lock(mu_);
+        cv_.wait(lock, [this] { return !tickets_.empty(); });
+        job = std::move(tickets_.front());
+        tickets_.pop_front();
+      }
+      Work(*job);
+    }
+  }
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<std::shared_ptr<Job>> tickets_;
+  size_t workers_ = 0;
+};
+
+// Runs every pass for all `maps` and calls finish(begin, count) on each final contiguous run of
+// cells (after the last pass of every map has produced it).
+template <bool kNearest, class Finish>
+void RunPlan(const Plan& plan, std::span<const MapRef> maps, int threads, const Finish& finish) {
+  if (plan.rank == 1) {
+    Workspace& ws = ThreadWorkspace(plan.max_ext);
+    for (const MapRef& map : maps) SlabPasses<kNearest>(plan, map, 0, plan.cells, ws);
+    finish(0, plan.cells);
+    return;
+  }
+  const Axis& a0 = plan.axes[0];
+  const int64_t slab = a0.stride;  // cells per slab of axis 0
+  const int64_t slabs = a0.n;
+  // Group slabs so a unit of phase-1 work is at least ~2k cells.
+  const int64_t group = std::max<int64_t>(1, 2048 / slab);
+  // Phase 2: chunks of neighbouring lines of axis 0.
+  int64_t chunk = std::max<int64_t>(kBlock, slab / (static_cast<int64_t>(threads) * 8));
+  chunk = (chunk + kBlock - 1) / kBlock * kBlock;
+  chunk = std::min<int64_t>(chunk, 512);
+
+  auto job = std::make_shared<Job>();
+  job->max_ext = plan.max_ext;
+  job->units[0] = (slabs + group - 1) / group;
+  job->units[1] = (slab + chunk - 1) / chunk;
+  job->run = [&](int phase, int64_t u, Workspace& ws) {
+    if (phase == 0) {
+      const int64_t s0 = u * group;
+      const int64_t s1 = std::min(slabs, s0 + group);
+      for (const MapRef& map : maps) {
+        for (int64_t s = s0; s < s1; ++s) SlabPasses<kNearest>(plan, map, s * slab, slab, ws);
+      }
+      return;
+    }
+    const int64_t j0 = u * chunk;
+    const int64_t j1 = std::min(slab, j0 + chunk);
+    for (const MapRef& map : maps) StridedPass<kNearest>(map.d2, map.nearest, a0, 0, 1, j0, j1, ws);
+    for (int i = 0; i < a0.n; ++i) finish(i * slab + j0, j1 - j0);
+  };
+  const int helpers = static_cast<int>(
+      std::min<int64_t>(threads - 1, std::max(job->units[0], job->units[1]) - 1));
+  if (helpers > 0) HelperPool::Get().Post(job, helpers);
+  Work(*job);
+  // Wait for units claimed by helpers; then no helper will call job->run again.
+  WaitFor(job->done[1], job->units[1]);
+}
+
+template <class Finish>
+void Dispatch(const Plan& plan, std::span<const MapRef> maps, bool with_nearest, int threads,
+              const Finish& finish) {
+  if (with_nearest) {
+    RunPlan<true>(plan, maps, threads, finish);
+  } else {
+    RunPlan<false>(plan, maps, threads, finish);
+  }
+}
+
+absl::Status CheckSizes(const GridShape& shape, std::span<const uint8_t> obstacle, size_t out,
+                        size_t nearest) {
+  if (auto st = ValidateShape(shape); !st.ok()) return st;
+  const auto cells = static_cast<size_t>(shape.Cells());
+  if (obstacle.size() != cells || out != cells || (nearest != 0 && nearest != cells)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "edt: size mismatch: shape has ", cells, " cells, obstacle ", obstacle.size(),
+        ", output ", out, ", nearest ", nearest));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+int64_t GridShape::Cells() const {
+  int64_t n = 1;
+  for (const int d : dims) n *= d;
+  return n;
+}
+
+absl::Status ValidateShape(const GridShape& shape) {
+  const int rank = shape.Rank();
+  if (rank < 1 || rank > kMaxDims) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("edt: rank ", rank, " not supported (1..", kMaxDims, ")"));
+  }
+  int64_t cells = 1;
+  for (const int d : shape.dims) {
+    if (d < 1) return absl::InvalidArgumentError(absl::StrCat("edt: dimension ", d, " < 1"));
+    cells *= d;
+    if (cells > std::numeric_limits<int32_t>::max()) {
+      return absl::InvalidArgumentError("edt: more than 2^31-1 cells");
+    }
+  }
+  if (!shape.periodic.empty() && static_cast<int>(shape.periodic.size()) != rank) {
+    return absl::InvalidArgumentError(absl::StrCat("edt: ", shape.periodic.size(),
+                                                   " periodic flags for rank ", rank));
+  }
+  if (!shape.weights.empty()) {
+    if (static_cast<int>(shape.weights.size()) != rank) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("edt: ", shape.weights.size(), " weights for rank ", rank));
+    }
+    for (const float w : shape.weights) {
+      if (!(w > 0.0F) || !std::isfinite(w)) {
+        return absl::InvalidArgumentError(absl::StrCat("edt: weight ", w, " must be > 0"));
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+// From `ilot-bench edt` (AVX-512 EPYC, 1 thread): the direct SIMD kernel is 2.5-4x faster than
+// FH on every C-space-like axis (16..96 cells) and on 1024-cell image columns of random pixels
+// and thin lines; it loses on large empty regions (disks, filled squares: its worst case is
+// O(n^2)), where the per-block budget hands over to FH. FH beats the segment variant except on
+// filled squares, so axes beyond kDirectMaxLen use FH.
+
+Algorithm ResolveAlgorithm(int n) {
+  return n <= kDirectMaxLen ? Algorithm::kDirect : Algorithm::kFelzenszwalb;
+}
+
+Algorithm ResolveAlgorithm(const GridShape& shape) {
+  int longest = 1;
+  for (int a = 0; a + 1 < shape.Rank(); ++a) longest = std::max(longest, shape.dims[static_cast<size_t>(a)]);
+  return ResolveAlgorithm(longest);
+}
+
+absl::Status SquaredDistance(const GridShape& shape, std::span<const uint8_t> obstacle,
+                             std::span<float> dist2, std::span<int32_t> nearest,
+                             const Options& options) {
+  if (auto st = CheckSizes(shape, obstacle, dist2.size(), nearest.size()); !st.ok()) return st;
+  const Plan plan = MakePlan(shape, options.algorithm);
+  const MapRef map{obstacle.data(), dist2.data(), nearest.empty() ? nullptr : nearest.data()};
+  Dispatch(plan, std::span<const MapRef>(&map, 1), !nearest.empty(), ThreadCount(options),
+           [](int64_t, int64_t) {});
+  return absl::OkStatus();
+}
+
+absl::Status Distance(const GridShape& shape, std::span<const uint8_t> obstacle,
+                      std::span<float> dist, std::span<int32_t> nearest, const Options& options) {
+  if (auto st = CheckSizes(shape, obstacle, dist.size(), nearest.size()); !st.ok()) return st;
+  const Plan plan = MakePlan(shape, options.algorithm);
+  const MapRef map{obstacle.data(), dist.data(), nearest.empty() ? nullptr : nearest.data()};
+  float* d = dist.data();
+  Dispatch(plan, std::span<const MapRef>(&map, 1), !nearest.empty(), ThreadCount(options),
+           [d](int64_t begin, int64_t count) {
+             for (int64_t i = begin; i < begin + count; ++i) d[i] = std::sqrt(d[i]);
+           });
+  return absl::OkStatus();
+}
+
+absl::Status FuseHuman(std::span<const float> dist, std::span<const float> dist_human, float k_h,
+                       std::span<float> out) {
+  if (dist.size() != dist_human.size() || dist.size() != out.size()) {
+    return absl::InvalidArgumentError(absl::StrCat("FuseHuman: size mismatch ", dist.size(), ", ",
+                                                   dist_human.size(), ", ", out.size()));
+  }
+  if (!(k_h >= 1.0F) || !std::isfinite(k_h)) {
+    return absl::InvalidArgumentError(absl::StrCat("FuseHuman: k_h = ", k_h, " must be >= 1"));
+  }
+  const float inv = 1.0F / k_h;
+  for (size_t i = 0; i < out.size(); ++i) out[i] = std::min(dist[i], dist_human[i] * inv);
+  return absl::OkStatus();
+}
+
+absl::Status AdaptiveDistance(const GridShape& shape, std::span<const uint8_t> obstacle,
+                              std::span<const uint8_t> human, float k_h, const AdaptiveMaps& out,
+                              const Options& options) {
+  if (auto st = CheckSizes(shape, obstacle, out.dist.size(), out.nearest.size()); !st.ok()) {
+    return st;
+  }
+  if (auto st = CheckSizes(shape, human, out.dist_human.size(), out.nearest_human.size());
+      !st.ok()) {
+    return st;
+  }
+  if (out.adapt.size() != out.dist.size()) {
+    return absl::InvalidArgumentError("AdaptiveDistance: adapt has the wrong size");
+  }
+  if (out.nearest.empty() != out.nearest_human.empty()) {
+    return absl::InvalidArgumentError(
+        "AdaptiveDistance: request both nearest maps or neither");
+  }
+  if (!(k_h >= 1.0F) || !std::isfinite(k_h)) {
+    return absl::InvalidArgumentError(absl::StrCat("AdaptiveDistance: k_h = ", k_h, " < 1"));
+  }
+  const Plan plan = MakePlan(shape, options.algorithm);
+  const bool with_nearest = !out.nearest.empty();
+  const MapRef maps[2] = {
+      {obstacle.data(), out.dist.data(), with_nearest ? out.nearest.data() : nullptr},
+      {human.data(), out.dist_human.data(), with_nearest ? out.nearest_human.data() : nullptr}};
+  float* d = out.dist.data();
+  float* dh = out.dist_human.data();
+  float* ad = out.adapt.data();
+  const float inv = 1.0F / k_h;
+  Dispatch(plan, std::span<const MapRef>(maps, 2), with_nearest, ThreadCount(options),
+           [=](int64_t begin, int64_t count) {
+             for (int64_t i = begin; i < begin + count; ++i) {
+               const float a = std::sqrt(d[i]);
+               const float b = std::sqrt(dh[i]);
+               d[i] = a;
+               dh[i] = b;
+               ad[i] = std::min(a, b * inv);
+             }
+           });
+  return absl::OkStatus();
+}
+
+}  // namespace ilot::edt

@@ -1,0 +1,145 @@
+// The semantic 3-D occupancy grid of digest §2, updated by cell-centric projection.
+//   SemanticGrid grid(GridSpec::Thesis(origin_W));
+//   int cam = grid.AddCamera(camera);           // precomputes every cell's footprint
+//   grid.SetBackground(cells);                  // once; background is never cleared
+//   absl::StatusOr<GridUpdate> up = grid.Update(frame);  // label changes + people
+//
+// Per frame: each depth image becomes a min/max depth pyramid; every cell visible from a
+// camera reads the 2x2 window covering its footprint (delta = f r / z) once, plus the depth c
+// of its centre pixel:
+//   z - h <= c <= z + h  or  z - h <= min <= z + h  -> a ray ends in the cell: hit
+//   else min > z + h + margin  or  c > z + h + margin -> rays pass the cell: miss
+//   else min < z - h <= max -> partly hidden, cannot tell: knowledge drops by
+//                              partial_knowledge_loss (so it turns unknown, never stays free)
+//   otherwise                                       -> hidden: not observed (knowledge ages)
+// Hits win over misses across sensors. The window is up to 2x the footprint, so surfaces
+// seen at grazing angles thicken by about a cell toward the camera (conservative: a silhouette
+// rim is never cleared); background near-surface cells should be part of the background.
+// with h = hit_half_depth_factor * a. LiDAR beams mark cells before the return free and the
+// return cell occupied. Robot volumes (inflated) are labelled robot, never obstacle. People
+// from leg detection seed a region growing through contiguous obstacle cells inside each
+// person's reach cylinder. Not thread-safe: one Update at a time.
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "ilot/perception/depth_pyramid.h"
+#include "ilot/perception/people.h"
+#include "ilot/perception/types.h"
+
+namespace ilot::perception {
+
+/// Axis-aligned grid: cell (i, j, k) spans origin_W + a * [i, i+1) x [j, j+1) x [k, k+1);
+/// index = i + nx * (j + ny * k).
+struct GridSpec {
+  Eigen::Vector3d origin_W = Eigen::Vector3d::Zero();
+  double cell_m = 0.025;
+  int nx = 81, ny = 81, nz = 61;
+
+  /// The thesis Baxter grid: 81 x 81 x 61 cells of 2.5 cm with its min corner at origin_W.
+  static GridSpec Thesis(const Eigen::Vector3d& origin_W);
+  std::size_t num_cells() const { return static_cast<std::size_t>(nx) * ny * nz; }
+  std::uint32_t Index(int i, int j, int k) const {
+    return static_cast<std::uint32_t>(i + nx * (j + ny * k));
+  }
+  Eigen::Vector3i Coords(std::uint32_t index) const;
+  Eigen::Vector3d CellCenter(std::uint32_t index) const;
+  /// Cell containing p_W, if inside the grid.
+  std::optional<std::uint32_t> IndexOf(const Eigen::Vector3d& p_W) const;
+};
+
+struct GridParams {
+  float footprint_radius_factor = 0.5f;  ///< r = factor * a; 0.5 inscribed .. 0.866
+  float hit_half_depth_factor = 0.866f;  ///< h = factor * a
+  float free_margin_m = 0.02f;           ///< extra range beyond z + h before a miss
+  float min_depth_m = 0.1f;              ///< cells nearer than this to a camera are skipped
+  float hit_increment = 0.7f;   ///< one hit turns a free cell occupied
+  float miss_decrement = 0.5f;   ///< two misses turn an occupied cell free
+  float occupied_threshold = 0.6f;  ///< occupancy >= this: occupied
+  float free_threshold = 0.4f;      ///< occupancy <= this: free; in between: unknown
+  float knowledge_threshold = 0.5f;
+  float knowledge_loss_per_s = 1.0f;  ///< unobserved cells lose this much knowledge per second
+  float partial_knowledge_loss = 0.6f;  ///< per frame, for partly hidden, ambiguous cells
+  double robot_margin_m = 0.08;  ///< >= 2 cells: grazing surfaces thicken by ~2 cells
+  double person_seed_radius_m = 0.3;
+  double person_reach_radius_m = 1.0;
+  double person_height_m = 2.0;
+  LegDetectorParams legs;
+  TrackerParams tracker;
+};
+
+struct Rgb8 {
+  std::uint8_t r = 0, g = 0, b = 0;
+};
+
+class SemanticGrid {
+ public:
+  explicit SemanticGrid(GridSpec spec = GridSpec::Thesis(Eigen::Vector3d::Zero()),
+                        GridParams params = {});
+  ~SemanticGrid();
+  SemanticGrid(const SemanticGrid&) = delete;
+  SemanticGrid& operator=(const SemanticGrid&) = delete;
+
+  /// Registers a static camera; precomputes each cell's projection. Returns its id.
+  int AddCamera(const PinholeCamera& camera);
+  int AddLidar(const PlanarLidar& lidar);
+
+  /// Marks cells as immutable background. @pre called at most once, before Update;
+  /// returns FailedPrecondition otherwise, InvalidArgument for an out-of-range index.
+  absl::Status SetBackground(const std::vector<std::uint32_t>& cells);
+
+  /// Fuses one set of frames. Returns InvalidArgument (grid untouched) for an unknown
+  /// sensor id, a wrong image/scan size, non-finite robot volumes, or a timestamp older
+  /// than the previous update.
+  absl::StatusOr<GridUpdate> Update(const FrameInput& frame);
+
+  const GridSpec& spec() const { return spec_; }
+  const GridParams& params() const { return params_; }
+  CellLabel label(std::uint32_t cell) const { return static_cast<CellLabel>(labels_[cell]); }
+  float occupancy(std::uint32_t cell) const { return occ_[cell]; }
+  float knowledge(std::uint32_t cell) const { return know_[cell]; }
+  Rgb8 colour(std::uint32_t cell) const { return colour_[cell]; }
+  /// Id of the person a human cell belongs to, -1 otherwise.
+  int person_of(std::uint32_t cell) const;
+  /// Full snapshot of the labels.
+  std::vector<CellLabel> Labels() const;
+  std::size_t Count(CellLabel label) const;
+  const std::vector<TrackedPerson>& people() const { return people_; }
+  const std::vector<Eigen::Vector2d>& last_legs_W() const { return detector_.last_legs(); }
+
+ private:
+  struct CameraState;
+  void FuseCamera(CameraState& cam, const DepthFrame& frame);
+  void FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m);
+  void MarkRobot(const std::vector<Capsule>& robot_W);
+  void LabelHumans();
+
+  GridSpec spec_;
+  GridParams params_;
+  std::vector<float> occ_, know_;
+  std::vector<std::uint8_t> labels_, next_labels_;
+  std::vector<std::uint8_t> obs_;    // per frame: bit 0 miss, bit 1 hit, bit 2 partial
+  std::vector<std::uint8_t> flags_;  // bit 0 background, bit 1 robot (this frame)
+  std::vector<float> hit_z_;         // nearest camera z of this frame's hit (colour)
+  std::vector<Rgb8> colour_;
+  std::vector<std::uint32_t> robot_cells_;
+  std::vector<std::uint32_t> visit_stamp_;
+  std::uint32_t stamp_counter_ = 0;
+  std::vector<std::pair<std::uint32_t, int>> human_owner_;  // sorted (cell, person id)
+  std::vector<std::unique_ptr<CameraState>> cameras_;
+  std::vector<PlanarLidar> lidars_;
+  LegDetector detector_;
+  PeopleTracker tracker_;
+  std::vector<TrackedPerson> people_;
+  bool background_set_ = false;
+  bool updated_ = false;
+  std::int64_t last_stamp_ns_ = 0;
+};
+
+}  // namespace ilot::perception

@@ -1,0 +1,79 @@
+#include "ilot/perception/depth_pyramid.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <limits>
+
+namespace ilot::perception {
+namespace {
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+inline MinMax Merge(MinMax a, MinMax b) {
+  return {a.min_m < b.min_m ? a.min_m : b.min_m, a.max_m > b.max_m ? a.max_m : b.max_m};
+}
+}  // namespace
+
+MinMaxPyramid::MinMaxPyramid(int width, int height) : width_(width), height_(height) {
+  std::size_t offset = 0;
+  int w = width, h = height;
+  while (true) {
+    levels_.push_back({w, h, offset});
+    offset += static_cast<std::size_t>(w) * h;
+    if (w == 1 && h == 1) break;
+    w = (w + 1) / 2;
+    h = (h + 1) / 2;
+  }
+  mip_.resize(offset);
+  windows_.resize(offset);
+}
+
+void MinMaxPyramid::Build(const float* depth_m, std::uint32_t used_levels) {
+  const std::size_t n = static_cast<std::size_t>(width_) * height_;
+  for (std::size_t i = 0; i < n; ++i) {
+    const float d = depth_m[i];
+    mip_[i] = (d > 0.0f && d < kInf) ? MinMax{d, d} : MinMax{kInf, -kInf};
+  }
+  for (std::size_t l = 1; l < levels_.size(); ++l) {
+    const Level& src = levels_[l - 1];
+    const Level& dst = levels_[l];
+    const MinMax* s = mip_.data() + src.offset;
+    MinMax* d = mip_.data() + dst.offset;
+    for (int y = 0; y < dst.height; ++y) {
+      const int y0 = 2 * y, y1 = std::min(2 * y + 1, src.height - 1);
+      for (int x = 0; x < dst.width; ++x) {
+        const int x0 = 2 * x, x1 = std::min(2 * x + 1, src.width - 1);
+        d[static_cast<std::size_t>(y) * dst.width + x] =
+            Merge(Merge(s[static_cast<std::size_t>(y0) * src.width + x0],
+                        s[static_cast<std::size_t>(y0) * src.width + x1]),
+                  Merge(s[static_cast<std::size_t>(y1) * src.width + x0],
+                        s[static_cast<std::size_t>(y1) * src.width + x1]));
+      }
+    }
+  }
+  for (std::size_t l = 0; l < levels_.size(); ++l) {
+    if (used_levels != 0 && !(used_levels & (1u << l))) continue;
+    const Level& lv = levels_[l];
+    const MinMax* s = mip_.data() + lv.offset;
+    MinMax* d = windows_.data() + lv.offset;
+    for (int y = 0; y < lv.height; ++y) {
+      const MinMax* r0 = s + static_cast<std::size_t>(y) * lv.width;
+      const MinMax* r1 = s + static_cast<std::size_t>(std::min(y + 1, lv.height - 1)) * lv.width;
+      MinMax* out = d + static_cast<std::size_t>(y) * lv.width;
+      for (int x = 0; x < lv.width; ++x) {
+        const int x1 = std::min(x + 1, lv.width - 1);
+        out[x] = Merge(Merge(r0[x], r0[x1]), Merge(r1[x], r1[x1]));
+      }
+    }
+  }
+}
+
+MinMaxPyramid::WindowRef MinMaxPyramid::WindowFor(int u_lo, int u_hi, int v_lo,
+                                                   int v_hi) const {
+  const int span = std::max(std::max(u_hi - u_lo, v_hi - v_lo), 1);
+  int level = static_cast<int>(std::bit_width(static_cast<unsigned>(span - 1)));  // 2^L >= span
+  level = std::min(level, static_cast<int>(levels_.size()) - 1);
+  return {level, u_lo >> level, v_lo >> level};
+}
+
+}  // namespace ilot::perception

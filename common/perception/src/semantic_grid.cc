@@ -1,0 +1,456 @@
+#include "ilot/perception/semantic_grid.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "absl/strings/str_cat.h"
+
+namespace ilot::perception {
+namespace {
+
+constexpr std::uint8_t kMiss = 1, kHit = 2, kPartial = 4;
+constexpr std::uint8_t kBackgroundFlag = 1, kRobotFlag = 2;
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr float kPrior = 0.5f;
+
+std::uint8_t L(CellLabel l) { return static_cast<std::uint8_t>(l); }
+
+bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
+
+}  // namespace
+
+const char* ToString(CellLabel label) {
+  switch (label) {
+    case CellLabel::kUnknown: return "unknown";
+    case CellLabel::kFree: return "free";
+    case CellLabel::kRobot: return "robot";
+    case CellLabel::kBackground: return "background";
+    case CellLabel::kHuman: return "human";
+    case CellLabel::kObstacle: return "obstacle";
+  }
+  return "?";
+}
+
+GridSpec GridSpec::Thesis(const Eigen::Vector3d& origin_W) {
+  GridSpec s;
+  s.origin_W = origin_W;
+  return s;
+}
+
+Eigen::Vector3i GridSpec::Coords(std::uint32_t index) const {
+  const int i = static_cast<int>(index % static_cast<std::uint32_t>(nx));
+  const int rest = static_cast<int>(index / static_cast<std::uint32_t>(nx));
+  return {i, rest % ny, rest / ny};
+}
+
+Eigen::Vector3d GridSpec::CellCenter(std::uint32_t index) const {
+  return origin_W + cell_m * (Coords(index).cast<double>() + Eigen::Vector3d::Constant(0.5));
+}
+
+std::optional<std::uint32_t> GridSpec::IndexOf(const Eigen::Vector3d& p_W) const {
+  const Eigen::Vector3d q = (p_W - origin_W) / cell_m;
+  const int i = static_cast<int>(std::floor(q.x()));
+  const int j = static_cast<int>(std::floor(q.y()));
+  const int k = static_cast<int>(std::floor(q.z()));
+  if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return std::nullopt;
+  return Index(i, j, k);
+}
+
+struct SemanticGrid::CameraState {
+  struct Entry {
+    std::uint32_t cell;
+    std::uint32_t window;  // offset into the pyramid's window array
+    std::uint32_t pixel;   // centre pixel (for colour)
+    float z_m;
+  };
+  CameraState(const PinholeCamera& m) : model(m), pyramid(m.width, m.height) {}
+  PinholeCamera model;
+  MinMaxPyramid pyramid;
+  std::uint32_t used_levels = 0;
+  std::vector<Entry> entries;
+};
+
+SemanticGrid::SemanticGrid(GridSpec spec, GridParams params)
+    : spec_(spec),
+      params_(params),
+      occ_(spec.num_cells(), kPrior),
+      know_(spec.num_cells(), 0.0f),
+      labels_(spec.num_cells(), L(CellLabel::kUnknown)),
+      next_labels_(spec.num_cells(), L(CellLabel::kUnknown)),
+      obs_(spec.num_cells(), 0),
+      flags_(spec.num_cells(), 0),
+      hit_z_(spec.num_cells(), kInf),
+      colour_(spec.num_cells()),
+      visit_stamp_(spec.num_cells(), 0),
+      detector_(params.legs),
+      tracker_(params.tracker) {}
+
+SemanticGrid::~SemanticGrid() = default;
+
+int SemanticGrid::AddCamera(const PinholeCamera& camera) {
+  auto cam = std::make_unique<CameraState>(camera);
+  const Eigen::Isometry3d X_CW = camera.X_WC.inverse();
+  const double a = spec_.cell_m;
+  const double r = static_cast<double>(params_.footprint_radius_factor) * a;
+  const double h = static_cast<double>(params_.hit_half_depth_factor) * a;
+  cam->entries.reserve(spec_.num_cells() / 2);
+  const std::size_t n = spec_.num_cells();
+  for (std::uint32_t c = 0; c < n; ++c) {
+    const Eigen::Vector3d p_C = X_CW * spec_.CellCenter(c);
+    const double z = p_C.z();
+    if (z < static_cast<double>(params_.min_depth_m) || p_C.norm() > camera.max_range_m + h) continue;
+    const double u = camera.fx * p_C.x() / z + camera.cu + 0.5;
+    const double v = camera.fy * p_C.y() / z + camera.cv + 0.5;
+    if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
+    const double du = camera.fx * r / z, dv = camera.fy * r / z;
+    auto clampi = [](double x, int hi) {
+      return std::clamp(static_cast<int>(std::floor(x)), 0, hi - 1);
+    };
+    const int u_lo = clampi(u - du, camera.width), u_hi = clampi(u + du, camera.width);
+    const int v_lo = clampi(v - dv, camera.height), v_hi = clampi(v + dv, camera.height);
+    const MinMaxPyramid::WindowRef w = cam->pyramid.WindowFor(u_lo, u_hi, v_lo, v_hi);
+    cam->used_levels |= 1u << w.level;
+    cam->entries.push_back({c, static_cast<std::uint32_t>(cam->pyramid.Offset(w)),
+                            static_cast<std::uint32_t>(static_cast<int>(std::floor(v)) *
+                                                           camera.width +
+                                                       static_cast<int>(std::floor(u))),
+                            static_cast<float>(z)});
+  }
+  cameras_.push_back(std::move(cam));
+  return static_cast<int>(cameras_.size()) - 1;
+}
+
+int SemanticGrid::AddLidar(const PlanarLidar& lidar) {
+  lidars_.push_back(lidar);
+  return static_cast<int>(lidars_.size()) - 1;
+}
+
+absl::Status SemanticGrid::SetBackground(const std::vector<std::uint32_t>& cells) {
+  if (background_set_ || updated_) {
+    return absl::FailedPreconditionError("background is set once, before the first update");
+  }
+  for (std::uint32_t c : cells) {
+    if (c >= spec_.num_cells()) {
+      return absl::InvalidArgumentError(absl::StrCat("background cell ", c, " out of range"));
+    }
+  }
+  for (std::uint32_t c : cells) {
+    flags_[c] |= kBackgroundFlag;
+    labels_[c] = L(CellLabel::kBackground);
+    know_[c] = 1.0f;
+    occ_[c] = 1.0f;
+  }
+  background_set_ = true;
+  return absl::OkStatus();
+}
+
+int SemanticGrid::person_of(std::uint32_t cell) const {
+  auto it = std::lower_bound(human_owner_.begin(), human_owner_.end(),
+                             std::pair<std::uint32_t, int>{cell, std::numeric_limits<int>::min()});
+  return (it != human_owner_.end() && it->first == cell) ? it->second : -1;
+}
+
+std::vector<CellLabel> SemanticGrid::Labels() const {
+  std::vector<CellLabel> out(labels_.size());
+  std::memcpy(out.data(), labels_.data(), labels_.size());
+  return out;
+}
+
+std::size_t SemanticGrid::Count(CellLabel label) const {
+  return static_cast<std::size_t>(std::count(labels_.begin(), labels_.end(), L(label)));
+}
+
+void SemanticGrid::FuseCamera(CameraState& cam, const DepthFrame& frame) {
+  cam.pyramid.Build(frame.depth_m.data(), cam.used_levels);
+  const MinMax* win = cam.pyramid.windows();
+  const float* depth = frame.depth_m.data();
+  const float h = params_.hit_half_depth_factor * static_cast<float>(spec_.cell_m);
+  const float miss_beyond = h + params_.free_margin_m;
+  const cv::Mat* bgr = frame.bgr;
+  std::uint8_t* obs = obs_.data();
+  for (const CameraState::Entry& e : cam.entries) {
+    const MinMax mm = win[e.window];
+    if (mm.min_m == kInf) continue;  // no return anywhere in the footprint
+    const float z = e.z_m;
+    const float c = depth[e.pixel];
+    // The central ray ends in the cell, or the nearest surface of the footprint lies in it.
+    const bool hit = (c > 0.0f && c >= z - h && c <= z + h) || (mm.min_m >= z - h && mm.min_m <= z + h);
+    if (!hit) {
+      if (mm.min_m > z + h) {
+        // Every ray of the footprint passes the cell (the central one by the margin).
+        if (mm.min_m > z + miss_beyond || c > z + miss_beyond) obs[e.cell] |= kMiss;
+      } else if (mm.max_m >= z - h) {
+        // Partly hidden by something nearer, some rays reach or pass it: cannot tell.
+        obs[e.cell] |= kPartial;
+      }
+      continue;
+    }
+    if (bgr != nullptr && (!(obs[e.cell] & kHit) || z < hit_z_[e.cell])) {
+      const cv::Vec3b px = bgr->at<cv::Vec3b>(static_cast<int>(e.pixel));
+      colour_[e.cell] = {px[2], px[1], px[0]};
+      hit_z_[e.cell] = z;
+    }
+    obs[e.cell] |= kHit;
+  }
+}
+
+void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m) {
+  const double a = spec_.cell_m;
+  const double h = static_cast<double>(params_.hit_half_depth_factor) * a;
+  const Eigen::Vector3d o = lidar.X_WL.translation();
+  const Eigen::Vector3d lo = spec_.origin_W;
+  const Eigen::Vector3d hi =
+      spec_.origin_W + a * Eigen::Vector3d(spec_.nx, spec_.ny, spec_.nz);
+  for (std::size_t b = 0; b < ranges_m.size(); ++b) {
+    const double r = ranges_m[b];
+    if (!(r > 0.0) || r > lidar.max_range_m) continue;
+    const double ang = lidar.angle_min_rad + static_cast<double>(b) * lidar.angle_increment_rad;
+    const Eigen::Vector3d d =
+        lidar.X_WL.linear() * Eigen::Vector3d(std::cos(ang), std::sin(ang), 0.0);
+    // Clip [0, r] to the grid box (slabs).
+    double t0 = 0.0, t1 = r;
+    for (int ax = 0; ax < 3 && t0 <= t1; ++ax) {
+      if (std::abs(d[ax]) < 1e-12) {
+        if (o[ax] < lo[ax] || o[ax] >= hi[ax]) t1 = -1.0;
+        continue;
+      }
+      double ta = (lo[ax] - o[ax]) / d[ax], tb = (hi[ax] - o[ax]) / d[ax];
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+    }
+    if (t0 > t1) continue;
+    const double step = 0.5 * a;
+    for (double t = t0; t < std::min(t1, r - h); t += step) {
+      if (auto c = spec_.IndexOf(o + t * d)) obs_[*c] |= kMiss;
+    }
+    if (auto c = spec_.IndexOf(o + r * d)) obs_[*c] |= kHit;
+  }
+}
+
+void SemanticGrid::MarkRobot(const std::vector<Capsule>& robot_W) {
+  for (std::uint32_t c : robot_cells_) flags_[c] &= static_cast<std::uint8_t>(~kRobotFlag);
+  robot_cells_.clear();
+  const double a = spec_.cell_m;
+  for (const Capsule& cap : robot_W) {
+    const double rr = cap.radius_m + params_.robot_margin_m;
+    const Eigen::Vector3d lo_W = cap.a_W.cwiseMin(cap.b_W) - Eigen::Vector3d::Constant(rr);
+    const Eigen::Vector3d hi_W = cap.a_W.cwiseMax(cap.b_W) + Eigen::Vector3d::Constant(rr);
+    const Eigen::Vector3d lo = (lo_W - spec_.origin_W) / a, hi = (hi_W - spec_.origin_W) / a;
+    const int i0 = std::max(0, static_cast<int>(std::floor(lo.x())));
+    const int j0 = std::max(0, static_cast<int>(std::floor(lo.y())));
+    const int k0 = std::max(0, static_cast<int>(std::floor(lo.z())));
+    const int i1 = std::min(spec_.nx - 1, static_cast<int>(std::floor(hi.x())));
+    const int j1 = std::min(spec_.ny - 1, static_cast<int>(std::floor(hi.y())));
+    const int k1 = std::min(spec_.nz - 1, static_cast<int>(std::floor(hi.z())));
+    const Eigen::Vector3d ab = cap.b_W - cap.a_W;
+    const double l2 = ab.squaredNorm();
+    for (int k = k0; k <= k1; ++k) {
+      for (int j = j0; j <= j1; ++j) {
+        for (int i = i0; i <= i1; ++i) {
+          const std::uint32_t c = spec_.Index(i, j, k);
+          if (flags_[c] & kRobotFlag) continue;
+          const Eigen::Vector3d p = spec_.origin_W + a * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
+          const double s = l2 > 1e-18 ? std::clamp((p - cap.a_W).dot(ab) / l2, 0.0, 1.0) : 0.0;
+          if ((p - cap.a_W - s * ab).squaredNorm() <= rr * rr) {
+            flags_[c] |= kRobotFlag;
+            robot_cells_.push_back(c);
+          }
+        }
+      }
+    }
+  }
+}
+
+void SemanticGrid::LabelHumans() {
+  human_owner_.clear();
+  const double a = spec_.cell_m;
+  std::vector<std::uint32_t> queue;
+  for (TrackedPerson& person : people_) {
+    ++stamp_counter_;
+    if (stamp_counter_ == 0) {
+      std::fill(visit_stamp_.begin(), visit_stamp_.end(), 0u);
+      stamp_counter_ = 1;
+    }
+    const Eigen::Vector2d c = person.position_W;
+    const double reach2 = params_.person_reach_radius_m * params_.person_reach_radius_m;
+    const double seed2 = params_.person_seed_radius_m * params_.person_seed_radius_m;
+    const double z_top = params_.person_height_m;  // W floor at z = 0
+    auto in_reach = [&](int i, int j, int k) {
+      const double x = spec_.origin_W.x() + (i + 0.5) * a - c.x();
+      const double y = spec_.origin_W.y() + (j + 0.5) * a - c.y();
+      return x * x + y * y <= reach2 && spec_.origin_W.z() + (k + 0.5) * a <= z_top;
+    };
+    queue.clear();
+    const int r_cells = static_cast<int>(std::ceil(params_.person_seed_radius_m / a));
+    const int ci = static_cast<int>(std::floor((c.x() - spec_.origin_W.x()) / a));
+    const int cj = static_cast<int>(std::floor((c.y() - spec_.origin_W.y()) / a));
+    for (int k = 0; k < spec_.nz; ++k) {
+      if (spec_.origin_W.z() + (k + 0.5) * a > z_top) break;
+      for (int j = std::max(0, cj - r_cells); j <= std::min(spec_.ny - 1, cj + r_cells); ++j) {
+        for (int i = std::max(0, ci - r_cells); i <= std::min(spec_.nx - 1, ci + r_cells); ++i) {
+          const double x = spec_.origin_W.x() + (i + 0.5) * a - c.x();
+          const double y = spec_.origin_W.y() + (j + 0.5) * a - c.y();
+          if (x * x + y * y > seed2) continue;
+          const std::uint32_t idx = spec_.Index(i, j, k);
+          if (next_labels_[idx] != L(CellLabel::kObstacle)) continue;
+          visit_stamp_[idx] = stamp_counter_;
+          queue.push_back(idx);
+        }
+      }
+    }
+    for (std::size_t q = 0; q < queue.size(); ++q) {
+      const std::uint32_t idx = queue[q];
+      next_labels_[idx] = L(CellLabel::kHuman);
+      human_owner_.emplace_back(idx, person.id);
+      const Eigen::Vector3i ijk = spec_.Coords(idx);
+      for (int dk = -1; dk <= 1; ++dk) {
+        const int k = ijk.z() + dk;
+        if (k < 0 || k >= spec_.nz) continue;
+        for (int dj = -1; dj <= 1; ++dj) {
+          const int j = ijk.y() + dj;
+          if (j < 0 || j >= spec_.ny) continue;
+          for (int di = -1; di <= 1; ++di) {
+            const int i = ijk.x() + di;
+            if (i < 0 || i >= spec_.nx) continue;
+            const std::uint32_t n = spec_.Index(i, j, k);
+            if (visit_stamp_[n] == stamp_counter_ ||
+                next_labels_[n] != L(CellLabel::kObstacle) || !in_reach(i, j, k)) {
+              continue;
+            }
+            visit_stamp_[n] = stamp_counter_;
+            queue.push_back(n);
+          }
+        }
+      }
+    }
+    person.human_cells = static_cast<int>(queue.size());
+  }
+  std::sort(human_owner_.begin(), human_owner_.end());
+}
+
+absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
+  // Validate everything before touching the grid.
+  if (updated_ && frame.stamp_ns < last_stamp_ns_) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frame at ", frame.stamp_ns, " ns is older than ", last_stamp_ns_));
+  }
+  for (const DepthFrame& d : frame.depth) {
+    if (d.camera < 0 || d.camera >= static_cast<int>(cameras_.size())) {
+      return absl::InvalidArgumentError(absl::StrCat("unknown camera ", d.camera));
+    }
+    const PinholeCamera& m = cameras_[d.camera]->model;
+    if (d.depth_m.size() != static_cast<std::size_t>(m.width) * m.height) {
+      return absl::InvalidArgumentError(absl::StrCat("camera ", d.camera, ": ", d.depth_m.size(),
+                                                     " depths for ", m.width, "x", m.height));
+    }
+    if (d.bgr != nullptr && (d.bgr->type() != CV_8UC3 || d.bgr->cols != m.width ||
+                             d.bgr->rows != m.height || !d.bgr->isContinuous())) {
+      return absl::InvalidArgumentError(absl::StrCat("camera ", d.camera, ": bad BGR image"));
+    }
+  }
+  for (const LidarFrame& l : frame.lidar) {
+    if (l.lidar < 0 || l.lidar >= static_cast<int>(lidars_.size())) {
+      return absl::InvalidArgumentError(absl::StrCat("unknown lidar ", l.lidar));
+    }
+    if (l.ranges_m.size() != static_cast<std::size_t>(lidars_[l.lidar].num_beams)) {
+      return absl::InvalidArgumentError(absl::StrCat("lidar ", l.lidar, ": ", l.ranges_m.size(),
+                                                     " ranges, expected ",
+                                                     lidars_[l.lidar].num_beams));
+    }
+  }
+  for (const Capsule& c : frame.robot_W) {
+    if (!Finite(c.a_W) || !Finite(c.b_W) || !std::isfinite(c.radius_m) || c.radius_m < 0) {
+      return absl::InvalidArgumentError("non-finite robot volume");
+    }
+  }
+  const float dt_s =
+      updated_ ? static_cast<float>(static_cast<double>(frame.stamp_ns - last_stamp_ns_) * 1e-9)
+               : 0.0f;
+  last_stamp_ns_ = frame.stamp_ns;
+  updated_ = true;
+
+  std::memset(obs_.data(), 0, obs_.size());
+  for (const DepthFrame& d : frame.depth) FuseCamera(*cameras_[d.camera], d);
+  std::vector<LegDetection> detections;
+  MarkRobot(frame.robot_W);
+  for (const LidarFrame& l : frame.lidar) {
+    const PlanarLidar& lidar = lidars_[l.lidar];
+    FuseLidar(lidar, l.ranges_m);
+    auto reject = [this](const Eigen::Vector3d& p_W) {
+      const auto c = spec_.IndexOf(p_W);
+      return c && (flags_[*c] & (kBackgroundFlag | kRobotFlag)) != 0;
+    };
+    std::vector<LegDetection> d = detector_.Detect(lidar, l.ranges_m, reject);
+    detections.insert(detections.end(), d.begin(), d.end());
+  }
+
+  // One pass over the cells: occupancy, knowledge, base label.
+  const float inc = params_.hit_increment, dec = params_.miss_decrement;
+  const float loss = params_.knowledge_loss_per_s * dt_s;
+  const float kthr = params_.knowledge_threshold;
+  const float partial_loss = params_.partial_knowledge_loss;
+  const float othr = params_.occupied_threshold, fthr = params_.free_threshold;
+  const std::size_t n = spec_.num_cells();
+  const std::uint8_t* obs = obs_.data();
+  const std::uint8_t* flags = flags_.data();
+  float* occ_p = occ_.data();
+  float* know_p = know_.data();
+  std::uint8_t* next = next_labels_.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint8_t fl = flags[i];
+    if (fl & kBackgroundFlag) {
+      next[i] = L(CellLabel::kBackground);
+      continue;
+    }
+    const std::uint8_t o = obs[i];
+    float occ = occ_p[i], know = know_p[i];
+    if (o & kHit) {
+      occ = std::min(1.0f, occ + inc);
+      know = 1.0f;
+    } else if (o & kMiss) {
+      occ = std::max(0.0f, occ - dec);
+      know = 1.0f;
+    } else if (o & kPartial) {
+      know = std::max(0.0f, know - std::max(loss, partial_loss));
+    } else {
+      know = std::max(0.0f, know - loss);
+    }
+    std::uint8_t lab;
+    if (fl & kRobotFlag) {
+      occ = kPrior;
+      know = 1.0f;
+      lab = L(CellLabel::kRobot);
+    } else if (know < kthr) {
+      lab = L(CellLabel::kUnknown);
+    } else if (occ >= othr) {
+      lab = L(CellLabel::kObstacle);
+    } else if (occ <= fthr) {
+      lab = L(CellLabel::kFree);
+    } else {
+      lab = L(CellLabel::kUnknown);
+    }
+    occ_p[i] = occ;
+    know_p[i] = know;
+    next[i] = lab;
+  }
+
+  tracker_.Update(static_cast<double>(frame.stamp_ns) * 1e-9, detections);
+  people_ = tracker_.people();
+  LabelHumans();
+
+  GridUpdate out;
+  out.stamp_ns = frame.stamp_ns;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (next[i] != labels_[i]) {
+      out.changes.push_back({static_cast<std::uint32_t>(i), static_cast<CellLabel>(next[i])});
+    }
+  }
+  labels_.swap(next_labels_);
+  out.people = people_;
+  return out;
+}
+
+}  // namespace ilot::perception

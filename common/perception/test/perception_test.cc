@@ -1,0 +1,394 @@
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "ilot/perception/depth_pyramid.h"
+#include "ilot/perception/grid_export.h"
+#include "ilot/perception/people.h"
+#include "ilot/perception/semantic_grid.h"
+#include "ilot/sim/human.h"
+#include "ilot/sim/scene.h"
+#include "ilot/sim/sensors.h"
+
+namespace ilot::perception {
+namespace {
+
+using sim::Label;
+
+Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  const Eigen::Vector3d z = (target - eye).normalized();
+  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear().col(0) = x;
+  X.linear().col(1) = y;
+  X.linear().col(2) = z;
+  X.translation() = eye;
+  return X;
+}
+
+Eigen::Isometry3d At(double x, double y, double z) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = Eigen::Vector3d(x, y, z);
+  return X;
+}
+
+/// A small cell: floor and back wall (background), one camera above, one LiDAR at 21 cm.
+struct Rig {
+  GridSpec spec = GridSpec::Thesis({0.0, -1.0125, 0.0});
+  sim::Scene base;
+  std::vector<sim::DepthCamera> cams;
+  std::vector<sim::Lidar> lidars;
+  std::unique_ptr<SemanticGrid> grid;
+  std::int64_t stamp_ns = 0;
+
+  explicit Rig(bool two_cameras = false) {
+    base.AddBox(At(1.0, 0.0, -0.05), {3.0, 3.0, 0.05}, Label::kBackground, {120, 120, 120});
+    base.AddBox(At(2.2, 0.0, 1.0), {0.1, 3.0, 1.0}, Label::kBackground, {200, 200, 180});
+    sim::PinholeIntrinsics K{262.5, 262.5, 159.5, 119.5, 320, 240};
+    std::vector<Eigen::Isometry3d> poses{LookAt({-0.4, 0.0, 1.7}, {1.2, 0.0, 0.2})};
+    if (two_cameras) poses.push_back(LookAt({-0.3, 0.9, 1.9}, {1.2, -0.1, 0.4}));
+    grid = std::make_unique<SemanticGrid>(spec);
+    std::uint64_t seed = 11;
+    for (const auto& X_WC : poses) {
+      cams.emplace_back(sim::DepthCameraConfig{.K = K, .X_WC = X_WC, .max_range_m = 6.0,
+                                               .noise_stddev_m = 0.004,
+                                               .dropout_probability = 0.01, .seed = seed++});
+      grid->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, X_WC, 6.0});
+    }
+    sim::LidarConfig lc{.X_WL = At(0.05, 0.0, 0.21), .noise_stddev_m = 0.005, .seed = 99};
+    lidars.emplace_back(lc);
+    grid->AddLidar({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(),
+                    lc.max_range_m});
+  }
+
+  // Background primitives grown by 2.6 cells: surfaces seen at grazing angles thicken by up
+  // to two cells toward the camera (see semantic_grid.h).
+  void LoadBackground(const sim::Scene& scene) {
+    std::vector<std::uint32_t> cells;
+    for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+      if (scene.FindContaining(spec.CellCenter(c), Label::kBackground, 2.6 * spec.cell_m) >= 0) {
+        cells.push_back(c);
+      }
+    }
+    ASSERT_TRUE(grid->SetBackground(cells).ok());
+  }
+
+  GridUpdate Step(const sim::Scene& scene, double dt_s = 0.1,
+                  const std::vector<Capsule>& robot = {}) {
+    std::vector<sim::DepthImage> depth;
+    for (auto& c : cams) depth.push_back(c.Render(scene));
+    std::vector<sim::LidarScan> scans;
+    for (auto& l : lidars) scans.push_back(l.Render(scene));
+    FrameInput in;
+    in.stamp_ns = stamp_ns;
+    stamp_ns += static_cast<std::int64_t>(dt_s * 1e9);
+    for (std::size_t i = 0; i < depth.size(); ++i) {
+      in.depth.push_back({static_cast<int>(i), depth[i].depth_m, nullptr});
+    }
+    for (std::size_t i = 0; i < scans.size(); ++i) {
+      in.lidar.push_back({static_cast<int>(i), scans[i].ranges_m});
+    }
+    in.robot_W = robot;
+    absl::StatusOr<GridUpdate> up = grid->Update(in);
+    EXPECT_TRUE(up.ok()) << up.status();
+    return up.ok() ? *up : GridUpdate{};
+  }
+
+  CellLabel At3(double x, double y, double z) const {
+    return grid->label(*spec.IndexOf({x, y, z}));
+  }
+};
+
+TEST(MinMaxPyramid, WindowCoversFootprintAndIsExact) {
+  const int w = 97, h = 61;
+  std::vector<float> depth(w * h);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> d(0.5f, 5.0f);
+  for (float& z : depth) z = (rng() % 10 == 0) ? 0.0f : d(rng);
+  MinMaxPyramid dut(w, h);
+  dut.Build(depth.data());
+  for (int trial = 0; trial < 500; ++trial) {
+    const int u0 = static_cast<int>(rng() % w), v0 = static_cast<int>(rng() % h);
+    const int u1 = std::min(w - 1, u0 + static_cast<int>(rng() % 40));
+    const int v1 = std::min(h - 1, v0 + static_cast<int>(rng() % 40));
+    const auto ref = dut.WindowFor(u0, u1, v0, v1);
+    const int s = 1 << ref.level;
+    // The window's pixel region must contain the footprint...
+    ASSERT_LE(ref.x0 * s, u0);
+    ASSERT_LE(ref.y0 * s, v0);
+    ASSERT_GE((ref.x0 + 2) * s - 1, u1);
+    ASSERT_GE((ref.y0 + 2) * s - 1, v1);
+    // ... and its min/max are exactly those of that region.
+    float mn = INFINITY, mx = -INFINITY;
+    for (int v = ref.y0 * s; v < std::min(h, (ref.y0 + 2) * s); ++v) {
+      for (int u = ref.x0 * s; u < std::min(w, (ref.x0 + 2) * s); ++u) {
+        const float z = depth[v * w + u];
+        if (z > 0) mn = std::min(mn, z), mx = std::max(mx, z);
+      }
+    }
+    const MinMax mm = dut.window(ref.level, ref.x0, ref.y0);
+    ASSERT_EQ(mm.min_m, mn);
+    ASSERT_EQ(mm.max_m, mx);
+  }
+}
+
+TEST(SemanticGrid, BoxObstacleFreeAirAndHiddenSpace) {
+  Rig rig;
+  sim::Scene scene = rig.base;
+  rig.LoadBackground(scene);
+  scene.AddBox(At(1.0, 0.3, 0.15), {0.15, 0.15, 0.15}, Label::kObstacle, {200, 40, 40});
+  for (int f = 0; f < 3; ++f) rig.Step(scene);
+  EXPECT_EQ(rig.At3(1.0, 0.3, 0.29), CellLabel::kObstacle);  // top face
+  EXPECT_EQ(rig.At3(0.86, 0.3, 0.15), CellLabel::kObstacle);  // front face
+  EXPECT_EQ(rig.At3(1.5, -0.3, 0.5), CellLabel::kFree);     // air in front of the wall
+  EXPECT_EQ(rig.At3(1.0, -0.5, 0.2), CellLabel::kFree);
+  EXPECT_EQ(rig.At3(1.0, 0.3, 0.1), CellLabel::kUnknown);   // inside the box
+  EXPECT_EQ(rig.At3(1.25, 0.3, 0.1), CellLabel::kUnknown);  // in its shadow
+  EXPECT_EQ(rig.At3(1.5, 0.0, 0.01), CellLabel::kBackground);  // floor
+  // Every obstacle cell is on or next to the box.
+  std::size_t obstacles = 0, near_box = 0;
+  for (std::uint32_t c = 0; c < rig.spec.num_cells(); ++c) {
+    if (rig.grid->label(c) != CellLabel::kObstacle) continue;
+    ++obstacles;
+    if (scene.FindContaining(rig.spec.CellCenter(c), Label::kObstacle, 0.06) >= 0) ++near_box;
+  }
+  EXPECT_GT(obstacles, 300u);
+  EXPECT_GE(static_cast<double>(near_box), 0.98 * static_cast<double>(obstacles));
+}
+
+TEST(SemanticGrid, OccludedSpaceReturnsToUnknownAfterAging) {
+  Rig rig;
+  rig.LoadBackground(rig.base);
+  for (int f = 0; f < 3; ++f) rig.Step(rig.base);
+  const Eigen::Vector3d hidden(1.25, 0.3, 0.1);
+  EXPECT_EQ(rig.At3(hidden.x(), hidden.y(), hidden.z()), CellLabel::kFree);
+  sim::Scene scene = rig.base;
+  scene.AddBox(At(1.0, 0.3, 0.15), {0.15, 0.15, 0.15}, Label::kObstacle, {200, 40, 40});
+  for (int f = 0; f < 3; ++f) rig.Step(scene);  // 0.3 s hidden: still remembered as free
+  EXPECT_EQ(rig.At3(hidden.x(), hidden.y(), hidden.z()), CellLabel::kFree);
+  for (int f = 0; f < 5; ++f) rig.Step(scene);  // > 0.5 s: knowledge below threshold
+  EXPECT_EQ(rig.At3(hidden.x(), hidden.y(), hidden.z()), CellLabel::kUnknown);
+  EXPECT_LT(rig.grid->knowledge(*rig.spec.IndexOf(hidden)), 0.5f);
+  // Removing the box makes it free again at once.
+  rig.Step(rig.base);
+  EXPECT_EQ(rig.At3(hidden.x(), hidden.y(), hidden.z()), CellLabel::kFree);
+}
+
+TEST(SemanticGrid, RobotCapsulesAreRobotNeverObstacle) {
+  Rig rig;
+  sim::Scene scene = rig.base;
+  rig.LoadBackground(scene);
+  const std::vector<Capsule> robot{{{0.3, 0.0, 0.0}, {0.3, 0.0, 0.9}, 0.12},
+                                   {{0.3, 0.0, 0.9}, {0.8, 0.2, 0.7}, 0.06}};
+  for (const auto& c : robot) scene.AddCapsule(c.a_W, c.b_W, c.radius_m, Label::kRobot, {});
+  for (int f = 0; f < 3; ++f) rig.Step(scene, 0.1, robot);
+  std::size_t robot_cells = 0;
+  for (std::uint32_t c = 0; c < rig.spec.num_cells(); ++c) {
+    const Eigen::Vector3d p = rig.spec.CellCenter(c);
+    if (rig.grid->label(c) == CellLabel::kBackground) continue;  // floor wins
+    const bool inside = scene.FindContaining(p, Label::kRobot, 0.0) >= 0;
+    const bool near = scene.FindContaining(p, Label::kRobot, 0.04) >= 0;
+    if (inside) {
+      ASSERT_EQ(rig.grid->label(c), CellLabel::kRobot) << p.transpose();
+    }
+    if (near) {
+      ASSERT_NE(rig.grid->label(c), CellLabel::kObstacle) << p.transpose();
+    }
+    robot_cells += rig.grid->label(c) == CellLabel::kRobot;
+  }
+  EXPECT_GT(robot_cells, 2000u);
+  // The arm moves away: its old cells are no longer robot.
+  const std::vector<Capsule> moved{robot[0], {{0.3, 0.0, 0.9}, {0.6, -0.5, 1.2}, 0.06}};
+  sim::Scene scene2 = rig.base;
+  for (const auto& c : moved) scene2.AddCapsule(c.a_W, c.b_W, c.radius_m, Label::kRobot, {});
+  rig.Step(scene2, 0.1, moved);
+  EXPECT_NE(rig.At3(0.8, 0.2, 0.7), CellLabel::kRobot);
+  EXPECT_NE(rig.At3(0.8, 0.2, 0.7), CellLabel::kObstacle);
+}
+
+TEST(SemanticGrid, BackgroundIsLoadedOnceAndNeverCleared) {
+  Rig rig;
+  // A fake background block in mid-air: every camera ray passes through it.
+  const std::uint32_t fake = *rig.spec.IndexOf({1.2, 0.0, 0.6});
+  ASSERT_TRUE(rig.grid->SetBackground({fake}).ok());
+  EXPECT_EQ(rig.grid->SetBackground({fake}).code(), absl::StatusCode::kFailedPrecondition);
+  for (int f = 0; f < 5; ++f) rig.Step(rig.base);
+  EXPECT_EQ(rig.grid->label(fake), CellLabel::kBackground);
+  EXPECT_EQ(rig.At3(1.2, 0.0, 0.65), CellLabel::kFree);  // its neighbour was cleared
+  EXPECT_EQ(rig.grid->Count(CellLabel::kBackground), 1u);
+}
+
+TEST(SemanticGrid, ChangesEqualDiffOfSnapshots) {
+  Rig rig(/*two_cameras=*/true);
+  rig.LoadBackground(rig.base);
+  sim::WalkWaypoints walk({{1.9, -0.8}, {1.5, 0.7}}, 1.0);
+  std::vector<CellLabel> before = rig.grid->Labels();
+  for (int f = 0; f < 8; ++f) {
+    sim::Scene scene = rig.base;
+    sim::AddHuman(&scene, walk.PoseAt(0.1 * f), 0, {40, 90, 200});
+    if (f >= 4) scene.AddBox(At(0.8, -0.4, 0.2), {0.1, 0.1, 0.2}, Label::kObstacle, {});
+    const GridUpdate up = rig.Step(scene);
+    const std::vector<CellLabel> after = rig.grid->Labels();
+    std::vector<CellChange> diff;
+    for (std::uint32_t c = 0; c < after.size(); ++c) {
+      if (after[c] != before[c]) diff.push_back({c, after[c]});
+    }
+    EXPECT_EQ(up.changes, diff) << "frame " << f;
+    EXPECT_FALSE(diff.empty());
+    before = after;
+  }
+}
+
+TEST(SemanticGrid, WalkingPersonGetsHumanCellsWithStableId) {
+  Rig rig(/*two_cameras=*/true);
+  rig.LoadBackground(rig.base);
+  sim::WalkWaypoints walk({{1.9, -0.8}, {1.5, 0.7}}, 1.0);
+  std::optional<int> id;
+  int frames_with_person = 0;
+  for (int f = 0; f < 15; ++f) {
+    sim::Scene scene = rig.base;
+    const sim::HumanPose pose = walk.PoseAt(0.1 * f);
+    sim::AddHuman(&scene, pose, 0, {40, 90, 200});
+    const GridUpdate up = rig.Step(scene);
+    if (f < 1) continue;  // a track needs two detections
+    ASSERT_EQ(up.people.size(), 1u) << "frame " << f;
+    const TrackedPerson& p = up.people[0];
+    if (!id) id = p.id;
+    EXPECT_EQ(p.id, *id);
+    EXPECT_LT((p.position_W - pose.position_W).norm(), 0.15) << "frame " << f;
+    ++frames_with_person;
+    // Human cells: many, all on (or inside) the body, up to 3 cells of thickening and trail.
+    std::size_t human = 0, on_body = 0;
+    for (std::uint32_t c = 0; c < rig.spec.num_cells(); ++c) {
+      if (rig.grid->label(c) != CellLabel::kHuman) continue;
+      ++human;
+      EXPECT_EQ(rig.grid->person_of(c), *id);
+      on_body += scene.FindContaining(rig.spec.CellCenter(c), Label::kHuman, 0.075) >= 0;
+    }
+    EXPECT_GT(human, 400u) << "frame " << f;
+    EXPECT_GE(static_cast<double>(on_body), 0.90 * static_cast<double>(human)) << "frame " << f;
+    // Cells where a noise-free camera ray ends on the body (pixel-weighted): almost never
+    // free (silhouette rims of moving limbs), mostly human. Measured: 92-95 % human,
+    // <= 0.12 % free.
+    std::size_t seen = 0, seen_free = 0, seen_human = 0;
+    for (const auto& cam : rig.cams) {
+      sim::DepthImage truth;
+      std::vector<int> prim;
+      cam.RenderTruth(scene, &truth, &prim);
+      const auto& K = cam.config().K;
+      for (int v = 0; v < K.height; ++v) {
+        for (int u = 0; u < K.width; ++u) {
+          const int pi = prim[static_cast<std::size_t>(v) * K.width + u];
+          if (pi < 0 || scene.primitives()[pi].label != Label::kHuman) continue;
+          const double z = truth.at(u, v);
+          const Eigen::Vector3d p_W =
+              cam.config().X_WC * Eigen::Vector3d((u - K.cu) / K.fx * z, (v - K.cv) / K.fy * z, z);
+          const auto cell = rig.spec.IndexOf(p_W);
+          if (!cell || rig.grid->label(*cell) == CellLabel::kBackground) continue;  // feet
+          ++seen;
+          seen_free += rig.grid->label(*cell) == CellLabel::kFree;
+          seen_human += rig.grid->label(*cell) == CellLabel::kHuman;
+        }
+      }
+    }
+    EXPECT_LE(static_cast<double>(seen_free), 2e-3 * static_cast<double>(seen)) << "frame " << f;
+    EXPECT_GE(static_cast<double>(seen_human), 0.90 * static_cast<double>(seen)) << "frame " << f;
+    EXPECT_EQ(static_cast<std::size_t>(p.human_cells), human);
+  }
+  EXPECT_EQ(frames_with_person, 14);
+  EXPECT_GT(rig.grid->Count(CellLabel::kHuman), 0u);
+}
+
+TEST(PeopleTracker, CoastsWhenLegsHiddenThenDrops) {
+  TrackerParams params;
+  params.max_coast_frames = 4;
+  PeopleTracker dut(params);
+  for (int f = 0; f < 5; ++f) dut.Update(0.1 * f, {{Eigen::Vector2d(1.0 + 0.1 * f, 0.0), true}});
+  ASSERT_EQ(dut.people().size(), 1u);
+  const int id = dut.people()[0].id;
+  EXPECT_NEAR(dut.people()[0].velocity_W_mps.x(), 1.0, 0.25);
+  for (int f = 5; f < 9; ++f) {
+    dut.Update(0.1 * f, {});
+    ASSERT_EQ(dut.people().size(), 1u);
+    EXPECT_EQ(dut.people()[0].id, id);
+    EXPECT_EQ(dut.people()[0].missed_frames, f - 4);
+  }
+  // Re-acquired near the coasted prediction: same id.
+  dut.Update(0.9, {{Eigen::Vector2d(1.75, 0.0), true}});
+  ASSERT_EQ(dut.people().size(), 1u);
+  EXPECT_EQ(dut.people()[0].id, id);
+  for (int f = 10; f < 16; ++f) dut.Update(0.1 * f, {});
+  EXPECT_TRUE(dut.people().empty());
+  // A lone detection never creates a published track.
+  dut.Update(2.0, {{Eigen::Vector2d(0.0, 0.0), true}});
+  EXPECT_TRUE(dut.people().empty());
+}
+
+TEST(LegDetector, FindsBothLegsOfASimulatedPerson) {
+  sim::Scene scene;
+  sim::HumanPose pose;
+  pose.position_W = {2.0, 0.5};
+  pose.heading_rad = 3.0;
+  sim::AddHuman(&scene, pose, 0, {});
+  scene.AddCylinder(At(1.0, -1.0, 0.5), 0.4, 0.5, Label::kObstacle, {});  // too wide
+  sim::LidarConfig lc{.X_WL = At(0.0, 0.0, 0.21), .noise_stddev_m = 0.005};
+  sim::Lidar lidar(lc);
+  const sim::LidarScan scan = lidar.Render(scene);
+  LegDetector dut;
+  const auto dets = dut.Detect({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad,
+                                lc.num_beams(), lc.max_range_m},
+                               scan.ranges_m);
+  ASSERT_EQ(dut.last_legs().size(), 2u);
+  ASSERT_EQ(dets.size(), 1u);
+  EXPECT_TRUE(dets[0].paired);
+  EXPECT_LT((dets[0].position_W - pose.position_W).norm(), 0.05);
+}
+
+TEST(SemanticGrid, RejectsMalformedFramesWithoutTouchingTheGrid) {
+  Rig rig;
+  std::vector<float> bad(10, 1.0f);
+  FrameInput in;
+  in.stamp_ns = 5;
+  in.depth.push_back({0, bad, nullptr});
+  EXPECT_EQ(rig.grid->Update(in).status().code(), absl::StatusCode::kInvalidArgument);
+  in.depth.clear();
+  in.depth.push_back({3, bad, nullptr});
+  EXPECT_EQ(rig.grid->Update(in).status().code(), absl::StatusCode::kInvalidArgument);
+  in.depth.clear();
+  in.robot_W.push_back({{NAN, 0, 0}, {0, 0, 0}, 0.1});
+  EXPECT_EQ(rig.grid->Update(in).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(rig.grid->Count(CellLabel::kUnknown), rig.spec.num_cells());
+  in.robot_W.clear();
+  ASSERT_TRUE(rig.grid->Update(in).ok());
+  in.stamp_ns = 4;
+  EXPECT_EQ(rig.grid->Update(in).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(GridExport, WritesColorOcTreeAndPngs) {
+  Rig rig;
+  sim::Scene scene = rig.base;
+  rig.LoadBackground(scene);
+  scene.AddBox(At(1.0, 0.3, 0.15), {0.15, 0.15, 0.15}, Label::kObstacle, {200, 40, 40});
+  rig.Step(scene);
+  const std::string dir = ::testing::TempDir();
+  const std::string ot = dir + "/perception_test_grid.ot";
+  ASSERT_TRUE(WriteColorOcTree(*rig.grid, ot).ok());
+  EXPECT_GT(std::filesystem::file_size(ot), 1000u);
+  const cv::Mat top = RenderTopView(*rig.grid, 3);
+  EXPECT_EQ(top.cols, 81 * 3);
+  // The box's top is red-ish in the top view (x = 1.0, y = 0.3).
+  const int col = static_cast<int>((1.0 - rig.spec.origin_W.x()) / 0.025) * 3 + 1;
+  const int row = (80 - static_cast<int>((0.3 - rig.spec.origin_W.y()) / 0.025)) * 3 + 1;
+  const cv::Vec3b px = top.at<cv::Vec3b>(row, col);
+  EXPECT_GT(px[2], 2 * px[0]);
+  ASSERT_TRUE(WritePng(top, dir + "/perception_test_top.png").ok());
+  ASSERT_TRUE(WritePng(RenderSlices(*rig.grid, {2, 8, 20}), dir + "/perception_test_z.png").ok());
+  EXPECT_EQ(cv::imread(dir + "/perception_test_top.png").cols, 81 * 3);
+}
+
+}  // namespace
+}  // namespace ilot::perception

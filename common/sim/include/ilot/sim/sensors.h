@@ -1,0 +1,116 @@
+// Ray-cast sensors of the cell simulator: ToF depth camera, RGB camera, 2-D LiDAR.
+// Camera frame C follows OpenCV: z forward, x right, y down; pixel (i, j) has its centre at
+// u = i, v = j, so a point p_C projects to (fx x/z + cu, fy y/z + cv).
+//   ilot::sim::DepthCamera cam({.K = {525, 525, 319.5, 239.5, 640, 480}, .X_WC = X_WC});
+//   ilot::sim::DepthImage depth = cam.Render(scene);   // advances the seeded noise stream
+// Acceleration: every primitive is transformed into the sensor frame once per frame, its
+// conservative screen rectangle is computed from its bounding volume, primitives are drawn
+// near-to-far and a pixel skips a primitive whose nearest depth is behind the current hit.
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+#include "ilot/sim/scene.h"
+
+namespace ilot::sim {
+
+struct PinholeIntrinsics {
+  double fx = 525.0, fy = 525.0, cu = 319.5, cv = 239.5;
+  int width = 640, height = 480;
+};
+
+struct DepthCameraConfig {
+  PinholeIntrinsics K;
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+  double max_range_m = 6.0;          ///< Euclidean range beyond which a pixel has no return.
+  double noise_stddev_m = 0.005;     ///< Gaussian noise on depth.
+  double dropout_probability = 0.0;  ///< Probability that a pixel returns nothing.
+  std::uint64_t seed = 1;
+};
+
+/// Depth image: z-depth along the optical axis in metres, row-major, 0 = no return.
+struct DepthImage {
+  int width = 0, height = 0;
+  std::vector<float> depth_m;
+  float at(int u, int v) const { return depth_m[static_cast<std::size_t>(v) * width + u]; }
+};
+
+struct LidarConfig {
+  /// Scan plane is the xy plane of L; angle 0 along +x_L, counter-clockwise about +z_L.
+  Eigen::Isometry3d X_WL = Eigen::Isometry3d::Identity();
+  double angle_min_rad = -2.356194490192345;
+  double angle_max_rad = 2.356194490192345;
+  double angle_increment_rad = 0.004363323129985824;  // 0.25 deg
+  double max_range_m = 8.0;
+  double noise_stddev_m = 0.01;
+  double dropout_probability = 0.0;
+  std::uint64_t seed = 2;
+  int num_beams() const;
+};
+
+/// Ranges in metres per beam (beam i at angle_min + i * increment), 0 = no return.
+struct LidarScan {
+  double angle_min_rad = 0.0;
+  double angle_increment_rad = 0.0;
+  std::vector<float> ranges_m;
+};
+
+/// Fast deterministic generator (splitmix64) with a tabulated standard normal.
+class NoiseStream {
+ public:
+  explicit NoiseStream(std::uint64_t seed) : state_(seed) {}
+  std::uint64_t Next();
+  float Uniform();   ///< [0, 1)
+  float Gaussian();  ///< ~N(0, 1), from a 4096-entry table
+ private:
+  std::uint64_t state_;
+};
+
+class DepthCamera {
+ public:
+  explicit DepthCamera(DepthCameraConfig config);
+  /// Noisy depth with dropouts; each call advances the noise stream (deterministic by seed).
+  DepthImage Render(const Scene& scene);
+  /// Noise-free depth and the index of the primitive seen by each pixel (-1 if none).
+  void RenderTruth(const Scene& scene, DepthImage* depth, std::vector<int>* primitive) const;
+  const DepthCameraConfig& config() const { return config_; }
+
+ private:
+  DepthCameraConfig config_;
+  NoiseStream noise_;
+};
+
+struct RgbCameraConfig {
+  PinholeIntrinsics K;
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+  double max_range_m = 10.0;
+};
+
+class RgbCamera {
+ public:
+  explicit RgbCamera(RgbCameraConfig config) : config_(std::move(config)) {}
+  /// CV_8UC3 BGR image: primitive colour times a head-light Lambert term; black if no hit.
+  cv::Mat Render(const Scene& scene) const;
+  const RgbCameraConfig& config() const { return config_; }
+
+ private:
+  RgbCameraConfig config_;
+};
+
+class Lidar {
+ public:
+  explicit Lidar(LidarConfig config);
+  LidarScan Render(const Scene& scene);
+  /// Noise-free ranges and the primitive hit by each beam (-1 if none).
+  void RenderTruth(const Scene& scene, LidarScan* scan, std::vector<int>* primitive) const;
+  const LidarConfig& config() const { return config_; }
+
+ private:
+  LidarConfig config_;
+  NoiseStream noise_;
+};
+
+}  // namespace ilot::sim
