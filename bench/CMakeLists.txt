@@ -14,3 +14,9 @@ file(GLOB _bench_deps ${CMAKE_CURRENT_SOURCE_DIR}/*_deps.cmake)
 foreach(f IN LISTS _bench_deps)
   include(${f})
 endforeach()
+
+# Quick benchmark runs as CTest smoke tests: the real code, reduced sizes, JSON on stdout.
+foreach(b lut edt perception)
+  add_test(NAME bench_${b}_quick COMMAND ilot-bench ${b} --quick WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(bench_${b}_quick PROPERTIES LABELS bench TIMEOUT 600 RUN_SERIAL TRUE)
+endforeach()
