@@ -251,9 +251,8 @@ std::vector<float> Crop(const GridShape& s, const GridShape& u, const std::vecto
 // ITK.
 
 template <unsigned D>
-std::vector<float> ItkMaurer(const GridShape& s, const std::vector<uint8_t>& g, int reps_unused,
+std::vector<float> ItkMaurer(const GridShape& s, const std::vector<uint8_t>& g,
                              const Budget& budget, Timing* t) {
-  (void)reps_unused;
   using In = itk::Image<uint8_t, D>;
   using Out = itk::Image<float, D>;
   typename In::Pointer img = In::New();
@@ -290,9 +289,9 @@ std::vector<float> ItkMaurer(const GridShape& s, const std::vector<uint8_t>& g, 
 std::vector<float> Itk(const GridShape& s, const std::vector<uint8_t>& g, const Budget& budget,
                        Timing* t) {
   switch (s.Rank()) {
-    case 2: return ItkMaurer<2>(s, g, 0, budget, t);
-    case 3: return ItkMaurer<3>(s, g, 0, budget, t);
-    case 4: return ItkMaurer<4>(s, g, 0, budget, t);
+    case 2: return ItkMaurer<2>(s, g, budget, t);
+    case 3: return ItkMaurer<3>(s, g, budget, t);
+    case 4: return ItkMaurer<4>(s, g, budget, t);
     default: return {};
   }
 }
@@ -524,8 +523,6 @@ int RunEdtBench(const ilot::cli::Args& args) {
   }
   for (const Case& c : MakeCases(quick)) {
     if (!only.empty() && c.name.find(only) == std::string::npos) continue;
-    const auto algo = ilot::edt::ResolveAlgorithm(c.shape);
-    (void)algo;
     RunCase(c, quick, dir);
   }
   std::error_code ec;

@@ -1,22 +1,26 @@
 // Separable exact EDT. Axis order: the last (contiguous) axis first with a two-sweep 1-D scan,
 // then axes N-2 .. 1 inside each slab of axis 0 (a slab is independent of the others for those
-// passes and stays in cache), then one barrier, then axis 0. Strided passes gather kBlock
-// neighbouring lines into a line buffer (transposed), run the 1-D lower envelope in place and
-// scatter back. Periodic axes are processed on an unrolled line [-n/2, n + n/2): every cell q
-// in [0, n) has its nearest periodic image of every p inside that window, so the envelope over
-// the window is the exact wrapped distance.
+// passes and stays in cache), then phase 2 (axis 0) once every slab is done. Strided passes
+// gather kBlock neighbouring lines into a line buffer (transposed), run the 1-D lower envelope
+// in place and scatter back; or (kDirect) run a SIMD min-plus over 16 neighbouring lines at
+// once, branch-free, which beats the envelope on the short axes of C-space grids.
+// Periodic axes: the envelope runs on the line unrolled to [-h, n + h), h = (n - 1) / 2: the
+// wrapped distance min(|q - p|, n - |q - p|) <= h is attained by an image p - n, p or p + n
+// inside that window for every q in [0, n), so the envelope over the window is exact (the test
+// PeriodicLinesOfEverySmallLength checks every n <= 9 against brute force, and h one smaller
+// fails it). kDirect uses the minimum-image distance table directly.
 #include "ilot/edt/edt.h"
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <condition_variable>
+#include <cstring>
 #include <deque>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <mutex>
-#include <cmath>
-#include <cstring>
-#include <limits>
 #include <string>
 #include <thread>
 
