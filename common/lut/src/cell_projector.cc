@@ -1,5 +1,7 @@
 #include "ilot/lut/cell_projector.h"
 
+#include <immintrin.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -333,6 +335,34 @@ AxisMask CellProjector::SolveLevelBySampling(int level, const Eigen::Vector3d& p
   return m;
 }
 
+namespace {
+
+// Bits i (i < end) with cp[i] * cb + sp[i] * sb >= thr. Same operations and rounding in both
+// versions (no FMA), so the LUT's bytes do not depend on the CPU.
+uint64_t CosBitsScalar(const double* cp, const double* sp, int end, double cb, double sb, double thr) {
+  uint64_t bits = 0;
+  for (int i = 0; i < end; ++i) bits |= static_cast<uint64_t>(cp[i] * cb + sp[i] * sb >= thr) << i;
+  return bits;
+}
+
+__attribute__((target("avx2"))) uint64_t CosBitsAvx2(const double* cp, const double* sp, int end,
+                                                     double cb, double sb, double thr) {
+  const __m256d vcb = _mm256_set1_pd(cb), vsb = _mm256_set1_pd(sb), vthr = _mm256_set1_pd(thr);
+  uint64_t bits = 0;
+  int i = 0;
+  for (; i + 4 <= end; i += 4) {
+    const __m256d x = _mm256_add_pd(_mm256_mul_pd(_mm256_loadu_pd(cp + i), vcb),
+                                    _mm256_mul_pd(_mm256_loadu_pd(sp + i), vsb));
+    bits |= static_cast<uint64_t>(_mm256_movemask_pd(_mm256_cmp_pd(x, vthr, _CMP_GE_OQ))) << i;
+  }
+  for (; i < end; ++i) bits |= static_cast<uint64_t>(cp[i] * cb + sp[i] * sb >= thr) << i;
+  return bits;
+}
+
+const bool kHasAvx2 = __builtin_cpu_supports("avx2");
+
+}  // namespace
+
 void CellProjector::CosMask(const Level& lv, double cb, double sb, double c, AxisMask& m) {
   // Cells whose joint angle psi has cos(psi - beta) >= c, with (cos beta, sin beta) = (cb, sb).
   const double thr = c - 1e-13;
@@ -340,12 +370,9 @@ void CellProjector::CosMask(const Level& lv, double cb, double sb, double c, Axi
   const double* cp = lv.cos_psi.data();
   const double* sp = lv.sin_psi.data();
   for (int w = 0; w * 64 < n; ++w) {
-    uint64_t bits = 0;
     const int end = std::min(64, n - w * 64);
-    for (int i = 0; i < end; ++i) {
-      bits |= static_cast<uint64_t>(cp[w * 64 + i] * cb + sp[w * 64 + i] * sb >= thr) << i;
-    }
-    m.w[static_cast<size_t>(w)] |= bits;
+    m.w[static_cast<size_t>(w)] |= kHasAvx2 ? CosBitsAvx2(cp + w * 64, sp + w * 64, end, cb, sb, thr)
+                                            : CosBitsScalar(cp + w * 64, sp + w * 64, end, cb, sb, thr);
   }
 }
 
@@ -546,13 +573,26 @@ void CellProjector::Recurse(int level, const Eigen::Vector3d& p, double radius, 
   const bool last = level + 1 == static_cast<int>(levels_.size());
   const AxisMask reach = last ? AxisMask{} : ReachMask(level, p, radius);
   const uint32_t n = static_cast<uint32_t>(lv.axis.cells);
-  for (uint32_t i = 0; i < n; ++i) {
-    const uint32_t idx = prefix * n + i;
-    if (hit.Test(static_cast<int>(i))) {
-      AppendRun(out, idx * lv.stride, lv.stride);
-    } else if (reach.Test(static_cast<int>(i))) {
+  const uint32_t base = prefix * n;
+  // Visit only the set bits of hit | reach, in index order; consecutive hits form one run.
+  for (uint32_t w = 0; w * 64 < n; ++w) {
+    uint64_t h = hit.w[w];
+    uint64_t todo = h | reach.w[w];
+    while (todo != 0) {
+      const uint32_t b = static_cast<uint32_t>(__builtin_ctzll(todo));
+      const uint32_t i = w * 64 + b;
+      if ((h >> b) & 1U) {
+        const uint64_t ones = ~(h >> b);  // length of the run of hits starting at b
+        const uint32_t len = ones == 0 ? 64 - b : static_cast<uint32_t>(__builtin_ctzll(ones));
+        AppendRun(out, (base + i) * lv.stride, len * lv.stride);
+        const uint64_t clear = len + b >= 64 ? ~uint64_t{0} << b : ((uint64_t{1} << len) - 1) << b;
+        h &= ~clear;
+        todo &= ~clear;
+        continue;
+      }
+      todo &= todo - 1;
       const Eigen::Vector3d pn = lv.inv_rot[i] * (p - lv.inv_trans[i]);
-      Recurse(level + 1, pn, radius, idx, out);
+      Recurse(level + 1, pn, radius, base + i, out);
     }
   }
 }
