@@ -111,13 +111,14 @@ int RunLutBench(const cli::Args& args) {
     std::printf(
         "{\"bench\":\"lut\",\"robot\":\"%s\",\"tools\":%d,\"quick\":%s,\"wcells\":%llu,\"ccells\":%llu,"
         "\"cspace_dims\":\"%s\",\"nonempty_cells\":%llu,\"runs\":%llu,\"build_s\":%.2f,\"threads\":%d,"
-        "\"file_bytes\":%llu,\"load_s\":%.4f,\"peak_rss_bytes\":%lld,\"false_positive_share\":%.4f,"
+        "\"cpu_s\":%.2f,\"file_bytes\":%llu,\"load_s\":%.4f,\"peak_rss_bytes\":%lld,\"false_positive_share\":%.4f,"
         "\"missing_ccells\":%llu,\"accuracy_cells\":%d,\"bruteforce_est_s\":%.0f,"
         "\"speedup_vs_bruteforce\":%.0f,\"thesis_build_s\":%s}\n",
         c.name.c_str(), static_cast<int>(c.tools.size()), quick ? "true" : "false",
         static_cast<unsigned long long>(f->header().wcells), static_cast<unsigned long long>(f->header().ccells),
         absl::StrJoin(f->cspace_dims(), "x").c_str(), static_cast<unsigned long long>(f->header().nonempty_cells),
         static_cast<unsigned long long>(f->header().total_runs), build_s, threads,
+        static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) + 1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec),
         static_cast<unsigned long long>(f->file_bytes()), load_s, static_cast<long long>(ru.ru_maxrss) * 1024,
         acc.FalsePositiveShare(), static_cast<unsigned long long>(acc.missing), tested, brute_est_s,
         build_s > 0 ? brute_est_s / build_s : 0, c.name == "baxter-right" && !quick ? "11400" : "null");

@@ -40,11 +40,15 @@ std::string FormatDuration(double s) {
 ProgressBar::ProgressBar(const Progress& progress, std::string label, bool force,
                          std::chrono::milliseconds period)
     : progress_(progress), label_(std::move(label)), tty_(force || ::isatty(STDERR_FILENO) != 0) {
-  if (!tty_) return;
-  thread_ = std::thread([this, period] {
+  // On a terminal: redraw in place. Elsewhere (logs, CI): one line every 5 s.
+  const auto step = tty_ ? period : std::chrono::milliseconds(5000);
+  thread_ = std::thread([this, step] {
+    auto next = std::chrono::steady_clock::now() + step;
     while (!stop_.load()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      if (std::chrono::steady_clock::now() < next) continue;
+      next += step;
       Draw(false);
-      std::this_thread::sleep_for(period);
     }
   });
 }
@@ -68,7 +72,7 @@ void ProgressBar::Draw(bool final_line) const {
       FormatDuration(progress_.ElapsedSeconds()), FormatDuration(progress_.EtaSeconds()));
   if (tty_) {
     std::fprintf(stderr, "\r%s\033[K%s", line.c_str(), final_line ? "\n" : "");
-  } else if (final_line) {
+  } else {
     std::fprintf(stderr, "%s\n", line.c_str());
   }
   std::fflush(stderr);

@@ -30,7 +30,8 @@ class Progress {
 
 class ProgressBar {
  public:
-  /// Draws on stderr every `period` while alive; only if stderr is a terminal unless `force`.
+  /// Draws on stderr every `period` while alive when stderr is a terminal (or `force`), else
+  /// prints a plain line every 5 s.
   ProgressBar(const Progress& progress, std::string label, bool force = false,
               std::chrono::milliseconds period = std::chrono::milliseconds(200));
   ~ProgressBar();  ///< draws the final state and a newline
