@@ -1,0 +1,139 @@
+#include "ilot/scenario/perception_rig.h"
+
+#include <cmath>
+
+#include "absl/strings/str_format.h"
+
+namespace ilot::scenario {
+
+perception::GridSpec GridSpecOf(const Scenario& sc) {
+  perception::GridSpec spec;
+  spec.origin_W = sc.grid.origin_W;
+  spec.cell_m = sc.grid.cell_m;
+  spec.nx = sc.grid.nx;
+  spec.ny = sc.grid.ny;
+  spec.nz = sc.grid.nz;
+  return spec;
+}
+
+std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& shapes_W) {
+  std::vector<perception::Capsule> out;
+  out.reserve(shapes_W.size());
+  for (const robot::Shape& s : shapes_W) {
+    switch (s.type) {
+      case robot::ShapeType::kSphere:
+        out.push_back({s.a, s.a, s.radius});
+        break;
+      case robot::ShapeType::kCapsule:
+      case robot::ShapeType::kCylinder:
+        out.push_back({s.a, s.b, s.radius});
+        break;
+      case robot::ShapeType::kBox: {
+        int k = 0;
+        s.half.maxCoeff(&k);
+        const Eigen::Vector3d axis = s.rotation.col(k) * s.half[k];
+        double r2 = 0;
+        for (int i = 0; i < 3; ++i) r2 += i == k ? 0.0 : s.half[i] * s.half[i];
+        out.push_back({s.a - axis, s.a + axis, std::sqrt(r2)});
+        break;
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<std::uint32_t> BackgroundCells(const Scenario& sc, const perception::GridSpec& spec,
+                                           double inflate_cells) {
+  sim::Scene bg;
+  for (const Solid& s : sc.background) bg.Add({s.shape, sim::Label::kBackground, s.colour, -1});
+  std::vector<std::uint32_t> cells;
+  const double inflate = inflate_cells * spec.cell_m;
+  for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+    if (bg.FindContaining(spec.CellCenter(c), sim::Label::kBackground, inflate) >= 0) {
+      cells.push_back(c);
+    }
+  }
+  return cells;
+}
+
+PerceptionRig::PerceptionRig(const Scenario& scenario, perception::GridParams params)
+    : scenario_(scenario),
+      grid_(std::make_unique<perception::SemanticGrid>(GridSpecOf(scenario), params)) {}
+
+absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
+    const Scenario& scenario, perception::GridParams params) {
+  std::unique_ptr<PerceptionRig> rig(new PerceptionRig(scenario, params));
+  for (const SensorSpec& s : scenario.sensors) {
+    switch (s.kind) {
+      case SensorKind::kTof: {
+        const auto& K = s.tof.K;
+        rig->grid_id_.push_back(rig->grid_->AddCamera(
+            {K.fx, K.fy, K.cu, K.cv, K.width, K.height, s.tof.X_WC, s.tof.max_range_m}));
+        break;
+      }
+      case SensorKind::kRgb:
+        rig->grid_id_.push_back(-1);
+        break;
+      case SensorKind::kLidar: {
+        const auto& L = s.lidar;
+        rig->grid_id_.push_back(rig->grid_->AddLidar(
+            {L.X_WL, L.angle_min_rad, L.angle_increment_rad, L.num_beams(), L.max_range_m}));
+        break;
+      }
+    }
+  }
+  if (absl::Status st = rig->grid_->SetBackground(BackgroundCells(scenario, rig->grid_->spec()));
+      !st.ok()) {
+    return st;
+  }
+  return rig;
+}
+
+absl::StatusOr<std::optional<perception::GridUpdate>> PerceptionRig::Feed(
+    const SensorBundle& bundle) {
+  const std::size_t n_sensors = scenario_.sensors.size();
+  for (const SensorFrame& f : bundle.frames) {
+    if (f.sensor < 0 || static_cast<std::size_t>(f.sensor) >= n_sensors) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "frame for sensor %d: the scenario has %d sensors", f.sensor, n_sensors));
+    }
+    if (scenario_.sensors[static_cast<std::size_t>(f.sensor)].kind != f.kind) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "frame for sensor %d (%s) has kind %s", f.sensor,
+          ToString(scenario_.sensors[static_cast<std::size_t>(f.sensor)].kind), ToString(f.kind)));
+    }
+  }
+  if (bundle.joints && bundle.joints->q.size() != scenario_.robot.joints().size()) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "joint state with %d values, the robot has %d", bundle.joints->q.size(),
+        scenario_.robot.joints().size()));
+  }
+  if (bundle.joints) joints_ = bundle.joints;
+
+  perception::FrameInput in;
+  in.stamp_ns = bundle.stamp_ns;
+  for (const SensorFrame& f : bundle.frames) {
+    const int id = grid_id_[static_cast<std::size_t>(f.sensor)];
+    if (f.kind == SensorKind::kTof) {
+      const cv::Mat* bgr = nullptr;
+      for (const SensorFrame& g : bundle.frames) {
+        if (g.kind == SensorKind::kRgb &&
+            scenario_.sensors[static_cast<std::size_t>(g.sensor)].registered_to == f.sensor &&
+            g.bgr.rows == f.depth.height && g.bgr.cols == f.depth.width) {
+          bgr = &g.bgr;
+        }
+      }
+      in.depth.push_back({id, f.depth.depth_m, bgr});
+    } else if (f.kind == SensorKind::kLidar) {
+      in.lidar.push_back({id, f.scan.ranges_m});
+    }
+  }
+  if (in.depth.empty() && in.lidar.empty()) return std::optional<perception::GridUpdate>();
+  const std::vector<double> q = joints_ ? joints_->q : scenario_.q_initial;
+  in.robot_W = RobotCapsules(scenario_.RobotShapesW(q));
+  absl::StatusOr<perception::GridUpdate> up = grid_->Update(in);
+  if (!up.ok()) return up.status();
+  return std::optional<perception::GridUpdate>(*std::move(up));
+}
+
+}  // namespace ilot::scenario

@@ -1,0 +1,493 @@
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "ilot/scenario/cell_simulator.h"
+#include "ilot/scenario/perception_rig.h"
+#include "ilot/scenario/rawlog.h"
+#include "ilot/scenario/scenario.h"
+
+namespace ilot::scenario {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// A small, fast scenario: SCARA on a table, one 160x120 ToF, a LiDAR, a walking person.
+std::string SmallYaml(const std::string& extra = "") {
+  return R"(
+name: small
+seed: 5
+robot:
+  model: ../../../robots/abb-irb910sc-3d.yaml
+  base: {xyz: [0, 0, 0.95]}
+  initial: {q1: 0, q2: 0, q3: -0.05}
+grid: {origin: [-0.6, -0.6, 0.0], cell: 0.05, dims: [40, 30, 30]}
+background:
+  - {name: floor, type: box, center: [0, 0, -0.05], size: [6, 6, 0.1]}
+  - {name: table, type: box, center: [0, 0, 0.73], size: [0.9, 0.7, 0.04]}
+movables:
+  - name: cart
+    solids: [{type: box, center: [0, 0, 0.4], size: [0.5, 0.4, 0.8]}]
+    schedule:
+      - {t_s: 0, xy: [1.2, -0.4], present: false}
+      - {t_s: 1, xy: [1.2, -0.4]}
+      - {t_s: 2, xy: [1.2, 0.4]}
+      - {t_s: 3, xy: [1.2, 0.4], present: false}
+zones:
+  - {name: near, kind: robot_only, polygon: [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]}
+  - {name: far, kind: human_only, polygon: [[0.5, -1.5], [2.5, -1.5], [2.5, 1.5], [0.5, 1.5]]}
+stations:
+  - {name: a, joints: {q1: -60, q2: 30, q3: -0.1}}
+  - {name: b, joints: {q1: 60, q2: -30, q3: -0.1}}
+sensors:
+  - {name: tof, type: tof, width: 160, height: 120, fx: 140, fy: 140, xyz: [-0.5, 0, 2.2],
+     look_at: [0.6, 0, 0.6], rate_hz: 15, noise_m: 0.005, dropout: 0.01}
+  - {name: rgb, type: rgb, registered_to: tof, rate_hz: 15}
+  - {name: lidar, type: lidar, xy: [-0.55, 0], height: 0.2, increment_deg: 1.0, rate_hz: 10}
+people:
+  - name: walker
+    script:
+      - {type: walk, waypoints: [[2.0, 0.0], [0.7, 0.0]], speed: 1.0, final_heading_deg: 180}
+      - {type: reach, position: [0.7, 0.0], heading_deg: 180, period_s: 2, reach_s: 1.5, reach_max: 0.6}
+)" + extra;
+}
+
+// Sources live in common/scenario/test/, so "../../../robots" resolves from a fake file path there.
+constexpr const char* kFakeSource = "common/scenario/test/small.yaml";
+
+Scenario Small(const std::string& extra = "") {
+  absl::StatusOr<Scenario> sc = Scenario::Parse(SmallYaml(extra), kFakeSource);
+  EXPECT_TRUE(sc.ok()) << sc.status();
+  return *std::move(sc);
+}
+
+TEST(Scenario, ShippedScenariosLoad) {
+  for (const char* name : {"scara-table", "baxter-table", "cooking-island"}) {
+    absl::StatusOr<Scenario> sc = Scenario::Load(std::string("scenarios/") + name + ".yaml");
+    ASSERT_TRUE(sc.ok()) << sc.status();
+    EXPECT_EQ(sc->name, name);
+    EXPECT_FALSE(sc->sensors.empty());
+    EXPECT_FALSE(sc->people.empty());
+    EXPECT_FALSE(sc->background.empty());
+    EXPECT_TRUE(sc->cycle.has_value());
+    // The robot's initial configuration and every station lie inside the perception grid.
+    const auto spec = GridSpecOf(*sc);
+    for (const auto& st : sc->stations) {
+      const Eigen::Vector3d p = (sc->X_W_R * sc->robot.Flange(st.q)).translation();
+      EXPECT_TRUE(spec.IndexOf(p).has_value()) << name << " station " << st.name << " at " << p.transpose();
+    }
+  }
+  absl::StatusOr<Scenario> ci = Scenario::Load("scenarios/cooking-island.yaml");
+  ASSERT_TRUE(ci.ok());
+  EXPECT_EQ(ci->people.size(), 2u);
+  EXPECT_EQ(ci->movables.size(), 1u);
+  EXPECT_EQ(ci->zones.size(), 4u);
+}
+
+TEST(Scenario, ParsesFieldsAndUnits) {
+  const Scenario sc = Small();
+  ASSERT_EQ(sc.stations.size(), 2u);
+  EXPECT_NEAR(sc.stations[0].q[0], -60 * kDeg, 1e-12);
+  EXPECT_NEAR(sc.stations[0].q[2], -0.1, 1e-12);  // prismatic: metres
+  ASSERT_EQ(sc.sensors.size(), 3u);
+  EXPECT_EQ(sc.sensors[1].registered_to, 0);
+  EXPECT_EQ(sc.sensors[1].rgb.K.width, 160);
+  EXPECT_NEAR(sc.sensors[0].tof.K.cu, 79.5, 1e-12);  // default centre
+  EXPECT_NEAR(sc.sensors[2].lidar.X_WL.translation().z(), 0.2, 1e-12);
+  EXPECT_EQ(sc.sensors[2].lidar.num_beams(), 271);
+  // look_at: the optical axis points at the target.
+  const Eigen::Isometry3d& X = sc.sensors[0].tof.X_WC;
+  const Eigen::Vector3d to = (Eigen::Vector3d(0.6, 0, 0.6) - X.translation()).normalized();
+  EXPECT_NEAR(X.linear().col(2).dot(to), 1.0, 1e-12);
+  EXPECT_NEAR(X.linear().determinant(), 1.0, 1e-12);
+  EXPECT_EQ(sc.zones[0].kind, ZoneKind::kRobotOnly);
+  EXPECT_TRUE(sc.zones[0].Contains({0.1, 0.1, 1.0}));
+  EXPECT_FALSE(sc.zones[0].Contains({0.1, 0.1, 3.0}));
+  // Different sensors get different noise seeds.
+  EXPECT_NE(sc.sensors[0].tof.seed, sc.sensors[2].lidar.seed);
+}
+
+TEST(Scenario, MovableSchedule) {
+  const Scenario sc = Small();
+  const Movable& cart = sc.movables[0];
+  EXPECT_FALSE(cart.PoseAt(0.5).has_value());
+  ASSERT_TRUE(cart.PoseAt(1.5).has_value());
+  EXPECT_NEAR(cart.PoseAt(1.5)->translation().y(), 0.0, 1e-12);  // halfway
+  EXPECT_NEAR(cart.PoseAt(2.5)->translation().y(), 0.4, 1e-12);  // parked
+  EXPECT_FALSE(cart.PoseAt(3.5).has_value());
+}
+
+struct BadCase {
+  std::string extra_or_replace;  // appended YAML (or a replacement of `from`)
+  std::string from;
+  std::string expect;            // substring of the error
+};
+
+TEST(Scenario, ErrorsNameFileLineAndField) {
+  const std::vector<BadCase> cases = {
+      {"bogus: 1\n", "", "small.yaml:36:1: (top).bogus: unknown field"},
+      {"rate_hz: 15, noise_m", "rate_hz: 15, noise_m: 0.005", "sensors[0].noise_m: expected a number"},
+      {"q1: -200", "q1: -60", "stations[0].joints.q1: -200 deg outside the joint limits"},
+      {"type: cone", "type: box, center: [0, 0, 0.73]", "background[1].type: unknown solid 'cone'"},
+      {"registered_to: nope", "registered_to: tof", "sensors[1].registered_to: no ToF sensor named 'nope'"},
+      {"{t_s: 0.5, xy: [1.2, 0.4]}", "{t_s: 2, xy: [1.2, 0.4]}", "movables[0].schedule[2].t_s: schedule times must increase"},
+      {"kind: robot_ony", "kind: robot_only", "zones[0].kind: unknown zone kind 'robot_ony'"},
+      {"fx: -140", "fx: 140", "sensors[0].fx: must be > 0"},
+      {"model: ../../../robots/nope.yaml", "model: ../../../robots/abb-irb910sc-3d.yaml", "robot.model: cannot open"},
+      {"rate_Hz: 15, noise_m: 0.005", "rate_hz: 15, noise_m: 0.005", "sensors[0].rate_hz: required field is missing"},
+  };
+  for (const BadCase& c : cases) {
+    std::string text = SmallYaml();
+    if (c.from.empty()) {
+      text += c.extra_or_replace;
+    } else {
+      const auto at = text.find(c.from);
+      ASSERT_NE(at, std::string::npos) << c.from;
+      text.replace(at, c.from.size(), c.extra_or_replace);
+    }
+    absl::StatusOr<Scenario> sc = Scenario::Parse(text, kFakeSource);
+    ASSERT_FALSE(sc.ok()) << c.expect;
+    EXPECT_EQ(sc.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(std::string(sc.status().message()).find(c.expect), std::string::npos)
+        << "got: " << sc.status().message() << "\nwant: " << c.expect;
+    EXPECT_EQ(std::string(sc.status().message()).rfind(kFakeSource, 0), 0u) << sc.status().message();
+  }
+  // A wander in an unknown zone names the step.
+  std::string text = SmallYaml();
+  text.replace(text.find("{type: walk, waypoints"), 0,
+               "{type: wander, zone: nowhere, duration_s: 1}\n      - ");
+  absl::StatusOr<Scenario> sc = Scenario::Parse(text, kFakeSource);
+  ASSERT_FALSE(sc.ok());
+  EXPECT_NE(std::string(sc.status().message()).find("people[0].script[0].zone: no zone named 'nowhere'"),
+            std::string::npos)
+      << sc.status().message();
+}
+
+TEST(CellSimulator, SensorRatesAndJointStates) {
+  const Scenario sc = Small();
+  auto sim = CellSimulator::Create(sc);
+  ASSERT_TRUE(sim.ok()) << sim.status();
+  int tof = 0, rgb = 0, lidar = 0, joints = 0;
+  std::int64_t last = -1;
+  for (int i = 0; i < 20; ++i) {  // 1 s in 50 ms steps
+    for (const SensorBundle& b : (*sim)->Step(0.05)) {
+      EXPECT_GT(b.stamp_ns, last);
+      last = b.stamp_ns;
+      joints += b.joints.has_value();
+      for (const SensorFrame& f : b.frames) {
+        EXPECT_EQ(f.stamp_ns, b.stamp_ns);
+        tof += f.kind == SensorKind::kTof;
+        rgb += f.kind == SensorKind::kRgb;
+        lidar += f.kind == SensorKind::kLidar;
+        if (f.kind == SensorKind::kTof) {
+          EXPECT_EQ(f.depth.depth_m.size(), 160u * 120u);
+        } else if (f.kind == SensorKind::kRgb) {
+          EXPECT_EQ(f.bgr.cols, 160);
+        } else {
+          EXPECT_EQ(f.scan.ranges_m.size(), 271u);
+        }
+      }
+    }
+  }
+  // [0, 1 s]: both ends included.
+  EXPECT_EQ(tof, 16);
+  EXPECT_EQ(rgb, 16);
+  EXPECT_EQ(lidar, 11);
+  EXPECT_EQ(joints, 101);
+  EXPECT_EQ((*sim)->now_ns(), 1'000'000'000);
+  EXPECT_FALSE(CellSimulator::Create(sc, {.joint_rate_hz = 50}).ok());
+}
+
+TEST(CellSimulator, DeterministicUnderSeed) {
+  auto run = [](const Scenario& sc) {
+    auto sim = *CellSimulator::Create(sc);
+    std::vector<float> all;
+    for (int i = 0; i < 6; ++i) {
+      for (const auto& b : sim->Step(0.1)) {
+        for (const auto& f : b.frames) {
+          all.insert(all.end(), f.depth.depth_m.begin(), f.depth.depth_m.end());
+          all.insert(all.end(), f.scan.ranges_m.begin(), f.scan.ranges_m.end());
+        }
+      }
+    }
+    return all;
+  };
+  const Scenario a = Small();
+  const std::vector<float> r1 = run(a), r2 = run(a);
+  ASSERT_FALSE(r1.empty());
+  EXPECT_EQ(r1, r2);
+  std::string other = SmallYaml();
+  other.replace(other.find("seed: 5"), 7, "seed: 6");
+  const std::vector<float> r3 = run(*Scenario::Parse(other, kFakeSource));
+  ASSERT_EQ(r1.size(), r3.size());
+  EXPECT_NE(r1, r3);  // another seed, other noise
+}
+
+TEST(CellSimulator, TrajectorySpeedOverrideAndProtectiveStop) {
+  const Scenario sc = Small();
+  auto sim = *CellSimulator::Create(sc);
+  const std::vector<double> goal = sc.stations[1].q;
+  const std::vector<double> start = sim->joint_positions();
+  ASSERT_TRUE(sim->SetTrajectory({{{2.0, goal}}, false}).ok());
+  sim->Step(1.0);
+  for (std::size_t j = 0; j < 3; ++j) {
+    EXPECT_NEAR(sim->joint_positions()[j], 0.5 * (start[j] + goal[j]), 1e-9) << j;
+  }
+  // Half speed: one more second covers a quarter of the way.
+  sim->SetSpeedOverride(0.5);
+  sim->Step(1.0);
+  EXPECT_NEAR(sim->joint_positions()[0], start[0] + 0.75 * (goal[0] - start[0]), 1e-9);
+  EXPECT_NEAR(sim->joint_velocities()[0], 0.5 * (goal[0] - start[0]) / 2.0, 1e-6);
+  // Protective stop holds the robot whatever the override.
+  sim->SetSpeedOverride(1.0);
+  sim->SetProtectiveStop(true);
+  const std::vector<double> held = sim->joint_positions();
+  sim->Step(0.7);
+  EXPECT_EQ(sim->joint_positions(), held);
+  EXPECT_EQ(sim->joint_velocities()[0], 0.0);
+  sim->SetProtectiveStop(false);
+  sim->Step(5.0);
+  EXPECT_TRUE(sim->trajectory_done());
+  for (std::size_t j = 0; j < 3; ++j) EXPECT_NEAR(sim->joint_positions()[j], goal[j], 1e-12);
+  // Override is clamped to [0, 1].
+  sim->SetSpeedOverride(7.0);
+  EXPECT_EQ(sim->speed_override(), 1.0);
+  sim->SetSpeedOverride(-1.0);
+  EXPECT_EQ(sim->speed_override(), 0.0);
+
+  // Rejections leave the current trajectory alone.
+  std::vector<double> beyond = goal;
+  beyond[0] = 3.0;  // > 140 degrees
+  EXPECT_FALSE(sim->SetTrajectory({{{1.0, beyond}}, false}).ok());
+  EXPECT_FALSE(sim->SetTrajectory({{{1.0, goal}, {1.0, goal}}, false}).ok());
+  EXPECT_FALSE(sim->SetTrajectory({{{1.0, {0.0, 0.0}}}, false}).ok());
+  EXPECT_FALSE(sim->SetTrajectory({{{0.0, goal}, {1.0, start}}, true}).ok());
+  EXPECT_TRUE(sim->trajectory_done());
+}
+
+TEST(CellSimulator, CycleLoopsBetweenStations) {
+  const Scenario sc = *Scenario::Load("scenarios/scara-table.yaml");
+  auto sim = *CellSimulator::Create(sc);
+  const auto tr = *CellSimulator::CycleTrajectory(sc);
+  EXPECT_TRUE(tr.loop);
+  // pick (dwell) -> place (dwell) -> pick: 0, 0.5, 2.0, 2.5, 4.0
+  ASSERT_EQ(tr.points.size(), 5u);
+  EXPECT_NEAR(tr.points.back().t_s, 4.0, 1e-12);
+  sim->Step(0.5);  // at pick (from the initial pose at t=0: the first point is at t=0)
+  EXPECT_NEAR(sim->joint_positions()[0], sc.stations[0].q[0], 1e-9);
+  sim->Step(2.0);  // at place
+  EXPECT_NEAR(sim->joint_positions()[0], sc.stations[1].q[0], 1e-9);
+  sim->Step(4.0);  // one full cycle later: same place
+  EXPECT_NEAR(sim->joint_positions()[0], sc.stations[1].q[0], 1e-9);
+  EXPECT_FALSE(sim->trajectory_done());
+}
+
+TEST(GroundTruth, ShapeCapsuleDistanceMatchesAnalytic) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector3d c(u(rng), u(rng), u(rng));
+    const double r = 0.1 + 0.2 * std::abs(u(rng));
+    const sim::Capsule cap{{u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}, 0.05};
+    // Sphere vs capsule: |c - segment| - r - r_capsule.
+    const double want = robot::PointSegmentDistance(c, cap.a_W, cap.b_W) - r - cap.radius_m;
+    const double got = ShapeCapsuleDistance(robot::Shape::Sphere(c, r), cap);
+    EXPECT_NEAR(got, std::max(want, -cap.radius_m), 1e-6);
+  }
+  // Box vs a capsule parallel to a face, 0.3 m above it.
+  const robot::Shape box = robot::Shape::Box({0, 0, 0}, {0.5, 0.2, 0.1});
+  EXPECT_NEAR(ShapeCapsuleDistance(box, {{-1, 0, 0.45}, {1, 0, 0.45}, 0.05}), 0.3, 1e-6);
+  EXPECT_LE(ShapeCapsuleDistance(box, {{0.4, 0, 0.12}, {2, 0, 2}, 0.05}), 0.0);
+}
+
+TEST(GroundTruth, PersonApproachesRobotAndZones) {
+  // The walker heads straight at the robot's table; put the robot's arm towards +x.
+  Scenario sc = Small();
+  auto sim = *CellSimulator::Create(sc);
+  ASSERT_TRUE(sim->SetTrajectory({{{0.1, {0.0, 0.0, -0.05, 0.0}}}, false}).ok());
+  sim->Step(0.01);
+  const GroundTruth t0 = sim->Truth();
+  ASSERT_EQ(t0.people.size(), 1u);
+  EXPECT_EQ(t0.people[0].zone, 1);  // starts in the human-only zone
+  EXPECT_EQ(t0.people[0].capsules_W.size(), 6u);
+  EXPECT_FALSE(t0.contact);
+  EXPECT_FALSE(t0.human_in_robot_only_zone);
+  sim->Step(1.5);
+  const GroundTruth t1 = sim->Truth();
+  EXPECT_LT(t1.min_human_robot_distance_m, t0.min_human_robot_distance_m - 1.0);
+  // The person stands at x = 0.7 reaching at 0.6 of horizontal: the SCARA (reach 0.55 m)
+  // at x = 0.55 is close to the hand. Move the person's reach target onto the robot.
+  sc.people[0].script = {sc.people[0].script.front()};
+  sc.people[0].script[0].waypoints_W = {{0.2, 0.0}};
+  auto sim2 = *CellSimulator::Create(sc);
+  sim2->Step(0.01);
+  EXPECT_TRUE(sim2->Truth().contact);
+  EXPECT_TRUE(sim2->Truth().human_in_robot_only_zone);
+  EXPECT_LE(sim2->Truth().min_human_robot_distance_m, 0.0);
+}
+
+TEST(CellSimulator, RendersScenarioContent) {
+  const Scenario sc = Small();
+  auto sim = *CellSimulator::Create(sc);
+  sim->Step(1.5);  // cart present
+  const sim::Scene s = sim->SceneNow();
+  int robot = 0, human = 0, obstacle = 0;
+  for (const auto& p : s.primitives()) {
+    robot += p.label == sim::Label::kRobot;
+    human += p.label == sim::Label::kHuman;
+    obstacle += p.label == sim::Label::kObstacle;
+  }
+  EXPECT_EQ(robot, static_cast<int>(sc.robot.WorldShapes(sc.q_initial).size()));
+  EXPECT_EQ(human, 6);
+  EXPECT_EQ(obstacle, 1);
+  // A robot shape sits on the table top, 0.2 m below frame 0 (the base column).
+  EXPECT_GE(s.FindContaining({0.0, 0.0, 0.80}, sim::Label::kRobot), 0);
+  sim->Step(2.0);  // cart gone
+  int obstacles_later = 0;
+  const sim::Scene later = sim->SceneNow();
+  for (const auto& p : later.primitives()) obstacles_later += p.label == sim::Label::kObstacle;
+  EXPECT_EQ(obstacles_later, 0);
+}
+
+bool SameUpdate(const perception::GridUpdate& a, const perception::GridUpdate& b) {
+  if (a.stamp_ns != b.stamp_ns || a.changes != b.changes || a.people.size() != b.people.size()) {
+    return false;
+  }
+  for (std::size_t i = 0; i < a.people.size(); ++i) {
+    const auto &p = a.people[i], &q = b.people[i];
+    if (p.id != q.id || p.position_W != q.position_W || p.velocity_W_mps != q.velocity_W_mps ||
+        p.missed_frames != q.missed_frames || p.human_cells != q.human_cells) {
+      return false;
+    }
+  }
+  return true;
+}
+
+TEST(Rawlog, ReplayDrivesPerceptionLikeLive) {
+  const Scenario sc = Small();
+  const std::string path = testing::TempDir() + "/scenario_test_replay.ilotlog";
+  std::vector<perception::GridUpdate> live;
+  {
+    auto sim = *CellSimulator::Create(sc);
+    ASSERT_TRUE(sim->SetTrajectory({{{1.0, sc.stations[0].q}, {2.0, sc.stations[1].q}}, false}).ok());
+    auto rig = *PerceptionRig::Create(sc);
+    auto w = RawlogWriter::Create(path, sc);
+    ASSERT_TRUE(w.ok()) << w.status();
+    for (int i = 0; i < 40; ++i) {  // 2 s
+      for (const SensorBundle& b : sim->Step(0.05)) {
+        ASSERT_TRUE((*w)->Write(b).ok());
+        auto up = rig->Feed(b);
+        ASSERT_TRUE(up.ok()) << up.status();
+        if (*up) live.push_back(**up);
+      }
+    }
+    ASSERT_TRUE((*w)->Close().ok());
+    // The live run saw the cart, the person and the moving robot.
+    std::size_t changes = 0;
+    for (const auto& u : live) changes += u.changes.size();
+    EXPECT_GT(changes, 100u);
+    EXPECT_GT(rig->grid().Count(perception::CellLabel::kRobot), 10u);
+    EXPECT_GT(rig->grid().Count(perception::CellLabel::kObstacle) +
+                  rig->grid().Count(perception::CellLabel::kHuman), 10u);
+  }
+  ASSERT_EQ(live.size(), 31u + 21u - 11u);  // ToF 31 + LiDAR 21 stamps, 11 shared (every 0.2 s)
+
+  auto r = RawlogReader::Open(path);
+  ASSERT_TRUE(r.ok()) << r.status();
+  absl::StatusOr<Scenario> replayed_sc = (*r)->LoadScenario();
+  ASSERT_TRUE(replayed_sc.ok()) << replayed_sc.status();
+  EXPECT_EQ(replayed_sc->robot.CanonicalText(), sc.robot.CanonicalText());
+  auto rig = *PerceptionRig::Create(*replayed_sc);
+  std::vector<perception::GridUpdate> replay;
+  for (;;) {
+    auto b = (*r)->Next();
+    ASSERT_TRUE(b.ok()) << b.status();
+    if (!*b) break;
+    auto up = rig->Feed(**b);
+    ASSERT_TRUE(up.ok()) << up.status();
+    if (*up) replay.push_back(**up);
+  }
+  ASSERT_EQ(replay.size(), live.size());
+  for (std::size_t i = 0; i < live.size(); ++i) {
+    EXPECT_TRUE(SameUpdate(live[i], replay[i])) << "update " << i;
+  }
+}
+
+TEST(Rawlog, CorruptionAndTruncationAreReported) {
+  const Scenario sc = Small();
+  const std::string path = testing::TempDir() + "/scenario_test_corrupt.ilotlog";
+  {
+    auto sim = *CellSimulator::Create(sc);
+    auto w = *RawlogWriter::Create(path, sc);
+    for (const auto& b : sim->Step(0.2)) ASSERT_TRUE(w->Write(b).ok());
+    ASSERT_TRUE(w->Close().ok());
+  }
+  const auto size = std::filesystem::file_size(path);
+  std::string bytes(size, '\0');
+  {
+    std::ifstream in(path, std::ios::binary);
+    in.read(bytes.data(), static_cast<std::streamsize>(size));
+  }
+  auto write = [&](const std::string& b) {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out.write(b.data(), static_cast<std::streamsize>(b.size()));
+  };
+  auto drain = [&]() -> absl::Status {
+    auto r = RawlogReader::Open(path);
+    if (!r.ok()) return r.status();
+    for (;;) {
+      auto b = (*r)->Next();
+      if (!b.ok()) return b.status();
+      if (!*b) return absl::OkStatus();
+    }
+  };
+  ASSERT_TRUE(drain().ok());
+  std::string flipped = bytes;
+  flipped[size - 100] = static_cast<char>(flipped[size - 100] ^ 0x5a);
+  write(flipped);
+  absl::Status st = drain();
+  EXPECT_EQ(st.code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(std::string(st.message()).find("checksum mismatch"), std::string::npos) << st;
+  write(bytes.substr(0, size - 7));
+  st = drain();
+  EXPECT_EQ(st.code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(std::string(st.message()).find("truncated"), std::string::npos) << st;
+  write("NOTALOG!" + bytes.substr(8));
+  EXPECT_EQ(drain().code(), absl::StatusCode::kDataLoss);
+  std::string bad_header = bytes;
+  bad_header[30] = static_cast<char>(bad_header[30] ^ 1);  // inside the scenario source text
+  write(bad_header);
+  EXPECT_EQ(drain().code(), absl::StatusCode::kDataLoss);
+}
+
+TEST(PerceptionRig, RejectsUnknownSensorsAndKindMismatch) {
+  const Scenario sc = Small();
+  auto rig = *PerceptionRig::Create(sc);
+  SensorBundle b;
+  b.stamp_ns = 1;
+  b.frames.push_back({});
+  b.frames[0].sensor = 9;
+  EXPECT_EQ(rig->Feed(b).status().code(), absl::StatusCode::kInvalidArgument);
+  b.frames[0].sensor = 2;  // the LiDAR, claimed to be a ToF frame
+  b.frames[0].kind = SensorKind::kTof;
+  EXPECT_EQ(rig->Feed(b).status().code(), absl::StatusCode::kInvalidArgument);
+  b.frames[0].kind = SensorKind::kLidar;
+  b.frames[0].scan.ranges_m.assign(5, 1.0f);  // wrong beam count: the grid refuses it
+  EXPECT_FALSE(rig->Feed(b).ok());
+  SensorBundle j;
+  j.stamp_ns = 2;
+  j.joints = JointState{2, {0.0}};
+  EXPECT_FALSE(rig->Feed(j).ok());
+  j.joints->q = sc.q_initial;
+  auto ok = rig->Feed(j);
+  ASSERT_TRUE(ok.ok());
+  EXPECT_FALSE(ok->has_value());  // joint state only: nothing to fuse
+  EXPECT_GT(BackgroundCells(sc, rig->grid().spec()).size(), 100u);
+}
+
+}  // namespace
+}  // namespace ilot::scenario

@@ -1,0 +1,143 @@
+// The offline planning pipeline shared by `ilotctl plan` and the planning benchmarks: a static
+// scene is voxelised into the LUT's workspace grid, projected into C-space (cspace::
+// CSpaceProjection over a LUT file, or over a CellProjector evaluated on demand when there is no
+// LUT), turned into distance maps (D, D_human, D_adapt = min(D, D_human / k_h), periodic axes
+// from the robot's C-space), planned on by one of the ilot planners, densified, time-parametrised
+// with distance-based speed modulation and measured (C-space and workspace clearance).
+//
+//   auto dut = OfflinePipeline::Create(*RobotModel::Load("robots/abb-irb910sc-2d.yaml"), {}, "");
+//   dut->SetScene(*Scene::Load("scenes/scara-clutter.yaml"), /*k_h=*/1.5);
+//   auto report = dut->Plan(StartRad, GoalRad, {.planner = "skeleton", .delta = 2});
+//   std::cout << ReportJson(*report, /*waypoints=*/true);
+//
+// Units: joint values in rad (m for prismatic); D in C-cells; times in s, plan_ms in ms.
+// Threading: one instance per thread.
+#pragma once
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "ilot/cspace/cspace_projection.h"
+#include "ilot/planning/planner.h"
+#include "ilot/robot/robot_model.h"
+#include "ilot/scene/scene.h"
+#include "ilot/scene/workspace_clearance.h"
+#include "ilot/trajectory/trajectory.h"
+
+namespace ilot::scene {
+
+/// Distance maps of one C-space update and the planning grid built from them.
+struct CSpaceMaps {
+  /// occupancy = obstacle | human, distance = D_adapt, nearest = the projection map of D_adapt
+  /// (P where D <= D_human / k_h, else P_human).
+  planning::CSpaceGrid grid;
+  std::vector<float> dist_obstacle, dist_human;
+  std::vector<int32_t> nearest_obstacle, nearest_human;
+};
+
+/// The planning grid of a robot: topology (dims, periodic axes), origin (centre of cell 0) and
+/// resolution per axis, maps sized but empty of obstacles (D = +inf).
+absl::StatusOr<CSpaceMaps> EmptyMaps(const robot::RobotModel& robot);
+/// Recomputes every map of `maps` from the obstacle and human C-space grids (uint8, != 0 set).
+absl::Status UpdateMaps(std::span<const uint8_t> obstacle, std::span<const uint8_t> human, float k_h,
+                        CSpaceMaps& maps, int threads = 1);
+/// 2 pi on periodic axes, 0 elsewhere (trajectory::Parametrize's `period`).
+std::vector<double> Periods(const robot::RobotModel& robot);
+/// Joint values of the planning axes from user units: degrees for revolute joints, metres for
+/// prismatic ones. @returns InvalidArgument on a wrong count.
+absl::StatusOr<Eigen::VectorXd> PlanningJointsFromUser(const robot::RobotModel& robot,
+                                                       const std::vector<double>& values);
+/// Inserts points so that no step moves more than `max_cells` cells along any axis (short way
+/// round on periodic axes; positions stay unwrapped).
+trajectory::Path Densify(const planning::CSpaceGrid& grid, const trajectory::Path& path, double max_cells);
+
+/// The cell nearest to `cell` (breadth-first over axis neighbours, periodic axes wrap) whose D
+/// exceeds min_d; `cell` itself if it qualifies, -1 if none does.
+int64_t NearestClearCell(const planning::CSpaceGrid& grid, int64_t cell, double min_d);
+
+struct PlanOptions {
+  std::string planner = "skeleton";  ///< skeleton | astar-inflated | rrtconnect | prm
+  double delta = 2.0;                ///< skeleton margin / inflation radius, C-cells
+  double sampling_time_s = 1.0;      ///< rrtconnect / prm time limit
+  uint32_t seed = 1;
+  bool simplify = true;              ///< OMPL path simplification
+  // Speed modulation (the same for every planner): qdot_max = lambda sqrt(D), capped.
+  double lambda = 0.5;               ///< rad/s per sqrt(C-cell)
+  double d_secu = 1.0;               ///< C-cells: no motion closer than this
+  double collaborative_max = 1.5;    ///< rad/s per joint
+  double max_velocity = 3.0;         ///< rad/s per joint (m/s for prismatic)
+  double max_acceleration = 20.0;    ///< rad/s^2 per joint
+  bool workspace_clearance = true;   ///< compute cum_clearance_ws_m (FCL, the costly metric)
+  /// Smoothing (the same for every planner): a cubic B-spline whose control points are taken
+  /// every smooth_cells C-cells along the path, kept only if it stays at D >= d_secu; 0 = off.
+  /// Grid paths are staircases whose every corner would otherwise cost an acceleration limit.
+  double smooth_cells = 2.0;
+};
+
+struct PlanReport {
+  std::string planner;
+  bool found = false;
+  std::string reason;                 ///< "SUCCESS" or the status and its detail
+  planning::PlanResult result;
+  trajectory::Path path;              ///< driven joint path: densified (and smoothed), timed and measured
+  bool smoothed = false;              ///< the B-spline was kept
+  trajectory::TimedTrajectory trajectory;
+  double length_rad = 0;              ///< joint-space length of the path
+  double travel_time_s = 0;
+  double min_clearance_cells = 0, cum_clearance_cspace = 0;  ///< of D_adapt along `path`, C-cells
+  double min_clearance_ws_m = 0, cum_clearance_ws_m = 0;     ///< robot bodies to obstacles
+  double plan_ms = 0;                 ///< wall time of the planner's Plan()
+};
+
+/// One JSON object (no newline): found, reason, waypoints (if asked: q in the user's units — deg
+/// / m — with t and qdot), length_rad, clearances, travel_time_s, plan_ms and diagnostics.
+std::string ReportJson(const PlanReport& report, const robot::RobotModel& robot, bool waypoints);
+
+class OfflinePipeline {
+ public:
+  /// `grid`: the workspace grid (default: the LUT's, else the robot's reference grid).
+  /// `lut_path`: a LUT of this robot (all bodies) — empty: project cells on demand.
+  static absl::StatusOr<OfflinePipeline> Create(robot::RobotModel robot,
+                                                std::optional<grid::WorkspaceGrid> grid,
+                                                const std::string& lut_path);
+
+  /// Voxelises, projects and computes the maps. Replaces the previous scene.
+  absl::Status SetScene(Scene scene, double k_h);
+  /// Plans from start to goal (joint values in rad/m) on the current maps.
+  absl::StatusOr<PlanReport> Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                                  const PlanOptions& options);
+  /// Full delta-medial axis of the current maps (1 = on it), for drawing.
+  [[nodiscard]] absl::StatusOr<std::vector<uint8_t>> Skeleton(double delta) const;
+
+  [[nodiscard]] const robot::RobotModel& robot() const { return *robot_; }
+  [[nodiscard]] const grid::WorkspaceGrid& grid() const { return projection_->grid(); }
+  [[nodiscard]] const Scene& scene() const { return scene_; }
+  [[nodiscard]] const CSpaceMaps& maps() const { return maps_; }
+  [[nodiscard]] const std::vector<uint8_t>& labels() const { return labels_; }
+  [[nodiscard]] std::span<const uint8_t> obstacle() const { return projection_->obstacle(); }
+  [[nodiscard]] std::span<const uint8_t> human() const { return projection_->human(); }
+  [[nodiscard]] const char* lut_kind() const { return source_->kind(); }
+  struct Timing {
+    double voxelize_ms = 0, project_ms = 0, maps_ms = 0;
+  };
+  [[nodiscard]] const Timing& timing() const { return timing_; }
+
+ private:
+  OfflinePipeline() = default;
+  planning::Planner& PlannerFor(const PlanOptions& options);
+
+  std::unique_ptr<robot::RobotModel> robot_;
+  std::shared_ptr<cspace::RunSource> source_;
+  std::unique_ptr<cspace::CSpaceProjection> projection_;
+  Scene scene_;
+  std::unique_ptr<WorkspaceClearance> clearance_;
+  std::vector<uint8_t> labels_;
+  CSpaceMaps maps_;
+  std::map<std::string, std::unique_ptr<planning::Planner>> planners_;
+  Timing timing_;
+};
+
+}  // namespace ilot::scene

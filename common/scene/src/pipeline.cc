@@ -1,0 +1,338 @@
+#include "ilot/scene/pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "ilot/edt/edt.h"
+#include "ilot/lut/lut_file.h"
+#include "ilot/planning/grid_planners.h"
+#include "ilot/planning/ompl_planners.h"
+#include "ilot/skeleton/delta_medial_axis.h"
+
+namespace ilot::scene {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+double Wrap(double d, double period) {
+  if (period <= 0) return d;
+  d = std::fmod(d, period);
+  if (d > period / 2) d -= period;
+  if (d < -period / 2) d += period;
+  return d;
+}
+
+std::string Num(double v) {
+  if (!std::isfinite(v)) return "null";
+  return absl::StrFormat("%.6g", v);
+}
+
+}  // namespace
+
+absl::StatusOr<CSpaceMaps> EmptyMaps(const robot::RobotModel& robot) {
+  std::vector<int> dims;
+  std::vector<bool> periodic;
+  CSpaceMaps m;
+  for (const robot::CSpaceAxis& a : robot.axes()) {
+    dims.push_back(a.cells);
+    periodic.push_back(a.periodic);
+    m.grid.origin.push_back(a.min + 0.5 * a.step);
+    m.grid.resolution.push_back(a.step);
+  }
+  auto topo = planning::GridTopology::Create(dims, periodic);
+  if (!topo.ok()) return topo.status();
+  m.grid.topology = *std::move(topo);
+  const auto n = static_cast<size_t>(m.grid.topology.Cells());
+  const float inf = std::numeric_limits<float>::infinity();
+  m.grid.occupancy.assign(n, 0);
+  m.grid.distance.assign(n, inf);
+  m.grid.nearest.assign(n, -1);
+  m.dist_obstacle.assign(n, inf);
+  m.dist_human.assign(n, inf);
+  m.nearest_obstacle.assign(n, -1);
+  m.nearest_human.assign(n, -1);
+  return m;
+}
+
+absl::Status UpdateMaps(std::span<const uint8_t> obstacle, std::span<const uint8_t> human, float k_h,
+                        CSpaceMaps& m, int threads) {
+  const size_t n = m.grid.occupancy.size();
+  if (obstacle.size() != n || human.size() != n) {
+    return absl::InvalidArgumentError(absl::StrCat("C-space grids of ", obstacle.size(), " / ",
+                                                   human.size(), " cells, planning grid ", n));
+  }
+  edt::GridShape shape{.dims = m.grid.topology.dims(), .periodic = {}};
+  for (int a = 0; a < m.grid.topology.Rank(); ++a) shape.periodic.push_back(m.grid.topology.Periodic(a));
+  const edt::AdaptiveMaps out{.dist = m.dist_obstacle, .dist_human = m.dist_human, .adapt = m.grid.distance,
+                              .nearest = m.nearest_obstacle, .nearest_human = m.nearest_human};
+  if (auto st = edt::AdaptiveDistance(shape, obstacle, human, k_h, out, {.threads = threads}); !st.ok()) {
+    return st;
+  }
+  for (size_t c = 0; c < n; ++c) {
+    m.grid.occupancy[c] = (obstacle[c] | human[c]) != 0 ? 1 : 0;
+    m.grid.nearest[c] = m.dist_obstacle[c] * k_h <= m.dist_human[c] ? m.nearest_obstacle[c] : m.nearest_human[c];
+  }
+  return absl::OkStatus();
+}
+
+std::vector<double> Periods(const robot::RobotModel& robot) {
+  std::vector<double> p;
+  for (const robot::CSpaceAxis& a : robot.axes()) p.push_back(a.periodic ? 2 * std::numbers::pi : 0.0);
+  return p;
+}
+
+absl::StatusOr<Eigen::VectorXd> PlanningJointsFromUser(const robot::RobotModel& robot,
+                                                       const std::vector<double>& values) {
+  const auto& axes = robot.axes();
+  if (values.size() != axes.size()) {
+    return absl::InvalidArgumentError(absl::StrCat(robot.name(), " plans in ", axes.size(),
+                                                   " joints, got ", values.size(), " values"));
+  }
+  Eigen::VectorXd q(static_cast<Eigen::Index>(axes.size()));
+  for (size_t i = 0; i < axes.size(); ++i) {
+    const robot::Joint& j = robot.joints()[static_cast<size_t>(axes[i].joint)];
+    q[static_cast<Eigen::Index>(i)] =
+        j.type == robot::JointType::kRevolute ? values[i] * std::numbers::pi / 180.0 : values[i];
+  }
+  return q;
+}
+
+trajectory::Path Densify(const planning::CSpaceGrid& grid, const trajectory::Path& path, double max_cells) {
+  trajectory::Path out;
+  if (path.empty()) return out;
+  const int rank = grid.topology.Rank();
+  out.push_back(path[0]);
+  for (size_t i = 1; i < path.size(); ++i) {
+    Eigen::VectorXd d = path[i] - path[i - 1];
+    double steps = 0;
+    for (int a = 0; a < rank; ++a) {
+      const double res = grid.resolution.empty() ? 1.0 : grid.resolution[static_cast<size_t>(a)];
+      if (grid.topology.Periodic(a)) d[a] = Wrap(d[a], res * grid.topology.Dim(a));
+      steps = std::max(steps, std::abs(d[a]) / res / max_cells);
+    }
+    const int k = std::max(1, static_cast<int>(std::ceil(steps - 1e-9)));
+    const Eigen::VectorXd base = out.back();
+    for (int s = 1; s <= k; ++s) out.push_back(base + d * (static_cast<double>(s) / k));
+  }
+  return out;
+}
+
+int64_t NearestClearCell(const planning::CSpaceGrid& grid, int64_t cell, double min_d) {
+  const auto& t = grid.topology;
+  if (cell < 0 || cell >= t.Cells()) return -1;
+  std::vector<uint8_t> seen(static_cast<size_t>(t.Cells()), 0);
+  std::vector<int64_t> queue{cell};
+  seen[static_cast<size_t>(cell)] = 1;
+  for (size_t head = 0; head < queue.size(); ++head) {
+    const int64_t c = queue[head];
+    if (grid.distance[static_cast<size_t>(c)] > min_d) return c;
+    for (int a = 0; a < t.Rank(); ++a) {
+      for (int dir : {-1, 1}) {
+        const int64_t n = t.Step(c, a, dir);
+        if (n >= 0 && !seen[static_cast<size_t>(n)]) {
+          seen[static_cast<size_t>(n)] = 1;
+          queue.push_back(n);
+        }
+      }
+    }
+  }
+  return -1;
+}
+
+std::string ReportJson(const PlanReport& r, const robot::RobotModel& robot, bool waypoints) {
+  std::string j = absl::StrCat("{\"planner\":\"", r.planner, "\",\"found\":", r.found ? "true" : "false",
+                               ",\"reason\":\"");
+  for (char c : r.reason) {
+    if (c == '"' || c == '\\') j += '\\';
+    j += c;
+  }
+  absl::StrAppend(&j, "\",\"length_rad\":", Num(r.length_rad), ",\"min_clearance_cells\":",
+                  Num(r.min_clearance_cells), ",\"cum_clearance_cspace\":", Num(r.cum_clearance_cspace),
+                  ",\"min_clearance_ws_m\":", Num(r.min_clearance_ws_m), ",\"cum_clearance_ws_m\":",
+                  Num(r.cum_clearance_ws_m), ",\"travel_time_s\":", Num(r.travel_time_s),
+                  ",\"plan_ms\":", Num(r.plan_ms), ",\"path_cells\":", r.result.cells.size(),
+                  ",\"expanded\":", r.result.expanded, ",\"skeleton_evaluations\":",
+                  r.result.skeleton_evaluations, ",\"stopped_early\":",
+                  r.trajectory.stopped_early ? "true" : "false", ",\"smoothed\":", r.smoothed ? "true" : "false");
+  if (waypoints) {
+    std::vector<double> scale;
+    for (const robot::CSpaceAxis& a : robot.axes()) {
+      scale.push_back(robot.joints()[static_cast<size_t>(a.joint)].type == robot::JointType::kRevolute
+                          ? 180.0 / std::numbers::pi : 1.0);
+    }
+    absl::StrAppend(&j, ",\"waypoints\":[");
+    for (size_t i = 0; i < r.trajectory.waypoints.size(); ++i) {
+      const auto& w = r.trajectory.waypoints[i];
+      absl::StrAppend(&j, i ? "," : "", "{\"t\":", Num(w.t), ",\"q\":[");
+      for (int a = 0; a < w.q.size(); ++a) absl::StrAppend(&j, a ? "," : "", Num(w.q[a] * scale[static_cast<size_t>(a)]));
+      absl::StrAppend(&j, "],\"qdot\":[");
+      for (int a = 0; a < w.qdot.size(); ++a) absl::StrAppend(&j, a ? "," : "", Num(w.qdot[a] * scale[static_cast<size_t>(a)]));
+      absl::StrAppend(&j, "]}");
+    }
+    absl::StrAppend(&j, "]");
+  }
+  absl::StrAppend(&j, "}");
+  return j;
+}
+
+absl::StatusOr<OfflinePipeline> OfflinePipeline::Create(robot::RobotModel robot,
+                                                        std::optional<grid::WorkspaceGrid> grid,
+                                                        const std::string& lut_path) {
+  OfflinePipeline p;
+  p.robot_ = std::make_unique<robot::RobotModel>(std::move(robot));
+  if (!lut_path.empty()) {
+    auto file = lut::LutFile::Open(lut_path);
+    if (!file.ok()) return file.status();
+    if (grid && !(*grid == file->grid())) {
+      return absl::InvalidArgumentError(absl::StrCat(lut_path, ": its workspace grid differs from the one asked for"));
+    }
+    const auto want = lut::ContentHashHex(*p.robot_, file->grid(), {});
+    if (file->content_hash_hex() != want) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          lut_path, ": built for another robot/parts/grid/body selection (content hash ",
+          file->content_hash_hex().substr(0, 12), ", this robot with all bodies: ", want.substr(0, 12), ")"));
+    }
+    auto src = cspace::RunSource::FromFile(*std::move(file));
+    if (!src.ok()) return src.status();
+    p.source_ = std::make_shared<cspace::RunSource>(*std::move(src));
+  } else {
+    if (!grid) grid = p.robot_->reference_grid();
+    if (!grid) return absl::InvalidArgumentError(absl::StrCat(p.robot_->name(), " has no reference_grid: give --grid"));
+    p.source_ = std::make_shared<cspace::RunSource>(cspace::RunSource::FromProjector(*p.robot_, *grid, {}));
+  }
+  auto proj = cspace::CSpaceProjection::Create(p.source_);
+  if (!proj.ok()) return proj.status();
+  p.projection_ = std::make_unique<cspace::CSpaceProjection>(*std::move(proj));
+  auto maps = EmptyMaps(*p.robot_);
+  if (!maps.ok()) return maps.status();
+  p.maps_ = *std::move(maps);
+  if (static_cast<uint64_t>(p.maps_.grid.topology.Cells()) != p.projection_->CSpaceCells()) {
+    return absl::InternalError("LUT C-space size differs from the robot's");
+  }
+  return p;
+}
+
+absl::Status OfflinePipeline::SetScene(Scene scene, double k_h) {
+  scene_ = std::move(scene);
+  auto t0 = Clock::now();
+  labels_ = Voxelize(scene_, grid());
+  timing_.voxelize_ms = MsSince(t0);
+  t0 = Clock::now();
+  if (auto st = projection_->Rebuild(OccupiedCells(labels_)); !st.ok()) return st;
+  projection_->Publish();
+  timing_.project_ms = MsSince(t0);
+  t0 = Clock::now();
+  if (auto st = UpdateMaps(projection_->obstacle(), projection_->human(), static_cast<float>(k_h), maps_); !st.ok()) {
+    return st;
+  }
+  timing_.maps_ms = MsSince(t0);
+  clearance_ = std::make_unique<WorkspaceClearance>(*robot_, scene_);
+  return absl::OkStatus();
+}
+
+planning::Planner& OfflinePipeline::PlannerFor(const PlanOptions& o) {
+  const std::string key = absl::StrCat(o.planner, "/", o.delta, "/", o.sampling_time_s, "/", o.seed, "/", o.simplify);
+  auto& slot = planners_[key];
+  if (!slot) {
+    const planning::GridPlannerOptions g{.skeleton = {.delta = o.delta}};
+    if (o.planner == "skeleton") {
+      slot = std::make_unique<planning::SkeletonAStar>(g);
+    } else if (o.planner == "astar-inflated") {
+      slot = std::make_unique<planning::InflatedAStar>(g);
+    } else {
+      slot = std::make_unique<planning::OmplPlanner>(planning::OmplPlannerOptions{
+          .algorithm = o.planner == "prm" ? planning::OmplAlgorithm::kPrm : planning::OmplAlgorithm::kRrtConnect,
+          .time_limit_s = o.sampling_time_s, .seed = o.seed, .simplify = o.simplify});
+    }
+  }
+  return *slot;
+}
+
+absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+                                                 const PlanOptions& o) {
+  if (o.planner != "skeleton" && o.planner != "astar-inflated" && o.planner != "rrtconnect" && o.planner != "prm") {
+    return absl::InvalidArgumentError(absl::StrCat("unknown planner '", o.planner,
+                                                   "' (skeleton, astar-inflated, rrtconnect, prm)"));
+  }
+  const planning::CSpaceGrid& g = maps_.grid;
+  const int rank = g.topology.Rank();
+  if (start.size() != rank || goal.size() != rank) {
+    return absl::InvalidArgumentError(absl::StrCat("start/goal need ", rank, " joint values"));
+  }
+  PlanReport r;
+  r.planner = o.planner;
+  const planning::PlanRequest req{.start = g.CellAtJoints(start), .goal = g.CellAtJoints(goal)};
+  r.result = PlannerFor(o).Plan(g, req);
+  r.plan_ms = r.result.plan_time_s * 1e3;
+  r.found = r.result.status == planning::PlanStatus::kSuccess;
+  r.reason = std::string(planning::PlanStatusName(r.result.status));
+  if (!r.found) {
+    if (!r.result.detail.empty()) absl::StrAppend(&r.reason, ": ", r.result.detail);
+    return r;
+  }
+  // The path actually driven: exact start, the planner's states, exact goal.
+  trajectory::Path raw;
+  raw.push_back(start);
+  for (const Eigen::VectorXd& q : r.result.joints) raw.push_back(q);
+  raw.push_back(goal);
+  const std::vector<double> period = Periods(*robot_);
+  const trajectory::DistanceFn dist = [&g](const Eigen::VectorXd& q) { return g.DistanceAt(g.CoordsOf(q)); };
+  r.path = Densify(g, raw, 0.5);
+  if (o.smooth_cells > 0) {
+    // Control points every smooth_cells cells of the densified path, then a cubic B-spline
+    // (kept only if it never comes closer than d_secu), then densified again.
+    trajectory::Path control;
+    const size_t every = std::max<size_t>(1, static_cast<size_t>(std::lround(2 * o.smooth_cells)));
+    for (size_t i = 0; i < r.path.size(); i += every) control.push_back(r.path[i]);
+    if (control.size() < 2 || (control.back() - r.path.back()).norm() > 0) control.push_back(r.path.back());
+    const trajectory::SmoothedPath sm = trajectory::SmoothBSpline(control, 4, dist, o.d_secu, period);
+    if (sm.smoothed) {
+      r.path = Densify(g, sm.path, 0.5);
+      r.smoothed = true;
+    }
+  }
+  std::vector<planning::CellPoint> cells;
+  for (const Eigen::VectorXd& q : r.path) cells.push_back(g.CoordsOf(q));
+  const planning::PathMetrics pm = planning::EvaluatePath(g, cells);
+  r.min_clearance_cells = pm.min_clearance;
+  r.cum_clearance_cspace = pm.cumulative_clearance;
+  for (size_t i = 1; i < r.path.size(); ++i) {
+    double len2 = 0;
+    for (int a = 0; a < rank; ++a) {
+      const double d = Wrap(r.path[i][a] - r.path[i - 1][a], period[static_cast<size_t>(a)]);
+      len2 += d * d;
+    }
+    r.length_rad += std::sqrt(len2);
+  }
+  trajectory::JointLimits limits{.max_velocity = Eigen::VectorXd::Constant(rank, o.max_velocity),
+                                 .max_acceleration = Eigen::VectorXd::Constant(rank, o.max_acceleration)};
+  const trajectory::SpeedParams speed{.lambda = o.lambda, .d_secu = o.d_secu,
+                                      .collaborative_max = std::vector<double>(static_cast<size_t>(rank), o.collaborative_max)};
+  auto timed = trajectory::Parametrize(r.path, dist, limits, speed, period);
+  if (!timed.ok()) return timed.status();
+  r.trajectory = *std::move(timed);
+  r.travel_time_s = r.trajectory.waypoints.empty() ? 0.0 : r.trajectory.waypoints.back().t;
+  if (o.workspace_clearance && clearance_) {
+    const PathClearance pc = clearance_->Along(r.path, period);
+    r.min_clearance_ws_m = pc.min_m;
+    r.cum_clearance_ws_m = pc.cumulative_m;
+  }
+  return r;
+}
+
+absl::StatusOr<std::vector<uint8_t>> OfflinePipeline::Skeleton(double delta) const {
+  auto dma = skeleton::DeltaMedialAxis::Create(maps_.grid.topology, maps_.grid.distance, maps_.grid.nearest,
+                                               {.delta = delta});
+  if (!dma.ok()) return dma.status();
+  return dma->ComputeAll();
+}
+
+}  // namespace ilot::scene

@@ -1,0 +1,262 @@
+#include "ilot/scene/scene.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <sstream>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+
+namespace ilot::scene {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+class Reader {
+ public:
+  explicit Reader(std::string source) : source_(std::move(source)) {}
+  absl::Status Error(const YAML::Node& n, const std::string& field, const std::string& msg) const {
+    const YAML::Mark m = n.Mark();
+    if (m.line >= 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(source_, ":", m.line + 1, ":", m.column + 1, ": ", field, ": ", msg));
+    }
+    return absl::InvalidArgumentError(absl::StrCat(source_, ": ", field, ": ", msg));
+  }
+  absl::StatusOr<double> Number(const YAML::Node& parent, const std::string& key,
+                                const std::string& field) const {
+    const YAML::Node n = parent[key];
+    if (!n.IsDefined()) return Error(parent, field, absl::StrCat("missing '", key, "'"));
+    try {
+      const double v = n.as<double>();
+      if (!std::isfinite(v)) return Error(n, field + "." + key, "not a finite number");
+      return v;
+    } catch (const YAML::Exception&) {
+      return Error(n, field + "." + key, "expected a number");
+    }
+  }
+  absl::StatusOr<Eigen::Vector3d> Vec3(const YAML::Node& parent, const std::string& key,
+                                       const std::string& field, bool required) const {
+    const YAML::Node n = parent[key];
+    if (!n.IsDefined()) {
+      if (!required) return Eigen::Vector3d::Zero();
+      return Error(parent, field, absl::StrCat("missing '", key, "'"));
+    }
+    if (!n.IsSequence() || n.size() != 3) return Error(n, field + "." + key, "expected [x, y, z]");
+    Eigen::Vector3d v;
+    for (size_t i = 0; i < 3; ++i) {
+      try {
+        v[static_cast<int>(i)] = n[i].as<double>();
+      } catch (const YAML::Exception&) {
+        return Error(n[i], field + "." + key, "expected a number");
+      }
+      if (!std::isfinite(v[static_cast<int>(i)])) return Error(n[i], field + "." + key, "not finite");
+    }
+    return v;
+  }
+
+ private:
+  std::string source_;
+};
+
+#define ILOT_SCENE_ASSIGN(lhs, expr)    \
+  do {                                  \
+    auto _v = (expr);                   \
+    if (!_v.ok()) return _v.status();   \
+    lhs = *std::move(_v);               \
+  } while (false)
+
+Eigen::Matrix3d RpyDeg(const Eigen::Vector3d& rpy) {
+  return (Eigen::AngleAxisd(rpy.z() * kDeg, Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(rpy.y() * kDeg, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rpy.x() * kDeg, Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+absl::StatusOr<SceneObject> ReadObject(const Reader& rd, const YAML::Node& n, const std::string& field) {
+  if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
+  SceneObject o;
+  o.name = n["name"].IsDefined() ? n["name"].as<std::string>() : field;
+  if (n["human"].IsDefined()) {
+    try {
+      o.human = n["human"].as<bool>();
+    } catch (const YAML::Exception&) {
+      return rd.Error(n["human"], field + ".human", "expected true or false");
+    }
+  }
+  if (!n["type"].IsDefined()) return rd.Error(n, field, "missing 'type'");
+  const std::string type = n["type"].as<std::string>();
+  auto positive = [&](double v, const char* key) -> absl::Status {
+    if (v > 0) return absl::OkStatus();
+    return rd.Error(n[key], absl::StrCat(field, ".", key), absl::StrCat("must be > 0, got ", v));
+  };
+  if (type == "sphere") {
+    Eigen::Vector3d c;
+    double r = 0;
+    ILOT_SCENE_ASSIGN(c, rd.Vec3(n, "center", field, true));
+    ILOT_SCENE_ASSIGN(r, rd.Number(n, "radius", field));
+    if (auto st = positive(r, "radius"); !st.ok()) return st;
+    o.shape = robot::Shape::Sphere(c, r);
+  } else if (type == "capsule" || type == "cylinder") {
+    Eigen::Vector3d a, b;
+    double r = 0;
+    ILOT_SCENE_ASSIGN(a, rd.Vec3(n, "a", field, true));
+    ILOT_SCENE_ASSIGN(b, rd.Vec3(n, "b", field, true));
+    ILOT_SCENE_ASSIGN(r, rd.Number(n, "radius", field));
+    if (auto st = positive(r, "radius"); !st.ok()) return st;
+    if (type == "cylinder" && (a - b).norm() <= 0) return rd.Error(n, field, "cylinder axis ends a and b coincide");
+    o.shape = type == "capsule" ? robot::Shape::Capsule(a, b, r) : robot::Shape::Cylinder(a, b, r);
+  } else if (type == "box") {
+    Eigen::Vector3d c, half, rpy;
+    ILOT_SCENE_ASSIGN(c, rd.Vec3(n, "center", field, true));
+    ILOT_SCENE_ASSIGN(half, rd.Vec3(n, "half", field, true));
+    ILOT_SCENE_ASSIGN(rpy, rd.Vec3(n, "rpy_deg", field, false));
+    if (half.minCoeff() <= 0) return rd.Error(n["half"], field + ".half", "half extents must be > 0");
+    o.shape = robot::Shape::Box(c, half, RpyDeg(rpy));
+  } else {
+    return rd.Error(n["type"], field + ".type",
+                    absl::StrCat("unknown shape '", type, "' (box, cylinder, capsule, sphere)"));
+  }
+  return o;
+}
+
+std::string V3(const Eigen::Vector3d& v) { return absl::StrFormat("[%.6g, %.6g, %.6g]", v.x(), v.y(), v.z()); }
+
+}  // namespace
+
+absl::StatusOr<Scene> Scene::Load(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open scene file"));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return Parse(ss.str(), path);
+}
+
+absl::StatusOr<Scene> Scene::Parse(const std::string& yaml_text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::ParserException& e) {
+    return absl::InvalidArgumentError(absl::StrCat(source, ":", e.mark.line + 1, ":", e.mark.column + 1,
+                                                   ": YAML syntax: ", e.msg));
+  }
+  const Reader rd(source);
+  if (!root.IsMap()) return rd.Error(root, "(root)", "expected a map with 'objects'");
+  Scene s;
+  s.name = root["name"].IsDefined() ? root["name"].as<std::string>() : source;
+  if (root["frame"].IsDefined() && root["frame"].as<std::string>() != "base") {
+    return rd.Error(root["frame"], "frame", "only 'base' (the robot base frame) is supported");
+  }
+  const YAML::Node list = root["objects"];
+  if (!list.IsDefined()) return rd.Error(root, "objects", "missing (use 'objects: []' for an empty scene)");
+  if (!list.IsSequence()) return rd.Error(list, "objects", "expected a list");
+  for (size_t i = 0; i < list.size(); ++i) {
+    SceneObject o;
+    ILOT_SCENE_ASSIGN(o, ReadObject(rd, list[i], absl::StrCat("objects[", i, "]")));
+    s.objects.push_back(std::move(o));
+  }
+  return s;
+}
+
+std::string Scene::ToYaml() const {
+  std::string out = absl::StrCat("name: ", name, "\nframe: base\nobjects:", objects.empty() ? " []\n" : "\n");
+  for (const SceneObject& o : objects) {
+    const robot::Shape& sh = o.shape;
+    absl::StrAppend(&out, "  - {name: ", o.name, ", type: ", std::string(robot::ShapeTypeName(sh.type)));
+    switch (sh.type) {
+      case robot::ShapeType::kSphere:
+        absl::StrAppend(&out, ", center: ", V3(sh.a), ", radius: ", absl::StrFormat("%.6g", sh.radius));
+        break;
+      case robot::ShapeType::kCapsule:
+      case robot::ShapeType::kCylinder:
+        absl::StrAppend(&out, ", a: ", V3(sh.a), ", b: ", V3(sh.b), ", radius: ",
+                        absl::StrFormat("%.6g", sh.radius));
+        break;
+      case robot::ShapeType::kBox: {
+        const Eigen::Vector3d ypr = sh.rotation.eulerAngles(2, 1, 0) / kDeg;
+        absl::StrAppend(&out, ", center: ", V3(sh.a), ", half: ", V3(sh.half), ", rpy_deg: ",
+                        V3({ypr[2], ypr[1], ypr[0]}));
+        break;
+      }
+    }
+    absl::StrAppend(&out, o.human ? ", human: true}\n" : "}\n");
+  }
+  return out;
+}
+
+std::vector<uint8_t> Voxelize(const Scene& scene, const grid::WorkspaceGrid& grid) {
+  std::vector<uint8_t> labels(static_cast<size_t>(grid.Cells()), 0);
+  const double margin = grid.cell / 2;
+  for (const SceneObject& o : scene.objects) {
+    const Eigen::Vector3d c = o.shape.BoundingCenter();
+    const double r = o.shape.BoundingRadius() + margin;
+    std::array<int, 3> lo{}, hi{};
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::max(0, static_cast<int>(std::floor((c[a] - r - grid.origin[a]) / grid.cell)));
+      hi[a] = std::min(grid.dims[a] - 1, static_cast<int>(std::floor((c[a] + r - grid.origin[a]) / grid.cell)));
+    }
+    const uint8_t label = static_cast<uint8_t>(o.human ? cspace::Label::kHuman : cspace::Label::kObstacle);
+    for (int k = lo[2]; k <= hi[2]; ++k) {
+      for (int j = lo[1]; j <= hi[1]; ++j) {
+        for (int i = lo[0]; i <= hi[0]; ++i) {
+          const int64_t f = grid.Flat(i, j, k);
+          uint8_t& l = labels[static_cast<size_t>(f)];
+          if (l == static_cast<uint8_t>(cspace::Label::kHuman)) continue;
+          if (robot::DistanceToPoint(o.shape, grid.Center(f)) <= margin) l = label;
+        }
+      }
+    }
+  }
+  return labels;
+}
+
+std::vector<cspace::LabelledCell> OccupiedCells(std::span<const uint8_t> labels) {
+  std::vector<cspace::LabelledCell> out;
+  for (size_t c = 0; c < labels.size(); ++c) {
+    if (labels[c] != 0) out.push_back({static_cast<int64_t>(c), static_cast<cspace::Label>(labels[c])});
+  }
+  return out;
+}
+
+Scene RandomClutter(uint32_t seed, const ClutterOptions& opt) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  auto uni = [&](double a, double b) { return a + (b - a) * u01(rng); };
+  Scene s;
+  s.name = absl::StrCat("clutter-", seed);
+  int attempts = 0;
+  while (static_cast<int>(s.objects.size()) < opt.objects && attempts++ < 1000) {
+    const double rho = std::sqrt(uni(opt.r_min * opt.r_min, opt.r_max * opt.r_max));
+    const double phi = uni(-std::numbers::pi, std::numbers::pi);
+    const Eigen::Vector2d xy(rho * std::cos(phi), rho * std::sin(phi));
+    const double hx = uni(opt.half_min, opt.half_max), hy = uni(opt.half_min, opt.half_max);
+    const double footprint = std::hypot(hx, hy);
+    bool clear = true;
+    for (const Eigen::Vector2d& p : opt.keep_clear) {
+      if ((p - xy).norm() < footprint + opt.keep_clear_m) clear = false;
+    }
+    if (!clear) continue;
+    const double top = u01(rng) < opt.tall_share ? opt.tall_top : uni(opt.top_min, opt.top_max);
+    const int idx = static_cast<int>(s.objects.size());
+    SceneObject o;
+    if (u01(rng) < 0.5) {
+      const double yaw = uni(0, 90);
+      o.name = absl::StrCat("box", idx);
+      o.shape = robot::Shape::Box({xy.x(), xy.y(), 0.5 * (opt.table_z + top)},
+                                  {hx, hy, 0.5 * (top - opt.table_z)},
+                                  RpyDeg({0, 0, yaw}));
+    } else {
+      o.name = absl::StrCat("cylinder", idx);
+      o.shape = robot::Shape::Cylinder({xy.x(), xy.y(), opt.table_z}, {xy.x(), xy.y(), top}, 0.5 * (hx + hy));
+    }
+    s.objects.push_back(std::move(o));
+  }
+  return s;
+}
+
+}  // namespace ilot::scene

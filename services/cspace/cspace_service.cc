@@ -1,0 +1,203 @@
+#include "cspace_service.h"
+
+#include <chrono>
+
+#include "absl/strings/str_cat.h"
+#include "ilot/rpc/client.h"
+#include "ilot/rpc/server.h"
+
+namespace ilot::cspacesvc {
+namespace {
+
+int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// THESIS-DIGEST.md §2: obstacles are {background, obstacle, human, unknown}; free and robot cells
+// are not. Human cells also feed the human map (the projection keeps them apart; D_adapt and the
+// planner's collision test take both).
+absl::StatusOr<cspace::Label> ToLabel(uint8_t l) {
+  switch (l) {
+    case v1::CELL_LABEL_FREE:
+    case v1::CELL_LABEL_ROBOT: return cspace::Label::kFree;
+    case v1::CELL_LABEL_HUMAN: return cspace::Label::kHuman;
+    case v1::CELL_LABEL_UNKNOWN:
+    case v1::CELL_LABEL_BACKGROUND:
+    case v1::CELL_LABEL_OBSTACLE: return cspace::Label::kObstacle;
+    default: return absl::InvalidArgumentError(absl::StrCat("unknown cell label ", l));
+  }
+}
+
+void Runs(std::span<const uint8_t> bits, google::protobuf::RepeatedField<uint32_t>* out) {
+  const uint32_t n = static_cast<uint32_t>(bits.size());
+  for (uint32_t i = 0; i < n;) {
+    if (bits[i] == 0) {
+      ++i;
+      continue;
+    }
+    uint32_t j = i;
+    while (j < n && bits[j] != 0) ++j;
+    out->Add(i);
+    out->Add(j - i);
+    i = j;
+  }
+}
+
+}  // namespace
+
+CSpaceServiceImpl::CSpaceServiceImpl(cspace::CSpaceProjection projection, std::string robot,
+                                     std::string lut_hash, std::map<std::string, int> parts,
+                                     prometheus::Registry& registry)
+    : projection_(std::move(projection)),
+      robot_(std::move(robot)),
+      lut_hash_(std::move(lut_hash)),
+      parts_(std::move(parts)),
+      rejected_(prometheus::BuildCounter().Name("ilot_cspace_rejected_deltas_total").Help("Grid deltas rejected, by reason").Register(registry)),
+      gaps_(prometheus::BuildCounter().Name("ilot_cspace_source_gaps_total").Help("Grid deltas whose source sequence skipped numbers").Register(registry).Add({})),
+      project_ms_(prometheus::BuildHistogram().Name("ilot_cspace_project_ms").Help("Time to project one delta (ms)").Register(registry).Add({}, prometheus::Histogram::BucketBoundaries{0.1, 0.25, 0.5, 1, 2, 5, 10, 20, 50})) {}
+
+v1::CSpaceUpdate CSpaceServiceImpl::MakeUpdate(const v1::StreamHeader* source, uint32_t changed, double ms) {
+  v1::CSpaceUpdate u;
+  u.mutable_header()->set_sequence(++seq_);
+  u.mutable_header()->set_publish_time_unix_ns(NowNs());
+  if (source != nullptr) {
+    *u.mutable_source() = *source;
+    u.mutable_header()->set_source_time_unix_ns(source->source_time_unix_ns());
+  }
+  for (int d : projection_.cspace_dims()) u.add_dims(static_cast<uint32_t>(d));
+  Runs(projection_.obstacle(), u.mutable_obstacle_runs());
+  Runs(projection_.human(), u.mutable_human_runs());
+  u.set_changed_ccells(changed);
+  u.set_project_ms(ms);
+  return u;
+}
+
+absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ApplyDelta(const v1::GridDelta& delta) {
+  const auto& g = projection_.grid();
+  auto reject = [&](const std::string& reason, const std::string& msg) {
+    rejected_.Add({{"reason", reason}}).Increment();
+    rpc::Log("cspace", "WARN", "rejected delta: " + msg);
+    return absl::InvalidArgumentError(msg);
+  };
+  if (delta.has_grid() && (delta.grid().nx() != static_cast<uint32_t>(g.dims[0]) ||
+                           delta.grid().ny() != static_cast<uint32_t>(g.dims[1]) ||
+                           delta.grid().nz() != static_cast<uint32_t>(g.dims[2]) ||
+                           std::abs(delta.grid().cell_m() - g.cell) > 1e-9)) {
+    return reject("grid", "delta grid differs from the LUT's grid");
+  }
+  if (delta.labels().size() != static_cast<size_t>(delta.cells_size())) {
+    return reject("size", absl::StrCat("labels has ", delta.labels().size(), " bytes for ", delta.cells_size(), " cells"));
+  }
+  std::vector<cspace::LabelledCell> cells;
+  cells.reserve(static_cast<size_t>(delta.cells_size()));
+  for (int i = 0; i < delta.cells_size(); ++i) {
+    if (delta.cells(i) >= static_cast<uint64_t>(g.Cells())) {
+      return reject("cell", absl::StrCat("cell ", delta.cells(i), " is outside the grid"));
+    }
+    auto l = ToLabel(static_cast<uint8_t>(delta.labels()[static_cast<size_t>(i)]));
+    if (!l.ok()) return reject("label", std::string(l.status().message()));
+    cells.push_back({static_cast<int64_t>(delta.cells(i)), *l});
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const absl::Status st = delta.snapshot() ? projection_.Rebuild(cells) : projection_.Apply(cells);
+  if (!st.ok()) return reject("apply", std::string(st.message()));
+  const uint32_t changed = static_cast<uint32_t>(projection_.Publish().size());
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  project_ms_.Observe(ms);
+  const uint64_t s = delta.header().sequence();
+  if (s != 0 && last_source_seq_ != 0 && s != last_source_seq_ + 1) gaps_.Increment();
+  if (s != 0) last_source_seq_ = s;
+  return MakeUpdate(&delta.header(), changed, ms);
+}
+
+void CSpaceServiceImpl::Broadcast(const v1::CSpaceUpdate& u) {
+  for (Subscriber* s : subscribers_) s->latest = u;
+  cv_.notify_all();
+}
+
+grpc::Status CSpaceServiceImpl::Project(grpc::ServerContext* ctx,
+                                        grpc::ServerReaderWriter<v1::CSpaceUpdate, v1::GridDelta>* stream) {
+  v1::GridDelta delta;
+  while (!ctx->IsCancelled() && stream->Read(&delta)) {
+    v1::CSpaceUpdate u;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      auto r = ApplyDelta(delta);
+      if (!r.ok()) return rpc::ToGrpc(r.status());  // nothing applied: the state is unchanged
+      u = *std::move(r);
+      Broadcast(u);
+    }
+    if (!stream->Write(u)) break;
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status CSpaceServiceImpl::Subscribe(grpc::ServerContext* ctx, const v1::SubscribeCSpaceRequest*,
+                                          grpc::ServerWriter<v1::CSpaceUpdate>* writer) {
+  Subscriber me;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    me.latest = MakeUpdate(nullptr, 0, 0);  // the current state first
+    subscribers_.push_back(&me);
+  }
+  grpc::Status result = grpc::Status::OK;
+  while (true) {
+    v1::CSpaceUpdate u;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait_for(lock, std::chrono::milliseconds(200), [&] { return me.latest.has_value() || closed_; });
+      if (closed_ || ctx->IsCancelled()) break;
+      if (!me.latest) continue;
+      u = *std::move(me.latest);
+      me.latest.reset();
+    }
+    if (!writer->Write(u)) break;
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  subscribers_.remove(&me);
+  return result;
+}
+
+grpc::Status CSpaceServiceImpl::SetPart(grpc::ServerContext*, const v1::SetPartRequest* req, v1::SetPartResponse* resp) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = parts_.find(req->part());
+  if (it == parts_.end()) return {grpc::StatusCode::NOT_FOUND, "no part '" + req->part() + "'"};
+  if (auto st = projection_.SetPartEnabled(it->second, req->enabled()); !st.ok()) return rpc::ToGrpc(st);
+  const uint32_t changed = static_cast<uint32_t>(projection_.Publish().size());
+  Broadcast(MakeUpdate(nullptr, changed, 0));
+  for (const auto& [name, id] : parts_) {
+    if (projection_.PartEnabled(id)) resp->add_enabled_parts(name);
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status CSpaceServiceImpl::GetInfo(grpc::ServerContext*, const v1::GetCSpaceInfoRequest*, v1::CSpaceInfo* resp) {
+  std::lock_guard<std::mutex> lock(mu_);
+  resp->set_lut_content_hash(lut_hash_);
+  resp->set_robot(robot_);
+  const auto& g = projection_.grid();
+  resp->mutable_grid()->mutable_origin_m()->set_x(g.origin.x());
+  resp->mutable_grid()->mutable_origin_m()->set_y(g.origin.y());
+  resp->mutable_grid()->mutable_origin_m()->set_z(g.origin.z());
+  resp->mutable_grid()->set_cell_m(g.cell);
+  resp->mutable_grid()->set_nx(static_cast<uint32_t>(g.dims[0]));
+  resp->mutable_grid()->set_ny(static_cast<uint32_t>(g.dims[1]));
+  resp->mutable_grid()->set_nz(static_cast<uint32_t>(g.dims[2]));
+  for (int d : projection_.cspace_dims()) resp->add_dims(static_cast<uint32_t>(d));
+  for (const auto& [name, id] : parts_) {
+    resp->add_parts(name);
+    if (projection_.PartEnabled(id)) resp->add_enabled_parts(name);
+  }
+  resp->set_updates(seq_);
+  return grpc::Status::OK;
+}
+
+void CSpaceServiceImpl::Close() {
+  std::lock_guard<std::mutex> lock(mu_);
+  closed_ = true;
+  cv_.notify_all();
+}
+
+}  // namespace ilot::cspacesvc

@@ -1,0 +1,61 @@
+// gRPC adapter of the cspace service: GridDelta -> CSpaceProjection -> run-length CSpaceUpdate,
+// answered on the Project stream and fanned out to every Subscribe stream (latest wins: each
+// update carries the whole state). No algorithm here.
+#pragma once
+#include <prometheus/counter.h>
+#include <prometheus/histogram.h>
+#include <prometheus/registry.h>
+
+#include <condition_variable>
+#include <list>
+#include <map>
+#include <mutex>
+#include <optional>
+
+#include "ilot/cspace/cspace_projection.h"
+#include "ilot/v1/cspace.grpc.pb.h"
+
+namespace ilot::cspacesvc {
+
+class CSpaceServiceImpl final : public v1::CSpaceService::Service {
+ public:
+  /// `parts` maps part names to their ids in `projection`.
+  CSpaceServiceImpl(cspace::CSpaceProjection projection, std::string robot, std::string lut_hash,
+                    std::map<std::string, int> parts, prometheus::Registry& registry);
+
+  grpc::Status Project(grpc::ServerContext* ctx,
+                       grpc::ServerReaderWriter<v1::CSpaceUpdate, v1::GridDelta>* stream) override;
+  grpc::Status Subscribe(grpc::ServerContext* ctx, const v1::SubscribeCSpaceRequest* req,
+                         grpc::ServerWriter<v1::CSpaceUpdate>* writer) override;
+  grpc::Status SetPart(grpc::ServerContext* ctx, const v1::SetPartRequest* req,
+                       v1::SetPartResponse* resp) override;
+  grpc::Status GetInfo(grpc::ServerContext* ctx, const v1::GetCSpaceInfoRequest* req,
+                       v1::CSpaceInfo* resp) override;
+
+  /// Stops the Subscribe streams (shutdown).
+  void Close();
+
+ private:
+  struct Subscriber {
+    std::optional<v1::CSpaceUpdate> latest;
+  };
+  /// Applies one delta; returns the update to publish, or an InvalidArgument status.
+  absl::StatusOr<v1::CSpaceUpdate> ApplyDelta(const v1::GridDelta& delta);
+  v1::CSpaceUpdate MakeUpdate(const v1::StreamHeader* source, uint32_t changed, double ms);
+  void Broadcast(const v1::CSpaceUpdate& u);
+
+  std::mutex mu_;  // guards projection_, seq_, subscribers_
+  std::condition_variable cv_;
+  cspace::CSpaceProjection projection_;
+  std::string robot_, lut_hash_;
+  std::map<std::string, int> parts_;
+  uint64_t seq_ = 0;
+  uint64_t last_source_seq_ = 0;
+  std::list<Subscriber*> subscribers_;
+  bool closed_ = false;
+  prometheus::Family<prometheus::Counter>& rejected_;
+  prometheus::Counter& gaps_;
+  prometheus::Histogram& project_ms_;
+};
+
+}  // namespace ilot::cspacesvc

@@ -1,0 +1,48 @@
+// cspace: memory-maps a LUT (plus optional part LUTs) and projects workspace deltas into C-space.
+//   cspace --lut FILE [--part NAME=FILE[:on]]... [--listen 127.0.0.1:50062] [--metrics-listen ADDR]
+#include "absl/strings/str_split.h"
+#include "cspace_service.h"
+#include "ilot/rpc/server.h"
+
+int main(int argc, char** argv) {
+  ilot::rpc::BlockTerminationSignals();
+  const ilot::cli::Args args(argv + 1, argv + argc);
+  const auto lut_path = ilot::cli::Flag(args, "--lut");
+  if (!lut_path) {
+    std::fprintf(stderr, "usage: cspace --lut FILE [--part NAME=FILE[:on]]... [--listen ADDR]\n");
+    return 2;
+  }
+  auto fail = [](const absl::Status& st) {
+    std::fprintf(stderr, "cspace: %s\n", std::string(st.message()).c_str());
+    return 1;
+  };
+  auto file = ilot::lut::LutFile::Open(*lut_path);
+  if (!file.ok()) return fail(file.status());
+  const std::string robot = file->header().robot, hash = file->content_hash_hex();
+  auto source = ilot::cspace::RunSource::FromFile(*std::move(file));
+  if (!source.ok()) return fail(source.status());
+  auto projection = ilot::cspace::CSpaceProjection::Create(std::make_shared<ilot::cspace::RunSource>(*std::move(source)));
+  if (!projection.ok()) return fail(projection.status());
+  std::map<std::string, int> parts;
+  for (size_t i = 0; i + 1 < args.size(); ++i) {
+    if (args[i] != "--part") continue;
+    const std::vector<std::string> kv = absl::StrSplit(args[i + 1], absl::MaxSplits('=', 1));
+    if (kv.size() != 2) return fail(absl::InvalidArgumentError("--part expects NAME=FILE[:on]"));
+    std::string path = kv[1];
+    const bool on = path.size() > 3 && path.substr(path.size() - 3) == ":on";
+    if (on) path.resize(path.size() - 3);
+    auto part = ilot::cspace::RunSource::Open(path);
+    if (!part.ok()) return fail(part.status());
+    auto id = projection->AddPart(std::make_shared<ilot::cspace::RunSource>(*std::move(part)), on);
+    if (!id.ok()) return fail(id.status());
+    parts[kv[0]] = *id;
+  }
+  auto registry = std::make_shared<prometheus::Registry>();
+  ilot::cspacesvc::CSpaceServiceImpl service(*std::move(projection), robot, hash, parts, *registry);
+  auto server = ilot::rpc::Server::Start(ilot::rpc::ServerOptions::FromArgs("cspace", args, "127.0.0.1:50062"), {&service}, registry);
+  if (!server.ok()) return fail(server.status());
+  ilot::rpc::WaitForTerminationSignal();
+  service.Close();
+  (*server)->Shutdown();
+  return 0;
+}

@@ -1,0 +1,152 @@
+// cspace as a real process: deltas in, run-length C-space out (checked against the LUT itself),
+// subscribers see the same state, bad deltas are refused and change nothing, parts switch.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <set>
+
+#include "ilot/lut/lut_file.h"
+#include "ilot/rpc/client.h"
+#include "ilot/v1/cspace.grpc.pb.h"
+#include "service_process.h"
+
+namespace ilot {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Luts {
+  std::string robot, tool;
+  grid::WorkspaceGrid grid{{-0.6, -0.6, -0.2}, 0.05, {24, 24, 8}};
+};
+
+Luts BuildLuts() {
+  Luts l;
+  const auto dir = fs::temp_directory_path() / ("ilot_cspace_itest_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  auto robot = robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
+  auto tool = robot::Part::Load("robots/tools/press-part.yaml");
+  EXPECT_TRUE(robot.ok() && tool.ok());
+  EXPECT_TRUE(robot->Attach(*tool).ok());
+  lut::BuildOptions o;
+  o.grid = l.grid;
+  o.bodies = {true, false};
+  l.robot = (dir / "robot.lut").string();
+  EXPECT_TRUE(lut::BuildLut(*robot, o, l.robot).ok());
+  o.bodies = {false, true};
+  l.tool = (dir / "tool.lut").string();
+  EXPECT_TRUE(lut::BuildLut(*robot, o, l.tool).ok());
+  return l;
+}
+
+std::set<uint32_t> Expand(const google::protobuf::RepeatedField<uint32_t>& runs) {
+  std::set<uint32_t> s;
+  for (int i = 0; i + 1 < runs.size(); i += 2) {
+    for (uint32_t c = runs[i]; c < runs[i] + runs[i + 1]; ++c) s.insert(c);
+  }
+  return s;
+}
+
+std::set<uint32_t> Union(const std::vector<std::string>& luts, const std::vector<uint32_t>& cells) {
+  std::set<uint32_t> s;
+  for (const auto& p : luts) {
+    auto f = lut::LutFile::Open(p);
+    EXPECT_TRUE(f.ok());
+    for (uint32_t c : cells) {
+      f->ForEachRun(c, [&](uint32_t a, uint32_t n) {
+        for (uint32_t i = a; i < a + n; ++i) s.insert(i);
+      });
+    }
+  }
+  return s;
+}
+
+TEST(CSpace, ProjectsSubscribesRejectsAndSwitchesParts) {
+  const Luts luts = BuildLuts();
+  testing::ServiceProcess svc(ILOT_BIN_DIR "/cspace", {"--lut", luts.robot, "--part", "preform=" + luts.tool});
+  ASSERT_TRUE(svc.Start()) << svc.log();
+  auto channel = rpc::MakeChannel(svc.address());
+  auto stub = v1::CSpaceService::NewStub(channel);
+
+  grpc::ClientContext sub_ctx;
+  auto sub = stub->Subscribe(&sub_ctx, {});
+  v1::CSpaceUpdate initial;
+  ASSERT_TRUE(sub->Read(&initial));
+  EXPECT_EQ(initial.obstacle_runs_size(), 0);
+
+  grpc::ClientContext ctx;
+  auto stream = stub->Project(&ctx);
+  // Obstacles near the robot, one human cell.
+  std::vector<uint32_t> obstacles = {static_cast<uint32_t>(luts.grid.Flat(15, 12, 4)),
+                                     static_cast<uint32_t>(luts.grid.Flat(8, 14, 4))};
+  const uint32_t human = static_cast<uint32_t>(luts.grid.Flat(12, 17, 4));
+  v1::GridDelta d;
+  d.mutable_header()->set_sequence(1);
+  d.mutable_header()->set_source_time_unix_ns(123456789);
+  for (uint32_t c : obstacles) {
+    d.add_cells(c);
+    d.mutable_labels()->push_back(static_cast<char>(v1::CELL_LABEL_OBSTACLE));
+  }
+  d.add_cells(human);
+  d.mutable_labels()->push_back(static_cast<char>(v1::CELL_LABEL_HUMAN));
+  ASSERT_TRUE(stream->Write(d));
+  v1::CSpaceUpdate u;
+  ASSERT_TRUE(stream->Read(&u));
+  EXPECT_EQ(u.source().sequence(), 1u);
+  EXPECT_EQ(u.header().source_time_unix_ns(), 123456789);
+  const auto want_obs = Union({luts.robot}, obstacles);
+  const auto want_hum = Union({luts.robot}, {human});
+  ASSERT_FALSE(want_obs.empty());
+  EXPECT_EQ(Expand(u.obstacle_runs()), want_obs);
+  EXPECT_EQ(Expand(u.human_runs()), want_hum);
+  EXPECT_GT(u.changed_ccells(), 0u);
+  // The subscriber sees the same state.
+  v1::CSpaceUpdate seen;
+  ASSERT_TRUE(sub->Read(&seen));
+  EXPECT_EQ(Expand(seen.obstacle_runs()), want_obs);
+
+  // Picking up the preform: its LUT part now counts for the occupied cells.
+  {
+    grpc::ClientContext pctx;
+    v1::SetPartRequest req;
+    req.set_part("preform");
+    req.set_enabled(true);
+    v1::SetPartResponse resp;
+    ASSERT_TRUE(stub->SetPart(&pctx, req, &resp).ok());
+    ASSERT_EQ(resp.enabled_parts_size(), 1);
+    v1::CSpaceUpdate with_part;
+    ASSERT_TRUE(sub->Read(&with_part));
+    EXPECT_EQ(Expand(with_part.obstacle_runs()), Union({luts.robot, luts.tool}, obstacles));
+  }
+
+  // Freeing a cell removes exactly its C-obstacle.
+  v1::GridDelta freed;
+  freed.mutable_header()->set_sequence(2);
+  freed.add_cells(obstacles[1]);
+  freed.mutable_labels()->push_back(static_cast<char>(v1::CELL_LABEL_FREE));
+  ASSERT_TRUE(stream->Write(freed));
+  ASSERT_TRUE(stream->Read(&u));
+  EXPECT_EQ(Expand(u.obstacle_runs()), Union({luts.robot, luts.tool}, {obstacles[0]}));
+
+  // A malformed delta ends the stream with INVALID_ARGUMENT and changes nothing.
+  v1::GridDelta bad;
+  bad.mutable_header()->set_sequence(3);
+  bad.add_cells(static_cast<uint32_t>(luts.grid.Cells()) + 5);
+  bad.mutable_labels()->push_back(static_cast<char>(v1::CELL_LABEL_OBSTACLE));
+  stream->Write(bad);
+  stream->WritesDone();
+  while (stream->Read(&u)) {
+  }
+  const auto st = stream->Finish();
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
+  grpc::ClientContext ictx;
+  v1::CSpaceInfo info;
+  ASSERT_TRUE(stub->GetInfo(&ictx, {}, &info).ok());
+  EXPECT_EQ(info.updates(), 4u);  // initial snapshot, two deltas, one part switch
+  EXPECT_EQ(info.robot(), "abb-irb910sc-2d");
+  sub_ctx.TryCancel();
+  EXPECT_EQ(svc.Stop(SIGTERM), 0);
+}
+
+}  // namespace
+}  // namespace ilot
