@@ -199,3 +199,37 @@ TEST(Shapes, PointDistances) {
 
 }  // namespace
 }  // namespace ilot::robot
+
+#include "ilot/robot/inverse_kinematics.h"
+
+namespace ilot::robot {
+namespace {
+
+// IK(FK(q)) reaches the same tool point for random reachable configurations of every robot, and
+// an unreachable target is reported, not approximated.
+TEST(InverseKinematics, RecoversRandomToolPoints) {
+  std::mt19937 rng(11);
+  for (const auto& path : kRobots) {
+    SCOPED_TRACE(path);
+    const RobotModel robot = LoadOrDie(path);
+    for (int t = 0; t < 10; ++t) {
+      std::vector<double> q;
+      for (int i = 0; i < robot.planning_dofs(); ++i) {
+        const Joint& j = robot.joints()[static_cast<size_t>(i)];
+        q.push_back(std::uniform_real_distribution<>(j.min, j.max)(rng));
+      }
+      const Eigen::Vector3d target = ToolPoint(robot, q);
+      auto dut = SolvePositionIk(robot, target);
+      ASSERT_TRUE(dut.ok()) << dut.status();
+      EXPECT_LT((ToolPoint(robot, *dut) - target).norm(), 1e-4);
+      for (int i = 0; i < robot.planning_dofs(); ++i) {
+        EXPECT_GE((*dut)[static_cast<size_t>(i)], robot.joints()[static_cast<size_t>(i)].min);
+        EXPECT_LE((*dut)[static_cast<size_t>(i)], robot.joints()[static_cast<size_t>(i)].max);
+      }
+    }
+    EXPECT_EQ(SolvePositionIk(robot, {5, 5, 5}).status().code(), absl::StatusCode::kNotFound);
+  }
+}
+
+}  // namespace
+}  // namespace ilot::robot

@@ -80,6 +80,9 @@ class RobotModel {
   /// The workspace grid the robot file proposes for its LUT (`reference_grid`), if any.
   [[nodiscard]] const std::optional<grid::WorkspaceGrid>& reference_grid() const { return reference_grid_; }
   [[nodiscard]] int planning_dofs() const { return static_cast<int>(axes_.size()); }
+  /// The wrist centre (envelope mode): a point of planning frame wrist_center_frame().
+  [[nodiscard]] int wrist_center_frame() const { return wrist_center_frame_; }
+  [[nodiscard]] const Eigen::Vector3d& wrist_center() const { return wrist_center_; }
   [[nodiscard]] int64_t CSpaceCells() const;
   [[nodiscard]] std::vector<int> CSpaceDims() const;
 
