@@ -1,0 +1,74 @@
+// Online replanning at sensor rate (THESIS-DIGEST.md §4-§6): each C-space update (obstacle and
+// human C-grids) refreshes the distance maps (D, D_human, D_adapt); each replan runs the skeleton
+// A* from the robot's current configuration to the goal (the skeleton memo is kept between
+// updates, so unchanged regions are not re-evaluated), fuses the new path with the remainder of
+// the current one (beta formula), and time-parametrises it with speed modulation.
+//
+//   auto dut = Replanner::Create(robot, {});
+//   dut->Update(obstacle, human);
+//   ReplanResult r = dut->Replan(q_now, q_goal);   // r.trajectory.waypoints -> controller
+//
+// Joint limits count as obstacles: the outermost C-cell of each non-periodic axis is a wall, so
+// the skeleton and the speed modulation keep away from the limits too.
+// Units: joints rad (m); D in C-cells; times s / ms. Threading: one instance per thread.
+#pragma once
+#include <optional>
+#include <span>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "ilot/planning/grid_planners.h"
+#include "ilot/robot/robot_model.h"
+#include "ilot/scene/pipeline.h"
+#include "ilot/trajectory/trajectory.h"
+
+namespace ilot::replan {
+
+struct ReplanOptions {
+  double delta = 2.0;   ///< skeleton margin, C-cells
+  float k_h = 1.5F;     ///< human factor of D_adapt
+  trajectory::FusionParams fusion{};  ///< period is filled from the robot
+  double lambda = 0.5;              ///< rad/s per sqrt(C-cell)
+  double d_secu = 1.0;              ///< C-cells
+  double collaborative_max = 1.0;   ///< rad/s per joint
+  double max_velocity = 2.0;        ///< rad/s
+  double max_acceleration = 10.0;   ///< rad/s^2
+  int threads = 2;                  ///< distance-map threads
+};
+
+struct ReplanResult {
+  planning::PlanStatus status = planning::PlanStatus::kInvalidInput;
+  std::string reason;
+  trajectory::Path path;                   ///< fused, densified path (start = current q)
+  trajectory::TimedTrajectory trajectory;  ///< waypoints with speeds and times
+  std::vector<double> clearance;           ///< D_adapt at every waypoint, C-cells
+  double maps_ms = 0, plan_ms = 0, total_ms = 0;
+  bool fused = false;  ///< blended with the previous path
+};
+
+class Replanner {
+ public:
+  static absl::StatusOr<Replanner> Create(const robot::RobotModel& robot, ReplanOptions options);
+  /// New C-space state (uint8 grids in the robot's C-space order, != 0 occupied).
+  absl::Status Update(std::span<const uint8_t> obstacle, std::span<const uint8_t> human);
+  /// Plans from `current` to `goal` (planning joints). On failure the result holds the reason
+  /// and a trajectory that stays at `current`.
+  ReplanResult Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal);
+  /// Forgets the current path (a new goal starts without fusion).
+  void Reset() { previous_.reset(); }
+  [[nodiscard]] const scene::CSpaceMaps& maps() const { return maps_; }
+  [[nodiscard]] double ClearanceAt(const Eigen::VectorXd& q) const;
+
+ private:
+  Replanner() = default;
+  ReplanOptions options_;
+  std::vector<double> period_;
+  scene::CSpaceMaps maps_;
+  std::unique_ptr<planning::SkeletonAStar> planner_;
+  std::optional<trajectory::Path> previous_;
+  double last_maps_ms_ = 0;
+  std::vector<uint8_t> walls_;       ///< joint-limit walls: outermost cells of non-periodic axes
+  std::vector<uint8_t> with_walls_;  ///< obstacle | walls (scratch)
+};
+
+}  // namespace ilot::replan

@@ -1,0 +1,75 @@
+#include "ilot/replan/replanner.h"
+
+#include <gtest/gtest.h>
+
+#include <numbers>
+
+namespace ilot::replan {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180;
+
+robot::RobotModel Scara() {
+  auto m = robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
+  EXPECT_TRUE(m.ok()) << m.status();
+  return *std::move(m);
+}
+
+// C-space obstacle: a disc of radius r cells around (c0, c1) on the SCARA's 140 x 150 grid.
+std::vector<uint8_t> Disc(const robot::RobotModel& robot, int c0, int c1, int r) {
+  const auto dims = robot.CSpaceDims();
+  std::vector<uint8_t> occ(static_cast<size_t>(robot.CSpaceCells()), 0);
+  for (int i = 0; i < dims[0]; ++i) {
+    for (int j = 0; j < dims[1]; ++j) {
+      if ((i - c0) * (i - c0) + (j - c1) * (j - c1) <= r * r) occ[static_cast<size_t>(i * dims[1] + j)] = 1;
+    }
+  }
+  return occ;
+}
+
+TEST(Replanner, PlansAroundObstaclesFusesAndStopsWhenBlocked) {
+  const auto robot = Scara();
+  auto dut = Replanner::Create(robot, {});
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  const std::vector<uint8_t> none(static_cast<size_t>(robot.CSpaceCells()), 0);
+  // An obstacle in the middle of the straight line from start to goal (cells ~ (70, 75)).
+  const auto obstacle = Disc(robot, 70, 75, 12);
+  ASSERT_TRUE(dut->Update(obstacle, none).ok());
+  Eigen::VectorXd start(2), goal(2);
+  start << -60 * kDeg, -60 * kDeg;
+  goal << 60 * kDeg, 60 * kDeg;
+  const ReplanResult r = dut->Replan(start, goal);
+  ASSERT_EQ(r.status, planning::PlanStatus::kSuccess) << r.reason;
+  ASSERT_GE(r.trajectory.waypoints.size(), 3u);
+  EXPECT_TRUE((r.trajectory.waypoints.front().q - start).norm() < 1e-9);
+  EXPECT_LT((r.trajectory.waypoints.back().q - goal).norm(), 1e-9);
+  double t = -1;
+  for (size_t i = 0; i < r.trajectory.waypoints.size(); ++i) {
+    const auto& w = r.trajectory.waypoints[i];
+    EXPECT_GT(w.t, t);
+    t = w.t;
+    EXPECT_GT(r.clearance[i], 0.0) << "waypoint " << i << " in collision";
+    EXPECT_LE(w.qdot.cwiseAbs().maxCoeff(), 1.0 + 1e-9);  // collaborative cap
+  }
+  EXPECT_FALSE(r.fused);
+  // A small change: the new plan is blended with the remainder of the current one.
+  auto moved = Disc(robot, 72, 76, 12);
+  ASSERT_TRUE(dut->Update(moved, none).ok());
+  const Eigen::VectorXd now = r.trajectory.waypoints[2].q;
+  const ReplanResult again = dut->Replan(now, goal);
+  ASSERT_EQ(again.status, planning::PlanStatus::kSuccess) << again.reason;
+  EXPECT_TRUE(again.fused);
+  EXPECT_LT((again.trajectory.waypoints.front().q - now).norm(), 1e-9);
+  // A human around the robot's current configuration: no plan, the robot stays where it is.
+  const auto human = Disc(robot, static_cast<int>(std::lround((now[0] - robot.axes()[0].min) / robot.axes()[0].step - 0.5)),
+                          static_cast<int>(std::lround((now[1] - robot.axes()[1].min) / robot.axes()[1].step - 0.5)), 3);
+  ASSERT_TRUE(dut->Update(moved, human).ok());
+  const ReplanResult blocked = dut->Replan(now, goal);
+  EXPECT_EQ(blocked.status, planning::PlanStatus::kStartInCollision);
+  ASSERT_EQ(blocked.trajectory.waypoints.size(), 1u);
+  EXPECT_LT((blocked.trajectory.waypoints[0].q - now).norm(), 1e-12);
+  EXPECT_EQ(blocked.trajectory.waypoints[0].qdot.norm(), 0.0);
+}
+
+}  // namespace
+}  // namespace ilot::replan
