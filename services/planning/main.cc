@@ -1,0 +1,34 @@
+// planning: replans on every C-space update from the cspace service and streams trajectories.
+//   planning --robot FILE --cspace ADDR [--delta 2] [--kh 1.5] [--listen 127.0.0.1:50063]
+#include "ilot/rpc/server.h"
+#include "planning_service.h"
+
+int main(int argc, char** argv) {
+  ilot::rpc::BlockTerminationSignals();
+  const ilot::cli::Args args(argv + 1, argv + argc);
+  const auto robot_path = ilot::cli::Flag(args, "--robot");
+  const auto cspace = ilot::cli::Flag(args, "--cspace");
+  if (!robot_path || !cspace) {
+    std::fprintf(stderr, "usage: planning --robot FILE --cspace ADDR [--delta CELLS] [--kh K] [--listen ADDR]\n");
+    return 2;
+  }
+  auto fail = [](const absl::Status& st) {
+    std::fprintf(stderr, "planning: %s\n", std::string(st.message()).c_str());
+    return 1;
+  };
+  auto robot = ilot::robot::RobotModel::Load(*robot_path);
+  if (!robot.ok()) return fail(robot.status());
+  ilot::replan::ReplanOptions options;
+  options.delta = std::stod(ilot::cli::FlagOr(args, "--delta", "2"));
+  options.k_h = std::stof(ilot::cli::FlagOr(args, "--kh", "1.5"));
+  auto replanner = ilot::replan::Replanner::Create(*robot, options);
+  if (!replanner.ok()) return fail(replanner.status());
+  auto registry = std::make_shared<prometheus::Registry>();
+  ilot::planningsvc::PlanningServiceImpl service(*std::move(robot), *std::move(replanner), *cspace, *registry);
+  auto server = ilot::rpc::Server::Start(ilot::rpc::ServerOptions::FromArgs("planning", args, "127.0.0.1:50063"), {&service}, registry);
+  if (!server.ok()) return fail(server.status());
+  ilot::rpc::WaitForTerminationSignal();
+  service.Close();
+  (*server)->Shutdown();
+  return 0;
+}

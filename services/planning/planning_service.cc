@@ -1,0 +1,205 @@
+#include "planning_service.h"
+
+#include <chrono>
+#include <numeric>
+
+#include "absl/strings/str_cat.h"
+#include "ilot/rpc/client.h"
+#include "ilot/rpc/server.h"
+#include "ilot/robot/inverse_kinematics.h"
+
+namespace ilot::planningsvc {
+namespace {
+
+int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+void Expand(const google::protobuf::RepeatedField<uint32_t>& runs, std::vector<uint8_t>& out) {
+  std::fill(out.begin(), out.end(), 0);
+  for (int i = 0; i + 1 < runs.size(); i += 2) {
+    const size_t a = runs[i], n = runs[i + 1];
+    if (a + n <= out.size()) std::fill(out.begin() + static_cast<int64_t>(a), out.begin() + static_cast<int64_t>(a + n), 1);
+  }
+}
+
+}  // namespace
+
+PlanningServiceImpl::PlanningServiceImpl(robot::RobotModel robot, replan::Replanner replanner,
+                                         std::string cspace_address, prometheus::Registry& registry)
+    : robot_(std::move(robot)),
+      cspace_address_(std::move(cspace_address)),
+      replanner_(std::move(replanner)),
+      replan_ms_(prometheus::BuildHistogram().Name("ilot_planning_replan_ms").Help("Maps + plan + fusion + timing per C-space update (ms)").Register(registry).Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 5, 10, 20, 50, 100, 200})),
+      outcomes_(prometheus::BuildCounter().Name("ilot_planning_outcomes_total").Help("Replans by outcome").Register(registry)) {
+  sub_thread_ = std::thread([this] { SubscribeLoop(); });
+}
+
+PlanningServiceImpl::~PlanningServiceImpl() { Close(); }
+
+void PlanningServiceImpl::Close() {
+  if (closed_.exchange(true)) return;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (sub_ctx_) sub_ctx_->TryCancel();
+    cv_.notify_all();
+  }
+  if (sub_thread_.joinable()) sub_thread_.join();
+}
+
+void PlanningServiceImpl::SubscribeLoop() {
+  auto stub = v1::CSpaceService::NewStub(rpc::MakeChannel(cspace_address_));
+  const size_t cells = static_cast<size_t>(robot_.CSpaceCells());
+  std::vector<uint8_t> obstacle(cells), human(cells);
+  while (!closed_.load()) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      sub_ctx_ = std::make_unique<grpc::ClientContext>();
+    }
+    auto reader = stub->Subscribe(sub_ctx_.get(), {});
+    v1::CSpaceUpdate u;
+    while (reader->Read(&u)) {
+      connected_.store(true);
+      if (static_cast<size_t>(std::accumulate(u.dims().begin(), u.dims().end(), uint64_t{1}, std::multiplies<>())) != cells) {
+        rpc::Log("planning", "ERROR", "C-space dims of the cspace service differ from the robot's: ignoring update");
+        continue;
+      }
+      Expand(u.obstacle_runs(), obstacle);
+      Expand(u.human_runs(), human);
+      std::lock_guard<std::mutex> lock(mu_);
+      if (auto st = replanner_.Update(obstacle, human); !st.ok()) {
+        rpc::Log("planning", "ERROR", std::string(st.message()));
+        continue;
+      }
+      have_maps_ = true;
+      last_source_ = u.source();
+      cspace_seq_ = u.header().sequence();
+      ++cspace_updates_;
+      ReplanLocked();
+    }
+    connected_.store(false);
+    const auto st = reader->Finish();
+    if (closed_.load()) break;
+    rpc::Log("planning", "WARN", "C-space stream ended (" + st.error_message() + "): reconnecting");
+    std::unique_lock<std::mutex> lock(mu_);
+    cv_.wait_for(lock, std::chrono::milliseconds(500), [&] { return closed_.load(); });
+  }
+}
+
+void PlanningServiceImpl::ReplanLocked() {
+  if (!goal_ || !state_ || !have_maps_) return;
+  const replan::ReplanResult r = replanner_.Replan(*state_, *goal_);
+  v1::Trajectory t;
+  t.mutable_header()->set_sequence(++seq_);
+  t.mutable_header()->set_source_time_unix_ns(last_source_.source_time_unix_ns());
+  t.mutable_header()->set_publish_time_unix_ns(NowNs());
+  t.set_cspace_sequence(cspace_seq_);
+  t.set_status(std::string(planning::PlanStatusName(r.status)));
+  t.set_reason(r.reason);
+  for (size_t i = 0; i < r.trajectory.waypoints.size(); ++i) {
+    const auto& w = r.trajectory.waypoints[i];
+    auto* p = t.add_waypoints();
+    for (int a = 0; a < w.q.size(); ++a) p->add_q(w.q[a]);
+    for (int a = 0; a < w.qdot.size(); ++a) p->add_qdot(w.qdot[a]);
+    p->set_t_s(w.t);
+    p->set_clearance_cells(i < r.clearance.size() ? r.clearance[i] : 0.0);
+  }
+  t.set_fused(r.fused);
+  t.set_maps_ms(r.maps_ms);
+  t.set_plan_ms(r.plan_ms);
+  t.set_total_ms(r.total_ms);
+  replan_ms_.Observe(r.total_ms);
+  outcomes_.Add({{"status", t.status()}}).Increment();
+  last_status_ = t.status();
+  for (Subscriber* s : subscribers_) s->latest = t;
+  cv_.notify_all();
+}
+
+grpc::Status PlanningServiceImpl::SetGoal(grpc::ServerContext*, const v1::SetGoalRequest* req, v1::SetGoalResponse* resp) {
+  const int n = robot_.planning_dofs();
+  Eigen::VectorXd goal(n);
+  if (req->has_joints()) {
+    if (req->joints().values_size() != n) {
+      return {grpc::StatusCode::INVALID_ARGUMENT, absl::StrCat("goal needs ", n, " joint values, got ", req->joints().values_size())};
+    }
+    for (int i = 0; i < n; ++i) {
+      const double v = req->joints().values(i);
+      const auto& j = robot_.joints()[static_cast<size_t>(i)];
+      if (!std::isfinite(v) || v < j.min || v > j.max) {
+        return {grpc::StatusCode::INVALID_ARGUMENT, absl::StrCat("goal joint ", j.name, " = ", v, " is outside its limits")};
+      }
+      goal[i] = v;
+    }
+  } else if (req->has_position_m()) {
+    const auto& p = req->position_m();
+    std::vector<double> seed;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (state_) seed.assign(state_->data(), state_->data() + n);
+    }
+    auto q = robot::SolvePositionIk(robot_, {p.x(), p.y(), p.z()}, seed);
+    if (!q.ok()) return rpc::ToGrpc(q.status());
+    for (int i = 0; i < n; ++i) goal[i] = (*q)[static_cast<size_t>(i)];
+  } else {
+    return {grpc::StatusCode::INVALID_ARGUMENT, "goal: give joints or position_m"};
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  goal_ = goal;
+  replanner_.Reset();
+  for (int i = 0; i < n; ++i) resp->add_goal(goal[i]);
+  ReplanLocked();
+  return grpc::Status::OK;
+}
+
+grpc::Status PlanningServiceImpl::SetRobotState(grpc::ServerContext*, const v1::RobotState* req, v1::SetRobotStateResponse*) {
+  const int n = robot_.planning_dofs();
+  if (req->positions_size() != n) {
+    return {grpc::StatusCode::INVALID_ARGUMENT, absl::StrCat("state needs ", n, " joint values, got ", req->positions_size())};
+  }
+  Eigen::VectorXd q(n);
+  for (int i = 0; i < n; ++i) {
+    if (!std::isfinite(req->positions(i))) return {grpc::StatusCode::INVALID_ARGUMENT, "state has a non-finite value"};
+    q[i] = req->positions(i);
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  const bool first = !state_;
+  state_ = q;
+  if (first) ReplanLocked();
+  return grpc::Status::OK;
+}
+
+grpc::Status PlanningServiceImpl::Trajectories(grpc::ServerContext* ctx, const v1::SubscribeTrajectoriesRequest*,
+                                               grpc::ServerWriter<v1::Trajectory>* writer) {
+  Subscriber me;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    subscribers_.push_back(&me);
+  }
+  while (!closed_.load() && !ctx->IsCancelled()) {
+    v1::Trajectory t;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait_for(lock, std::chrono::milliseconds(200), [&] { return me.latest.has_value() || closed_.load(); });
+      if (!me.latest) continue;
+      t = *std::move(me.latest);
+      me.latest.reset();
+    }
+    if (!writer->Write(t)) break;
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  subscribers_.remove(&me);
+  return grpc::Status::OK;
+}
+
+grpc::Status PlanningServiceImpl::GetStatus(grpc::ServerContext*, const v1::GetPlanningStatusRequest*, v1::PlanningStatus* resp) {
+  std::lock_guard<std::mutex> lock(mu_);
+  resp->set_cspace_updates(cspace_updates_);
+  resp->set_trajectories(seq_);
+  resp->set_has_goal(goal_.has_value());
+  resp->set_has_state(state_.has_value());
+  resp->set_cspace_connected(connected_.load());
+  resp->set_last_status(last_status_);
+  return grpc::Status::OK;
+}
+
+}  // namespace ilot::planningsvc
