@@ -31,6 +31,7 @@ const char* const kPlanners[] = {"skeleton", "astar-inflated", "rrtconnect"};
 
 struct Row {
   int env = 0;
+  uint32_t seed = 0;
   std::string planner, direction;
   PlanReport r;
 };
@@ -44,7 +45,7 @@ Eigen::Vector2d ToolXY(const ilot::robot::RobotModel& robot, const Eigen::Vector
 
 void Plot(const std::vector<Row>& rows, int envs, const std::string& path) {
   // Two panels: mean round-trip travel time, mean cumulative C-space clearance; bars per env.
-  const int w = 80 + envs * 60, ph = 220, h = 2 * ph + 90;
+  const int w = std::max(520, 80 + envs * 60), ph = 220, h = 2 * ph + 90;
   cv::Mat img(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
   const cv::Scalar colours[] = {{200, 90, 20}, {40, 40, 200}, {40, 160, 40}};
   auto value = [&](int env, int p, bool time) {
@@ -98,11 +99,11 @@ void Plot(const std::vector<Row>& rows, int envs, const std::string& path) {
 std::string Json(const Row& row) {
   const PlanReport& r = row.r;
   return absl::StrFormat(
-      "{\"bench\":\"planners\",\"robot\":\"abb-irb910sc-2d\",\"env\":%d,\"planner\":\"%s\",\"direction\":\"%s\","
+      "{\"bench\":\"planners\",\"robot\":\"abb-irb910sc-2d\",\"env\":%d,\"seed\":%u,\"planner\":\"%s\",\"direction\":\"%s\","
       "\"found\":%s,\"reason\":\"%s\",\"travel_time_s\":%.4f,\"cum_clearance_cspace\":%.4f,"
       "\"cum_clearance_ws_m\":%.5f,\"min_clearance_cells\":%.4f,\"min_clearance_ws_m\":%.5f,"
       "\"length_rad\":%.4f,\"plan_ms\":%.3f}",
-      row.env, row.planner, row.direction, r.found ? "true" : "false", r.found ? "SUCCESS" : r.reason.substr(0, 40),
+      row.env, row.seed, row.planner, row.direction, r.found ? "true" : "false", r.found ? "SUCCESS" : r.reason.substr(0, 40),
       r.travel_time_s, r.cum_clearance_cspace, r.cum_clearance_ws_m, r.min_clearance_cells, r.min_clearance_ws_m,
       r.length_rad, r.plan_ms);
 }
@@ -131,12 +132,15 @@ int BaxterLine(bool quick) {
   const double setup_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto& g = p->maps().grid;
   const Eigen::VectorXd start = Eigen::Vector4d(-40, -30, 0, 70) * kDeg, goal = Eigen::Vector4d(40, -30, 0, 70) * kDeg;
+  // The nominal configurations, moved to the nearest cell with clearance > delta + 1 if needed.
+  const int64_t s_cell = ilot::scene::NearestClearCell(g, g.CellAtJoints(start), 3.0);
+  const int64_t g_cell = ilot::scene::NearestClearCell(g, g.CellAtJoints(goal), 3.0);
   std::vector<double> ms;
   ilot::planning::PlanResult last;
   for (int it = 0; it < (quick ? 5 : 30); ++it) {
     ilot::planning::SkeletonAStar dut({.skeleton = {.delta = 2.0}});
     const auto t = std::chrono::steady_clock::now();
-    last = dut.Plan(g, {.start = g.CellAtJoints(start), .goal = g.CellAtJoints(goal)});
+    last = dut.Plan(g, {.start = s_cell, .goal = g_cell});
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count());
   }
   std::sort(ms.begin(), ms.end());
@@ -144,9 +148,9 @@ int BaxterLine(bool quick) {
               "\"ccells\":%lld,\"found\":%s,\"reason\":\"%s\",\"path_cells\":%zu,\"skeleton_evaluations\":%lld,"
               "\"expanded\":%lld,\"ms_p50\":%.3f,\"ms_min\":%.3f,\"ms_max\":%.3f,\"target_ms\":10,\"lut\":\"%s\","
               "\"setup_s\":%.2f,\"project_ms\":%.1f,\"maps_ms\":%.2f}\n",
-              p->scene().name, static_cast<long long>(g.topology.Cells()),
+              p->scene().name.c_str(), static_cast<long long>(g.topology.Cells()),
               last.status == ilot::planning::PlanStatus::kSuccess ? "true" : "false",
-              std::string(ilot::planning::PlanStatusName(last.status)), last.cells.size(),
+              std::string(ilot::planning::PlanStatusName(last.status)).c_str(), last.cells.size(),
               static_cast<long long>(last.skeleton_evaluations), static_cast<long long>(last.expanded),
               ms[ms.size() / 2], ms.front(), ms.back(), lut.empty() ? "projector" : "file", setup_s,
               p->timing().project_ms, p->timing().maps_ms);
@@ -156,7 +160,8 @@ int BaxterLine(bool quick) {
 
 int RunPlannersBench(const ilot::cli::Args& args) {
   const bool quick = ilot::cli::HasFlag(args, "--quick");
-  const std::string png = ilot::cli::FlagOr(args, "--out", "out/bench/planners.png");
+  const std::string png =
+      ilot::cli::FlagOr(args, "--out", quick ? "out/bench/planners-quick.png" : "out/bench/planners.png");
   const int envs = quick ? 4 : 12;
   auto robot = ilot::robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
   if (!robot.ok()) {
@@ -165,7 +170,8 @@ int RunPlannersBench(const ilot::cli::Args& args) {
   }
   const Eigen::VectorXd qa = Eigen::Vector2d(-110, 70) * kDeg, qb = Eigen::Vector2d(110, -70) * kDeg;
   ilot::scene::ClutterOptions clutter;
-  clutter.objects = 9;
+  clutter.objects = 10;
+  clutter.tall_share = 0.0;  // a tall post hit by link 1 walls off a whole q1 band: often no path
   clutter.keep_clear = {ToolXY(*robot, qa), ToolXY(*robot, qb)};
   clutter.keep_clear_m = 0.08;
   auto p = OfflinePipeline::Create(*robot, std::nullopt, "");
@@ -174,14 +180,27 @@ int RunPlannersBench(const ilot::cli::Args& args) {
     return 1;
   }
   std::vector<Row> rows;
+  std::vector<uint32_t> seeds;
   for (int e = 0; e < envs; ++e) {
-    if (auto st = p->SetScene(ilot::scene::RandomClutter(static_cast<uint32_t>(1000 + e), clutter), 1.5); !st.ok()) {
-      std::fprintf(stderr, "planners bench: %s\n", st.ToString().c_str());
-      return 1;
+    // Environment e: the first seed 1000 + e + 100 k whose clutter leaves both configurations
+    // with clearance > delta + 1 (so that every planner may start; a path need not exist).
+    uint32_t seed = 0;
+    for (int k = 0; k < 50; ++k) {
+      seed = static_cast<uint32_t>(1000 + e + 100 * k);
+      if (auto st = p->SetScene(ilot::scene::RandomClutter(seed, clutter), 1.5); !st.ok()) {
+        std::fprintf(stderr, "planners bench: %s\n", st.ToString().c_str());
+        return 1;
+      }
+      const auto& g = p->maps().grid;
+      if (g.distance[static_cast<size_t>(g.CellAtJoints(qa))] > 3.0f &&
+          g.distance[static_cast<size_t>(g.CellAtJoints(qb))] > 3.0f) {
+        break;
+      }
     }
+    seeds.push_back(seed);
     for (const char* planner : kPlanners) {
       for (int dir = 0; dir < 2; ++dir) {
-        Row row{.env = e, .planner = planner, .direction = dir == 0 ? "a_to_b" : "b_to_a", .r = {}};
+        Row row{.env = e, .seed = seed, .planner = planner, .direction = dir == 0 ? "a_to_b" : "b_to_a", .r = {}};
         auto r = p->Plan(dir == 0 ? qa : qb, dir == 0 ? qb : qa,
                          {.planner = planner, .delta = 2.0, .sampling_time_s = 1.0,
                           .seed = static_cast<uint32_t>(1 + e)});

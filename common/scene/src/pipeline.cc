@@ -133,7 +133,7 @@ int64_t NearestClearCell(const planning::CSpaceGrid& grid, int64_t cell, double 
   seen[static_cast<size_t>(cell)] = 1;
   for (size_t head = 0; head < queue.size(); ++head) {
     const int64_t c = queue[head];
-    if (grid.distance[static_cast<size_t>(c)] > min_d) return c;
+    if (static_cast<double>(grid.distance[static_cast<size_t>(c)]) > min_d) return c;
     for (int a = 0; a < t.Rank(); ++a) {
       for (int dir : {-1, 1}) {
         const int64_t n = t.Step(c, a, dir);
@@ -293,10 +293,16 @@ absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start, c
     const size_t every = std::max<size_t>(1, static_cast<size_t>(std::lround(2 * o.smooth_cells)));
     for (size_t i = 0; i < r.path.size(); i += every) control.push_back(r.path[i]);
     if (control.size() < 2 || (control.back() - r.path.back()).norm() > 0) control.push_back(r.path.back());
-    const trajectory::SmoothedPath sm = trajectory::SmoothBSpline(control, 4, dist, o.d_secu, period);
+    const trajectory::SmoothedPath sm = trajectory::SmoothBSpline(control, 8, dist, o.d_secu, period);
     if (sm.smoothed) {
-      r.path = Densify(g, sm.path, 0.5);
-      r.smoothed = true;
+      // SmoothBSpline checks its samples; the densified chords between them are checked here.
+      trajectory::Path dense = Densify(g, sm.path, 0.25);
+      bool clear = true;
+      for (const Eigen::VectorXd& q : dense) clear = clear && dist(q) >= o.d_secu;
+      if (clear) {
+        r.path = Densify(g, sm.path, 0.5);
+        r.smoothed = true;
+      }
     }
   }
   std::vector<planning::CellPoint> cells;
