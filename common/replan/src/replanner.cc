@@ -25,30 +25,12 @@ absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, Repl
   planning::GridPlannerOptions po;
   po.skeleton.delta = options.delta;
   r.planner_ = std::make_unique<planning::SkeletonAStar>(po);
-  // The outermost cell of every non-periodic axis.
-  const auto dims = robot.CSpaceDims();
-  r.walls_.assign(static_cast<size_t>(robot.CSpaceCells()), 0);
-  r.with_walls_.assign(r.walls_.size(), 0);
-  for (size_t c = 0; c < r.walls_.size(); ++c) {
-    size_t rem = c;
-    for (int a = static_cast<int>(dims.size()) - 1; a >= 0; --a) {
-      const size_t n = static_cast<size_t>(dims[static_cast<size_t>(a)]);
-      const size_t i = rem % n;
-      rem /= n;
-      if (!robot.axes()[static_cast<size_t>(a)].periodic && (i == 0 || i == n - 1)) r.walls_[c] = 1;
-    }
-  }
   return r;
 }
 
 absl::Status Replanner::Update(std::span<const uint8_t> obstacle, std::span<const uint8_t> human) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (obstacle.size() != walls_.size()) {
-    return absl::InvalidArgumentError(absl::StrCat("obstacle grid has ", obstacle.size(), " cells, the C-space ", walls_.size()));
-  }
-  // Joint limits are walls: the skeleton keeps its distance from them as from any obstacle.
-  for (size_t i = 0; i < walls_.size(); ++i) with_walls_[i] = obstacle[i] | walls_[i];
-  auto st = scene::UpdateMaps(with_walls_, human, options_.k_h, maps_, options_.threads);
+  auto st = scene::UpdateMaps(obstacle, human, options_.k_h, maps_, options_.threads);
   last_maps_ms_ = Ms(t0);
   return st;
 }

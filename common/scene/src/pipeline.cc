@@ -59,6 +59,18 @@ absl::StatusOr<CSpaceMaps> EmptyMaps(const robot::RobotModel& robot) {
   m.dist_human.assign(n, inf);
   m.nearest_obstacle.assign(n, -1);
   m.nearest_human.assign(n, -1);
+  // Joint limits are walls: the outermost cell of every non-periodic axis.
+  m.walls.assign(n, 0);
+  m.with_walls.assign(n, 0);
+  for (size_t c = 0; c < n; ++c) {
+    size_t rem = c;
+    for (int a = static_cast<int>(dims.size()) - 1; a >= 0; --a) {
+      const size_t len = static_cast<size_t>(dims[static_cast<size_t>(a)]);
+      const size_t i = rem % len;
+      rem /= len;
+      if (!periodic[static_cast<size_t>(a)] && (i == 0 || i + 1 == len)) m.walls[c] = 1;
+    }
+  }
   return m;
 }
 
@@ -73,7 +85,8 @@ absl::Status UpdateMaps(std::span<const uint8_t> obstacle, std::span<const uint8
   for (int a = 0; a < m.grid.topology.Rank(); ++a) shape.periodic.push_back(m.grid.topology.Periodic(a));
   const edt::AdaptiveMaps out{.dist = m.dist_obstacle, .dist_human = m.dist_human, .adapt = m.grid.distance,
                               .nearest = m.nearest_obstacle, .nearest_human = m.nearest_human};
-  if (auto st = edt::AdaptiveDistance(shape, obstacle, human, k_h, out, {.threads = threads}); !st.ok()) {
+  for (size_t c = 0; c < n; ++c) m.with_walls[c] = obstacle[c] | m.walls[c];
+  if (auto st = edt::AdaptiveDistance(shape, m.with_walls, human, k_h, out, {.threads = threads}); !st.ok()) {
     return st;
   }
   for (size_t c = 0; c < n; ++c) {

@@ -8,8 +8,8 @@
 //   dut->Update(obstacle, human);
 //   ReplanResult r = dut->Replan(q_now, q_goal);   // r.trajectory.waypoints -> controller
 //
-// Joint limits count as obstacles: the outermost C-cell of each non-periodic axis is a wall, so
-// the skeleton and the speed modulation keep away from the limits too.
+// Joint limits count as walls in the distance maps (scene::UpdateMaps), so the skeleton and the
+// speed modulation keep away from the limits too.
 // Units: joints rad (m); D in C-cells; times s / ms. Threading: one instance per thread.
 #pragma once
 #include <optional>
@@ -67,8 +67,6 @@ class Replanner {
   std::unique_ptr<planning::SkeletonAStar> planner_;
   std::optional<trajectory::Path> previous_;
   double last_maps_ms_ = 0;
-  std::vector<uint8_t> walls_;       ///< joint-limit walls: outermost cells of non-periodic axes
-  std::vector<uint8_t> with_walls_;  ///< obstacle | walls (scratch)
 };
 
 }  // namespace ilot::replan

@@ -36,6 +36,9 @@ struct CSpaceMaps {
   planning::CSpaceGrid grid;
   std::vector<float> dist_obstacle, dist_human;
   std::vector<int32_t> nearest_obstacle, nearest_human;
+  /// Joint limits as walls: 1 on the outermost cell of every non-periodic axis. They count in D
+  /// (the skeleton and the speed modulation keep away from the limits) but not in occupancy.
+  std::vector<uint8_t> walls, with_walls;
 };
 
 /// The planning grid of a robot: topology (dims, periodic axes), origin (centre of cell 0) and
