@@ -2,6 +2,8 @@
 
 #include <fcl/fcl.h>
 
+#include "ilot/robot/fcl_geometry.h"
+
 #include <memory>
 
 namespace ilot::lut {
@@ -24,36 +26,9 @@ struct BruteForce::Impl {
       for (const robot::Shape& s : frame) {
         Geom gm;
         gm.shape = s;
-        gm.X_FG = Eigen::Isometry3d::Identity();
-        switch (s.type) {
-          case robot::ShapeType::kSphere:
-            gm.geom = std::make_shared<fcl::Sphered>(s.radius);
-            gm.X_FG.translation() = s.a;
-            break;
-          case robot::ShapeType::kCapsule:
-          case robot::ShapeType::kCylinder: {
-            const Eigen::Vector3d ab = s.b - s.a;
-            const double len = ab.norm();
-            if (len < 1e-12) {
-              gm.geom = std::make_shared<fcl::Sphered>(s.radius);
-            } else if (s.type == robot::ShapeType::kCapsule) {
-              gm.geom = std::make_shared<fcl::Capsuled>(s.radius, len);
-            } else {
-              gm.geom = std::make_shared<fcl::Cylinderd>(s.radius, len);
-            }
-            gm.X_FG.translation() = 0.5 * (s.a + s.b);
-            if (len >= 1e-12) {
-              gm.X_FG.linear() =
-                  Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ab / len).toRotationMatrix();
-            }
-            break;
-          }
-          case robot::ShapeType::kBox:
-            gm.geom = std::make_shared<fcl::Boxd>(2 * s.half);
-            gm.X_FG.translation() = s.a;
-            gm.X_FG.linear() = s.rotation;
-            break;
-        }
+        const robot::FclShape f = robot::ToFcl(s);
+        gm.geom = f.geom;
+        gm.X_FG = f.X_FG;
         out.push_back(gm);
       }
     }

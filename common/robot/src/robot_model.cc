@@ -2,6 +2,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "ilot/util/yaml_reader.h"
+
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -19,84 +21,8 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr int64_t kMaxCSpaceCells = int64_t{1} << 27;
 constexpr int kMaxAxisCells = 256;
 
-// Errors name the file, the line:column and the field.
-class Reader {
- public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
-
-  absl::Status Error(const YAML::Node& n, const std::string& field, const std::string& msg) const {
-    if (n.IsDefined() && n.Mark().line >= 0) {
-      return absl::InvalidArgumentError(absl::StrFormat("%s:%d:%d: %s: %s", source_,
-                                                        n.Mark().line + 1, n.Mark().column + 1,
-                                                        field, msg));
-    }
-    return absl::InvalidArgumentError(absl::StrFormat("%s: %s: %s", source_, field, msg));
-  }
-
-  absl::StatusOr<double> Number(const YAML::Node& parent, const std::string& key,
-                                const std::string& field, std::optional<double> fallback) const {
-    const YAML::Node n = parent[key];
-    if (!n.IsDefined()) {
-      if (fallback) return *fallback;
-      return Error(parent, field + "." + key, "required field is missing");
-    }
-    try {
-      const double v = n.as<double>();
-      if (!std::isfinite(v)) return Error(n, field + "." + key, "must be a finite number");
-      return v;
-    } catch (const YAML::Exception&) {
-      return Error(n, field + "." + key, "expected a number");
-    }
-  }
-
-  absl::StatusOr<Eigen::Vector3d> Vec3(const YAML::Node& parent, const std::string& key,
-                                       const std::string& field,
-                                       std::optional<Eigen::Vector3d> fallback) const {
-    const YAML::Node n = parent[key];
-    if (!n.IsDefined()) {
-      if (fallback) return *fallback;
-      return Error(parent, field + "." + key, "required field is missing");
-    }
-    if (!n.IsSequence() || n.size() != 3) {
-      return Error(n, field + "." + key, "expected a list of 3 numbers");
-    }
-    Eigen::Vector3d v;
-    for (int i = 0; i < 3; ++i) {
-      try {
-        v[i] = n[i].as<double>();
-      } catch (const YAML::Exception&) {
-        return Error(n[i], field + "." + key, "expected a number");
-      }
-      if (!std::isfinite(v[i])) return Error(n[i], field + "." + key, "must be finite");
-    }
-    return v;
-  }
-
-  absl::StatusOr<std::string> String(const YAML::Node& parent, const std::string& key,
-                                     const std::string& field,
-                                     std::optional<std::string> fallback) const {
-    const YAML::Node n = parent[key];
-    if (!n.IsDefined()) {
-      if (fallback) return *fallback;
-      return Error(parent, field + "." + key, "required field is missing");
-    }
-    if (!n.IsScalar()) return Error(n, field + "." + key, "expected a string");
-    return n.as<std::string>();
-  }
-
-  const std::string& source() const { return source_; }
-
- private:
-  std::string source_;
-};
-
-#define ILOT_CONCAT_INNER(a, b) a##b
-#define ILOT_CONCAT(a, b) ILOT_CONCAT_INNER(a, b)
-#define ILOT_ASSIGN_IMPL(tmp, lhs, expr) \
-  auto tmp = (expr);                     \
-  if (!tmp.ok()) return tmp.status();    \
-  lhs = *std::move(tmp)
-#define ILOT_ASSIGN(lhs, expr) ILOT_ASSIGN_IMPL(ILOT_CONCAT(status_or_, __LINE__), lhs, expr)
+using Reader = util::YamlReader;
+#define ILOT_ASSIGN ILOT_ASSIGN_OR_RETURN
 
 Eigen::Matrix3d RpyDeg(const Eigen::Vector3d& rpy_deg) {
   return (Eigen::AngleAxisd(rpy_deg.z() * kDeg, Eigen::Vector3d::UnitZ()) *
@@ -181,26 +107,6 @@ absl::StatusOr<std::vector<Shape>> ReadShapes(const Reader& rd, const YAML::Node
   return shapes;
 }
 
-absl::StatusOr<YAML::Node> ParseYaml(const std::string& text, const std::string& source) {
-  try {
-    YAML::Node root = YAML::Load(text);
-    if (!root.IsMap()) return absl::InvalidArgumentError(source + ": expected a YAML map");
-    return root;
-  } catch (const YAML::Exception& e) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("%s:%d:%d: YAML syntax error: %s", source, e.mark.line + 1,
-                        e.mark.column + 1, e.msg));
-  }
-}
-
-absl::StatusOr<std::string> ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open file"));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 void AppendShape(std::string& out, const Shape& s) {
   absl::StrAppendFormat(&out, "%s a=%.17g,%.17g,%.17g b=%.17g,%.17g,%.17g r=%.17g",
                         ShapeTypeName(s.type), s.a.x(), s.a.y(), s.a.z(), s.b.x(), s.b.y(),
@@ -243,13 +149,13 @@ double CSpaceAxis::Center(int i) const {
 
 absl::StatusOr<Part> Part::Load(const std::string& path) {
   std::string text;
-  ILOT_ASSIGN(text, ReadFile(path));
+  ILOT_ASSIGN(text, util::ReadTextFile(path));
   return Parse(text, path);
 }
 
 absl::StatusOr<Part> Part::Parse(const std::string& yaml_text, const std::string& source) {
   YAML::Node root;
-  ILOT_ASSIGN(root, ParseYaml(yaml_text, source));
+  ILOT_ASSIGN(root, util::ParseYamlMap(yaml_text, source));
   Reader rd(source);
   Part p;
   ILOT_ASSIGN(p.name, rd.String(root, "name", "part", std::nullopt));
@@ -259,14 +165,14 @@ absl::StatusOr<Part> Part::Parse(const std::string& yaml_text, const std::string
 
 absl::StatusOr<RobotModel> RobotModel::Load(const std::string& path) {
   std::string text;
-  ILOT_ASSIGN(text, ReadFile(path));
+  ILOT_ASSIGN(text, util::ReadTextFile(path));
   return Parse(text, path);
 }
 
 absl::StatusOr<RobotModel> RobotModel::Parse(const std::string& yaml_text,
                                              const std::string& source) {
   YAML::Node root;
-  ILOT_ASSIGN(root, ParseYaml(yaml_text, source));
+  ILOT_ASSIGN(root, util::ParseYamlMap(yaml_text, source));
   Reader rd(source);
   RobotModel m;
   ILOT_ASSIGN(m.name_, rd.String(root, "name", "robot", std::nullopt));

@@ -2,6 +2,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "ilot/util/yaml_reader.h"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -19,195 +21,23 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-#define ILOT_SC_CONCAT_INNER(a, b) a##b
-#define ILOT_SC_CONCAT(a, b) ILOT_SC_CONCAT_INNER(a, b)
-#define ILOT_SC_ASSIGN_IMPL(tmp, lhs, expr) \
-  auto tmp = (expr);                        \
-  if (!tmp.ok()) return tmp.status();       \
-  lhs = *std::move(tmp)
-#define ILOT_SC_ASSIGN(lhs, expr) ILOT_SC_ASSIGN_IMPL(ILOT_SC_CONCAT(status_or_, __LINE__), lhs, expr)
-#define ILOT_SC_RETURN_IF_ERROR(expr)    \
-  do {                                   \
-    if (absl::Status s_ = (expr); !s_.ok()) return s_; \
-  } while (0)
 
-// Errors name the file, the line:column and the field (same style as robot files).
-class Reader {
+// The shared YAML field reader plus the scenario's colours.
+class Reader : public util::YamlReader {
  public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
-
-  absl::Status Error(const YAML::Node& n, const std::string& field, const std::string& msg) const {
-    if (n.IsDefined() && n.Mark().line >= 0) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "%s:%d:%d: %s: %s", source_, n.Mark().line + 1, n.Mark().column + 1, field, msg));
-    }
-    return absl::InvalidArgumentError(absl::StrFormat("%s: %s: %s", source_, field, msg));
-  }
-
-  /// Rejects keys outside `allowed` (catches typos such as `rate_Hz`).
-  absl::Status Keys(const YAML::Node& n, const std::string& field,
-                    const std::set<std::string>& allowed) const {
-    if (!n.IsMap()) return Error(n, field, "expected a map");
-    for (const auto& kv : n) {
-      const std::string key = kv.first.as<std::string>();
-      if (!allowed.contains(key)) {
-        return Error(kv.first, field + "." + key,
-                     absl::StrCat("unknown field (allowed: ", absl::StrJoin(allowed, ", "), ")"));
-      }
-    }
-    return absl::OkStatus();
-  }
-
-  absl::StatusOr<double> Number(const YAML::Node& parent, const std::string& key,
-                                const std::string& field, std::optional<double> fallback) const {
-    const YAML::Node n = parent[key];
-    if (!n.IsDefined()) {
-      if (fallback) return *fallback;
-      return Error(parent, field + "." + key, "required field is missing");
-    }
-    try {
-      const double v = n.as<double>();
-      if (!std::isfinite(v)) return Error(n, field + "." + key, "must be a finite number");
-      return v;
-    } catch (const YAML::Exception&) {
-      return Error(n, field + "." + key, "expected a number");
-    }
-  }
-
-  absl::StatusOr<double> Positive(const YAML::Node& parent, const std::string& key,
-                                  const std::string& field, std::optional<double> fallback) const {
-    double v = 0;
-    ILOT_SC_ASSIGN(v, Number(parent, key, field, fallback));
-    if (v <= 0) return Error(parent[key], field + "." + key, absl::StrCat("must be > 0, got ", v));
-    return v;
-  }
-
-  absl::StatusOr<double> Fraction(const YAML::Node& parent, const std::string& key,
-                                  const std::string& field, double fallback) const {
-    double v = 0;
-    ILOT_SC_ASSIGN(v, Number(parent, key, field, fallback));
-    if (v < 0 || v > 1) {
-      return Error(parent[key], field + "." + key, absl::StrCat("must be in [0, 1], got ", v));
-    }
-    return v;
-  }
-
-  absl::StatusOr<int> Int(const YAML::Node& parent, const std::string& key,
-                          const std::string& field, std::optional<int> fallback) const {
-    const YAML::Node n = parent[key];
-    if (!n.IsDefined()) {
-      if (fallback) return *fallback;
-      return Error(parent, field + "." + key, "required field is missing");
-    }
-    try {
-      return n.as<int>();
-    } catch (const YAML::Exception&) {
-      return Error(n, field + "." + key, "expected an integer");
-    }
-  }
-
-  absl::StatusOr<bool> Bool(const YAML::Node& parent, const std::string& key,
-                            const std::string& field, bool fallback) const {
-    const YAML::Node n = parent[key];
-    if (!n.IsDefined()) return fallback;
-    try {
-      return n.as<bool>();
-    } catch (const YAML::Exception&) {
-      return Error(n, field + "." + key, "expected true or false");
-    }
-  }
-
-  absl::StatusOr<std::vector<double>> List(const YAML::Node& parent, const std::string& key,
-                                           const std::string& field, int size) const {
-    const YAML::Node n = parent[key];
-    if (!n.IsDefined()) return Error(parent, field + "." + key, "required field is missing");
-    if (!n.IsSequence() || (size > 0 && static_cast<int>(n.size()) != size)) {
-      return Error(n, field + "." + key, absl::StrCat("expected a list of ", size, " numbers"));
-    }
-    std::vector<double> v;
-    for (std::size_t i = 0; i < n.size(); ++i) {
-      try {
-        v.push_back(n[i].as<double>());
-      } catch (const YAML::Exception&) {
-        return Error(n[i], absl::StrCat(field, ".", key, "[", i, "]"), "expected a number");
-      }
-      if (!std::isfinite(v.back())) {
-        return Error(n[i], absl::StrCat(field, ".", key, "[", i, "]"), "must be finite");
-      }
-    }
-    return v;
-  }
-
-  absl::StatusOr<Eigen::Vector3d> Vec3(const YAML::Node& parent, const std::string& key,
-                                       const std::string& field,
-                                       std::optional<Eigen::Vector3d> fallback) const {
-    if (!parent[key].IsDefined() && fallback) return *fallback;
-    std::vector<double> v;
-    ILOT_SC_ASSIGN(v, List(parent, key, field, 3));
-    return Eigen::Vector3d(v[0], v[1], v[2]);
-  }
-
-  absl::StatusOr<Eigen::Vector2d> Vec2(const YAML::Node& parent, const std::string& key,
-                                       const std::string& field) const {
-    std::vector<double> v;
-    ILOT_SC_ASSIGN(v, List(parent, key, field, 2));
-    return Eigen::Vector2d(v[0], v[1]);
-  }
-
-  absl::StatusOr<std::vector<Eigen::Vector2d>> Polyline(const YAML::Node& parent,
-                                                        const std::string& key,
-                                                        const std::string& field,
-                                                        std::size_t min_points) const {
-    const YAML::Node n = parent[key];
-    if (!n.IsDefined()) return Error(parent, field + "." + key, "required field is missing");
-    if (!n.IsSequence() || n.size() < min_points) {
-      return Error(n, field + "." + key,
-                   absl::StrCat("expected a list of at least ", min_points, " [x, y] points"));
-    }
-    std::vector<Eigen::Vector2d> pts;
-    for (std::size_t i = 0; i < n.size(); ++i) {
-      std::vector<double> v;
-      if (!n[i].IsSequence() || n[i].size() != 2) {
-        return Error(n[i], absl::StrCat(field, ".", key, "[", i, "]"), "expected [x, y]");
-      }
-      for (int c = 0; c < 2; ++c) {
-        try {
-          v.push_back(n[i][c].as<double>());
-        } catch (const YAML::Exception&) {
-          return Error(n[i][c], absl::StrCat(field, ".", key, "[", i, "]"), "expected a number");
-        }
-      }
-      pts.emplace_back(v[0], v[1]);
-    }
-    return pts;
-  }
-
-  absl::StatusOr<std::string> String(const YAML::Node& parent, const std::string& key,
-                                     const std::string& field,
-                                     std::optional<std::string> fallback) const {
-    const YAML::Node n = parent[key];
-    if (!n.IsDefined()) {
-      if (fallback) return *fallback;
-      return Error(parent, field + "." + key, "required field is missing");
-    }
-    if (!n.IsScalar()) return Error(n, field + "." + key, "expected a string");
-    return n.as<std::string>();
-  }
+  using util::YamlReader::YamlReader;
 
   absl::StatusOr<sim::Rgb> Colour(const YAML::Node& parent, const std::string& field,
                                   sim::Rgb fallback) const {
     if (!parent["colour"].IsDefined()) return fallback;
     std::vector<double> v;
-    ILOT_SC_ASSIGN(v, List(parent, "colour", field, 3));
+    ILOT_ASSIGN_OR_RETURN(v, List(parent, "colour", field, 3));
     for (double c : v) {
       if (c < 0 || c > 255) return Error(parent["colour"], field + ".colour", "components in 0..255");
     }
     return sim::Rgb{static_cast<std::uint8_t>(v[0]), static_cast<std::uint8_t>(v[1]),
                     static_cast<std::uint8_t>(v[2])};
   }
-
- private:
-  std::string source_;
 };
 
 Eigen::Matrix3d RpyDeg(const Eigen::Vector3d& rpy_deg) {
@@ -221,8 +51,8 @@ absl::StatusOr<Eigen::Isometry3d> ReadPose(const Reader& rd, const YAML::Node& n
                                            const std::string& field, const std::string& pos_key) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   Eigen::Vector3d xyz, rpy;
-  ILOT_SC_ASSIGN(xyz, rd.Vec3(n, pos_key, field, std::nullopt));
-  ILOT_SC_ASSIGN(rpy, rd.Vec3(n, "rpy_deg", field, Eigen::Vector3d::Zero()));
+  ILOT_ASSIGN_OR_RETURN(xyz, rd.Vec3(n, pos_key, field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(rpy, rd.Vec3(n, "rpy_deg", field, Eigen::Vector3d::Zero()));
   X.translation() = xyz;
   X.linear() = RpyDeg(rpy);
   return X;
@@ -236,8 +66,8 @@ absl::StatusOr<Eigen::Isometry3d> ReadCameraPose(const Reader& rd, const YAML::N
   }
   if (!n["look_at"].IsDefined()) return ReadPose(rd, n, field, "xyz");
   Eigen::Vector3d eye, target;
-  ILOT_SC_ASSIGN(eye, rd.Vec3(n, "xyz", field, std::nullopt));
-  ILOT_SC_ASSIGN(target, rd.Vec3(n, "look_at", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(eye, rd.Vec3(n, "xyz", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(target, rd.Vec3(n, "look_at", field, std::nullopt));
   const Eigen::Vector3d z = (target - eye).normalized();
   const Eigen::Vector3d x_raw = z.cross(Eigen::Vector3d::UnitZ());
   if ((target - eye).norm() < 1e-6 || x_raw.norm() < 1e-3) {
@@ -256,39 +86,39 @@ absl::StatusOr<Eigen::Isometry3d> ReadCameraPose(const Reader& rd, const YAML::N
 absl::StatusOr<Solid> ReadSolid(const Reader& rd, const YAML::Node& n, const std::string& field,
                                 sim::Rgb default_colour) {
   if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
-  ILOT_SC_RETURN_IF_ERROR(rd.Keys(
+  ILOT_RETURN_IF_ERROR(rd.Keys(
       n, field, {"name", "type", "center", "size", "rpy_deg", "radius", "height", "a", "b", "colour"}));
   Solid s;
   std::string type;
-  ILOT_SC_ASSIGN(s.name, rd.String(n, "name", field, ""));
-  ILOT_SC_ASSIGN(type, rd.String(n, "type", field, std::nullopt));
-  ILOT_SC_ASSIGN(s.colour, rd.Colour(n, field, default_colour));
+  ILOT_ASSIGN_OR_RETURN(s.name, rd.String(n, "name", field, ""));
+  ILOT_ASSIGN_OR_RETURN(type, rd.String(n, "type", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(s.colour, rd.Colour(n, field, default_colour));
   if (type == "box") {
     sim::Box b;
-    ILOT_SC_ASSIGN(b.X_WB, ReadPose(rd, n, field, "center"));
+    ILOT_ASSIGN_OR_RETURN(b.X_WB, ReadPose(rd, n, field, "center"));
     Eigen::Vector3d size;
-    ILOT_SC_ASSIGN(size, rd.Vec3(n, "size", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(size, rd.Vec3(n, "size", field, std::nullopt));
     if ((size.array() <= 0).any()) return rd.Error(n["size"], field + ".size", "sizes must be > 0");
     b.half_extents_m = 0.5 * size;
     s.shape = b;
   } else if (type == "cylinder") {
     sim::Cylinder c;
-    ILOT_SC_ASSIGN(c.X_WB, ReadPose(rd, n, field, "center"));
-    ILOT_SC_ASSIGN(c.radius_m, rd.Positive(n, "radius", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(c.X_WB, ReadPose(rd, n, field, "center"));
+    ILOT_ASSIGN_OR_RETURN(c.radius_m, rd.Positive(n, "radius", field, std::nullopt));
     double h = 0;
-    ILOT_SC_ASSIGN(h, rd.Positive(n, "height", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(h, rd.Positive(n, "height", field, std::nullopt));
     c.half_height_m = 0.5 * h;
     s.shape = c;
   } else if (type == "sphere") {
     sim::Sphere sp;
-    ILOT_SC_ASSIGN(sp.center_W, rd.Vec3(n, "center", field, std::nullopt));
-    ILOT_SC_ASSIGN(sp.radius_m, rd.Positive(n, "radius", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(sp.center_W, rd.Vec3(n, "center", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(sp.radius_m, rd.Positive(n, "radius", field, std::nullopt));
     s.shape = sp;
   } else if (type == "capsule") {
     sim::Capsule c;
-    ILOT_SC_ASSIGN(c.a_W, rd.Vec3(n, "a", field, std::nullopt));
-    ILOT_SC_ASSIGN(c.b_W, rd.Vec3(n, "b", field, std::nullopt));
-    ILOT_SC_ASSIGN(c.radius_m, rd.Positive(n, "radius", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(c.a_W, rd.Vec3(n, "a", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(c.b_W, rd.Vec3(n, "b", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(c.radius_m, rd.Positive(n, "radius", field, std::nullopt));
     s.shape = c;
   } else {
     return rd.Error(n["type"], field + ".type",
@@ -306,7 +136,7 @@ absl::StatusOr<std::vector<Solid>> ReadSolids(const Reader& rd, const YAML::Node
   if (!n.IsSequence()) return rd.Error(n, field + "." + key, "expected a list of solids");
   for (std::size_t i = 0; i < n.size(); ++i) {
     Solid s;
-    ILOT_SC_ASSIGN(s, ReadSolid(rd, n[i], absl::StrCat(field, key.empty() ? "" : ".", key, "[", i, "]"),
+    ILOT_ASSIGN_OR_RETURN(s, ReadSolid(rd, n[i], absl::StrCat(field, key.empty() ? "" : ".", key, "[", i, "]"),
                                 colour));
     out.push_back(std::move(s));
   }
@@ -332,7 +162,7 @@ absl::StatusOr<std::vector<double>> ReadJointMap(const Reader& rd, const YAML::N
                                    absl::StrJoin(names, ", "), ")"));
     }
     double v = 0;
-    ILOT_SC_ASSIGN(v, rd.Number(n, name, field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(v, rd.Number(n, name, field, std::nullopt));
     const bool revolute = it->type == robot::JointType::kRevolute;
     const double q = revolute ? v * kDeg : v;
     if (q < it->min - 1e-9 || q > it->max + 1e-9) {
@@ -353,45 +183,45 @@ absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
   if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
   SensorSpec s;
   std::string type;
-  ILOT_SC_ASSIGN(s.name, rd.String(n, "name", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(s.name, rd.String(n, "name", field, std::nullopt));
   for (const auto& e : earlier) {
     if (e.name == s.name) return rd.Error(n["name"], field + ".name", "duplicate sensor name");
   }
-  ILOT_SC_ASSIGN(type, rd.String(n, "type", field, std::nullopt));
-  ILOT_SC_ASSIGN(s.rate_hz, rd.Positive(n, "rate_hz", field, std::nullopt));
-  ILOT_SC_ASSIGN(s.phase_s, rd.Number(n, "phase_s", field, 0.0));
+  ILOT_ASSIGN_OR_RETURN(type, rd.String(n, "type", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(s.rate_hz, rd.Positive(n, "rate_hz", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(s.phase_s, rd.Number(n, "phase_s", field, 0.0));
   if (s.phase_s < 0) return rd.Error(n["phase_s"], field + ".phase_s", "must be >= 0");
   auto intrinsics = [&](sim::PinholeIntrinsics* K) -> absl::Status {
-    ILOT_SC_ASSIGN(K->width, rd.Int(n, "width", field, std::nullopt));
-    ILOT_SC_ASSIGN(K->height, rd.Int(n, "height", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(K->width, rd.Int(n, "width", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(K->height, rd.Int(n, "height", field, std::nullopt));
     if (K->width <= 0 || K->width > 4096) return rd.Error(n["width"], field + ".width", "must be in 1..4096");
     if (K->height <= 0 || K->height > 4096) return rd.Error(n["height"], field + ".height", "must be in 1..4096");
-    ILOT_SC_ASSIGN(K->fx, rd.Positive(n, "fx", field, std::nullopt));
-    ILOT_SC_ASSIGN(K->fy, rd.Positive(n, "fy", field, std::nullopt));
-    ILOT_SC_ASSIGN(K->cu, rd.Number(n, "cu", field, 0.5 * (K->width - 1)));
-    ILOT_SC_ASSIGN(K->cv, rd.Number(n, "cv", field, 0.5 * (K->height - 1)));
+    ILOT_ASSIGN_OR_RETURN(K->fx, rd.Positive(n, "fx", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(K->fy, rd.Positive(n, "fy", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(K->cu, rd.Number(n, "cu", field, 0.5 * (K->width - 1)));
+    ILOT_ASSIGN_OR_RETURN(K->cv, rd.Number(n, "cv", field, 0.5 * (K->height - 1)));
     return absl::OkStatus();
   };
   if (type == "tof") {
     s.kind = SensorKind::kTof;
-    ILOT_SC_RETURN_IF_ERROR(rd.Keys(n, field, {"name", "type", "rate_hz", "phase_s", "width", "height",
+    ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"name", "type", "rate_hz", "phase_s", "width", "height",
                                                "fx", "fy", "cu", "cv", "xyz", "rpy_deg", "look_at",
                                                "noise_m", "dropout", "max_range_m"}));
-    ILOT_SC_RETURN_IF_ERROR(intrinsics(&s.tof.K));
-    ILOT_SC_ASSIGN(s.tof.X_WC, ReadCameraPose(rd, n, field));
-    ILOT_SC_ASSIGN(s.tof.noise_stddev_m, rd.Number(n, "noise_m", field, 0.005));
+    ILOT_RETURN_IF_ERROR(intrinsics(&s.tof.K));
+    ILOT_ASSIGN_OR_RETURN(s.tof.X_WC, ReadCameraPose(rd, n, field));
+    ILOT_ASSIGN_OR_RETURN(s.tof.noise_stddev_m, rd.Number(n, "noise_m", field, 0.005));
     if (s.tof.noise_stddev_m < 0) return rd.Error(n["noise_m"], field + ".noise_m", "must be >= 0");
-    ILOT_SC_ASSIGN(s.tof.dropout_probability, rd.Fraction(n, "dropout", field, 0.0));
-    ILOT_SC_ASSIGN(s.tof.max_range_m, rd.Positive(n, "max_range_m", field, 6.0));
+    ILOT_ASSIGN_OR_RETURN(s.tof.dropout_probability, rd.Fraction(n, "dropout", field, 0.0));
+    ILOT_ASSIGN_OR_RETURN(s.tof.max_range_m, rd.Positive(n, "max_range_m", field, 6.0));
     s.tof.seed = seed;
   } else if (type == "rgb") {
     s.kind = SensorKind::kRgb;
-    ILOT_SC_RETURN_IF_ERROR(rd.Keys(n, field, {"name", "type", "rate_hz", "phase_s", "width", "height",
+    ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"name", "type", "rate_hz", "phase_s", "width", "height",
                                                "fx", "fy", "cu", "cv", "xyz", "rpy_deg", "look_at",
                                                "registered_to", "max_range_m"}));
     if (n["registered_to"].IsDefined()) {
       std::string to;
-      ILOT_SC_ASSIGN(to, rd.String(n, "registered_to", field, std::nullopt));
+      ILOT_ASSIGN_OR_RETURN(to, rd.String(n, "registered_to", field, std::nullopt));
       for (std::size_t i = 0; i < earlier.size(); ++i) {
         if (earlier[i].name == to && earlier[i].kind == SensorKind::kTof) s.registered_to = static_cast<int>(i);
       }
@@ -407,24 +237,24 @@ absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
       s.rgb.K = tof.tof.K;
       s.rgb.X_WC = tof.tof.X_WC;
     } else {
-      ILOT_SC_RETURN_IF_ERROR(intrinsics(&s.rgb.K));
-      ILOT_SC_ASSIGN(s.rgb.X_WC, ReadCameraPose(rd, n, field));
+      ILOT_RETURN_IF_ERROR(intrinsics(&s.rgb.K));
+      ILOT_ASSIGN_OR_RETURN(s.rgb.X_WC, ReadCameraPose(rd, n, field));
     }
-    ILOT_SC_ASSIGN(s.rgb.max_range_m, rd.Positive(n, "max_range_m", field, 10.0));
+    ILOT_ASSIGN_OR_RETURN(s.rgb.max_range_m, rd.Positive(n, "max_range_m", field, 10.0));
   } else if (type == "lidar") {
     s.kind = SensorKind::kLidar;
-    ILOT_SC_RETURN_IF_ERROR(rd.Keys(n, field, {"name", "type", "rate_hz", "phase_s", "xy", "height",
+    ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"name", "type", "rate_hz", "phase_s", "xy", "height",
                                                "yaw_deg", "angle_min_deg", "angle_max_deg",
                                                "increment_deg", "max_range_m", "noise_m",
                                                "dropout"}));
     Eigen::Vector2d xy;
     double height = 0, yaw = 0, amin = 0, amax = 0, inc = 0;
-    ILOT_SC_ASSIGN(xy, rd.Vec2(n, "xy", field));
-    ILOT_SC_ASSIGN(height, rd.Positive(n, "height", field, std::nullopt));
-    ILOT_SC_ASSIGN(yaw, rd.Number(n, "yaw_deg", field, 0.0));
-    ILOT_SC_ASSIGN(amin, rd.Number(n, "angle_min_deg", field, -135.0));
-    ILOT_SC_ASSIGN(amax, rd.Number(n, "angle_max_deg", field, 135.0));
-    ILOT_SC_ASSIGN(inc, rd.Positive(n, "increment_deg", field, 0.25));
+    ILOT_ASSIGN_OR_RETURN(xy, rd.Vec2(n, "xy", field));
+    ILOT_ASSIGN_OR_RETURN(height, rd.Positive(n, "height", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(yaw, rd.Number(n, "yaw_deg", field, 0.0));
+    ILOT_ASSIGN_OR_RETURN(amin, rd.Number(n, "angle_min_deg", field, -135.0));
+    ILOT_ASSIGN_OR_RETURN(amax, rd.Number(n, "angle_max_deg", field, 135.0));
+    ILOT_ASSIGN_OR_RETURN(inc, rd.Positive(n, "increment_deg", field, 0.25));
     if (amax <= amin || amax - amin > 360.0) {
       return rd.Error(n["angle_max_deg"], field + ".angle_max_deg",
                       "need angle_min_deg < angle_max_deg within one turn");
@@ -436,10 +266,10 @@ absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
     s.lidar.angle_min_rad = amin * kDeg;
     s.lidar.angle_max_rad = amax * kDeg;
     s.lidar.angle_increment_rad = inc * kDeg;
-    ILOT_SC_ASSIGN(s.lidar.max_range_m, rd.Positive(n, "max_range_m", field, 8.0));
-    ILOT_SC_ASSIGN(s.lidar.noise_stddev_m, rd.Number(n, "noise_m", field, 0.01));
+    ILOT_ASSIGN_OR_RETURN(s.lidar.max_range_m, rd.Positive(n, "max_range_m", field, 8.0));
+    ILOT_ASSIGN_OR_RETURN(s.lidar.noise_stddev_m, rd.Number(n, "noise_m", field, 0.01));
     if (s.lidar.noise_stddev_m < 0) return rd.Error(n["noise_m"], field + ".noise_m", "must be >= 0");
-    ILOT_SC_ASSIGN(s.lidar.dropout_probability, rd.Fraction(n, "dropout", field, 0.0));
+    ILOT_ASSIGN_OR_RETURN(s.lidar.dropout_probability, rd.Fraction(n, "dropout", field, 0.0));
     s.lidar.seed = seed;
   } else {
     return rd.Error(n["type"], field + ".type",
@@ -454,45 +284,45 @@ absl::StatusOr<BehaviourStep> ReadStep(const Reader& rd, const YAML::Node& n,
   if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
   BehaviourStep st;
   std::string type;
-  ILOT_SC_ASSIGN(type, rd.String(n, "type", field, std::nullopt));
-  ILOT_SC_ASSIGN(st.duration_s, rd.Number(n, "duration_s", field, 0.0));
+  ILOT_ASSIGN_OR_RETURN(type, rd.String(n, "type", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(st.duration_s, rd.Number(n, "duration_s", field, 0.0));
   if (st.duration_s < 0) return rd.Error(n["duration_s"], field + ".duration_s", "must be >= 0");
   if (type == "walk") {
     st.type = BehaviourStep::Type::kWalk;
-    ILOT_SC_RETURN_IF_ERROR(rd.Keys(n, field, {"type", "duration_s", "waypoints", "speed", "loop",
+    ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"type", "duration_s", "waypoints", "speed", "loop",
                                                "final_heading_deg"}));
-    ILOT_SC_ASSIGN(st.waypoints_W, rd.Polyline(n, "waypoints", field, 1));
-    ILOT_SC_ASSIGN(st.speed_mps, rd.Positive(n, "speed", field, 1.0));
-    ILOT_SC_ASSIGN(st.loop, rd.Bool(n, "loop", field, false));
+    ILOT_ASSIGN_OR_RETURN(st.waypoints_W, rd.Polyline(n, "waypoints", field, 1));
+    ILOT_ASSIGN_OR_RETURN(st.speed_mps, rd.Positive(n, "speed", field, 1.0));
+    ILOT_ASSIGN_OR_RETURN(st.loop, rd.Bool(n, "loop", field, false));
     if (n["final_heading_deg"].IsDefined()) {
       double h = 0;
-      ILOT_SC_ASSIGN(h, rd.Number(n, "final_heading_deg", field, std::nullopt));
+      ILOT_ASSIGN_OR_RETURN(h, rd.Number(n, "final_heading_deg", field, std::nullopt));
       st.final_heading_rad = h * kDeg;
     }
   } else if (type == "reach") {
     st.type = BehaviourStep::Type::kStandAndReach;
-    ILOT_SC_RETURN_IF_ERROR(rd.Keys(n, field, {"type", "duration_s", "position", "heading_deg",
+    ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"type", "duration_s", "position", "heading_deg",
                                                "period_s", "reach_s", "reach_max", "both_arms"}));
     double h = 0;
-    ILOT_SC_ASSIGN(st.position_W, rd.Vec2(n, "position", field));
-    ILOT_SC_ASSIGN(h, rd.Number(n, "heading_deg", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(st.position_W, rd.Vec2(n, "position", field));
+    ILOT_ASSIGN_OR_RETURN(h, rd.Number(n, "heading_deg", field, std::nullopt));
     st.heading_rad = h * kDeg;
-    ILOT_SC_ASSIGN(st.period_s, rd.Positive(n, "period_s", field, 3.0));
-    ILOT_SC_ASSIGN(st.reach_s, rd.Positive(n, "reach_s", field, 1.5));
+    ILOT_ASSIGN_OR_RETURN(st.period_s, rd.Positive(n, "period_s", field, 3.0));
+    ILOT_ASSIGN_OR_RETURN(st.reach_s, rd.Positive(n, "reach_s", field, 1.5));
     if (st.reach_s > st.period_s) return rd.Error(n["reach_s"], field + ".reach_s", "must be <= period_s");
-    ILOT_SC_ASSIGN(st.reach_max, rd.Fraction(n, "reach_max", field, 1.0));
-    ILOT_SC_ASSIGN(st.both_arms, rd.Bool(n, "both_arms", field, false));
+    ILOT_ASSIGN_OR_RETURN(st.reach_max, rd.Fraction(n, "reach_max", field, 1.0));
+    ILOT_ASSIGN_OR_RETURN(st.both_arms, rd.Bool(n, "both_arms", field, false));
   } else if (type == "wander") {
     st.type = BehaviourStep::Type::kWander;
-    ILOT_SC_RETURN_IF_ERROR(rd.Keys(n, field, {"type", "duration_s", "zone", "speed", "seed"}));
+    ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"type", "duration_s", "zone", "speed", "seed"}));
     std::string zone;
-    ILOT_SC_ASSIGN(zone, rd.String(n, "zone", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(zone, rd.String(n, "zone", field, std::nullopt));
     const int z = sc.FindZone(zone);
     if (z < 0) return rd.Error(n["zone"], field + ".zone", absl::StrCat("no zone named '", zone, "'"));
     st.polygon_W = sc.zones[static_cast<std::size_t>(z)].polygon_W;
-    ILOT_SC_ASSIGN(st.speed_mps, rd.Positive(n, "speed", field, 1.0));
+    ILOT_ASSIGN_OR_RETURN(st.speed_mps, rd.Positive(n, "speed", field, 1.0));
     int s = 0;
-    ILOT_SC_ASSIGN(s, rd.Int(n, "seed", field, 0));
+    ILOT_ASSIGN_OR_RETURN(s, rd.Int(n, "seed", field, 0));
     st.seed = seed * 1000003u + static_cast<std::uint64_t>(s);
   } else {
     return rd.Error(n["type"], field + ".type",
@@ -505,11 +335,11 @@ absl::StatusOr<sim::BodyDims> ReadBody(const Reader& rd, const YAML::Node& n,
                                        const std::string& field) {
   sim::BodyDims d;
   if (!n.IsDefined()) return d;
-  ILOT_SC_RETURN_IF_ERROR(rd.Keys(n, field, {"scale", "arm_length_m", "arm_radius_m",
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"scale", "arm_length_m", "arm_radius_m",
                                              "torso_radius_m", "leg_radius_m",
                                              "shoulder_height_m"}));
   double scale = 1.0;
-  ILOT_SC_ASSIGN(scale, rd.Positive(n, "scale", field, 1.0));
+  ILOT_ASSIGN_OR_RETURN(scale, rd.Positive(n, "scale", field, 1.0));
   if (scale < 0.5 || scale > 1.5) return rd.Error(n["scale"], field + ".scale", "must be in [0.5, 1.5]");
   for (double* v : {&d.leg_radius_m, &d.hip_height_m, &d.hip_half_width_m, &d.step_amplitude_m,
                     &d.torso_radius_m, &d.torso_bottom_m, &d.torso_top_m, &d.shoulder_height_m,
@@ -517,11 +347,11 @@ absl::StatusOr<sim::BodyDims> ReadBody(const Reader& rd, const YAML::Node& n,
                     &d.head_height_m}) {
     *v *= scale;
   }
-  ILOT_SC_ASSIGN(d.arm_length_m, rd.Positive(n, "arm_length_m", field, d.arm_length_m));
-  ILOT_SC_ASSIGN(d.arm_radius_m, rd.Positive(n, "arm_radius_m", field, d.arm_radius_m));
-  ILOT_SC_ASSIGN(d.torso_radius_m, rd.Positive(n, "torso_radius_m", field, d.torso_radius_m));
-  ILOT_SC_ASSIGN(d.leg_radius_m, rd.Positive(n, "leg_radius_m", field, d.leg_radius_m));
-  ILOT_SC_ASSIGN(d.shoulder_height_m, rd.Positive(n, "shoulder_height_m", field, d.shoulder_height_m));
+  ILOT_ASSIGN_OR_RETURN(d.arm_length_m, rd.Positive(n, "arm_length_m", field, d.arm_length_m));
+  ILOT_ASSIGN_OR_RETURN(d.arm_radius_m, rd.Positive(n, "arm_radius_m", field, d.arm_radius_m));
+  ILOT_ASSIGN_OR_RETURN(d.torso_radius_m, rd.Positive(n, "torso_radius_m", field, d.torso_radius_m));
+  ILOT_ASSIGN_OR_RETURN(d.leg_radius_m, rd.Positive(n, "leg_radius_m", field, d.leg_radius_m));
+  ILOT_ASSIGN_OR_RETURN(d.shoulder_height_m, rd.Positive(n, "shoulder_height_m", field, d.shoulder_height_m));
   return d;
 }
 
@@ -661,24 +491,24 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
         absl::StrFormat("%s:%d:%d: YAML syntax: %s", source, e.mark.line + 1, e.mark.column + 1, e.msg));
   }
   if (!root.IsMap()) return rd.Error(root, "(top)", "expected a map");
-  ILOT_SC_RETURN_IF_ERROR(rd.Keys(root, "(top)", {"name", "description", "seed", "robot", "grid",
+  ILOT_RETURN_IF_ERROR(rd.Keys(root, "(top)", {"name", "description", "seed", "robot", "grid",
                                                   "background", "obstacles", "movables", "zones",
                                                   "stations", "sensors", "people"}));
   Scenario sc;
   sc.source = source;
   sc.yaml_text = yaml_text;
-  ILOT_SC_ASSIGN(sc.name, rd.String(root, "name", "(top)", std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(sc.name, rd.String(root, "name", "(top)", std::nullopt));
   int seed = 1;
-  ILOT_SC_ASSIGN(seed, rd.Int(root, "seed", "(top)", 1));
+  ILOT_ASSIGN_OR_RETURN(seed, rd.Int(root, "seed", "(top)", 1));
   if (seed < 0) return rd.Error(root["seed"], "seed", "must be >= 0");
   sc.seed = static_cast<std::uint64_t>(seed);
 
   // Robot.
   const YAML::Node rn = root["robot"];
   if (!rn.IsDefined()) return rd.Error(root, "robot", "required field is missing");
-  ILOT_SC_RETURN_IF_ERROR(rd.Keys(rn, "robot", {"model", "base", "initial", "cycle"}));
+  ILOT_RETURN_IF_ERROR(rd.Keys(rn, "robot", {"model", "base", "initial", "cycle"}));
   std::string model;
-  ILOT_SC_ASSIGN(model, rd.String(rn, "model", "robot", std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(model, rd.String(rn, "model", "robot", std::nullopt));
   std::filesystem::path mp(model);
   if (mp.is_relative()) mp = std::filesystem::path(source).parent_path() / mp;
   sc.robot_path = mp.lexically_normal().string();
@@ -699,8 +529,8 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     sc.robot = *std::move(robot);
   }
   if (rn["base"].IsDefined()) {
-    ILOT_SC_RETURN_IF_ERROR(rd.Keys(rn["base"], "robot.base", {"xyz", "rpy_deg"}));
-    ILOT_SC_ASSIGN(sc.X_W_R, ReadPose(rd, rn["base"], "robot.base", "xyz"));
+    ILOT_RETURN_IF_ERROR(rd.Keys(rn["base"], "robot.base", {"xyz", "rpy_deg"}));
+    ILOT_ASSIGN_OR_RETURN(sc.X_W_R, ReadPose(rd, rn["base"], "robot.base", "xyz"));
   }
   sc.q_initial.assign(sc.robot.joints().size(), 0.0);
   for (std::size_t j = 0; j < sc.q_initial.size(); ++j) {
@@ -708,16 +538,16 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     sc.q_initial[j] = std::clamp(0.0, jt.min, jt.max);
   }
   if (rn["initial"].IsDefined()) {
-    ILOT_SC_ASSIGN(sc.q_initial, ReadJointMap(rd, rn["initial"], "robot.initial", sc.robot, sc.q_initial));
+    ILOT_ASSIGN_OR_RETURN(sc.q_initial, ReadJointMap(rd, rn["initial"], "robot.initial", sc.robot, sc.q_initial));
   }
 
   // Grid.
   if (const YAML::Node g = root["grid"]; g.IsDefined()) {
-    ILOT_SC_RETURN_IF_ERROR(rd.Keys(g, "grid", {"origin", "cell", "dims"}));
-    ILOT_SC_ASSIGN(sc.grid.origin_W, rd.Vec3(g, "origin", "grid", std::nullopt));
-    ILOT_SC_ASSIGN(sc.grid.cell_m, rd.Positive(g, "cell", "grid", std::nullopt));
+    ILOT_RETURN_IF_ERROR(rd.Keys(g, "grid", {"origin", "cell", "dims"}));
+    ILOT_ASSIGN_OR_RETURN(sc.grid.origin_W, rd.Vec3(g, "origin", "grid", std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(sc.grid.cell_m, rd.Positive(g, "cell", "grid", std::nullopt));
     std::vector<double> dims;
-    ILOT_SC_ASSIGN(dims, rd.List(g, "dims", "grid", 3));
+    ILOT_ASSIGN_OR_RETURN(dims, rd.List(g, "dims", "grid", 3));
     for (double d : dims) {
       if (d < 1 || d > 1024 || d != std::floor(d)) return rd.Error(g["dims"], "grid.dims", "integers in 1..1024");
     }
@@ -731,8 +561,8 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
   }
 
   // Static solids.
-  ILOT_SC_ASSIGN(sc.background, ReadSolids(rd, root, "background", "", {130, 130, 130}));
-  ILOT_SC_ASSIGN(sc.obstacles, ReadSolids(rd, root, "obstacles", "", {200, 60, 40}));
+  ILOT_ASSIGN_OR_RETURN(sc.background, ReadSolids(rd, root, "background", "", {130, 130, 130}));
+  ILOT_ASSIGN_OR_RETURN(sc.obstacles, ReadSolids(rd, root, "obstacles", "", {200, 60, 40}));
 
   // Movables.
   if (const YAML::Node mv = root["movables"]; mv.IsDefined()) {
@@ -740,10 +570,10 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     for (std::size_t i = 0; i < mv.size(); ++i) {
       const std::string f = absl::StrCat("movables[", i, "]");
       const YAML::Node n = mv[i];
-      ILOT_SC_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "solids", "schedule"}));
+      ILOT_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "solids", "schedule"}));
       Movable m;
-      ILOT_SC_ASSIGN(m.name, rd.String(n, "name", f, std::nullopt));
-      ILOT_SC_ASSIGN(m.solids, ReadSolids(rd, n, "solids", f, {60, 140, 200}));
+      ILOT_ASSIGN_OR_RETURN(m.name, rd.String(n, "name", f, std::nullopt));
+      ILOT_ASSIGN_OR_RETURN(m.solids, ReadSolids(rd, n, "solids", f, {60, 140, 200}));
       if (m.solids.empty()) return rd.Error(n, f + ".solids", "at least one solid is required");
       const YAML::Node sch = n["schedule"];
       if (!sch.IsSequence() || sch.size() == 0) {
@@ -751,14 +581,14 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
       }
       for (std::size_t k = 0; k < sch.size(); ++k) {
         const std::string fk = absl::StrCat(f, ".schedule[", k, "]");
-        ILOT_SC_RETURN_IF_ERROR(rd.Keys(sch[k], fk, {"t_s", "xy", "yaw_deg", "present"}));
+        ILOT_RETURN_IF_ERROR(rd.Keys(sch[k], fk, {"t_s", "xy", "yaw_deg", "present"}));
         MovableKey key;
         double yaw = 0;
-        ILOT_SC_ASSIGN(key.t_s, rd.Number(sch[k], "t_s", fk, std::nullopt));
-        ILOT_SC_ASSIGN(key.xy_W, rd.Vec2(sch[k], "xy", fk));
-        ILOT_SC_ASSIGN(yaw, rd.Number(sch[k], "yaw_deg", fk, 0.0));
+        ILOT_ASSIGN_OR_RETURN(key.t_s, rd.Number(sch[k], "t_s", fk, std::nullopt));
+        ILOT_ASSIGN_OR_RETURN(key.xy_W, rd.Vec2(sch[k], "xy", fk));
+        ILOT_ASSIGN_OR_RETURN(yaw, rd.Number(sch[k], "yaw_deg", fk, 0.0));
         key.yaw_rad = yaw * kDeg;
-        ILOT_SC_ASSIGN(key.present, rd.Bool(sch[k], "present", fk, true));
+        ILOT_ASSIGN_OR_RETURN(key.present, rd.Bool(sch[k], "present", fk, true));
         if (!m.schedule.empty() && key.t_s <= m.schedule.back().t_s) {
           return rd.Error(sch[k]["t_s"], fk + ".t_s", "schedule times must increase");
         }
@@ -773,12 +603,12 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     if (!zn.IsSequence()) return rd.Error(zn, "zones", "expected a list");
     for (std::size_t i = 0; i < zn.size(); ++i) {
       const std::string f = absl::StrCat("zones[", i, "]");
-      ILOT_SC_RETURN_IF_ERROR(rd.Keys(zn[i], f, {"name", "kind", "polygon", "z"}));
+      ILOT_RETURN_IF_ERROR(rd.Keys(zn[i], f, {"name", "kind", "polygon", "z"}));
       Zone z;
       std::string kind;
-      ILOT_SC_ASSIGN(z.name, rd.String(zn[i], "name", f, std::nullopt));
+      ILOT_ASSIGN_OR_RETURN(z.name, rd.String(zn[i], "name", f, std::nullopt));
       if (sc.FindZone(z.name) >= 0) return rd.Error(zn[i]["name"], f + ".name", "duplicate zone name");
-      ILOT_SC_ASSIGN(kind, rd.String(zn[i], "kind", f, std::nullopt));
+      ILOT_ASSIGN_OR_RETURN(kind, rd.String(zn[i], "kind", f, std::nullopt));
       if (kind == "robot_only") {
         z.kind = ZoneKind::kRobotOnly;
       } else if (kind == "collaborative") {
@@ -789,10 +619,10 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
         return rd.Error(zn[i]["kind"], f + ".kind",
                         absl::StrCat("unknown zone kind '", kind, "' (robot_only, collaborative, human_only)"));
       }
-      ILOT_SC_ASSIGN(z.polygon_W, rd.Polyline(zn[i], "polygon", f, 3));
+      ILOT_ASSIGN_OR_RETURN(z.polygon_W, rd.Polyline(zn[i], "polygon", f, 3));
       if (zn[i]["z"].IsDefined()) {
         std::vector<double> zr;
-        ILOT_SC_ASSIGN(zr, rd.List(zn[i], "z", f, 2));
+        ILOT_ASSIGN_OR_RETURN(zr, rd.List(zn[i], "z", f, 2));
         if (zr[1] <= zr[0]) return rd.Error(zn[i]["z"], f + ".z", "need [z_min, z_max] with z_min < z_max");
         z.z_min_m = zr[0];
         z.z_max_m = zr[1];
@@ -806,17 +636,17 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     if (!st.IsSequence()) return rd.Error(st, "stations", "expected a list");
     for (std::size_t i = 0; i < st.size(); ++i) {
       const std::string f = absl::StrCat("stations[", i, "]");
-      ILOT_SC_RETURN_IF_ERROR(rd.Keys(st[i], f, {"name", "joints"}));
+      ILOT_RETURN_IF_ERROR(rd.Keys(st[i], f, {"name", "joints"}));
       Station s;
-      ILOT_SC_ASSIGN(s.name, rd.String(st[i], "name", f, std::nullopt));
+      ILOT_ASSIGN_OR_RETURN(s.name, rd.String(st[i], "name", f, std::nullopt));
       if (sc.FindStation(s.name) >= 0) return rd.Error(st[i]["name"], f + ".name", "duplicate station name");
       if (!st[i]["joints"].IsDefined()) return rd.Error(st[i], f + ".joints", "required field is missing");
-      ILOT_SC_ASSIGN(s.q, ReadJointMap(rd, st[i]["joints"], f + ".joints", sc.robot, sc.q_initial));
+      ILOT_ASSIGN_OR_RETURN(s.q, ReadJointMap(rd, st[i]["joints"], f + ".joints", sc.robot, sc.q_initial));
       sc.stations.push_back(std::move(s));
     }
   }
   if (const YAML::Node cy = rn["cycle"]; cy.IsDefined()) {
-    ILOT_SC_RETURN_IF_ERROR(rd.Keys(cy, "robot.cycle", {"stations", "move_s", "dwell_s"}));
+    ILOT_RETURN_IF_ERROR(rd.Keys(cy, "robot.cycle", {"stations", "move_s", "dwell_s"}));
     RobotCycle c;
     const YAML::Node names = cy["stations"];
     if (!names.IsSequence() || names.size() < 2) {
@@ -828,8 +658,8 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
       if (k < 0) return rd.Error(names[i], absl::StrCat("robot.cycle.stations[", i, "]"), absl::StrCat("no station named '", name, "'"));
       c.stations.push_back(k);
     }
-    ILOT_SC_ASSIGN(c.move_s, rd.Positive(cy, "move_s", "robot.cycle", 2.0));
-    ILOT_SC_ASSIGN(c.dwell_s, rd.Number(cy, "dwell_s", "robot.cycle", 1.0));
+    ILOT_ASSIGN_OR_RETURN(c.move_s, rd.Positive(cy, "move_s", "robot.cycle", 2.0));
+    ILOT_ASSIGN_OR_RETURN(c.dwell_s, rd.Number(cy, "dwell_s", "robot.cycle", 1.0));
     if (c.dwell_s < 0) return rd.Error(cy["dwell_s"], "robot.cycle.dwell_s", "must be >= 0");
     sc.cycle = c;
   }
@@ -839,7 +669,7 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     if (!sn.IsSequence()) return rd.Error(sn, "sensors", "expected a list");
     for (std::size_t i = 0; i < sn.size(); ++i) {
       SensorSpec s;
-      ILOT_SC_ASSIGN(s, ReadSensor(rd, sn[i], absl::StrCat("sensors[", i, "]"), sc.sensors,
+      ILOT_ASSIGN_OR_RETURN(s, ReadSensor(rd, sn[i], absl::StrCat("sensors[", i, "]"), sc.sensors,
                                    sc.seed * 7919u + 17u * (i + 1)));
       sc.sensors.push_back(std::move(s));
     }
@@ -850,18 +680,18 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     if (!pn.IsSequence()) return rd.Error(pn, "people", "expected a list");
     for (std::size_t i = 0; i < pn.size(); ++i) {
       const std::string f = absl::StrCat("people[", i, "]");
-      ILOT_SC_RETURN_IF_ERROR(rd.Keys(pn[i], f, {"name", "colour", "body", "script"}));
+      ILOT_RETURN_IF_ERROR(rd.Keys(pn[i], f, {"name", "colour", "body", "script"}));
       Person p;
-      ILOT_SC_ASSIGN(p.name, rd.String(pn[i], "name", f, std::nullopt));
-      ILOT_SC_ASSIGN(p.colour, rd.Colour(pn[i], f, {60, 90, 200}));
-      ILOT_SC_ASSIGN(p.body, ReadBody(rd, pn[i]["body"], f + ".body"));
+      ILOT_ASSIGN_OR_RETURN(p.name, rd.String(pn[i], "name", f, std::nullopt));
+      ILOT_ASSIGN_OR_RETURN(p.colour, rd.Colour(pn[i], f, {60, 90, 200}));
+      ILOT_ASSIGN_OR_RETURN(p.body, ReadBody(rd, pn[i]["body"], f + ".body"));
       const YAML::Node script = pn[i]["script"];
       if (!script.IsSequence() || script.size() == 0) {
         return rd.Error(script.IsDefined() ? script : pn[i], f + ".script", "expected a non-empty list of steps");
       }
       for (std::size_t k = 0; k < script.size(); ++k) {
         BehaviourStep step;
-        ILOT_SC_ASSIGN(step, ReadStep(rd, script[k], absl::StrCat(f, ".script[", k, "]"), sc,
+        ILOT_ASSIGN_OR_RETURN(step, ReadStep(rd, script[k], absl::StrCat(f, ".script[", k, "]"), sc,
                                       sc.seed + 101u * (i + 1)));
         p.script.push_back(std::move(step));
       }

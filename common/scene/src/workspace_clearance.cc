@@ -2,6 +2,8 @@
 
 #include <fcl/fcl.h>
 
+#include "ilot/robot/fcl_geometry.h"
+
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -17,38 +19,13 @@ struct Geom {
 };
 
 /// FCL geometry of a shape (in the frame the shape is expressed in).
-Geom ToFcl(const robot::Shape& s) {
+Geom MakeGeom(const robot::Shape& s) {
   Geom g;
   g.center = s.BoundingCenter();
   g.bound = s.BoundingRadius();
-  switch (s.type) {
-    case robot::ShapeType::kSphere:
-      g.geom = std::make_shared<fcl::Sphered>(s.radius);
-      g.X_SG.translation() = s.a;
-      break;
-    case robot::ShapeType::kCapsule:
-    case robot::ShapeType::kCylinder: {
-      const Eigen::Vector3d ab = s.b - s.a;
-      const double len = ab.norm();
-      if (len < 1e-12) {
-        g.geom = std::make_shared<fcl::Sphered>(s.radius);
-      } else if (s.type == robot::ShapeType::kCapsule) {
-        g.geom = std::make_shared<fcl::Capsuled>(s.radius, len);
-      } else {
-        g.geom = std::make_shared<fcl::Cylinderd>(s.radius, len);
-      }
-      g.X_SG.translation() = 0.5 * (s.a + s.b);
-      if (len >= 1e-12) {
-        g.X_SG.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ab / len).toRotationMatrix();
-      }
-      break;
-    }
-    case robot::ShapeType::kBox:
-      g.geom = std::make_shared<fcl::Boxd>(2 * s.half);
-      g.X_SG.translation() = s.a;
-      g.X_SG.linear() = s.rotation;
-      break;
-  }
+  const robot::FclShape f = robot::ToFcl(s);
+  g.geom = f.geom;
+  g.X_SG = f.X_FG;
   return g;
 }
 
@@ -74,7 +51,7 @@ WorkspaceClearance::WorkspaceClearance(const robot::RobotModel& robot, const Sce
   impl_->robot = &robot;
   impl_->X_0W = robot.X_W0().inverse();
   for (const SceneObject& o : scene.objects) {
-    if ((o.human && options.humans) || (!o.human && options.obstacles)) impl_->objects.push_back(ToFcl(o.shape));
+    if ((o.human && options.humans) || (!o.human && options.obstacles)) impl_->objects.push_back(MakeGeom(o.shape));
   }
 }
 WorkspaceClearance::~WorkspaceClearance() = default;
@@ -87,7 +64,7 @@ double WorkspaceClearance::MinDistance(const Eigen::VectorXd& q_planning) const 
   const std::vector<double> qp(q_planning.data(), q_planning.data() + q_planning.size());
   const auto shapes = impl_->robot->WorldShapes(impl_->robot->FullConfig(qp));
   for (const robot::Shape& world : shapes) {
-    const Geom body = ToFcl(world.Transformed(impl_->X_0W));
+    const Geom body = MakeGeom(world.Transformed(impl_->X_0W));
     const fcl::Transform3d X_body(body.X_SG);
     for (const Geom& o : impl_->objects) {
       // Bounding-sphere lower bound: skip pairs that cannot beat the current best.
