@@ -1,0 +1,51 @@
+// Conversions between the perception protos and the scenario / perception library types, with
+// the validation a frame from the wire needs before it may touch the grid: the sensor must
+// exist in the scenario, the data kind must be the sensor's kind, sizes and scan geometry must
+// match the sensor's spec, and values must be finite (z-depths and ranges >= 0; 0 = no return).
+//   Checked<scenario::SensorFrame> f = FrameFromProto(msg, sc);
+//   if (const Rejection* r = std::get_if<Rejection>(&f)) Count(r->reason);
+// No algorithm here: the grid and the rig do the work.
+#pragma once
+#include <cstdint>
+#include <string>
+#include <variant>
+
+#include "ilot/perception/semantic_grid.h"
+#include "ilot/perception/types.h"
+#include "ilot/scenario/cell_simulator.h"
+#include "ilot/scenario/scenario.h"
+#include "ilot/v1/perception.pb.h"
+
+namespace ilot::perceptionsvc {
+
+/// Why an input was refused: `reason` is the metric label (unknown_sensor, wrong_kind,
+/// wrong_size, non_finite, no_timestamp, empty), `message` the logged detail.
+struct Rejection {
+  std::string reason;
+  std::string message;
+};
+
+template <class T>
+using Checked = std::variant<T, Rejection>;
+
+/// Index of the scenario sensor called `name`, -1 if there is none.
+int FindSensor(const scenario::Scenario& sc, const std::string& name);
+
+/// A wire frame as a scenario frame (stamp_ns = source_time_unix_ns), validated against the
+/// spec of the sensor it names.
+Checked<scenario::SensorFrame> FrameFromProto(const v1::SensorFrame& msg,
+                                              const scenario::Scenario& sc);
+
+/// A wire joint state, validated: one finite value per robot joint, a positive timestamp.
+Checked<scenario::JointState> JointStateFromProto(const v1::JointState& msg,
+                                                  const scenario::Scenario& sc);
+
+v1::CellLabel ToProto(perception::CellLabel label);
+/// "unknown", "free", ... (CellLabel names without prefix, lower case).
+std::string LabelName(perception::CellLabel label);
+const char* KindName(scenario::SensorKind kind);
+
+v1::WorkspaceGrid ToProto(const perception::GridSpec& spec);
+v1::TrackedPersonState ToProto(const perception::TrackedPerson& person);
+
+}  // namespace ilot::perceptionsvc

@@ -1,0 +1,313 @@
+#include "perception_service.h"
+
+#include <chrono>
+
+#include "absl/strings/str_cat.h"
+#include "ilot/rpc/server.h"
+
+namespace ilot::perceptionsvc {
+namespace {
+
+std::int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+constexpr perception::CellLabel kLabels[] = {
+    perception::CellLabel::kUnknown,    perception::CellLabel::kFree,
+    perception::CellLabel::kRobot,      perception::CellLabel::kBackground,
+    perception::CellLabel::kHuman,      perception::CellLabel::kObstacle};
+
+}  // namespace
+
+PerceptionServiceImpl::PerceptionServiceImpl(scenario::Scenario scenario,
+                                             std::unique_ptr<scenario::PerceptionRig> rig,
+                                             prometheus::Registry& registry)
+    : scenario_(std::move(scenario)),
+      rig_(std::move(rig)),
+      grid_proto_(ToProto(rig_->grid().spec())),
+      sensor_last_ns_(scenario_.sensors.size(), 0),
+      sensor_accepted_(scenario_.sensors.size(), 0),
+      rejected_family_(prometheus::BuildCounter()
+                           .Name("ilot_perception_rejected_frames_total")
+                           .Help("Sensor frames and joint states refused, by reason")
+                           .Register(registry)),
+      accepted_family_(prometheus::BuildCounter()
+                           .Name("ilot_perception_accepted_inputs_total")
+                           .Help("Sensor frames and joint states accepted, by kind")
+                           .Register(registry)),
+      resyncs_(prometheus::BuildCounter()
+                   .Name("ilot_perception_subscriber_resyncs_total")
+                   .Help("Grid subscribers that fell behind and were sent a snapshot instead")
+                   .Register(registry)
+                   .Add({})),
+      fuse_ms_(prometheus::BuildHistogram()
+                   .Name("ilot_perception_fuse_ms")
+                   .Help("Time to fuse one bundle of frames into the grid (ms)")
+                   .Register(registry)
+                   .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 5, 10, 20, 50, 100, 200})) {
+  // Make every reason visible at 0 from the start, so dashboards and alerts see the series.
+  for (const char* r : {"unknown_sensor", "wrong_kind", "wrong_size", "non_finite", "no_timestamp",
+                        "empty", "out_of_order", "late", "fuse_failed"}) {
+    rejected_family_.Add({{"reason", r}});
+  }
+}
+
+void PerceptionServiceImpl::Reject(const Rejection& r, v1::IngestSummary* summary) {
+  rejected_family_.Add({{"reason", r.reason}}).Increment();
+  ++rejected_;
+  const std::uint64_t n = ++rejected_by_reason_[r.reason];
+  if (summary != nullptr) {
+    summary->set_rejected(summary->rejected() + 1);
+    ++(*summary->mutable_rejected_by_reason())[r.reason];
+  }
+  if (n <= 20 || n % 1000 == 0) {  // a broken driver must not flood the log
+    rpc::Log("perception", "WARN", absl::StrCat("rejected (", r.reason, ", #", n, "): ", r.message));
+  }
+}
+
+void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary* summary) {
+  if (in.has_frame()) {
+    Checked<scenario::SensorFrame> c = FrameFromProto(in.frame(), scenario_);
+    if (const Rejection* r = std::get_if<Rejection>(&c)) return Reject(*r, summary);
+    scenario::SensorFrame& f = std::get<scenario::SensorFrame>(c);
+    const auto i = static_cast<std::size_t>(f.sensor);
+    const std::string& name = scenario_.sensors[i].name;
+    if (f.stamp_ns <= sensor_last_ns_[i]) {
+      return Reject({"out_of_order", absl::StrCat("sensor '", name, "': source time ", f.stamp_ns,
+                                                  " is not after its previous frame's ",
+                                                  sensor_last_ns_[i])},
+                    summary);
+    }
+    if (f.stamp_ns < horizon_ns_) {
+      return Reject({"late", absl::StrCat("sensor '", name, "': source time ", f.stamp_ns,
+                                          " is ", horizon_ns_ - f.stamp_ns,
+                                          " ns behind inputs already accepted")},
+                    summary);
+    }
+    FlushBefore(f.stamp_ns, summary);
+    sensor_last_ns_[i] = f.stamp_ns;
+    horizon_ns_ = f.stamp_ns;
+    ++sensor_accepted_[i];
+    ++accepted_frames_;
+    summary->set_accepted_frames(summary->accepted_frames() + 1);
+    accepted_family_.Add({{"kind", KindName(f.kind)}}).Increment();
+    pending_->frames.push_back(std::move(f));
+  } else if (in.has_joint_state()) {
+    Checked<scenario::JointState> c = JointStateFromProto(in.joint_state(), scenario_);
+    if (const Rejection* r = std::get_if<Rejection>(&c)) return Reject(*r, summary);
+    scenario::JointState& js = std::get<scenario::JointState>(c);
+    if (js.stamp_ns <= joints_last_ns_) {
+      return Reject({"out_of_order", absl::StrCat("joint state: source time ", js.stamp_ns,
+                                                  " is not after the previous one's ",
+                                                  joints_last_ns_)},
+                    summary);
+    }
+    if (js.stamp_ns < horizon_ns_) {
+      return Reject({"late", absl::StrCat("joint state: source time ", js.stamp_ns, " is ",
+                                          horizon_ns_ - js.stamp_ns,
+                                          " ns behind inputs already accepted")},
+                    summary);
+    }
+    FlushBefore(js.stamp_ns, summary);
+    joints_last_ns_ = js.stamp_ns;
+    horizon_ns_ = js.stamp_ns;
+    ++accepted_joints_;
+    summary->set_accepted_joint_states(summary->accepted_joint_states() + 1);
+    accepted_family_.Add({{"kind", "joint_state"}}).Increment();
+    pending_->joints = std::move(js);
+  } else {
+    Reject({"empty", "input with neither a frame nor a joint state"}, summary);
+  }
+}
+
+void PerceptionServiceImpl::FlushBefore(std::int64_t stamp_ns, v1::IngestSummary* summary) {
+  if (pending_ && pending_->stamp_ns < stamp_ns) Flush(summary);
+  if (!pending_) {
+    pending_.emplace();
+    pending_->stamp_ns = stamp_ns;
+  }
+}
+
+void PerceptionServiceImpl::Flush(v1::IngestSummary* summary) {
+  if (!pending_) return;
+  const scenario::SensorBundle bundle = std::move(*pending_);
+  pending_.reset();
+  const auto t0 = std::chrono::steady_clock::now();
+  absl::StatusOr<std::optional<perception::GridUpdate>> up = rig_->Feed(bundle);
+  if (!up.ok()) {  // the rig leaves the grid untouched on error
+    Reject({"fuse_failed", absl::StrCat("bundle at ", bundle.stamp_ns, " (", bundle.frames.size(),
+                                        " frames): ", up.status().message())},
+           summary);
+    return;
+  }
+  if (!up->has_value()) return;  // a joint state only, or only RGB
+  fuse_ms_.Observe(
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  fused_ns_ = bundle.stamp_ns;
+  Publish(**up);
+  if (summary != nullptr) summary->set_grid_updates(summary->grid_updates() + 1);
+}
+
+void PerceptionServiceImpl::Publish(const perception::GridUpdate& up) {
+  ++people_seq_;
+  const v1::PeopleUpdate people = PeopleNow();
+  for (PeopleSubscriber* s : people_subs_) s->latest = people;
+  if (!up.changes.empty()) {
+    auto d = std::make_shared<v1::GridDelta>();
+    d->mutable_header()->set_sequence(++seq_);
+    d->mutable_header()->set_source_time_unix_ns(up.stamp_ns);
+    d->mutable_header()->set_publish_time_unix_ns(NowNs());
+    *d->mutable_grid() = grid_proto_;
+    d->mutable_cells()->Reserve(static_cast<int>(up.changes.size()));
+    std::string labels(up.changes.size(), '\0');
+    for (std::size_t i = 0; i < up.changes.size(); ++i) {
+      d->add_cells(up.changes[i].cell);
+      labels[i] = static_cast<char>(ToProto(up.changes[i].label));
+    }
+    d->set_labels(std::move(labels));
+    for (GridSubscriber* s : grid_subs_) {
+      if (s->snapshot_due) continue;  // the snapshot will include this delta
+      if (s->queue.size() >= kMaxQueuedDeltas) {
+        s->queue.clear();
+        s->snapshot_due = true;
+        resyncs_.Increment();
+        continue;
+      }
+      s->queue.push_back(d);
+    }
+  }
+  cv_.notify_all();
+}
+
+v1::GridDelta PerceptionServiceImpl::Snapshot() const {
+  v1::GridDelta d;
+  d.mutable_header()->set_sequence(seq_);
+  d.mutable_header()->set_source_time_unix_ns(fused_ns_);
+  d.mutable_header()->set_publish_time_unix_ns(NowNs());
+  *d.mutable_grid() = grid_proto_;
+  d.set_snapshot(true);
+  const perception::SemanticGrid& g = rig_->grid();
+  std::string labels;
+  for (std::uint32_t c = 0; c < g.spec().num_cells(); ++c) {
+    const perception::CellLabel l = g.label(c);
+    if (l == perception::CellLabel::kFree) continue;
+    d.add_cells(c);
+    labels.push_back(static_cast<char>(ToProto(l)));
+  }
+  d.set_labels(std::move(labels));
+  return d;
+}
+
+v1::PeopleUpdate PerceptionServiceImpl::PeopleNow() const {
+  v1::PeopleUpdate u;
+  u.mutable_header()->set_sequence(people_seq_);
+  u.mutable_header()->set_source_time_unix_ns(fused_ns_);
+  u.mutable_header()->set_publish_time_unix_ns(NowNs());
+  for (const perception::TrackedPerson& p : rig_->grid().people()) *u.add_people() = ToProto(p);
+  return u;
+}
+
+grpc::Status PerceptionServiceImpl::Ingest(grpc::ServerContext* ctx,
+                                           grpc::ServerReader<v1::SensorInput>* reader,
+                                           v1::IngestSummary* summary) {
+  v1::SensorInput in;
+  while (!ctx->IsCancelled() && reader->Read(&in)) {
+    std::lock_guard<std::mutex> lock(mu_);
+    Accept(in, summary);
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  Flush(summary);  // the stream's last instant
+  if (ctx->IsCancelled()) return {grpc::StatusCode::CANCELLED, "ingest cancelled"};
+  return grpc::Status::OK;
+}
+
+grpc::Status PerceptionServiceImpl::GridUpdates(grpc::ServerContext* ctx, const v1::SubscribeRequest*,
+                                                grpc::ServerWriter<v1::GridDelta>* writer) {
+  GridSubscriber me;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    grid_subs_.push_back(&me);
+  }
+  while (true) {
+    std::shared_ptr<const v1::GridDelta> msg;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait_for(lock, std::chrono::milliseconds(200),
+                   [&] { return me.snapshot_due || !me.queue.empty() || closed_; });
+      if (closed_ || ctx->IsCancelled()) break;
+      if (me.snapshot_due) {
+        msg = std::make_shared<v1::GridDelta>(Snapshot());
+        me.snapshot_due = false;
+      } else if (!me.queue.empty()) {
+        msg = std::move(me.queue.front());
+        me.queue.pop_front();
+      } else {
+        continue;
+      }
+    }
+    if (!writer->Write(*msg)) break;
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  grid_subs_.remove(&me);
+  return grpc::Status::OK;
+}
+
+grpc::Status PerceptionServiceImpl::People(grpc::ServerContext* ctx, const v1::SubscribeRequest*,
+                                           grpc::ServerWriter<v1::PeopleUpdate>* writer) {
+  PeopleSubscriber me;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    me.latest = PeopleNow();
+    people_subs_.push_back(&me);
+  }
+  while (true) {
+    v1::PeopleUpdate u;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait_for(lock, std::chrono::milliseconds(200), [&] { return me.latest || closed_; });
+      if (closed_ || ctx->IsCancelled()) break;
+      if (!me.latest) continue;
+      u = *std::move(me.latest);
+      me.latest.reset();
+    }
+    if (!writer->Write(u)) break;
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  people_subs_.remove(&me);
+  return grpc::Status::OK;
+}
+
+grpc::Status PerceptionServiceImpl::GetStats(grpc::ServerContext*, const v1::GetStatsRequest*,
+                                             v1::PerceptionStats* resp) {
+  std::lock_guard<std::mutex> lock(mu_);
+  resp->set_scenario(scenario_.name);
+  *resp->mutable_grid() = grid_proto_;
+  resp->set_accepted_frames(accepted_frames_);
+  resp->set_accepted_joint_states(accepted_joints_);
+  resp->set_rejected(rejected_);
+  for (const auto& [reason, n] : rejected_by_reason_) (*resp->mutable_rejected_by_reason())[reason] = n;
+  resp->set_grid_updates(seq_);
+  resp->set_horizon_unix_ns(horizon_ns_);
+  for (std::size_t i = 0; i < scenario_.sensors.size(); ++i) {
+    v1::SensorStats* s = resp->add_sensors();
+    s->set_name(scenario_.sensors[i].name);
+    s->set_kind(KindName(scenario_.sensors[i].kind));
+    s->set_accepted(sensor_accepted_[i]);
+    s->set_last_source_time_unix_ns(sensor_last_ns_[i]);
+  }
+  for (perception::CellLabel l : kLabels) {
+    (*resp->mutable_cells_by_label())[LabelName(l)] = rig_->grid().Count(l);
+  }
+  resp->set_people(static_cast<std::uint32_t>(rig_->grid().people().size()));
+  return grpc::Status::OK;
+}
+
+void PerceptionServiceImpl::Close() {
+  std::lock_guard<std::mutex> lock(mu_);
+  closed_ = true;
+  cv_.notify_all();
+}
+
+}  // namespace ilot::perceptionsvc

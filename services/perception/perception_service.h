@@ -1,0 +1,95 @@
+// gRPC adapter of the perception service: SensorInput stream -> validated scenario frames ->
+// PerceptionRig (the semantic grid) -> GridDelta / PeopleUpdate to every subscriber.
+// Validation and bookkeeping only; the grid does the perception.
+//
+// Ordering. Every accepted input advances the horizon (its source time). An input older than
+// its own sensor's last accepted one is out_of_order; one older than the horizon (another
+// sensor or a joint state came later) is late: the grid cannot fuse into the past. Inputs
+// stamped alike are gathered into one bundle and fused together when an input with a later
+// stamp arrives or an Ingest stream ends. Threading: one mutex guards the rig and all state;
+// any number of Ingest streams and subscribers may run at once.
+#pragma once
+#include <prometheus/counter.h>
+#include <prometheus/histogram.h>
+#include <prometheus/registry.h>
+
+#include <condition_variable>
+#include <deque>
+#include <list>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+
+#include "frame_convert.h"
+#include "ilot/scenario/perception_rig.h"
+#include "ilot/v1/perception.grpc.pb.h"
+
+namespace ilot::perceptionsvc {
+
+class PerceptionServiceImpl final : public v1::PerceptionService::Service {
+ public:
+  /// `rig` must be built for `scenario`.
+  PerceptionServiceImpl(scenario::Scenario scenario, std::unique_ptr<scenario::PerceptionRig> rig,
+                        prometheus::Registry& registry);
+
+  grpc::Status Ingest(grpc::ServerContext* ctx, grpc::ServerReader<v1::SensorInput>* reader,
+                      v1::IngestSummary* summary) override;
+  grpc::Status GridUpdates(grpc::ServerContext* ctx, const v1::SubscribeRequest* req,
+                           grpc::ServerWriter<v1::GridDelta>* writer) override;
+  grpc::Status People(grpc::ServerContext* ctx, const v1::SubscribeRequest* req,
+                      grpc::ServerWriter<v1::PeopleUpdate>* writer) override;
+  grpc::Status GetStats(grpc::ServerContext* ctx, const v1::GetStatsRequest* req,
+                        v1::PerceptionStats* resp) override;
+
+  /// Ends the subscriber streams (shutdown).
+  void Close();
+
+  /// Deltas a subscriber may have queued before it is resynchronised with a snapshot.
+  static constexpr std::size_t kMaxQueuedDeltas = 64;
+
+ private:
+  struct GridSubscriber {
+    std::deque<std::shared_ptr<const v1::GridDelta>> queue;
+    bool snapshot_due = true;
+  };
+  struct PeopleSubscriber {
+    std::optional<v1::PeopleUpdate> latest;
+  };
+
+  // All below with mu_ held.
+  void Accept(const v1::SensorInput& in, v1::IngestSummary* summary);
+  void Reject(const Rejection& r, v1::IngestSummary* summary);
+  /// Makes room for an input stamped `stamp_ns`: fuses the pending bundle if it is older.
+  void FlushBefore(std::int64_t stamp_ns, v1::IngestSummary* summary);
+  void Flush(v1::IngestSummary* summary);
+  void Publish(const perception::GridUpdate& up);
+  v1::GridDelta Snapshot() const;
+  v1::PeopleUpdate PeopleNow() const;
+
+  std::mutex mu_;
+  std::condition_variable cv_;
+  scenario::Scenario scenario_;
+  std::unique_ptr<scenario::PerceptionRig> rig_;
+  v1::WorkspaceGrid grid_proto_;
+  std::optional<scenario::SensorBundle> pending_;
+  std::vector<std::int64_t> sensor_last_ns_;
+  std::vector<std::uint64_t> sensor_accepted_;
+  std::int64_t joints_last_ns_ = 0;
+  std::int64_t horizon_ns_ = 0;
+  std::int64_t fused_ns_ = 0;  // source time of the latest fused update
+  std::uint64_t seq_ = 1;      // 1: the initial grid (background loaded, nothing fused)
+  std::uint64_t people_seq_ = 1;
+  std::uint64_t accepted_frames_ = 0, accepted_joints_ = 0, rejected_ = 0;
+  std::map<std::string, std::uint64_t> rejected_by_reason_;
+  std::list<GridSubscriber*> grid_subs_;
+  std::list<PeopleSubscriber*> people_subs_;
+  bool closed_ = false;
+
+  prometheus::Family<prometheus::Counter>& rejected_family_;
+  prometheus::Family<prometheus::Counter>& accepted_family_;
+  prometheus::Counter& resyncs_;
+  prometheus::Histogram& fuse_ms_;
+};
+
+}  // namespace ilot::perceptionsvc

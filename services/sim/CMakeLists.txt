@@ -1,0 +1,5 @@
+if(TARGET ilot_scenario)
+  add_executable(ilot-sim main.cc sim_service.cc sim_convert.cc)
+  ilot_warnings(ilot-sim)
+  target_link_libraries(ilot-sim PRIVATE ilot::proto ilot::rpc_server ilot::rpc_client ilot::scenario yaml-cpp)
+endif()

@@ -1,0 +1,197 @@
+#include "sim_service.h"
+
+#include <chrono>
+
+#include "ilot/rpc/client.h"
+#include "ilot/rpc/server.h"
+#include "sim_convert.h"
+
+namespace ilot::simsvc {
+namespace {
+
+std::int64_t UnixNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
+
+SimServiceImpl::SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim,
+                               double realtime_factor, prometheus::Registry& registry)
+    : sim_(std::move(sim)),
+      realtime_factor_(realtime_factor),
+      published_(prometheus::BuildCounter()
+                     .Name("ilot_sim_published_total")
+                     .Help("Sensor stream messages produced, by kind (before fan-out)")
+                     .Register(registry)),
+      dropped_(prometheus::BuildCounter()
+                   .Name("ilot_sim_dropped_total")
+                   .Help("Sensor stream messages dropped for subscribers that fell behind")
+                   .Register(registry)
+                   .Add({})),
+      overruns_(prometheus::BuildCounter()
+                    .Name("ilot_sim_overruns_total")
+                    .Help("Times the simulation fell more than a second behind the wall clock "
+                          "and gave up catching up")
+                    .Register(registry)
+                    .Add({})) {}
+
+SimServiceImpl::~SimServiceImpl() { Close(); }
+
+void SimServiceImpl::Start() {
+  epoch_unix_ns_ = UnixNowNs() - sim_->now_ns();
+  thread_ = std::thread([this] { Run(); });
+}
+
+void SimServiceImpl::Close() {
+  {
+    std::lock_guard<std::mutex> lock(subs_mu_);
+    stop_ = true;
+  }
+  subs_cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void SimServiceImpl::Run() {
+  using Clock = std::chrono::steady_clock;
+  Clock::time_point wall0 = Clock::now();
+  std::int64_t sim0 = sim_->now_ns();
+  std::int64_t sim_ns = sim0;
+  while (true) {
+    const std::int64_t next = sim_ns + kStepNs;
+    const auto due = wall0 + std::chrono::nanoseconds(static_cast<std::int64_t>(
+                                 static_cast<double>(next - sim0) / realtime_factor_));
+    {
+      std::unique_lock<std::mutex> lock(subs_mu_);
+      if (subs_cv_.wait_until(lock, due, [&] { return stop_; })) return;
+    }
+    if (Clock::now() - due > std::chrono::seconds(1)) {  // too slow: drop the debt
+      overruns_.Increment();
+      rpc::Log("ilot-sim", "WARN", "more than 1 s behind the wall clock; not catching up");
+      wall0 = Clock::now();
+      sim0 = sim_ns;
+    }
+    std::vector<scenario::SensorBundle> bundles;
+    {
+      std::lock_guard<std::mutex> lock(sim_mu_);
+      bundles = sim_->Step(static_cast<double>(kStepNs) * 1e-9);
+      sim_ns = sim_->now_ns();
+    }
+    std::vector<std::shared_ptr<const v1::SensorInput>> out;
+    for (const scenario::SensorBundle& b : bundles) {
+      if (b.joints) {
+        auto m = std::make_shared<v1::SensorInput>();
+        *m->mutable_joint_state() = ToProto(*b.joints, epoch_unix_ns_);
+        published_.Add({{"kind", "joint_state"}}).Increment();
+        out.push_back(std::move(m));
+      }
+      for (const scenario::SensorFrame& f : b.frames) {
+        auto m = std::make_shared<v1::SensorInput>();
+        *m->mutable_frame() = ToProto(f, sim_->scenario(), epoch_unix_ns_);
+        published_.Add({{"kind", scenario::ToString(f.kind)}}).Increment();
+        out.push_back(std::move(m));
+      }
+    }
+    Fanout(std::move(out));
+  }
+}
+
+void SimServiceImpl::Fanout(std::vector<std::shared_ptr<const v1::SensorInput>> messages) {
+  if (messages.empty()) return;
+  {
+    std::lock_guard<std::mutex> lock(subs_mu_);
+    for (Subscriber* s : subscribers_) {
+      for (const auto& m : messages) {
+        if (s->queue.size() >= kMaxQueued) {
+          dropped_.Increment();
+          continue;
+        }
+        s->queue.push_back(m);
+      }
+    }
+  }
+  subs_cv_.notify_all();
+}
+
+grpc::Status SimServiceImpl::Sensors(grpc::ServerContext* ctx, const v1::SubscribeRequest*,
+                                     grpc::ServerWriter<v1::SensorInput>* writer) {
+  Subscriber me;
+  {
+    std::lock_guard<std::mutex> lock(subs_mu_);
+    if (stop_) return {grpc::StatusCode::UNAVAILABLE, "the simulator is stopping"};
+    subscribers_.push_back(&me);
+  }
+  std::uint64_t seq = 0;
+  v1::SensorInput msg;
+  while (true) {
+    {
+      std::unique_lock<std::mutex> lock(subs_mu_);
+      subs_cv_.wait_for(lock, std::chrono::milliseconds(200),
+                        [&] { return stop_ || !me.queue.empty(); });
+      if (stop_ || ctx->IsCancelled()) break;
+      if (me.queue.empty()) continue;
+      msg = *me.queue.front();  // a copy: the header's sequence is per stream
+      me.queue.pop_front();
+    }
+    v1::StreamHeader* h = msg.has_frame() ? msg.mutable_frame()->mutable_header()
+                                          : msg.mutable_joint_state()->mutable_header();
+    h->set_sequence(++seq);
+    h->set_publish_time_unix_ns(UnixNowNs());
+    if (!writer->Write(msg)) break;
+  }
+  std::lock_guard<std::mutex> lock(subs_mu_);
+  subscribers_.remove(&me);
+  return grpc::Status::OK;
+}
+
+v1::ControllerState SimServiceImpl::StateLocked() const {
+  v1::ControllerState s;
+  s.set_source_time_unix_ns(epoch_unix_ns_ + sim_->now_ns());
+  s.mutable_positions_rad_or_m()->Assign(sim_->joint_positions().begin(), sim_->joint_positions().end());
+  s.mutable_velocities()->Assign(sim_->joint_velocities().begin(), sim_->joint_velocities().end());
+  s.set_speed_override(sim_->speed_override());
+  s.set_protective_stop(sim_->protective_stop());
+  s.set_trajectory_done(sim_->trajectory_done());
+  return s;
+}
+
+grpc::Status SimServiceImpl::SetTrajectory(grpc::ServerContext*, const v1::JointTrajectory* req,
+                                           v1::SetTrajectoryResponse* resp) {
+  absl::StatusOr<scenario::JointTrajectory> t = FromProto(*req);
+  if (!t.ok()) return rpc::ToGrpc(t.status());
+  std::lock_guard<std::mutex> lock(sim_mu_);
+  if (absl::Status st = sim_->SetTrajectory(*std::move(t)); !st.ok()) return rpc::ToGrpc(st);
+  *resp->mutable_state() = StateLocked();
+  return grpc::Status::OK;
+}
+
+grpc::Status SimServiceImpl::SetSpeedOverride(grpc::ServerContext*, const v1::SpeedOverrideRequest* req,
+                                              v1::ControllerState* resp) {
+  if (!std::isfinite(req->factor())) {
+    return {grpc::StatusCode::INVALID_ARGUMENT, "speed override must be finite"};
+  }
+  std::lock_guard<std::mutex> lock(sim_mu_);
+  sim_->SetSpeedOverride(req->factor());
+  *resp = StateLocked();
+  return grpc::Status::OK;
+}
+
+grpc::Status SimServiceImpl::ProtectiveStop(grpc::ServerContext*, const v1::ProtectiveStopRequest* req,
+                                            v1::ControllerState* resp) {
+  std::lock_guard<std::mutex> lock(sim_mu_);
+  sim_->SetProtectiveStop(req->engaged());
+  rpc::Log("ilot-sim", "INFO", req->engaged() ? "protective stop engaged" : "protective stop released");
+  *resp = StateLocked();
+  return grpc::Status::OK;
+}
+
+grpc::Status SimServiceImpl::GetTruth(grpc::ServerContext*, const v1::GetTruthRequest*,
+                                      v1::TruthSnapshot* resp) {
+  std::lock_guard<std::mutex> lock(sim_mu_);
+  *resp = ToProto(sim_->Truth(), sim_->scenario(), epoch_unix_ns_);
+  *resp->mutable_controller() = StateLocked();
+  return grpc::Status::OK;
+}
+
+}  // namespace ilot::simsvc

@@ -1,0 +1,474 @@
+// ilot-sim and perception as real processes: a client pipes the simulator's Sensors stream into
+// perception's Ingest; grid deltas arrive in order with source timestamps, the person of
+// baxter-table becomes human cells where the simulator's ground truth has them, malformed /
+// out-of-order / late / unknown-sensor inputs sent directly are refused, counted (GetStats and
+// /metrics) and leave the grid as it was; the simulator's controller obeys stops and
+// trajectories. (cspace is left out: perception's grid is axis-aligned in the cell frame W and
+// the scenario's robot base is yawed by -45 degrees, so no LUT grid can coincide with it.)
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <mutex>
+#include <thread>
+
+#include "ilot/rpc/client.h"
+#include "ilot/v1/perception.grpc.pb.h"
+#include "ilot/v1/sim.grpc.pb.h"
+#include "service_process.h"
+
+namespace ilot {
+namespace {
+
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+constexpr char kScenario[] = "scenarios/baxter-table.yaml";
+
+std::string HttpGet(int port, const std::string& path) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+    ::close(fd);
+    return "";
+  }
+  const std::string req = "GET " + path + " HTTP/1.0\r\nHost: localhost\r\n\r\n";
+  if (::write(fd, req.data(), req.size()) < 0) {
+    ::close(fd);
+    return "";
+  }
+  std::string out;
+  char buf[4096];
+  ssize_t n;
+  while ((n = ::read(fd, buf, sizeof buf)) > 0) out.append(buf, static_cast<size_t>(n));
+  ::close(fd);
+  return out;
+}
+
+// The grid as a subscriber rebuilds it from a snapshot and deltas.
+struct GridMirror {
+  std::mutex mu;
+  v1::WorkspaceGrid grid;
+  std::vector<uint8_t> labels;  // one CellLabel per cell
+  int64_t human_cells = 0;
+  std::vector<uint64_t> sequences;
+  std::vector<int64_t> source_times;
+  std::vector<bool> snapshots;
+  std::string error;  // first inconsistency seen
+
+  void Apply(const v1::GridDelta& d) {
+    std::lock_guard<std::mutex> lock(mu);
+    if (d.labels().size() != static_cast<size_t>(d.cells_size()) && error.empty()) {
+      error = "labels and cells differ in size";
+    }
+    if (d.snapshot()) {
+      grid = d.grid();
+      labels.assign(static_cast<size_t>(grid.nx()) * grid.ny() * grid.nz(), v1::CELL_LABEL_FREE);
+      human_cells = 0;
+    }
+    for (int i = 0; i < d.cells_size(); ++i) {
+      if (d.cells(i) >= labels.size()) {
+        if (error.empty()) error = "cell outside the grid";
+        continue;
+      }
+      uint8_t& l = labels[d.cells(i)];
+      if (l == v1::CELL_LABEL_HUMAN) --human_cells;
+      l = static_cast<uint8_t>(d.labels()[static_cast<size_t>(i)]);
+      if (l == v1::CELL_LABEL_HUMAN) ++human_cells;
+    }
+    sequences.push_back(d.header().sequence());
+    source_times.push_back(d.header().source_time_unix_ns());
+    snapshots.push_back(d.snapshot());
+  }
+};
+
+// The last sim message of each kind, reused as well-formed templates for direct frames.
+struct Templates {
+  std::mutex mu;
+  v1::SensorFrame tof, lidar;
+  v1::JointState joints;
+  uint64_t messages = 0;
+  bool sequence_ok = true, time_ok = true;
+};
+
+std::map<std::string, uint64_t> AsMap(const google::protobuf::Map<std::string, uint64_t>& m) {
+  return {m.begin(), m.end()};
+}
+
+v1::PerceptionStats Stats(v1::PerceptionService::Stub& stub) {
+  grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, seconds(10));
+  v1::PerceptionStats s;
+  EXPECT_TRUE(stub.GetStats(&ctx, {}, &s).ok());
+  return s;
+}
+
+v1::TruthSnapshot Truth(v1::SimService::Stub& stub) {
+  grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, seconds(10));
+  v1::TruthSnapshot t;
+  EXPECT_TRUE(stub.GetTruth(&ctx, {}, &t).ok());
+  return t;
+}
+
+TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
+  testing::ServiceProcess perception(ILOT_BIN_DIR "/perception", {"--scenario", kScenario});
+  ASSERT_TRUE(perception.Start()) << perception.log();
+  testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim",
+                              {"--scenario", kScenario, "--seed", "7", "--realtime-factor", "1"});
+  ASSERT_TRUE(sim.Start()) << sim.log();
+  auto pstub = v1::PerceptionService::NewStub(rpc::MakeChannel(perception.address()));
+  auto sstub = v1::SimService::NewStub(rpc::MakeChannel(sim.address()));
+  const int64_t t_start = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                              std::chrono::system_clock::now().time_since_epoch()).count();
+
+  // Subscribers: grid deltas into a mirror, people updates (latest).
+  GridMirror mirror;
+  grpc::ClientContext grid_ctx;
+  std::thread grid_reader([&] {
+    auto reader = pstub->GridUpdates(&grid_ctx, {});
+    v1::GridDelta d;
+    while (reader->Read(&d)) mirror.Apply(d);
+  });
+  std::mutex people_mu;
+  v1::PeopleUpdate last_people_with_person;
+  uint64_t last_people_seq = 0;
+  bool people_seq_ok = true;
+  grpc::ClientContext people_ctx;
+  std::thread people_reader([&] {
+    auto reader = pstub->People(&people_ctx, {});
+    v1::PeopleUpdate u;
+    while (reader->Read(&u)) {
+      std::lock_guard<std::mutex> lock(people_mu);
+      if (u.header().sequence() <= last_people_seq && last_people_seq != 0) people_seq_ok = false;
+      last_people_seq = u.header().sequence();
+      if (u.people_size() > 0) last_people_with_person = u;
+    }
+  });
+
+  // The pipe: sim Sensors -> perception Ingest.
+  Templates templates;
+  grpc::ClientContext sensors_ctx, ingest_ctx;
+  rpc::SetDeadline(sensors_ctx, seconds(300));
+  rpc::SetDeadline(ingest_ctx, seconds(300));
+  v1::IngestSummary summary;
+  grpc::Status ingest_status;
+  std::thread pipe([&] {
+    auto sensors = sstub->Sensors(&sensors_ctx, {});
+    auto ingest = pstub->Ingest(&ingest_ctx, &summary);
+    v1::SensorInput in;
+    uint64_t last_seq = 0;
+    int64_t last_time = 0;
+    while (sensors->Read(&in)) {
+      const v1::StreamHeader& h = in.has_frame() ? in.frame().header() : in.joint_state().header();
+      {
+        std::lock_guard<std::mutex> lock(templates.mu);
+        if (h.sequence() != last_seq + 1) templates.sequence_ok = false;
+        if (h.source_time_unix_ns() < last_time) templates.time_ok = false;
+        last_seq = h.sequence();
+        last_time = h.source_time_unix_ns();
+        ++templates.messages;
+        if (in.has_joint_state()) templates.joints = in.joint_state();
+        if (in.has_frame() && in.frame().has_depth()) templates.tof = in.frame();
+        if (in.has_frame() && in.frame().has_scan()) templates.lidar = in.frame();
+      }
+      if (!ingest->Write(in)) break;
+    }
+    ingest->WritesDone();
+    ingest_status = ingest->Finish();
+  });
+
+  // Run until the operator has been labelled human for a while (they walk in and stay).
+  const auto deadline = std::chrono::steady_clock::now() + seconds(90);
+  int frames_with_humans = 0;
+  while (std::chrono::steady_clock::now() < deadline && frames_with_humans < 10) {
+    std::this_thread::sleep_for(milliseconds(100));
+    const v1::TruthSnapshot t = Truth(*sstub);
+    const bool inside = t.people_size() == 1 && t.people(0).position_m().x() < 1.9;  // grid: x < 2.03
+    std::lock_guard<std::mutex> lock(mirror.mu);
+    if (inside && mirror.human_cells >= 20) ++frames_with_humans;
+  }
+  sensors_ctx.TryCancel();
+  pipe.join();
+  const v1::TruthSnapshot truth = Truth(*sstub);
+  std::printf("piped %llu messages: %llu frames, %llu joint states, %llu grid updates; %lld human cells; "
+              "person at (%.2f, %.2f)\n",
+              static_cast<unsigned long long>(templates.messages),
+              static_cast<unsigned long long>(summary.accepted_frames()),
+              static_cast<unsigned long long>(summary.accepted_joint_states()),
+              static_cast<unsigned long long>(summary.grid_updates()),
+              static_cast<long long>(mirror.human_cells),
+              truth.people_size() ? truth.people(0).position_m().x() : 0.0,
+              truth.people_size() ? truth.people(0).position_m().y() : 0.0);
+  ASSERT_TRUE(ingest_status.ok()) << ingest_status.error_message();
+  EXPECT_GT(summary.accepted_frames(), 10u);
+  EXPECT_GT(summary.accepted_joint_states(), 50u);
+  EXPECT_EQ(summary.rejected(), 0u);
+  EXPECT_GT(summary.grid_updates(), 5u);
+  {
+    std::lock_guard<std::mutex> lock(templates.mu);
+    EXPECT_TRUE(templates.sequence_ok);
+    EXPECT_TRUE(templates.time_ok);
+    ASSERT_TRUE(templates.tof.has_depth());
+    ASSERT_TRUE(templates.lidar.has_scan());
+    ASSERT_GT(templates.joints.positions_rad_or_m_size(), 0);
+  }
+
+  // Wait for the mirror to catch up with everything perception published.
+  v1::PerceptionStats stats0 = Stats(*pstub);
+  for (int i = 0; i < 100; ++i) {
+    {
+      std::lock_guard<std::mutex> lock(mirror.mu);
+      if (!mirror.sequences.empty() && mirror.sequences.back() == stats0.grid_updates()) break;
+    }
+    std::this_thread::sleep_for(milliseconds(50));
+  }
+  {
+    std::lock_guard<std::mutex> lock(mirror.mu);
+    ASSERT_TRUE(mirror.error.empty()) << mirror.error;
+    ASSERT_GE(mirror.sequences.size(), 5u);
+    EXPECT_TRUE(mirror.snapshots.front());
+    EXPECT_EQ(mirror.sequences.back(), stats0.grid_updates());
+    for (size_t i = 1; i < mirror.sequences.size(); ++i) {
+      EXPECT_GT(mirror.sequences[i], mirror.sequences[i - 1]) << i;
+      if (!mirror.snapshots[i]) {
+        EXPECT_EQ(mirror.sequences[i], mirror.sequences[i - 1] + 1) << i;
+        EXPECT_GT(mirror.source_times[i], mirror.source_times[i - 1]) << i;
+        EXPECT_GT(mirror.source_times[i], t_start - 60'000'000'000) << "source times are unix ns";
+        EXPECT_LE(mirror.source_times[i], stats0.horizon_unix_ns());
+      }
+    }
+    EXPECT_GE(frames_with_humans, 10) << "no human cells in time";
+    EXPECT_EQ(static_cast<uint64_t>(mirror.human_cells), stats0.cells_by_label().at("human"));
+    // The human cells surround the true person (arms reach toward the table: loose bound).
+    double sx = 0, sy = 0;
+    int64_t n = 0;
+    const v1::WorkspaceGrid& g = mirror.grid;
+    for (size_t c = 0; c < mirror.labels.size(); ++c) {
+      if (mirror.labels[c] != v1::CELL_LABEL_HUMAN) continue;
+      sx += g.origin_m().x() + (static_cast<double>(c % g.nx()) + 0.5) * g.cell_m();
+      sy += g.origin_m().y() + (static_cast<double>((c / g.nx()) % g.ny()) + 0.5) * g.cell_m();
+      ++n;
+    }
+    ASSERT_GT(n, 0);
+    ASSERT_EQ(truth.people_size(), 1);
+    EXPECT_NEAR(sx / static_cast<double>(n), truth.people(0).position_m().x(), 0.5);
+    EXPECT_NEAR(sy / static_cast<double>(n), truth.people(0).position_m().y(), 0.5);
+  }
+  {
+    std::lock_guard<std::mutex> lock(people_mu);
+    EXPECT_TRUE(people_seq_ok);
+    ASSERT_GT(last_people_with_person.people_size(), 0);
+    const auto& p = last_people_with_person.people(0);
+    EXPECT_GE(p.id(), 0);
+    EXPECT_NEAR(p.position_m().x(), truth.people(0).position_m().x(), 0.6);
+    EXPECT_NEAR(p.position_m().y(), truth.people(0).position_m().y(), 0.6);
+  }
+
+  // Direct inputs, each wrong in one way (and one good joint state that makes the last late).
+  stats0 = Stats(*pstub);
+  const int64_t h = stats0.horizon_unix_ns();
+  int64_t lidar_last = 0;
+  for (const auto& s : stats0.sensors()) {
+    if (s.name() == templates.lidar.sensor()) lidar_last = s.last_source_time_unix_ns();
+  }
+  ASSERT_GT(lidar_last, 0);
+  std::vector<v1::SensorInput> bad;
+  auto frame = [&](const v1::SensorFrame& f, int64_t t) {
+    v1::SensorInput in;
+    *in.mutable_frame() = f;
+    in.mutable_frame()->mutable_header()->set_source_time_unix_ns(t);
+    return in;
+  };
+  {
+    v1::SensorInput unknown = frame(templates.tof, h + 1'000'000);
+    unknown.mutable_frame()->set_sensor("tof_ceiling");
+    bad.push_back(unknown);
+    v1::SensorInput small = frame(templates.tof, h + 1'000'000);
+    small.mutable_frame()->mutable_depth()->set_width(320);
+    small.mutable_frame()->mutable_depth()->set_height(240);
+    small.mutable_frame()->mutable_depth()->mutable_depth_m()->resize(320 * 240 * 4);
+    bad.push_back(small);
+    v1::SensorInput nan = frame(templates.tof, h + 1'000'000);
+    const float q = std::numeric_limits<float>::quiet_NaN();
+    std::memcpy(nan.mutable_frame()->mutable_depth()->mutable_depth_m()->data() + 4 * 1000, &q, 4);
+    bad.push_back(nan);
+    v1::SensorInput kind = frame(templates.tof, h + 1'000'000);
+    kind.mutable_frame()->set_sensor(templates.lidar.sensor());
+    bad.push_back(kind);
+    bad.push_back(frame(templates.lidar, lidar_last - 1'000'000));  // out of order
+    v1::SensorInput joints;
+    *joints.mutable_joint_state() = templates.joints;
+    joints.mutable_joint_state()->mutable_header()->set_source_time_unix_ns(h + 5'000'000);
+    bad.push_back(joints);  // accepted: moves the horizon
+    bad.push_back(frame(templates.lidar, h + 2'000'000));  // after its own last, behind: late
+    v1::SensorInput short_joints = joints;
+    short_joints.mutable_joint_state()->mutable_positions_rad_or_m()->RemoveLast();
+    short_joints.mutable_joint_state()->mutable_header()->set_source_time_unix_ns(h + 6'000'000);
+    bad.push_back(short_joints);
+  }
+  v1::IngestSummary bad_summary;
+  {
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, seconds(30));
+    auto ingest = pstub->Ingest(&ctx, &bad_summary);
+    for (const auto& in : bad) ASSERT_TRUE(ingest->Write(in));
+    ingest->WritesDone();
+    ASSERT_TRUE(ingest->Finish().ok());
+  }
+  EXPECT_EQ(bad_summary.rejected(), 7u);
+  EXPECT_EQ(bad_summary.accepted_frames(), 0u);
+  EXPECT_EQ(bad_summary.accepted_joint_states(), 1u);
+  EXPECT_EQ(bad_summary.grid_updates(), 0u);
+  const std::map<std::string, uint64_t> want = {{"unknown_sensor", 1}, {"wrong_size", 2},
+                                                {"non_finite", 1},     {"wrong_kind", 1},
+                                                {"out_of_order", 1},   {"late", 1}};
+  EXPECT_EQ(AsMap(bad_summary.rejected_by_reason()), want);
+  const v1::PerceptionStats stats1 = Stats(*pstub);
+  EXPECT_EQ(stats1.rejected(), 7u);
+  EXPECT_EQ(stats1.grid_updates(), stats0.grid_updates());
+  EXPECT_EQ(stats1.accepted_frames(), stats0.accepted_frames());
+  EXPECT_EQ(stats1.horizon_unix_ns(), h + 5'000'000);
+  EXPECT_EQ(AsMap(stats1.cells_by_label()), AsMap(stats0.cells_by_label()));
+  // A new subscriber's snapshot is exactly the mirror built before the bad inputs.
+  {
+    GridMirror fresh;
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, seconds(30));
+    auto reader = pstub->GridUpdates(&ctx, {});
+    v1::GridDelta d;
+    ASSERT_TRUE(reader->Read(&d));
+    EXPECT_TRUE(d.snapshot());
+    EXPECT_EQ(d.header().sequence(), stats0.grid_updates());
+    fresh.Apply(d);
+    ctx.TryCancel();
+    std::lock_guard<std::mutex> lock(mirror.mu);
+    EXPECT_EQ(mirror.sequences.back(), stats0.grid_updates()) << "the bad inputs published a delta";
+    EXPECT_TRUE(fresh.labels == mirror.labels);
+  }
+  const std::string metrics = HttpGet(perception.metrics_port(), "/metrics");
+  EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"unknown_sensor\"} 1"), std::string::npos)
+      << metrics.substr(0, 2000);
+  EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"wrong_size\"} 2"), std::string::npos);
+  EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"late\"} 1"), std::string::npos);
+  EXPECT_NE(metrics.find("ilot_rpc_total{"), std::string::npos);
+  EXPECT_NE(perception.log().find("unknown_sensor"), std::string::npos);
+
+  grid_ctx.TryCancel();
+  people_ctx.TryCancel();
+  grid_reader.join();
+  people_reader.join();
+  EXPECT_EQ(perception.Stop(SIGTERM), 0);
+  EXPECT_NE(HttpGet(sim.metrics_port(), "/metrics").find("ilot_sim_published_total{kind=\"tof\"}"),
+            std::string::npos);
+}
+
+// Every shipped scenario's sensors (RGB included) pass perception's validation unchanged.
+class EveryScenario : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EveryScenario, SimulatedFramesAreAllAccepted) {
+  const std::string scenario = "scenarios/" + GetParam() + ".yaml";
+  testing::ServiceProcess perception(ILOT_BIN_DIR "/perception", {"--scenario", scenario});
+  ASSERT_TRUE(perception.Start()) << perception.log();
+  testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim", {"--scenario", scenario});
+  ASSERT_TRUE(sim.Start()) << sim.log();
+  auto pstub = v1::PerceptionService::NewStub(rpc::MakeChannel(perception.address()));
+  auto sstub = v1::SimService::NewStub(rpc::MakeChannel(sim.address()));
+  grpc::ClientContext sensors_ctx, ingest_ctx;
+  rpc::SetDeadline(sensors_ctx, seconds(3));  // about 3 s of the cell, then the stream ends
+  rpc::SetDeadline(ingest_ctx, seconds(60));
+  v1::IngestSummary summary;
+  {
+    auto sensors = sstub->Sensors(&sensors_ctx, {});
+    auto ingest = pstub->Ingest(&ingest_ctx, &summary);
+    v1::SensorInput in;
+    while (sensors->Read(&in)) ASSERT_TRUE(ingest->Write(in));
+    EXPECT_EQ(sensors->Finish().error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+    ingest->WritesDone();
+    ASSERT_TRUE(ingest->Finish().ok());
+  }
+  EXPECT_EQ(summary.rejected(), 0u) << perception.log();
+  EXPECT_GT(summary.accepted_joint_states(), 100u);
+  EXPECT_GT(summary.grid_updates(), 5u);
+  const v1::PerceptionStats stats = Stats(*pstub);
+  EXPECT_EQ(stats.scenario(), GetParam());
+  for (const auto& s : stats.sensors()) {
+    EXPECT_GT(s.accepted(), 5u) << s.name();
+    EXPECT_LE(s.last_source_time_unix_ns(), stats.horizon_unix_ns()) << s.name();
+  }
+  EXPECT_GT(stats.grid_updates(), 1u);
+  EXPECT_EQ(perception.Stop(SIGTERM), 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Shipped, EveryScenario, ::testing::Values("scara-table", "cooking-island"));
+
+TEST(Sim, ControllerStopsOverridesAndFollowsTrajectories) {
+  testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim",
+                              {"--scenario", kScenario, "--realtime-factor", "2"});
+  ASSERT_TRUE(sim.Start()) << sim.log();
+  auto stub = v1::SimService::NewStub(rpc::MakeChannel(sim.address()));
+  auto call = [&](auto method, const auto& req, auto* resp) {
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, seconds(10));
+    return ((*stub).*method)(&ctx, req, resp);
+  };
+  v1::ControllerState state;
+  v1::ProtectiveStopRequest stop;
+  stop.set_engaged(true);
+  ASSERT_TRUE(call(&v1::SimService::Stub::ProtectiveStop, stop, &state).ok());
+  EXPECT_TRUE(state.protective_stop());
+  std::this_thread::sleep_for(milliseconds(100));
+  const v1::ControllerState held = Truth(*stub).controller();
+  std::this_thread::sleep_for(milliseconds(400));
+  const v1::ControllerState later = Truth(*stub).controller();
+  EXPECT_GT(later.source_time_unix_ns(), held.source_time_unix_ns());
+  ASSERT_EQ(later.positions_rad_or_m_size(), 7);
+  for (int i = 0; i < 7; ++i) EXPECT_EQ(later.positions_rad_or_m(i), held.positions_rad_or_m(i));
+
+  v1::SpeedOverrideRequest o;
+  o.set_factor(2.5);
+  ASSERT_TRUE(call(&v1::SimService::Stub::SetSpeedOverride, o, &state).ok());
+  EXPECT_EQ(state.speed_override(), 1.0);  // clamped
+
+  v1::JointTrajectory bad;
+  bad.add_waypoints()->add_q(0.0);  // one value for seven joints
+  bad.mutable_waypoints(0)->set_t_s(1.0);
+  v1::SetTrajectoryResponse tr;
+  EXPECT_EQ(call(&v1::SimService::Stub::SetTrajectory, bad, &tr).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+
+  v1::JointTrajectory move;
+  v1::JointWaypoint* w = move.add_waypoints();
+  *w->mutable_q() = later.positions_rad_or_m();
+  const double q0 = later.positions_rad_or_m(0);
+  const double target = q0 > 0 ? q0 - 0.1 : q0 + 0.1;
+  w->set_q(0, target);
+  w->set_t_s(0.5);
+  ASSERT_TRUE(call(&v1::SimService::Stub::SetTrajectory, move, &tr).ok());
+  stop.set_engaged(false);
+  ASSERT_TRUE(call(&v1::SimService::Stub::ProtectiveStop, stop, &state).ok());
+  v1::ControllerState done;
+  for (int i = 0; i < 100 && !done.trajectory_done(); ++i) {
+    std::this_thread::sleep_for(milliseconds(50));
+    done = Truth(*stub).controller();
+  }
+  EXPECT_TRUE(done.trajectory_done());
+  EXPECT_NEAR(done.positions_rad_or_m(0), target, 1e-9);
+  for (int i = 1; i < 7; ++i) EXPECT_NEAR(done.positions_rad_or_m(i), later.positions_rad_or_m(i), 1e-9);
+  const v1::TruthSnapshot truth = Truth(*stub);
+  ASSERT_EQ(truth.people_size(), 1);
+  EXPECT_TRUE(std::isfinite(truth.min_human_robot_distance_m()));
+  EXPECT_EQ(truth.contact(), truth.min_human_robot_distance_m() <= 0.0);
+  EXPECT_EQ(truth.people(0).name(), "operator");
+  EXPECT_EQ(sim.Stop(SIGTERM), 0);
+}
+
+}  // namespace
+}  // namespace ilot
