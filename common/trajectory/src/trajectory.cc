@@ -118,9 +118,74 @@ absl::StatusOr<TimedTrajectory> Parametrize(const Path& path, const DistanceFn& 
   }
   const Eigen::VectorXd& a = limits.max_acceleration;
   std::vector<Eigen::VectorXd> delta(m - 1);
-  std::vector<double> dt(m - 1, 0.0);
+  for (size_t j = 0; j + 1 < m; ++j) delta[j] = Diff(q[j], q[j + 1], period);
+  // Work with segment rates r_j = 1 / dt_j (V_j = delta_j r_j). Upper bounds first: the speed
+  // caps, start/stop from rest on the end segments, and a corner bound at each interior waypoint
+  // (the bound for equal rates on both sides: |delta_j - delta_{j-1}|_i r^2 <= a_i).
+  const double kInf = std::numeric_limits<double>::infinity();
+  std::vector<double> r(m - 1, kInf);
   for (size_t j = 0; j + 1 < m; ++j) {
-    delta[j] = Diff(q[j], q[j + 1], period);
+    for (int i = 0; i < nj; ++i) {
+      const double dq = std::abs(delta[j][i]);
+      if (dq == 0.0) continue;
+      const double v = std::min(cap[j][i], cap[j + 1][i]);
+      r[j] = std::min(r[j], v / dq);
+      if (j == 0 || j + 2 == m) r[j] = std::min(r[j], std::sqrt(a[i] / (2.0 * dq)));
+    }
+  }
+  for (size_t j = 1; j + 1 < m; ++j) {
+    for (int i = 0; i < nj; ++i) {
+      const double turn = std::abs(delta[j][i] - delta[j - 1][i]);
+      if (turn == 0.0) continue;
+      const double rc = std::sqrt(a[i] / turn);
+      r[j - 1] = std::min(r[j - 1], rc);
+      r[j] = std::min(r[j], rc);
+    }
+  }
+  for (double& x : r) {
+    if (!(x > 0.0)) x = 0.0;
+  }
+  // The interior acceleration bound at waypoint j (between segments j-1 and j), in rates.
+  auto ok_rates = [&](size_t j, double r_prev, double r_next) {
+    const double room = 0.5 * (1.0 / r_prev + 1.0 / r_next);
+    for (int i = 0; i < nj; ++i) {
+      const double dv = delta[j][i] * r_next - delta[j - 1][i] * r_prev;
+      if (std::abs(dv) > a[i] * room * (1.0 - 1e-12)) return false;
+    }
+    return true;
+  };
+  // Largest x in [lo, hi] such that pred holds on [lo, x], with pred(lo) true (equal rates on
+  // both sides of a waypoint are feasible once the corner bound holds). Keeping to the interval
+  // that contains lo avoids the degenerate slow/fast alternation the discrete model would allow.
+  auto largest = [](double lo, double hi, auto&& pred) {
+    if (pred(hi)) return hi;
+    for (int it = 0; it < 50; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      if (pred(mid)) {
+        lo = mid;
+      } else {
+        hi = mid;
+      }
+    }
+    return lo;
+  };
+  // Backward: decelerate ahead of slow segments, over as many segments as it takes.
+  for (size_t j = m - 2; j >= 1; --j) {
+    if (r[j - 1] > r[j] && r[j] > 0.0) r[j - 1] = largest(r[j], r[j - 1], [&](double x) { return ok_rates(j, x, r[j]); });
+  }
+  // Forward: accelerate only as fast as allowed.
+  for (size_t j = 1; j + 1 < m; ++j) {
+    if (r[j] > r[j - 1] && r[j - 1] > 0.0) r[j] = largest(r[j - 1], r[j], [&](double x) { return ok_rates(j, r[j - 1], x); });
+  }
+  bool feasible = true;
+  for (size_t j = 0; j + 1 < m; ++j) feasible = feasible && r[j] > 0.0 && std::isfinite(r[j]);
+  for (size_t j = 1; feasible && j + 1 < m; ++j) feasible = ok_rates(j, r[j - 1], r[j]);
+  std::vector<double> dt(m - 1, 0.0);
+  if (feasible) {
+    for (size_t j = 0; j + 1 < m; ++j) dt[j] = 1.0 / r[j];
+  } else {
+    // Fallback (never seen in the tests, kept for safety): grow durations one segment at a time.
+  for (size_t j = 0; j + 1 < m; ++j) {
     for (int i = 0; i < nj; ++i) {
       const double v = std::min(cap[j][i], cap[j + 1][i]);
       const double dq = std::abs(delta[j][i]);
@@ -162,6 +227,7 @@ absl::StatusOr<TimedTrajectory> Parametrize(const Path& path, const DistanceFn& 
   }
   for (size_t j = 1; j + 1 < m; ++j) {  // forward: guarantees every interior bound
     dt[j] = grow(dt[j], [&](double x) { return ok_at(j, dt[j - 1], x); });
+  }
   }
   out.waypoints.resize(m);
   double t = 0.0;
