@@ -101,6 +101,8 @@ struct Result {
   int id_switches = 0, frames_tracked = 0, frames_visible = 0;
   std::size_t changes_sum = 0;
   int seen_free_max = 0;
+  // Per label, the share of seen human cells (averaged over frames with the person in view).
+  double seen_share_sum[6] = {0, 0, 0, 0, 0, 0};
 };
 
 int RunScenario(const std::string& name, bool quick, const std::string& out_dir) {
@@ -220,6 +222,7 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
     // Ground truth: visible human cells (noise-free ray endpoints on a person).
     std::vector<std::uint8_t> visible(spec.num_cells(), 0);
     std::size_t n_visible = 0, hit_visible = 0, free_visible = 0;
+    std::size_t by_label[6] = {0, 0, 0, 0, 0, 0};
     for (const auto& cam : cams) {
       ilot::sim::DepthImage truth;
       std::vector<int> prim;
@@ -237,6 +240,7 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
           ++n_visible;
           hit_visible += grid.label(*c) == CellLabel::kHuman;
           free_visible += grid.label(*c) == CellLabel::kFree;
+          ++by_label[static_cast<int>(grid.label(*c))];
         }
       }
     }
@@ -248,7 +252,8 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
       const Eigen::Vector3d p = spec.CellCenter(c);
       if (human) {
         ++labelled;
-        labelled_on_body += scene.FindContaining(p, Label::kHuman, 2 * spec.cell_m) >= 0;
+        const bool on = scene.FindContaining(p, Label::kHuman, 2 * spec.cell_m) >= 0;
+        labelled_on_body += on;
       }
       if (f % 5 == 0 && scene.FindContaining(p, Label::kHuman, 0.0) >= 0) {
         ++volume;
@@ -262,6 +267,9 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
       res.recall_sum += recall;
       ++res.recall_frames;
       res.seen_free_max = std::max(res.seen_free_max, static_cast<int>(free_visible));
+      for (int l = 0; l < 6; ++l) {
+        res.seen_share_sum[l] += static_cast<double>(by_label[l]) / static_cast<double>(n_visible);
+      }
       if (res.entry_frame < 0) res.entry_frame = f;
       if (f == res.entry_frame + 1) res.recall_after_2 = recall;
       if (res.labelled_frame < 0 && recall >= 0.5) res.labelled_frame = f;
@@ -301,7 +309,8 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
       "\"human_recall\":%.3f,\"human_recall_after_2_frames\":%.3f,"
       "\"human_recall_volume\":%.3f,\"human_precision\":%.3f,\"seen_human_cells_free_max\":%d,"
       "\"frames_to_label\":%d,\"id_switches\":%d,\"frames_tracked\":%d,\"frames_visible\":%d,"
-      "\"changes_per_frame\":%.0f}\n",
+      "\"changes_per_frame\":%.0f,\"seen_human_share\":{\"unknown\":%.3f,\"free\":%.4f,"
+      "\"robot\":%.3f,\"obstacle\":%.3f}}\n",
       name.c_str(), spec.num_cells(), lc.num_beams(), res.frames, Percentile(res.update_ms, 0.5),
       Percentile(res.update_ms, 0.9), Percentile(res.octomap_ms, 0.5), res.octomap_ms.size(),
       Percentile(res.octomap_ms, 0.5) / std::max(1e-9, Percentile(res.update_ms, 0.5)),
@@ -311,7 +320,11 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
       res.precision_frames ? res.precision_sum / res.precision_frames : 0.0, res.seen_free_max,
       (res.entry_frame >= 0 && res.labelled_frame >= 0) ? res.labelled_frame - res.entry_frame + 1 : -1,
       res.id_switches, res.frames_tracked, res.frames_visible,
-      static_cast<double>(res.changes_sum) / std::max(1, res.frames));
+      static_cast<double>(res.changes_sum) / std::max(1, res.frames),
+      res.seen_share_sum[0] / std::max(1, res.recall_frames),
+      res.seen_share_sum[1] / std::max(1, res.recall_frames),
+      res.seen_share_sum[2] / std::max(1, res.recall_frames),
+      res.seen_share_sum[5] / std::max(1, res.recall_frames));
   std::fflush(stdout);
   return 0;
 }

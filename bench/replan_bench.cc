@@ -22,6 +22,7 @@
 #include "ilot/lut/lut_file.h"
 #include "ilot/lut/lut_request.h"
 #include "ilot/planning/grid_planners.h"
+#include "ilot/replan/replanner.h"
 #include "ilot/scene/pipeline.h"
 #include "ilot/trajectory/trajectory.h"
 #include "ilot/util/cli.h"
@@ -149,10 +150,15 @@ int RunReplanBench(const ilot::cli::Args& args) {
     std::fprintf(stderr, "replan bench: no clear start/goal cell\n");
     return 1;
   }
-  ilot::planning::SkeletonAStar planner({.skeleton = {.delta = delta}});
-  ilot::trajectory::Path current{g.JointsOfCell(a_cell)};
+  // The online chain under test: replan::Replanner (maps on 2 threads, skeleton A* with its
+  // memo kept across frames, fusion with the current path, speed-modulated timing).
+  auto replanner = ilot::replan::Replanner::Create(*robot, {.delta = delta, .k_h = k_h, .threads = 2});
+  if (!replanner.ok()) {
+    std::fprintf(stderr, "replan bench: %s\n", replanner.status().ToString().c_str());
+    return 1;
+  }
+  Eigen::VectorXd here_q = g.JointsOfCell(a_cell);
   int64_t goal = b_cell;
-  const ilot::trajectory::DistanceFn dist = [&g](const Eigen::VectorXd& q) { return g.DistanceAt(g.CoordsOf(q)); };
   std::vector<double> total, update, maps_ms, plan, fuse, vox, changed_w, changed_c;
   int ok = 0, legs = 0;
   for (int f = 1; f <= frames; ++f) {
@@ -163,43 +169,32 @@ int RunReplanBench(const ilot::cli::Args& args) {
     if (!projection->ApplyLabels(labels).ok()) return 1;
     const auto changed = projection->Publish();
     const auto t2 = Clock::now();
-    if (!ilot::scene::UpdateMaps(projection->obstacle(), projection->human(), k_h, *maps).ok()) return 1;
+    if (!replanner->Update(projection->obstacle(), projection->human()).ok()) return 1;
     const auto t3 = Clock::now();
-    const int64_t here = g.CellAtJoints(current.front());
-    const auto r = planner.Plan(g, {.start = here, .goal = goal});
+    const auto r = replanner->Replan(here_q, g.JointsOfCell(goal));
     const auto t4 = Clock::now();
-    bool fused_ok = false;
-    if (r.status == ilot::planning::PlanStatus::kSuccess) {
-      ++ok;
-      auto fused = ilot::trajectory::FuseTrajectories(current, r.joints, dist, {.horizon = 10, .gamma = 0.5, .period = period});
-      if (fused.ok()) {
-        current = *std::move(fused);
-        fused_ok = true;
-      }
-    }
-    const auto t5 = Clock::now();
+    const bool planned = r.status == ilot::planning::PlanStatus::kSuccess;
+    ok += planned ? 1 : 0;
     vox.push_back(Ms(t0, t1));
     update.push_back(Ms(t1, t2));
     maps_ms.push_back(Ms(t2, t3));
-    plan.push_back(Ms(t3, t4));
-    fuse.push_back(Ms(t4, t5));
-    total.push_back(Ms(t1, t5));
+    plan.push_back(r.plan_ms);
+    fuse.push_back(Ms(t3, t4) - r.plan_ms);  // fusion + densify + time parametrisation
+    total.push_back(Ms(t1, t4));
     changed_w.push_back(static_cast<double>(projection->last_stats().cells_changed));
     changed_c.push_back(static_cast<double>(changed.size()));
     if (per_frame) {
       std::printf("{\"bench\":\"replan\",\"frame\":%d,\"ms\":%.3f,\"update_ms\":%.3f,\"maps_ms\":%.3f,\"plan_ms\":%.3f,"
-                  "\"fuse_ms\":%.3f,\"changed_wcells\":%lld,\"changed_ccells\":%zu,\"status\":\"%s\",\"retained\":%lld,"
-                  "\"invalidated\":%lld}\n",
+                  "\"fuse_ms\":%.3f,\"changed_wcells\":%lld,\"changed_ccells\":%zu,\"status\":\"%s\",\"fused\":%s}\n",
                   f, total.back(), update.back(), maps_ms.back(), plan.back(), fuse.back(),
                   static_cast<long long>(projection->last_stats().cells_changed), changed.size(),
-                  std::string(ilot::planning::PlanStatusName(r.status)).c_str(),
-                  static_cast<long long>(planner.last_update().retained),
-                  static_cast<long long>(planner.last_update().invalidated));
+                  std::string(ilot::planning::PlanStatusName(r.status)).c_str(), r.fused ? "true" : "false");
     }
     // The robot moves one path point every other frame; at the goal it turns back.
-    if (fused_ok && f % 2 == 0 && current.size() > 1) current.erase(current.begin());
-    if (g.CellAtJoints(current.front()) == goal) {
+    if (planned && f % 2 == 0 && r.path.size() > 1) here_q = r.path[1];
+    if (g.CellAtJoints(here_q) == goal) {
       goal = goal == b_cell ? a_cell : b_cell;
+      replanner->Reset();
       ++legs;
     }
   }
@@ -213,7 +208,7 @@ int RunReplanBench(const ilot::cli::Args& args) {
               "\"target_p99_ms\":20,\"update_p50_ms\":%.3f,\"update_p99_ms\":%.3f,\"maps_p50_ms\":%.3f,"
               "\"maps_p99_ms\":%.3f,\"plan_p50_ms\":%.3f,\"plan_p99_ms\":%.3f,\"fuse_p50_ms\":%.3f,"
               "\"voxelize_p50_ms\":%.3f,\"mean_changed_wcells\":%.1f,\"mean_changed_ccells\":%.1f,"
-              "\"replans_ok\":%d,\"legs_done\":%d,\"threads\":1,\"lut_build_s\":%.1f}\n",
+              "\"replans_ok\":%d,\"legs_done\":%d,\"threads\":2,\"lut_build_s\":%.1f}\n",
               scene->name.c_str(), ilot::lut::FormatGrid(grid).c_str(), static_cast<long long>(grid.Cells()),
               static_cast<long long>(g.topology.Cells()), frames, Pct(total, 0.5), Pct(total, 0.99),
               Pct(total, 1.0), Pct(update, 0.5), Pct(update, 0.99), Pct(maps_ms, 0.5), Pct(maps_ms, 0.99),

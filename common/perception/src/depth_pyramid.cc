@@ -29,10 +29,14 @@ MinMaxPyramid::MinMaxPyramid(int width, int height) : width_(width), height_(hei
 }
 
 void MinMaxPyramid::Build(const float* depth_m, std::uint32_t used_levels) {
-  const std::size_t n = static_cast<std::size_t>(width_) * height_;
-  for (std::size_t i = 0; i < n; ++i) {
+  auto texel0 = [depth_m](std::size_t i) {
     const float d = depth_m[i];
-    mip_[i] = (d > 0.0f && d < kInf) ? MinMax{d, d} : MinMax{kInf, -kInf};
+    return (d > 0.0f && d < kInf) ? MinMax{d, d} : MinMax{kInf, -kInf};
+  };
+  const bool need_level0 = used_levels == 0 || (used_levels & 1u) != 0 || levels_.size() == 1;
+  if (need_level0) {
+    const std::size_t n = static_cast<std::size_t>(width_) * height_;
+    for (std::size_t i = 0; i < n; ++i) mip_[i] = texel0(i);
   }
   for (std::size_t l = 1; l < levels_.size(); ++l) {
     const Level& src = levels_[l - 1];
@@ -43,11 +47,14 @@ void MinMaxPyramid::Build(const float* depth_m, std::uint32_t used_levels) {
       const int y0 = 2 * y, y1 = std::min(2 * y + 1, src.height - 1);
       for (int x = 0; x < dst.width; ++x) {
         const int x0 = 2 * x, x1 = std::min(2 * x + 1, src.width - 1);
+        const std::size_t i00 = static_cast<std::size_t>(y0) * src.width + x0;
+        const std::size_t i01 = static_cast<std::size_t>(y0) * src.width + x1;
+        const std::size_t i10 = static_cast<std::size_t>(y1) * src.width + x0;
+        const std::size_t i11 = static_cast<std::size_t>(y1) * src.width + x1;
         d[static_cast<std::size_t>(y) * dst.width + x] =
-            Merge(Merge(s[static_cast<std::size_t>(y0) * src.width + x0],
-                        s[static_cast<std::size_t>(y0) * src.width + x1]),
-                  Merge(s[static_cast<std::size_t>(y1) * src.width + x0],
-                        s[static_cast<std::size_t>(y1) * src.width + x1]));
+            (l == 1 && !need_level0)
+                ? Merge(Merge(texel0(i00), texel0(i01)), Merge(texel0(i10), texel0(i11)))
+                : Merge(Merge(s[i00], s[i01]), Merge(s[i10], s[i11]));
       }
     }
   }
@@ -66,6 +73,36 @@ void MinMaxPyramid::Build(const float* depth_m, std::uint32_t used_levels) {
       }
     }
   }
+}
+
+bool MinMaxPyramid::AnyInRange(const float* depth_m, int u_lo, int u_hi, int v_lo, int v_hi,
+                               float lo_m, float hi_m) const {
+  // Level-2 blocks (4x4 pixels) whose range misses [lo, hi] are skipped; the others are read
+  // pixel by pixel (level 0 of the mip may not be built). A recursive descent was slower.
+  const int L = std::min(2, static_cast<int>(levels_.size()) - 1);
+  const Level& lv = levels_[L];
+  const MinMax* t = mip_.data() + lv.offset;
+  for (int ty = v_lo >> L; ty <= (v_hi >> L); ++ty) {
+    const int y0 = std::max(v_lo, ty << L), y1 = std::min(v_hi, ((ty + 1) << L) - 1);
+    for (int tx = u_lo >> L; tx <= (u_hi >> L); ++tx) {
+      const MinMax m = t[static_cast<std::size_t>(ty) * lv.width + tx];
+      if (m.min_m > hi_m || m.max_m < lo_m) continue;  // no pixel of the block in range
+      const int x0 = std::max(u_lo, tx << L), x1 = std::min(u_hi, ((tx + 1) << L) - 1);
+      const bool whole = x0 == (tx << L) && y0 == (ty << L) &&
+                         x1 == std::min(width_, (tx + 1) << L) - 1 &&
+                         y1 == std::min(height_, (ty + 1) << L) - 1;
+      if (whole && ((m.min_m >= lo_m && m.min_m <= hi_m) || (m.max_m >= lo_m && m.max_m <= hi_m))) {
+        return true;
+      }
+      for (int y = y0; y <= y1; ++y) {
+        const float* row = depth_m + static_cast<std::size_t>(y) * width_;
+        for (int x = x0; x <= x1; ++x) {
+          if (row[x] >= lo_m && row[x] <= hi_m) return true;
+        }
+      }
+    }
+  }
+  return false;
 }
 
 MinMaxPyramid::WindowRef MinMaxPyramid::WindowFor(int u_lo, int u_hi, int v_lo,

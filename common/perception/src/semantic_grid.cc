@@ -10,8 +10,12 @@
 namespace ilot::perception {
 namespace {
 
-constexpr std::uint8_t kMiss = 1, kHit = 2, kPartial = 4;
-constexpr std::uint8_t kBackgroundFlag = 1, kRobotFlag = 2;
+// Per-frame observation bits of a cell: a camera ray passes it clearly (miss), a ray ends in
+// it (hit), it is partly hidden (partial), only the central ray passes it clearly (weak
+// miss), a LiDAR beam passes it (lidar miss; a line, not a footprint).
+constexpr std::uint8_t kMiss = 1, kHit = 2, kPartial = 4, kWeakMiss = 8, kLidarMiss = 16,
+                        kStrongHit = 32;
+constexpr std::uint8_t kBackgroundFlag = 1, kRobotFlag = 2, kPriorObstacleFlag = 4;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr float kPrior = 0.5f;
 
@@ -69,7 +73,8 @@ struct SemanticGrid::CameraState {
   PinholeCamera model;
   MinMaxPyramid pyramid;
   std::uint32_t used_levels = 0;
-  std::vector<Entry> entries;
+  float footprint_r_m = 0.0f;
+  std::vector<Entry> entries;  // sorted by pixel: the depth image is read in order
 };
 
 SemanticGrid::SemanticGrid(GridSpec spec, GridParams params)
@@ -118,6 +123,13 @@ int SemanticGrid::AddCamera(const PinholeCamera& camera) {
                                                        static_cast<int>(std::floor(u))),
                             static_cast<float>(z)});
   }
+  cam->footprint_r_m = static_cast<float>(r);
+  // Pixel order: depth and pyramid reads stream through memory, the per-cell bit writes go to
+  // a byte array that stays in cache.
+  std::stable_sort(cam->entries.begin(), cam->entries.end(),
+                   [](const CameraState::Entry& x, const CameraState::Entry& y) {
+                     return x.pixel < y.pixel;
+                   });
   cameras_.push_back(std::move(cam));
   return static_cast<int>(cameras_.size()) - 1;
 }
@@ -170,29 +182,55 @@ void SemanticGrid::FuseCamera(CameraState& cam, const DepthFrame& frame) {
   const float miss_beyond = h + params_.free_margin_m;
   const cv::Mat* bgr = frame.bgr;
   std::uint8_t* obs = obs_.data();
+  const int width = cam.model.width, height = cam.model.height;
+  const float fr_u = static_cast<float>(cam.model.fx) * cam.footprint_r_m;
+  const float fr_v = static_cast<float>(cam.model.fy) * cam.footprint_r_m;
+  // Exact footprint scan for an ambiguous (min < z - h <= max) occupied cell: does a ray of
+  // its footprint end inside it? Keeps limbs in front of a body, and silhouette rims, hit.
+  auto scan_hit = [&](std::uint32_t pixel, float z) {
+    const int u = static_cast<int>(pixel % static_cast<std::uint32_t>(width));
+    const int v = static_cast<int>(pixel / static_cast<std::uint32_t>(width));
+    const int du = static_cast<int>(fr_u / z), dv = static_cast<int>(fr_v / z);
+    const int u0 = std::max(0, u - du), u1 = std::min(width - 1, u + du);
+    const int v0 = std::max(0, v - dv), v1 = std::min(height - 1, v + dv);
+    return cam.pyramid.AnyInRange(depth, u0, u1, v0, v1, z - h, z + h);
+  };
   for (const CameraState::Entry& e : cam.entries) {
     const MinMax mm = win[e.window];
     if (mm.min_m == kInf) continue;  // no return anywhere in the footprint
     const float z = e.z_m;
+    const float lo = z - h, hi = z + h;
     const float c = depth[e.pixel];
-    // The central ray ends in the cell, or the nearest surface of the footprint lies in it.
-    const bool hit = (c > 0.0f && c >= z - h && c <= z + h) || (mm.min_m >= z - h && mm.min_m <= z + h);
+    // The central ray ends in the cell, or the nearest / farthest surface of the footprint
+    // lies in it.
+    const bool centre_hit = c >= lo && c <= hi;
+    bool hit = centre_hit || (mm.min_m >= lo && mm.min_m <= hi);
     if (!hit) {
-      if (mm.min_m > z + h) {
-        // Every ray of the footprint passes the cell (the central one by the margin).
-        if (mm.min_m > z + miss_beyond || c > z + miss_beyond) obs[e.cell] |= kMiss;
-      } else if (mm.max_m >= z - h) {
-        // Partly hidden by something nearer, some rays reach or pass it: cannot tell.
-        obs[e.cell] |= kPartial;
+      if (mm.min_m > hi) {
+        // Every ray of the footprint passes the cell: clearly (strong miss) or only the
+        // central one clearly (weak: never clears an occupied cell).
+        if (mm.min_m > z + miss_beyond) {
+          obs[e.cell] |= kMiss;
+        } else if (c > z + miss_beyond) {
+          obs[e.cell] |= kWeakMiss;
+        }
+        continue;
       }
-      continue;
+      if (mm.max_m < lo) continue;  // hidden behind nearer surfaces
+      // Partly hidden by something nearer, some rays reach or pass it.
+      if (scan_hit(e.pixel, z)) {
+        obs[e.cell] |= kStrongHit;
+      } else {
+        obs[e.cell] |= kPartial;
+        continue;
+      }
     }
     if (bgr != nullptr && (!(obs[e.cell] & kHit) || z < hit_z_[e.cell])) {
       const cv::Vec3b px = bgr->at<cv::Vec3b>(static_cast<int>(e.pixel));
       colour_[e.cell] = {px[2], px[1], px[0]};
       hit_z_[e.cell] = z;
     }
-    obs[e.cell] |= kHit;
+    obs[e.cell] |= centre_hit ? (kHit | kStrongHit) : kHit;
   }
 }
 
@@ -223,8 +261,15 @@ void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ra
     }
     if (t0 > t1) continue;
     const double step = 0.5 * a;
-    for (double t = t0; t < std::min(t1, r - h); t += step) {
-      if (auto c = spec_.IndexOf(o + t * d)) obs_[*c] |= kMiss;
+    const double t_end = std::min(t1, r - h - static_cast<double>(params_.free_margin_m));
+    // March in grid units (the [t0, t1] part is inside the grid box; clamp for rounding).
+    const Eigen::Vector3d q0 = (o - lo) / a, dq = d / a;
+    for (double t = t0; t < t_end; t += step) {
+      const Eigen::Vector3d q = q0 + t * dq;
+      const int i = std::clamp(static_cast<int>(q.x()), 0, spec_.nx - 1);
+      const int j = std::clamp(static_cast<int>(q.y()), 0, spec_.ny - 1);
+      const int k = std::clamp(static_cast<int>(q.z()), 0, spec_.nz - 1);
+      obs_[spec_.Index(i, j, k)] |= kLidarMiss;
     }
     if (auto c = spec_.IndexOf(o + r * d)) obs_[*c] |= kHit;
   }
@@ -317,7 +362,8 @@ void SemanticGrid::LabelHumans() {
             if (i < 0 || i >= spec_.nx) continue;
             const std::uint32_t n = spec_.Index(i, j, k);
             if (visit_stamp_[n] == stamp_counter_ ||
-                next_labels_[n] != L(CellLabel::kObstacle) || !in_reach(i, j, k)) {
+                next_labels_[n] != L(CellLabel::kObstacle) || (flags_[n] & kPriorObstacleFlag) ||
+                !in_reach(i, j, k)) {
               continue;
             }
             visit_stamp_[n] = stamp_counter_;
@@ -399,7 +445,21 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   float* occ_p = occ_.data();
   float* know_p = know_.data();
   std::uint8_t* next = next_labels_.data();
+  // Columns within some person's reach (people of the previous update).
+  const std::size_t n_col = static_cast<std::size_t>(spec_.nx) * spec_.ny;
+  reach_col_.assign(n_col, 0);
+  const double reach2 = params_.person_reach_radius_m * params_.person_reach_radius_m;
+  for (const TrackedPerson& p : people_) {
+    for (std::size_t col = 0; col < n_col; ++col) {
+      const Eigen::Vector3d cc = spec_.CellCenter(static_cast<std::uint32_t>(col));
+      if ((cc.head<2>() - p.position_W).squaredNorm() <= reach2) reach_col_[col] = 1;
+    }
+  }
+  const bool mark_prior = params_.grow_only_into_new_obstacles;
+  std::uint8_t* flags_w = flags_.data();
+  std::size_t col = static_cast<std::size_t>(-1);
   for (std::size_t i = 0; i < n; ++i) {
+    if (++col == n_col) col = 0;
     const std::uint8_t fl = flags[i];
     if (fl & kBackgroundFlag) {
       next[i] = L(CellLabel::kBackground);
@@ -407,13 +467,24 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
     }
     const std::uint8_t o = obs[i];
     float occ = occ_p[i], know = know_p[i];
-    if (o & kHit) {
+    // A hit in any sensor wins. An occupied cell is cleared only by a clear camera miss, or
+    // by a LiDAR beam when no camera sees it partly; weak misses only refresh unoccupied cells.
+    const bool occupied = occ >= othr;
+    const bool clear = (o & kMiss) ||
+                       (o & kWeakMiss) ||
+                       ((o & kLidarMiss) && !(occupied && (o & kPartial)));
+    if ((o & kHit) && !(o & kStrongHit) && (o & kMiss)) {
+      // Only the nearest surface of a (coarse) window lies in the cell while another camera
+      // sees clearly through it: an occupied cell stays so, a free one turns unknown.
+      occ = std::max(occ, kPrior);
+      know = 1.0f;
+    } else if (o & kHit) {
       occ = std::min(1.0f, occ + inc);
       know = 1.0f;
-    } else if (o & kMiss) {
+    } else if (clear) {
       occ = std::max(0.0f, occ - dec);
       know = 1.0f;
-    } else if (o & kPartial) {
+    } else if ((o & kPartial)) {
       know = std::max(0.0f, know - std::max(loss, partial_loss));
     } else {
       know = std::max(0.0f, know - loss);
@@ -435,6 +506,13 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
     occ_p[i] = occ;
     know_p[i] = know;
     next[i] = lab;
+    if (mark_prior) {
+      if (lab != L(CellLabel::kObstacle)) {
+        flags_w[i] = static_cast<std::uint8_t>(fl & ~kPriorObstacleFlag);
+      } else if (!reach_col_[col]) {
+        flags_w[i] = static_cast<std::uint8_t>(fl | kPriorObstacleFlag);
+      }
+    }
   }
 
   tracker_.Update(static_cast<double>(frame.stamp_ns) * 1e-9, detections);

@@ -1,3 +1,4 @@
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -134,6 +135,30 @@ TEST(MinMaxPyramid, WindowCoversFootprintAndIsExact) {
     ASSERT_EQ(mm.min_m, mn);
     ASSERT_EQ(mm.max_m, mx);
   }
+}
+
+TEST(MinMaxPyramid, AnyInRangeMatchesBruteForce) {
+  const int w = 97, h = 61;
+  std::vector<float> depth(w * h);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> d(0.5f, 5.0f);
+  for (float& z : depth) z = (rng() % 10 == 0) ? 0.0f : d(rng);
+  MinMaxPyramid dut(w, h);
+  dut.Build(depth.data(), 1u << 3);  // level 0 of the mip not kept
+  int found = 0;
+  for (int trial = 0; trial < 2000; ++trial) {
+    const int u0 = static_cast<int>(rng() % w), v0 = static_cast<int>(rng() % h);
+    const int u1 = std::min(w - 1, u0 + static_cast<int>(rng() % 12));
+    const int v1 = std::min(h - 1, v0 + static_cast<int>(rng() % 12));
+    const float lo = d(rng), hi = lo + 0.02f;
+    bool want = false;
+    for (int v = v0; v <= v1; ++v) {
+      for (int u = u0; u <= u1; ++u) want |= depth[v * w + u] >= lo && depth[v * w + u] <= hi;
+    }
+    ASSERT_EQ(dut.AnyInRange(depth.data(), u0, u1, v0, v1, lo, hi), want) << trial;
+    found += want;
+  }
+  EXPECT_GT(found, 100);  // both outcomes exercised
 }
 
 TEST(SemanticGrid, BoxObstacleFreeAirAndHiddenSpace) {
@@ -301,6 +326,113 @@ TEST(SemanticGrid, WalkingPersonGetsHumanCellsWithStableId) {
   }
   EXPECT_EQ(frames_with_person, 14);
   EXPECT_GT(rig.grid->Count(CellLabel::kHuman), 0u);
+}
+
+// Cells where a noise-free camera ray ends on a person: (seen, free, human).
+std::array<std::size_t, 3> SeenHumanCells(const Rig& rig, const sim::Scene& scene) {
+  std::array<std::size_t, 3> out{0, 0, 0};
+  std::vector<std::uint8_t> done(rig.spec.num_cells(), 0);
+  for (const auto& cam : rig.cams) {
+    sim::DepthImage truth;
+    std::vector<int> prim;
+    cam.RenderTruth(scene, &truth, &prim);
+    const auto& K = cam.config().K;
+    for (int v = 0; v < K.height; ++v) {
+      for (int u = 0; u < K.width; ++u) {
+        const int pi = prim[static_cast<std::size_t>(v) * K.width + u];
+        if (pi < 0 || scene.primitives()[pi].label != Label::kHuman) continue;
+        const double z = truth.at(u, v);
+        const auto cell = rig.spec.IndexOf(cam.config().X_WC *
+                                           Eigen::Vector3d((u - K.cu) / K.fx * z, (v - K.cv) / K.fy * z, z));
+        if (!cell || done[*cell] || rig.grid->label(*cell) == CellLabel::kBackground) continue;
+        done[*cell] = 1;
+        ++out[0];
+        out[1] += rig.grid->label(*cell) == CellLabel::kFree;
+        out[2] += rig.grid->label(*cell) == CellLabel::kHuman;
+      }
+    }
+  }
+  return out;
+}
+
+// A person walks in and reaches with both arms (thin limbs in front of the body, rays passing
+// beside them, LiDAR beams between the legs): no cell a ray ends in is ever free, and from the
+// first tracked frame on ~95 % of them are human.
+TEST(SemanticGrid, SeenHumanCellsAreNeverFree) {
+  Rig rig(/*two_cameras=*/true);
+  rig.LoadBackground(rig.base);
+  sim::Sequence seq;
+  seq.Then(std::make_unique<sim::WalkWaypoints>(
+               std::vector<Eigen::Vector2d>{{1.95, -0.7}, {1.6, 0.0}}, 1.0, false, M_PI),
+           0.8)
+      .Then(std::make_unique<sim::StandAndReach>(Eigen::Vector2d(1.6, 0.0), M_PI, 1.2, 0.6, true),
+            1e9);
+  int tracked_frames = 0;
+  std::size_t free_total = 0;
+  for (int f = 0; f < 20; ++f) {
+    sim::Scene scene = rig.base;
+    sim::AddHuman(&scene, seq.PoseAt(0.1 * f), 0, {40, 90, 200});
+    const GridUpdate up = rig.Step(scene);
+    const auto [seen, seen_free, seen_human] = SeenHumanCells(rig, scene);
+    ASSERT_GT(seen, 100u);
+    free_total += seen_free;
+    if (up.people.empty()) continue;  // legs not paired yet in this rig (frames 0-6)
+    ++tracked_frames;
+    EXPECT_EQ(seen_free, 0u) << "frame " << f;
+    // Measured: >= 0.947 every tracked frame (0.994 on average in the bench).
+    EXPECT_GE(static_cast<double>(seen_human), 0.94 * static_cast<double>(seen)) << "frame " << f;
+  }
+  EXPECT_GE(tracked_frames, 10);
+  // Known residual: one free seen cell in one untracked frame (measured), not more.
+  EXPECT_LE(free_total, 1u);
+}
+
+// A person walks up to a box that was there before and reaches into it: the box does not
+// become human (it does when the growth bound is off, so the scene does exercise it).
+TEST(SemanticGrid, RegionGrowingDoesNotSpillIntoPriorObstacle) {
+  auto run = [](bool bounded) {
+    GridParams params;
+    params.grow_only_into_new_obstacles = bounded;
+    Rig rig(/*two_cameras=*/true);
+    rig.grid = std::make_unique<SemanticGrid>(rig.spec, params);
+    for (const auto& cam : rig.cams) {
+      const auto& K = cam.config().K;
+      rig.grid->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, cam.config().X_WC, 6.0});
+    }
+    const auto& lc = rig.lidars[0].config();
+    rig.grid->AddLidar({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(),
+                        lc.max_range_m});
+    rig.LoadBackground(rig.base);
+    sim::Scene with_box = rig.base;
+    with_box.AddBox(At(1.6, 0.55, 0.6), {0.3, 0.1, 0.6}, Label::kObstacle, {200, 40, 40});
+    for (int f = 0; f < 3; ++f) rig.Step(with_box);  // the box alone
+    sim::Sequence seq;
+    seq.Then(std::make_unique<sim::WalkWaypoints>(
+                 std::vector<Eigen::Vector2d>{{1.95, -0.6}, {1.6, 0.0}}, 1.0, false, M_PI),
+             0.8)
+        .Then(std::make_unique<sim::StandAndReach>(Eigen::Vector2d(1.6, 0.0), M_PI / 2, 1.0,
+                                                   0.8, true),
+              1e9);
+    std::size_t spilled = 0, human = 0;
+    for (int f = 0; f < 20; ++f) {
+      sim::Scene scene = with_box;
+      sim::AddHuman(&scene, seq.PoseAt(0.1 * f), 0, {40, 90, 200});
+      rig.Step(scene);
+      for (std::uint32_t c = 0; c < rig.spec.num_cells(); ++c) {
+        if (rig.grid->label(c) != CellLabel::kHuman) continue;
+        ++human;
+        const Eigen::Vector3d p = rig.spec.CellCenter(c);
+        spilled += scene.FindContaining(p, Label::kHuman, 0.075) < 0 &&
+                   scene.FindContaining(p, Label::kObstacle, 0.03) >= 0;
+      }
+    }
+    return std::pair{spilled, human};
+  };
+  const auto [spilled_bounded, human_bounded] = run(true);
+  const auto [spilled_free, human_free] = run(false);
+  EXPECT_GT(spilled_free, 200u);  // the unbounded growth does absorb the box
+  EXPECT_LE(spilled_bounded, spilled_free / 20);
+  EXPECT_GT(human_bounded, 5000u);
 }
 
 TEST(PeopleTracker, CoastsWhenLegsHiddenThenDrops) {

@@ -42,6 +42,15 @@ class MinMaxPyramid {
   /// [x0 2^L, (x0 + 2) 2^L) x [y0 2^L, (y0 + 2) 2^L) clipped to the image.
   MinMax window(int level, int x0, int y0) const { return windows_[Offset({level, x0, y0})]; }
   const MinMax* windows() const { return windows_.data(); }
+  /// Min/max over the 2^L x 2^L pixels of level-L texel (x, y) (clipped to the image). Level
+  /// 0 is only kept when Build's used_levels asks for level-0 windows.
+  MinMax texel(int level, int x, int y) const {
+    return mip_[levels_[level].offset + static_cast<std::size_t>(y) * levels_[level].width + x];
+  }
+  /// Whether some pixel of [u_lo, u_hi] x [v_lo, v_hi] (inclusive, inside the image) has a
+  /// depth in [lo_m, hi_m]; exact, skips 4x4 blocks whose range misses the interval.
+  bool AnyInRange(const float* depth_m, int u_lo, int u_hi, int v_lo, int v_hi, float lo_m,
+                  float hi_m) const;
   const std::vector<Level>& levels() const { return levels_; }
 
  private:

@@ -70,6 +70,9 @@ struct GridParams {
   double person_seed_radius_m = 0.3;
   double person_reach_radius_m = 1.0;
   double person_height_m = 2.0;
+  /// Region growing (beyond the seed disc) never enters cells that were obstacle while out of
+  /// every person's reach: a person touching a parked cart or a box does not absorb it.
+  bool grow_only_into_new_obstacles = true;
   LegDetectorParams legs;
   TrackerParams tracker;
 };
@@ -125,9 +128,11 @@ class SemanticGrid {
   std::vector<float> occ_, know_;
   std::vector<std::uint8_t> labels_, next_labels_;
   std::vector<std::uint8_t> obs_;    // per frame: bit 0 miss, bit 1 hit, bit 2 partial
-  std::vector<std::uint8_t> flags_;  // bit 0 background, bit 1 robot (this frame)
+  std::vector<std::uint8_t> flags_;  // bit 0 background, bit 1 robot (this frame), bit 2
+                                     // obstacle since out of every person's reach
   std::vector<float> hit_z_;         // nearest camera z of this frame's hit (colour)
   std::vector<Rgb8> colour_;
+  std::vector<std::uint8_t> reach_col_;  // per (i, j) column: within a person's reach
   std::vector<std::uint32_t> robot_cells_;
   std::vector<std::uint32_t> visit_stamp_;
   std::uint32_t stamp_counter_ = 0;
