@@ -5,3 +5,7 @@ foreach(src IN LISTS _itests)
   ilot_test(NAME ${_name} SOURCES ${src} DEPS ilot::proto ilot::grpc_client_proto ilot::rpc_client ilot::util ilot::lut LABELS integration)
   target_compile_definitions(${_name} PRIVATE ILOT_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 endforeach()
+
+# Command-line end-to-end checks (bash + Debian's python3-numpy).
+add_test(NAME lut_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lut_cli_test.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(lut_cli_test PROPERTIES LABELS script TIMEOUT 300)
