@@ -300,22 +300,25 @@ absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start, c
   const trajectory::DistanceFn dist = [&g](const Eigen::VectorXd& q) { return g.DistanceAt(g.CoordsOf(q)); };
   r.path = Densify(g, raw, 0.5);
   if (o.smooth_cells > 0) {
-    // Control points every smooth_cells cells of the densified path, then a cubic B-spline
-    // (kept only if it never comes closer than d_secu), then densified again.
-    trajectory::Path control;
-    const size_t every = std::max<size_t>(1, static_cast<size_t>(std::lround(2 * o.smooth_cells)));
-    for (size_t i = 0; i < r.path.size(); i += every) control.push_back(r.path[i]);
-    if (control.size() < 2 || (control.back() - r.path.back()).norm() > 0) control.push_back(r.path.back());
-    const trajectory::SmoothedPath sm = trajectory::SmoothBSpline(control, 8, dist, o.d_secu, period);
-    if (sm.smoothed) {
-      // SmoothBSpline checks its samples; the densified chords between them are checked here.
-      trajectory::Path dense = Densify(g, sm.path, 0.25);
+    // Control points every k cells of the densified path, then a cubic B-spline, kept only if
+    // it (samples and densified chords) never comes closer than d_secu. The smoothest spline that
+    // stays clear wins, k = 4, 2, 1 times smooth_cells: the same rule for every planner, so a path
+    // with more clearance gets a smoother, faster spline.
+    const trajectory::Path densified = r.path;
+    for (const double factor : {4.0, 2.0, 1.0}) {
+      trajectory::Path control;
+      const size_t every = std::max<size_t>(1, static_cast<size_t>(std::lround(2 * o.smooth_cells * factor)));
+      for (size_t i = 0; i < densified.size(); i += every) control.push_back(densified[i]);
+      if (control.size() < 2 || (control.back() - densified.back()).norm() > 0) control.push_back(densified.back());
+      const trajectory::SmoothedPath sm = trajectory::SmoothBSpline(control, 8, dist, o.d_secu, period);
+      if (!sm.smoothed) continue;
+      const trajectory::Path dense = Densify(g, sm.path, 0.25);
       bool clear = true;
       for (const Eigen::VectorXd& q : dense) clear = clear && dist(q) >= o.d_secu;
-      if (clear) {
-        r.path = Densify(g, sm.path, 0.5);
-        r.smoothed = true;
-      }
+      if (!clear) continue;
+      r.path = Densify(g, sm.path, 0.5);
+      r.smoothed = true;
+      break;
     }
   }
   std::vector<planning::CellPoint> cells;
