@@ -2,7 +2,7 @@
 file(GLOB _cmds CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/ilotctl/*_cmd.cc)
 add_executable(ilotctl ilotctl/main.cc ${_cmds})
 ilot_warnings(ilotctl)
-target_link_libraries(ilotctl PRIVATE ilot::util ilot::proto ilot::grpc_client_proto ilot::rpc_client)
+target_link_libraries(ilotctl PRIVATE ilot::util ilot::proto ilot::proto_convert ilot::grpc_client_proto ilot::rpc_client)
 foreach(lib robot lut npy edt skeleton planning trajectory cspace perception sim scene scenario)
   if(TARGET ilot_${lib})
     target_link_libraries(ilotctl PRIVATE ilot::${lib})

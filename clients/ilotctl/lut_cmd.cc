@@ -15,6 +15,7 @@
 #include "ilot/lut/lut_request.h"
 #include "ilot/npy/npy.h"
 #include "ilot/rpc/client.h"
+#include "ilot/rpc/grid_convert.h"
 #include "ilot/util/cli.h"
 #include "ilot/util/progress.h"
 #include "ilot/v1/lut.grpc.pb.h"
@@ -112,16 +113,6 @@ std::unique_ptr<v1::LutJobService::Stub> Stub(const std::string& server) {
   return v1::LutJobService::NewStub(rpc::MakeChannel(server));
 }
 
-void FillGrid(const grid::WorkspaceGrid& g, v1::WorkspaceGrid* p) {
-  p->mutable_origin_m()->set_x(g.origin.x());
-  p->mutable_origin_m()->set_y(g.origin.y());
-  p->mutable_origin_m()->set_z(g.origin.z());
-  p->set_cell_m(g.cell);
-  p->set_nx(static_cast<uint32_t>(g.dims[0]));
-  p->set_ny(static_cast<uint32_t>(g.dims[1]));
-  p->set_nz(static_cast<uint32_t>(g.dims[2]));
-}
-
 std::string ProgressJson(const v1::JobProgress& p) {
   return absl::StrFormat(
       "{\"job_id\":\"%s\",\"content_hash\":\"%s\",\"state\":\"%s\",\"fraction\":%.4f,"
@@ -146,7 +137,7 @@ int BuildRemote(const cli::Args& args, const std::string& server) {
   if (auto g = cli::Flag(args, "--grid")) {
     auto grid = lut::ParseGrid(*g);
     if (!grid.ok()) return Fail(grid.status());
-    FillGrid(*grid, req.mutable_grid());
+    rpc::ToProto(*grid, req.mutable_grid());
   }
   const std::string bodies = cli::FlagOr(args, "--bodies", "all");
   req.set_bodies(bodies == "robot" ? v1::SubmitBuildRequest::BODIES_ROBOT

@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "ilot/rpc/client.h"
+#include "ilot/rpc/grid_convert.h"
 #include "ilot/rpc/server.h"
 
 namespace ilot::cspacesvc {
@@ -178,13 +179,7 @@ grpc::Status CSpaceServiceImpl::GetInfo(grpc::ServerContext*, const v1::GetCSpac
   resp->set_lut_content_hash(lut_hash_);
   resp->set_robot(robot_);
   const auto& g = projection_.grid();
-  resp->mutable_grid()->mutable_origin_m()->set_x(g.origin.x());
-  resp->mutable_grid()->mutable_origin_m()->set_y(g.origin.y());
-  resp->mutable_grid()->mutable_origin_m()->set_z(g.origin.z());
-  resp->mutable_grid()->set_cell_m(g.cell);
-  resp->mutable_grid()->set_nx(static_cast<uint32_t>(g.dims[0]));
-  resp->mutable_grid()->set_ny(static_cast<uint32_t>(g.dims[1]));
-  resp->mutable_grid()->set_nz(static_cast<uint32_t>(g.dims[2]));
+  rpc::ToProto(g, resp->mutable_grid());
   for (int d : projection_.cspace_dims()) resp->add_dims(static_cast<uint32_t>(d));
   for (const auto& [name, id] : parts_) {
     resp->add_parts(name);

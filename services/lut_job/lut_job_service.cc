@@ -1,25 +1,16 @@
 #include "lut_job_service.h"
 
 #include "ilot/rpc/client.h"
+#include "ilot/rpc/grid_convert.h"
 
 namespace ilot::lutjob {
 namespace {
-
-void ToProto(const grid::WorkspaceGrid& g, v1::WorkspaceGrid* p) {
-  p->mutable_origin_m()->set_x(g.origin.x());
-  p->mutable_origin_m()->set_y(g.origin.y());
-  p->mutable_origin_m()->set_z(g.origin.z());
-  p->set_cell_m(g.cell);
-  p->set_nx(static_cast<uint32_t>(g.dims[0]));
-  p->set_ny(static_cast<uint32_t>(g.dims[1]));
-  p->set_nz(static_cast<uint32_t>(g.dims[2]));
-}
 
 void ToProto(const LutSummary& s, v1::LutInfo* p) {
   p->set_content_hash(s.content_hash);
   p->set_path(s.path);
   p->set_robot(s.robot);
-  ToProto(s.grid, p->mutable_grid());
+  rpc::ToProto(s.grid, p->mutable_grid());
   for (int d : s.cspace_dims) p->add_cspace_dims(static_cast<uint32_t>(d));
   p->set_runs(s.runs);
   p->set_file_bytes(s.file_bytes);
@@ -63,9 +54,7 @@ grpc::Status LutJobServiceImpl::SubmitBuild(grpc::ServerContext*, const v1::Subm
   r.part_yaml.assign(req->part_yaml().begin(), req->part_yaml().end());
   if (req->has_grid()) {
     const auto& g = req->grid();
-    r.grid = grid::WorkspaceGrid{{g.origin_m().x(), g.origin_m().y(), g.origin_m().z()},
-                                 g.cell_m(),
-                                 {static_cast<int>(g.nx()), static_cast<int>(g.ny()), static_cast<int>(g.nz())}};
+    r.grid = rpc::FromProto(g);
   }
   switch (req->bodies()) {
     case v1::SubmitBuildRequest::BODIES_ROBOT: r.bodies = {true, false}; break;

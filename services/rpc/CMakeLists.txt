@@ -11,3 +11,9 @@ add_library(ilot::rpc_client ALIAS ilot_rpc_client)
 target_include_directories(ilot_rpc_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(ilot_rpc_client PUBLIC gRPC::grpc++ absl::status)
 ilot_warnings(ilot_rpc_client)
+
+# Proto <-> common type conversions shared by services and clients (header only).
+add_library(ilot_proto_convert INTERFACE)
+add_library(ilot::proto_convert ALIAS ilot_proto_convert)
+target_include_directories(ilot_proto_convert INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(ilot_proto_convert INTERFACE ilot::proto ilot::grid)

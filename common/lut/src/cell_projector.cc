@@ -577,9 +577,9 @@ void CellProjector::Recurse(int level, const Eigen::Vector3d& p, double radius, 
   // Visit only the set bits of hit | reach, in index order; consecutive hits form one run.
   for (uint32_t w = 0; w * 64 < n; ++w) {
     uint64_t h = hit.w[w];
-    uint64_t todo = h | reach.w[w];
-    while (todo != 0) {
-      const uint32_t b = static_cast<uint32_t>(__builtin_ctzll(todo));
+    uint64_t pending = h | reach.w[w];
+    while (pending != 0) {
+      const uint32_t b = static_cast<uint32_t>(__builtin_ctzll(pending));
       const uint32_t i = w * 64 + b;
       if ((h >> b) & 1U) {
         const uint64_t ones = ~(h >> b);  // length of the run of hits starting at b
@@ -587,10 +587,10 @@ void CellProjector::Recurse(int level, const Eigen::Vector3d& p, double radius, 
         AppendRun(out, (base + i) * lv.stride, len * lv.stride);
         const uint64_t clear = len + b >= 64 ? ~uint64_t{0} << b : ((uint64_t{1} << len) - 1) << b;
         h &= ~clear;
-        todo &= ~clear;
+        pending &= ~clear;
         continue;
       }
-      todo &= todo - 1;
+      pending &= pending - 1;
       const Eigen::Vector3d pn = lv.inv_rot[i] * (p - lv.inv_trans[i]);
       Recurse(level + 1, pn, radius, base + i, out);
     }
