@@ -2,7 +2,10 @@
 # front of the robot, a person walking in and standing on the far side of the table facing the
 # robot, reaching over the table; a 2-D LiDAR at 20 cm in front of the robot's pedestal and two
 # 640x480 ToF cameras high behind the robot looking at the collaborative zone from both sides.
-# Robot-centred thesis grid: 81 x 81 x 61 cells of 2.5 cm.
+# Robot-centred thesis grid: 81 x 81 x 61 cells of 2.5 cm about the right arm's base frame (no
+# `grid` section: the robot's reference_grid, the Baxter LUT's grid), so the base-frame grid
+# covers the near half of the table; the operator stands at its far right corner (as seen from
+# the robot), in front of the arm, inside the grid.
 name: baxter-table
 seed: 2019
 robot:
@@ -10,7 +13,6 @@ robot:
   base: {xyz: [0.06, -0.26, 0.93], rpy_deg: [0, 0, -45]}   # right arm mount on the torso
   initial: {S0: 30, S1: -20, E0: 0, E1: 60, W0: 0, W1: 40, W2: 0}
   cycle: {stations: [left_bin, right_bin], move_s: 2.5, dwell_s: 1.0}
-grid: {origin: [0.0, -1.0125, 0.0], cell: 0.025, dims: [81, 81, 61]}
 background:
   - {name: floor, type: box, center: [1.0, 0, -0.05], size: [8, 8, 0.1], colour: [110, 110, 110]}
   - {name: wall, type: box, center: [3.6, 0, 1.2], size: [0.2, 8, 2.4], colour: [190, 190, 170]}
@@ -46,5 +48,5 @@ people:
   - name: operator
     colour: [60, 90, 200]
     script:
-      - {type: walk, waypoints: [[3.3, 0.5], [2.6, 0.2], [1.75, 0.0]], speed: 1.0, final_heading_deg: 180}
-      - {type: reach, position: [1.75, 0.0], heading_deg: 180, period_s: 2.5, reach_s: 1.5}
+      - {type: walk, waypoints: [[3.3, 0.3], [2.6, 0.0], [1.47, -0.25]], speed: 1.0, final_heading_deg: 180}
+      - {type: reach, position: [1.47, -0.25], heading_deg: 180, period_s: 2.5, reach_s: 1.5}

@@ -11,7 +11,7 @@ robot:
   base: {xyz: [0, 0, 0.80], rpy_deg: [0, 0, 0]}
   initial: {base: 180, shoulder: -90, elbow: 0, wrist1: -90, wrist2: 90}
   cycle: {stations: [press, above_press, former_out, above_out], move_s: 1.8, dwell_s: 0.6}
-grid: {origin: [-2.5, -2.5, 0.0], cell: 0.05, dims: [100, 100, 50]}
+grid: {frame: base, origin: [-2.5, -2.5, -0.8], cell: 0.05, dims: [100, 100, 50]}
 background:
   - {name: floor, type: box, center: [0, 0, -0.05], size: [10, 10, 0.1], colour: [105, 105, 105]}
   - {name: pedestal, type: cylinder, center: [0, 0, 0.4], radius: 0.15, height: 0.8, colour: [70, 70, 70]}

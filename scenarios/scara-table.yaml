@@ -9,7 +9,7 @@ robot:
   base: {xyz: [0, 0, 0.95], rpy_deg: [0, 0, 0]}   # frame 0 (link 1 height) 0.20 m above the top
   initial: {q1: 0, q2: 0, q3: -0.05}
   cycle: {stations: [pick, place], move_s: 1.5, dwell_s: 0.5}
-grid: {origin: [-0.6, -0.7, 0.70], cell: 0.025, dims: [64, 64, 36]}
+grid: {frame: base, origin: [-0.6, -0.7, -0.25], cell: 0.025, dims: [64, 64, 36]}
 background:
   - {name: table_top, type: box, center: [0.3, 0, 0.73], size: [1.6, 0.8, 0.04], colour: [160, 120, 80]}
   - {name: leg_1, type: box, center: [-0.45, -0.35, 0.355], size: [0.05, 0.05, 0.71], colour: [90, 90, 90]}

@@ -3,13 +3,16 @@
 // baxter-table becomes human cells where the simulator's ground truth has them, malformed /
 // out-of-order / late / unknown-sensor inputs sent directly are refused, counted (GetStats and
 // /metrics) and leave the grid as it was; the simulator's controller obeys stops and
-// trajectories. (cspace is left out: perception's grid is axis-aligned in the cell frame W and
-// the scenario's robot base is yawed by -45 degrees, so no LUT grid can coincide with it.)
+// trajectories. Perception's grid is robot-centred (axis-aligned in Baxter's base frame, yawed
+// by -45 degrees in the cell), so its deltas feed cspace: with a coarse LUT built here and the
+// same grid given to perception (--grid), C-space updates come back for every delta, with the
+// delta's source time, and the person becomes a human C-obstacle.
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstring>
@@ -17,7 +20,15 @@
 #include <mutex>
 #include <thread>
 
+#include <filesystem>
+
+#include <Eigen/Geometry>
+
+#include "ilot/lut/lut_file.h"
+#include "ilot/lut/lut_request.h"
+#include "ilot/robot/robot_model.h"
 #include "ilot/rpc/client.h"
+#include "ilot/v1/cspace.grpc.pb.h"
 #include "ilot/v1/perception.grpc.pb.h"
 #include "ilot/v1/sim.grpc.pb.h"
 #include "service_process.h"
@@ -28,6 +39,37 @@ namespace {
 using std::chrono::milliseconds;
 using std::chrono::seconds;
 constexpr char kScenario[] = "scenarios/baxter-table.yaml";
+// Baxter's right-arm base frame 0 in baxter-table's cell W (its robot.base; the robot file's own
+// base is the identity): the frame of perception's grid and of the LUT.
+Eigen::Isometry3d BaxterX_W0() {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translate(Eigen::Vector3d(0.06, -0.26, 0.93));
+  X.rotate(Eigen::AngleAxisd(-M_PI / 4, Eigen::Vector3d::UnitZ()));
+  return X;
+}
+// A coarse version of Baxter's reference grid (81 x 81 x 61 of 2.5 cm from (-1.0125, -1.0125,
+// -0.6625)): 5 cm cells over about the same extent, so the LUT builds in seconds.
+constexpr char kCoarseGrid[] = "-1.025,-1.025,-0.675,0.05,41,41,31";
+
+std::string BuildCoarseBaxterLut() {
+  const auto dir = std::filesystem::temp_directory_path() / ("ilot_perception_itest_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  auto robot = robot::RobotModel::Load("robots/baxter-right.yaml");
+  EXPECT_TRUE(robot.ok()) << robot.status();
+  auto grid = lut::ParseGrid(kCoarseGrid);
+  EXPECT_TRUE(grid.ok()) << grid.status();
+  if (!robot.ok() || !grid.ok()) return "";
+  lut::BuildOptions o;
+  o.grid = *grid;
+  o.bodies = {true, false};
+  const std::string path = (dir / "baxter-coarse.lut").string();
+  const auto t0 = std::chrono::steady_clock::now();
+  auto st = lut::BuildLut(*robot, o, path);
+  EXPECT_TRUE(st.ok()) << st.status();
+  std::printf("coarse Baxter LUT: %.2f s\n",
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  return st.ok() ? path : "";
+}
 
 std::string HttpGet(int port, const std::string& path) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
@@ -119,7 +161,12 @@ v1::TruthSnapshot Truth(v1::SimService::Stub& stub) {
 }
 
 TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
-  testing::ServiceProcess perception(ILOT_BIN_DIR "/perception", {"--scenario", kScenario});
+  const std::string lut_path = BuildCoarseBaxterLut();
+  ASSERT_FALSE(lut_path.empty());
+  testing::ServiceProcess cspace(ILOT_BIN_DIR "/cspace", {"--lut", lut_path});
+  ASSERT_TRUE(cspace.Start()) << cspace.log();
+  testing::ServiceProcess perception(ILOT_BIN_DIR "/perception",
+                                     {"--scenario", kScenario, "--grid", kCoarseGrid});
   ASSERT_TRUE(perception.Start()) << perception.log();
   testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim",
                               {"--scenario", kScenario, "--seed", "7", "--realtime-factor", "1"});
@@ -151,6 +198,48 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
       last_people_seq = u.header().sequence();
       if (u.people_size() > 0) last_people_with_person = u;
     }
+  });
+
+  // perception GridUpdates -> cspace Project: one C-space update per delta, with its header.
+  auto cstub = v1::CSpaceService::NewStub(rpc::MakeChannel(cspace.address()));
+  v1::CSpaceInfo cinfo;
+  {
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, seconds(10));
+    ASSERT_TRUE(cstub->GetInfo(&ctx, {}, &cinfo).ok());
+  }
+  std::mutex cs_mu;
+  std::vector<v1::StreamHeader> forwarded;   // headers of the deltas sent to cspace
+  std::vector<v1::CSpaceUpdate> cupdates;    // what came back (runs dropped after counting)
+  std::vector<int64_t> human_run_ccells;     // human C-cells of each update
+  v1::WorkspaceGrid forwarded_grid;
+  grpc::ClientContext fwd_grid_ctx, project_ctx;
+  grpc::Status project_status;
+  auto project = cstub->Project(&project_ctx);
+  std::thread cs_reader([&] {
+    v1::CSpaceUpdate u;
+    while (project->Read(&u)) {
+      int64_t n = 0;
+      for (int i = 1; i < u.human_runs_size(); i += 2) n += u.human_runs(i);
+      u.clear_obstacle_runs();
+      u.clear_human_runs();
+      std::lock_guard<std::mutex> lock(cs_mu);
+      cupdates.push_back(u);
+      human_run_ccells.push_back(n);
+    }
+  });
+  std::thread forwarder([&] {
+    auto reader = pstub->GridUpdates(&fwd_grid_ctx, {});
+    v1::GridDelta d;
+    while (reader->Read(&d)) {
+      {
+        std::lock_guard<std::mutex> lock(cs_mu);
+        forwarded.push_back(d.header());
+        if (d.has_grid()) forwarded_grid = d.grid();
+      }
+      if (!project->Write(d)) break;
+    }
+    project->WritesDone();
   });
 
   // The pipe: sim Sensors -> perception Ingest.
@@ -191,7 +280,12 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
   while (std::chrono::steady_clock::now() < deadline && frames_with_humans < 10) {
     std::this_thread::sleep_for(milliseconds(100));
     const v1::TruthSnapshot t = Truth(*sstub);
-    const bool inside = t.people_size() == 1 && t.people(0).position_m().x() < 1.9;  // grid: x < 2.03
+    bool inside = false;  // the person's floor position is inside the grid (base frame)
+    if (t.people_size() == 1) {
+      const Eigen::Vector3d p0 =
+          BaxterX_W0().inverse() * Eigen::Vector3d(t.people(0).position_m().x(), t.people(0).position_m().y(), 0);
+      inside = std::abs(p0.x()) < 1.03 && std::abs(p0.y()) < 1.03;
+    }
     std::lock_guard<std::mutex> lock(mirror.mu);
     if (inside && mirror.human_cells >= 20) ++frames_with_humans;
   }
@@ -259,8 +353,46 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
     }
     ASSERT_GT(n, 0);
     ASSERT_EQ(truth.people_size(), 1);
-    EXPECT_NEAR(sx / static_cast<double>(n), truth.people(0).position_m().x(), 0.5);
-    EXPECT_NEAR(sy / static_cast<double>(n), truth.people(0).position_m().y(), 0.5);
+    // The grid is in the robot base frame: compare there.
+    const Eigen::Vector3d truth0 = BaxterX_W0().inverse() * Eigen::Vector3d(truth.people(0).position_m().x(),
+                                                                             truth.people(0).position_m().y(), 0);
+    EXPECT_NEAR(sx / static_cast<double>(n), truth0.x(), 0.5);
+    EXPECT_NEAR(sy / static_cast<double>(n), truth0.y(), 0.5);
+    // perception's grid is the LUT's grid.
+    EXPECT_EQ(g.nx(), cinfo.grid().nx());
+    EXPECT_EQ(g.ny(), cinfo.grid().ny());
+    EXPECT_EQ(g.nz(), cinfo.grid().nz());
+    EXPECT_DOUBLE_EQ(g.cell_m(), cinfo.grid().cell_m());
+    EXPECT_NEAR(g.origin_m().x(), cinfo.grid().origin_m().x(), 1e-9);
+    EXPECT_NEAR(g.origin_m().y(), cinfo.grid().origin_m().y(), 1e-9);
+    EXPECT_NEAR(g.origin_m().z(), cinfo.grid().origin_m().z(), 1e-9);
+  }
+  // cspace answered every forwarded delta, in order, with the delta's source header; once the
+  // person was seen, the human C-obstacle is not empty.
+  for (int i = 0; i < 100; ++i) {
+    {
+      std::lock_guard<std::mutex> lock(cs_mu);
+      if (!forwarded.empty() && forwarded.back().sequence() == stats0.grid_updates() &&
+          cupdates.size() == forwarded.size()) {
+        break;
+      }
+    }
+    std::this_thread::sleep_for(milliseconds(50));
+  }
+  {
+    std::lock_guard<std::mutex> lock(cs_mu);
+    ASSERT_GE(cupdates.size(), 5u) << cspace.log();
+    ASSERT_EQ(cupdates.size(), forwarded.size()) << cspace.log();
+    EXPECT_EQ(forwarded_grid.nx(), cinfo.grid().nx());
+    int64_t max_human = 0;
+    for (size_t i = 0; i < cupdates.size(); ++i) {
+      EXPECT_EQ(cupdates[i].source().sequence(), forwarded[i].sequence()) << i;
+      EXPECT_EQ(cupdates[i].source().source_time_unix_ns(), forwarded[i].source_time_unix_ns()) << i;
+      max_human = std::max(max_human, human_run_ccells[i]);
+    }
+    EXPECT_GT(human_run_ccells.back(), 0) << "no human C-obstacle at the end";
+    std::printf("cspace: %zu updates, human C-obstacle up to %lld C-cells (last %lld)\n", cupdates.size(),
+                static_cast<long long>(max_human), static_cast<long long>(human_run_ccells.back()));
   }
   {
     std::lock_guard<std::mutex> lock(people_mu);
@@ -363,8 +495,13 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
 
   grid_ctx.TryCancel();
   people_ctx.TryCancel();
+  fwd_grid_ctx.TryCancel();
   grid_reader.join();
   people_reader.join();
+  forwarder.join();
+  cs_reader.join();
+  project_status = project->Finish();
+  EXPECT_TRUE(project_status.ok()) << project_status.error_message() << cspace.log();
   EXPECT_EQ(perception.Stop(SIGTERM), 0);
   EXPECT_NE(HttpGet(sim.metrics_port(), "/metrics").find("ilot_sim_published_total{kind=\"tof\"}"),
             std::string::npos);

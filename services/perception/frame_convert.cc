@@ -4,7 +4,9 @@
 #include <cmath>
 #include <cstring>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 
 namespace ilot::perceptionsvc {
 namespace {
@@ -190,16 +192,46 @@ v1::WorkspaceGrid ToProto(const perception::GridSpec& spec) {
   return g;
 }
 
-v1::TrackedPersonState ToProto(const perception::TrackedPerson& person) {
+v1::TrackedPersonState ToProto(const perception::TrackedPerson& person, const Eigen::Isometry3d& X_W0) {
   v1::TrackedPersonState p;
   p.set_id(person.id);
-  p.mutable_position_m()->set_x(person.position_W.x());
-  p.mutable_position_m()->set_y(person.position_W.y());
-  p.mutable_velocity_mps()->set_x(person.velocity_W_mps.x());
-  p.mutable_velocity_mps()->set_y(person.velocity_W_mps.y());
+  // Frame 0 is upright (rotated about z only): floor positions map through its xy part.
+  const Eigen::Vector3d pos = X_W0 * Eigen::Vector3d(person.position_W.x(), person.position_W.y(), 0.0);
+  const Eigen::Vector3d vel = X_W0.linear() * Eigen::Vector3d(person.velocity_W_mps.x(), person.velocity_W_mps.y(), 0.0);
+  p.mutable_position_m()->set_x(pos.x());
+  p.mutable_position_m()->set_y(pos.y());
+  p.mutable_velocity_mps()->set_x(vel.x());
+  p.mutable_velocity_mps()->set_y(vel.y());
   p.set_missed_frames(person.missed_frames);
   p.set_human_cells(person.human_cells);
   return p;
+}
+
+absl::StatusOr<scenario::GridSpecYaml> ParseGridFlag(const std::string& spec) {
+  const std::vector<std::string> parts = absl::StrSplit(spec, ',');
+  double v[7];
+  if (parts.size() != 7) {
+    return absl::InvalidArgumentError("--grid: expected ox,oy,oz,cell,nx,ny,nz, got '" + spec + "'");
+  }
+  for (std::size_t i = 0; i < 7; ++i) {
+    if (!absl::SimpleAtod(parts[i], &v[i]) || !std::isfinite(v[i])) {
+      return absl::InvalidArgumentError("--grid: '" + parts[i] + "' is not a number");
+    }
+  }
+  if (!(v[3] > 0)) return absl::InvalidArgumentError("--grid: the cell must be > 0");
+  for (int i = 4; i < 7; ++i) {
+    if (v[i] < 1 || v[i] > 1024 || v[i] != std::floor(v[i])) {
+      return absl::InvalidArgumentError("--grid: dims must be integers in 1..1024");
+    }
+  }
+  if (v[4] * v[5] * v[6] > 64e6) return absl::InvalidArgumentError("--grid: more than 64M cells");
+  scenario::GridSpecYaml g;
+  g.origin_0 = Eigen::Vector3d(v[0], v[1], v[2]);
+  g.cell_m = v[3];
+  g.nx = static_cast<int>(v[4]);
+  g.ny = static_cast<int>(v[5]);
+  g.nz = static_cast<int>(v[6]);
+  return g;
 }
 
 }  // namespace ilot::perceptionsvc

@@ -10,6 +10,7 @@
 #include <string>
 #include <variant>
 
+#include "absl/status/statusor.h"
 #include "ilot/perception/semantic_grid.h"
 #include "ilot/perception/types.h"
 #include "ilot/scenario/cell_simulator.h"
@@ -45,7 +46,11 @@ v1::CellLabel ToProto(perception::CellLabel label);
 std::string LabelName(perception::CellLabel label);
 const char* KindName(scenario::SensorKind kind);
 
+/// The grid is axis-aligned in the robot base frame 0 (PerceptionRig), like the proto's.
 v1::WorkspaceGrid ToProto(const perception::GridSpec& spec);
-v1::TrackedPersonState ToProto(const perception::TrackedPerson& person);
+/// A person tracked in the grid's frame 0, published in the cell frame W (floor, z = 0).
+v1::TrackedPersonState ToProto(const perception::TrackedPerson& person, const Eigen::Isometry3d& X_W0);
+/// Parses a grid override "ox,oy,oz,cell,nx,ny,nz" (origin in the robot base frame).
+absl::StatusOr<scenario::GridSpecYaml> ParseGridFlag(const std::string& spec);
 
 }  // namespace ilot::perceptionsvc

@@ -1,6 +1,9 @@
 // perception: the semantic occupancy grid of a cell as a service. The scenario gives the grid,
 // the sensors' intrinsics and extrinsics and the background; frames arrive over gRPC (Ingest).
-//   perception --scenario FILE [--listen 127.0.0.1:50063] [--metrics-listen ADDR]
+// The grid is axis-aligned in the robot base frame (the LUT's frame); --grid overrides the
+// scenario's (origin in the base frame, e.g. a LUT's coarser grid).
+//   perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--listen 127.0.0.1:50063]
+//              [--metrics-listen ADDR]
 #include "ilot/rpc/server.h"
 #include "ilot/scenario/perception_rig.h"
 #include "perception_service.h"
@@ -10,7 +13,8 @@ int main(int argc, char** argv) {
   const ilot::cli::Args args(argv + 1, argv + argc);
   const auto path = ilot::cli::Flag(args, "--scenario");
   if (!path) {
-    std::fprintf(stderr, "usage: perception --scenario FILE [--listen ADDR] [--metrics-listen ADDR]\n");
+    std::fprintf(stderr, "usage: perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--listen ADDR] "
+                 "[--metrics-listen ADDR]\n");
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -19,6 +23,11 @@ int main(int argc, char** argv) {
   };
   auto scenario = ilot::scenario::Scenario::Load(*path);
   if (!scenario.ok()) return fail(scenario.status());
+  if (const auto grid = ilot::cli::Flag(args, "--grid")) {
+    auto g = ilot::perceptionsvc::ParseGridFlag(*grid);
+    if (!g.ok()) return fail(g.status());
+    scenario->grid = *g;
+  }
   auto rig = ilot::scenario::PerceptionRig::Create(*scenario);
   if (!rig.ok()) return fail(rig.status());
   auto registry = std::make_shared<prometheus::Registry>();

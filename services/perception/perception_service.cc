@@ -205,7 +205,7 @@ v1::PeopleUpdate PerceptionServiceImpl::PeopleNow() const {
   u.mutable_header()->set_sequence(people_seq_);
   u.mutable_header()->set_source_time_unix_ns(fused_ns_);
   u.mutable_header()->set_publish_time_unix_ns(NowNs());
-  for (const perception::TrackedPerson& p : rig_->grid().people()) *u.add_people() = ToProto(p);
+  for (const perception::TrackedPerson& p : rig_->grid().people()) *u.add_people() = ToProto(p, rig_->X_W0());
   return u;
 }
 

@@ -8,7 +8,7 @@ namespace ilot::scenario {
 
 perception::GridSpec GridSpecOf(const Scenario& sc) {
   perception::GridSpec spec;
-  spec.origin_W = sc.grid.origin_W;
+  spec.origin_W = sc.grid.origin_0;  // the grid's frame is the robot base frame 0
   spec.cell_m = sc.grid.cell_m;
   spec.nx = sc.grid.nx;
   spec.ny = sc.grid.ny;
@@ -16,10 +16,10 @@ perception::GridSpec GridSpecOf(const Scenario& sc) {
   return spec;
 }
 
-std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& shapes_W) {
+std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& shapes) {
   std::vector<perception::Capsule> out;
-  out.reserve(shapes_W.size());
-  for (const robot::Shape& s : shapes_W) {
+  out.reserve(shapes.size());
+  for (const robot::Shape& s : shapes) {
     switch (s.type) {
       case robot::ShapeType::kSphere:
         out.push_back({s.a, s.a, s.radius});
@@ -48,27 +48,48 @@ std::vector<std::uint32_t> BackgroundCells(const Scenario& sc, const perception:
   for (const Solid& s : sc.background) bg.Add({s.shape, sim::Label::kBackground, s.colour, -1});
   std::vector<std::uint32_t> cells;
   const double inflate = inflate_cells * spec.cell_m;
+  const Eigen::Isometry3d X_W0 = sc.X_W0();
   for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
-    if (bg.FindContaining(spec.CellCenter(c), sim::Label::kBackground, inflate) >= 0) {
+    if (bg.FindContaining(X_W0 * spec.CellCenter(c), sim::Label::kBackground, inflate) >= 0) {
       cells.push_back(c);
     }
   }
   return cells;
 }
 
+std::vector<perception::Capsule> HumanCapsules0(const Scenario& scenario, const GroundTruth& truth) {
+  const Eigen::Isometry3d X_0W = scenario.X_W0().inverse();
+  std::vector<perception::Capsule> out;
+  for (const PersonTruth& p : truth.people) {
+    for (const sim::Capsule& c : p.capsules_W) out.push_back({X_0W * c.a_W, X_0W * c.b_W, c.radius_m});
+  }
+  return out;
+}
+
 PerceptionRig::PerceptionRig(const Scenario& scenario, perception::GridParams params)
     : scenario_(scenario),
+      X_W0_(scenario.X_W0()),
+      X_0W_(X_W0_.inverse()),
       grid_(std::make_unique<perception::SemanticGrid>(GridSpecOf(scenario), params)) {}
 
 absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
     const Scenario& scenario, perception::GridParams params) {
+  const Eigen::Isometry3d X_W0 = scenario.X_W0();
+  if (X_W0.linear().col(2).z() < 1.0 - 1e-9) {
+    return absl::InvalidArgumentError(
+        "the perception grid is axis-aligned in the robot base frame, which must stand upright "
+        "(rotated about the vertical only): leg detection and the people's height work in its "
+        "xy plane");
+  }
+  // People's height is measured from the floor, at z = -base height in frame 0.
+  params.person_height_m -= X_W0.translation().z();
   std::unique_ptr<PerceptionRig> rig(new PerceptionRig(scenario, params));
   for (const SensorSpec& s : scenario.sensors) {
     switch (s.kind) {
       case SensorKind::kTof: {
         const auto& K = s.tof.K;
         rig->grid_id_.push_back(rig->grid_->AddCamera(
-            {K.fx, K.fy, K.cu, K.cv, K.width, K.height, s.tof.X_WC, s.tof.max_range_m}));
+            {K.fx, K.fy, K.cu, K.cv, K.width, K.height, rig->X_0W_ * s.tof.X_WC, s.tof.max_range_m}));
         break;
       }
       case SensorKind::kRgb:
@@ -77,7 +98,7 @@ absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
       case SensorKind::kLidar: {
         const auto& L = s.lidar;
         rig->grid_id_.push_back(rig->grid_->AddLidar(
-            {L.X_WL, L.angle_min_rad, L.angle_increment_rad, L.num_beams(), L.max_range_m}));
+            {rig->X_0W_ * L.X_WL, L.angle_min_rad, L.angle_increment_rad, L.num_beams(), L.max_range_m}));
         break;
       }
     }
@@ -130,7 +151,7 @@ absl::StatusOr<std::optional<perception::GridUpdate>> PerceptionRig::Feed(
   }
   if (in.depth.empty() && in.lidar.empty()) return std::optional<perception::GridUpdate>();
   const std::vector<double> q = joints_ ? joints_->q : scenario_.q_initial;
-  in.robot_W = RobotCapsules(scenario_.RobotShapesW(q));
+  in.robot_W = RobotCapsules(scenario_.RobotShapes0(q));  // grid frame: base frame 0
   absl::StatusOr<perception::GridUpdate> up = grid_->Update(in);
   if (!up.ok()) return up.status();
   return std::optional<perception::GridUpdate>(*std::move(up));

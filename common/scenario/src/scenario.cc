@@ -458,6 +458,13 @@ std::vector<robot::Shape> Scenario::RobotShapesW(std::span<const double> q) cons
   return out;
 }
 
+std::vector<robot::Shape> Scenario::RobotShapes0(std::span<const double> q) const {
+  std::vector<robot::Shape> out = robot.WorldShapes(q);
+  const Eigen::Isometry3d X_0R = robot.X_W0().inverse();
+  for (auto& s : out) s = s.Transformed(X_0R);
+  return out;
+}
+
 int Scenario::FindStation(const std::string& station) const {
   for (std::size_t i = 0; i < stations.size(); ++i) {
     if (stations[i].name == station) return static_cast<int>(i);
@@ -542,9 +549,19 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
   }
 
   // Grid.
+  // Grid: in the robot base frame 0 (`frame: base`), or, for files written before the grid was
+  // robot-centred, with its origin in the cell frame W (`frame: cell`, the default when a grid
+  // is given; needs a base that is not rotated, so the grid stays axis-aligned in both frames).
+  const Eigen::Isometry3d X_W0 = sc.X_W0();
   if (const YAML::Node g = root["grid"]; g.IsDefined()) {
-    ILOT_RETURN_IF_ERROR(rd.Keys(g, "grid", {"origin", "cell", "dims"}));
-    ILOT_ASSIGN_OR_RETURN(sc.grid.origin_W, rd.Vec3(g, "origin", "grid", std::nullopt));
+    ILOT_RETURN_IF_ERROR(rd.Keys(g, "grid", {"origin", "cell", "dims", "frame"}));
+    std::string frame;
+    ILOT_ASSIGN_OR_RETURN(frame, rd.String(g, "frame", "grid", "cell"));
+    if (frame != "base" && frame != "cell") {
+      return rd.Error(g["frame"], "grid.frame", absl::StrCat("unknown frame '", frame, "' (base, cell)"));
+    }
+    Eigen::Vector3d origin;
+    ILOT_ASSIGN_OR_RETURN(origin, rd.Vec3(g, "origin", "grid", std::nullopt));
     ILOT_ASSIGN_OR_RETURN(sc.grid.cell_m, rd.Positive(g, "cell", "grid", std::nullopt));
     std::vector<double> dims;
     ILOT_ASSIGN_OR_RETURN(dims, rd.List(g, "dims", "grid", 3));
@@ -555,9 +572,25 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     sc.grid.nx = static_cast<int>(dims[0]);
     sc.grid.ny = static_cast<int>(dims[1]);
     sc.grid.nz = static_cast<int>(dims[2]);
-  } else {
-    const Eigen::Vector3d base = (sc.X_W_R * sc.robot.X_W0()).translation();
-    sc.grid.origin_W = Eigen::Vector3d(base.x() - 1.0125, base.y() - 1.0125, 0.0);
+    if (frame == "base") {
+      sc.grid.origin_0 = origin;
+    } else {
+      if (!X_W0.linear().isIdentity(1e-9)) {
+        return rd.Error(g, "grid",
+                        "the grid is axis-aligned in the robot base frame and this base is rotated: "
+                        "give `frame: base` and the origin in the base frame (or omit the grid for "
+                        "the robot's reference_grid)");
+      }
+      sc.grid.origin_0 = origin - X_W0.translation();
+    }
+  } else if (const auto& ref = sc.robot.reference_grid(); ref.has_value()) {
+    sc.grid.origin_0 = ref->origin;
+    sc.grid.cell_m = ref->cell;
+    sc.grid.nx = ref->dims[0];
+    sc.grid.ny = ref->dims[1];
+    sc.grid.nz = ref->dims[2];
+  } else {  // the thesis grid about the base, from the floor up (base z axis vertical)
+    sc.grid.origin_0 = Eigen::Vector3d(-1.0125, -1.0125, -X_W0.translation().z());
   }
 
   // Static solids.

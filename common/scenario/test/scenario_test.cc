@@ -77,7 +77,7 @@ TEST(Scenario, ShippedScenariosLoad) {
     // The robot's initial configuration and every station lie inside the perception grid.
     const auto spec = GridSpecOf(*sc);
     for (const auto& st : sc->stations) {
-      const Eigen::Vector3d p = (sc->X_W_R * sc->robot.Flange(st.q)).translation();
+      const Eigen::Vector3d p = (sc->X_W0().inverse() * sc->X_W_R * sc->robot.Flange(st.q)).translation();
       EXPECT_TRUE(spec.IndexOf(p).has_value()) << name << " station " << st.name << " at " << p.transpose();
     }
   }
@@ -86,6 +86,114 @@ TEST(Scenario, ShippedScenariosLoad) {
   EXPECT_EQ(ci->people.size(), 2u);
   EXPECT_EQ(ci->movables.size(), 1u);
   EXPECT_EQ(ci->zones.size(), 4u);
+}
+
+TEST(Scenario, GridIsRobotCentred) {
+  // No grid section: the robot's reference_grid, in the base frame (the Baxter LUT's grid).
+  absl::StatusOr<Scenario> bx = Scenario::Load("scenarios/baxter-table.yaml");
+  ASSERT_TRUE(bx.ok()) << bx.status();
+  const auto& ref = *bx->robot.reference_grid();
+  EXPECT_EQ(bx->grid.origin_0, ref.origin);
+  EXPECT_EQ(bx->grid.cell_m, ref.cell);
+  EXPECT_EQ(bx->grid.nx, ref.dims[0]);
+  EXPECT_EQ(bx->grid.ny, ref.dims[1]);
+  EXPECT_EQ(bx->grid.nz, ref.dims[2]);
+  EXPECT_TRUE(bx->X_W0().translation().isApprox(Eigen::Vector3d(0.06, -0.26, 0.93), 1e-12));
+  // Legacy grids (origin in the cell frame) of an unrotated base are moved into frame 0 ...
+  const Scenario small = Small();
+  EXPECT_TRUE(small.grid.origin_0.isApprox(Eigen::Vector3d(-0.6, -0.6, -0.95), 1e-12));
+  const std::string text = SmallYaml();
+  const std::string legacy = "grid: {origin: [-0.6, -0.6, 0.0], cell: 0.05, dims: [40, 30, 30]}";
+  ASSERT_NE(text.find(legacy), std::string::npos);
+  auto with = [&](const std::string& grid, const std::string& base) {
+    std::string t = text;
+    t.replace(t.find(legacy), legacy.size(), grid);
+    const std::string b = "base: {xyz: [0, 0, 0.95]}";
+    t.replace(t.find(b), b.size(), base);
+    return Scenario::Parse(t, kFakeSource);
+  };
+  auto same = with("grid: {frame: base, origin: [-0.6, -0.6, -0.95], cell: 0.05, dims: [40, 30, 30]}",
+                   "base: {xyz: [0, 0, 0.95]}");
+  ASSERT_TRUE(same.ok()) << same.status();
+  EXPECT_EQ(same->grid.origin_0, small.grid.origin_0);
+  // ... but a rotated base needs a base-frame grid.
+  auto rotated = with(legacy, "base: {xyz: [0, 0, 0.95], rpy_deg: [0, 0, 30]}");
+  ASSERT_FALSE(rotated.ok());
+  EXPECT_NE(std::string(rotated.status().message()).find("frame: base"), std::string::npos) << rotated.status();
+  auto bad = with("grid: {frame: world, origin: [0, 0, 0], cell: 0.05, dims: [4, 4, 4]}",
+                  "base: {xyz: [0, 0, 0.95]}");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(std::string(bad.status().message()).find("grid.frame"), std::string::npos) << bad.status();
+  // A rotated, raised base: sensors, background and robot land in the base-frame grid where
+  // they are in the cell. The LiDAR sees the floor-standing pillar; ToF sees the table top.
+  auto yawed = with("grid: {frame: base, origin: [-1.0, -1.0, -0.95], cell: 0.05, dims: [40, 40, 30]}",
+                    "base: {xyz: [0.5, 0, 0.95], rpy_deg: [0, 0, -45]}");
+  ASSERT_TRUE(yawed.ok()) << yawed.status();
+  auto rig = PerceptionRig::Create(*yawed);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  const auto& spec = (*rig)->grid().spec();
+  const Eigen::Isometry3d X_0W = yawed->X_W0().inverse();
+  for (const std::uint32_t c : BackgroundCells(*yawed, spec)) {
+    // Every background cell centre is near a background solid in W.
+    EXPECT_GE(yawed->StaticScene().FindContaining((*rig)->X_W0() * spec.CellCenter(c), sim::Label::kBackground,
+                                                  2.61 * spec.cell_m), 0);
+  }
+  // The robot's own volumes are labelled robot at their base-frame place.
+  SensorBundle j;
+  j.stamp_ns = 1;
+  j.joints = JointState{1, yawed->q_initial};
+  ASSERT_TRUE((*rig)->Feed(j).ok());
+  auto sim = *CellSimulator::Create(*yawed);
+  for (int i = 0; i < 10; ++i) {
+    for (const SensorBundle& b : sim->Step(0.05)) ASSERT_TRUE((*rig)->Feed(b).ok());
+  }
+  const auto shapes0 = yawed->RobotShapes0(yawed->q_initial);
+  const auto shapesW = yawed->RobotShapesW(yawed->q_initial);
+  ASSERT_FALSE(shapes0.empty());
+  EXPECT_TRUE((X_0W * shapesW[0].a).isApprox(shapes0[0].a, 1e-9));
+  std::size_t robot_hits = 0, robot_cells = 0;
+  for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+    if ((*rig)->grid().label(c) != perception::CellLabel::kRobot) continue;
+    ++robot_cells;
+    for (const auto& cap : RobotCapsules(shapes0)) {
+      const Eigen::Vector3d p = spec.CellCenter(c), ab = cap.b_W - cap.a_W;
+      const double t = ab.squaredNorm() > 0 ? std::clamp((p - cap.a_W).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+      if ((p - cap.a_W - t * ab).norm() <= cap.radius_m + 0.08 + spec.cell_m) {
+        ++robot_hits;
+        break;
+      }
+    }
+  }
+  EXPECT_GT(robot_cells, 5u);
+  EXPECT_EQ(robot_hits, robot_cells);
+  // Ground-truth people in frame 0: the walker's occupied cells are where the truth has them
+  // (wrong camera / LiDAR extrinsics would put them, and the floor and table, elsewhere).
+  const GroundTruth truth = sim->Truth();
+  const auto humans0 = HumanCapsules0(*yawed, truth);
+  ASSERT_FALSE(truth.people.empty());
+  EXPECT_TRUE((X_0W * truth.people[0].capsules_W[0].a_W).isApprox(humans0[0].a_W, 1e-12));
+  std::size_t occupied = 0, near_person = 0;
+  for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+    const auto l = (*rig)->grid().label(c);
+    if (l != perception::CellLabel::kObstacle && l != perception::CellLabel::kHuman) continue;
+    ++occupied;
+    const Eigen::Vector3d p = spec.CellCenter(c);
+    for (const auto& cap : humans0) {
+      const Eigen::Vector3d ab = cap.b_W - cap.a_W;
+      const double t = ab.squaredNorm() > 0 ? std::clamp((p - cap.a_W).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+      if ((p - cap.a_W - t * ab).norm() <= cap.radius_m + 0.25) {
+        ++near_person;
+        break;
+      }
+    }
+  }
+  EXPECT_GT(occupied, 10u);
+  EXPECT_GE(near_person * 10, occupied * 9) << near_person << " of " << occupied;
+  // A tilted base cannot carry the grid.
+  auto tilted = with("grid: {frame: base, origin: [-1.0, -1.0, -0.95], cell: 0.05, dims: [40, 40, 30]}",
+                     "base: {xyz: [0, 0, 0.95], rpy_deg: [20, 0, 0]}");
+  ASSERT_TRUE(tilted.ok()) << tilted.status();
+  EXPECT_EQ(PerceptionRig::Create(*tilted).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST(Scenario, ParsesFieldsAndUnits) {

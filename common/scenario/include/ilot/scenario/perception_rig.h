@@ -2,6 +2,12 @@
 // and LiDARs registered, the background cells loaded from the scenario's background solids,
 // fed with SensorBundles (live from CellSimulator or replayed from a rawlog) — the same code
 // path for both, so a replay drives perception exactly like the live run.
+// Frame: the grid is robot-centred, axis-aligned in the robot base frame 0 (the LUT's frame;
+// X_W0 = Scenario::X_W0()). Everything the grid sees is expressed in frame 0: the sensor poses
+// (X_0C = X_W0^-1 X_WC), the background, the robot volumes; the grid's "_W" quantities
+// (GridSpec::origin_W, people's position_W, last_legs_W) are in frame 0. The base must stand
+// upright (rotated about the vertical only); GridParams::person_height_m stays a height above
+// the floor (the rig shifts it by the base height).
 //   auto rig = PerceptionRig::Create(scenario);
 //   for (const SensorBundle& b : sim->Step(0.05)) {
 //     absl::StatusOr<std::optional<perception::GridUpdate>> up = (*rig)->Feed(b);
@@ -19,14 +25,17 @@
 
 namespace ilot::scenario {
 
-/// Grid spec of the scenario (its `grid` section).
+/// Grid spec of the scenario (its `grid` section, robot base frame 0).
 perception::GridSpec GridSpecOf(const Scenario& scenario);
 
 /// Robot collision shapes as perception bounding capsules (cylinders become capsules, boxes a
-/// capsule along their longest axis enclosing them; conservative).
-std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& shapes_W);
+/// capsule along their longest axis enclosing them; conservative), in the shapes' frame.
+std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& shapes);
 
-/// Background cells: centres within `inflate_cells` cells of a background solid (default 2.6:
+/// Ground-truth human capsules in the grid's frame (robot base frame 0), to compare with it.
+std::vector<perception::Capsule> HumanCapsules0(const Scenario& scenario, const GroundTruth& truth);
+
+/// Background cells: centres (frame 0, tested against the W-frame solids) within `inflate_cells` cells of a background solid (default 2.6:
 /// surfaces seen at grazing angles thicken by about two cells, see semantic_grid.h).
 std::vector<std::uint32_t> BackgroundCells(const Scenario& scenario,
                                            const perception::GridSpec& spec,
@@ -48,11 +57,15 @@ class PerceptionRig {
   const perception::SemanticGrid& grid() const { return *grid_; }
   /// Grid camera / LiDAR id of a scenario sensor, -1 for RGB cameras.
   int grid_sensor(int sensor) const { return grid_id_[static_cast<std::size_t>(sensor)]; }
+  /// Pose of the grid's frame (robot base frame 0) in the cell W, and its inverse.
+  const Eigen::Isometry3d& X_W0() const { return X_W0_; }
+  const Eigen::Isometry3d& X_0W() const { return X_0W_; }
 
  private:
   explicit PerceptionRig(const Scenario& scenario, perception::GridParams params);
 
   Scenario scenario_;
+  Eigen::Isometry3d X_W0_, X_0W_;
   std::unique_ptr<perception::SemanticGrid> grid_;
   std::vector<int> grid_id_;
   std::optional<JointState> joints_;

@@ -112,9 +112,11 @@ struct Person {
   std::unique_ptr<sim::Behaviour> MakeBehaviour() const;
 };
 
-/// The perception grid the scenario proposes (axis-aligned, cubic cells).
+/// The perception grid of the scenario: cubic cells, axis-aligned in the ROBOT BASE frame 0
+/// (robot-centred, like the LUT's workspace grid), min corner origin_0 in frame 0. Defaults to
+/// the robot file's `reference_grid`, so perception's grid deltas feed that robot's LUT.
 struct GridSpecYaml {
-  Eigen::Vector3d origin_W = Eigen::Vector3d::Zero();
+  Eigen::Vector3d origin_0 = Eigen::Vector3d::Zero();
   double cell_m = 0.025;
   int nx = 81, ny = 81, nz = 61;
 };
@@ -146,7 +148,10 @@ struct Scenario {
   std::vector<Station> stations;
   std::vector<SensorSpec> sensors;
   std::vector<Person> people;
-  GridSpecYaml grid;
+  GridSpecYaml grid;  ///< in the robot base frame 0
+
+  /// Pose of the robot base frame 0 (the LUT's and the perception grid's frame) in the cell W.
+  Eigen::Isometry3d X_W0() const { return X_W_R * robot.X_W0(); }
 
   static absl::StatusOr<Scenario> Load(const std::string& path);
   /// `source` names the text in errors and resolves a relative robot path. If robot_text is
@@ -158,6 +163,8 @@ struct Scenario {
   sim::Scene StaticScene() const;
   /// World-frame collision shapes of the robot at the full joint vector q.
   std::vector<robot::Shape> RobotShapesW(std::span<const double> q) const;
+  /// The same shapes in the robot base frame 0.
+  std::vector<robot::Shape> RobotShapes0(std::span<const double> q) const;
   int FindStation(const std::string& name) const;  ///< -1 if absent
   int FindZone(const std::string& name) const;     ///< -1 if absent
 };
