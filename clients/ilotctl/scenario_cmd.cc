@@ -77,7 +77,9 @@ absl::Status WriteOutputs(const ilot::scenario::Scenario& sc, const ilot::scenar
   heights.push_back(1.2);
   std::vector<int> ks;
   for (double z : heights) {
-    const int k = static_cast<int>(std::floor((z - spec.origin_W.z()) / spec.cell_m));
+    // Heights above the cell floor; the grid is in the robot base frame (never tilted).
+    const double z0 = (rig.X_0W() * Eigen::Vector3d(0, 0, z)).z();
+    const int k = static_cast<int>(std::floor((z0 - spec.origin_W.z()) / spec.cell_m));
     if (k >= 0 && k < spec.nz && std::find(ks.begin(), ks.end(), k) == ks.end()) ks.push_back(k);
   }
   const int scale = spec.nx > 90 ? 3 : 4;
