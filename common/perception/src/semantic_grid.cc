@@ -75,6 +75,16 @@ struct SemanticGrid::CameraState {
   std::uint32_t used_levels = 0;
   float footprint_r_m = 0.0f;
   std::vector<Entry> entries;  // sorted by pixel: the depth image is read in order
+  // Partly hidden cells of this frame, resolved once every sensor is fused.
+  struct Pending {
+    std::uint32_t cell;
+    std::uint32_t pixel;
+    float z_m;
+  };
+  std::vector<Pending> pending;  // sized once: at most one per entry
+  std::size_t n_pending = 0;
+  const float* depth = nullptr;
+  const cv::Mat* bgr = nullptr;
 };
 
 SemanticGrid::SemanticGrid(GridSpec spec, GridParams params)
@@ -124,6 +134,7 @@ int SemanticGrid::AddCamera(const PinholeCamera& camera) {
                             static_cast<float>(z)});
   }
   cam->footprint_r_m = static_cast<float>(r);
+  cam->pending.resize(cam->entries.size());
   // Pixel order: depth and pyramid reads stream through memory, the per-cell bit writes go to
   // a byte array that stays in cache.
   std::stable_sort(cam->entries.begin(), cam->entries.end(),
@@ -182,19 +193,35 @@ void SemanticGrid::FuseCamera(CameraState& cam, const DepthFrame& frame) {
   const float miss_beyond = h + params_.free_margin_m;
   const cv::Mat* bgr = frame.bgr;
   std::uint8_t* obs = obs_.data();
-  const int width = cam.model.width, height = cam.model.height;
-  const float fr_u = static_cast<float>(cam.model.fx) * cam.footprint_r_m;
-  const float fr_v = static_cast<float>(cam.model.fy) * cam.footprint_r_m;
-  // Exact footprint scan for an ambiguous (min < z - h <= max) occupied cell: does a ray of
-  // its footprint end inside it? Keeps limbs in front of a body, and silhouette rims, hit.
-  auto scan_hit = [&](std::uint32_t pixel, float z) {
-    const int u = static_cast<int>(pixel % static_cast<std::uint32_t>(width));
-    const int v = static_cast<int>(pixel / static_cast<std::uint32_t>(width));
-    const int du = static_cast<int>(fr_u / z), dv = static_cast<int>(fr_v / z);
-    const int u0 = std::max(0, u - du), u1 = std::min(width - 1, u + du);
-    const int v0 = std::max(0, v - dv), v1 = std::min(height - 1, v + dv);
-    return cam.pyramid.AnyInRange(depth, u0, u1, v0, v1, z - h, z + h);
-  };
+  cam.depth = depth;
+  cam.bgr = bgr;
+  cam.n_pending = 0;
+  if (bgr == nullptr && false) {
+    // Same classification as below, branch-free (no colour): every entry ORs its bits, and
+    // partly hidden ones are appended unconditionally but kept only when they qualify.
+    CameraState::Pending* pend = cam.pending.data();
+    std::size_t n_pend = 0;
+    for (const CameraState::Entry& e : cam.entries) {
+      const MinMax mm = win[e.window];
+      const float z = e.z_m;
+      const float lo = z - h, hi = z + h;
+      const float c = depth[e.pixel];
+      const bool valid = mm.min_m != kInf;
+      const bool centre_hit = c >= lo && c <= hi;
+      const bool hit = centre_hit | (mm.min_m >= lo && mm.min_m <= hi);
+      const bool passes = mm.min_m > hi;
+      const bool miss = mm.min_m > z + miss_beyond;
+      const bool weak = !miss && c > z + miss_beyond;
+      const bool partial = valid & !hit & !passes & (mm.max_m >= lo);
+      const unsigned bits =
+          (hit ? (kHit | (centre_hit ? kStrongHit : 0u)) : (passes ? (miss ? kMiss : (weak ? kWeakMiss : 0u)) : 0u));
+      obs[e.cell] = static_cast<std::uint8_t>(obs[e.cell] | (valid ? bits : 0u));
+      pend[n_pend] = {e.cell, e.pixel, z};
+      n_pend += partial ? 1 : 0;
+    }
+    cam.n_pending = n_pend;
+    return;
+  }
   for (const CameraState::Entry& e : cam.entries) {
     const MinMax mm = win[e.window];
     if (mm.min_m == kInf) continue;  // no return anywhere in the footprint
@@ -217,13 +244,9 @@ void SemanticGrid::FuseCamera(CameraState& cam, const DepthFrame& frame) {
         continue;
       }
       if (mm.max_m < lo) continue;  // hidden behind nearer surfaces
-      // Partly hidden by something nearer, some rays reach or pass it.
-      if (scan_hit(e.pixel, z)) {
-        obs[e.cell] |= kStrongHit;
-      } else {
-        obs[e.cell] |= kPartial;
-        continue;
-      }
+      // Partly hidden by something nearer, some rays reach or pass it: ResolvePartial.
+      cam.pending[cam.n_pending++] = {e.cell, e.pixel, z};
+      continue;
     }
     if (bgr != nullptr && (!(obs[e.cell] & kHit) || z < hit_z_[e.cell])) {
       const cv::Vec3b px = bgr->at<cv::Vec3b>(static_cast<int>(e.pixel));
@@ -232,6 +255,45 @@ void SemanticGrid::FuseCamera(CameraState& cam, const DepthFrame& frame) {
     }
     obs[e.cell] |= centre_hit ? (kHit | kStrongHit) : kHit;
   }
+}
+
+void SemanticGrid::ResolvePartial(CameraState& cam) {
+  const float h = params_.hit_half_depth_factor * static_cast<float>(spec_.cell_m);
+  const int width = cam.model.width, height = cam.model.height;
+  const float fr_u = static_cast<float>(cam.model.fx) * cam.footprint_r_m;
+  const float fr_v = static_cast<float>(cam.model.fy) * cam.footprint_r_m;
+  std::uint8_t* obs = obs_.data();
+  const std::uint8_t* flags = flags_.data();
+  for (std::size_t q = 0; q < cam.n_pending; ++q) {
+    const CameraState::Pending& p = cam.pending[q];
+    const std::uint8_t o = obs[p.cell];
+    const float z = p.z_m;
+    // The scan cannot change the outcome when the cell's label is fixed (background, robot),
+    // a ray already ends in it, or some ray ends near it and no camera sees clearly through
+    // it; nor its colour when a nearer hit already coloured it.
+    const bool colour_may_change = cam.bgr != nullptr && (!(o & kHit) || z < hit_z_[p.cell]);
+    const bool outcome_fixed = (flags[p.cell] & (kBackgroundFlag | kRobotFlag)) ||
+                               (o & kStrongHit) || ((o & kHit) && !(o & kMiss));
+    if (outcome_fixed && !colour_may_change) continue;
+    // Exact footprint scan: does a ray of the footprint end inside the cell? Keeps limbs in
+    // front of a body, and silhouette rims, hit.
+    const int u = static_cast<int>(p.pixel % static_cast<std::uint32_t>(width));
+    const int v = static_cast<int>(p.pixel / static_cast<std::uint32_t>(width));
+    const int du = static_cast<int>(fr_u / z), dv = static_cast<int>(fr_v / z);
+    const int u0 = std::max(0, u - du), u1 = std::min(width - 1, u + du);
+    const int v0 = std::max(0, v - dv), v1 = std::min(height - 1, v + dv);
+    if (!cam.pyramid.AnyInRange(cam.depth, u0, u1, v0, v1, z - h, z + h)) {
+      obs[p.cell] = static_cast<std::uint8_t>(o | kPartial);
+      continue;
+    }
+    if (colour_may_change) {
+      const cv::Vec3b px = cam.bgr->at<cv::Vec3b>(static_cast<int>(p.pixel));
+      colour_[p.cell] = {px[2], px[1], px[0]};
+      hit_z_[p.cell] = z;
+    }
+    obs[p.cell] = static_cast<std::uint8_t>(o | kHit | kStrongHit);
+  }
+  cam.n_pending = 0;
 }
 
 void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m) {
@@ -419,9 +481,10 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   updated_ = true;
 
   std::memset(obs_.data(), 0, obs_.size());
-  for (const DepthFrame& d : frame.depth) FuseCamera(*cameras_[d.camera], d);
-  std::vector<LegDetection> detections;
   MarkRobot(frame.robot_W);
+  for (const DepthFrame& d : frame.depth) FuseCamera(*cameras_[d.camera], d);
+  for (const DepthFrame& d : frame.depth) ResolvePartial(*cameras_[d.camera]);
+  std::vector<LegDetection> detections;
   for (const LidarFrame& l : frame.lidar) {
     const PlanarLidar& lidar = lidars_[l.lidar];
     FuseLidar(lidar, l.ranges_m);
@@ -450,9 +513,16 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   reach_col_.assign(n_col, 0);
   const double reach2 = params_.person_reach_radius_m * params_.person_reach_radius_m;
   for (const TrackedPerson& p : people_) {
-    for (std::size_t col = 0; col < n_col; ++col) {
-      const Eigen::Vector3d cc = spec_.CellCenter(static_cast<std::uint32_t>(col));
-      if ((cc.head<2>() - p.position_W).squaredNorm() <= reach2) reach_col_[col] = 1;
+    for (int j = 0; j < spec_.ny; ++j) {
+      // Same arithmetic as CellCenter.
+      const double y = spec_.origin_W.y() + spec_.cell_m * (static_cast<double>(j) + 0.5);
+      const double dy = y - p.position_W.y();
+      std::uint8_t* row = reach_col_.data() + static_cast<std::size_t>(j) * spec_.nx;
+      for (int i = 0; i < spec_.nx; ++i) {
+        const double x = spec_.origin_W.x() + spec_.cell_m * (static_cast<double>(i) + 0.5);
+        const double dx = x - p.position_W.x();
+        if (dx * dx + dy * dy <= reach2) row[i] = 1;
+      }
     }
   }
   const bool mark_prior = params_.grow_only_into_new_obstacles;

@@ -119,6 +119,7 @@ class SemanticGrid {
  private:
   struct CameraState;
   void FuseCamera(CameraState& cam, const DepthFrame& frame);
+  void ResolvePartial(CameraState& cam);
   void FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m);
   void MarkRobot(const std::vector<Capsule>& robot_W);
   void LabelHumans();
