@@ -57,8 +57,8 @@ FileHeader MakeHeader(const robot::RobotModel& robot, const grid::WorkspaceGrid&
   return h;
 }
 
-// Writes header placeholder, data, index; then patches the header. `chunks(i)` must return the
-// encoded bytes and per-cell sizes of chunk i, in order.
+// Writes a zeroed header, then each cell's encoded runs in cell order (AddCell), then the index;
+// Finish() fills in and rewrites the header, checksums included, and commits the file.
 class LutWriter {
  public:
   LutWriter(const std::string& path, FileHeader header) : w_(path), h_(header) {

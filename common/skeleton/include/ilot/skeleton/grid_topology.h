@@ -23,7 +23,7 @@ using Coord = std::array<int, kMaxDims>;
 
 class GridTopology {
  public:
-  /// Rank 0, no cells: a placeholder to be assigned from Create().
+  /// Rank 0, no cells (the default value); real topologies come from Create().
   GridTopology() = default;
   /// @returns InvalidArgument when rank is 0 or > kMaxDims, a dim < 1, a weight <= 0, the
   /// periodic/weights vectors are neither empty nor of rank size, or the cell count exceeds
