@@ -1,4 +1,4 @@
-// `ilot-bench planners [--quick] [--out out/bench/planners.png]`: the thesis's Figure 60
+// `ilot-bench planners [--quick] [--out out/bench/planners.png] [--env-png DIR]`: the thesis's Figure 60
 // experiment (THESIS-DIGEST.md §7). SCARA IRB 910SC, planar C-space, 12 seeded random table
 // environments, round trips between two fixed configurations, skeleton planner vs A* on
 // obstacles inflated by delta vs RRTConnect + simplification, all smoothed, time-parametrised and
@@ -20,6 +20,7 @@
 #include "absl/strings/str_format.h"
 #include "ilot/planning/grid_planners.h"
 #include "ilot/scene/pipeline.h"
+#include "ilot/scene/render.h"
 #include "ilot/util/cli.h"
 
 namespace {
@@ -163,6 +164,8 @@ int RunPlannersBench(const ilot::cli::Args& args) {
   const std::string png =
       ilot::cli::FlagOr(args, "--out", quick ? "out/bench/planners-quick.png" : "out/bench/planners.png");
   const int envs = quick ? 4 : 12;
+  // --env-png DIR: one C-space picture per (env, planner), a_to_b: obstacles, skeleton, path.
+  const std::string env_png = ilot::cli::FlagOr(args, "--env-png", "");
   auto robot = ilot::robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
   if (!robot.ok()) {
     std::fprintf(stderr, "planners bench: %s\n", robot.status().ToString().c_str());
@@ -209,6 +212,20 @@ int RunPlannersBench(const ilot::cli::Args& args) {
           return 1;
         }
         row.r = *std::move(r);
+        if (!env_png.empty() && dir == 0) {
+          auto skel = p->Skeleton(2.0);
+          const auto& g = p->maps().grid;
+          std::filesystem::create_directories(env_png);
+          const std::string file = absl::StrFormat("%s/env%02d-%s.png", env_png, e, planner);
+          if (auto st = ilot::scene::RenderCSpacePng(
+                  {.grid = &g, .skeleton = skel.ok() ? std::span<const uint8_t>(*skel) : std::span<const uint8_t>(),
+                   .path = row.r.result.cells, .start = g.CellAtJoints(qa), .goal = g.CellAtJoints(qb),
+                   .title = absl::StrFormat("env %d %s %.2f s", e, planner, row.r.travel_time_s)},
+                  file);
+              !st.ok()) {
+            std::fprintf(stderr, "planners bench: %s\n", st.ToString().c_str());
+          }
+        }
         std::printf("%s\n", Json(row).c_str());
         std::fflush(stdout);
         rows.push_back(std::move(row));

@@ -1,7 +1,7 @@
 // `ilotctl plan`: offline planning in a static scene (ilot::scene::OfflinePipeline).
 //   ilotctl plan --robot FILE --scene FILE --start q... --goal q... [--planner skeleton|
 //     astar-inflated|rrtconnect|prm] [--delta 2] [--kh 1.5] [--lut FILE] [--grid SPEC]
-//     [--time S] [--seed N] [--json] [--png FILE]
+//     [--time S] [--seed N] [--raw-skeleton] [--json] [--png FILE]
 // q: one value per planning joint, degrees (revolute) / metres (prismatic), comma or space
 // separated. Scene format and output fields: scenes/README.md.
 #include <cstdio>
@@ -21,7 +21,9 @@ namespace {
 constexpr char kUsage[] =
     "usage: ilotctl plan --robot FILE --scene FILE --start q... --goal q...\n"
     "         [--planner skeleton|astar-inflated|rrtconnect|prm] [--delta 2] [--kh 1.5]\n"
-    "         [--lut FILE] [--grid ox,oy,oz,cell,nx,ny,nz] [--time 1.0] [--seed 1] [--json] [--png FILE]\n"
+    "         [--lut FILE] [--grid ox,oy,oz,cell,nx,ny,nz] [--time 1.0] [--seed 1] [--raw-skeleton]\n"
+    "         [--json] [--png FILE]\n"
+    "  --raw-skeleton: the skeleton path as found, not pulled taut where that costs no speed\n"
     "  q: planning joints in degrees (revolute) / metres (prismatic), e.g. --start -110,70\n";
 
 /// Values after `flag`: comma-separated and/or following tokens, up to the next "--" flag.
@@ -78,6 +80,7 @@ int RunPlan(const ilot::cli::Args& args) {
     return 2;
   }
   opt.seed = static_cast<uint32_t>(seed);
+  opt.taut = !ilot::cli::HasFlag(args, "--raw-skeleton");
   auto robot = ilot::robot::RobotModel::Load(robot_path);
   if (!robot.ok()) return Fail(robot.status());
   std::optional<ilot::grid::WorkspaceGrid> grid;

@@ -216,7 +216,18 @@ PlanResult SkeletonAStar::Plan(const CSpaceGrid& grid, const PlanRequest& reques
     r.detail += absl::StrCat(" (delta-skeleton, delta = ", options_.skeleton.delta, ")");
   }
   r.skeleton_evaluations = dma.evaluations();
-  if (r.status == PlanStatus::kSuccess) FinishGridPath(grid, r);
+  if (r.status == PlanStatus::kSuccess) {
+    if (options_.shortcut_floor > 0.0) {
+      std::vector<CellPoint> pts(r.cells.size());
+      for (size_t i = 0; i < r.cells.size(); ++i) {
+        const Coord c = grid.topology.Coords(r.cells[i]);
+        for (int a = 0; a < grid.topology.Rank(); ++a) pts[i][a] = c[a];
+      }
+      FinishPolylinePath(grid, ShortcutAboveClearance(grid, pts, options_.shortcut_floor), r);
+    } else {
+      FinishGridPath(grid, r);
+    }
+  }
   r.plan_time_s = Seconds(t0);
   return r;
 }

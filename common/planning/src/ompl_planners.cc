@@ -206,25 +206,7 @@ PlanResult OmplPlanner::Plan(const CSpaceGrid& grid, const PlanRequest& request)
   // Exact start and goal cell centres at the ends.
   pts.front() = to_cell_point(request.start);
   pts.back() = to_cell_point(request.goal);
-  for (const CellPoint& u : pts) r.joints.push_back(grid.JointsOf(u));
-  // Cells: dense samples (<= 0.5 cell per axis), rounded, consecutive duplicates removed.
-  for (size_t i = 0; i + 1 < pts.size(); ++i) {
-    double disp[kMaxDims] = {};
-    t.Displacement(pts[i].data(), pts[i + 1].data(), disp);
-    double span = 0.0;
-    for (int a = 0; a < t.Rank(); ++a) span = std::max(span, std::abs(disp[a]));
-    const int n = std::max(1, static_cast<int>(std::ceil(span / 0.5)));
-    for (int k = (i == 0 ? 0 : 1); k <= n; ++k) {
-      CellPoint p{};
-      for (int a = 0; a < t.Rank(); ++a) p[a] = pts[i][a] + disp[a] * k / n;
-      const int64_t c = grid.CellOf(p);
-      if (c >= 0 && (r.cells.empty() || r.cells.back() != c)) r.cells.push_back(c);
-    }
-  }
-  const PathMetrics m = EvaluatePath(grid, pts);
-  r.length = m.length;
-  r.min_clearance = m.min_clearance;
-  r.cumulative_clearance = m.cumulative_clearance;
+  FinishPolylinePath(grid, pts, r);
   r.status = PlanStatus::kSuccess;
   return finish(r);
 }

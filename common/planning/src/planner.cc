@@ -1,8 +1,76 @@
 #include "ilot/planning/planner.h"
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
 #include "absl/strings/str_cat.h"
 
 namespace ilot::planning {
+namespace {
+
+/// Walks the straight chord a -> b (minimal image) in n = ceil(span / step) equal steps and calls
+/// visit(sample point, step length) for samples 1..n; stops early when visit returns false.
+/// Returns false iff it stopped early.
+template <typename Visit>
+bool WalkChord(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b, double step, Visit&& visit) {
+  const int rank = grid.topology.Rank();
+  double disp[kMaxDims] = {};
+  grid.topology.Displacement(a.data(), b.data(), disp);
+  double span = 0.0;
+  for (int k = 0; k < rank; ++k) span = std::max(span, std::abs(disp[k]));
+  const int n = std::max(1, static_cast<int>(std::ceil(span / step)));
+  const double ds = std::sqrt(grid.topology.SquaredLength(disp)) / n;
+  for (int s = 1; s <= n; ++s) {
+    CellPoint p{};
+    for (int k = 0; k < rank; ++k) p[k] = a[k] + disp[k] * s / n;
+    if (!visit(p, ds)) return false;
+  }
+  return true;
+}
+
+/// Min D over every cell whose rounding box [c - 0.5, c + 0.5) the segment a -> b (minimal
+/// image) touches (a cell outside a non-periodic range has D = 0); stops as soon as a cell is
+/// below `stop_below`. Exact: an Amanatides-Woo traversal, which at a tie visits both cells, so
+/// no cell is skipped the way point sampling can skip a corner.
+double ChordMinDistance(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b, double stop_below) {
+  const GridTopology& t = grid.topology;
+  const int rank = t.Rank();
+  double disp[kMaxDims] = {}, t_max[kMaxDims] = {}, t_delta[kMaxDims] = {};
+  int step[kMaxDims] = {};
+  t.Displacement(a.data(), b.data(), disp);
+  Coord cell{};
+  for (int k = 0; k < rank; ++k) {
+    const double u = a[k] + 0.5;
+    cell[k] = static_cast<int>(std::floor(u));
+    if (disp[k] > 0) {
+      step[k] = 1;
+      t_delta[k] = 1.0 / disp[k];
+      t_max[k] = (cell[k] + 1 - u) * t_delta[k];
+    } else if (disp[k] < 0) {
+      step[k] = -1;
+      t_delta[k] = -1.0 / disp[k];
+      t_max[k] = (u - cell[k]) * t_delta[k];
+    } else {
+      t_max[k] = std::numeric_limits<double>::infinity();
+    }
+  }
+  double min_d = std::numeric_limits<double>::infinity();
+  while (true) {
+    Coord c = cell;
+    min_d = std::min(min_d, t.Normalize(c) ? static_cast<double>(grid.distance[static_cast<size_t>(t.Index(c))]) : 0.0);
+    if (min_d < stop_below) return min_d;
+    int axis = 0;
+    for (int k = 1; k < rank; ++k) {
+      if (t_max[k] < t_max[axis]) axis = k;
+    }
+    if (!(t_max[axis] <= 1.0)) return min_d;
+    cell[axis] += step[axis];
+    t_max[axis] += t_delta[axis];
+  }
+}
+
+}  // namespace
 
 std::string_view PlanStatusName(PlanStatus status) {
   switch (status) {
@@ -60,6 +128,152 @@ void FinishGridPath(const CSpaceGrid& grid, PlanResult& result) {
   result.length = m.length;
   result.min_clearance = m.min_clearance;
   result.cumulative_clearance = m.cumulative_clearance;
+}
+
+void FinishPolylinePath(const CSpaceGrid& grid, std::span<const CellPoint> pts, PlanResult& result) {
+  result.cells.clear();
+  result.joints.clear();
+  for (const CellPoint& u : pts) result.joints.push_back(grid.JointsOf(u));
+  auto add = [&](const CellPoint& p) {
+    const int64_t c = grid.CellOf(p);
+    if (c >= 0 && (result.cells.empty() || result.cells.back() != c)) result.cells.push_back(c);
+  };
+  if (!pts.empty()) add(pts[0]);
+  for (size_t i = 0; i + 1 < pts.size(); ++i) {
+    WalkChord(grid, pts[i], pts[i + 1], 0.5, [&](const CellPoint& p, double) {
+      add(p);
+      return true;
+    });
+  }
+  const PathMetrics m = EvaluatePath(grid, pts);
+  result.length = m.length;
+  result.min_clearance = m.min_clearance;
+  result.cumulative_clearance = m.cumulative_clearance;
+}
+
+namespace {
+
+/// A polyline and, per segment, the clearance it must keep: the original path's segments keep
+/// their own, a chord keeps the threshold it was accepted at, and pieces of
+/// a resampled chord inherit it, so repeated passes never lower the bar.
+struct Polyline {
+  std::vector<CellPoint> pts;
+  std::vector<double> keep;  // size pts.size() - 1
+};
+
+/// One greedy pass of ShortcutAboveClearance from in.pts.front(); also returns the cost.
+Polyline ShortcutPass(const CSpaceGrid& grid, const Polyline& in, double floor, double* cost_out) {
+  // Travel-time cost of a sample: the speed modulation drives at lambda sqrt(min(D, floor)),
+  // so time per unit length is proportional to 1 / sqrt(min(D, floor)) (lambda cancels).
+  auto cost = [floor](double d) { return 1.0 / std::sqrt(std::clamp(d, 1e-6, floor)); };
+  constexpr double kStep = 0.25;
+  // A chord that fails rarely succeeds again farther on: the scan stops after this many
+  // consecutive failures.
+  constexpr int kPatience = 8;
+  const std::vector<CellPoint>& path = in.pts;
+  const size_t n = path.size();
+  std::vector<double> prefix(n, 0.0);
+  for (size_t i = 0; i + 1 < n; ++i) {
+    double c = 0.0;
+    WalkChord(grid, path[i], path[i + 1], kStep, [&](const CellPoint& p, double ds) {
+      c += ds * cost(grid.DistanceAt(p));
+      return true;
+    });
+    prefix[i + 1] = prefix[i] + c;
+  }
+  Polyline out{.pts = {path[0]}, .keep = {}};
+  double total = 0.0;
+  size_t i = 0;
+  while (i + 1 < n) {
+    size_t best = i + 1;
+    double best_cost = prefix[i + 1] - prefix[i], best_keep = in.keep[i];
+    double stretch_keep = in.keep[i];
+    int failures = 0;
+    for (size_t j = i + 2; j < n && failures < kPatience; ++j) {
+      stretch_keep = std::min(stretch_keep, in.keep[j - 1]);
+      const double threshold = std::min(floor, stretch_keep);
+      const double budget = prefix[j] - prefix[i] + 1e-9;
+      double c = 0.0;
+      const bool ok = WalkChord(grid, path[i], path[j], kStep, [&](const CellPoint& p, double ds) {
+        c += ds * cost(grid.DistanceAt(p));
+        return c <= budget;
+      }) && ChordMinDistance(grid, path[i], path[j], threshold) >= threshold;
+      if (ok) {
+        best = j;
+        best_cost = c;
+        best_keep = threshold;
+        failures = 0;
+      } else {
+        ++failures;
+      }
+    }
+    out.pts.push_back(path[best]);
+    out.keep.push_back(best_keep);
+    total += best_cost;
+    i = best;
+  }
+  *cost_out = total;
+  return out;
+}
+
+Polyline Reversed(Polyline p) {
+  std::reverse(p.pts.begin(), p.pts.end());
+  std::reverse(p.keep.begin(), p.keep.end());
+  return p;
+}
+
+/// Points every <= `spacing` cells along the polyline (its vertices included).
+Polyline Resample(const CSpaceGrid& grid, const Polyline& in, double spacing) {
+  Polyline out{.pts = {in.pts[0]}, .keep = {}};
+  for (size_t i = 0; i + 1 < in.pts.size(); ++i) {
+    WalkChord(grid, in.pts[i], in.pts[i + 1], spacing, [&](const CellPoint& p, double) {
+      out.pts.push_back(p);
+      out.keep.push_back(in.keep[i]);
+      return true;
+    });
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid, std::span<const CellPoint> path,
+                                              double floor) {
+  if (!(floor > 0.0) || path.size() < 3) return {path.begin(), path.end()};
+  // Greedy passes from either end (the cheaper one wins, so both directions of a round trip
+  // get the same quality), repeated on the resampled result while that still gains > 0.1 %:
+  // corners then move off the original path's vertices.
+  Polyline input{.pts = {path.begin(), path.end()}, .keep = {}};
+  // The original segments keep their clearance as EvaluatePath measures it (samples), chords
+  // are checked on every cell they touch: a pulled path's reported min clearance is never
+  // below min(floor, the original's).
+  for (size_t i = 0; i + 1 < path.size(); ++i) {
+    double m = grid.DistanceAt(path[i]);
+    WalkChord(grid, path[i], path[i + 1], 0.25, [&](const CellPoint& p, double) {
+      m = std::min(m, grid.DistanceAt(p));
+      return true;
+    });
+    input.keep.push_back(m);
+  }
+  Polyline best = input;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (int pass = 0; pass < 4; ++pass) {
+    double fwd_cost = 0.0, rev_cost = 0.0;
+    Polyline fwd = ShortcutPass(grid, input, floor, &fwd_cost);
+    Polyline rev = Reversed(ShortcutPass(grid, Reversed(input), floor, &rev_cost));
+    if (rev_cost < fwd_cost) {
+      fwd = std::move(rev);
+      fwd_cost = rev_cost;
+    }
+    const bool gained = fwd_cost < best_cost * (1.0 - 1e-3);
+    if (fwd_cost < best_cost) {
+      best = std::move(fwd);
+      best_cost = fwd_cost;
+    }
+    if (!gained) break;
+    input = Resample(grid, best, 1.0);
+  }
+  return best.pts;
 }
 
 }  // namespace ilot::planning

@@ -261,6 +261,123 @@ TEST(BaselineTest, SkeletonKeepsMoreClearanceThanInflatedAStarInCorridors) {
   }
 }
 
+// Brute-force travel-time cost of a polyline (speed lambda sqrt(min(D, floor))), sampled far
+// finer than the implementation, and its min D.
+std::pair<double, double> TimeCostAndMin(const CSpaceGrid& g, const std::vector<CellPoint>& pts, double floor) {
+  double cost = 0.0, min_d = g.DistanceAt(pts[0]);
+  for (size_t i = 0; i + 1 < pts.size(); ++i) {
+    double disp[kMaxDims] = {};
+    g.topology.Displacement(pts[i].data(), pts[i + 1].data(), disp);
+    const double len = std::sqrt(g.topology.SquaredLength(disp));
+    const int n = std::max(1, static_cast<int>(std::ceil(len / 0.02)));
+    for (int k = 1; k <= n; ++k) {
+      CellPoint p{};
+      for (int a = 0; a < g.topology.Rank(); ++a) p[a] = pts[i][a] + disp[a] * k / n;
+      const double d = g.DistanceAt(p);
+      min_d = std::min(min_d, d);
+      cost += len / n / std::sqrt(std::clamp(d, 1e-6, floor));
+    }
+  }
+  return {cost, min_d};
+}
+
+// Brute-force min D over every cell whose closed box [c - 0.5, c + 0.5] meets the polyline
+// (slab test over the segment's bounding box): a superset of the cells any traversal visits.
+double ClosedBoxMin(const CSpaceGrid& g, const std::vector<CellPoint>& pts) {
+  const GridTopology& t = g.topology;
+  const int rank = t.Rank();
+  double min_d = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i + 1 < pts.size(); ++i) {
+    double disp[kMaxDims] = {};
+    t.Displacement(pts[i].data(), pts[i + 1].data(), disp);
+    Coord lo{}, hi{};
+    for (int a = 0; a < rank; ++a) {
+      lo[a] = static_cast<int>(std::floor(std::min(pts[i][a], pts[i][a] + disp[a]))) - 1;
+      hi[a] = static_cast<int>(std::ceil(std::max(pts[i][a], pts[i][a] + disp[a]))) + 1;
+    }
+    Coord c = lo;
+    while (true) {
+      double t0 = 0.0, t1 = 1.0;
+      for (int a = 0; a < rank && t0 <= t1; ++a) {
+        const double b0 = c[a] - 0.5 - pts[i][a], b1 = c[a] + 0.5 - pts[i][a];
+        if (disp[a] == 0.0) {
+          if (b0 > 0.0 || b1 < 0.0) t1 = -1.0;
+          continue;
+        }
+        double ta = b0 / disp[a], tb = b1 / disp[a];
+        if (ta > tb) std::swap(ta, tb);
+        t0 = std::max(t0, ta);
+        t1 = std::min(t1, tb);
+      }
+      if (t0 <= t1) {
+        Coord w = c;
+        min_d = std::min(min_d, t.Normalize(w) ? static_cast<double>(g.distance[t.Index(w)]) : 0.0);
+      }
+      int a = rank - 1;
+      while (a >= 0 && c[a] == hi[a]) {
+        c[a] = lo[a];
+        --a;
+      }
+      if (a < 0) break;
+      ++c[a];
+    }
+  }
+  return min_d;
+}
+
+TEST(ShortcutTest, TautPathIsNoSlowerNoNearerAndShorter) {
+  std::mt19937 rng(7);
+  int shortened = 0, cases = 0;
+  for (int trial = 0; trial < 24; ++trial) {
+    const bool three_d = trial % 3 == 2;
+    const GridTopology t = three_d ? Topo({24, 24, 16}, {false, false, true}) : Topo({64, 48});
+    std::vector<uint8_t> occ(t.Cells(), 0);
+    AddRandomBoxes(t, three_d ? 6 : 10, 5, rng, occ);
+    const CSpaceGrid g = MakeGrid(t, occ);
+    std::vector<int64_t> free_cells;
+    for (int64_t c = 0; c < t.Cells(); ++c) {
+      if (g.distance[c] > 3.0f) free_cells.push_back(c);
+    }
+    if (free_cells.size() < 2) continue;
+    const PlanRequest req{.start = free_cells[rng() % free_cells.size()],
+                          .goal = free_cells[rng() % free_cells.size()]};
+    SkeletonAStar raw({.skeleton = {.delta = 2.0}});
+    const PlanResult r = raw.Plan(g, req);
+    if (r.status != PlanStatus::kSuccess || r.cells.size() < 3) continue;
+    ++cases;
+    std::vector<CellPoint> pts;
+    for (int64_t c : r.cells) {
+      const Coord cc = t.Coords(c);
+      CellPoint u{};
+      for (int a = 0; a < t.Rank(); ++a) u[a] = cc[a];
+      pts.push_back(u);
+    }
+    const double floor = 6.0;
+    EXPECT_EQ(ShortcutAboveClearance(g, pts, 0.0), pts) << "floor 0: unchanged";
+    const std::vector<CellPoint> taut = ShortcutAboveClearance(g, pts, floor);
+    ASSERT_GE(taut.size(), 2u);
+    EXPECT_EQ(taut.front(), pts.front());
+    EXPECT_EQ(taut.back(), pts.back());
+    const double raw_cost = TimeCostAndMin(g, pts, floor).first;
+    const auto [taut_cost, taut_min] = TimeCostAndMin(g, taut, floor);
+    EXPECT_LE(taut_cost, raw_cost * 1.02) << "trial " << trial;
+    EXPECT_GE(taut_min, std::min(floor, ClosedBoxMin(g, pts)) - 1e-9) << "trial " << trial;
+    const PathMetrics mr = EvaluatePath(g, pts), mt = EvaluatePath(g, taut);
+    EXPECT_LE(mt.length, mr.length + 1e-9) << "trial " << trial;
+    shortened += mt.length < 0.95 * mr.length;
+    // Through the planner option: the same path, cells still a connected chain.
+    SkeletonAStar pulled({.skeleton = {.delta = 2.0}, .shortcut_floor = floor});
+    const PlanResult p = pulled.Plan(g, req);
+    ASSERT_EQ(p.status, PlanStatus::kSuccess);
+    EXPECT_EQ(p.cells.front(), req.start);
+    EXPECT_EQ(p.cells.back(), req.goal);
+    EXPECT_TRUE(Connected(t, p.cells, Connectivity::kFull)) << "trial " << trial;
+    EXPECT_NEAR(p.length, mt.length, 1e-9);
+  }
+  EXPECT_GE(cases, 12);
+  EXPECT_GE(shortened, cases / 2) << "skeleton paths wiggle: most get >= 5 % shorter";
+}
+
 TEST(OutcomeTest, ReportsEveryNoPathReason) {
   const GridTopology t = Topo({21, 41});
   std::vector<uint8_t> occ(t.Cells(), 0);

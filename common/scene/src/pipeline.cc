@@ -252,10 +252,12 @@ absl::Status OfflinePipeline::SetScene(Scene scene, double k_h) {
 }
 
 planning::Planner& OfflinePipeline::PlannerFor(const PlanOptions& o) {
-  const std::string key = absl::StrCat(o.planner, "/", o.delta, "/", o.sampling_time_s, "/", o.seed, "/", o.simplify);
+  const double floor = o.taut && o.lambda > 0 ? std::pow(o.collaborative_max / o.lambda, 2) : 0.0;
+  const std::string key =
+      absl::StrCat(o.planner, "/", o.delta, "/", o.sampling_time_s, "/", o.seed, "/", o.simplify, "/", floor);
   auto& slot = planners_[key];
   if (!slot) {
-    const planning::GridPlannerOptions g{.skeleton = {.delta = o.delta}};
+    const planning::GridPlannerOptions g{.skeleton = {.delta = o.delta}, .shortcut_floor = floor};
     if (o.planner == "skeleton") {
       slot = std::make_unique<planning::SkeletonAStar>(g);
     } else if (o.planner == "astar-inflated") {

@@ -214,12 +214,19 @@ TEST_F(Pipeline, EveryPlannerFindsAValidTimedPath) {
 TEST_F(Pipeline, SkeletonKeepsMoreClearanceThanInflatedAStar) {
   OfflinePipeline dut = Make("");
   auto skel = dut.Plan(Deg(-110, 70), Deg(110, -70), {.planner = "skeleton"});
+  auto raw = dut.Plan(Deg(-110, 70), Deg(110, -70), {.planner = "skeleton", .taut = false});
   auto astar = dut.Plan(Deg(-110, 70), Deg(110, -70), {.planner = "astar-inflated"});
-  ASSERT_TRUE(skel.ok() && astar.ok());
-  ASSERT_TRUE(skel->found && astar->found);
+  ASSERT_TRUE(skel.ok() && raw.ok() && astar.ok());
+  ASSERT_TRUE(skel->found && raw->found && astar->found);
   EXPECT_GT(skel->cum_clearance_cspace, astar->cum_clearance_cspace);
+  EXPECT_GT(raw->cum_clearance_cspace, astar->cum_clearance_cspace);
   EXPECT_GE(astar->result.length, 0.0);
-  EXPECT_LE(astar->result.length, skel->result.length + 1e-9);  // A* is shortest
+  EXPECT_LE(astar->result.length, raw->result.length + 1e-9);  // A* is the shortest grid path
+  // Pulled taut: shorter than on the skeleton, no slower, and never nearer than the saturation
+  // clearance (1.5 / 0.5)^2 = 9 cells where the skeleton was farther.
+  EXPECT_LT(skel->result.length, raw->result.length);
+  EXPECT_LE(skel->travel_time_s, raw->travel_time_s);
+  EXPECT_GE(skel->result.min_clearance, std::min(9.0, raw->result.min_clearance) - 1e-9);
 }
 
 TEST_F(Pipeline, ReportsCollisionAndBadInput) {

@@ -40,6 +40,10 @@ struct GridPlannerOptions {
   skeleton::SkeletonOptions skeleton{};  ///< delta (also the inflation radius of InflatedAStar)
   Connectivity connectivity = Connectivity::kFull;
   int max_ascent_steps = 1000;
+  /// Skeleton planner: > 0 pulls the skeleton path taut (ShortcutAboveClearance) with this
+  /// floor, weighted cells; the speed modulation's saturation clearance (cap / lambda)^2 keeps
+  /// every chord as fast as the skeleton stretch it replaces. 0 = the raw skeleton path.
+  double shortcut_floor = 0.0;
 };
 
 namespace internal {

@@ -10,6 +10,7 @@
 // between calls: one instance per thread.
 #pragma once
 #include <cstdint>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -63,5 +64,19 @@ PlanStatus CheckRequest(const CSpaceGrid& grid, const PlanRequest& request, std:
 
 /// Fills joints and the path metrics of `result` from result.cells.
 void FinishGridPath(const CSpaceGrid& grid, PlanResult& result);
+
+/// Fills cells (dense samples <= 0.5 cell per axis, rounded, consecutive duplicates removed),
+/// joints and the path metrics of `result` from the polyline `pts`.
+void FinishPolylinePath(const CSpaceGrid& grid, std::span<const CellPoint> pts, PlanResult& result);
+
+/// Pulls a path taut without slowing it down or bringing it closer to obstacles than needed:
+/// greedily, from each kept point, jumps to the farthest later point whose straight chord
+/// (minimal image on periodic axes, sampled every <= 0.25 cell) keeps
+///   D >= min(floor, min D of the path stretch it replaces).
+/// With floor = the clearance at which the speed modulation saturates, (cap / lambda)^2, the
+/// chord is driven at least as fast as the stretch and never nearer than floor to an obstacle
+/// where the stretch was farther. floor <= 0 returns `path` unchanged. O(n^2) chord tests.
+std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid, std::span<const CellPoint> path,
+                                              double floor);
 
 }  // namespace ilot::planning

@@ -67,6 +67,9 @@ struct PlanOptions {
   double sampling_time_s = 1.0;      ///< rrtconnect / prm time limit
   uint32_t seed = 1;
   bool simplify = true;              ///< OMPL path simplification
+  /// Skeleton planner: pull the skeleton path taut where that costs no speed
+  /// (planning::ShortcutAboveClearance at the saturation clearance (collaborative_max / lambda)^2).
+  bool taut = true;
   // Speed modulation (the same for every planner): qdot_max = lambda sqrt(D), capped.
   double lambda = 0.5;               ///< rad/s per sqrt(C-cell)
   double d_secu = 1.0;               ///< C-cells: no motion closer than this
