@@ -93,7 +93,7 @@ std::vector<ilot::perception::Capsule> Robot(double t_s) {
 struct Result {
   std::string scenario;
   int frames = 0;
-  std::vector<double> update_ms, sim_ms, octomap_ms;
+  std::vector<double> update_ms, single_ms, sim_ms, octomap_ms;
   double recall_sum = 0, precision_sum = 0, recall_volume_sum = 0;
   int recall_frames = 0, precision_frames = 0;
   int entry_frame = -1, labelled_frame = -1;
@@ -107,7 +107,12 @@ struct Result {
 
 int RunScenario(const std::string& name, bool quick, const std::string& out_dir) {
   const GridSpec spec = GridSpec::Thesis({0.0, -1.0125, 0.0});
+  // The grid under test (GridParams' default threads) and a one-thread twin fed the same
+  // frames: the thread speedup measured in the same run.
   SemanticGrid grid(spec);
+  ilot::perception::GridParams one_thread;
+  one_thread.threads = 1;
+  SemanticGrid single(spec, one_thread);
   const ilot::sim::Scene base = StaticScene();
 
   // Sensors.
@@ -120,12 +125,13 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
                                                    .noise_stddev_m = 0.005,
                                                    .dropout_probability = 0.01,
                                                    .seed = seed++});
-    grid.AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, X_WC, 6.0});
+    for (SemanticGrid* g : {&grid, &single}) g->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, X_WC, 6.0});
   }
   ilot::sim::LidarConfig lc{.X_WL = At(0.3, 0.0, 0.21), .noise_stddev_m = 0.01, .seed = 7};
   ilot::sim::Lidar lidar(lc);
-  grid.AddLidar({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(),
-                 lc.max_range_m});
+  for (SemanticGrid* g : {&grid, &single}) {
+    g->AddLidar({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(), lc.max_range_m});
+  }
 
   // Background: cells of background primitives grown by 2.6 cells (grazing thickening).
   std::vector<std::uint32_t> bg;
@@ -134,7 +140,7 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
       bg.push_back(c);
     }
   }
-  if (!grid.SetBackground(bg).ok()) return 1;
+  if (!grid.SetBackground(bg).ok() || !single.SetBackground(bg).ok()) return 1;
 
   // The person.
   std::unique_ptr<ilot::sim::Behaviour> person;
@@ -186,6 +192,10 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
     const auto t1 = Clock::now();
     auto up = grid.Update(in);
     res.update_ms.push_back(Ms(Clock::now() - t1));
+    const auto t_single = Clock::now();
+    const bool single_ok = single.Update(in).ok();
+    res.single_ms.push_back(Ms(Clock::now() - t_single));
+    if (!single_ok) return 1;
     if (!up.ok()) {
       std::fprintf(stderr, "update failed: %s\n", std::string(up.status().message()).c_str());
       return 1;
@@ -304,7 +314,8 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
   const int volume_frames = std::max(1, (res.recall_frames + 4) / 5);
   std::printf(
       "{\"scenario\":\"%s\",\"cells\":%zu,\"sensors\":\"2x ToF 640x480 + 2-D LiDAR %d beams\","
-      "\"frames\":%d,\"ms_per_frame\":%.3f,\"ms_p90\":%.3f,\"octomap_ms_per_frame\":%.1f,"
+      "\"frames\":%d,\"ms_per_frame\":%.3f,\"ms_p90\":%.3f,\"threads\":%d,\"ms_per_frame_1thread\":%.3f,"
+      "\"thread_speedup\":%.2f,\"octomap_ms_per_frame\":%.1f,"
       "\"octomap_frames\":%zu,\"speedup_vs_octomap\":%.1f,\"sim_ms_per_frame\":%.2f,"
       "\"human_recall\":%.3f,\"human_recall_after_2_frames\":%.3f,"
       "\"human_recall_volume\":%.3f,\"human_precision\":%.3f,\"seen_human_cells_free_max\":%d,"
@@ -312,7 +323,9 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
       "\"changes_per_frame\":%.0f,\"seen_human_share\":{\"unknown\":%.3f,\"free\":%.4f,"
       "\"robot\":%.3f,\"obstacle\":%.3f}}\n",
       name.c_str(), spec.num_cells(), lc.num_beams(), res.frames, Percentile(res.update_ms, 0.5),
-      Percentile(res.update_ms, 0.9), Percentile(res.octomap_ms, 0.5), res.octomap_ms.size(),
+      Percentile(res.update_ms, 0.9), grid.params().threads, Percentile(res.single_ms, 0.5),
+      Percentile(res.single_ms, 0.5) / std::max(1e-9, Percentile(res.update_ms, 0.5)),
+      Percentile(res.octomap_ms, 0.5), res.octomap_ms.size(),
       Percentile(res.octomap_ms, 0.5) / std::max(1e-9, Percentile(res.update_ms, 0.5)),
       Percentile(res.sim_ms, 0.5),
       res.recall_frames ? res.recall_sum / res.recall_frames : 0.0, res.recall_after_2,

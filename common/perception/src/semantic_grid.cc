@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/util/parallel.h"
 
 namespace ilot::perception {
 namespace {
@@ -18,6 +19,8 @@ constexpr std::uint8_t kMiss = 1, kHit = 2, kPartial = 4, kWeakMiss = 8, kLidarM
 constexpr std::uint8_t kBackgroundFlag = 1, kRobotFlag = 2, kPriorObstacleFlag = 4;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr float kPrior = 0.5f;
+// Cell shards of the camera pass (bands of grid rows), claimed by ParallelFor's threads.
+constexpr int kShards = 8;
 
 std::uint8_t L(CellLabel l) { return static_cast<std::uint8_t>(l); }
 
@@ -74,15 +77,20 @@ struct SemanticGrid::CameraState {
   MinMaxPyramid pyramid;
   std::uint32_t used_levels = 0;
   float footprint_r_m = 0.0f;
-  std::vector<Entry> entries;  // sorted by pixel: the depth image is read in order
   // Partly hidden cells of this frame, resolved once every sensor is fused.
   struct Pending {
     std::uint32_t cell;
     std::uint32_t pixel;
     float z_m;
   };
-  std::vector<Pending> pending;  // sized once: at most one per entry
-  std::size_t n_pending = 0;
+  // The camera's cells split into shards of disjoint cells (bands of grid rows j), fused in
+  // parallel; each shard's entries are sorted by pixel so the depth image is read in order.
+  struct Shard {
+    std::vector<Entry> entries;
+    std::vector<Pending> pending;  // sized once: at most one per entry
+    std::size_t n_pending = 0;
+  };
+  std::vector<Shard> shards;
   const float* depth = nullptr;
   const cv::Mat* bgr = nullptr;
 };
@@ -110,7 +118,7 @@ int SemanticGrid::AddCamera(const PinholeCamera& camera) {
   const double a = spec_.cell_m;
   const double r = static_cast<double>(params_.footprint_radius_factor) * a;
   const double h = static_cast<double>(params_.hit_half_depth_factor) * a;
-  cam->entries.reserve(spec_.num_cells() / 2);
+  cam->shards.resize(kShards);
   const std::size_t n = spec_.num_cells();
   for (std::uint32_t c = 0; c < n; ++c) {
     const Eigen::Vector3d p_C = X_CW * spec_.CellCenter(c);
@@ -127,20 +135,21 @@ int SemanticGrid::AddCamera(const PinholeCamera& camera) {
     const int v_lo = clampi(v - dv, camera.height), v_hi = clampi(v + dv, camera.height);
     const MinMaxPyramid::WindowRef w = cam->pyramid.WindowFor(u_lo, u_hi, v_lo, v_hi);
     cam->used_levels |= 1u << w.level;
-    cam->entries.push_back({c, static_cast<std::uint32_t>(cam->pyramid.Offset(w)),
+    const int shard = spec_.Coords(c).y() * kShards / spec_.ny;
+    cam->shards[static_cast<std::size_t>(shard)].entries.push_back({c, static_cast<std::uint32_t>(cam->pyramid.Offset(w)),
                             static_cast<std::uint32_t>(static_cast<int>(std::floor(v)) *
                                                            camera.width +
                                                        static_cast<int>(std::floor(u))),
                             static_cast<float>(z)});
   }
   cam->footprint_r_m = static_cast<float>(r);
-  cam->pending.resize(cam->entries.size());
   // Pixel order: depth and pyramid reads stream through memory, the per-cell bit writes go to
   // a byte array that stays in cache.
-  std::stable_sort(cam->entries.begin(), cam->entries.end(),
-                   [](const CameraState::Entry& x, const CameraState::Entry& y) {
-                     return x.pixel < y.pixel;
-                   });
+  for (CameraState::Shard& sh : cam->shards) {
+    sh.pending.resize(sh.entries.size());
+    std::stable_sort(sh.entries.begin(), sh.entries.end(),
+                     [](const CameraState::Entry& x, const CameraState::Entry& y) { return x.pixel < y.pixel; });
+  }
   cameras_.push_back(std::move(cam));
   return static_cast<int>(cameras_.size()) - 1;
 }
@@ -185,44 +194,22 @@ std::size_t SemanticGrid::Count(CellLabel label) const {
   return static_cast<std::size_t>(std::count(labels_.begin(), labels_.end(), L(label)));
 }
 
-void SemanticGrid::FuseCamera(CameraState& cam, const DepthFrame& frame) {
+void SemanticGrid::PrepareCamera(CameraState& cam, const DepthFrame& frame) {
   cam.pyramid.Build(frame.depth_m.data(), cam.used_levels);
+  cam.depth = frame.depth_m.data();
+  cam.bgr = frame.bgr;
+}
+
+void SemanticGrid::FuseCamera(CameraState& cam, std::size_t shard) {
+  CameraState::Shard& sh = cam.shards[shard];
   const MinMax* win = cam.pyramid.windows();
-  const float* depth = frame.depth_m.data();
+  const float* depth = cam.depth;
   const float h = params_.hit_half_depth_factor * static_cast<float>(spec_.cell_m);
   const float miss_beyond = h + params_.free_margin_m;
-  const cv::Mat* bgr = frame.bgr;
+  const cv::Mat* bgr = cam.bgr;
   std::uint8_t* obs = obs_.data();
-  cam.depth = depth;
-  cam.bgr = bgr;
-  cam.n_pending = 0;
-  if (bgr == nullptr && false) {
-    // Same classification as below, branch-free (no colour): every entry ORs its bits, and
-    // partly hidden ones are appended unconditionally but kept only when they qualify.
-    CameraState::Pending* pend = cam.pending.data();
-    std::size_t n_pend = 0;
-    for (const CameraState::Entry& e : cam.entries) {
-      const MinMax mm = win[e.window];
-      const float z = e.z_m;
-      const float lo = z - h, hi = z + h;
-      const float c = depth[e.pixel];
-      const bool valid = mm.min_m != kInf;
-      const bool centre_hit = c >= lo && c <= hi;
-      const bool hit = centre_hit | (mm.min_m >= lo && mm.min_m <= hi);
-      const bool passes = mm.min_m > hi;
-      const bool miss = mm.min_m > z + miss_beyond;
-      const bool weak = !miss && c > z + miss_beyond;
-      const bool partial = valid & !hit & !passes & (mm.max_m >= lo);
-      const unsigned bits =
-          (hit ? (kHit | (centre_hit ? kStrongHit : 0u)) : (passes ? (miss ? kMiss : (weak ? kWeakMiss : 0u)) : 0u));
-      obs[e.cell] = static_cast<std::uint8_t>(obs[e.cell] | (valid ? bits : 0u));
-      pend[n_pend] = {e.cell, e.pixel, z};
-      n_pend += partial ? 1 : 0;
-    }
-    cam.n_pending = n_pend;
-    return;
-  }
-  for (const CameraState::Entry& e : cam.entries) {
+  sh.n_pending = 0;
+  for (const CameraState::Entry& e : sh.entries) {
     const MinMax mm = win[e.window];
     if (mm.min_m == kInf) continue;  // no return anywhere in the footprint
     const float z = e.z_m;
@@ -245,7 +232,7 @@ void SemanticGrid::FuseCamera(CameraState& cam, const DepthFrame& frame) {
       }
       if (mm.max_m < lo) continue;  // hidden behind nearer surfaces
       // Partly hidden by something nearer, some rays reach or pass it: ResolvePartial.
-      cam.pending[cam.n_pending++] = {e.cell, e.pixel, z};
+      sh.pending[sh.n_pending++] = {e.cell, e.pixel, z};
       continue;
     }
     if (bgr != nullptr && (!(obs[e.cell] & kHit) || z < hit_z_[e.cell])) {
@@ -257,15 +244,16 @@ void SemanticGrid::FuseCamera(CameraState& cam, const DepthFrame& frame) {
   }
 }
 
-void SemanticGrid::ResolvePartial(CameraState& cam) {
+void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
+  CameraState::Shard& sh = cam.shards[shard];
   const float h = params_.hit_half_depth_factor * static_cast<float>(spec_.cell_m);
   const int width = cam.model.width, height = cam.model.height;
   const float fr_u = static_cast<float>(cam.model.fx) * cam.footprint_r_m;
   const float fr_v = static_cast<float>(cam.model.fy) * cam.footprint_r_m;
   std::uint8_t* obs = obs_.data();
   const std::uint8_t* flags = flags_.data();
-  for (std::size_t q = 0; q < cam.n_pending; ++q) {
-    const CameraState::Pending& p = cam.pending[q];
+  for (std::size_t q = 0; q < sh.n_pending; ++q) {
+    const CameraState::Pending& p = sh.pending[q];
     const std::uint8_t o = obs[p.cell];
     const float z = p.z_m;
     // The scan cannot change the outcome when the cell's label is fixed (background, robot),
@@ -293,7 +281,7 @@ void SemanticGrid::ResolvePartial(CameraState& cam) {
     }
     obs[p.cell] = static_cast<std::uint8_t>(o | kHit | kStrongHit);
   }
-  cam.n_pending = 0;
+  sh.n_pending = 0;
 }
 
 void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m) {
@@ -482,8 +470,17 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
 
   std::memset(obs_.data(), 0, obs_.size());
   MarkRobot(frame.robot_W);
-  for (const DepthFrame& d : frame.depth) FuseCamera(*cameras_[d.camera], d);
-  for (const DepthFrame& d : frame.depth) ResolvePartial(*cameras_[d.camera]);
+  // Cameras: pyramids, then shards of disjoint cells (each fuses every camera in frame order,
+  // then resolves its partly hidden cells): the same result as one thread, bit for bit.
+  const int threads = params_.threads;
+  util::ParallelFor(static_cast<std::int64_t>(frame.depth.size()), threads, [&](std::int64_t k) {
+    const DepthFrame& d = frame.depth[static_cast<std::size_t>(k)];
+    PrepareCamera(*cameras_[d.camera], d);
+  });
+  util::ParallelFor(kShards, threads, [&](std::int64_t shard) {
+    for (const DepthFrame& d : frame.depth) FuseCamera(*cameras_[d.camera], static_cast<std::size_t>(shard));
+    for (const DepthFrame& d : frame.depth) ResolvePartial(*cameras_[d.camera], static_cast<std::size_t>(shard));
+  });
   std::vector<LegDetection> detections;
   for (const LidarFrame& l : frame.lidar) {
     const PlanarLidar& lidar = lidars_[l.lidar];
@@ -527,63 +524,66 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   }
   const bool mark_prior = params_.grow_only_into_new_obstacles;
   std::uint8_t* flags_w = flags_.data();
-  std::size_t col = static_cast<std::size_t>(-1);
-  for (std::size_t i = 0; i < n; ++i) {
-    if (++col == n_col) col = 0;
-    const std::uint8_t fl = flags[i];
-    if (fl & kBackgroundFlag) {
-      next[i] = L(CellLabel::kBackground);
-      continue;
-    }
-    const std::uint8_t o = obs[i];
-    float occ = occ_p[i], know = know_p[i];
-    // A hit in any sensor wins. An occupied cell is cleared only by a clear camera miss, or
-    // by a LiDAR beam when no camera sees it partly; weak misses only refresh unoccupied cells.
-    const bool occupied = occ >= othr;
-    const bool clear = (o & kMiss) ||
-                       (o & kWeakMiss) ||
-                       ((o & kLidarMiss) && !(occupied && (o & kPartial)));
-    if ((o & kHit) && !(o & kStrongHit) && (o & kMiss)) {
-      // Only the nearest surface of a (coarse) window lies in the cell while another camera
-      // sees clearly through it: an occupied cell stays so, a free one turns unknown.
-      occ = std::max(occ, kPrior);
-      know = 1.0f;
-    } else if (o & kHit) {
-      occ = std::min(1.0f, occ + inc);
-      know = 1.0f;
-    } else if (clear) {
-      occ = std::max(0.0f, occ - dec);
-      know = 1.0f;
-    } else if ((o & kPartial)) {
-      know = std::max(0.0f, know - std::max(loss, partial_loss));
-    } else {
-      know = std::max(0.0f, know - loss);
-    }
-    std::uint8_t lab;
-    if (fl & kRobotFlag) {
-      occ = kPrior;
-      know = 1.0f;
-      lab = L(CellLabel::kRobot);
-    } else if (know < kthr) {
-      lab = L(CellLabel::kUnknown);
-    } else if (occ >= othr) {
-      lab = L(CellLabel::kObstacle);
-    } else if (occ <= fthr) {
-      lab = L(CellLabel::kFree);
-    } else {
-      lab = L(CellLabel::kUnknown);
-    }
-    occ_p[i] = occ;
-    know_p[i] = know;
-    next[i] = lab;
-    if (mark_prior) {
-      if (lab != L(CellLabel::kObstacle)) {
-        flags_w[i] = static_cast<std::uint8_t>(fl & ~kPriorObstacleFlag);
-      } else if (!reach_col_[col]) {
-        flags_w[i] = static_cast<std::uint8_t>(fl | kPriorObstacleFlag);
+  // Cells are independent here: kShards index ranges in parallel.
+  util::ParallelFor(kShards, threads, [&](std::int64_t shard) {
+    const std::size_t begin = n * static_cast<std::size_t>(shard) / kShards;
+    const std::size_t end = n * static_cast<std::size_t>(shard + 1) / kShards;
+    std::size_t col = begin % n_col;
+    for (std::size_t i = begin; i < end; ++i, col = col + 1 == n_col ? 0 : col + 1) {
+      const std::uint8_t fl = flags[i];
+      if (fl & kBackgroundFlag) {
+        next[i] = L(CellLabel::kBackground);
+        continue;
+      }
+      const std::uint8_t o = obs[i];
+      float occ = occ_p[i], know = know_p[i];
+      // A hit in any sensor wins. An occupied cell is cleared only by a clear camera miss, or
+      // by a LiDAR beam when no camera sees it partly; weak misses only refresh unoccupied cells.
+      const bool occupied = occ >= othr;
+      const bool clear =
+          (o & kMiss) || (o & kWeakMiss) || ((o & kLidarMiss) && !(occupied && (o & kPartial)));
+      if ((o & kHit) && !(o & kStrongHit) && (o & kMiss)) {
+        // Only the nearest surface of a (coarse) window lies in the cell while another camera
+        // sees clearly through it: an occupied cell stays so, a free one turns unknown.
+        occ = std::max(occ, kPrior);
+        know = 1.0f;
+      } else if (o & kHit) {
+        occ = std::min(1.0f, occ + inc);
+        know = 1.0f;
+      } else if (clear) {
+        occ = std::max(0.0f, occ - dec);
+        know = 1.0f;
+      } else if ((o & kPartial)) {
+        know = std::max(0.0f, know - std::max(loss, partial_loss));
+      } else {
+        know = std::max(0.0f, know - loss);
+      }
+      std::uint8_t lab;
+      if (fl & kRobotFlag) {
+        occ = kPrior;
+        know = 1.0f;
+        lab = L(CellLabel::kRobot);
+      } else if (know < kthr) {
+        lab = L(CellLabel::kUnknown);
+      } else if (occ >= othr) {
+        lab = L(CellLabel::kObstacle);
+      } else if (occ <= fthr) {
+        lab = L(CellLabel::kFree);
+      } else {
+        lab = L(CellLabel::kUnknown);
+      }
+      occ_p[i] = occ;
+      know_p[i] = know;
+      next[i] = lab;
+      if (mark_prior) {
+        if (lab != L(CellLabel::kObstacle)) {
+          flags_w[i] = static_cast<std::uint8_t>(fl & ~kPriorObstacleFlag);
+        } else if (!reach_col_[col]) {
+          flags_w[i] = static_cast<std::uint8_t>(fl | kPriorObstacleFlag);
+        }
       }
     }
-  }
+  });
 
   tracker_.Update(static_cast<double>(frame.stamp_ns) * 1e-9, detections);
   people_ = tracker_.people();

@@ -46,13 +46,15 @@ struct Rig {
   std::unique_ptr<SemanticGrid> grid;
   std::int64_t stamp_ns = 0;
 
-  explicit Rig(bool two_cameras = false) {
+  explicit Rig(bool two_cameras = false, int threads = 2) {
     base.AddBox(At(1.0, 0.0, -0.05), {3.0, 3.0, 0.05}, Label::kBackground, {120, 120, 120});
     base.AddBox(At(2.2, 0.0, 1.0), {0.1, 3.0, 1.0}, Label::kBackground, {200, 200, 180});
     sim::PinholeIntrinsics K{262.5, 262.5, 159.5, 119.5, 320, 240};
     std::vector<Eigen::Isometry3d> poses{LookAt({-0.4, 0.0, 1.7}, {1.2, 0.0, 0.2})};
     if (two_cameras) poses.push_back(LookAt({-0.3, 0.9, 1.9}, {1.2, -0.1, 0.4}));
-    grid = std::make_unique<SemanticGrid>(spec);
+    GridParams params;
+    params.threads = threads;
+    grid = std::make_unique<SemanticGrid>(spec, params);
     std::uint64_t seed = 11;
     for (const auto& X_WC : poses) {
       cams.emplace_back(sim::DepthCameraConfig{.K = K, .X_WC = X_WC, .max_range_m = 6.0,
@@ -266,6 +268,30 @@ TEST(SemanticGrid, ChangesEqualDiffOfSnapshots) {
     EXPECT_FALSE(diff.empty());
     before = after;
   }
+}
+
+TEST(SemanticGrid, AnyThreadCountGivesTheSameGrid) {
+  Rig one(/*two_cameras=*/true, 1), three(/*two_cameras=*/true, 3);
+  one.LoadBackground(one.base);
+  three.LoadBackground(three.base);
+  sim::WalkWaypoints walk({{1.9, -0.8}, {1.5, 0.7}}, 1.0);
+  std::size_t changes = 0;
+  for (int f = 0; f < 6; ++f) {
+    sim::Scene scene = one.base;
+    sim::AddHuman(&scene, walk.PoseAt(0.1 * f), 0, {40, 90, 200});
+    const GridUpdate a = one.Step(scene), b = three.Step(scene);
+    ASSERT_EQ(a.changes.size(), b.changes.size()) << "frame " << f;
+    for (std::size_t i = 0; i < a.changes.size(); ++i) {
+      ASSERT_EQ(a.changes[i].cell, b.changes[i].cell);
+      ASSERT_EQ(a.changes[i].label, b.changes[i].label);
+    }
+    changes += a.changes.size();
+    for (std::uint32_t c = 0; c < one.spec.num_cells(); ++c) {
+      ASSERT_EQ(one.grid->occupancy(c), three.grid->occupancy(c)) << "cell " << c;
+      ASSERT_EQ(one.grid->knowledge(c), three.grid->knowledge(c)) << "cell " << c;
+    }
+  }
+  EXPECT_GT(changes, 10000u);
 }
 
 TEST(SemanticGrid, WalkingPersonGetsHumanCellsWithStableId) {

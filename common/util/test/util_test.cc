@@ -1,4 +1,7 @@
 #include <gtest/gtest.h>
+#include <atomic>
+#include <thread>
+#include <vector>
 
 #include <filesystem>
 #include <fstream>
@@ -7,6 +10,7 @@
 #include "ilot/util/cli.h"
 #include "ilot/util/hash.h"
 #include "ilot/util/mapped_file.h"
+#include "ilot/util/parallel.h"
 
 namespace ilot::util {
 namespace {
@@ -15,6 +19,23 @@ std::filesystem::path TempDir() {
   auto dir = std::filesystem::temp_directory_path() / ("ilot_util_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   return dir;
+}
+
+TEST(ParallelFor, RunsEveryUnitOnceFromConcurrentCallers) {
+  for (const int threads : {1, 2, 4, 0}) {
+    for (const std::int64_t units : {0, 1, 3, 64, 1000}) {
+      std::vector<std::atomic<int>> hits_a(static_cast<size_t>(units)), hits_b(static_cast<size_t>(units));
+      std::thread other([&] {
+        ilot::util::ParallelFor(units, threads, [&](std::int64_t u) { hits_b[static_cast<size_t>(u)]++; });
+      });
+      ilot::util::ParallelFor(units, threads, [&](std::int64_t u) { hits_a[static_cast<size_t>(u)]++; });
+      other.join();
+      for (std::int64_t u = 0; u < units; ++u) {
+        ASSERT_EQ(hits_a[static_cast<size_t>(u)].load(), 1) << threads << " threads, unit " << u;
+        ASSERT_EQ(hits_b[static_cast<size_t>(u)].load(), 1) << threads << " threads, unit " << u;
+      }
+    }
+  }
 }
 
 TEST(Sha256, KnownVector) {

@@ -18,7 +18,8 @@
 // with h = hit_half_depth_factor * a. LiDAR beams mark cells before the return free and the
 // return cell occupied. Robot volumes (inflated) are labelled robot, never obstacle. People
 // from leg detection seed a region growing through contiguous obstacle cells inside each
-// person's reach cylinder. Not thread-safe: one Update at a time.
+// person's reach cylinder. Not thread-safe: one Update at a time (which itself runs the camera
+// and cell passes on GridParams::threads threads).
 #pragma once
 #include <cstdint>
 #include <memory>
@@ -73,6 +74,9 @@ struct GridParams {
   /// Region growing (beyond the seed disc) never enters cells that were obstacle while out of
   /// every person's reach: a person touching a parked cart or a box does not absorb it.
   bool grow_only_into_new_obstacles = true;
+  /// Threads of the camera pass and the per-cell pass (<= 0: all cores); any count gives the
+  /// same grid.
+  int threads = 2;
   LegDetectorParams legs;
   TrackerParams tracker;
 };
@@ -118,8 +122,9 @@ class SemanticGrid {
 
  private:
   struct CameraState;
-  void FuseCamera(CameraState& cam, const DepthFrame& frame);
-  void ResolvePartial(CameraState& cam);
+  void PrepareCamera(CameraState& cam, const DepthFrame& frame);
+  void FuseCamera(CameraState& cam, std::size_t shard);
+  void ResolvePartial(CameraState& cam, std::size_t shard);
   void FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m);
   void MarkRobot(const std::vector<Capsule>& robot_W);
   void LabelHumans();
