@@ -1,4 +1,4 @@
-// `ilot-bench planners [--quick] [--out out/bench/planners.png] [--env-png DIR]`: the thesis's Figure 60
+// `ilot-bench planners [--quick] [--envs 12] [--out out/bench/planners.png] [--env-png DIR]`: the thesis's Figure 60
 // experiment (THESIS-DIGEST.md §7). SCARA IRB 910SC, planar C-space, 12 seeded random table
 // environments, round trips between two fixed configurations, skeleton planner vs A* on
 // obstacles inflated by delta vs RRTConnect + simplification, all smoothed, time-parametrised and
@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
 #include "ilot/planning/grid_planners.h"
 #include "ilot/scene/pipeline.h"
@@ -163,7 +164,11 @@ int RunPlannersBench(const ilot::cli::Args& args) {
   const bool quick = ilot::cli::HasFlag(args, "--quick");
   const std::string png =
       ilot::cli::FlagOr(args, "--out", quick ? "out/bench/planners-quick.png" : "out/bench/planners.png");
-  const int envs = quick ? 4 : 12;
+  int envs = quick ? 4 : 12;
+  if (auto v = ilot::cli::Flag(args, "--envs"); v && (!absl::SimpleAtoi(*v, &envs) || envs < 1 || envs > 99)) {
+    std::fprintf(stderr, "planners bench: --envs takes 1..99\n");
+    return 2;
+  }
   // --env-png DIR: one C-space picture per (env, planner), a_to_b: obstacles, skeleton, path.
   const std::string env_png = ilot::cli::FlagOr(args, "--env-png", "");
   auto robot = ilot::robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");

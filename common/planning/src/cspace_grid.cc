@@ -79,6 +79,75 @@ double CSpaceGrid::DistanceAt(const CellPoint& u) const {
   return c < 0 ? 0.0 : static_cast<double>(distance[c]);
 }
 
+// Amanatides-Woo traversal in cell coordinates shifted by 0.5 (cell k spans [k, k + 1)).
+double ChordMinDistance(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b, double stop_below) {
+  // Closed boxes: a cell touched only at a face, edge or corner counts (within kEps), so the
+  // result never depends on how a sample exactly on a boundary would round.
+  constexpr double kEps = 1e-9;
+  const GridTopology& t = grid.topology;
+  const int rank = t.Rank();
+  double disp[kMaxDims] = {}, t_max[kMaxDims] = {}, t_delta[kMaxDims] = {};
+  int step[kMaxDims] = {};
+  t.Displacement(a.data(), b.data(), disp);
+  Coord cell{};
+  unsigned on_boundary = 0;  // axes where a lies on a cell boundary: it touches both sides
+  for (int k = 0; k < rank; ++k) {
+    const double u = a[k] + 0.5;
+    cell[k] = static_cast<int>(std::floor(u));
+    if (u - cell[k] < kEps) on_boundary |= 1u << k;
+    if (disp[k] > 0) {
+      step[k] = 1;
+      t_delta[k] = 1.0 / disp[k];
+      t_max[k] = (cell[k] + 1 - u) * t_delta[k];
+    } else if (disp[k] < 0) {
+      step[k] = -1;
+      t_delta[k] = -1.0 / disp[k];
+      t_max[k] = (u - cell[k]) * t_delta[k];
+    } else {
+      t_max[k] = std::numeric_limits<double>::infinity();
+    }
+  }
+  double min_d = std::numeric_limits<double>::infinity();
+  // Visits cell + offset[k] * (bit k of subset) for every non-empty subset of `axes`.
+  auto visit_subsets = [&](unsigned axes, const int* offset) {
+    for (unsigned sub = axes; sub != 0; sub = (sub - 1) & axes) {
+      Coord c = cell;
+      for (int k = 0; k < rank; ++k) {
+        if (sub & (1u << k)) c[k] += offset[k];
+      }
+      min_d = std::min(min_d, t.Normalize(c) ? static_cast<double>(grid.distance[static_cast<size_t>(t.Index(c))]) : 0.0);
+    }
+  };
+  if (on_boundary != 0) {
+    int minus_one[kMaxDims];
+    std::fill(minus_one, minus_one + kMaxDims, -1);
+    visit_subsets(on_boundary, minus_one);
+  }
+  while (true) {
+    Coord c = cell;
+    min_d = std::min(min_d, t.Normalize(c) ? static_cast<double>(grid.distance[static_cast<size_t>(t.Index(c))]) : 0.0);
+    if (min_d < stop_below) return min_d;
+    double t_min = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < rank; ++k) t_min = std::min(t_min, t_max[k]);
+    if (!(t_min <= 1.0 + kEps)) return min_d;
+    // Every axis crossing (within kEps) at t_min: the segment touches every combination.
+    unsigned tied = 0;
+    for (int k = 0; k < rank; ++k) {
+      if (t_max[k] <= t_min + kEps) tied |= 1u << k;
+    }
+    if ((tied & (tied - 1)) != 0) {
+      visit_subsets(tied, step);  // includes the full step, visited again below: harmless
+      if (min_d < stop_below) return min_d;
+    }
+    for (int k = 0; k < rank; ++k) {
+      if (tied & (1u << k)) {
+        cell[k] += step[k];
+        t_max[k] += t_delta[k];
+      }
+    }
+  }
+}
+
 PathMetrics EvaluatePath(const CSpaceGrid& grid, std::span<const CellPoint> path) {
   PathMetrics m;
   if (path.empty()) return m;

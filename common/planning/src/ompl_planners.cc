@@ -2,11 +2,13 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <numbers>
 
 #include "absl/strings/str_cat.h"
+#include "ompl/base/MotionValidator.h"
 #include "ompl/base/ProblemDefinition.h"
 #include "ompl/base/ScopedState.h"
 #include "ompl/base/SpaceInformation.h"
@@ -125,6 +127,52 @@ class GridValidity final : public ob::StateValidityChecker {
   double min_clearance_;
 };
 
+// Motions are valid iff every cell the straight segment touches has D > min_clearance
+// (ChordMinDistance: exact, no corner of an obstacle cell is cut between samples).
+class GridMotionValidator final : public ob::MotionValidator {
+ public:
+  GridMotionValidator(const ob::SpaceInformationPtr& si, const CSpaceGrid& grid, const StateCodec& codec,
+                      double min_clearance)
+      : ob::MotionValidator(si), grid_(grid), codec_(codec), min_clearance_(min_clearance) {}
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    const bool ok = si_->isValid(s2) && Clear(codec_.ToCoords(s1), codec_.ToCoords(s2));
+    (ok ? valid_ : invalid_)++;
+    return ok;
+  }
+  bool checkMotion(const ob::State* s1, const ob::State* s2,
+                   std::pair<ob::State*, double>& last_valid) const override {
+    if (checkMotion(s1, s2)) return true;
+    // The last valid point: sub-segments of <= 0.25 cell from s1, first failing one.
+    const CellPoint a = codec_.ToCoords(s1), b = codec_.ToCoords(s2);
+    double disp[kMaxDims] = {};
+    grid_.topology.Displacement(a.data(), b.data(), disp);
+    double span = 0.0;
+    for (int k = 0; k < grid_.topology.Rank(); ++k) span = std::max(span, std::abs(disp[k]));
+    const int n = std::max(1, static_cast<int>(std::ceil(span / 0.25)));
+    CellPoint prev = a;
+    double t_ok = 0.0;
+    for (int i = 1; i <= n; ++i) {
+      CellPoint p{};
+      for (int k = 0; k < grid_.topology.Rank(); ++k) p[k] = a[k] + disp[k] * i / n;
+      if (!Clear(prev, p)) break;
+      prev = p;
+      t_ok = static_cast<double>(i) / n;
+    }
+    if (last_valid.first != nullptr) si_->getStateSpace()->interpolate(s1, s2, t_ok, last_valid.first);
+    last_valid.second = t_ok;
+    return false;
+  }
+
+ private:
+  bool Clear(const CellPoint& a, const CellPoint& b) const {
+    const double stop = std::nextafter(min_clearance_, std::numeric_limits<double>::infinity());
+    return ChordMinDistance(grid_, a, b, stop) > min_clearance_;
+  }
+  const CSpaceGrid& grid_;
+  const StateCodec& codec_;
+  double min_clearance_;
+};
+
 void SeedOnce(uint32_t seed) {
   static std::once_flag once;
   std::call_once(once, [seed] {
@@ -168,8 +216,7 @@ PlanResult OmplPlanner::Plan(const CSpaceGrid& grid, const PlanRequest& request)
   auto si = std::make_shared<ob::SpaceInformation>(codec.MakeSpace());
   si->setStateValidityChecker(
       std::make_shared<GridValidity>(si, grid, codec, options_.min_clearance));
-  si->setStateValidityCheckingResolution(
-      std::min(1.0, options_.validity_resolution_cells / si->getMaximumExtent()));
+  si->setMotionValidator(std::make_shared<GridMotionValidator>(si, grid, codec, options_.min_clearance));
   si->setup();
 
   auto to_cell_point = [&](int64_t cell) {

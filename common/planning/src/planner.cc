@@ -10,64 +10,29 @@ namespace ilot::planning {
 namespace {
 
 /// Walks the straight chord a -> b (minimal image) in n = ceil(span / step) equal steps and calls
-/// visit(sample point, step length) for samples 1..n; stops early when visit returns false.
-/// Returns false iff it stopped early.
+/// visit(sample point, step time length) for samples 1..n; stops early when visit returns false.
+/// The time length is the largest joint displacement of the step (joint units, grid.resolution):
+/// each joint is driven within its own speed limit, so at a common limit v the
+/// step takes (time length) / v. Returns false iff it stopped early.
 template <typename Visit>
 bool WalkChord(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b, double step, Visit&& visit) {
   const int rank = grid.topology.Rank();
   double disp[kMaxDims] = {};
   grid.topology.Displacement(a.data(), b.data(), disp);
-  double span = 0.0;
-  for (int k = 0; k < rank; ++k) span = std::max(span, std::abs(disp[k]));
+  double span = 0.0, joint_span = 0.0;
+  for (int k = 0; k < rank; ++k) {
+    span = std::max(span, std::abs(disp[k]));
+    const double res = grid.resolution.empty() ? 1.0 : std::abs(grid.resolution[static_cast<size_t>(k)]);
+    joint_span = std::max(joint_span, std::abs(disp[k]) * res);
+  }
   const int n = std::max(1, static_cast<int>(std::ceil(span / step)));
-  const double ds = std::sqrt(grid.topology.SquaredLength(disp)) / n;
+  const double dt = joint_span / n;
   for (int s = 1; s <= n; ++s) {
     CellPoint p{};
     for (int k = 0; k < rank; ++k) p[k] = a[k] + disp[k] * s / n;
-    if (!visit(p, ds)) return false;
+    if (!visit(p, dt)) return false;
   }
   return true;
-}
-
-/// Min D over every cell whose rounding box [c - 0.5, c + 0.5) the segment a -> b (minimal
-/// image) touches (a cell outside a non-periodic range has D = 0); stops as soon as a cell is
-/// below `stop_below`. Exact: an Amanatides-Woo traversal, which at a tie visits both cells, so
-/// no cell is skipped the way point sampling can skip a corner.
-double ChordMinDistance(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b, double stop_below) {
-  const GridTopology& t = grid.topology;
-  const int rank = t.Rank();
-  double disp[kMaxDims] = {}, t_max[kMaxDims] = {}, t_delta[kMaxDims] = {};
-  int step[kMaxDims] = {};
-  t.Displacement(a.data(), b.data(), disp);
-  Coord cell{};
-  for (int k = 0; k < rank; ++k) {
-    const double u = a[k] + 0.5;
-    cell[k] = static_cast<int>(std::floor(u));
-    if (disp[k] > 0) {
-      step[k] = 1;
-      t_delta[k] = 1.0 / disp[k];
-      t_max[k] = (cell[k] + 1 - u) * t_delta[k];
-    } else if (disp[k] < 0) {
-      step[k] = -1;
-      t_delta[k] = -1.0 / disp[k];
-      t_max[k] = (u - cell[k]) * t_delta[k];
-    } else {
-      t_max[k] = std::numeric_limits<double>::infinity();
-    }
-  }
-  double min_d = std::numeric_limits<double>::infinity();
-  while (true) {
-    Coord c = cell;
-    min_d = std::min(min_d, t.Normalize(c) ? static_cast<double>(grid.distance[static_cast<size_t>(t.Index(c))]) : 0.0);
-    if (min_d < stop_below) return min_d;
-    int axis = 0;
-    for (int k = 1; k < rank; ++k) {
-      if (t_max[k] < t_max[axis]) axis = k;
-    }
-    if (!(t_max[axis] <= 1.0)) return min_d;
-    cell[axis] += step[axis];
-    t_max[axis] += t_delta[axis];
-  }
 }
 
 }  // namespace
@@ -163,20 +128,23 @@ struct Polyline {
 
 /// One greedy pass of ShortcutAboveClearance from in.pts.front(); also returns the cost.
 Polyline ShortcutPass(const CSpaceGrid& grid, const Polyline& in, double floor, double* cost_out) {
-  // Travel-time cost of a sample: the speed modulation drives at lambda sqrt(min(D, floor)),
-  // so time per unit length is proportional to 1 / sqrt(min(D, floor)) (lambda cancels).
+  // Travel-time cost of a sample: the speed modulation drives each joint at up to
+  // lambda sqrt(min(D, floor)), so time per unit of the largest joint displacement is
+  // proportional to 1 / sqrt(min(D, floor)) (lambda cancels).
   auto cost = [floor](double d) { return 1.0 / std::sqrt(std::clamp(d, 1e-6, floor)); };
   constexpr double kStep = 0.25;
   // A chord that fails rarely succeeds again farther on: the scan stops after this many
   // consecutive failures.
   constexpr int kPatience = 8;
+  // A chord must save this share of its stretch's time: clearance is not traded for nothing.
+  constexpr double kMinGain = 0.005;
   const std::vector<CellPoint>& path = in.pts;
   const size_t n = path.size();
   std::vector<double> prefix(n, 0.0);
   for (size_t i = 0; i + 1 < n; ++i) {
     double c = 0.0;
-    WalkChord(grid, path[i], path[i + 1], kStep, [&](const CellPoint& p, double ds) {
-      c += ds * cost(grid.DistanceAt(p));
+    WalkChord(grid, path[i], path[i + 1], kStep, [&](const CellPoint& p, double dt) {
+      c += dt * cost(grid.DistanceAt(p));
       return true;
     });
     prefix[i + 1] = prefix[i] + c;
@@ -192,10 +160,10 @@ Polyline ShortcutPass(const CSpaceGrid& grid, const Polyline& in, double floor, 
     for (size_t j = i + 2; j < n && failures < kPatience; ++j) {
       stretch_keep = std::min(stretch_keep, in.keep[j - 1]);
       const double threshold = std::min(floor, stretch_keep);
-      const double budget = prefix[j] - prefix[i] + 1e-9;
+      const double budget = (prefix[j] - prefix[i]) * (1.0 - kMinGain);
       double c = 0.0;
-      const bool ok = WalkChord(grid, path[i], path[j], kStep, [&](const CellPoint& p, double ds) {
-        c += ds * cost(grid.DistanceAt(p));
+      const bool ok = WalkChord(grid, path[i], path[j], kStep, [&](const CellPoint& p, double dt) {
+        c += dt * cost(grid.DistanceAt(p));
         return c <= budget;
       }) && ChordMinDistance(grid, path[i], path[j], threshold) >= threshold;
       if (ok) {
@@ -222,15 +190,21 @@ Polyline Reversed(Polyline p) {
   return p;
 }
 
-/// Points every <= `spacing` cells along the polyline (its vertices included).
+/// Points every <= `spacing` cells along the polyline (its vertices included, exactly; the
+/// others wrapped into [0, n) on periodic axes).
 Polyline Resample(const CSpaceGrid& grid, const Polyline& in, double spacing) {
+  const GridTopology& t = grid.topology;
   Polyline out{.pts = {in.pts[0]}, .keep = {}};
   for (size_t i = 0; i + 1 < in.pts.size(); ++i) {
-    WalkChord(grid, in.pts[i], in.pts[i + 1], spacing, [&](const CellPoint& p, double) {
+    WalkChord(grid, in.pts[i], in.pts[i + 1], spacing, [&](CellPoint p, double) {
+      for (int a = 0; a < t.Rank(); ++a) {
+        if (t.Periodic(a)) p[a] -= t.Dim(a) * std::floor(p[a] / t.Dim(a));
+      }
       out.pts.push_back(p);
       out.keep.push_back(in.keep[i]);
       return true;
     });
+    out.pts.back() = in.pts[i + 1];
   }
   return out;
 }

@@ -261,21 +261,23 @@ TEST(BaselineTest, SkeletonKeepsMoreClearanceThanInflatedAStarInCorridors) {
   }
 }
 
-// Brute-force travel-time cost of a polyline (speed lambda sqrt(min(D, floor))), sampled far
-// finer than the implementation, and its min D.
+// Brute-force travel-time cost of a polyline (every joint at up to lambda sqrt(min(D, floor)):
+// time = largest joint displacement / speed), sampled far finer than the implementation, and
+// its min D.
 std::pair<double, double> TimeCostAndMin(const CSpaceGrid& g, const std::vector<CellPoint>& pts, double floor) {
   double cost = 0.0, min_d = g.DistanceAt(pts[0]);
   for (size_t i = 0; i + 1 < pts.size(); ++i) {
     double disp[kMaxDims] = {};
     g.topology.Displacement(pts[i].data(), pts[i + 1].data(), disp);
-    const double len = std::sqrt(g.topology.SquaredLength(disp));
-    const int n = std::max(1, static_cast<int>(std::ceil(len / 0.02)));
+    double joint_span = 0.0;
+    for (int a = 0; a < g.topology.Rank(); ++a) joint_span = std::max(joint_span, std::abs(disp[a]));
+    const int n = std::max(1, static_cast<int>(std::ceil(joint_span / 0.02)));
     for (int k = 1; k <= n; ++k) {
       CellPoint p{};
       for (int a = 0; a < g.topology.Rank(); ++a) p[a] = pts[i][a] + disp[a] * k / n;
       const double d = g.DistanceAt(p);
       min_d = std::min(min_d, d);
-      cost += len / n / std::sqrt(std::clamp(d, 1e-6, floor));
+      cost += joint_span / n / std::sqrt(std::clamp(d, 1e-6, floor));
     }
   }
   return {cost, min_d};
@@ -325,6 +327,37 @@ double ClosedBoxMin(const CSpaceGrid& g, const std::vector<CellPoint>& pts) {
   return min_d;
 }
 
+TEST(ChordMinDistanceTest, EqualsClosedBoxBruteForce) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int generic = 0, lattice = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const bool three_d = trial % 2 == 1;
+    const GridTopology t = three_d ? Topo({12, 10, 9}, {false, false, true}) : Topo({20, 16}, {true, false});
+    std::vector<uint8_t> occ(t.Cells(), 0);
+    AddRandomBoxes(t, 4, 2, rng, occ);
+    const CSpaceGrid g = MakeGrid(t, occ);
+    CellPoint a{}, b{};
+    const bool on_lattice = trial % 4 >= 2;  // cell centres and half-integers: exact ties
+    for (int k = 0; k < t.Rank(); ++k) {
+      const double ua = unit(rng) * (t.Dim(k) - 1), ub = unit(rng) * (t.Dim(k) - 1);
+      a[k] = on_lattice ? std::round(2 * ua) / 2 : ua;
+      b[k] = on_lattice ? std::round(2 * ub) / 2 : ub;
+    }
+    const double ours = ChordMinDistance(g, a, b), brute = ClosedBoxMin(g, {a, b});
+    if (on_lattice) {
+      EXPECT_LE(ours, brute) << "trial " << trial << ": never more optimistic";
+      lattice += ours == brute;
+    } else {
+      EXPECT_EQ(ours, brute) << "trial " << trial;
+      ++generic;
+    }
+    EXPECT_LT(ChordMinDistance(g, a, b, ours + 1e-3), ours + 1e-3) << "early stop below the bar";
+  }
+  EXPECT_EQ(generic, 200);
+  EXPECT_GE(lattice, 190) << "exact ties agree with the brute force almost always";
+}
+
 TEST(ShortcutTest, TautPathIsNoSlowerNoNearerAndShorter) {
   std::mt19937 rng(7);
   int shortened = 0, cases = 0;
@@ -360,7 +393,7 @@ TEST(ShortcutTest, TautPathIsNoSlowerNoNearerAndShorter) {
     EXPECT_EQ(taut.back(), pts.back());
     const double raw_cost = TimeCostAndMin(g, pts, floor).first;
     const auto [taut_cost, taut_min] = TimeCostAndMin(g, taut, floor);
-    EXPECT_LE(taut_cost, raw_cost * 1.02) << "trial " << trial;
+    EXPECT_LE(taut_cost, raw_cost * 1.01) << "trial " << trial;
     EXPECT_GE(taut_min, std::min(floor, ClosedBoxMin(g, pts)) - 1e-9) << "trial " << trial;
     const PathMetrics mr = EvaluatePath(g, pts), mt = EvaluatePath(g, taut);
     EXPECT_LE(mt.length, mr.length + 1e-9) << "trial " << trial;

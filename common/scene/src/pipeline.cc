@@ -265,7 +265,9 @@ planning::Planner& OfflinePipeline::PlannerFor(const PlanOptions& o) {
     } else {
       slot = std::make_unique<planning::OmplPlanner>(planning::OmplPlannerOptions{
           .algorithm = o.planner == "prm" ? planning::OmplAlgorithm::kPrm : planning::OmplAlgorithm::kRrtConnect,
-          .time_limit_s = o.sampling_time_s, .seed = o.seed, .simplify = o.simplify});
+          .time_limit_s = o.sampling_time_s, .seed = o.seed, .simplify = o.simplify,
+          // Drivable paths only: the speed modulation does not move where D < d_secu.
+          .min_clearance = std::nextafter(o.d_secu, 0.0)});
     }
   }
   return *slot;
@@ -344,6 +346,12 @@ absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start, c
   if (!timed.ok()) return timed.status();
   r.trajectory = *std::move(timed);
   r.travel_time_s = r.trajectory.waypoints.empty() ? 0.0 : r.trajectory.waypoints.back().t;
+  if (r.trajectory.stopped_early) {
+    // The speed modulation stops before the first point below d_secu: the goal is not reached.
+    r.found = false;
+    r.reason = absl::StrCat("STOPPED_EARLY: the path comes closer than d_secu = ", o.d_secu,
+                            " C-cells to an obstacle; the robot stops there after ", r.travel_time_s, " s");
+  }
   if (o.workspace_clearance && clearance_) {
     const PathClearance pc = clearance_->Along(r.path, period);
     r.min_clearance_ws_m = pc.min_m;

@@ -55,6 +55,14 @@ struct PathMetrics {
   double cumulative_clearance = 0.0;  ///< D_cumul = integral_0^1 D(t) dt, t = arc length / length
 };
 
+/// Min D over every cell whose closed box [c - 0.5, c + 0.5] the segment a -> b (minimal image
+/// on periodic axes) touches, faces, edges and corners included; a cell outside a non-periodic
+/// range counts as D = 0. Stops early, returning a value < stop_below, as soon as a cell is
+/// below stop_below. Exact (a voxel traversal that visits every cell around each crossing), so
+/// unlike point sampling it never skips a cell whose corner the segment cuts, and every sample
+/// of the segment, however it rounds, lies in a visited cell.
+double ChordMinDistance(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b, double stop_below = -1.0);
+
 /// Samples every segment of the polyline (minimal image on periodic axes) every <= 0.25 cell
 /// and integrates D by the trapezoid rule over arc length. A single point gives its own D.
 PathMetrics EvaluatePath(const CSpaceGrid& grid, std::span<const CellPoint> path);

@@ -8,8 +8,9 @@
 // when no axis is periodic and the weights are uniform; otherwise a compound space of one
 // 1-D real space or SO2 (periodic axes, scaled to cells) per axis, whose metric is then the
 // weighted L1 sum of per-axis distances (OMPL's compound metric).
-// Validity: the nearest cell is free and D > min_clearance; clearance() returns D. Motions are
-// checked every `validity_resolution_cells`.
+// Validity: the nearest cell is free and D > min_clearance; clearance() returns D. A motion is
+// valid iff every cell its straight segment touches has D > min_clearance (ChordMinDistance,
+// exact: simplified paths never cut the corner of an obstacle cell).
 // Determinism: ompl::RNG::setSeed(seed) is called once per process, before any OMPL RNG exists
 // (OMPL allows no later reseeding), so a process's sequence of plans is reproducible; the
 // first planner's seed wins.
@@ -30,7 +31,6 @@ struct OmplPlannerOptions {
   double time_limit_s = 1.0;
   uint32_t seed = 1;
   bool simplify = true;
-  double validity_resolution_cells = 0.25;
   double min_clearance = 0.0;  ///< states need D > this (weighted cells)
 };
 

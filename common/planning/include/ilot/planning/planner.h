@@ -69,13 +69,16 @@ void FinishGridPath(const CSpaceGrid& grid, PlanResult& result);
 /// joints and the path metrics of `result` from the polyline `pts`.
 void FinishPolylinePath(const CSpaceGrid& grid, std::span<const CellPoint> pts, PlanResult& result);
 
-/// Pulls a path taut without slowing it down or bringing it closer to obstacles than needed:
-/// greedily, from each kept point, jumps to the farthest later point whose straight chord
-/// (minimal image on periodic axes, sampled every <= 0.25 cell) keeps
-///   D >= min(floor, min D of the path stretch it replaces).
+/// Pulls a path taut without slowing it down or bringing it closer to obstacles than needed.
+/// Time model: each joint moves at up to v(D) = lambda sqrt(min(D, floor)), so a piece of path
+/// takes (its largest joint displacement) / v(D). Greedily, from each kept point, jumps to the
+/// farthest later point whose straight chord (minimal image on periodic axes) saves >= 0.5 % of
+/// the time of the stretch it replaces and keeps, on every cell it touches (ChordMinDistance),
+///   D >= min(floor, min D of that stretch);
+/// passes from both ends, the faster wins, repeated on the resampled result while it gains.
 /// With floor = the clearance at which the speed modulation saturates, (cap / lambda)^2, the
-/// chord is driven at least as fast as the stretch and never nearer than floor to an obstacle
-/// where the stretch was farther. floor <= 0 returns `path` unchanged. O(n^2) chord tests.
+/// chord is never nearer than floor to an obstacle where the stretch was farther, and never
+/// slower. floor <= 0 returns `path` unchanged.
 std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid, std::span<const CellPoint> path,
                                               double floor);
 
