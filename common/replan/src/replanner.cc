@@ -1,6 +1,7 @@
 #include "ilot/replan/replanner.h"
 
 #include <chrono>
+#include <cmath>
 
 #include "absl/strings/str_cat.h"
 #include "ilot/edt/edt.h"
@@ -24,6 +25,7 @@ absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, Repl
   r.maps_ = *std::move(maps);
   planning::GridPlannerOptions po;
   po.skeleton.delta = options.delta;
+  if (options.taut && options.lambda > 0) po.shortcut_floor = std::pow(options.collaborative_max / options.lambda, 2);
   r.planner_ = std::make_unique<planning::SkeletonAStar>(po);
   return r;
 }

@@ -34,6 +34,9 @@ struct ReplanOptions {
   double max_velocity = 2.0;        ///< rad/s
   double max_acceleration = 10.0;   ///< rad/s^2
   int threads = 2;                  ///< distance-map threads
+  /// Pull the skeleton path taut where that costs no speed (planning::ShortcutAboveClearance at
+  /// the saturation clearance (collaborative_max / lambda)^2).
+  bool taut = true;
 };
 
 struct ReplanResult {
