@@ -139,6 +139,14 @@ void PeopleTracker::Update(double stamp_s, const std::vector<LegDetection>& dete
   }
 }
 
+void PeopleTracker::Support(int id, const Eigen::Vector2d& position_W) {
+  for (Track& t : tracks_) {
+    if (t.id != id || t.hits < params_.min_hits) continue;
+    Correct(&t, position_W, params_.body_stddev_m);
+    t.missed = 0;
+  }
+}
+
 std::vector<TrackedPerson> PeopleTracker::people() const {
   std::vector<TrackedPerson> out;
   for (const Track& t : tracks_) {

@@ -1,6 +1,7 @@
 #include "ilot/perception/semantic_grid.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -23,6 +24,7 @@ constexpr float kPrior = 0.5f;
 constexpr int kShards = 8;
 
 std::uint8_t L(CellLabel l) { return static_cast<std::uint8_t>(l); }
+
 
 bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
@@ -363,6 +365,11 @@ void SemanticGrid::LabelHumans() {
   human_owner_.clear();
   const double a = spec_.cell_m;
   std::vector<std::uint32_t> queue;
+  struct Seed {
+    std::uint32_t cell;
+    double x, y;  // relative to the track
+  };
+  std::vector<Seed> seeds;
   for (TrackedPerson& person : people_) {
     ++stamp_counter_;
     if (stamp_counter_ == 0) {
@@ -379,6 +386,8 @@ void SemanticGrid::LabelHumans() {
       return x * x + y * y <= reach2 && spec_.origin_W.z() + (k + 0.5) * a <= z_top;
     };
     queue.clear();
+    // Seed disc candidates: obstacle cells within person_seed_radius_m of the track.
+    seeds.clear();
     const int r_cells = static_cast<int>(std::ceil(params_.person_seed_radius_m / a));
     const int ci = static_cast<int>(std::floor((c.x() - spec_.origin_W.x()) / a));
     const int cj = static_cast<int>(std::floor((c.y() - spec_.origin_W.y()) / a));
@@ -390,10 +399,19 @@ void SemanticGrid::LabelHumans() {
           const double y = spec_.origin_W.y() + (j + 0.5) * a - c.y();
           if (x * x + y * y > seed2) continue;
           const std::uint32_t idx = spec_.Index(i, j, k);
-          if (next_labels_[idx] != L(CellLabel::kObstacle)) continue;
-          visit_stamp_[idx] = stamp_counter_;
-          queue.push_back(idx);
+          if (next_labels_[idx] == L(CellLabel::kObstacle)) seeds.push_back({idx, x, y});
         }
+      }
+    }
+    queue.clear();
+    int support = 0;
+    Eigen::Vector2d support_xy = Eigen::Vector2d::Zero();  // relative to c
+    for (const Seed& sd : seeds) {
+      visit_stamp_[sd.cell] = stamp_counter_;
+      queue.push_back(sd.cell);
+      if (!(flags_[sd.cell] & kPriorObstacleFlag)) {
+        ++support;
+        support_xy += Eigen::Vector2d(sd.x, sd.y);
       }
     }
     for (std::size_t q = 0; q < queue.size(); ++q) {
@@ -423,6 +441,7 @@ void SemanticGrid::LabelHumans() {
       }
     }
     person.human_cells = static_cast<int>(queue.size());
+    if (support >= params_.person_support_cells) tracker_.Support(person.id, c + support_xy / support);
   }
   std::sort(human_owner_.begin(), human_owner_.end());
 }

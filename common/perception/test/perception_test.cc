@@ -46,13 +46,12 @@ struct Rig {
   std::unique_ptr<SemanticGrid> grid;
   std::int64_t stamp_ns = 0;
 
-  explicit Rig(bool two_cameras = false, int threads = 2) {
+  explicit Rig(bool two_cameras = false, int threads = 2, GridParams params = {}) {
     base.AddBox(At(1.0, 0.0, -0.05), {3.0, 3.0, 0.05}, Label::kBackground, {120, 120, 120});
     base.AddBox(At(2.2, 0.0, 1.0), {0.1, 3.0, 1.0}, Label::kBackground, {200, 200, 180});
     sim::PinholeIntrinsics K{262.5, 262.5, 159.5, 119.5, 320, 240};
     std::vector<Eigen::Isometry3d> poses{LookAt({-0.4, 0.0, 1.7}, {1.2, 0.0, 0.2})};
     if (two_cameras) poses.push_back(LookAt({-0.3, 0.9, 1.9}, {1.2, -0.1, 0.4}));
-    GridParams params;
     params.threads = threads;
     grid = std::make_unique<SemanticGrid>(spec, params);
     std::uint64_t seed = 11;
@@ -80,12 +79,13 @@ struct Rig {
     ASSERT_TRUE(grid->SetBackground(cells).ok());
   }
 
+  /// One frame of every sensor; the LiDAR sees `lidar_scene` if given (legs hidden).
   GridUpdate Step(const sim::Scene& scene, double dt_s = 0.1,
-                  const std::vector<Capsule>& robot = {}) {
+                  const std::vector<Capsule>& robot = {}, const sim::Scene* lidar_scene = nullptr) {
     std::vector<sim::DepthImage> depth;
     for (auto& c : cams) depth.push_back(c.Render(scene));
     std::vector<sim::LidarScan> scans;
-    for (auto& l : lidars) scans.push_back(l.Render(scene));
+    for (auto& l : lidars) scans.push_back(l.Render(lidar_scene ? *lidar_scene : scene));
     FrameInput in;
     in.stamp_ns = stamp_ns;
     stamp_ns += static_cast<std::int64_t>(dt_s * 1e9);
@@ -415,6 +415,29 @@ TEST(SemanticGrid, SeenHumanCellsAreNeverFree) {
 
 // A person walks up to a box that was there before and reaches into it: the box does not
 // become human (it does when the growth bound is off, so the scene does exercise it).
+TEST(SemanticGrid, CamerasKeepAPersonWhoseLegsAreHidden) {
+  auto human_after_legs_hidden = [](int support_cells) {
+    GridParams params;
+    params.person_support_cells = support_cells;
+    Rig rig(/*two_cameras=*/true, 2, params);
+    rig.LoadBackground(rig.base);
+    const sim::HumanPose pose{.position_W = {1.6, 0.0}, .heading_rad = M_PI};
+    sim::Scene scene = rig.base;
+    sim::AddHuman(&scene, pose, 0, {40, 90, 200});
+    for (int f = 0; f < 5; ++f) rig.Step(scene);
+    EXPECT_GT(rig.grid->Count(CellLabel::kHuman), 500u);
+    std::size_t human = 0;
+    for (int f = 0; f < 30; ++f) {  // 3 s, the LiDAR sees an empty cell: legs hidden
+      const GridUpdate up = rig.Step(scene, 0.1, {}, &rig.base);
+      human = rig.grid->Count(CellLabel::kHuman);
+      if (up.people.empty()) break;
+    }
+    return human;
+  };
+  EXPECT_GT(human_after_legs_hidden(20), 500u) << "the cameras keep the track";
+  EXPECT_EQ(human_after_legs_hidden(1 << 30), 0u) << "without support the track coasts out";
+}
+
 TEST(SemanticGrid, RegionGrowingDoesNotSpillIntoPriorObstacle) {
   auto run = [](bool bounded) {
     GridParams params;
@@ -459,6 +482,25 @@ TEST(SemanticGrid, RegionGrowingDoesNotSpillIntoPriorObstacle) {
   EXPECT_GT(spilled_free, 200u);  // the unbounded growth does absorb the box
   EXPECT_LE(spilled_bounded, spilled_free / 20);
   EXPECT_GT(human_bounded, 5000u);
+}
+
+TEST(PeopleTracker, CameraSupportKeepsATrackWhoseLegsAreHidden) {
+  TrackerParams params;
+  params.max_coast_frames = 4;
+  PeopleTracker dut(params);
+  for (int f = 0; f < 3; ++f) dut.Update(0.1 * f, {{Eigen::Vector2d(1.0, 0.0), true}});
+  ASSERT_EQ(dut.people().size(), 1u);
+  const int id = dut.people()[0].id;
+  dut.Support(id + 100, Eigen::Vector2d(5.0, 5.0));  // unknown id: ignored
+  for (int f = 3; f < 20; ++f) {  // legs hidden for 17 frames, the body seen 0.2 m away
+    dut.Update(0.1 * f, {});
+    ASSERT_EQ(dut.people().size(), 1u) << "frame " << f;
+    EXPECT_EQ(dut.people()[0].id, id);
+    dut.Support(id, Eigen::Vector2d(1.2, 0.0));
+  }
+  EXPECT_NEAR(dut.people()[0].position_W.x(), 1.2, 0.05);
+  for (int f = 20; f < 26; ++f) dut.Update(0.1 * f, {});  // nothing sees it any more
+  EXPECT_TRUE(dut.people().empty());
 }
 
 TEST(PeopleTracker, CoastsWhenLegsHiddenThenDrops) {

@@ -1,5 +1,6 @@
 // People from a 2-D LiDAR: leg detection (clusters split at range jumps, leg-width filter,
-// leg pairing) and a constant-velocity Kalman tracker with gating, coasting and stable ids.
+// leg pairing) and a constant-velocity Kalman tracker with gating, coasting and stable ids;
+// the cameras' view of a tracked body (Support) keeps a track whose legs are hidden.
 //   LegDetector legs;
 //   std::vector<LegDetection> d = legs.Detect(lidar, scan.ranges_m);
 //   tracker.Update(stamp_s, d);   // tracker.people() -> confirmed people with ids
@@ -57,6 +58,7 @@ struct TrackerParams {
   double lone_leg_stddev_m = 0.15;
   double accel_stddev_mps2 = 2.0;
   double coast_velocity_decay = 0.85;  ///< per missed frame
+  double body_stddev_m = 0.15;  ///< Support(): the centroid of visible body cells
 };
 
 /// Not thread-safe; one instance per perception pipeline.
@@ -64,6 +66,11 @@ class PeopleTracker {
  public:
   explicit PeopleTracker(TrackerParams params = {}) : params_(params) {}
   void Update(double stamp_s, const std::vector<LegDetection>& detections);
+  /// Evidence from the cameras for confirmed track `id` since the last Update: its body cells,
+  /// centroid `position_W` (floor plane). Corrects the track (body_stddev_m) and restarts its
+  /// coasting count, so a person whose legs are hidden stays tracked while the cameras see
+  /// them. Unknown ids are ignored.
+  void Support(int id, const Eigen::Vector2d& position_W);
   /// Confirmed tracks (including coasting ones).
   std::vector<TrackedPerson> people() const;
 

@@ -69,6 +69,9 @@ struct GridParams {
   float partial_knowledge_loss = 0.6f;  ///< per frame, for partly hidden, ambiguous cells
   double robot_margin_m = 0.08;  ///< >= 2 cells: grazing surfaces thicken by ~2 cells
   double person_seed_radius_m = 0.3;
+  /// A tracked person with at least this many fresh (not prior-obstacle) cells in the seed disc
+  /// is supported by the cameras (PeopleTracker::Support): hidden legs do not drop them.
+  int person_support_cells = 20;
   double person_reach_radius_m = 1.0;
   double person_height_m = 2.0;
   /// Region growing (beyond the seed disc) never enters cells that were obstacle while out of
