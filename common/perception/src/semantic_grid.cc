@@ -446,6 +446,29 @@ void SemanticGrid::LabelHumans() {
   std::sort(human_owner_.begin(), human_owner_.end());
 }
 
+double SemanticGrid::NewObstacleWindowS() const {
+  if (params_.new_obstacles_human_s >= 0.0) return params_.new_obstacles_human_s;
+  return lidars_.empty() ? 5.0 : 0.0;
+}
+
+void SemanticGrid::LabelNewObstaclesHuman(std::int64_t stamp_ns) {
+  const float now_s = static_cast<float>(static_cast<double>(stamp_ns - first_stamp_ns_) * 1e-9);
+  const bool warming_up = now_s < static_cast<float>(params_.new_obstacle_warmup_s);
+  const float window_s = static_cast<float>(NewObstacleWindowS());
+  if (appeared_s_.empty()) appeared_s_.assign(spec_.num_cells(), -kInf);
+  std::uint8_t* next = next_labels_.data();
+  util::ParallelFor(kShards, params_.threads, [&](std::int64_t shard) {
+    const std::size_t n = spec_.num_cells();
+    const std::size_t end = n * static_cast<std::size_t>(shard + 1) / kShards;
+    for (std::size_t i = n * static_cast<std::size_t>(shard) / kShards; i < end; ++i) {
+      if (next[i] != L(CellLabel::kObstacle)) continue;
+      const bool was_occupied = labels_[i] == L(CellLabel::kObstacle) || labels_[i] == L(CellLabel::kHuman);
+      if (!was_occupied) appeared_s_[i] = warming_up ? -kInf : now_s;
+      if (now_s - appeared_s_[i] <= window_s) next[i] = L(CellLabel::kHuman);
+    }
+  });
+}
+
 absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   // Validate everything before touching the grid.
   if (updated_ && frame.stamp_ns < last_stamp_ns_) {
@@ -484,6 +507,7 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   const float dt_s =
       updated_ ? static_cast<float>(static_cast<double>(frame.stamp_ns - last_stamp_ns_) * 1e-9)
                : 0.0f;
+  if (!updated_) first_stamp_ns_ = frame.stamp_ns;
   last_stamp_ns_ = frame.stamp_ns;
   updated_ = true;
 
@@ -607,6 +631,7 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   tracker_.Update(static_cast<double>(frame.stamp_ns) * 1e-9, detections);
   people_ = tracker_.people();
   LabelHumans();
+  if (NewObstacleWindowS() > 0.0) LabelNewObstaclesHuman(frame.stamp_ns);
 
   GridUpdate out;
   out.stamp_ns = frame.stamp_ns;

@@ -438,6 +438,43 @@ TEST(SemanticGrid, CamerasKeepAPersonWhoseLegsAreHidden) {
   EXPECT_EQ(human_after_legs_hidden(1 << 30), 0u) << "without support the track coasts out";
 }
 
+TEST(SemanticGrid, WithoutALidarWhatAppearsIsHumanForAWhile) {
+  // Cameras only (the SCARA cell): a box there from the start stays an obstacle; a hand-sized
+  // box that appears later is human for new_obstacles_human_s, then an obstacle.
+  auto run = [](double window_s) {
+    GridParams params;
+    params.new_obstacles_human_s = window_s;
+    Rig rig(/*two_cameras=*/true);
+    rig.grid = std::make_unique<SemanticGrid>(rig.spec, params);
+    for (const auto& cam : rig.cams) {
+      const auto& K = cam.config().K;
+      rig.grid->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, cam.config().X_WC, 6.0});
+    }
+    rig.lidars.clear();
+    rig.LoadBackground(rig.base);
+    sim::Scene scene = rig.base;
+    scene.AddBox(At(1.6, 0.5, 0.3), {0.1, 0.1, 0.3}, Label::kObstacle, {200, 40, 40});
+    for (int f = 0; f < 15; ++f) rig.Step(scene);  // 1.5 s: past the warm-up
+    scene.AddBox(At(1.6, -0.4, 0.5), {0.06, 0.06, 0.06}, Label::kObstacle, {200, 40, 40});
+    std::vector<CellLabel> hand_label;  // per frame, the label of the new box's centre
+    for (int f = 0; f < 60; ++f) {
+      rig.Step(scene);
+      hand_label.push_back(rig.At3(1.6, -0.4, 0.55));
+    }
+    return std::pair{hand_label, rig.At3(1.6, 0.5, 0.61)};
+  };
+  const auto [automatic, old_box] = run(-1.0);  // no LiDAR: on, 5 s
+  EXPECT_EQ(old_box, CellLabel::kObstacle);
+  EXPECT_EQ(automatic[3], CellLabel::kHuman);
+  EXPECT_EQ(automatic[45], CellLabel::kHuman) << "4.6 s after it appeared";
+  EXPECT_EQ(automatic[55], CellLabel::kObstacle) << "5.6 s after it appeared";
+  const auto [off, unused] = run(0.0);
+  EXPECT_EQ(off[3], CellLabel::kObstacle);
+  const auto [short_window, unused2] = run(1.0);
+  EXPECT_EQ(short_window[3], CellLabel::kHuman);
+  EXPECT_EQ(short_window[20], CellLabel::kObstacle);
+}
+
 TEST(SemanticGrid, RegionGrowingDoesNotSpillIntoPriorObstacle) {
   auto run = [](bool bounded) {
     GridParams params;

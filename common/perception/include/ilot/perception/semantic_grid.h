@@ -77,6 +77,13 @@ struct GridParams {
   /// Region growing (beyond the seed disc) never enters cells that were obstacle while out of
   /// every person's reach: a person touching a parked cart or a box does not absorb it.
   bool grow_only_into_new_obstacles = true;
+  /// Without a people sensor (no LiDAR, nobody can be tracked), what moves is taken for a
+  /// person: obstacle cells that appeared less than this many seconds ago are labelled human
+  /// (person id -1; an operator's hands over a table, or a part they just put down). 0 = off;
+  /// < 0 = automatic: 5 s when no LiDAR is registered, else off. Obstacles present during the
+  /// first new_obstacle_warmup_s of the grid are static.
+  double new_obstacles_human_s = -1.0;
+  double new_obstacle_warmup_s = 1.0;
   /// Threads of the camera pass and the per-cell pass (<= 0: all cores); any count gives the
   /// same grid.
   int threads = 2;
@@ -131,6 +138,8 @@ class SemanticGrid {
   void FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m);
   void MarkRobot(const std::vector<Capsule>& robot_W);
   void LabelHumans();
+  void LabelNewObstaclesHuman(std::int64_t stamp_ns);
+  double NewObstacleWindowS() const;
 
   GridSpec spec_;
   GridParams params_;
@@ -154,6 +163,8 @@ class SemanticGrid {
   bool background_set_ = false;
   bool updated_ = false;
   std::int64_t last_stamp_ns_ = 0;
+  std::int64_t first_stamp_ns_ = 0;
+  std::vector<float> appeared_s_;  // new_obstacles_human_s: when a cell last became occupied
 };
 
 }  // namespace ilot::perception
