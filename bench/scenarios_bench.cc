@@ -110,7 +110,7 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
     n_rgb += spec_s.kind == SensorKind::kRgb;
     n_lidar += spec_s.kind == SensorKind::kLidar;
   }
-  const double sim_s = quick ? 4.0 : 12.0, dt = 1.0 / max_rate;  // one bundle time per step
+  const double sim_s = quick ? 4.0 : 12.0, dt = 1.0 / max_rate;  // one frame time per step
   const int eval_every = quick ? 3 : 2;
   const Eigen::Vector3d box_lo = spec.origin_W;
   const Eigen::Vector3d box_hi = box_lo + spec.cell_m * Eigen::Vector3d(spec.nx, spec.ny, spec.nz);
@@ -129,7 +129,11 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
   for (int step = 0; step < steps; ++step) {
     std::optional<ilot::perception::GridUpdate> last;
     std::vector<const ilot::scenario::SensorFrame*> depth_frames;
-    const auto bundles = (*sim)->Step(dt);
+    // Step to the next frame time exactly (the simulator's due times are rounded to ns), so the
+    // truth at now is the truth of the frames just fused.
+    const std::int64_t target_ns = std::llround(static_cast<double>(step + 1) * 1e9 / max_rate);
+    const auto bundles = (*sim)->Step(static_cast<double>(target_ns - (*sim)->now_ns()) * 1e-9);
+    std::int64_t last_stamp_ns = -1;
     for (const auto& b : bundles) {
       const auto t0 = Clock::now();
       auto up = (*rig)->Feed(b);
@@ -140,6 +144,7 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
       if (!up->has_value()) continue;
       feed_ms.push_back(Ms(Clock::now() - t0));
       last = **up;
+      last_stamp_ns = b.stamp_ns;
       ++updates;
       for (const auto& f : b.frames) {
         if (f.kind == SensorKind::kTof) depth_frames.push_back(&f);
@@ -170,7 +175,7 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
       }
       octomap_ms.push_back(ms);
     }
-    if (!last || step % eval_every != 0) continue;
+    if (!last || step % eval_every != 0 || last_stamp_ns != (*sim)->now_ns()) continue;
 
     // Ground truth of the seen cells at now (every update of this step is at now: dt = 1 / max rate).
     const ilot::sim::Scene scene = (*sim)->SceneNow();

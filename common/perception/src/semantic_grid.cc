@@ -288,7 +288,6 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
 
 void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m) {
   const double a = spec_.cell_m;
-  const double h = static_cast<double>(params_.hit_half_depth_factor) * a;
   const Eigen::Vector3d o = lidar.X_WL.translation();
   const Eigen::Vector3d lo = spec_.origin_W;
   const Eigen::Vector3d hi =
@@ -313,7 +312,9 @@ void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ra
     }
     if (t0 > t1) continue;
     const double step = 0.5 * a;
-    const double t_end = std::min(t1, r - h - static_cast<double>(params_.free_margin_m));
+    // Free up to a full cell diagonal (not h) short of the return: a sample 0.87 a before the
+    // surface can still lie in the cell that holds it when the beam crosses the cell diagonally.
+    const double t_end = std::min(t1, r - std::sqrt(3.0) * a - static_cast<double>(params_.free_margin_m));
     // March in grid units (the [t0, t1] part is inside the grid box; clamp for rounding).
     const Eigen::Vector3d q0 = (o - lo) / a, dq = d / a;
     for (double t = t0; t < t_end; t += step) {
