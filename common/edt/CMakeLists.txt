@@ -1,6 +1,6 @@
 ilot_library(NAME edt
   SOURCES src/edt.cc src/edt_npy.cc
-  DEPS ilot::npy absl::status absl::statusor absl::strings Threads::Threads)
+  DEPS ilot::npy ilot::util absl::status absl::statusor absl::strings Threads::Threads)
 # sqrt without errno lets the final sqrt/fusion loop vectorise (inputs are never negative).
 target_compile_options(ilot_edt PRIVATE -fno-math-errno)
 ilot_test(NAME edt_test SOURCES test/edt_test.cc test/edt_npy_test.cc DEPS ilot::edt ilot::npy)

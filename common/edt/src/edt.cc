@@ -14,17 +14,15 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <condition_variable>
 #include <cstring>
-#include <deque>
 #include <functional>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/util/parallel.h"
 
 namespace ilot::edt {
 namespace {
@@ -683,48 +681,6 @@ void Work(Job& job) {
   }
 }
 
-// Process-wide helper threads, started on first use and kept (never destroyed, so no static
-// destruction order issue at exit). Each job posts one ticket per wanted helper.
-class HelperPool {
- public:
-  static HelperPool& Get() {
-    static auto* pool = new HelperPool();
-    return *pool;
-  }
-  void Post(const std::shared_ptr<Job>& job, int helpers) {
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      while (static_cast<int>(workers_) < helpers) {
-        std::thread([this] { Loop(); }).detach();
-        ++workers_;
-      }
-      for (int i = 0; i < helpers; ++i) tickets_.push_back(job);
-    }
-    if (helpers == 1) {
-      cv_.notify_one();
-    } else {
-      cv_.notify_all();
-    }
-  }
-
- private:
-  void Loop() {
-    while (true) {
-      std::shared_ptr<Job> job;
-      {
-        std::unique_lock<std::mutex> lock(mu_);
-        cv_.wait(lock, [this] { return !tickets_.empty(); });
-        job = std::move(tickets_.front());
-        tickets_.pop_front();
-      }
-      Work(*job);
-    }
-  }
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::deque<std::shared_ptr<Job>> tickets_;
-  size_t workers_ = 0;
-};
 
 // Runs every pass for all `maps` and calls finish(begin, count) on each final contiguous run of
 // cells (after the last pass of every map has produced it).
@@ -766,7 +722,7 @@ void RunPlan(const Plan& plan, std::span<const MapRef> maps, int threads, const 
   };
   const int helpers = static_cast<int>(
       std::min<int64_t>(threads - 1, std::max(job->units[0], job->units[1]) - 1));
-  if (helpers > 0) HelperPool::Get().Post(job, helpers);
+  util::PostToHelpers(helpers, [job] { Work(*job); });
   Work(*job);
   // Wait for units claimed by helpers; then no helper will call job->run again.
   WaitFor(job->done[1], job->units[1]);

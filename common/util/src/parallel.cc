@@ -28,21 +28,21 @@ void Work(Job& job) {
 }
 
 // Helpers are started on first use and kept (never destroyed: no static destruction order
-// issue at exit). Each job posts one ticket per wanted helper.
+// issue at exit). Each posting queues one ticket per wanted helper.
 class HelperPool {
  public:
   static HelperPool& Get() {
     static auto* pool = new HelperPool();
     return *pool;
   }
-  void Post(const std::shared_ptr<Job>& job, int helpers) {
+  void Post(int helpers, const std::function<void()>& work) {
     {
       std::lock_guard<std::mutex> lock(mu_);
       while (static_cast<int>(workers_) < helpers) {
         std::thread([this] { Loop(); }).detach();
         ++workers_;
       }
-      for (int i = 0; i < helpers; ++i) tickets_.push_back(job);
+      for (int i = 0; i < helpers; ++i) tickets_.push_back(work);
     }
     if (helpers == 1) {
       cv_.notify_one();
@@ -54,23 +54,27 @@ class HelperPool {
  private:
   void Loop() {
     while (true) {
-      std::shared_ptr<Job> job;
+      std::function<void()> work;
       {
         std::unique_lock<std::mutex> lock(mu_);
         cv_.wait(lock, [this] { return !tickets_.empty(); });
-        job = std::move(tickets_.front());
+        work = std::move(tickets_.front());
         tickets_.pop_front();
       }
-      Work(*job);
+      work();
     }
   }
   std::mutex mu_;
   std::condition_variable cv_;
-  std::deque<std::shared_ptr<Job>> tickets_;
+  std::deque<std::function<void()>> tickets_;
   std::size_t workers_ = 0;
 };
 
 }  // namespace
+
+void PostToHelpers(int helpers, std::function<void()> work) {
+  if (helpers > 0) HelperPool::Get().Post(helpers, work);
+}
 
 void ParallelFor(std::int64_t units, int threads, const std::function<void(std::int64_t)>& fn) {
   if (threads <= 0) threads = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
@@ -82,7 +86,7 @@ void ParallelFor(std::int64_t units, int threads, const std::function<void(std::
   auto job = std::make_shared<Job>();
   job->fn = &fn;
   job->units = units;
-  HelperPool::Get().Post(job, helpers);
+  PostToHelpers(helpers, [job] { Work(*job); });
   Work(*job);
   for (int spin = 0; job->done.load(std::memory_order_acquire) < units; ++spin) {
     if (spin > 64) std::this_thread::yield();

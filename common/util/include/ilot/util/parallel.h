@@ -14,4 +14,10 @@ namespace ilot::util {
 /// (threads <= 0: std::thread::hardware_concurrency()); returns when all calls returned.
 void ParallelFor(std::int64_t units, int threads, const std::function<void(std::int64_t)>& fn);
 
+/// The pool under ParallelFor, for schedulers of their own (claimed units, phases): runs `work`
+/// on `helpers` pool threads (started on first use, never stopped), returns at once. `work`
+/// must own what it touches (a shared_ptr to the job) and only take units nobody claimed, so
+/// that a helper starting after the caller finished does nothing harmful.
+void PostToHelpers(int helpers, std::function<void()> work);
+
 }  // namespace ilot::util
