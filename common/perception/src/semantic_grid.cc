@@ -529,9 +529,22 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   for (const LidarFrame& l : frame.lidar) {
     const PlanarLidar& lidar = lidars_[l.lidar];
     FuseLidar(lidar, l.ranges_m);
+    // A leg candidate is vetoed on robot cells at its point, and on background anywhere in its
+    // column up to kLegColumnM above the scan plane: table legs and machine feet, also when
+    // the scan plane lies below the grid (a grid that starts above the floor).
     auto reject = [this](const Eigen::Vector3d& p_W) {
-      const auto c = spec_.IndexOf(p_W);
-      return c && (flags_[*c] & (kBackgroundFlag | kRobotFlag)) != 0;
+      if (const auto c = spec_.IndexOf(p_W); c && (flags_[*c] & (kBackgroundFlag | kRobotFlag)) != 0) return true;
+      constexpr double kLegColumnM = 0.8;
+      const double a = spec_.cell_m;
+      const Eigen::Vector3d q = (p_W - spec_.origin_W) / a;
+      const int i = static_cast<int>(std::floor(q.x())), j = static_cast<int>(std::floor(q.y()));
+      if (i < 0 || j < 0 || i >= spec_.nx || j >= spec_.ny) return false;
+      const int k0 = std::max(0, static_cast<int>(std::floor(q.z())));
+      const int k1 = std::min(spec_.nz - 1, static_cast<int>(std::floor(q.z() + kLegColumnM / a)));
+      for (int k = k0; k <= k1; ++k) {
+        if (flags_[spec_.Index(i, j, k)] & kBackgroundFlag) return true;
+      }
+      return false;
     };
     std::vector<LegDetection> d = detector_.Detect(lidar, l.ranges_m, reject);
     detections.insert(detections.end(), d.begin(), d.end());
