@@ -369,6 +369,7 @@ void SemanticGrid::LabelHumans() {
   struct Seed {
     std::uint32_t cell;
     double x, y;  // relative to the track
+    bool high;    // at least person_support_min_height_m above the floor
   };
   std::vector<Seed> seeds;
   for (TrackedPerson& person : people_) {
@@ -380,7 +381,8 @@ void SemanticGrid::LabelHumans() {
     const Eigen::Vector2d c = person.position_W;
     const double reach2 = params_.person_reach_radius_m * params_.person_reach_radius_m;
     const double seed2 = params_.person_seed_radius_m * params_.person_seed_radius_m;
-    const double z_top = params_.person_height_m;  // W floor at z = 0
+    const double z_top = params_.floor_z_m + params_.person_height_m;
+    const double z_support = params_.floor_z_m + params_.person_support_min_height_m;
     auto in_reach = [&](int i, int j, int k) {
       const double x = spec_.origin_W.x() + (i + 0.5) * a - c.x();
       const double y = spec_.origin_W.y() + (j + 0.5) * a - c.y();
@@ -400,7 +402,9 @@ void SemanticGrid::LabelHumans() {
           const double y = spec_.origin_W.y() + (j + 0.5) * a - c.y();
           if (x * x + y * y > seed2) continue;
           const std::uint32_t idx = spec_.Index(i, j, k);
-          if (next_labels_[idx] == L(CellLabel::kObstacle)) seeds.push_back({idx, x, y});
+          if (next_labels_[idx] == L(CellLabel::kObstacle)) {
+            seeds.push_back({idx, x, y, spec_.origin_W.z() + (k + 0.5) * a >= z_support});
+          }
         }
       }
     }
@@ -410,7 +414,7 @@ void SemanticGrid::LabelHumans() {
     for (const Seed& sd : seeds) {
       visit_stamp_[sd.cell] = stamp_counter_;
       queue.push_back(sd.cell);
-      if (!(flags_[sd.cell] & kPriorObstacleFlag)) {
+      if (sd.high && !(flags_[sd.cell] & kPriorObstacleFlag)) {
         ++support;
         support_xy += Eigen::Vector2d(sd.x, sd.y);
       }

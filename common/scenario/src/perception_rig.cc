@@ -82,7 +82,7 @@ absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
         "xy plane");
   }
   // People's height is measured from the floor, at z = -base height in frame 0.
-  params.person_height_m -= X_W0.translation().z();
+  params.floor_z_m = -X_W0.translation().z();
   std::unique_ptr<PerceptionRig> rig(new PerceptionRig(scenario, params));
   for (const SensorSpec& s : scenario.sensors) {
     switch (s.kind) {

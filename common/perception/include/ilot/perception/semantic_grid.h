@@ -70,10 +70,13 @@ struct GridParams {
   double robot_margin_m = 0.08;  ///< >= 2 cells: grazing surfaces thicken by ~2 cells
   double person_seed_radius_m = 0.3;
   /// A tracked person with at least this many fresh (not prior-obstacle) cells in the seed disc
-  /// is supported by the cameras (PeopleTracker::Support): hidden legs do not drop them.
+  /// at least person_support_min_height_m above the floor (a torso, a head: not a cart) is
+  /// supported by the cameras (PeopleTracker::Support): hidden legs do not drop them.
   int person_support_cells = 20;
+  double person_support_min_height_m = 1.2;
   double person_reach_radius_m = 1.0;
-  double person_height_m = 2.0;
+  double person_height_m = 2.0;  ///< above the floor
+  double floor_z_m = 0.0;        ///< the floor's height in the grid frame
   /// Region growing (beyond the seed disc) never enters cells that were obstacle while out of
   /// every person's reach: a person touching a parked cart or a box does not absorb it.
   bool grow_only_into_new_obstacles = true;

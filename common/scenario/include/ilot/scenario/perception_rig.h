@@ -6,8 +6,8 @@
 // X_W0 = Scenario::X_W0()). Everything the grid sees is expressed in frame 0: the sensor poses
 // (X_0C = X_W0^-1 X_WC), the background, the robot volumes; the grid's "_W" quantities
 // (GridSpec::origin_W, people's position_W, last_legs_W) are in frame 0. The base must stand
-// upright (rotated about the vertical only); GridParams::person_height_m stays a height above
-// the floor (the rig shifts it by the base height).
+// upright (rotated about the vertical only); GridParams::floor_z_m is set to the floor's height
+// in frame 0 (minus the base height), so person heights stay heights above the floor.
 //   auto rig = PerceptionRig::Create(scenario);
 //   for (const SensorBundle& b : sim->Step(0.05)) {
 //     absl::StatusOr<std::optional<perception::GridUpdate>> up = (*rig)->Feed(b);
