@@ -388,7 +388,6 @@ void SemanticGrid::LabelHumans() {
       const double y = spec_.origin_W.y() + (j + 0.5) * a - c.y();
       return x * x + y * y <= reach2 && spec_.origin_W.z() + (k + 0.5) * a <= z_top;
     };
-    queue.clear();
     // Seed disc candidates: obstacle cells within person_seed_radius_m of the track.
     seeds.clear();
     const int r_cells = static_cast<int>(std::ceil(params_.person_seed_radius_m / a));
@@ -483,6 +482,11 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   for (const DepthFrame& d : frame.depth) {
     if (d.camera < 0 || d.camera >= static_cast<int>(cameras_.size())) {
       return absl::InvalidArgumentError(absl::StrCat("unknown camera ", d.camera));
+    }
+    for (const DepthFrame& other : frame.depth) {
+      if (&other != &d && other.camera == d.camera) {
+        return absl::InvalidArgumentError(absl::StrCat("camera ", d.camera, " twice in one frame"));
+      }
     }
     const PinholeCamera& m = cameras_[d.camera]->model;
     if (d.depth_m.size() != static_cast<std::size_t>(m.width) * m.height) {

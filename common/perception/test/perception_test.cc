@@ -596,6 +596,13 @@ TEST(SemanticGrid, RejectsMalformedFramesWithoutTouchingTheGrid) {
   in.depth.push_back({3, bad, nullptr});
   EXPECT_EQ(rig.grid->Update(in).status().code(), absl::StatusCode::kInvalidArgument);
   in.depth.clear();
+  const std::vector<float> good(static_cast<std::size_t>(320) * 240, 2.0f);
+  in.depth.push_back({0, good, nullptr});
+  in.depth.push_back({0, good, nullptr});
+  const auto twice = rig.grid->Update(in);
+  EXPECT_EQ(twice.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(twice.status().message().find("twice"), std::string::npos) << twice.status();
+  in.depth.clear();
   in.robot_W.push_back({{NAN, 0, 0}, {0, 0, 0}, 0.1});
   EXPECT_EQ(rig.grid->Update(in).status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(rig.grid->Count(CellLabel::kUnknown), rig.spec.num_cells());

@@ -35,89 +35,6 @@ bool WalkChord(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b, d
   return true;
 }
 
-}  // namespace
-
-std::string_view PlanStatusName(PlanStatus status) {
-  switch (status) {
-    case PlanStatus::kSuccess:
-      return "SUCCESS";
-    case PlanStatus::kInvalidInput:
-      return "INVALID_INPUT";
-    case PlanStatus::kStartInCollision:
-      return "START_IN_COLLISION";
-    case PlanStatus::kGoalInCollision:
-      return "GOAL_IN_COLLISION";
-    case PlanStatus::kGoalUnreachable:
-      return "GOAL_UNREACHABLE";
-    case PlanStatus::kTimeout:
-      return "TIMEOUT";
-  }
-  return "UNKNOWN";
-}
-
-PlanStatus CheckRequest(const CSpaceGrid& grid, const PlanRequest& request, std::string* detail) {
-  if (auto st = grid.Validate(); !st.ok()) {
-    *detail = std::string(st.message());
-    return PlanStatus::kInvalidInput;
-  }
-  const int64_t n = grid.topology.Cells();
-  if (request.start < 0 || request.start >= n || request.goal < 0 || request.goal >= n) {
-    *detail = absl::StrCat("start ", request.start, " / goal ", request.goal, " outside [0, ", n,
-                           ")");
-    return PlanStatus::kInvalidInput;
-  }
-  if (grid.occupancy[request.start] != 0 || !(grid.distance[request.start] > 0.0F)) {
-    *detail = "start cell is a C-obstacle";
-    return PlanStatus::kStartInCollision;
-  }
-  if (grid.occupancy[request.goal] != 0 || !(grid.distance[request.goal] > 0.0F)) {
-    *detail = "goal cell is a C-obstacle";
-    return PlanStatus::kGoalInCollision;
-  }
-  return PlanStatus::kSuccess;
-}
-
-void FinishGridPath(const CSpaceGrid& grid, PlanResult& result) {
-  std::vector<CellPoint> pts;
-  pts.reserve(result.cells.size());
-  result.joints.clear();
-  result.joints.reserve(result.cells.size());
-  for (const int64_t c : result.cells) {
-    const Coord cc = grid.topology.Coords(c);
-    CellPoint u{};
-    for (int a = 0; a < grid.topology.Rank(); ++a) u[a] = cc[a];
-    pts.push_back(u);
-    result.joints.push_back(grid.JointsOf(u));
-  }
-  const PathMetrics m = EvaluatePath(grid, pts);
-  result.length = m.length;
-  result.min_clearance = m.min_clearance;
-  result.cumulative_clearance = m.cumulative_clearance;
-}
-
-void FinishPolylinePath(const CSpaceGrid& grid, std::span<const CellPoint> pts, PlanResult& result) {
-  result.cells.clear();
-  result.joints.clear();
-  for (const CellPoint& u : pts) result.joints.push_back(grid.JointsOf(u));
-  auto add = [&](const CellPoint& p) {
-    const int64_t c = grid.CellOf(p);
-    if (c >= 0 && (result.cells.empty() || result.cells.back() != c)) result.cells.push_back(c);
-  };
-  if (!pts.empty()) add(pts[0]);
-  for (size_t i = 0; i + 1 < pts.size(); ++i) {
-    WalkChord(grid, pts[i], pts[i + 1], 0.5, [&](const CellPoint& p, double) {
-      add(p);
-      return true;
-    });
-  }
-  const PathMetrics m = EvaluatePath(grid, pts);
-  result.length = m.length;
-  result.min_clearance = m.min_clearance;
-  result.cumulative_clearance = m.cumulative_clearance;
-}
-
-namespace {
-
 /// A polyline and, per segment, the clearance it must keep: the original path's segments keep
 /// their own, a chord keeps the threshold it was accepted at, and pieces of
 /// a resampled chord inherit it, so repeated passes never lower the bar.
@@ -210,6 +127,85 @@ Polyline Resample(const CSpaceGrid& grid, const Polyline& in, double spacing) {
 }
 
 }  // namespace
+
+std::string_view PlanStatusName(PlanStatus status) {
+  switch (status) {
+    case PlanStatus::kSuccess:
+      return "SUCCESS";
+    case PlanStatus::kInvalidInput:
+      return "INVALID_INPUT";
+    case PlanStatus::kStartInCollision:
+      return "START_IN_COLLISION";
+    case PlanStatus::kGoalInCollision:
+      return "GOAL_IN_COLLISION";
+    case PlanStatus::kGoalUnreachable:
+      return "GOAL_UNREACHABLE";
+    case PlanStatus::kTimeout:
+      return "TIMEOUT";
+  }
+  return "UNKNOWN";
+}
+
+PlanStatus CheckRequest(const CSpaceGrid& grid, const PlanRequest& request, std::string* detail) {
+  if (auto st = grid.Validate(); !st.ok()) {
+    *detail = std::string(st.message());
+    return PlanStatus::kInvalidInput;
+  }
+  const int64_t n = grid.topology.Cells();
+  if (request.start < 0 || request.start >= n || request.goal < 0 || request.goal >= n) {
+    *detail = absl::StrCat("start ", request.start, " / goal ", request.goal, " outside [0, ", n,
+                           ")");
+    return PlanStatus::kInvalidInput;
+  }
+  if (grid.occupancy[request.start] != 0 || !(grid.distance[request.start] > 0.0F)) {
+    *detail = "start cell is a C-obstacle";
+    return PlanStatus::kStartInCollision;
+  }
+  if (grid.occupancy[request.goal] != 0 || !(grid.distance[request.goal] > 0.0F)) {
+    *detail = "goal cell is a C-obstacle";
+    return PlanStatus::kGoalInCollision;
+  }
+  return PlanStatus::kSuccess;
+}
+
+void FinishGridPath(const CSpaceGrid& grid, PlanResult& result) {
+  std::vector<CellPoint> pts;
+  pts.reserve(result.cells.size());
+  result.joints.clear();
+  result.joints.reserve(result.cells.size());
+  for (const int64_t c : result.cells) {
+    const Coord cc = grid.topology.Coords(c);
+    CellPoint u{};
+    for (int a = 0; a < grid.topology.Rank(); ++a) u[a] = cc[a];
+    pts.push_back(u);
+    result.joints.push_back(grid.JointsOf(u));
+  }
+  const PathMetrics m = EvaluatePath(grid, pts);
+  result.length = m.length;
+  result.min_clearance = m.min_clearance;
+  result.cumulative_clearance = m.cumulative_clearance;
+}
+
+void FinishPolylinePath(const CSpaceGrid& grid, std::span<const CellPoint> pts, PlanResult& result) {
+  result.cells.clear();
+  result.joints.clear();
+  for (const CellPoint& u : pts) result.joints.push_back(grid.JointsOf(u));
+  auto add = [&](const CellPoint& p) {
+    const int64_t c = grid.CellOf(p);
+    if (c >= 0 && (result.cells.empty() || result.cells.back() != c)) result.cells.push_back(c);
+  };
+  if (!pts.empty()) add(pts[0]);
+  for (size_t i = 0; i + 1 < pts.size(); ++i) {
+    WalkChord(grid, pts[i], pts[i + 1], 0.5, [&](const CellPoint& p, double) {
+      add(p);
+      return true;
+    });
+  }
+  const PathMetrics m = EvaluatePath(grid, pts);
+  result.length = m.length;
+  result.min_clearance = m.min_clearance;
+  result.cumulative_clearance = m.cumulative_clearance;
+}
 
 std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid, std::span<const CellPoint> path,
                                               double floor) {

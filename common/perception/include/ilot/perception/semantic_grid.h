@@ -115,8 +115,8 @@ class SemanticGrid {
   absl::Status SetBackground(const std::vector<std::uint32_t>& cells);
 
   /// Fuses one set of frames. Returns InvalidArgument (grid untouched) for an unknown
-  /// sensor id, a wrong image/scan size, non-finite robot volumes, or a timestamp older
-  /// than the previous update.
+  /// sensor id, a camera given twice, a wrong image/scan size, non-finite robot volumes, or a
+  /// timestamp older than the previous update.
   absl::StatusOr<GridUpdate> Update(const FrameInput& frame);
 
   const GridSpec& spec() const { return spec_; }
