@@ -438,6 +438,36 @@ TEST(SemanticGrid, CamerasKeepAPersonWhoseLegsAreHidden) {
   EXPECT_EQ(human_after_legs_hidden(1 << 30), 0u) << "without support the track coasts out";
 }
 
+TEST(SemanticGrid, BackgroundTableLegsAreNoPersonEvenBelowTheGrid) {
+  // A grid that starts 0.3 m above the floor (like the robot-centred Baxter grid), the LiDAR at
+  // 0.21 m below it, and a background table whose two legs, 0.3 m apart, look like a person's.
+  Rig rig(/*two_cameras=*/true);
+  rig.spec.origin_W.z() = 0.3;
+  rig.grid = std::make_unique<SemanticGrid>(rig.spec);
+  for (const auto& cam : rig.cams) {
+    const auto& K = cam.config().K;
+    rig.grid->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, cam.config().X_WC, 6.0});
+  }
+  const auto& lc = rig.lidars[0].config();
+  rig.grid->AddLidar({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(), lc.max_range_m});
+  rig.base.AddBox(At(1.5, 0.0, 0.72), {0.3, 0.4, 0.02}, Label::kBackground, {150, 100, 60});
+  for (double y : {-0.15, 0.15}) {
+    rig.base.AddCylinder(At(1.5, y, 0.35), 0.05, 0.35, Label::kBackground, {90, 90, 90});
+  }
+  rig.LoadBackground(rig.base);
+  for (int f = 0; f < 10; ++f) {
+    const GridUpdate up = rig.Step(rig.base);
+    EXPECT_TRUE(up.people.empty()) << "frame " << f << ": a track at the table legs";
+  }
+  // A real person beside the table is still tracked.
+  sim::Scene scene = rig.base;
+  sim::AddHuman(&scene, {.position_W = {1.5, -0.7}, .heading_rad = M_PI}, 0, {40, 90, 200});
+  GridUpdate up;
+  for (int f = 0; f < 4; ++f) up = rig.Step(scene);
+  ASSERT_EQ(up.people.size(), 1u);
+  EXPECT_LT((up.people[0].position_W - Eigen::Vector2d(1.5, -0.7)).norm(), 0.15);
+}
+
 TEST(SemanticGrid, WithoutALidarWhatAppearsIsHumanForAWhile) {
   // Cameras only (the SCARA cell): a box there from the start stays an obstacle; a hand-sized
   // box that appears later is human for new_obstacles_human_s, then an obstacle.
