@@ -22,13 +22,6 @@ double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-double Wrap(double d, double period) {
-  if (period <= 0) return d;
-  d = std::fmod(d, period);
-  if (d > period / 2) d -= period;
-  if (d < -period / 2) d += period;
-  return d;
-}
 
 std::string Num(double v) {
   if (!std::isfinite(v)) return "null";
@@ -122,13 +115,17 @@ trajectory::Path Densify(const planning::CSpaceGrid& grid, const trajectory::Pat
   trajectory::Path out;
   if (path.empty()) return out;
   const int rank = grid.topology.Rank();
+  std::vector<double> period(static_cast<size_t>(rank), 0.0);
+  for (int a = 0; a < rank; ++a) {
+    const double res = grid.resolution.empty() ? 1.0 : grid.resolution[static_cast<size_t>(a)];
+    if (grid.topology.Periodic(a)) period[static_cast<size_t>(a)] = res * grid.topology.Dim(a);
+  }
   out.push_back(path[0]);
   for (size_t i = 1; i < path.size(); ++i) {
-    Eigen::VectorXd d = path[i] - path[i - 1];
+    const Eigen::VectorXd d = trajectory::Diff(path[i - 1], path[i], period);
     double steps = 0;
     for (int a = 0; a < rank; ++a) {
       const double res = grid.resolution.empty() ? 1.0 : grid.resolution[static_cast<size_t>(a)];
-      if (grid.topology.Periodic(a)) d[a] = Wrap(d[a], res * grid.topology.Dim(a));
       steps = std::max(steps, std::abs(d[a]) / res / max_cells);
     }
     const int k = std::max(1, static_cast<int>(std::ceil(steps - 1e-9)));
@@ -330,14 +327,7 @@ absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start, c
   const planning::PathMetrics pm = planning::EvaluatePath(g, cells);
   r.min_clearance_cells = pm.min_clearance;
   r.cum_clearance_cspace = pm.cumulative_clearance;
-  for (size_t i = 1; i < r.path.size(); ++i) {
-    double len2 = 0;
-    for (int a = 0; a < rank; ++a) {
-      const double d = Wrap(r.path[i][a] - r.path[i - 1][a], period[static_cast<size_t>(a)]);
-      len2 += d * d;
-    }
-    r.length_rad += std::sqrt(len2);
-  }
+  for (size_t i = 1; i < r.path.size(); ++i) r.length_rad += trajectory::Diff(r.path[i - 1], r.path[i], period).norm();
   trajectory::JointLimits limits{.max_velocity = Eigen::VectorXd::Constant(rank, o.max_velocity),
                                  .max_acceleration = Eigen::VectorXd::Constant(rank, o.max_acceleration)};
   const trajectory::SpeedParams speed{.lambda = o.lambda, .d_secu = o.d_secu,

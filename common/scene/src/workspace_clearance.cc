@@ -3,6 +3,7 @@
 #include <fcl/fcl.h>
 
 #include "ilot/robot/fcl_geometry.h"
+#include "ilot/trajectory/trajectory.h"
 
 #include <cmath>
 #include <limits>
@@ -27,14 +28,6 @@ Geom MakeGeom(const robot::Shape& s) {
   g.geom = f.geom;
   g.X_SG = f.X_FG;
   return g;
-}
-
-double Wrapped(double d, double period) {
-  if (period <= 0) return d;
-  d = std::fmod(d, period);
-  if (d > period / 2) d -= period;
-  if (d < -period / 2) d += period;
-  return d;
 }
 
 }  // namespace
@@ -87,15 +80,7 @@ PathClearance WorkspaceClearance::Along(std::span<const Eigen::VectorXd> path,
   std::vector<double> d(path.size()), s(path.size(), 0.0);
   for (size_t i = 0; i < path.size(); ++i) {
     d[i] = MinDistance(path[i]);
-    if (i > 0) {
-      double len2 = 0;
-      for (int a = 0; a < path[i].size(); ++a) {
-        const double p = static_cast<size_t>(a) < period.size() ? period[static_cast<size_t>(a)] : 0.0;
-        const double da = Wrapped(path[i][a] - path[i - 1][a], p);
-        len2 += da * da;
-      }
-      s[i] = s[i - 1] + std::sqrt(len2);
-    }
+    if (i > 0) s[i] = s[i - 1] + trajectory::Diff(path[i - 1], path[i], period).norm();
   }
   out.min_m = *std::min_element(d.begin(), d.end());
   if (path.size() == 1 || s.back() <= 0) {

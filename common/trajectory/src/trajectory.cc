@@ -7,8 +7,6 @@
 #include "absl/strings/str_cat.h"
 
 namespace ilot::trajectory {
-namespace {
-
 Eigen::VectorXd Diff(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
                      const std::vector<double>& period) {
   Eigen::VectorXd d = b - a;
@@ -18,6 +16,8 @@ Eigen::VectorXd Diff(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
   }
   return d;
 }
+
+namespace {
 
 absl::Status CheckPeriod(const std::vector<double>& period, Eigen::Index n) {
   if (!period.empty() && static_cast<Eigen::Index>(period.size()) != n) {

@@ -25,6 +25,9 @@ using Path = std::vector<Eigen::VectorXd>;
 /// Clearance D at joint values q.
 using DistanceFn = std::function<double(const Eigen::VectorXd& q)>;
 
+/// b - a, the short way round on joints with period[i] > 0 (period may be shorter than a).
+Eigen::VectorXd Diff(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const std::vector<double>& period);
+
 // ---------------------------------------------------------------------------- dynamic fusion
 struct FusionParams {
   int horizon = 10;             ///< K: points over which a far-from-obstacle change is blended
