@@ -113,11 +113,6 @@ absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ApplyDelta(const v1::GridDel
   return MakeUpdate(&delta.header(), changed, ms);
 }
 
-void CSpaceServiceImpl::Broadcast(const v1::CSpaceUpdate& u) {
-  for (Subscriber* s : subscribers_) s->latest = u;
-  cv_.notify_all();
-}
-
 grpc::Status CSpaceServiceImpl::Project(grpc::ServerContext* ctx,
                                         grpc::ServerReaderWriter<v1::CSpaceUpdate, v1::GridDelta>* stream) {
   v1::GridDelta delta;
@@ -128,7 +123,7 @@ grpc::Status CSpaceServiceImpl::Project(grpc::ServerContext* ctx,
       auto r = ApplyDelta(delta);
       if (!r.ok()) return rpc::ToGrpc(r.status());  // nothing applied: the state is unchanged
       u = *std::move(r);
-      Broadcast(u);
+      updates_.Publish(u);
     }
     if (!stream->Write(u)) break;
   }
@@ -137,28 +132,12 @@ grpc::Status CSpaceServiceImpl::Project(grpc::ServerContext* ctx,
 
 grpc::Status CSpaceServiceImpl::Subscribe(grpc::ServerContext* ctx, const v1::SubscribeCSpaceRequest*,
                                           grpc::ServerWriter<v1::CSpaceUpdate>* writer) {
-  Subscriber me;
+  std::unique_ptr<rpc::LatestStream<v1::CSpaceUpdate>::Subscription> sub;
   {
     std::lock_guard<std::mutex> lock(mu_);
-    me.latest = MakeUpdate(nullptr, 0, 0);  // the current state first
-    subscribers_.push_back(&me);
+    sub = updates_.Subscribe(MakeUpdate(nullptr, 0, 0));  // the current state first
   }
-  grpc::Status result = grpc::Status::OK;
-  while (true) {
-    v1::CSpaceUpdate u;
-    {
-      std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait_for(lock, std::chrono::milliseconds(200), [&] { return me.latest.has_value() || closed_; });
-      if (closed_ || ctx->IsCancelled()) break;
-      if (!me.latest) continue;
-      u = *std::move(me.latest);
-      me.latest.reset();
-    }
-    if (!writer->Write(u)) break;
-  }
-  std::lock_guard<std::mutex> lock(mu_);
-  subscribers_.remove(&me);
-  return result;
+  return updates_.Serve(ctx, writer, std::move(sub));
 }
 
 grpc::Status CSpaceServiceImpl::SetPart(grpc::ServerContext*, const v1::SetPartRequest* req, v1::SetPartResponse* resp) {
@@ -167,7 +146,7 @@ grpc::Status CSpaceServiceImpl::SetPart(grpc::ServerContext*, const v1::SetPartR
   if (it == parts_.end()) return {grpc::StatusCode::NOT_FOUND, "no part '" + req->part() + "'"};
   if (auto st = projection_.SetPartEnabled(it->second, req->enabled()); !st.ok()) return rpc::ToGrpc(st);
   const uint32_t changed = static_cast<uint32_t>(projection_.Publish().size());
-  Broadcast(MakeUpdate(nullptr, changed, 0));
+  updates_.Publish(MakeUpdate(nullptr, changed, 0));
   for (const auto& [name, id] : parts_) {
     if (projection_.PartEnabled(id)) resp->add_enabled_parts(name);
   }
@@ -189,10 +168,6 @@ grpc::Status CSpaceServiceImpl::GetInfo(grpc::ServerContext*, const v1::GetCSpac
   return grpc::Status::OK;
 }
 
-void CSpaceServiceImpl::Close() {
-  std::lock_guard<std::mutex> lock(mu_);
-  closed_ = true;
-  cv_.notify_all();
-}
+void CSpaceServiceImpl::Close() { updates_.Close(); }
 
 }  // namespace ilot::cspacesvc

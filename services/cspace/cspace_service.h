@@ -6,13 +6,11 @@
 #include <prometheus/histogram.h>
 #include <prometheus/registry.h>
 
-#include <condition_variable>
-#include <list>
 #include <map>
 #include <mutex>
-#include <optional>
 
 #include "ilot/cspace/cspace_projection.h"
+#include "ilot/rpc/latest_stream.h"
 #include "ilot/v1/cspace.grpc.pb.h"
 
 namespace ilot::cspacesvc {
@@ -36,23 +34,17 @@ class CSpaceServiceImpl final : public v1::CSpaceService::Service {
   void Close();
 
  private:
-  struct Subscriber {
-    std::optional<v1::CSpaceUpdate> latest;
-  };
   /// Applies one delta; returns the update to publish, or an InvalidArgument status.
   absl::StatusOr<v1::CSpaceUpdate> ApplyDelta(const v1::GridDelta& delta);
   v1::CSpaceUpdate MakeUpdate(const v1::StreamHeader* source, uint32_t changed, double ms);
-  void Broadcast(const v1::CSpaceUpdate& u);
 
-  std::mutex mu_;  // guards projection_, seq_, subscribers_
-  std::condition_variable cv_;
+  std::mutex mu_;  // guards projection_, seq_; orders updates_.Publish
   cspace::CSpaceProjection projection_;
   std::string robot_, lut_hash_;
   std::map<std::string, int> parts_;
   uint64_t seq_ = 0;
   uint64_t last_source_seq_ = 0;
-  std::list<Subscriber*> subscribers_;
-  bool closed_ = false;
+  rpc::LatestStream<v1::CSpaceUpdate> updates_;
   prometheus::Family<prometheus::Counter>& rejected_;
   prometheus::Counter& gaps_;
   prometheus::Histogram& project_ms_;

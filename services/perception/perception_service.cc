@@ -152,8 +152,7 @@ void PerceptionServiceImpl::Flush(v1::IngestSummary* summary) {
 
 void PerceptionServiceImpl::Publish(const perception::GridUpdate& up) {
   ++people_seq_;
-  const v1::PeopleUpdate people = PeopleNow();
-  for (PeopleSubscriber* s : people_subs_) s->latest = people;
+  people_.Publish(PeopleNow());
   if (!up.changes.empty()) {
     auto d = std::make_shared<v1::GridDelta>();
     d->mutable_header()->set_sequence(++seq_);
@@ -256,27 +255,12 @@ grpc::Status PerceptionServiceImpl::GridUpdates(grpc::ServerContext* ctx, const 
 
 grpc::Status PerceptionServiceImpl::People(grpc::ServerContext* ctx, const v1::SubscribeRequest*,
                                            grpc::ServerWriter<v1::PeopleUpdate>* writer) {
-  PeopleSubscriber me;
+  std::unique_ptr<rpc::LatestStream<v1::PeopleUpdate>::Subscription> sub;
   {
     std::lock_guard<std::mutex> lock(mu_);
-    me.latest = PeopleNow();
-    people_subs_.push_back(&me);
+    sub = people_.Subscribe(PeopleNow());
   }
-  while (true) {
-    v1::PeopleUpdate u;
-    {
-      std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait_for(lock, std::chrono::milliseconds(200), [&] { return me.latest || closed_; });
-      if (closed_ || ctx->IsCancelled()) break;
-      if (!me.latest) continue;
-      u = *std::move(me.latest);
-      me.latest.reset();
-    }
-    if (!writer->Write(u)) break;
-  }
-  std::lock_guard<std::mutex> lock(mu_);
-  people_subs_.remove(&me);
-  return grpc::Status::OK;
+  return people_.Serve(ctx, writer, std::move(sub));
 }
 
 grpc::Status PerceptionServiceImpl::GetStats(grpc::ServerContext*, const v1::GetStatsRequest*,
@@ -305,6 +289,7 @@ grpc::Status PerceptionServiceImpl::GetStats(grpc::ServerContext*, const v1::Get
 }
 
 void PerceptionServiceImpl::Close() {
+  people_.Close();
   std::lock_guard<std::mutex> lock(mu_);
   closed_ = true;
   cv_.notify_all();

@@ -22,6 +22,7 @@
 #include <optional>
 
 #include "frame_convert.h"
+#include "ilot/rpc/latest_stream.h"
 #include "ilot/scenario/perception_rig.h"
 #include "ilot/v1/perception.grpc.pb.h"
 
@@ -53,9 +54,6 @@ class PerceptionServiceImpl final : public v1::PerceptionService::Service {
     std::deque<std::shared_ptr<const v1::GridDelta>> queue;
     bool snapshot_due = true;
   };
-  struct PeopleSubscriber {
-    std::optional<v1::PeopleUpdate> latest;
-  };
 
   // All below with mu_ held.
   void Accept(const v1::SensorInput& in, v1::IngestSummary* summary);
@@ -83,7 +81,7 @@ class PerceptionServiceImpl final : public v1::PerceptionService::Service {
   std::uint64_t accepted_frames_ = 0, accepted_joints_ = 0, rejected_ = 0;
   std::map<std::string, std::uint64_t> rejected_by_reason_;
   std::list<GridSubscriber*> grid_subs_;
-  std::list<PeopleSubscriber*> people_subs_;
+  rpc::LatestStream<v1::PeopleUpdate> people_;  // Publish under mu_
   bool closed_ = false;
 
   prometheus::Family<prometheus::Counter>& rejected_family_;

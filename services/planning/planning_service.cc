@@ -39,6 +39,7 @@ PlanningServiceImpl::~PlanningServiceImpl() { Close(); }
 
 void PlanningServiceImpl::Close() {
   if (closed_.exchange(true)) return;
+  trajectories_.Close();
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (sub_ctx_) sub_ctx_->TryCancel();
@@ -111,8 +112,7 @@ void PlanningServiceImpl::ReplanLocked() {
   replan_ms_.Observe(r.total_ms);
   outcomes_.Add({{"status", t.status()}}).Increment();
   last_status_ = t.status();
-  for (Subscriber* s : subscribers_) s->latest = t;
-  cv_.notify_all();
+  trajectories_.Publish(t);
 }
 
 grpc::Status PlanningServiceImpl::SetGoal(grpc::ServerContext*, const v1::SetGoalRequest* req, v1::SetGoalResponse* resp) {
@@ -170,25 +170,7 @@ grpc::Status PlanningServiceImpl::SetRobotState(grpc::ServerContext*, const v1::
 
 grpc::Status PlanningServiceImpl::Trajectories(grpc::ServerContext* ctx, const v1::SubscribeTrajectoriesRequest*,
                                                grpc::ServerWriter<v1::Trajectory>* writer) {
-  Subscriber me;
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    subscribers_.push_back(&me);
-  }
-  while (!closed_.load() && !ctx->IsCancelled()) {
-    v1::Trajectory t;
-    {
-      std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait_for(lock, std::chrono::milliseconds(200), [&] { return me.latest.has_value() || closed_.load(); });
-      if (!me.latest) continue;
-      t = *std::move(me.latest);
-      me.latest.reset();
-    }
-    if (!writer->Write(t)) break;
-  }
-  std::lock_guard<std::mutex> lock(mu_);
-  subscribers_.remove(&me);
-  return grpc::Status::OK;
+  return trajectories_.Serve(ctx, writer, trajectories_.Subscribe());
 }
 
 grpc::Status PlanningServiceImpl::GetStatus(grpc::ServerContext*, const v1::GetPlanningStatusRequest*, v1::PlanningStatus* resp) {

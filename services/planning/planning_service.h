@@ -7,12 +7,12 @@
 
 #include <atomic>
 #include <condition_variable>
-#include <list>
 #include <mutex>
 #include <optional>
 #include <thread>
 
 #include "ilot/replan/replanner.h"
+#include "ilot/rpc/latest_stream.h"
 #include "ilot/v1/cspace.grpc.pb.h"
 #include "ilot/v1/planning.grpc.pb.h"
 
@@ -35,9 +35,6 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
   void SubscribeLoop();
   /// Replans on the current maps and publishes; mu_ held.
   void ReplanLocked();
-  struct Subscriber {
-    std::optional<v1::Trajectory> latest;
-  };
 
   robot::RobotModel robot_;
   std::string cspace_address_;
@@ -49,7 +46,7 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
   v1::StreamHeader last_source_;
   uint64_t cspace_seq_ = 0, cspace_updates_ = 0, seq_ = 0;
   std::string last_status_;
-  std::list<Subscriber*> subscribers_;
+  rpc::LatestStream<v1::Trajectory> trajectories_;
   std::atomic<bool> closed_{false};
   std::atomic<bool> connected_{false};
   std::unique_ptr<grpc::ClientContext> sub_ctx_;
