@@ -1,9 +1,6 @@
 // lut-job as a real process: builds, cache hits, shared identical builds, bad input, health,
 // reflection, metrics, restart with the cache kept, and a crash mid-build leaving nothing usable.
-#include <arpa/inet.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 
 #include <filesystem>
 #include <fstream>
@@ -21,6 +18,7 @@ namespace ilot {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::HttpGet;
 using testing::ServiceProcess;
 
 std::string Read(const std::string& p) {
@@ -78,23 +76,6 @@ v1::JobProgress WaitDone(v1::LutJobService::Stub& stub, const std::string& job, 
   EXPECT_TRUE(reader->Finish().ok());
   if (updates != nullptr) *updates = n;
   return last;
-}
-
-std::string HttpGet(int port, const std::string& path) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) return "";
-  const std::string req = "GET " + path + " HTTP/1.0\r\nHost: localhost\r\n\r\n";
-  ::write(fd, req.data(), req.size());
-  std::string out;
-  char buf[4096];
-  ssize_t n;
-  while ((n = ::read(fd, buf, sizeof buf)) > 0) out.append(buf, static_cast<size_t>(n));
-  ::close(fd);
-  return out;
 }
 
 TEST(LutJob, BuildsCachesSharesAndSurvivesRestart) {

@@ -7,10 +7,7 @@
 // by -45 degrees in the cell), so its deltas feed cspace: with a coarse LUT built here and the
 // same grid given to perception (--grid), C-space updates come back for every delta, with the
 // delta's source time, and the person becomes a human C-obstacle.
-#include <arpa/inet.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 
 #include <algorithm>
 #include <atomic>
@@ -69,29 +66,6 @@ std::string BuildCoarseBaxterLut() {
   std::printf("coarse Baxter LUT: %.2f s\n",
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   return st.ok() ? path : "";
-}
-
-std::string HttpGet(int port, const std::string& path) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    ::close(fd);
-    return "";
-  }
-  const std::string req = "GET " + path + " HTTP/1.0\r\nHost: localhost\r\n\r\n";
-  if (::write(fd, req.data(), req.size()) < 0) {
-    ::close(fd);
-    return "";
-  }
-  std::string out;
-  char buf[4096];
-  ssize_t n;
-  while ((n = ::read(fd, buf, sizeof buf)) > 0) out.append(buf, static_cast<size_t>(n));
-  ::close(fd);
-  return out;
 }
 
 // The grid as a subscriber rebuilds it from a snapshot and deltas.
@@ -485,7 +459,7 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
     EXPECT_EQ(mirror.sequences.back(), stats0.grid_updates()) << "the bad inputs published a delta";
     EXPECT_TRUE(fresh.labels == mirror.labels);
   }
-  const std::string metrics = HttpGet(perception.metrics_port(), "/metrics");
+  const std::string metrics = testing::HttpGet(perception.metrics_port(), "/metrics");
   EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"unknown_sensor\"} 1"), std::string::npos)
       << metrics.substr(0, 2000);
   EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"wrong_size\"} 2"), std::string::npos);
@@ -503,7 +477,7 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
   project_status = project->Finish();
   EXPECT_TRUE(project_status.ok()) << project_status.error_message() << cspace.log();
   EXPECT_EQ(perception.Stop(SIGTERM), 0);
-  EXPECT_NE(HttpGet(sim.metrics_port(), "/metrics").find("ilot_sim_published_total{kind=\"tof\"}"),
+  EXPECT_NE(testing::HttpGet(sim.metrics_port(), "/metrics").find("ilot_sim_published_total{kind=\"tof\"}"),
             std::string::npos);
 }
 

@@ -2,7 +2,10 @@
 //   ServiceProcess svc("build/bin/lut-job", {"--cache", dir});
 //   ASSERT_TRUE(svc.Start()); auto ch = ilot::rpc::MakeChannel(svc.address());
 #pragma once
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -87,5 +90,29 @@ class ServiceProcess {
   int port_ = 0, metrics_port_ = 0;
   static inline int counter_ = 0;
 };
+
+/// GET `path` from 127.0.0.1:port over HTTP/1.0 (the Prometheus /metrics); "" on failure.
+inline std::string HttpGet(int port, const std::string& path) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+    ::close(fd);
+    return "";
+  }
+  const std::string req = "GET " + path + " HTTP/1.0\r\nHost: localhost\r\n\r\n";
+  if (::write(fd, req.data(), req.size()) < 0) {
+    ::close(fd);
+    return "";
+  }
+  std::string out;
+  char buf[4096];
+  ssize_t n;
+  while ((n = ::read(fd, buf, sizeof buf)) > 0) out.append(buf, static_cast<size_t>(n));
+  ::close(fd);
+  return out;
+}
 
 }  // namespace ilot::testing
