@@ -68,19 +68,12 @@ absl::StatusOr<Eigen::Isometry3d> ReadCameraPose(const Reader& rd, const YAML::N
   Eigen::Vector3d eye, target;
   ILOT_ASSIGN_OR_RETURN(eye, rd.Vec3(n, "xyz", field, std::nullopt));
   ILOT_ASSIGN_OR_RETURN(target, rd.Vec3(n, "look_at", field, std::nullopt));
-  const Eigen::Vector3d z = (target - eye).normalized();
-  const Eigen::Vector3d x_raw = z.cross(Eigen::Vector3d::UnitZ());
-  if ((target - eye).norm() < 1e-6 || x_raw.norm() < 1e-3) {
+  const std::optional<Eigen::Isometry3d> X = sim::CameraLookAt(eye, target);
+  if (!X) {
     return rd.Error(n["look_at"], field + ".look_at",
                     "target coincides with xyz or lies straight above/below it (use rpy_deg)");
   }
-  const Eigen::Vector3d x = x_raw.normalized();
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear().col(0) = x;
-  X.linear().col(1) = z.cross(x);
-  X.linear().col(2) = z;
-  X.translation() = eye;
-  return X;
+  return *X;
 }
 
 absl::StatusOr<Solid> ReadSolid(const Reader& rd, const YAML::Node& n, const std::string& field,

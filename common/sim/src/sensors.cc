@@ -245,6 +245,20 @@ const std::array<float, kGaussTable>& GaussTable() {
 
 }  // namespace
 
+std::optional<Eigen::Isometry3d> CameraLookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  if ((target - eye).norm() < 1e-6) return std::nullopt;
+  const Eigen::Vector3d z = (target - eye).normalized();
+  const Eigen::Vector3d x_raw = z.cross(Eigen::Vector3d::UnitZ());
+  if (x_raw.norm() < 1e-3) return std::nullopt;
+  const Eigen::Vector3d x = x_raw.normalized();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear().col(0) = x;
+  X.linear().col(1) = z.cross(x);
+  X.linear().col(2) = z;
+  X.translation() = eye;
+  return X;
+}
+
 std::uint64_t NoiseStream::Next() {
   std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;

@@ -8,6 +8,7 @@
 // near-to-far and a pixel skips a primitive whose nearest depth is behind the current hit.
 #pragma once
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -21,6 +22,10 @@ struct PinholeIntrinsics {
   double fx = 525.0, fy = 525.0, cu = 319.5, cv = 239.5;
   int width = 640, height = 480;
 };
+
+/// Camera pose X_WC at `eye` looking at `target` (camera z forward, x = z cross world up, y
+/// down in the image); nullopt when target coincides with eye or lies straight above / below.
+std::optional<Eigen::Isometry3d> CameraLookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target);
 
 struct DepthCameraConfig {
   PinholeIntrinsics K;
