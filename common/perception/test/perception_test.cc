@@ -44,19 +44,29 @@ struct Rig {
     sim::PinholeIntrinsics K{262.5, 262.5, 159.5, 119.5, 320, 240};
     std::vector<Eigen::Isometry3d> poses{LookAt({-0.4, 0.0, 1.7}, {1.2, 0.0, 0.2})};
     if (two_cameras) poses.push_back(LookAt({-0.3, 0.9, 1.9}, {1.2, -0.1, 0.4}));
-    params.threads = threads;
-    grid = std::make_unique<SemanticGrid>(spec, params);
     std::uint64_t seed = 11;
     for (const auto& X_WC : poses) {
       cams.emplace_back(sim::DepthCameraConfig{.K = K, .X_WC = X_WC, .max_range_m = 6.0,
                                                .noise_stddev_m = 0.004,
                                                .dropout_probability = 0.01, .seed = seed++});
-      grid->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, X_WC, 6.0});
     }
-    sim::LidarConfig lc{.X_WL = At(0.05, 0.0, 0.21), .noise_stddev_m = 0.005, .seed = 99};
-    lidars.emplace_back(lc);
-    grid->AddLidar({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(),
-                    lc.max_range_m});
+    lidars.emplace_back(sim::LidarConfig{.X_WL = At(0.05, 0.0, 0.21), .noise_stddev_m = 0.005, .seed = 99});
+    params.threads = threads;
+    MakeGrid(params);
+  }
+
+  /// A fresh grid over `spec` with the rig's sensors (the LiDAR dropped when `lidar` is false).
+  void MakeGrid(const GridParams& params = {}, bool lidar = true) {
+    grid = std::make_unique<SemanticGrid>(spec, params);
+    for (const auto& cam : cams) {
+      const auto& K = cam.config().K;
+      grid->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, cam.config().X_WC, 6.0});
+    }
+    if (!lidar) lidars.clear();
+    for (const auto& l : lidars) {
+      const auto& lc = l.config();
+      grid->AddLidar({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(), lc.max_range_m});
+    }
   }
 
   // Background primitives grown by 2.6 cells: surfaces seen at grazing angles thicken by up
@@ -435,13 +445,7 @@ TEST(SemanticGrid, BackgroundTableLegsAreNoPersonEvenBelowTheGrid) {
   // 0.21 m below it, and a background table whose two legs, 0.3 m apart, look like a person's.
   Rig rig(/*two_cameras=*/true);
   rig.spec.origin_W.z() = 0.3;
-  rig.grid = std::make_unique<SemanticGrid>(rig.spec);
-  for (const auto& cam : rig.cams) {
-    const auto& K = cam.config().K;
-    rig.grid->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, cam.config().X_WC, 6.0});
-  }
-  const auto& lc = rig.lidars[0].config();
-  rig.grid->AddLidar({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(), lc.max_range_m});
+  rig.MakeGrid();
   rig.base.AddBox(At(1.5, 0.0, 0.72), {0.3, 0.4, 0.02}, Label::kBackground, {150, 100, 60});
   for (double y : {-0.15, 0.15}) {
     rig.base.AddCylinder(At(1.5, y, 0.35), 0.05, 0.35, Label::kBackground, {90, 90, 90});
@@ -467,12 +471,7 @@ TEST(SemanticGrid, WithoutALidarWhatAppearsIsHumanForAWhile) {
     GridParams params;
     params.new_obstacles_human_s = window_s;
     Rig rig(/*two_cameras=*/true);
-    rig.grid = std::make_unique<SemanticGrid>(rig.spec, params);
-    for (const auto& cam : rig.cams) {
-      const auto& K = cam.config().K;
-      rig.grid->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, cam.config().X_WC, 6.0});
-    }
-    rig.lidars.clear();
+    rig.MakeGrid(params, /*lidar=*/false);
     rig.LoadBackground(rig.base);
     sim::Scene scene = rig.base;
     scene.AddBox(At(1.6, 0.5, 0.3), {0.1, 0.1, 0.3}, Label::kObstacle, {200, 40, 40});
@@ -502,14 +501,7 @@ TEST(SemanticGrid, RegionGrowingDoesNotSpillIntoPriorObstacle) {
     GridParams params;
     params.grow_only_into_new_obstacles = bounded;
     Rig rig(/*two_cameras=*/true);
-    rig.grid = std::make_unique<SemanticGrid>(rig.spec, params);
-    for (const auto& cam : rig.cams) {
-      const auto& K = cam.config().K;
-      rig.grid->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, cam.config().X_WC, 6.0});
-    }
-    const auto& lc = rig.lidars[0].config();
-    rig.grid->AddLidar({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(),
-                        lc.max_range_m});
+    rig.MakeGrid(params);
     rig.LoadBackground(rig.base);
     sim::Scene with_box = rig.base;
     with_box.AddBox(At(1.6, 0.55, 0.6), {0.3, 0.1, 0.6}, Label::kObstacle, {200, 40, 40});
