@@ -77,7 +77,8 @@ Timing Time(const std::function<void()>& f, const Budget& budget) {
   for (int r = 0; r < reps; ++r) {
     t0 = Clock::now();
     f();
-    ms[static_cast<size_t>(r)] = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    ms[static_cast<size_t>(r)] =
+        std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   }
   std::sort(ms.begin(), ms.begin() + reps);
   return {ms[static_cast<size_t>(reps / 2)], ms[0]};
@@ -289,10 +290,14 @@ std::vector<float> ItkMaurer(const GridShape& s, const std::vector<uint8_t>& g,
 std::vector<float> Itk(const GridShape& s, const std::vector<uint8_t>& g, const Budget& budget,
                        Timing* t) {
   switch (s.Rank()) {
-    case 2: return ItkMaurer<2>(s, g, budget, t);
-    case 3: return ItkMaurer<3>(s, g, budget, t);
-    case 4: return ItkMaurer<4>(s, g, budget, t);
-    default: return {};
+    case 2:
+      return ItkMaurer<2>(s, g, budget, t);
+    case 3:
+      return ItkMaurer<3>(s, g, budget, t);
+    case 4:
+      return ItkMaurer<4>(s, g, budget, t);
+    default:
+      return {};
   }
 }
 
@@ -319,16 +324,17 @@ bool HaveScipy() {
   return have;
 }
 
-bool Scipy(const std::string& dir, const GridShape& s, const std::vector<std::vector<uint8_t>>& grids,
-           int reps, Timing* t, std::vector<std::vector<float>>* out) {
+bool Scipy(const std::string& dir, const GridShape& s,
+           const std::vector<std::vector<uint8_t>>& grids, int reps, Timing* t,
+           std::vector<std::vector<float>>* out) {
   std::string w;
   for (int a = 0; a < s.Rank(); ++a) {
     w.append(a ? "," : "")
         .append(std::to_string(s.weights.empty() ? 1.0F : s.weights[static_cast<size_t>(a)]));
   }
   std::vector<int64_t> shape(s.dims.begin(), s.dims.end());
-  std::string cmd = "/usr/bin/python3 -c '" + std::string(kScipyScript) + "' " +
-                    std::to_string(reps) + " " + w;
+  std::string cmd =
+      "/usr/bin/python3 -c '" + std::string(kScipyScript) + "' " + std::to_string(reps) + " " + w;
   for (size_t i = 0; i < grids.size(); ++i) {
     const std::string in = dir + "/in" + std::to_string(i) + ".npy";
     const std::string o = dir + "/out" + std::to_string(i) + ".npy";
@@ -370,13 +376,15 @@ OursResult RunOurs(const Case& c, Algorithm alg, int threads, const Budget& budg
     r.dist_human.resize(cells);
     r.adapt.resize(cells);
     const ilot::edt::AdaptiveMaps maps{r.dist, r.dist_human, r.adapt, {}, {}};
-    *t = Time([&] { (void)ilot::edt::AdaptiveDistance(c.shape, c.obstacle, c.human, c.k_h, maps, opt); },
-              budget);
+    *t = Time(
+        [&] { (void)ilot::edt::AdaptiveDistance(c.shape, c.obstacle, c.human, c.k_h, maps, opt); },
+        budget);
   }
   return r;
 }
 
-double DiffAll(const Case& c, const OursResult& ours, const std::vector<std::vector<float>>& theirs) {
+double DiffAll(const Case& c, const OursResult& ours,
+               const std::vector<std::vector<float>>& theirs) {
   if (theirs.empty()) return std::numeric_limits<double>::quiet_NaN();
   double m = MaxAbsDiff(ours.dist, theirs[0]);
   if (!c.human.empty()) {
@@ -429,7 +437,8 @@ void RunCase(const Case& c, bool quick, const std::string& tmp) {
   std::vector<int> pad;
   const GridShape u = Unrolled(c.shape, &pad);
   const bool wraps = u.dims != c.shape.dims;
-  std::vector<std::vector<uint8_t>> grids = {wraps ? Unroll(c.shape, u, pad, c.obstacle) : c.obstacle};
+  std::vector<std::vector<uint8_t>> grids = {wraps ? Unroll(c.shape, u, pad, c.obstacle)
+                                                   : c.obstacle};
   if (!c.human.empty()) grids.push_back(wraps ? Unroll(c.shape, u, pad, c.human) : c.human);
   auto crop = [&](std::vector<float> v) { return wraps ? Crop(c.shape, u, pad, v) : v; };
 
@@ -449,7 +458,8 @@ void RunCase(const Case& c, bool quick, const std::string& tmp) {
         },
         other_budget);
     std::vector<std::vector<float>> theirs;
-    for (const auto& d : dst) theirs.push_back(crop(std::vector<float>(d.begin<float>(), d.end<float>())));
+    for (const auto& d : dst)
+      theirs.push_back(crop(std::vector<float>(d.begin<float>(), d.end<float>())));
     Emit(c, "opencv", cv::getNumThreads(), t, base, DiffAll(c, ours, theirs));
   } else {
     EmitSkip(c, "opencv", "2-D only");
@@ -487,12 +497,14 @@ std::vector<Case> MakeCases(bool quick) {
   const int n2 = quick ? 512 : 1024;
   for (const double density : {0.01, 0.1, 0.5}) {
     const int pct = static_cast<int>(density * 100);
-    cases.push_back({"2d-random-" + std::to_string(pct) + "pct", GridShape{.dims = {n2, n2}},
-                     Image2d(n2, "random", density, rng), {}});
+    cases.push_back({"2d-random-" + std::to_string(pct) + "pct",
+                     GridShape{.dims = {n2, n2}},
+                     Image2d(n2, "random", density, rng),
+                     {}});
   }
   for (const char* kind : {"disks", "squares", "lines"}) {
-    cases.push_back({std::string("2d-") + kind, GridShape{.dims = {n2, n2}},
-                     Image2d(n2, kind, 0.0, rng), {}});
+    cases.push_back(
+        {std::string("2d-") + kind, GridShape{.dims = {n2, n2}}, Image2d(n2, kind, 0.0, rng), {}});
   }
   {
     const int n = quick ? 48 : 96;

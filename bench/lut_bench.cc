@@ -33,11 +33,14 @@ struct Case {
   std::vector<std::string> tools;
 };
 
-double Seconds(Clock::time_point a) { return std::chrono::duration<double>(Clock::now() - a).count(); }
+double Seconds(Clock::time_point a) {
+  return std::chrono::duration<double>(Clock::now() - a).count();
+}
 
 int RunLutBench(const cli::Args& args) {
   const bool quick = cli::HasFlag(args, "--quick");
-  const int threads = std::stoi(cli::FlagOr(args, "--threads", std::to_string(std::max(1u, std::thread::hardware_concurrency()))));
+  const int threads = std::stoi(cli::FlagOr(
+      args, "--threads", std::to_string(std::max(1u, std::thread::hardware_concurrency()))));
   const int samples = std::stoi(cli::FlagOr(args, "--samples", quick ? "6" : "24"));
   std::vector<Case> cases = {{"abb-irb910sc-2d", {}},
                              {"abb-irb910sc-3d", {"robots/tools/suction-gripper.yaml"}},
@@ -45,7 +48,9 @@ int RunLutBench(const cli::Args& args) {
                              {"baxter-right", {}}};
   if (auto only = cli::Flag(args, "--robots")) {
     const std::vector<std::string> keep = absl::StrSplit(*only, ',');
-    std::erase_if(cases, [&](const Case& c) { return std::find(keep.begin(), keep.end(), c.name) == keep.end(); });
+    std::erase_if(cases, [&](const Case& c) {
+      return std::find(keep.begin(), keep.end(), c.name) == keep.end();
+    });
   }
   const fs::path dir = fs::temp_directory_path() / ("ilot_bench_lut_" + std::to_string(::getpid()));
   fs::create_directories(dir);
@@ -61,8 +66,9 @@ int RunLutBench(const cli::Args& args) {
       for (auto& d : in->grid.dims) d = (d + 1) / 2;
     }
     const std::string path = (dir / (c.name + ".lut")).string();
-    std::fprintf(stderr, "[lut] %s: building %lld cells x %lld C-cells on %d threads...\n", c.name.c_str(),
-                 static_cast<long long>(in->grid.Cells()), static_cast<long long>(in->robot.CSpaceCells()), threads);
+    std::fprintf(stderr, "[lut] %s: building %lld cells x %lld C-cells on %d threads...\n",
+                 c.name.c_str(), static_cast<long long>(in->grid.Cells()),
+                 static_cast<long long>(in->robot.CSpaceCells()), threads);
     // Build in a child so that its peak RSS is the build's alone.
     const auto t0 = Clock::now();
     const pid_t pid = ::fork();
@@ -87,7 +93,8 @@ int RunLutBench(const cli::Args& args) {
     auto f = lut::LutFile::Open(path, lut::ContentHash(in->robot, in->grid, in->bodies));
     const double load_s = Seconds(t1);
     if (!f.ok()) {
-      std::fprintf(stderr, "[lut] %s: %s\n", c.name.c_str(), std::string(f.status().message()).c_str());
+      std::fprintf(stderr, "[lut] %s: %s\n", c.name.c_str(),
+                   std::string(f.status().message()).c_str());
       ++failures;
       continue;
     }
@@ -107,21 +114,30 @@ int RunLutBench(const cli::Args& args) {
       lut::Compare(f->Runs(static_cast<uint64_t>(cell)), truth, acc);
       ++tested;
     }
-    const double brute_est_s = tested > 0 ? brute_s / tested * static_cast<double>(f->header().nonempty_cells) : 0;
+    const double brute_est_s =
+        tested > 0 ? brute_s / tested * static_cast<double>(f->header().nonempty_cells) : 0;
     std::printf(
-        "{\"bench\":\"lut\",\"robot\":\"%s\",\"tools\":%d,\"quick\":%s,\"wcells\":%llu,\"ccells\":%llu,"
-        "\"cspace_dims\":\"%s\",\"nonempty_cells\":%llu,\"runs\":%llu,\"build_s\":%.2f,\"threads\":%d,"
-        "\"cpu_s\":%.2f,\"file_bytes\":%llu,\"load_s\":%.4f,\"peak_rss_bytes\":%lld,\"false_positive_share\":%.4f,"
+        "{\"bench\":\"lut\",\"robot\":\"%s\",\"tools\":%d,\"quick\":%s,\"wcells\":%llu,\"ccells\":%"
+        "llu,"
+        "\"cspace_dims\":\"%s\",\"nonempty_cells\":%llu,\"runs\":%llu,\"build_s\":%.2f,\"threads\":"
+        "%d,"
+        "\"cpu_s\":%.2f,\"file_bytes\":%llu,\"load_s\":%.4f,\"peak_rss_bytes\":%lld,\"false_"
+        "positive_share\":%.4f,"
         "\"missing_ccells\":%llu,\"accuracy_cells\":%d,\"bruteforce_est_s\":%.0f,"
         "\"speedup_vs_bruteforce\":%.0f,\"thesis_build_s\":%s}\n",
         c.name.c_str(), static_cast<int>(c.tools.size()), quick ? "true" : "false",
-        static_cast<unsigned long long>(f->header().wcells), static_cast<unsigned long long>(f->header().ccells),
-        absl::StrJoin(f->cspace_dims(), "x").c_str(), static_cast<unsigned long long>(f->header().nonempty_cells),
+        static_cast<unsigned long long>(f->header().wcells),
+        static_cast<unsigned long long>(f->header().ccells),
+        absl::StrJoin(f->cspace_dims(), "x").c_str(),
+        static_cast<unsigned long long>(f->header().nonempty_cells),
         static_cast<unsigned long long>(f->header().total_runs), build_s, threads,
-        static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) + 1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec),
-        static_cast<unsigned long long>(f->file_bytes()), load_s, static_cast<long long>(ru.ru_maxrss) * 1024,
-        acc.FalsePositiveShare(), static_cast<unsigned long long>(acc.missing), tested, brute_est_s,
-        build_s > 0 ? brute_est_s / build_s : 0, c.name == "baxter-right" && !quick ? "11400" : "null");
+        static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+            1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec),
+        static_cast<unsigned long long>(f->file_bytes()), load_s,
+        static_cast<long long>(ru.ru_maxrss) * 1024, acc.FalsePositiveShare(),
+        static_cast<unsigned long long>(acc.missing), tested, brute_est_s,
+        build_s > 0 ? brute_est_s / build_s : 0,
+        c.name == "baxter-right" && !quick ? "11400" : "null");
     std::fflush(stdout);
     if (acc.missing != 0) ++failures;
     fs::remove(path);
@@ -130,7 +146,8 @@ int RunLutBench(const cli::Args& args) {
   return failures == 0 ? 0 : 1;
 }
 
-const cli::Registrar kReg{"lut", "LUT build time, size, memory, load time and accuracy per robot", &RunLutBench};
+const cli::Registrar kReg{"lut", "LUT build time, size, memory, load time and accuracy per robot",
+                          &RunLutBench};
 
 }  // namespace
 }  // namespace ilot

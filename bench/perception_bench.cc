@@ -46,15 +46,15 @@ Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& targ
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1),
-                                                     std::floor(q * static_cast<double>(v.size()))))];
+  return v[static_cast<std::size_t>(std::min<double>(
+      static_cast<double>(v.size() - 1), std::floor(q * static_cast<double>(v.size()))))];
 }
 
 /// Static part of the Baxter cell: floor, table (background), a box on the table (obstacle).
 ilot::sim::Scene StaticScene() {
   ilot::sim::Scene s;
   s.AddBox(At(1.0, 0.0, -0.05), {4.0, 4.0, 0.05}, Label::kBackground, {110, 110, 110});
-  s.AddBox(At(3.6, 0.0, 1.2), {0.1, 4.0, 1.2}, Label::kBackground, {190, 190, 170});  // wall
+  s.AddBox(At(3.6, 0.0, 1.2), {0.1, 4.0, 1.2}, Label::kBackground, {190, 190, 170});   // wall
   s.AddBox(At(1.0, 0.0, 0.73), {0.3, 0.5, 0.02}, Label::kBackground, {150, 100, 60});  // top
   for (double x : {0.73, 1.27}) {
     for (double y : {-0.47, 0.47}) {
@@ -74,8 +74,10 @@ std::vector<ilot::perception::Capsule> Robot(double t_s) {
   r.push_back({{0.1, 0.0, 1.45}, {0.1, 0.0, 1.45}, 0.12});
   const double q = 0.6 * std::sin(0.8 * t_s);
   const Eigen::Vector3d shoulder(0.12, -0.25, 1.15);
-  const Eigen::Vector3d elbow = shoulder + 0.37 * Eigen::Vector3d(std::cos(q), std::sin(q) - 0.3, -0.2).normalized();
-  const Eigen::Vector3d wrist = elbow + 0.37 * Eigen::Vector3d(std::cos(q), 0.2 * std::sin(q), -0.5).normalized();
+  const Eigen::Vector3d elbow =
+      shoulder + 0.37 * Eigen::Vector3d(std::cos(q), std::sin(q) - 0.3, -0.2).normalized();
+  const Eigen::Vector3d wrist =
+      elbow + 0.37 * Eigen::Vector3d(std::cos(q), 0.2 * std::sin(q), -0.5).normalized();
   r.push_back({shoulder, elbow, 0.07});
   r.push_back({elbow, wrist, 0.06});
   const Eigen::Vector3d lshoulder(0.12, 0.25, 1.15);
@@ -114,16 +116,20 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
   std::uint64_t seed = 1;
   for (double y : {-0.7, 0.7}) {
     const Eigen::Isometry3d X_WC = LookAt({-0.35, y, 2.2}, {1.35, -0.3 * y, 0.6});
-    cams.emplace_back(ilot::sim::DepthCameraConfig{.K = K, .X_WC = X_WC, .max_range_m = 6.0,
+    cams.emplace_back(ilot::sim::DepthCameraConfig{.K = K,
+                                                   .X_WC = X_WC,
+                                                   .max_range_m = 6.0,
                                                    .noise_stddev_m = 0.005,
                                                    .dropout_probability = 0.01,
                                                    .seed = seed++});
-    for (SemanticGrid* g : {&grid, &single}) g->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, X_WC, 6.0});
+    for (SemanticGrid* g : {&grid, &single})
+      g->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height, X_WC, 6.0});
   }
   ilot::sim::LidarConfig lc{.X_WL = At(0.3, 0.0, 0.21), .noise_stddev_m = 0.01, .seed = 7};
   ilot::sim::Lidar lidar(lc);
   for (SemanticGrid* g : {&grid, &single}) {
-    g->AddLidar({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(), lc.max_range_m});
+    g->AddLidar(
+        {lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(), lc.max_range_m});
   }
 
   // Background: cells of background primitives grown by 2.6 cells (grazing thickening).
@@ -142,8 +148,8 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
     ilot::sim::WalkWaypoints walk({{3.3, 0.5}, {2.6, 0.2}, {1.75, 0.0}}, 1.0, false, M_PI);
     const double walk_s = walk.duration_s();
     seq->Then(std::make_unique<ilot::sim::WalkWaypoints>(walk), walk_s)
-        .Then(std::make_unique<ilot::sim::StandAndReach>(Eigen::Vector2d(1.75, 0.0), M_PI, 2.5,
-                                                         1.5, false),
+        .Then(std::make_unique<ilot::sim::StandAndReach>(Eigen::Vector2d(1.75, 0.0), M_PI, 2.5, 1.5,
+                                                         false),
               1e9);
     person = std::move(seq);
   } else {  // baxter-table-wander
@@ -165,7 +171,8 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
     const double t = f * dt;
     ilot::sim::Scene scene = base;
     const std::vector<ilot::perception::Capsule> robot = Robot(t);
-    for (const auto& c : robot) scene.AddCapsule(c.a_W, c.b_W, c.radius_m, Label::kRobot, {40, 40, 40});
+    for (const auto& c : robot)
+      scene.AddCapsule(c.a_W, c.b_W, c.radius_m, Label::kRobot, {40, 40, 40});
     const ilot::sim::HumanPose pose = person->PoseAt(t);
     ilot::sim::AddHuman(&scene, pose, 0, {60, 90, 200});
 
@@ -205,8 +212,8 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
           for (int u = 0; u < K.width; ++u) {
             const double z = depth[i].at(u, v);
             if (z <= 0) continue;
-            const Eigen::Vector3d p = cfg.X_WC * Eigen::Vector3d((u - K.cu) / K.fx * z,
-                                                                 (v - K.cv) / K.fy * z, z);
+            const Eigen::Vector3d p =
+                cfg.X_WC * Eigen::Vector3d((u - K.cu) / K.fx * z, (v - K.cv) / K.fy * z, z);
             if ((p.array() < lo.array()).any() || (p.array() >= hi.array()).any()) continue;
             cloud.push_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
                             static_cast<float>(p.z()));
@@ -214,9 +221,9 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
         }
         const Eigen::Vector3d o = cfg.X_WC.translation();
         const auto t2 = Clock::now();
-        octree.insertPointCloud(cloud, octomap::point3d(static_cast<float>(o.x()),
-                                                        static_cast<float>(o.y()),
-                                                        static_cast<float>(o.z())));
+        octree.insertPointCloud(
+            cloud, octomap::point3d(static_cast<float>(o.x()), static_cast<float>(o.y()),
+                                    static_cast<float>(o.z())));
         ms += Ms(Clock::now() - t2);
       }
       res.octomap_ms.push_back(ms);
@@ -236,8 +243,8 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
           const int pi = prim[static_cast<std::size_t>(v) * K.width + u];
           if (pi < 0 || scene.primitives()[pi].label != Label::kHuman) continue;
           const double z = truth.at(u, v);
-          const auto c = spec.IndexOf(cfg.X_WC * Eigen::Vector3d((u - K.cu) / K.fx * z,
-                                                                 (v - K.cv) / K.fy * z, z));
+          const auto c = spec.IndexOf(
+              cfg.X_WC * Eigen::Vector3d((u - K.cu) / K.fx * z, (v - K.cv) / K.fy * z, z));
           if (!c || visible[*c] || grid.label(*c) == CellLabel::kBackground) continue;
           visible[*c] = 1;
           ++n_visible;
@@ -276,7 +283,8 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
       if (res.entry_frame < 0) res.entry_frame = f;
       if (f == res.entry_frame + 1) res.recall_after_2 = recall;
       if (res.labelled_frame < 0 && recall >= 0.5) res.labelled_frame = f;
-      if (volume > 0) res.recall_volume_sum += static_cast<double>(volume_hit) / static_cast<double>(volume);
+      if (volume > 0)
+        res.recall_volume_sum += static_cast<double>(volume_hit) / static_cast<double>(volume);
     }
     if (labelled > 0) {
       res.precision_sum += static_cast<double>(labelled_on_body) / static_cast<double>(labelled);
@@ -307,7 +315,8 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
   const int volume_frames = std::max(1, (res.recall_frames + 4) / 5);
   std::printf(
       "{\"scenario\":\"%s\",\"cells\":%zu,\"sensors\":\"2x ToF 640x480 + 2-D LiDAR %d beams\","
-      "\"frames\":%d,\"ms_per_frame\":%.3f,\"ms_p90\":%.3f,\"threads\":%d,\"ms_per_frame_1thread\":%.3f,"
+      "\"frames\":%d,\"ms_per_frame\":%.3f,\"ms_p90\":%.3f,\"threads\":%d,\"ms_per_frame_1thread\":"
+      "%.3f,"
       "\"thread_speedup\":%.2f,\"octomap_ms_per_frame\":%.1f,"
       "\"octomap_frames\":%zu,\"speedup_vs_octomap\":%.1f,\"sim_ms_per_frame\":%.2f,"
       "\"human_recall\":%.3f,\"human_recall_after_2_frames\":%.3f,"
@@ -320,11 +329,11 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
       Percentile(res.single_ms, 0.5) / std::max(1e-9, Percentile(res.update_ms, 0.5)),
       Percentile(res.octomap_ms, 0.5), res.octomap_ms.size(),
       Percentile(res.octomap_ms, 0.5) / std::max(1e-9, Percentile(res.update_ms, 0.5)),
-      Percentile(res.sim_ms, 0.5),
-      res.recall_frames ? res.recall_sum / res.recall_frames : 0.0, res.recall_after_2,
-      res.recall_volume_sum / volume_frames,
+      Percentile(res.sim_ms, 0.5), res.recall_frames ? res.recall_sum / res.recall_frames : 0.0,
+      res.recall_after_2, res.recall_volume_sum / volume_frames,
       res.precision_frames ? res.precision_sum / res.precision_frames : 0.0, res.seen_free_max,
-      (res.entry_frame >= 0 && res.labelled_frame >= 0) ? res.labelled_frame - res.entry_frame + 1 : -1,
+      (res.entry_frame >= 0 && res.labelled_frame >= 0) ? res.labelled_frame - res.entry_frame + 1
+                                                        : -1,
       res.id_switches, res.frames_tracked, res.frames_visible,
       static_cast<double>(res.changes_sum) / std::max(1, res.frames),
       res.seen_share_sum[0] / std::max(1, res.recall_frames),
@@ -343,8 +352,7 @@ int RunPerceptionBench(const ilot::cli::Args& args) {
   return rc;
 }
 
-const ilot::cli::Registrar kReg{"perception",
-                                "semantic grid vs OctoMap on the simulated Baxter cell",
-                                &RunPerceptionBench};
+const ilot::cli::Registrar kReg{
+    "perception", "semantic grid vs OctoMap on the simulated Baxter cell", &RunPerceptionBench};
 
 }  // namespace

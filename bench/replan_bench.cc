@@ -30,13 +30,16 @@
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double Ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 double Pct(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(q * static_cast<double>(v.size())) - 1));
+  const size_t i =
+      std::min(v.size() - 1, static_cast<size_t>(std::ceil(q * static_cast<double>(v.size())) - 1));
   return v[i];
 }
 
@@ -70,24 +73,29 @@ int RunReplanBench(const ilot::cli::Args& args) {
   const bool quick = ilot::cli::HasFlag(args, "--quick");
   const bool per_frame = ilot::cli::HasFlag(args, "--per-frame");
   int frames = quick ? 90 : 300;
-  if (auto f = ilot::cli::Flag(args, "--frames"); f && (!absl::SimpleAtoi(*f, &frames) || frames < 2)) {
+  if (auto f = ilot::cli::Flag(args, "--frames");
+      f && (!absl::SimpleAtoi(*f, &frames) || frames < 2)) {
     std::fprintf(stderr, "replan bench: --frames takes an integer >= 2\n");
     return 2;
   }
   auto robot = ilot::robot::RobotModel::Load("robots/baxter-right.yaml");
   auto scene = ilot::scene::Scene::Load("scenes/baxter-table.yaml");
   if (!robot.ok() || !scene.ok()) {
-    std::fprintf(stderr, "replan bench: %s / %s\n", robot.status().ToString().c_str(), scene.status().ToString().c_str());
+    std::fprintf(stderr, "replan bench: %s / %s\n", robot.status().ToString().c_str(),
+                 scene.status().ToString().c_str());
     return 1;
   }
-  const ilot::grid::WorkspaceGrid grid = quick ? ilot::grid::WorkspaceGrid{{-1.025, -1.025, -0.675}, 0.05, {41, 41, 31}}
-                                               : *robot->reference_grid();
-  const std::string lut_path = quick ? "out/luts/baxter-right-5cm.lut" : "out/luts/baxter-right.lut";
+  const ilot::grid::WorkspaceGrid grid =
+      quick ? ilot::grid::WorkspaceGrid{{-1.025, -1.025, -0.675}, 0.05, {41, 41, 31}}
+            : *robot->reference_grid();
+  const std::string lut_path =
+      quick ? "out/luts/baxter-right-5cm.lut" : "out/luts/baxter-right.lut";
   const auto hash = ilot::lut::ContentHash(*robot, grid, {});
   double build_s = 0;
   auto src = ilot::cspace::RunSource::Open(lut_path, hash);
   if (!src.ok()) {
-    std::fprintf(stderr, "replan bench: building %s (%s)\n", lut_path.c_str(), ilot::lut::FormatGrid(grid).c_str());
+    std::fprintf(stderr, "replan bench: building %s (%s)\n", lut_path.c_str(),
+                 ilot::lut::FormatGrid(grid).c_str());
     std::error_code ec;
     std::filesystem::create_directories(std::filesystem::path(lut_path).parent_path(), ec);
     ilot::lut::BuildOptions o;
@@ -105,7 +113,8 @@ int RunReplanBench(const ilot::cli::Args& args) {
       return 1;
     }
   }
-  auto projection = ilot::cspace::CSpaceProjection::Create(std::make_shared<ilot::cspace::RunSource>(*std::move(src)));
+  auto projection = ilot::cspace::CSpaceProjection::Create(
+      std::make_shared<ilot::cspace::RunSource>(*std::move(src)));
   auto maps = ilot::scene::EmptyMaps(*robot);
   if (!projection.ok() || !maps.ok()) {
     std::fprintf(stderr, "replan bench: setup failed\n");
@@ -126,7 +135,8 @@ int RunReplanBench(const ilot::cli::Args& args) {
       const Eigen::Vector3d d(off.x(), off.y(), 0);
       o.shape.a += d;
       o.shape.b += d;
-      if (o.name == "arm") o.shape.b.x() -= 0.15 * (1 + std::sin(2 * std::numbers::pi * 0.3 * t));  // reach in/out
+      if (o.name == "arm")
+        o.shape.b.x() -= 0.15 * (1 + std::sin(2 * std::numbers::pi * 0.3 * t));  // reach in/out
     }
     return h;
   };
@@ -142,17 +152,21 @@ int RunReplanBench(const ilot::cli::Args& args) {
   compose(humans_at(Eigen::Vector2d::Zero(), 0));
   if (!projection->ApplyLabels(labels).ok()) return 1;
   projection->Publish();
-  if (!ilot::scene::UpdateMaps(projection->obstacle(), projection->human(), k_h, *maps).ok()) return 1;
+  if (!ilot::scene::UpdateMaps(projection->obstacle(), projection->human(), k_h, *maps).ok())
+    return 1;
   auto& g = maps->grid;
-  const int64_t a_cell = ilot::scene::NearestClearCell(g, g.CellAtJoints(Eigen::Vector4d(-40, -30, 0, 70) * kDeg), delta + 1);
-  const int64_t b_cell = ilot::scene::NearestClearCell(g, g.CellAtJoints(Eigen::Vector4d(40, -30, 0, 70) * kDeg), delta + 1);
+  const int64_t a_cell = ilot::scene::NearestClearCell(
+      g, g.CellAtJoints(Eigen::Vector4d(-40, -30, 0, 70) * kDeg), delta + 1);
+  const int64_t b_cell = ilot::scene::NearestClearCell(
+      g, g.CellAtJoints(Eigen::Vector4d(40, -30, 0, 70) * kDeg), delta + 1);
   if (a_cell < 0 || b_cell < 0) {
     std::fprintf(stderr, "replan bench: no clear start/goal cell\n");
     return 1;
   }
   // The online chain under test: replan::Replanner (maps on 2 threads, skeleton A* with its
   // memo kept across frames, fusion with the current path, speed-modulated timing).
-  auto replanner = ilot::replan::Replanner::Create(*robot, {.delta = delta, .k_h = k_h, .threads = 2});
+  auto replanner =
+      ilot::replan::Replanner::Create(*robot, {.delta = delta, .k_h = k_h, .threads = 2});
   if (!replanner.ok()) {
     std::fprintf(stderr, "replan bench: %s\n", replanner.status().ToString().c_str());
     return 1;
@@ -184,11 +198,15 @@ int RunReplanBench(const ilot::cli::Args& args) {
     changed_w.push_back(static_cast<double>(projection->last_stats().cells_changed));
     changed_c.push_back(static_cast<double>(changed.size()));
     if (per_frame) {
-      std::printf("{\"bench\":\"replan\",\"frame\":%d,\"ms\":%.3f,\"update_ms\":%.3f,\"maps_ms\":%.3f,\"plan_ms\":%.3f,"
-                  "\"fuse_ms\":%.3f,\"changed_wcells\":%lld,\"changed_ccells\":%zu,\"status\":\"%s\",\"fused\":%s}\n",
-                  f, total.back(), update.back(), maps_ms.back(), plan.back(), fuse.back(),
-                  static_cast<long long>(projection->last_stats().cells_changed), changed.size(),
-                  std::string(ilot::planning::PlanStatusName(r.status)).c_str(), r.fused ? "true" : "false");
+      std::printf(
+          "{\"bench\":\"replan\",\"frame\":%d,\"ms\":%.3f,\"update_ms\":%.3f,\"maps_ms\":%.3f,"
+          "\"plan_ms\":%.3f,"
+          "\"fuse_ms\":%.3f,\"changed_wcells\":%lld,\"changed_ccells\":%zu,\"status\":\"%s\","
+          "\"fused\":%s}\n",
+          f, total.back(), update.back(), maps_ms.back(), plan.back(), fuse.back(),
+          static_cast<long long>(projection->last_stats().cells_changed), changed.size(),
+          std::string(ilot::planning::PlanStatusName(r.status)).c_str(),
+          r.fused ? "true" : "false");
     }
     // The robot moves one path point every other frame; at the goal it turns back.
     if (planned && f % 2 == 0 && r.path.size() > 1) here_q = r.path[1];
@@ -203,21 +221,25 @@ int RunReplanBench(const ilot::cli::Args& args) {
     for (double x : v) s += x;
     return v.empty() ? 0.0 : s / static_cast<double>(v.size());
   };
-  std::printf("{\"bench\":\"replan\",\"robot\":\"baxter-right\",\"scene\":\"%s\",\"grid\":\"%s\",\"wcells\":%lld,"
-              "\"ccells\":%lld,\"frames\":%d,\"input_hz\":30,\"p50_ms\":%.3f,\"p99_ms\":%.3f,\"max_ms\":%.3f,"
-              "\"target_p99_ms\":20,\"update_p50_ms\":%.3f,\"update_p99_ms\":%.3f,\"maps_p50_ms\":%.3f,"
-              "\"maps_p99_ms\":%.3f,\"plan_p50_ms\":%.3f,\"plan_p99_ms\":%.3f,\"fuse_p50_ms\":%.3f,"
-              "\"voxelize_p50_ms\":%.3f,\"mean_changed_wcells\":%.1f,\"mean_changed_ccells\":%.1f,"
-              "\"replans_ok\":%d,\"legs_done\":%d,\"threads\":2,\"lut_build_s\":%.1f}\n",
-              scene->name.c_str(), ilot::lut::FormatGrid(grid).c_str(), static_cast<long long>(grid.Cells()),
-              static_cast<long long>(g.topology.Cells()), frames, Pct(total, 0.5), Pct(total, 0.99),
-              Pct(total, 1.0), Pct(update, 0.5), Pct(update, 0.99), Pct(maps_ms, 0.5), Pct(maps_ms, 0.99),
-              Pct(plan, 0.5), Pct(plan, 0.99), Pct(fuse, 0.5), Pct(vox, 0.5), mean(changed_w), mean(changed_c),
-              ok, legs, build_s);
+  std::printf(
+      "{\"bench\":\"replan\",\"robot\":\"baxter-right\",\"scene\":\"%s\",\"grid\":\"%s\","
+      "\"wcells\":%lld,"
+      "\"ccells\":%lld,\"frames\":%d,\"input_hz\":30,\"p50_ms\":%.3f,\"p99_ms\":%.3f,\"max_ms\":%."
+      "3f,"
+      "\"target_p99_ms\":20,\"update_p50_ms\":%.3f,\"update_p99_ms\":%.3f,\"maps_p50_ms\":%.3f,"
+      "\"maps_p99_ms\":%.3f,\"plan_p50_ms\":%.3f,\"plan_p99_ms\":%.3f,\"fuse_p50_ms\":%.3f,"
+      "\"voxelize_p50_ms\":%.3f,\"mean_changed_wcells\":%.1f,\"mean_changed_ccells\":%.1f,"
+      "\"replans_ok\":%d,\"legs_done\":%d,\"threads\":2,\"lut_build_s\":%.1f}\n",
+      scene->name.c_str(), ilot::lut::FormatGrid(grid).c_str(),
+      static_cast<long long>(grid.Cells()), static_cast<long long>(g.topology.Cells()), frames,
+      Pct(total, 0.5), Pct(total, 0.99), Pct(total, 1.0), Pct(update, 0.5), Pct(update, 0.99),
+      Pct(maps_ms, 0.5), Pct(maps_ms, 0.99), Pct(plan, 0.5), Pct(plan, 0.99), Pct(fuse, 0.5),
+      Pct(vox, 0.5), mean(changed_w), mean(changed_c), ok, legs, build_s);
   return 0;
 }
 
-const ilot::cli::Registrar kReg{"replan", "Baxter with a moving human at 30 Hz: C-space update + maps + replan + fusion",
-                                &RunReplanBench};
+const ilot::cli::Registrar kReg{
+    "replan", "Baxter with a moving human at 30 Hz: C-space update + maps + replan + fusion",
+    &RunReplanBench};
 
 }  // namespace

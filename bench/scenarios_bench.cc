@@ -48,16 +48,20 @@ double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(std::min<double>(static_cast<double>(v.size() - 1),
-                                                     std::floor(q * static_cast<double>(v.size()))))];
+  return v[static_cast<std::size_t>(std::min<double>(
+      static_cast<double>(v.size() - 1), std::floor(q * static_cast<double>(v.size()))))];
 }
 
 CellLabel FromSim(ilot::sim::Label l) {
   switch (l) {
-    case ilot::sim::Label::kBackground: return CellLabel::kBackground;
-    case ilot::sim::Label::kObstacle: return CellLabel::kObstacle;
-    case ilot::sim::Label::kHuman: return CellLabel::kHuman;
-    case ilot::sim::Label::kRobot: return CellLabel::kRobot;
+    case ilot::sim::Label::kBackground:
+      return CellLabel::kBackground;
+    case ilot::sim::Label::kObstacle:
+      return CellLabel::kObstacle;
+    case ilot::sim::Label::kHuman:
+      return CellLabel::kHuman;
+    case ilot::sim::Label::kRobot:
+      return CellLabel::kRobot;
   }
   return CellLabel::kUnknown;
 }
@@ -65,11 +69,16 @@ CellLabel FromSim(ilot::sim::Label l) {
 /// Priority when several rays end in one cell with different truths: a person counts first.
 int Rank(CellLabel l) {
   switch (l) {
-    case CellLabel::kHuman: return 4;
-    case CellLabel::kRobot: return 3;
-    case CellLabel::kObstacle: return 2;
-    case CellLabel::kBackground: return 1;
-    default: return 0;
+    case CellLabel::kHuman:
+      return 4;
+    case CellLabel::kRobot:
+      return 3;
+    case CellLabel::kObstacle:
+      return 2;
+    case CellLabel::kBackground:
+      return 1;
+    default:
+      return 0;
   }
 }
 
@@ -161,23 +170,28 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
             const double z = f->depth.at(u, v);
             if (!(z > 0)) continue;
             const Eigen::Vector3d p_W =
-                cfg.X_WC * Eigen::Vector3d((u - cfg.K.cu) / cfg.K.fx * z, (v - cfg.K.cv) / cfg.K.fy * z, z);
+                cfg.X_WC *
+                Eigen::Vector3d((u - cfg.K.cu) / cfg.K.fx * z, (v - cfg.K.cv) / cfg.K.fy * z, z);
             const Eigen::Vector3d p0 = X_0W * p_W;
-            if ((p0.array() < box_lo.array()).any() || (p0.array() >= box_hi.array()).any()) continue;
-            cloud.push_back(static_cast<float>(p0.x()), static_cast<float>(p0.y()), static_cast<float>(p0.z()));
+            if ((p0.array() < box_lo.array()).any() || (p0.array() >= box_hi.array()).any())
+              continue;
+            cloud.push_back(static_cast<float>(p0.x()), static_cast<float>(p0.y()),
+                            static_cast<float>(p0.z()));
           }
         }
         const Eigen::Vector3d o = X_0W * cfg.X_WC.translation();
         const auto t0 = Clock::now();
-        octree.insertPointCloud(cloud, octomap::point3d(static_cast<float>(o.x()), static_cast<float>(o.y()),
-                                                        static_cast<float>(o.z())));
+        octree.insertPointCloud(
+            cloud, octomap::point3d(static_cast<float>(o.x()), static_cast<float>(o.y()),
+                                    static_cast<float>(o.z())));
         ms += Ms(Clock::now() - t0);
       }
       octomap_ms.push_back(ms);
     }
     if (!last || step % eval_every != 0 || last_stamp_ns != (*sim)->now_ns()) continue;
 
-    // Ground truth of the seen cells at now (every update of this step is at now: dt = 1 / max rate).
+    // Ground truth of the seen cells at now (every update of this step is at now: dt = 1 / max
+    // rate).
     const ilot::sim::Scene scene = (*sim)->SceneNow();
     std::fill(truth.begin(), truth.end(), 0xff);
     std::vector<std::uint32_t> seen_human;
@@ -218,14 +232,17 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
       // Precision with each label's designed tolerance: a predicted cell is right when a true
       // primitive of its label is within the inflation perception applies on purpose.
       if (pred != truth[c] && pred >= static_cast<int>(CellLabel::kRobot)) {
-        const double tol = pred == static_cast<int>(CellLabel::kRobot)        ? params.robot_margin_m + spec.cell_m
+        const double tol = pred == static_cast<int>(CellLabel::kRobot)
+                               ? params.robot_margin_m + spec.cell_m
                            : pred == static_cast<int>(CellLabel::kBackground) ? 2.6 * spec.cell_m
-                                                                                : 2.0 * spec.cell_m;
-        const ilot::sim::Label sl = pred == static_cast<int>(CellLabel::kRobot)        ? ilot::sim::Label::kRobot
-                                    : pred == static_cast<int>(CellLabel::kBackground) ? ilot::sim::Label::kBackground
-                                    : pred == static_cast<int>(CellLabel::kHuman)      ? ilot::sim::Label::kHuman
-                                                                                        : ilot::sim::Label::kObstacle;
-        if (scene.FindContaining(X_W0 * spec.CellCenter(c), sl, tol) >= 0) near_ok[static_cast<std::size_t>(pred)] += 1.0;
+                                                                              : 2.0 * spec.cell_m;
+        const ilot::sim::Label sl =
+            pred == static_cast<int>(CellLabel::kRobot)        ? ilot::sim::Label::kRobot
+            : pred == static_cast<int>(CellLabel::kBackground) ? ilot::sim::Label::kBackground
+            : pred == static_cast<int>(CellLabel::kHuman)      ? ilot::sim::Label::kHuman
+                                                               : ilot::sim::Label::kObstacle;
+        if (scene.FindContaining(X_W0 * spec.CellCenter(c), sl, tol) >= 0)
+          near_ok[static_cast<std::size_t>(pred)] += 1.0;
       }
       if (truth[c] == static_cast<std::uint8_t>(CellLabel::kHuman)) {
         seen_human.push_back(c);
@@ -238,7 +255,8 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
     for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
       if (grid.label(c) != CellLabel::kHuman) continue;
       ++labelled;
-      on_body += scene.FindContaining(X_W0 * spec.CellCenter(c), ilot::sim::Label::kHuman, 2 * spec.cell_m) >= 0;
+      on_body += scene.FindContaining(X_W0 * spec.CellCenter(c), ilot::sim::Label::kHuman,
+                                      2 * spec.cell_m) >= 0;
     }
     if (labelled > 0) {
       human_prec_sum += static_cast<double>(on_body) / static_cast<double>(labelled);
@@ -248,8 +266,10 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
     const ilot::scenario::GroundTruth gt = (*sim)->Truth();
     std::vector<bool> used(last->people.size(), false);
     for (const auto& p : gt.people) {
-      const Eigen::Vector3d p0 = X_0W * Eigen::Vector3d(p.pose.position_W.x(), p.pose.position_W.y(), 0.0);
-      const bool inside = p0.x() >= box_lo.x() && p0.y() >= box_lo.y() && p0.x() < box_hi.x() && p0.y() < box_hi.y();
+      const Eigen::Vector3d p0 =
+          X_0W * Eigen::Vector3d(p.pose.position_W.x(), p.pose.position_W.y(), 0.0);
+      const bool inside = p0.x() >= box_lo.x() && p0.y() >= box_lo.y() && p0.x() < box_hi.x() &&
+                          p0.y() < box_hi.y();
       if (!inside) continue;
       int best = -1;
       double best_d = 0.5;
@@ -284,7 +304,8 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
       }
       const double now = (*sim)->now_s();
       if (mine >= 30 && track.entry_s < 0) track.entry_s = now;
-      if (track.entry_s >= 0 && track.labelled_s < 0 && 2 * mine_human >= mine && mine >= 30) track.labelled_s = now;
+      if (track.entry_s >= 0 && track.labelled_s < 0 && 2 * mine_human >= mine && mine >= 30)
+        track.labelled_s = now;
     }
     // Unmatched tracks inside the footprint are false (a track of a person just outside the
     // grid, seen by the LiDAR, is not).
@@ -293,10 +314,12 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
       const Eigen::Vector2d t = last->people[k].position_W;
       bool near_truth = false;
       for (const auto& p : gt.people) {
-        const Eigen::Vector3d p0 = X_0W * Eigen::Vector3d(p.pose.position_W.x(), p.pose.position_W.y(), 0.0);
+        const Eigen::Vector3d p0 =
+            X_0W * Eigen::Vector3d(p.pose.position_W.x(), p.pose.position_W.y(), 0.0);
         near_truth = near_truth || (p0.head<2>() - t).norm() < 0.5;
       }
-      const bool inside = t.x() >= box_lo.x() && t.y() >= box_lo.y() && t.x() < box_hi.x() && t.y() < box_hi.y();
+      const bool inside =
+          t.x() >= box_lo.x() && t.y() >= box_lo.y() && t.x() < box_hi.x() && t.y() < box_hi.y();
       fp += inside && !near_truth ? 1 : 0;
     }
   }
@@ -317,13 +340,16 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
     std::string shares;
     for (std::size_t k = 0; k < kLabels; ++k) {
       if (truly > 0 && confusion[L][k] > 0) {
-        absl::StrAppend(&shares, shares.empty() ? "" : ",", absl::StrFormat("\"%s\":%.3f", names[k], confusion[L][k] / truly));
+        absl::StrAppend(&shares, shares.empty() ? "" : ",",
+                        absl::StrFormat("\"%s\":%.3f", names[k], confusion[L][k] / truly));
       }
     }
-    absl::StrAppend(&labels, l > 1 ? "," : "",
-                    absl::StrFormat("\"%s\":{\"precision\":%s,\"recall\":%s,\"seen\":%.0f,\"seen_as\":{%s}}", names[l],
-                                    predicted > 0 ? absl::StrFormat("%.3f", (hit + near_ok[L]) / predicted) : "null",
-                                    truly > 0 ? absl::StrFormat("%.3f", hit / truly) : "null", truly, shares));
+    absl::StrAppend(
+        &labels, l > 1 ? "," : "",
+        absl::StrFormat(
+            "\"%s\":{\"precision\":%s,\"recall\":%s,\"seen\":%.0f,\"seen_as\":{%s}}", names[l],
+            predicted > 0 ? absl::StrFormat("%.3f", (hit + near_ok[L]) / predicted) : "null",
+            truly > 0 ? absl::StrFormat("%.3f", hit / truly) : "null", truly, shares));
   }
   labels += "}";
   int switches = 0, labelled_people = 0;
@@ -341,20 +367,27 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
     return s;
   }();
   std::filesystem::create_directories(out_dir);
-  (void)ilot::perception::WritePng(ilot::perception::RenderTopView(grid, 4), out_dir + "/" + name + "_top.png");
+  (void)ilot::perception::WritePng(ilot::perception::RenderTopView(grid, 4),
+                                   out_dir + "/" + name + "_top.png");
   absl::PrintF(
-      "{\"bench\":\"scenarios\",\"scenario\":\"%s\",\"cells\":%zu,\"sensors\":\"%d ToF + %d RGB + %d LiDAR\","
-      "\"sim_s\":%.1f,\"frames\":%zu,\"ms_per_frame\":%.3f,\"ms_p90\":%.3f,\"octomap_ms_per_frame\":%s,"
+      "{\"bench\":\"scenarios\",\"scenario\":\"%s\",\"cells\":%zu,\"sensors\":\"%d ToF + %d RGB + "
+      "%d LiDAR\","
+      "\"sim_s\":%.1f,\"frames\":%zu,\"ms_per_frame\":%.3f,\"ms_p90\":%.3f,\"octomap_ms_per_"
+      "frame\":%s,"
       "\"labels\":%s,\"human_recall\":%s,\"human_precision\":%s,\"seen_human_cells_free_max\":%d,"
       "\"detection\":{\"precision\":%s,\"recall\":%s,\"matched\":%zu},\"id_switches\":%d,"
       "\"people\":%zu,\"time_to_label_ms\":%s}\n",
-      name, spec.num_cells(), n_tof, n_rgb, n_lidar, sim_s, feed_ms.size(), Percentile(feed_ms, 0.5),
-      Percentile(feed_ms, 0.9), octomap_ms.empty() ? "null" : absl::StrFormat("%.1f", Percentile(octomap_ms, 0.5)),
-      labels, human_truly > 0 ? absl::StrFormat("%.3f", confusion[4][4] / human_truly) : "null",
-      human_prec_frames ? absl::StrFormat("%.3f", human_prec_sum / human_prec_frames) : "null", seen_free_max,
-      tp + fp ? absl::StrFormat("%.3f", static_cast<double>(tp) / static_cast<double>(tp + fp)) : "null",
-      tp + fn ? absl::StrFormat("%.3f", static_cast<double>(tp) / static_cast<double>(tp + fn)) : "null", tp,
-      switches, persons.size(),
+      name, spec.num_cells(), n_tof, n_rgb, n_lidar, sim_s, feed_ms.size(),
+      Percentile(feed_ms, 0.5), Percentile(feed_ms, 0.9),
+      octomap_ms.empty() ? "null" : absl::StrFormat("%.1f", Percentile(octomap_ms, 0.5)), labels,
+      human_truly > 0 ? absl::StrFormat("%.3f", confusion[4][4] / human_truly) : "null",
+      human_prec_frames ? absl::StrFormat("%.3f", human_prec_sum / human_prec_frames) : "null",
+      seen_free_max,
+      tp + fp ? absl::StrFormat("%.3f", static_cast<double>(tp) / static_cast<double>(tp + fp))
+              : "null",
+      tp + fn ? absl::StrFormat("%.3f", static_cast<double>(tp) / static_cast<double>(tp + fn))
+              : "null",
+      tp, switches, persons.size(),
       labelled_people ? absl::StrFormat("%.0f", to_label_ms / labelled_people) : "null");
   std::fflush(stdout);
   return 0;
@@ -364,11 +397,13 @@ int RunScenariosBench(const ilot::cli::Args& args) {
   const bool quick = ilot::cli::HasFlag(args, "--quick");
   const std::string out = ilot::cli::FlagOr(args, "--out", "out/bench/scenarios");
   int rc = 0;
-  for (const char* s : {"scara-table", "baxter-table", "cooking-island"}) rc |= RunOne(s, quick, out);
+  for (const char* s : {"scara-table", "baxter-table", "cooking-island"})
+    rc |= RunOne(s, quick, out);
   return rc;
 }
 
-const ilot::cli::Registrar kReg{"scenarios", "perception quality and speed on every shipped scenario (sim ground truth)",
-                                &RunScenariosBench};
+const ilot::cli::Registrar kReg{
+    "scenarios", "perception quality and speed on every shipped scenario (sim ground truth)",
+    &RunScenariosBench};
 
 }  // namespace

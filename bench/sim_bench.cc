@@ -2,9 +2,9 @@
 // Steps each scenario at 30 Hz (every sensor renders when due: cooking-island's ToF, RGB and LiDAR
 // all run at 30 Hz, so each step renders all of them) and times Step(), which moves people,
 // carts and the robot and ray-casts the due sensors. One JSON line per scenario:
-//   scenario, sensors, sim_s, steps, frames, ms_per_step_p50/p90 (steps that rendered), real_time_factor
-//   (wall / simulated time; < 1 keeps up), all_sensors_hz (steps per wall second when every
-//   sensor is due each step). Target (issue 4): cooking-island all sensors at >= 30 Hz.
+//   scenario, sensors, sim_s, steps, frames, ms_per_step_p50/p90 (steps that rendered),
+//   real_time_factor (wall / simulated time; < 1 keeps up), all_sensors_hz (steps per wall second
+//   when every sensor is due each step). Target (issue 4): cooking-island all sensors at >= 30 Hz.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -58,17 +58,19 @@ int RunSimBench(const ilot::cli::Args& args) {
     const double wall_s = std::chrono::duration<double>(Clock::now() - t_all).count();
     std::sort(ms.begin(), ms.end());
     const bool all_due_each_step = min_rate >= 30.0 - 1e-9;
-    std::printf("{\"bench\":\"sim\",\"scenario\":\"%s\",\"sensors\":{\"tof\":%d,\"rgb\":%d,\"lidar\":%d},"
-                "\"max_rate_hz\":%.0f,\"sim_s\":%.2f,\"steps\":%d,\"frames\":%zu,\"ms_per_step_p50\":%.2f,"
-                "\"ms_per_step_p90\":%.2f,\"real_time_factor\":%.3f,\"all_sensors_hz\":%s}\n",
-                name, tof, rgb, lidar, max_rate, sim_s, steps, frames, ms[ms.size() / 2],
-                ms[ms.size() * 9 / 10], wall_s / sim_s,
-                all_due_each_step ? std::to_string(1e3 / ms[ms.size() / 2]).substr(0, 6).c_str() : "null");
+    std::printf(
+        "{\"bench\":\"sim\",\"scenario\":\"%s\",\"sensors\":{\"tof\":%d,\"rgb\":%d,\"lidar\":%d},"
+        "\"max_rate_hz\":%.0f,\"sim_s\":%.2f,\"steps\":%d,\"frames\":%zu,\"ms_per_step_p50\":%.2f,"
+        "\"ms_per_step_p90\":%.2f,\"real_time_factor\":%.3f,\"all_sensors_hz\":%s}\n",
+        name, tof, rgb, lidar, max_rate, sim_s, steps, frames, ms[ms.size() / 2],
+        ms[ms.size() * 9 / 10], wall_s / sim_s,
+        all_due_each_step ? std::to_string(1e3 / ms[ms.size() / 2]).substr(0, 6).c_str() : "null");
     std::fflush(stdout);
   }
   return 0;
 }
 
-const ilot::cli::Registrar kReg{"sim", "cell simulator speed per shipped scenario (one thread)", &RunSimBench};
+const ilot::cli::Registrar kReg{"sim", "cell simulator speed per shipped scenario (one thread)",
+                                &RunSimBench};
 
 }  // namespace

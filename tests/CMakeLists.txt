@@ -9,3 +9,7 @@ endforeach()
 # Command-line end-to-end checks (bash + Debian's python3-numpy).
 add_test(NAME lut_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lut_cli_test.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(lut_cli_test PROPERTIES LABELS script TIMEOUT 300)
+
+# Formatting of every tracked C++ file (.clang-format), as `clang-format --dry-run -Werror`.
+add_test(NAME format COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check_format.sh)
+set_tests_properties(format PROPERTIES LABELS script TIMEOUT 120)

@@ -63,7 +63,8 @@ std::set<uint32_t> Union(const std::vector<std::string>& luts, const std::vector
 
 TEST(CSpace, ProjectsSubscribesRejectsAndSwitchesParts) {
   const Luts luts = BuildLuts();
-  testing::ServiceProcess svc(ILOT_BIN_DIR "/cspace", {"--lut", luts.robot, "--part", "preform=" + luts.tool});
+  testing::ServiceProcess svc(ILOT_BIN_DIR "/cspace",
+                              {"--lut", luts.robot, "--part", "preform=" + luts.tool});
   ASSERT_TRUE(svc.Start()) << svc.log();
   auto channel = rpc::MakeChannel(svc.address());
   auto stub = v1::CSpaceService::NewStub(channel);

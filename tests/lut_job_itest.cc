@@ -29,7 +29,8 @@ std::string Read(const std::string& p) {
 }
 
 std::string CacheDir(const std::string& name) {
-  const auto d = fs::temp_directory_path() / ("ilot_lutjob_" + std::to_string(::getpid()) + "_" + name);
+  const auto d =
+      fs::temp_directory_path() / ("ilot_lutjob_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d.string();
@@ -61,7 +62,8 @@ v1::SubmitBuildResponse Submit(v1::LutJobService::Stub& stub, const v1::SubmitBu
   return resp;
 }
 
-v1::JobProgress WaitDone(v1::LutJobService::Stub& stub, const std::string& job, int* updates = nullptr) {
+v1::JobProgress WaitDone(v1::LutJobService::Stub& stub, const std::string& job,
+                         int* updates = nullptr) {
   grpc::ClientContext ctx;
   rpc::SetDeadline(ctx, std::chrono::minutes(5));
   v1::WatchJobRequest req;
@@ -131,7 +133,8 @@ TEST(LutJob, BuildsCachesSharesAndSurvivesRestart) {
   }
   {
     grpc::ClientContext ctx;
-    auto stream = ::grpc::reflection::v1alpha::ServerReflection::NewStub(channel)->ServerReflectionInfo(&ctx);
+    auto stream =
+        ::grpc::reflection::v1alpha::ServerReflection::NewStub(channel)->ServerReflectionInfo(&ctx);
     ::grpc::reflection::v1alpha::ServerReflectionRequest r;
     r.set_list_services("*");
     stream->Write(r);

@@ -9,17 +9,15 @@
 // delta's source time, and the person becomes a human C-obstacle.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <mutex>
 #include <thread>
-
-#include <filesystem>
-
-#include <Eigen/Geometry>
 
 #include "ilot/lut/lut_file.h"
 #include "ilot/lut/lut_request.h"
@@ -49,7 +47,8 @@ Eigen::Isometry3d BaxterX_W0() {
 constexpr char kCoarseGrid[] = "-1.025,-1.025,-0.675,0.05,41,41,31";
 
 std::string BuildCoarseBaxterLut() {
-  const auto dir = std::filesystem::temp_directory_path() / ("ilot_perception_itest_" + std::to_string(::getpid()));
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("ilot_perception_itest_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   auto robot = robot::RobotModel::Load("robots/baxter-right.yaml");
   EXPECT_TRUE(robot.ok()) << robot.status();
@@ -148,7 +147,8 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
   auto pstub = v1::PerceptionService::NewStub(rpc::MakeChannel(perception.address()));
   auto sstub = v1::SimService::NewStub(rpc::MakeChannel(sim.address()));
   const int64_t t_start = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                              std::chrono::system_clock::now().time_since_epoch()).count();
+                              std::chrono::system_clock::now().time_since_epoch())
+                              .count();
 
   // Subscribers: grid deltas into a mirror, people updates (latest).
   GridMirror mirror;
@@ -183,9 +183,9 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
     ASSERT_TRUE(cstub->GetInfo(&ctx, {}, &cinfo).ok());
   }
   std::mutex cs_mu;
-  std::vector<v1::StreamHeader> forwarded;   // headers of the deltas sent to cspace
-  std::vector<v1::CSpaceUpdate> cupdates;    // what came back (runs dropped after counting)
-  std::vector<int64_t> human_run_ccells;     // human C-cells of each update
+  std::vector<v1::StreamHeader> forwarded;  // headers of the deltas sent to cspace
+  std::vector<v1::CSpaceUpdate> cupdates;   // what came back (runs dropped after counting)
+  std::vector<int64_t> human_run_ccells;    // human C-cells of each update
   v1::WorkspaceGrid forwarded_grid;
   grpc::ClientContext fwd_grid_ctx, project_ctx;
   grpc::Status project_status;
@@ -257,7 +257,8 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
     bool inside = false;  // the person's floor position is inside the grid (base frame)
     if (t.people_size() == 1) {
       const Eigen::Vector3d p0 =
-          BaxterX_W0().inverse() * Eigen::Vector3d(t.people(0).position_m().x(), t.people(0).position_m().y(), 0);
+          BaxterX_W0().inverse() *
+          Eigen::Vector3d(t.people(0).position_m().x(), t.people(0).position_m().y(), 0);
       inside = std::abs(p0.x()) < 1.03 && std::abs(p0.y()) < 1.03;
     }
     std::lock_guard<std::mutex> lock(mirror.mu);
@@ -266,15 +267,16 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
   sensors_ctx.TryCancel();
   pipe.join();
   const v1::TruthSnapshot truth = Truth(*sstub);
-  std::printf("piped %llu messages: %llu frames, %llu joint states, %llu grid updates; %lld human cells; "
-              "person at (%.2f, %.2f)\n",
-              static_cast<unsigned long long>(templates.messages),
-              static_cast<unsigned long long>(summary.accepted_frames()),
-              static_cast<unsigned long long>(summary.accepted_joint_states()),
-              static_cast<unsigned long long>(summary.grid_updates()),
-              static_cast<long long>(mirror.human_cells),
-              truth.people_size() ? truth.people(0).position_m().x() : 0.0,
-              truth.people_size() ? truth.people(0).position_m().y() : 0.0);
+  std::printf(
+      "piped %llu messages: %llu frames, %llu joint states, %llu grid updates; %lld human cells; "
+      "person at (%.2f, %.2f)\n",
+      static_cast<unsigned long long>(templates.messages),
+      static_cast<unsigned long long>(summary.accepted_frames()),
+      static_cast<unsigned long long>(summary.accepted_joint_states()),
+      static_cast<unsigned long long>(summary.grid_updates()),
+      static_cast<long long>(mirror.human_cells),
+      truth.people_size() ? truth.people(0).position_m().x() : 0.0,
+      truth.people_size() ? truth.people(0).position_m().y() : 0.0);
   ASSERT_TRUE(ingest_status.ok()) << ingest_status.error_message();
   EXPECT_GT(summary.accepted_frames(), 10u);
   EXPECT_GT(summary.accepted_joint_states(), 50u);
@@ -328,8 +330,9 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
     ASSERT_GT(n, 0);
     ASSERT_EQ(truth.people_size(), 1);
     // The grid is in the robot base frame: compare there.
-    const Eigen::Vector3d truth0 = BaxterX_W0().inverse() * Eigen::Vector3d(truth.people(0).position_m().x(),
-                                                                             truth.people(0).position_m().y(), 0);
+    const Eigen::Vector3d truth0 =
+        BaxterX_W0().inverse() *
+        Eigen::Vector3d(truth.people(0).position_m().x(), truth.people(0).position_m().y(), 0);
     EXPECT_NEAR(sx / static_cast<double>(n), truth0.x(), 0.5);
     EXPECT_NEAR(sy / static_cast<double>(n), truth0.y(), 0.5);
     // perception's grid is the LUT's grid.
@@ -361,12 +364,14 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
     int64_t max_human = 0;
     for (size_t i = 0; i < cupdates.size(); ++i) {
       EXPECT_EQ(cupdates[i].source().sequence(), forwarded[i].sequence()) << i;
-      EXPECT_EQ(cupdates[i].source().source_time_unix_ns(), forwarded[i].source_time_unix_ns()) << i;
+      EXPECT_EQ(cupdates[i].source().source_time_unix_ns(), forwarded[i].source_time_unix_ns())
+          << i;
       max_human = std::max(max_human, human_run_ccells[i]);
     }
     EXPECT_GT(human_run_ccells.back(), 0) << "no human C-obstacle at the end";
-    std::printf("cspace: %zu updates, human C-obstacle up to %lld C-cells (last %lld)\n", cupdates.size(),
-                static_cast<long long>(max_human), static_cast<long long>(human_run_ccells.back()));
+    std::printf("cspace: %zu updates, human C-obstacle up to %lld C-cells (last %lld)\n",
+                cupdates.size(), static_cast<long long>(max_human),
+                static_cast<long long>(human_run_ccells.back()));
   }
   {
     std::lock_guard<std::mutex> lock(people_mu);
@@ -413,7 +418,7 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
     v1::SensorInput joints;
     *joints.mutable_joint_state() = templates.joints;
     joints.mutable_joint_state()->mutable_header()->set_source_time_unix_ns(h + 5'000'000);
-    bad.push_back(joints);  // accepted: moves the horizon
+    bad.push_back(joints);                                 // accepted: moves the horizon
     bad.push_back(frame(templates.lidar, h + 2'000'000));  // after its own last, behind: late
     v1::SensorInput short_joints = joints;
     short_joints.mutable_joint_state()->mutable_positions_rad_or_m()->RemoveLast();
@@ -460,10 +465,13 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
     EXPECT_TRUE(fresh.labels == mirror.labels);
   }
   const std::string metrics = testing::HttpGet(perception.metrics_port(), "/metrics");
-  EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"unknown_sensor\"} 1"), std::string::npos)
+  EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"unknown_sensor\"} 1"),
+            std::string::npos)
       << metrics.substr(0, 2000);
-  EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"wrong_size\"} 2"), std::string::npos);
-  EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"late\"} 1"), std::string::npos);
+  EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"wrong_size\"} 2"),
+            std::string::npos);
+  EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"late\"} 1"),
+            std::string::npos);
   EXPECT_NE(metrics.find("ilot_rpc_total{"), std::string::npos);
   EXPECT_NE(perception.log().find("unknown_sensor"), std::string::npos);
 
@@ -477,7 +485,8 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
   project_status = project->Finish();
   EXPECT_TRUE(project_status.ok()) << project_status.error_message() << cspace.log();
   EXPECT_EQ(perception.Stop(SIGTERM), 0);
-  EXPECT_NE(testing::HttpGet(sim.metrics_port(), "/metrics").find("ilot_sim_published_total{kind=\"tof\"}"),
+  EXPECT_NE(testing::HttpGet(sim.metrics_port(), "/metrics")
+                .find("ilot_sim_published_total{kind=\"tof\"}"),
             std::string::npos);
 }
 
@@ -518,7 +527,8 @@ TEST_P(EveryScenario, SimulatedFramesAreAllAccepted) {
   EXPECT_EQ(perception.Stop(SIGTERM), 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(Shipped, EveryScenario, ::testing::Values("scara-table", "cooking-island"));
+INSTANTIATE_TEST_SUITE_P(Shipped, EveryScenario,
+                         ::testing::Values("scara-table", "cooking-island"));
 
 TEST(Sim, ControllerStopsOverridesAndFollowsTrajectories) {
   testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim",
@@ -572,7 +582,8 @@ TEST(Sim, ControllerStopsOverridesAndFollowsTrajectories) {
   }
   EXPECT_TRUE(done.trajectory_done());
   EXPECT_NEAR(done.positions_rad_or_m(0), target, 1e-9);
-  for (int i = 1; i < 7; ++i) EXPECT_NEAR(done.positions_rad_or_m(i), later.positions_rad_or_m(i), 1e-9);
+  for (int i = 1; i < 7; ++i)
+    EXPECT_NEAR(done.positions_rad_or_m(i), later.positions_rad_or_m(i), 1e-9);
   const v1::TruthSnapshot truth = Truth(*stub);
   ASSERT_EQ(truth.people_size(), 1);
   EXPECT_TRUE(std::isfinite(truth.min_human_robot_distance_m()));

@@ -29,7 +29,8 @@ v1::Trajectory NextWith(grpc::ClientReader<v1::Trajectory>& reader, uint64_t min
 }
 
 TEST(Planning, ReplansAroundNewObstaclesFromTheCSpaceStream) {
-  const auto dir = fs::temp_directory_path() / ("ilot_planning_itest_" + std::to_string(::getpid()));
+  const auto dir =
+      fs::temp_directory_path() / ("ilot_planning_itest_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   auto robot = robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
   ASSERT_TRUE(robot.ok());
@@ -41,7 +42,9 @@ TEST(Planning, ReplansAroundNewObstaclesFromTheCSpaceStream) {
 
   testing::ServiceProcess cspace(ILOT_BIN_DIR "/cspace", {"--lut", lut_path});
   ASSERT_TRUE(cspace.Start()) << cspace.log();
-  testing::ServiceProcess planning(ILOT_BIN_DIR "/planning", {"--robot", "robots/abb-irb910sc-2d.yaml", "--cspace", cspace.address()});
+  testing::ServiceProcess planning(
+      ILOT_BIN_DIR "/planning",
+      {"--robot", "robots/abb-irb910sc-2d.yaml", "--cspace", cspace.address()});
   ASSERT_TRUE(planning.Start()) << planning.log();
   auto pstub = v1::PlanningService::NewStub(rpc::MakeChannel(planning.address()));
   auto cstub = v1::CSpaceService::NewStub(rpc::MakeChannel(cspace.address()));
@@ -70,7 +73,8 @@ TEST(Planning, ReplansAroundNewObstaclesFromTheCSpaceStream) {
 
   // Put an obstacle where the arm passes half-way along the first trajectory.
   const auto& mid = first.waypoints(first.waypoints_size() / 2);
-  const Eigen::Vector3d elbow_tip = robot->Forward(robot->FullConfig(std::vector<double>{mid.q(0), mid.q(1)}))[2].translation();
+  const Eigen::Vector3d elbow_tip =
+      robot->Forward(robot->FullConfig(std::vector<double>{mid.q(0), mid.q(1)}))[2].translation();
   const auto cell = g.CellOf(elbow_tip);
   ASSERT_TRUE(cell.has_value());
   grpc::ClientContext pctx;

@@ -5,8 +5,8 @@
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
-#include <sys/socket.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -28,12 +28,14 @@ class ServiceProcess {
 
   /// Starts the process on a free port and waits until it logs that it serves.
   bool Start() {
-    log_ = "/tmp/ilot_itest_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++) + ".log";
+    log_ =
+        "/tmp/ilot_itest_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++) + ".log";
     pid_ = ::fork();
     if (pid_ == 0) {
       const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       ::dup2(fd, STDERR_FILENO);
-      std::vector<std::string> all = {binary_, "--listen", "127.0.0.1:0", "--metrics-listen", "127.0.0.1:0"};
+      std::vector<std::string> all = {binary_, "--listen", "127.0.0.1:0", "--metrics-listen",
+                                      "127.0.0.1:0"};
       all.insert(all.end(), args_.begin(), args_.end());
       std::vector<char*> argv;
       for (auto& a : all) argv.push_back(a.data());

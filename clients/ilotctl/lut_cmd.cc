@@ -42,14 +42,17 @@ std::string ReadText(const std::string& path, absl::Status& st) {
 std::string InfoJson(const lut::LutFile& f) {
   const auto& h = f.header();
   std::string dims;
-  for (uint32_t i = 0; i < h.c_rank; ++i) dims += absl::StrFormat("%s%d", i ? "," : "", h.c_dims[i]);
+  for (uint32_t i = 0; i < h.c_rank; ++i)
+    dims += absl::StrFormat("%s%d", i ? "," : "", h.c_dims[i]);
   double build_s = -1;
   int threads = 0;
   {
     std::ifstream side(f.path() + ".json");
     std::string s((std::istreambuf_iterator<char>(side)), {});
-    if (auto p = s.find("\"build_seconds\":"); p != std::string::npos) build_s = std::atof(s.c_str() + p + 16);
-    if (auto p = s.find("\"threads\":"); p != std::string::npos) threads = std::atoi(s.c_str() + p + 10);
+    if (auto p = s.find("\"build_seconds\":"); p != std::string::npos)
+      build_s = std::atof(s.c_str() + p + 16);
+    if (auto p = s.find("\"threads\":"); p != std::string::npos)
+      threads = std::atoi(s.c_str() + p + 10);
   }
   return absl::StrFormat(
       "{\"robot\":\"%s\",\"content_hash\":\"%s\",\"format_version\":%d,\"builder\":\"%s\","
@@ -71,7 +74,8 @@ int BuildLocal(const cli::Args& args) {
   lut::BuildOptions o;
   o.grid = in->grid;
   o.bodies = in->bodies;
-  o.threads = std::stoi(cli::FlagOr(args, "--threads", std::to_string(std::max(1u, std::thread::hardware_concurrency()))));
+  o.threads = std::stoi(cli::FlagOr(
+      args, "--threads", std::to_string(std::max(1u, std::thread::hardware_concurrency()))));
   if (auto s = cli::Flag(args, "--shard")) {
     auto sh = lut::ParseShard(*s);
     if (!sh.ok()) return Fail(sh.status());
@@ -140,7 +144,7 @@ int BuildRemote(const cli::Args& args, const std::string& server) {
     rpc::ToProto(*grid, req.mutable_grid());
   }
   const std::string bodies = cli::FlagOr(args, "--bodies", "all");
-  req.set_bodies(bodies == "robot" ? v1::SubmitBuildRequest::BODIES_ROBOT
+  req.set_bodies(bodies == "robot"   ? v1::SubmitBuildRequest::BODIES_ROBOT
                  : bodies == "parts" ? v1::SubmitBuildRequest::BODIES_PARTS
                                      : v1::SubmitBuildRequest::BODIES_ROBOT_AND_PARTS);
   req.set_shards(static_cast<uint32_t>(std::stoi(cli::FlagOr(args, "--shards", "2"))));
@@ -153,10 +157,12 @@ int BuildRemote(const cli::Args& args, const std::string& server) {
     if (!s.ok()) return Fail(rpc::ToAbsl(s));
   }
   std::fprintf(stderr, "job %s (LUT %s)%s%s\n", resp.job_id().c_str(), resp.content_hash().c_str(),
-               resp.cached() ? ": already cached" : "", resp.joined() ? ": joined a running build" : "");
+               resp.cached() ? ": already cached" : "",
+               resp.joined() ? ": joined a running build" : "");
   if (cli::HasFlag(args, "--no-wait")) {
-    std::printf("{\"job_id\":\"%s\",\"content_hash\":\"%s\",\"cached\":%s}\n", resp.job_id().c_str(),
-                resp.content_hash().c_str(), resp.cached() ? "true" : "false");
+    std::printf("{\"job_id\":\"%s\",\"content_hash\":\"%s\",\"cached\":%s}\n",
+                resp.job_id().c_str(), resp.content_hash().c_str(),
+                resp.cached() ? "true" : "false");
     return 0;
   }
   grpc::ClientContext ctx;
@@ -202,10 +208,12 @@ int List(const std::string& server) {
   std::printf("[");
   for (int i = 0; i < resp.luts_size(); ++i) {
     const auto& l = resp.luts(i);
-    std::printf("%s{\"content_hash\":\"%s\",\"robot\":\"%s\",\"path\":\"%s\",\"runs\":%llu,\"bytes\":%llu,\"build_seconds\":%.3f}",
-                i ? "," : "", l.content_hash().c_str(), l.robot().c_str(), l.path().c_str(),
-                static_cast<unsigned long long>(l.runs()), static_cast<unsigned long long>(l.file_bytes()),
-                l.build_seconds());
+    std::printf(
+        "%s{\"content_hash\":\"%s\",\"robot\":\"%s\",\"path\":\"%s\",\"runs\":%llu,\"bytes\":%llu,"
+        "\"build_seconds\":%.3f}",
+        i ? "," : "", l.content_hash().c_str(), l.robot().c_str(), l.path().c_str(),
+        static_cast<unsigned long long>(l.runs()), static_cast<unsigned long long>(l.file_bytes()),
+        l.build_seconds());
   }
   std::printf("]\n");
   return 0;
@@ -215,16 +223,20 @@ int Cobs(const cli::Args& args) {
   const auto path = cli::Flag(args, "--lut");
   const auto cell = cli::Flag(args, "--cell");
   const auto out = cli::Flag(args, "--out");
-  if (!path || !cell || !out) return Fail(absl::InvalidArgumentError("usage: lut cobs --lut FILE --cell i,j,k --out FILE.npy"));
+  if (!path || !cell || !out)
+    return Fail(
+        absl::InvalidArgumentError("usage: lut cobs --lut FILE --cell i,j,k --out FILE.npy"));
   auto f = lut::LutFile::Open(*path);
   if (!f.ok()) return Fail(f.status());
   const std::vector<std::string> ijk = absl::StrSplit(*cell, ',');
   const auto g = f->grid();
   int v[3] = {-1, -1, -1};
   for (size_t i = 0; i < ijk.size() && i < 3; ++i) v[i] = std::atoi(ijk[i].c_str());
-  if (ijk.size() != 3 || v[0] < 0 || v[1] < 0 || v[2] < 0 || v[0] >= g.dims[0] || v[1] >= g.dims[1] || v[2] >= g.dims[2]) {
-    return Fail(absl::InvalidArgumentError(absl::StrFormat(
-        "--cell '%s': expected i,j,k inside the grid %dx%dx%d", *cell, g.dims[0], g.dims[1], g.dims[2])));
+  if (ijk.size() != 3 || v[0] < 0 || v[1] < 0 || v[2] < 0 || v[0] >= g.dims[0] ||
+      v[1] >= g.dims[1] || v[2] >= g.dims[2]) {
+    return Fail(absl::InvalidArgumentError(
+        absl::StrFormat("--cell '%s': expected i,j,k inside the grid %dx%dx%d", *cell, g.dims[0],
+                        g.dims[1], g.dims[2])));
   }
   const uint64_t flat = static_cast<uint64_t>(g.Flat(v[0], v[1], v[2]));
   if (flat < f->header().shard_begin || flat >= f->header().shard_end) {
@@ -239,8 +251,9 @@ int Cobs(const cli::Args& args) {
   std::vector<int64_t> shape;
   for (int d : f->cspace_dims()) shape.push_back(d);
   if (auto st = npy::WriteNpy(*out, "uint8", shape, grid.data()); !st.ok()) return Fail(st);
-  std::printf("{\"cell\":[%d,%d,%d],\"flat\":%llu,\"colliding_ccells\":%llu,\"out\":\"%s\"}\n", v[0], v[1],
-              v[2], static_cast<unsigned long long>(flat), static_cast<unsigned long long>(n), out->c_str());
+  std::printf("{\"cell\":[%d,%d,%d],\"flat\":%llu,\"colliding_ccells\":%llu,\"out\":\"%s\"}\n",
+              v[0], v[1], v[2], static_cast<unsigned long long>(flat),
+              static_cast<unsigned long long>(n), out->c_str());
   return 0;
 }
 
@@ -259,7 +272,8 @@ int RunLut(const cli::Args& args) {
   }
   if (sub == "merge") {
     const auto out = cli::Flag(args, "--out");
-    if (!out || pos.size() < 2) return Fail(absl::InvalidArgumentError("usage: lut merge --out FILE SHARD..."));
+    if (!out || pos.size() < 2)
+      return Fail(absl::InvalidArgumentError("usage: lut merge --out FILE SHARD..."));
     const std::vector<std::string> shards(pos.begin() + 1, pos.end());
     if (auto st = lut::MergeLutShards(shards, *out); !st.ok()) return Fail(st);
     auto f = lut::LutFile::Open(*out);
@@ -270,8 +284,10 @@ int RunLut(const cli::Args& args) {
   if (sub == "cobs") return Cobs(args);
   std::fprintf(stderr,
                "usage: ilotctl lut build --robot FILE [--tool FILE]... [--bodies all|robot|parts]\n"
-               "                         [--grid ox,oy,oz,cell,nx,ny,nz] [--threads N] [--shard i/N] --out FILE\n"
-               "       ilotctl lut build --server ADDR --robot FILE [--tool FILE]... [--grid ...] [--shards N] [--no-wait]\n"
+               "                         [--grid ox,oy,oz,cell,nx,ny,nz] [--threads N] [--shard "
+               "i/N] --out FILE\n"
+               "       ilotctl lut build --server ADDR --robot FILE [--tool FILE]... [--grid ...] "
+               "[--shards N] [--no-wait]\n"
                "       ilotctl lut status --server ADDR --job ID\n"
                "       ilotctl lut list --server ADDR\n"
                "       ilotctl lut info FILE\n"

@@ -21,7 +21,8 @@ namespace {
 constexpr char kUsage[] =
     "usage: ilotctl plan --robot FILE --scene FILE --start q... --goal q...\n"
     "         [--planner skeleton|astar-inflated|rrtconnect|prm] [--delta 2] [--kh 1.5]\n"
-    "         [--lut FILE] [--grid ox,oy,oz,cell,nx,ny,nz] [--time 1.0] [--seed 1] [--raw-skeleton]\n"
+    "         [--lut FILE] [--grid ox,oy,oz,cell,nx,ny,nz] [--time 1.0] [--seed 1] "
+    "[--raw-skeleton]\n"
     "         [--json] [--png FILE]\n"
     "  --raw-skeleton: the skeleton path as found, not pulled taut where that costs no speed\n"
     "  q: planning joints in degrees (revolute) / metres (prismatic), e.g. --start -110,70\n";
@@ -33,7 +34,8 @@ bool Values(const ilot::cli::Args& args, const std::string& flag, std::vector<do
     if (args[i].rfind(flag + "=", 0) == 0) {
       tokens.push_back(args[i].substr(flag.size() + 1));
     } else if (args[i] == flag) {
-      for (size_t k = i + 1; k < args.size() && args[k].rfind("--", 0) != 0; ++k) tokens.push_back(args[k]);
+      for (size_t k = i + 1; k < args.size() && args[k].rfind("--", 0) != 0; ++k)
+        tokens.push_back(args[k]);
     } else {
       continue;
     }
@@ -61,11 +63,14 @@ int RunPlan(const ilot::cli::Args& args) {
     std::fputs(kUsage, stderr);
     return 0;
   }
-  const std::string robot_path = FlagOr(args, "--robot", ""), scene_path = FlagOr(args, "--scene", "");
+  const std::string robot_path = FlagOr(args, "--robot", ""),
+                    scene_path = FlagOr(args, "--scene", "");
   std::vector<double> start_user, goal_user;
   if (robot_path.empty() || scene_path.empty() || !Values(args, "--start", start_user) ||
       !Values(args, "--goal", goal_user)) {
-    std::fprintf(stderr, "ilotctl plan: --robot, --scene, --start and --goal are required (numbers)\n%s", kUsage);
+    std::fprintf(stderr,
+                 "ilotctl plan: --robot, --scene, --start and --goal are required (numbers)\n%s",
+                 kUsage);
     return 2;
   }
   ilot::scene::PlanOptions opt;
@@ -95,7 +100,8 @@ int RunPlan(const ilot::cli::Args& args) {
   if (!start.ok()) return Fail(start.status());
   auto goal = ilot::scene::PlanningJointsFromUser(*robot, goal_user);
   if (!goal.ok()) return Fail(goal.status());
-  auto pipeline = ilot::scene::OfflinePipeline::Create(*std::move(robot), grid, FlagOr(args, "--lut", ""));
+  auto pipeline =
+      ilot::scene::OfflinePipeline::Create(*std::move(robot), grid, FlagOr(args, "--lut", ""));
   if (!pipeline.ok()) return Fail(pipeline.status());
   if (auto st = pipeline->SetScene(*std::move(scene), k_h); !st.ok()) return Fail(st);
   auto report = pipeline->Plan(*start, *goal, opt);
@@ -104,35 +110,41 @@ int RunPlan(const ilot::cli::Args& args) {
   if (ilot::cli::HasFlag(args, "--json")) {
     std::string json = ilot::scene::ReportJson(*report, pipeline->robot(), /*waypoints=*/true);
     json.pop_back();
-    std::printf("%s,\"lut\":\"%s\",\"voxelize_ms\":%.3f,\"project_ms\":%.3f,\"maps_ms\":%.3f}\n", json.c_str(),
-                pipeline->lut_kind(), t.voxelize_ms, t.project_ms, t.maps_ms);
+    std::printf("%s,\"lut\":\"%s\",\"voxelize_ms\":%.3f,\"project_ms\":%.3f,\"maps_ms\":%.3f}\n",
+                json.c_str(), pipeline->lut_kind(), t.voxelize_ms, t.project_ms, t.maps_ms);
   } else {
     std::printf("%s: %s\n", report->planner.c_str(), report->reason.c_str());
     if (report->found) {
-      std::printf("  length %.3f rad, travel %.3f s, clearance min %.2f / cum %.2f cells, "
-                  "workspace min %.3f / cum %.3f m, plan %.2f ms (%zu waypoints)\n",
-                  report->length_rad, report->travel_time_s, report->min_clearance_cells,
-                  report->cum_clearance_cspace, report->min_clearance_ws_m, report->cum_clearance_ws_m,
-                  report->plan_ms, report->trajectory.waypoints.size());
+      std::printf(
+          "  length %.3f rad, travel %.3f s, clearance min %.2f / cum %.2f cells, "
+          "workspace min %.3f / cum %.3f m, plan %.2f ms (%zu waypoints)\n",
+          report->length_rad, report->travel_time_s, report->min_clearance_cells,
+          report->cum_clearance_cspace, report->min_clearance_ws_m, report->cum_clearance_ws_m,
+          report->plan_ms, report->trajectory.waypoints.size());
     }
-    std::printf("  voxelise %.2f ms, project %.2f ms (%s), maps %.2f ms\n", t.voxelize_ms, t.project_ms,
-                pipeline->lut_kind(), t.maps_ms);
+    std::printf("  voxelise %.2f ms, project %.2f ms (%s), maps %.2f ms\n", t.voxelize_ms,
+                t.project_ms, pipeline->lut_kind(), t.maps_ms);
   }
   if (auto png = Flag(args, "--png")) {
     auto skel = pipeline->Skeleton(opt.delta);
     if (!skel.ok()) return Fail(skel.status());
     const auto& maps = pipeline->maps();
-    ilot::scene::RenderInput in{.grid = &maps.grid, .obstacle = pipeline->obstacle(), .human = pipeline->human(),
-                                .skeleton = *skel, .path = report->result.cells,
-                                .start = maps.grid.CellAtJoints(*start), .goal = maps.grid.CellAtJoints(*goal),
-                                .title = pipeline->robot().name() + " / " + pipeline->scene().name + " / " +
-                                         opt.planner + " (" + report->reason + ")"};
+    ilot::scene::RenderInput in{.grid = &maps.grid,
+                                .obstacle = pipeline->obstacle(),
+                                .human = pipeline->human(),
+                                .skeleton = *skel,
+                                .path = report->result.cells,
+                                .start = maps.grid.CellAtJoints(*start),
+                                .goal = maps.grid.CellAtJoints(*goal),
+                                .title = pipeline->robot().name() + " / " + pipeline->scene().name +
+                                         " / " + opt.planner + " (" + report->reason + ")"};
     if (auto st = ilot::scene::RenderCSpacePng(in, *png); !st.ok()) return Fail(st);
     std::fprintf(stderr, "wrote %s\n", png->c_str());
   }
   return report->found ? 0 : 3;
 }
 
-const ilot::cli::Registrar kReg{"plan", "offline planning in a static scene file (scenes/README.md)", &RunPlan};
+const ilot::cli::Registrar kReg{
+    "plan", "offline planning in a static scene file (scenes/README.md)", &RunPlan};
 
 }  // namespace

@@ -11,9 +11,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <limits>
-#include <string>
-
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 #include "absl/strings/numbers.h"
 #include "ilot/perception/grid_export.h"
@@ -49,20 +48,23 @@ absl::Status Feed(ilot::scenario::PerceptionRig& rig, const SensorBundle& b, Sta
   auto up = rig.Feed(b);
   if (!up.ok()) return up.status();
   if (*up) {
-    s->update_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    s->update_ms +=
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     ++s->updates;
     s->changes += (*up)->changes.size();
   }
   for (const auto& f : b.frames) {
     if (f.kind == SensorKind::kLidar) continue;
-    if (s->last_image.size() <= static_cast<std::size_t>(f.sensor)) s->last_image.resize(f.sensor + 1);
+    if (s->last_image.size() <= static_cast<std::size_t>(f.sensor))
+      s->last_image.resize(f.sensor + 1);
     s->last_image[static_cast<std::size_t>(f.sensor)] = f;
   }
   return absl::OkStatus();
 }
 
-absl::Status WriteOutputs(const ilot::scenario::Scenario& sc, const ilot::scenario::PerceptionRig& rig,
-                          const Stats& s, const std::string& out_dir, double seconds) {
+absl::Status WriteOutputs(const ilot::scenario::Scenario& sc,
+                          const ilot::scenario::PerceptionRig& rig, const Stats& s,
+                          const std::string& out_dir, double seconds) {
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) return absl::PermissionDeniedError(out_dir + ": " + ec.message());
@@ -83,9 +85,15 @@ absl::Status WriteOutputs(const ilot::scenario::Scenario& sc, const ilot::scenar
     if (k >= 0 && k < spec.nz && std::find(ks.begin(), ks.end(), k) == ks.end()) ks.push_back(k);
   }
   const int scale = spec.nx > 90 ? 3 : 4;
-  if (auto st = ilot::perception::WritePng(ilot::perception::RenderTopView(grid, scale), stem + "_top.png"); !st.ok()) return st;
+  if (auto st = ilot::perception::WritePng(ilot::perception::RenderTopView(grid, scale),
+                                           stem + "_top.png");
+      !st.ok())
+    return st;
   if (!ks.empty()) {
-    if (auto st = ilot::perception::WritePng(ilot::perception::RenderSlices(grid, ks, scale), stem + "_slices.png"); !st.ok()) return st;
+    if (auto st = ilot::perception::WritePng(ilot::perception::RenderSlices(grid, ks, scale),
+                                             stem + "_slices.png");
+        !st.ok())
+      return st;
   }
   if (auto st = ilot::perception::WriteColorOcTree(grid, stem + ".ot"); !st.ok()) return st;
   for (std::size_t i = 0; i < s.last_image.size(); ++i) {
@@ -94,7 +102,8 @@ absl::Status WriteOutputs(const ilot::scenario::Scenario& sc, const ilot::scenar
     if (f.kind == SensorKind::kRgb && !f.bgr.empty()) {
       img = f.bgr;
     } else if (f.kind == SensorKind::kTof && !f.depth.depth_m.empty()) {
-      cv::Mat depth(f.depth.height, f.depth.width, CV_32F, const_cast<float*>(f.depth.depth_m.data()));
+      cv::Mat depth(f.depth.height, f.depth.width, CV_32F,
+                    const_cast<float*>(f.depth.depth_m.data()));
       cv::Mat grey;
       depth.convertTo(grey, CV_8U, 255.0 / sc.sensors[i].tof.max_range_m);
       cv::applyColorMap(grey, img, cv::COLORMAP_JET);
@@ -102,7 +111,9 @@ absl::Status WriteOutputs(const ilot::scenario::Scenario& sc, const ilot::scenar
     } else {
       continue;
     }
-    if (auto st = ilot::perception::WritePng(img, stem + "_" + sc.sensors[i].name + ".png"); !st.ok()) return st;
+    if (auto st = ilot::perception::WritePng(img, stem + "_" + sc.sensors[i].name + ".png");
+        !st.ok())
+      return st;
   }
   std::printf(
       "{\"scenario\":\"%s\",\"seconds\":%.2f,\"bundles\":%d,\"grid_updates\":%d,"
@@ -187,7 +198,8 @@ int Replay(const ilot::cli::Args& args) {
     last_ns = (*b)->stamp_ns;
     if (auto st = Feed(**rig, **b, &s); !st.ok()) return Fail(st);
   }
-  if (auto st = WriteOutputs(*sc, **rig, s, out, static_cast<double>(last_ns) * 1e-9); !st.ok()) return Fail(st);
+  if (auto st = WriteOutputs(*sc, **rig, s, out, static_cast<double>(last_ns) * 1e-9); !st.ok())
+    return Fail(st);
   return 0;
 }
 
@@ -204,11 +216,12 @@ int RunScenario(const ilot::cli::Args& args) {
   }
   if (pos[0] == "render") return Render(args);
   if (pos[0] == "replay") return Replay(args);
-  std::fprintf(stderr, "ilotctl scenario: unknown sub-command '%s' (render, replay)\n", pos[0].c_str());
+  std::fprintf(stderr, "ilotctl scenario: unknown sub-command '%s' (render, replay)\n",
+               pos[0].c_str());
   return 2;
 }
 
-const ilot::cli::Registrar kReg{"scenario", "simulate or replay a cell scenario into the semantic grid",
-                                &RunScenario};
+const ilot::cli::Registrar kReg{
+    "scenario", "simulate or replay a cell scenario into the semantic grid", &RunScenario};
 
 }  // namespace

@@ -27,7 +27,8 @@ int RunServices(const cli::Args& args) {
   }
   grpc::ClientContext rctx;
   rpc::SetDeadline(rctx, std::chrono::seconds(5));
-  auto stream = ::grpc::reflection::v1alpha::ServerReflection::NewStub(channel)->ServerReflectionInfo(&rctx);
+  auto stream =
+      ::grpc::reflection::v1alpha::ServerReflection::NewStub(channel)->ServerReflectionInfo(&rctx);
   ::grpc::reflection::v1alpha::ServerReflectionRequest req;
   req.set_list_services("*");
   stream->Write(req);

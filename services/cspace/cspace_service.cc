@@ -22,12 +22,16 @@ int64_t NowNs() {
 absl::StatusOr<cspace::Label> ToLabel(uint8_t l) {
   switch (l) {
     case v1::CELL_LABEL_FREE:
-    case v1::CELL_LABEL_ROBOT: return cspace::Label::kFree;
-    case v1::CELL_LABEL_HUMAN: return cspace::Label::kHuman;
+    case v1::CELL_LABEL_ROBOT:
+      return cspace::Label::kFree;
+    case v1::CELL_LABEL_HUMAN:
+      return cspace::Label::kHuman;
     case v1::CELL_LABEL_UNKNOWN:
     case v1::CELL_LABEL_BACKGROUND:
-    case v1::CELL_LABEL_OBSTACLE: return cspace::Label::kObstacle;
-    default: return absl::InvalidArgumentError(absl::StrCat("unknown cell label ", l));
+    case v1::CELL_LABEL_OBSTACLE:
+      return cspace::Label::kObstacle;
+    default:
+      return absl::InvalidArgumentError(absl::StrCat("unknown cell label ", l));
   }
 }
 
@@ -55,11 +59,24 @@ CSpaceServiceImpl::CSpaceServiceImpl(cspace::CSpaceProjection projection, std::s
       robot_(std::move(robot)),
       lut_hash_(std::move(lut_hash)),
       parts_(std::move(parts)),
-      rejected_(prometheus::BuildCounter().Name("ilot_cspace_rejected_deltas_total").Help("Grid deltas rejected, by reason").Register(registry)),
-      gaps_(prometheus::BuildCounter().Name("ilot_cspace_source_gaps_total").Help("Grid deltas whose source sequence skipped numbers").Register(registry).Add({})),
-      project_ms_(prometheus::BuildHistogram().Name("ilot_cspace_project_ms").Help("Time to project one delta (ms)").Register(registry).Add({}, prometheus::Histogram::BucketBoundaries{0.1, 0.25, 0.5, 1, 2, 5, 10, 20, 50})) {}
+      rejected_(prometheus::BuildCounter()
+                    .Name("ilot_cspace_rejected_deltas_total")
+                    .Help("Grid deltas rejected, by reason")
+                    .Register(registry)),
+      gaps_(prometheus::BuildCounter()
+                .Name("ilot_cspace_source_gaps_total")
+                .Help("Grid deltas whose source sequence skipped numbers")
+                .Register(registry)
+                .Add({})),
+      project_ms_(prometheus::BuildHistogram()
+                      .Name("ilot_cspace_project_ms")
+                      .Help("Time to project one delta (ms)")
+                      .Register(registry)
+                      .Add({}, prometheus::Histogram::BucketBoundaries{0.1, 0.25, 0.5, 1, 2, 5, 10,
+                                                                       20, 50})) {}
 
-v1::CSpaceUpdate CSpaceServiceImpl::MakeUpdate(const v1::StreamHeader* source, uint32_t changed, double ms) {
+v1::CSpaceUpdate CSpaceServiceImpl::MakeUpdate(const v1::StreamHeader* source, uint32_t changed,
+                                               double ms) {
   v1::CSpaceUpdate u;
   u.mutable_header()->set_sequence(++seq_);
   u.mutable_header()->set_publish_time_unix_ns(NowNs());
@@ -89,7 +106,8 @@ absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ApplyDelta(const v1::GridDel
     return reject("grid", "delta grid differs from the LUT's grid");
   }
   if (delta.labels().size() != static_cast<size_t>(delta.cells_size())) {
-    return reject("size", absl::StrCat("labels has ", delta.labels().size(), " bytes for ", delta.cells_size(), " cells"));
+    return reject("size", absl::StrCat("labels has ", delta.labels().size(), " bytes for ",
+                                       delta.cells_size(), " cells"));
   }
   std::vector<cspace::LabelledCell> cells;
   cells.reserve(static_cast<size_t>(delta.cells_size()));
@@ -105,7 +123,8 @@ absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ApplyDelta(const v1::GridDel
   const absl::Status st = delta.snapshot() ? projection_.Rebuild(cells) : projection_.Apply(cells);
   if (!st.ok()) return reject("apply", std::string(st.message()));
   const uint32_t changed = static_cast<uint32_t>(projection_.Publish().size());
-  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   project_ms_.Observe(ms);
   const uint64_t s = delta.header().sequence();
   if (s != 0 && last_source_seq_ != 0 && s != last_source_seq_ + 1) gaps_.Increment();
@@ -113,8 +132,8 @@ absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ApplyDelta(const v1::GridDel
   return MakeUpdate(&delta.header(), changed, ms);
 }
 
-grpc::Status CSpaceServiceImpl::Project(grpc::ServerContext* ctx,
-                                        grpc::ServerReaderWriter<v1::CSpaceUpdate, v1::GridDelta>* stream) {
+grpc::Status CSpaceServiceImpl::Project(
+    grpc::ServerContext* ctx, grpc::ServerReaderWriter<v1::CSpaceUpdate, v1::GridDelta>* stream) {
   v1::GridDelta delta;
   while (!ctx->IsCancelled() && stream->Read(&delta)) {
     v1::CSpaceUpdate u;
@@ -130,7 +149,8 @@ grpc::Status CSpaceServiceImpl::Project(grpc::ServerContext* ctx,
   return grpc::Status::OK;
 }
 
-grpc::Status CSpaceServiceImpl::Subscribe(grpc::ServerContext* ctx, const v1::SubscribeCSpaceRequest*,
+grpc::Status CSpaceServiceImpl::Subscribe(grpc::ServerContext* ctx,
+                                          const v1::SubscribeCSpaceRequest*,
                                           grpc::ServerWriter<v1::CSpaceUpdate>* writer) {
   std::unique_ptr<rpc::LatestStream<v1::CSpaceUpdate>::Subscription> sub;
   {
@@ -140,11 +160,13 @@ grpc::Status CSpaceServiceImpl::Subscribe(grpc::ServerContext* ctx, const v1::Su
   return updates_.Serve(ctx, writer, std::move(sub));
 }
 
-grpc::Status CSpaceServiceImpl::SetPart(grpc::ServerContext*, const v1::SetPartRequest* req, v1::SetPartResponse* resp) {
+grpc::Status CSpaceServiceImpl::SetPart(grpc::ServerContext*, const v1::SetPartRequest* req,
+                                        v1::SetPartResponse* resp) {
   std::lock_guard<std::mutex> lock(mu_);
   auto it = parts_.find(req->part());
   if (it == parts_.end()) return {grpc::StatusCode::NOT_FOUND, "no part '" + req->part() + "'"};
-  if (auto st = projection_.SetPartEnabled(it->second, req->enabled()); !st.ok()) return rpc::ToGrpc(st);
+  if (auto st = projection_.SetPartEnabled(it->second, req->enabled()); !st.ok())
+    return rpc::ToGrpc(st);
   const uint32_t changed = static_cast<uint32_t>(projection_.Publish().size());
   updates_.Publish(MakeUpdate(nullptr, changed, 0));
   for (const auto& [name, id] : parts_) {
@@ -153,7 +175,8 @@ grpc::Status CSpaceServiceImpl::SetPart(grpc::ServerContext*, const v1::SetPartR
   return grpc::Status::OK;
 }
 
-grpc::Status CSpaceServiceImpl::GetInfo(grpc::ServerContext*, const v1::GetCSpaceInfoRequest*, v1::CSpaceInfo* resp) {
+grpc::Status CSpaceServiceImpl::GetInfo(grpc::ServerContext*, const v1::GetCSpaceInfoRequest*,
+                                        v1::CSpaceInfo* resp) {
   std::lock_guard<std::mutex> lock(mu_);
   resp->set_lut_content_hash(lut_hash_);
   resp->set_robot(robot_);

@@ -21,7 +21,8 @@ int main(int argc, char** argv) {
   const std::string robot = file->header().robot, hash = file->content_hash_hex();
   auto source = ilot::cspace::RunSource::FromFile(*std::move(file));
   if (!source.ok()) return fail(source.status());
-  auto projection = ilot::cspace::CSpaceProjection::Create(std::make_shared<ilot::cspace::RunSource>(*std::move(source)));
+  auto projection = ilot::cspace::CSpaceProjection::Create(
+      std::make_shared<ilot::cspace::RunSource>(*std::move(source)));
   if (!projection.ok()) return fail(projection.status());
   std::map<std::string, int> parts;
   for (size_t i = 0; i + 1 < args.size(); ++i) {
@@ -39,7 +40,8 @@ int main(int argc, char** argv) {
   }
   auto registry = std::make_shared<prometheus::Registry>();
   ilot::cspacesvc::CSpaceServiceImpl service(*std::move(projection), robot, hash, parts, *registry);
-  auto server = ilot::rpc::Server::Start(ilot::rpc::ServerOptions::FromArgs("cspace", args, "127.0.0.1:50062"), {&service}, registry);
+  auto server = ilot::rpc::Server::Start(
+      ilot::rpc::ServerOptions::FromArgs("cspace", args, "127.0.0.1:50062"), {&service}, registry);
   if (!server.ok()) return fail(server.status());
   ilot::rpc::WaitForTerminationSignal();
   service.Close();

@@ -78,7 +78,8 @@ JobManager::JobManager(std::string cache_dir, std::string worker)
   util::RemoveStaleTempFiles(cache_dir_);
   // Shards of builds that a crash interrupted are never resumed: remove them.
   std::error_code ec;
-  for (const auto& e : fs::directory_iterator(cache_dir_ + "/jobs", ec)) fs::remove_all(e.path(), ec);
+  for (const auto& e : fs::directory_iterator(cache_dir_ + "/jobs", ec))
+    fs::remove_all(e.path(), ec);
 }
 
 JobManager::~JobManager() {
@@ -142,8 +143,15 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
   }
   const std::string dir = cache_dir_ + "/jobs/" + id;
   fs::create_directories(dir);
-  std::vector<std::string> args = {worker_, "lut", "build", "--robot", dir + "/robot.yaml",
-                                   "--grid", lut::FormatGrid(g), "--threads", "1",
+  std::vector<std::string> args = {worker_,
+                                   "lut",
+                                   "build",
+                                   "--robot",
+                                   dir + "/robot.yaml",
+                                   "--grid",
+                                   lut::FormatGrid(g),
+                                   "--threads",
+                                   "1",
                                    "--progress-lines"};
   if (auto st = WriteText(dir + "/robot.yaml", req.robot_yaml); !st.ok()) return st;
   for (size_t i = 0; i < req.part_yaml.size(); ++i) {
@@ -151,7 +159,8 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
     if (auto st = WriteText(p, req.part_yaml[i]); !st.ok()) return st;
     args.insert(args.end(), {"--tool", p});
   }
-  args.insert(args.end(), {"--bodies", !req.bodies.parts ? "robot" : (!req.bodies.robot ? "parts" : "all")});
+  args.insert(args.end(),
+              {"--bodies", !req.bodies.parts ? "robot" : (!req.bodies.robot ? "parts" : "all")});
   job->snap.cells_total = static_cast<uint64_t>(g.Cells());
   jobs_[id] = job;
   running_by_hash_[hash] = id;
@@ -213,12 +222,15 @@ void JobManager::Run(std::shared_ptr<Job> job, std::vector<std::string> worker_a
     uint64_t total_done = 0;
     for (uint64_t d : done) total_done += d;
     std::lock_guard<std::mutex> lock(mu_);
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - job->start).count();
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - job->start).count();
     job->snap.cells_done = std::min(total_done, job->snap.cells_total);
     job->snap.cells_per_second = s > 0 ? static_cast<double>(total_done) / s : 0;
-    job->snap.eta_seconds = job->snap.cells_per_second > 0
-                                ? static_cast<double>(job->snap.cells_total - job->snap.cells_done) / job->snap.cells_per_second
-                                : -1;
+    job->snap.eta_seconds =
+        job->snap.cells_per_second > 0
+            ? static_cast<double>(job->snap.cells_total - job->snap.cells_done) /
+                  job->snap.cells_per_second
+            : -1;
     ++job->snap.version;
     cv_.notify_all();
   }
@@ -242,9 +254,11 @@ void JobManager::Run(std::shared_ptr<Job> job, std::vector<std::string> worker_a
     cv_.notify_all();
   }
   const std::string out = LutPath(job->snap.content_hash);
-  if (auto st = lut::MergeLutShards(shard_paths, out); !st.ok()) return fail(std::string(st.message()));
+  if (auto st = lut::MergeLutShards(shard_paths, out); !st.ok())
+    return fail(std::string(st.message()));
   lut::BuildStats stats;
-  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - job->start).count();
+  stats.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - job->start).count();
   stats.threads = shards;
   if (auto st = lut::WriteSideFile(out, stats); !st.ok()) return fail(std::string(st.message()));
   std::error_code ec;
@@ -308,15 +322,18 @@ std::vector<LutSummary> JobManager::List() const {
     auto s = Summarise(e.path().string());
     if (s.ok()) out.push_back(*s);
   }
-  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.content_hash < b.content_hash; });
+  std::sort(out.begin(), out.end(),
+            [](const auto& a, const auto& b) { return a.content_hash < b.content_hash; });
   return out;
 }
 
 absl::StatusOr<LutSummary> JobManager::Lookup(const std::string& content_hash) const {
-  if (content_hash.size() != 64 || content_hash.find_first_not_of("0123456789abcdef") != std::string::npos) {
+  if (content_hash.size() != 64 ||
+      content_hash.find_first_not_of("0123456789abcdef") != std::string::npos) {
     return absl::InvalidArgumentError("content_hash must be 64 lowercase hex digits");
   }
-  if (!fs::exists(LutPath(content_hash))) return absl::NotFoundError("no cached LUT " + content_hash);
+  if (!fs::exists(LutPath(content_hash)))
+    return absl::NotFoundError("no cached LUT " + content_hash);
   return Summarise(LutPath(content_hash));
 }
 

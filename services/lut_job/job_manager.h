@@ -90,8 +90,8 @@ class JobManager {
   std::string worker_;
   mutable std::mutex mu_;
   mutable std::condition_variable cv_;
-  std::map<std::string, std::shared_ptr<Job>> jobs_;      // by id
-  std::map<std::string, std::string> running_by_hash_;    // hash -> id
+  std::map<std::string, std::shared_ptr<Job>> jobs_;    // by id
+  std::map<std::string, std::string> running_by_hash_;  // hash -> id
   std::vector<std::thread> threads_;
   std::atomic<bool> stopping_{false};
   std::atomic<uint64_t> next_id_{1};

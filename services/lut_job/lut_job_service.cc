@@ -22,30 +22,57 @@ void ToProto(const JobSnapshot& s, v1::JobProgress* p) {
   p->set_job_id(s.id);
   p->set_content_hash(s.content_hash);
   switch (s.state) {
-    case JobState::kRunning: p->set_state(v1::JobProgress::STATE_RUNNING); break;
-    case JobState::kMerging: p->set_state(v1::JobProgress::STATE_MERGING); break;
-    case JobState::kDone: p->set_state(v1::JobProgress::STATE_DONE); break;
-    case JobState::kFailed: p->set_state(v1::JobProgress::STATE_FAILED); break;
+    case JobState::kRunning:
+      p->set_state(v1::JobProgress::STATE_RUNNING);
+      break;
+    case JobState::kMerging:
+      p->set_state(v1::JobProgress::STATE_MERGING);
+      break;
+    case JobState::kDone:
+      p->set_state(v1::JobProgress::STATE_DONE);
+      break;
+    case JobState::kFailed:
+      p->set_state(v1::JobProgress::STATE_FAILED);
+      break;
   }
   p->set_cells_done(s.cells_done);
   p->set_cells_total(s.cells_total);
-  p->set_fraction(s.cells_total ? static_cast<double>(s.cells_done) / static_cast<double>(s.cells_total) : 0);
+  p->set_fraction(
+      s.cells_total ? static_cast<double>(s.cells_done) / static_cast<double>(s.cells_total) : 0);
   p->set_cells_per_second(s.cells_per_second);
   p->set_eta_seconds(s.eta_seconds);
   p->set_error(s.error);
   if (s.lut) ToProto(*s.lut, p->mutable_lut());
 }
 
-bool Finished(const JobSnapshot& s) { return s.state == JobState::kDone || s.state == JobState::kFailed; }
+bool Finished(const JobSnapshot& s) {
+  return s.state == JobState::kDone || s.state == JobState::kFailed;
+}
 
 }  // namespace
 
 LutJobServiceImpl::LutJobServiceImpl(JobManager& jobs, prometheus::Registry& registry)
     : jobs_(jobs),
-      submitted_(prometheus::BuildCounter().Name("ilot_lut_jobs_submitted_total").Help("SubmitBuild calls accepted").Register(registry).Add({})),
-      cache_hits_(prometheus::BuildCounter().Name("ilot_lut_cache_hits_total").Help("Requests answered from the LUT cache").Register(registry).Add({})),
-      joined_(prometheus::BuildCounter().Name("ilot_lut_jobs_joined_total").Help("Requests that joined an identical running build").Register(registry).Add({})),
-      running_(prometheus::BuildGauge().Name("ilot_lut_jobs_running").Help("Builds in progress").Register(registry).Add({})) {}
+      submitted_(prometheus::BuildCounter()
+                     .Name("ilot_lut_jobs_submitted_total")
+                     .Help("SubmitBuild calls accepted")
+                     .Register(registry)
+                     .Add({})),
+      cache_hits_(prometheus::BuildCounter()
+                      .Name("ilot_lut_cache_hits_total")
+                      .Help("Requests answered from the LUT cache")
+                      .Register(registry)
+                      .Add({})),
+      joined_(prometheus::BuildCounter()
+                  .Name("ilot_lut_jobs_joined_total")
+                  .Help("Requests that joined an identical running build")
+                  .Register(registry)
+                  .Add({})),
+      running_(prometheus::BuildGauge()
+                   .Name("ilot_lut_jobs_running")
+                   .Help("Builds in progress")
+                   .Register(registry)
+                   .Add({})) {}
 
 grpc::Status LutJobServiceImpl::SubmitBuild(grpc::ServerContext*, const v1::SubmitBuildRequest* req,
                                             v1::SubmitBuildResponse* resp) {
@@ -57,9 +84,14 @@ grpc::Status LutJobServiceImpl::SubmitBuild(grpc::ServerContext*, const v1::Subm
     r.grid = rpc::FromProto(g);
   }
   switch (req->bodies()) {
-    case v1::SubmitBuildRequest::BODIES_ROBOT: r.bodies = {true, false}; break;
-    case v1::SubmitBuildRequest::BODIES_PARTS: r.bodies = {false, true}; break;
-    default: r.bodies = {true, true};
+    case v1::SubmitBuildRequest::BODIES_ROBOT:
+      r.bodies = {true, false};
+      break;
+    case v1::SubmitBuildRequest::BODIES_PARTS:
+      r.bodies = {false, true};
+      break;
+    default:
+      r.bodies = {true, true};
   }
   r.shards = req->shards() == 0 ? 2 : static_cast<int>(req->shards());
   auto res = jobs_.Submit(r);
@@ -95,19 +127,22 @@ grpc::Status LutJobServiceImpl::WatchJob(grpc::ServerContext* ctx, const v1::Wat
   return grpc::Status(grpc::StatusCode::CANCELLED, "cancelled");
 }
 
-grpc::Status LutJobServiceImpl::GetJob(grpc::ServerContext*, const v1::GetJobRequest* req, v1::JobProgress* resp) {
+grpc::Status LutJobServiceImpl::GetJob(grpc::ServerContext*, const v1::GetJobRequest* req,
+                                       v1::JobProgress* resp) {
   auto snap = jobs_.Get(req->job_id());
   if (!snap.ok()) return rpc::ToGrpc(snap.status());
   ToProto(*snap, resp);
   return grpc::Status::OK;
 }
 
-grpc::Status LutJobServiceImpl::ListLuts(grpc::ServerContext*, const v1::ListLutsRequest*, v1::ListLutsResponse* resp) {
+grpc::Status LutJobServiceImpl::ListLuts(grpc::ServerContext*, const v1::ListLutsRequest*,
+                                         v1::ListLutsResponse* resp) {
   for (const auto& s : jobs_.List()) ToProto(s, resp->add_luts());
   return grpc::Status::OK;
 }
 
-grpc::Status LutJobServiceImpl::GetLut(grpc::ServerContext*, const v1::GetLutRequest* req, v1::LutInfo* resp) {
+grpc::Status LutJobServiceImpl::GetLut(grpc::ServerContext*, const v1::GetLutRequest* req,
+                                       v1::LutInfo* resp) {
   auto s = jobs_.Lookup(req->content_hash());
   if (!s.ok()) return rpc::ToGrpc(s.status());
   ToProto(*s, resp);

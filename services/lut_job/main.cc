@@ -14,7 +14,9 @@ int main(int argc, char** argv) {
   const ilot::cli::Args args(argv + 1, argv + argc);
   const auto cache = ilot::cli::Flag(args, "--cache");
   if (!cache) {
-    std::fprintf(stderr, "usage: lut-job --cache DIR [--listen ADDR] [--metrics-listen ADDR] [--worker ILOTCTL]\n");
+    std::fprintf(
+        stderr,
+        "usage: lut-job --cache DIR [--listen ADDR] [--metrics-listen ADDR] [--worker ILOTCTL]\n");
     return 2;
   }
   const std::string self = std::filesystem::read_symlink("/proc/self/exe").parent_path().string();

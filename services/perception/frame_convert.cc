@@ -20,19 +20,26 @@ Rejection Reject(std::string reason, const std::string& sensor, const std::strin
 
 const char* DataName(v1::SensorFrame::DataCase c) {
   switch (c) {
-    case v1::SensorFrame::kDepth: return "depth image";
-    case v1::SensorFrame::kRgb: return "rgb image";
-    case v1::SensorFrame::kScan: return "laser scan";
-    case v1::SensorFrame::DATA_NOT_SET: break;
+    case v1::SensorFrame::kDepth:
+      return "depth image";
+    case v1::SensorFrame::kRgb:
+      return "rgb image";
+    case v1::SensorFrame::kScan:
+      return "laser scan";
+    case v1::SensorFrame::DATA_NOT_SET:
+      break;
   }
   return "no data";
 }
 
 v1::SensorFrame::DataCase DataOf(scenario::SensorKind kind) {
   switch (kind) {
-    case scenario::SensorKind::kTof: return v1::SensorFrame::kDepth;
-    case scenario::SensorKind::kRgb: return v1::SensorFrame::kRgb;
-    case scenario::SensorKind::kLidar: return v1::SensorFrame::kScan;
+    case scenario::SensorKind::kTof:
+      return v1::SensorFrame::kDepth;
+    case scenario::SensorKind::kRgb:
+      return v1::SensorFrame::kRgb;
+    case scenario::SensorKind::kLidar:
+      return v1::SensorFrame::kScan;
   }
   return v1::SensorFrame::DATA_NOT_SET;
 }
@@ -58,8 +65,9 @@ Checked<scenario::SensorFrame> FrameFromProto(const v1::SensorFrame& msg,
   if (index < 0) return Reject("unknown_sensor", name, "not in scenario " + sc.name);
   const scenario::SensorSpec& spec = sc.sensors[static_cast<std::size_t>(index)];
   if (msg.data_case() != DataOf(spec.kind)) {
-    return Reject(msg.data_case() == v1::SensorFrame::DATA_NOT_SET ? "empty" : "wrong_kind", name,
-                  absl::StrCat("a ", KindName(spec.kind), " sensor sent ", DataName(msg.data_case())));
+    return Reject(
+        msg.data_case() == v1::SensorFrame::DATA_NOT_SET ? "empty" : "wrong_kind", name,
+        absl::StrCat("a ", KindName(spec.kind), " sensor sent ", DataName(msg.data_case())));
   }
   if (msg.header().source_time_unix_ns() <= 0) {
     return Reject("no_timestamp", name, "source_time_unix_ns must be > 0");
@@ -75,10 +83,10 @@ Checked<scenario::SensorFrame> FrameFromProto(const v1::SensorFrame& msg,
       const auto h = static_cast<std::uint32_t>(spec.tof.K.height);
       if (d.width() != w || d.height() != h ||
           d.depth_m().size() != static_cast<std::size_t>(w) * h * sizeof(float)) {
-        return Reject("wrong_size", name,
-                      absl::StrCat("depth image ", d.width(), "x", d.height(), " with ",
-                                   d.depth_m().size(), " bytes; the sensor is ", w, "x", h,
-                                   " float32"));
+        return Reject(
+            "wrong_size", name,
+            absl::StrCat("depth image ", d.width(), "x", d.height(), " with ", d.depth_m().size(),
+                         " bytes; the sensor is ", w, "x", h, " float32"));
       }
       f.depth.width = static_cast<int>(w);
       f.depth.height = static_cast<int>(h);
@@ -155,12 +163,18 @@ Checked<scenario::JointState> JointStateFromProto(const v1::JointState& msg,
 
 v1::CellLabel ToProto(perception::CellLabel label) {
   switch (label) {
-    case perception::CellLabel::kUnknown: return v1::CELL_LABEL_UNKNOWN;
-    case perception::CellLabel::kFree: return v1::CELL_LABEL_FREE;
-    case perception::CellLabel::kRobot: return v1::CELL_LABEL_ROBOT;
-    case perception::CellLabel::kBackground: return v1::CELL_LABEL_BACKGROUND;
-    case perception::CellLabel::kHuman: return v1::CELL_LABEL_HUMAN;
-    case perception::CellLabel::kObstacle: return v1::CELL_LABEL_OBSTACLE;
+    case perception::CellLabel::kUnknown:
+      return v1::CELL_LABEL_UNKNOWN;
+    case perception::CellLabel::kFree:
+      return v1::CELL_LABEL_FREE;
+    case perception::CellLabel::kRobot:
+      return v1::CELL_LABEL_ROBOT;
+    case perception::CellLabel::kBackground:
+      return v1::CELL_LABEL_BACKGROUND;
+    case perception::CellLabel::kHuman:
+      return v1::CELL_LABEL_HUMAN;
+    case perception::CellLabel::kObstacle:
+      return v1::CELL_LABEL_OBSTACLE;
   }
   return v1::CELL_LABEL_UNKNOWN;
 }
@@ -173,9 +187,12 @@ std::string LabelName(perception::CellLabel label) {
 
 const char* KindName(scenario::SensorKind kind) {
   switch (kind) {
-    case scenario::SensorKind::kTof: return "tof";
-    case scenario::SensorKind::kRgb: return "rgb";
-    case scenario::SensorKind::kLidar: return "lidar";
+    case scenario::SensorKind::kTof:
+      return "tof";
+    case scenario::SensorKind::kRgb:
+      return "rgb";
+    case scenario::SensorKind::kLidar:
+      return "lidar";
   }
   return "?";
 }
@@ -192,12 +209,15 @@ v1::WorkspaceGrid ToProto(const perception::GridSpec& spec) {
   return g;
 }
 
-v1::TrackedPersonState ToProto(const perception::TrackedPerson& person, const Eigen::Isometry3d& X_W0) {
+v1::TrackedPersonState ToProto(const perception::TrackedPerson& person,
+                               const Eigen::Isometry3d& X_W0) {
   v1::TrackedPersonState p;
   p.set_id(person.id);
   // Frame 0 is upright (rotated about z only): floor positions map through its xy part.
-  const Eigen::Vector3d pos = X_W0 * Eigen::Vector3d(person.position_W.x(), person.position_W.y(), 0.0);
-  const Eigen::Vector3d vel = X_W0.linear() * Eigen::Vector3d(person.velocity_W_mps.x(), person.velocity_W_mps.y(), 0.0);
+  const Eigen::Vector3d pos =
+      X_W0 * Eigen::Vector3d(person.position_W.x(), person.position_W.y(), 0.0);
+  const Eigen::Vector3d vel =
+      X_W0.linear() * Eigen::Vector3d(person.velocity_W_mps.x(), person.velocity_W_mps.y(), 0.0);
   p.mutable_position_m()->set_x(pos.x());
   p.mutable_position_m()->set_y(pos.y());
   p.mutable_velocity_mps()->set_x(vel.x());
@@ -211,7 +231,8 @@ absl::StatusOr<scenario::GridSpecYaml> ParseGridFlag(const std::string& spec) {
   const std::vector<std::string> parts = absl::StrSplit(spec, ',');
   double v[7];
   if (parts.size() != 7) {
-    return absl::InvalidArgumentError("--grid: expected ox,oy,oz,cell,nx,ny,nz, got '" + spec + "'");
+    return absl::InvalidArgumentError("--grid: expected ox,oy,oz,cell,nx,ny,nz, got '" + spec +
+                                      "'");
   }
   for (std::size_t i = 0; i < 7; ++i) {
     if (!absl::SimpleAtod(parts[i], &v[i]) || !std::isfinite(v[i])) {

@@ -13,8 +13,10 @@ int main(int argc, char** argv) {
   const ilot::cli::Args args(argv + 1, argv + argc);
   const auto path = ilot::cli::Flag(args, "--scenario");
   if (!path) {
-    std::fprintf(stderr, "usage: perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--listen ADDR] "
-                 "[--metrics-listen ADDR]\n");
+    std::fprintf(
+        stderr,
+        "usage: perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--listen ADDR] "
+        "[--metrics-listen ADDR]\n");
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -31,9 +33,11 @@ int main(int argc, char** argv) {
   auto rig = ilot::scenario::PerceptionRig::Create(*scenario);
   if (!rig.ok()) return fail(rig.status());
   auto registry = std::make_shared<prometheus::Registry>();
-  ilot::perceptionsvc::PerceptionServiceImpl service(*std::move(scenario), *std::move(rig), *registry);
+  ilot::perceptionsvc::PerceptionServiceImpl service(*std::move(scenario), *std::move(rig),
+                                                     *registry);
   auto server = ilot::rpc::Server::Start(
-      ilot::rpc::ServerOptions::FromArgs("perception", args, "127.0.0.1:50063"), {&service}, registry);
+      ilot::rpc::ServerOptions::FromArgs("perception", args, "127.0.0.1:50063"), {&service},
+      registry);
   if (!server.ok()) return fail(server.status());
   const int sig = ilot::rpc::WaitForTerminationSignal();
   ilot::rpc::Log("perception", "INFO", "signal " + std::to_string(sig) + ": shutting down");

@@ -15,9 +15,9 @@ std::int64_t NowNs() {
 }
 
 constexpr perception::CellLabel kLabels[] = {
-    perception::CellLabel::kUnknown,    perception::CellLabel::kFree,
-    perception::CellLabel::kRobot,      perception::CellLabel::kBackground,
-    perception::CellLabel::kHuman,      perception::CellLabel::kObstacle};
+    perception::CellLabel::kUnknown, perception::CellLabel::kFree,
+    perception::CellLabel::kRobot,   perception::CellLabel::kBackground,
+    perception::CellLabel::kHuman,   perception::CellLabel::kObstacle};
 
 }  // namespace
 
@@ -42,11 +42,12 @@ PerceptionServiceImpl::PerceptionServiceImpl(scenario::Scenario scenario,
                    .Help("Grid subscribers that fell behind and were sent a snapshot instead")
                    .Register(registry)
                    .Add({})),
-      fuse_ms_(prometheus::BuildHistogram()
-                   .Name("ilot_perception_fuse_ms")
-                   .Help("Time to fuse one bundle of frames into the grid (ms)")
-                   .Register(registry)
-                   .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 5, 10, 20, 50, 100, 200})) {
+      fuse_ms_(
+          prometheus::BuildHistogram()
+              .Name("ilot_perception_fuse_ms")
+              .Help("Time to fuse one bundle of frames into the grid (ms)")
+              .Register(registry)
+              .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 5, 10, 20, 50, 100, 200})) {
   // Make every reason visible at 0 from the start, so dashboards and alerts see the series.
   for (const char* r : {"unknown_sensor", "wrong_kind", "wrong_size", "non_finite", "no_timestamp",
                         "empty", "out_of_order", "late", "fuse_failed"}) {
@@ -63,7 +64,8 @@ void PerceptionServiceImpl::Reject(const Rejection& r, v1::IngestSummary* summar
     ++(*summary->mutable_rejected_by_reason())[r.reason];
   }
   if (n <= 20 || n % 1000 == 0) {  // a broken driver must not flood the log
-    rpc::Log("perception", "WARN", absl::StrCat("rejected (", r.reason, ", #", n, "): ", r.message));
+    rpc::Log("perception", "WARN",
+             absl::StrCat("rejected (", r.reason, ", #", n, "): ", r.message));
   }
 }
 
@@ -75,16 +77,16 @@ void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary*
     const auto i = static_cast<std::size_t>(f.sensor);
     const std::string& name = scenario_.sensors[i].name;
     if (f.stamp_ns <= sensor_last_ns_[i]) {
-      return Reject({"out_of_order", absl::StrCat("sensor '", name, "': source time ", f.stamp_ns,
-                                                  " is not after its previous frame's ",
-                                                  sensor_last_ns_[i])},
-                    summary);
+      return Reject(
+          {"out_of_order", absl::StrCat("sensor '", name, "': source time ", f.stamp_ns,
+                                        " is not after its previous frame's ", sensor_last_ns_[i])},
+          summary);
     }
     if (f.stamp_ns < horizon_ns_) {
-      return Reject({"late", absl::StrCat("sensor '", name, "': source time ", f.stamp_ns,
-                                          " is ", horizon_ns_ - f.stamp_ns,
-                                          " ns behind inputs already accepted")},
-                    summary);
+      return Reject(
+          {"late", absl::StrCat("sensor '", name, "': source time ", f.stamp_ns, " is ",
+                                horizon_ns_ - f.stamp_ns, " ns behind inputs already accepted")},
+          summary);
     }
     FlushBefore(f.stamp_ns, summary);
     sensor_last_ns_[i] = f.stamp_ns;
@@ -99,16 +101,16 @@ void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary*
     if (const Rejection* r = std::get_if<Rejection>(&c)) return Reject(*r, summary);
     scenario::JointState& js = std::get<scenario::JointState>(c);
     if (js.stamp_ns <= joints_last_ns_) {
-      return Reject({"out_of_order", absl::StrCat("joint state: source time ", js.stamp_ns,
-                                                  " is not after the previous one's ",
-                                                  joints_last_ns_)},
-                    summary);
+      return Reject(
+          {"out_of_order", absl::StrCat("joint state: source time ", js.stamp_ns,
+                                        " is not after the previous one's ", joints_last_ns_)},
+          summary);
     }
     if (js.stamp_ns < horizon_ns_) {
-      return Reject({"late", absl::StrCat("joint state: source time ", js.stamp_ns, " is ",
-                                          horizon_ns_ - js.stamp_ns,
-                                          " ns behind inputs already accepted")},
-                    summary);
+      return Reject(
+          {"late", absl::StrCat("joint state: source time ", js.stamp_ns, " is ",
+                                horizon_ns_ - js.stamp_ns, " ns behind inputs already accepted")},
+          summary);
     }
     FlushBefore(js.stamp_ns, summary);
     joints_last_ns_ = js.stamp_ns;
@@ -204,7 +206,8 @@ v1::PeopleUpdate PerceptionServiceImpl::PeopleNow() const {
   u.mutable_header()->set_sequence(people_seq_);
   u.mutable_header()->set_source_time_unix_ns(fused_ns_);
   u.mutable_header()->set_publish_time_unix_ns(NowNs());
-  for (const perception::TrackedPerson& p : rig_->grid().people()) *u.add_people() = ToProto(p, rig_->X_W0());
+  for (const perception::TrackedPerson& p : rig_->grid().people())
+    *u.add_people() = ToProto(p, rig_->X_W0());
   return u;
 }
 
@@ -222,7 +225,8 @@ grpc::Status PerceptionServiceImpl::Ingest(grpc::ServerContext* ctx,
   return grpc::Status::OK;
 }
 
-grpc::Status PerceptionServiceImpl::GridUpdates(grpc::ServerContext* ctx, const v1::SubscribeRequest*,
+grpc::Status PerceptionServiceImpl::GridUpdates(grpc::ServerContext* ctx,
+                                                const v1::SubscribeRequest*,
                                                 grpc::ServerWriter<v1::GridDelta>* writer) {
   GridSubscriber me;
   {
@@ -271,7 +275,8 @@ grpc::Status PerceptionServiceImpl::GetStats(grpc::ServerContext*, const v1::Get
   resp->set_accepted_frames(accepted_frames_);
   resp->set_accepted_joint_states(accepted_joints_);
   resp->set_rejected(rejected_);
-  for (const auto& [reason, n] : rejected_by_reason_) (*resp->mutable_rejected_by_reason())[reason] = n;
+  for (const auto& [reason, n] : rejected_by_reason_)
+    (*resp->mutable_rejected_by_reason())[reason] = n;
   resp->set_grid_updates(seq_);
   resp->set_horizon_unix_ns(horizon_ns_);
   for (std::size_t i = 0; i < scenario_.sensors.size(); ++i) {

@@ -9,7 +9,9 @@ int main(int argc, char** argv) {
   const auto robot_path = ilot::cli::Flag(args, "--robot");
   const auto cspace = ilot::cli::Flag(args, "--cspace");
   if (!robot_path || !cspace) {
-    std::fprintf(stderr, "usage: planning --robot FILE --cspace ADDR [--delta CELLS] [--kh K] [--listen ADDR]\n");
+    std::fprintf(
+        stderr,
+        "usage: planning --robot FILE --cspace ADDR [--delta CELLS] [--kh K] [--listen ADDR]\n");
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -24,8 +26,11 @@ int main(int argc, char** argv) {
   auto replanner = ilot::replan::Replanner::Create(*robot, options);
   if (!replanner.ok()) return fail(replanner.status());
   auto registry = std::make_shared<prometheus::Registry>();
-  ilot::planningsvc::PlanningServiceImpl service(*std::move(robot), *std::move(replanner), *cspace, *registry);
-  auto server = ilot::rpc::Server::Start(ilot::rpc::ServerOptions::FromArgs("planning", args, "127.0.0.1:50063"), {&service}, registry);
+  ilot::planningsvc::PlanningServiceImpl service(*std::move(robot), *std::move(replanner), *cspace,
+                                                 *registry);
+  auto server = ilot::rpc::Server::Start(
+      ilot::rpc::ServerOptions::FromArgs("planning", args, "127.0.0.1:50063"), {&service},
+      registry);
   if (!server.ok()) return fail(server.status());
   ilot::rpc::WaitForTerminationSignal();
   service.Close();

@@ -4,22 +4,26 @@
 #include <numeric>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/robot/inverse_kinematics.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
-#include "ilot/robot/inverse_kinematics.h"
 
 namespace ilot::planningsvc {
 namespace {
 
 int64_t NowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 void Expand(const google::protobuf::RepeatedField<uint32_t>& runs, std::vector<uint8_t>& out) {
   std::fill(out.begin(), out.end(), 0);
   for (int i = 0; i + 1 < runs.size(); i += 2) {
     const size_t a = runs[i], n = runs[i + 1];
-    if (a + n <= out.size()) std::fill(out.begin() + static_cast<int64_t>(a), out.begin() + static_cast<int64_t>(a + n), 1);
+    if (a + n <= out.size())
+      std::fill(out.begin() + static_cast<int64_t>(a), out.begin() + static_cast<int64_t>(a + n),
+                1);
   }
 }
 
@@ -30,8 +34,16 @@ PlanningServiceImpl::PlanningServiceImpl(robot::RobotModel robot, replan::Replan
     : robot_(std::move(robot)),
       cspace_address_(std::move(cspace_address)),
       replanner_(std::move(replanner)),
-      replan_ms_(prometheus::BuildHistogram().Name("ilot_planning_replan_ms").Help("Maps + plan + fusion + timing per C-space update (ms)").Register(registry).Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 5, 10, 20, 50, 100, 200})),
-      outcomes_(prometheus::BuildCounter().Name("ilot_planning_outcomes_total").Help("Replans by outcome").Register(registry)) {
+      replan_ms_(
+          prometheus::BuildHistogram()
+              .Name("ilot_planning_replan_ms")
+              .Help("Maps + plan + fusion + timing per C-space update (ms)")
+              .Register(registry)
+              .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 5, 10, 20, 50, 100, 200})),
+      outcomes_(prometheus::BuildCounter()
+                    .Name("ilot_planning_outcomes_total")
+                    .Help("Replans by outcome")
+                    .Register(registry)) {
   sub_thread_ = std::thread([this] { SubscribeLoop(); });
 }
 
@@ -61,8 +73,10 @@ void PlanningServiceImpl::SubscribeLoop() {
     v1::CSpaceUpdate u;
     while (reader->Read(&u)) {
       connected_.store(true);
-      if (static_cast<size_t>(std::accumulate(u.dims().begin(), u.dims().end(), uint64_t{1}, std::multiplies<>())) != cells) {
-        rpc::Log("planning", "ERROR", "C-space dims of the cspace service differ from the robot's: ignoring update");
+      if (static_cast<size_t>(std::accumulate(u.dims().begin(), u.dims().end(), uint64_t{1},
+                                              std::multiplies<>())) != cells) {
+        rpc::Log("planning", "ERROR",
+                 "C-space dims of the cspace service differ from the robot's: ignoring update");
         continue;
       }
       Expand(u.obstacle_runs(), obstacle);
@@ -115,18 +129,21 @@ void PlanningServiceImpl::ReplanLocked() {
   trajectories_.Publish(t);
 }
 
-grpc::Status PlanningServiceImpl::SetGoal(grpc::ServerContext*, const v1::SetGoalRequest* req, v1::SetGoalResponse* resp) {
+grpc::Status PlanningServiceImpl::SetGoal(grpc::ServerContext*, const v1::SetGoalRequest* req,
+                                          v1::SetGoalResponse* resp) {
   const int n = robot_.planning_dofs();
   Eigen::VectorXd goal(n);
   if (req->has_joints()) {
     if (req->joints().values_size() != n) {
-      return {grpc::StatusCode::INVALID_ARGUMENT, absl::StrCat("goal needs ", n, " joint values, got ", req->joints().values_size())};
+      return {grpc::StatusCode::INVALID_ARGUMENT,
+              absl::StrCat("goal needs ", n, " joint values, got ", req->joints().values_size())};
     }
     for (int i = 0; i < n; ++i) {
       const double v = req->joints().values(i);
       const auto& j = robot_.joints()[static_cast<size_t>(i)];
       if (!std::isfinite(v) || v < j.min || v > j.max) {
-        return {grpc::StatusCode::INVALID_ARGUMENT, absl::StrCat("goal joint ", j.name, " = ", v, " is outside its limits")};
+        return {grpc::StatusCode::INVALID_ARGUMENT,
+                absl::StrCat("goal joint ", j.name, " = ", v, " is outside its limits")};
       }
       goal[i] = v;
     }
@@ -151,14 +168,17 @@ grpc::Status PlanningServiceImpl::SetGoal(grpc::ServerContext*, const v1::SetGoa
   return grpc::Status::OK;
 }
 
-grpc::Status PlanningServiceImpl::SetRobotState(grpc::ServerContext*, const v1::RobotState* req, v1::SetRobotStateResponse*) {
+grpc::Status PlanningServiceImpl::SetRobotState(grpc::ServerContext*, const v1::RobotState* req,
+                                                v1::SetRobotStateResponse*) {
   const int n = robot_.planning_dofs();
   if (req->positions_size() != n) {
-    return {grpc::StatusCode::INVALID_ARGUMENT, absl::StrCat("state needs ", n, " joint values, got ", req->positions_size())};
+    return {grpc::StatusCode::INVALID_ARGUMENT,
+            absl::StrCat("state needs ", n, " joint values, got ", req->positions_size())};
   }
   Eigen::VectorXd q(n);
   for (int i = 0; i < n; ++i) {
-    if (!std::isfinite(req->positions(i))) return {grpc::StatusCode::INVALID_ARGUMENT, "state has a non-finite value"};
+    if (!std::isfinite(req->positions(i)))
+      return {grpc::StatusCode::INVALID_ARGUMENT, "state has a non-finite value"};
     q[i] = req->positions(i);
   }
   std::lock_guard<std::mutex> lock(mu_);
@@ -168,12 +188,15 @@ grpc::Status PlanningServiceImpl::SetRobotState(grpc::ServerContext*, const v1::
   return grpc::Status::OK;
 }
 
-grpc::Status PlanningServiceImpl::Trajectories(grpc::ServerContext* ctx, const v1::SubscribeTrajectoriesRequest*,
+grpc::Status PlanningServiceImpl::Trajectories(grpc::ServerContext* ctx,
+                                               const v1::SubscribeTrajectoriesRequest*,
                                                grpc::ServerWriter<v1::Trajectory>* writer) {
   return trajectories_.Serve(ctx, writer, trajectories_.Subscribe());
 }
 
-grpc::Status PlanningServiceImpl::GetStatus(grpc::ServerContext*, const v1::GetPlanningStatusRequest*, v1::PlanningStatus* resp) {
+grpc::Status PlanningServiceImpl::GetStatus(grpc::ServerContext*,
+                                            const v1::GetPlanningStatusRequest*,
+                                            v1::PlanningStatus* resp) {
   std::lock_guard<std::mutex> lock(mu_);
   resp->set_cspace_updates(cspace_updates_);
   resp->set_trajectories(seq_);

@@ -20,15 +20,18 @@ namespace ilot::planningsvc {
 
 class PlanningServiceImpl final : public v1::PlanningService::Service {
  public:
-  PlanningServiceImpl(robot::RobotModel robot, replan::Replanner replanner, std::string cspace_address,
-                      prometheus::Registry& registry);
+  PlanningServiceImpl(robot::RobotModel robot, replan::Replanner replanner,
+                      std::string cspace_address, prometheus::Registry& registry);
   ~PlanningServiceImpl() override;  ///< stops the C-space subscription
 
-  grpc::Status SetGoal(grpc::ServerContext* ctx, const v1::SetGoalRequest* req, v1::SetGoalResponse* resp) override;
-  grpc::Status SetRobotState(grpc::ServerContext* ctx, const v1::RobotState* req, v1::SetRobotStateResponse* resp) override;
+  grpc::Status SetGoal(grpc::ServerContext* ctx, const v1::SetGoalRequest* req,
+                       v1::SetGoalResponse* resp) override;
+  grpc::Status SetRobotState(grpc::ServerContext* ctx, const v1::RobotState* req,
+                             v1::SetRobotStateResponse* resp) override;
   grpc::Status Trajectories(grpc::ServerContext* ctx, const v1::SubscribeTrajectoriesRequest* req,
                             grpc::ServerWriter<v1::Trajectory>* writer) override;
-  grpc::Status GetStatus(grpc::ServerContext* ctx, const v1::GetPlanningStatusRequest* req, v1::PlanningStatus* resp) override;
+  grpc::Status GetStatus(grpc::ServerContext* ctx, const v1::GetPlanningStatusRequest* req,
+                         v1::PlanningStatus* resp) override;
   void Close();
 
  private:

@@ -22,7 +22,9 @@ int main(int argc, char** argv) {
   const double factor = std::strtod(rtf.c_str(), &end);
   if (!path || *end != '\0' || !std::isfinite(factor) || factor <= 0 ||
       (seed && seed->find_first_not_of("0123456789") != std::string::npos)) {
-    std::fprintf(stderr, "usage: ilot-sim --scenario FILE [--seed N>=0] [--realtime-factor F>0] [--listen ADDR]\n");
+    std::fprintf(
+        stderr,
+        "usage: ilot-sim --scenario FILE [--seed N>=0] [--realtime-factor F>0] [--listen ADDR]\n");
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -50,7 +52,8 @@ int main(int argc, char** argv) {
   auto registry = std::make_shared<prometheus::Registry>();
   ilot::simsvc::SimServiceImpl service(*std::move(sim), factor, *registry);
   auto server = ilot::rpc::Server::Start(
-      ilot::rpc::ServerOptions::FromArgs("ilot-sim", args, "127.0.0.1:50064"), {&service}, registry);
+      ilot::rpc::ServerOptions::FromArgs("ilot-sim", args, "127.0.0.1:50064"), {&service},
+      registry);
   if (!server.ok()) return fail(server.status());
   service.Start();
   const int sig = ilot::rpc::WaitForTerminationSignal();

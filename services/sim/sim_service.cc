@@ -17,8 +17,8 @@ std::int64_t UnixNowNs() {
 
 }  // namespace
 
-SimServiceImpl::SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim,
-                               double realtime_factor, prometheus::Registry& registry)
+SimServiceImpl::SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
+                               prometheus::Registry& registry)
     : sim_(std::move(sim)),
       realtime_factor_(realtime_factor),
       published_(prometheus::BuildCounter()
@@ -148,7 +148,8 @@ grpc::Status SimServiceImpl::Sensors(grpc::ServerContext* ctx, const v1::Subscri
 v1::ControllerState SimServiceImpl::StateLocked() const {
   v1::ControllerState s;
   s.set_source_time_unix_ns(epoch_unix_ns_ + sim_->now_ns());
-  s.mutable_positions_rad_or_m()->Assign(sim_->joint_positions().begin(), sim_->joint_positions().end());
+  s.mutable_positions_rad_or_m()->Assign(sim_->joint_positions().begin(),
+                                         sim_->joint_positions().end());
   s.mutable_velocities()->Assign(sim_->joint_velocities().begin(), sim_->joint_velocities().end());
   s.set_speed_override(sim_->speed_override());
   s.set_protective_stop(sim_->protective_stop());
@@ -166,7 +167,8 @@ grpc::Status SimServiceImpl::SetTrajectory(grpc::ServerContext*, const v1::Joint
   return grpc::Status::OK;
 }
 
-grpc::Status SimServiceImpl::SetSpeedOverride(grpc::ServerContext*, const v1::SpeedOverrideRequest* req,
+grpc::Status SimServiceImpl::SetSpeedOverride(grpc::ServerContext*,
+                                              const v1::SpeedOverrideRequest* req,
                                               v1::ControllerState* resp) {
   if (!std::isfinite(req->factor())) {
     return {grpc::StatusCode::INVALID_ARGUMENT, "speed override must be finite"};
@@ -177,11 +179,13 @@ grpc::Status SimServiceImpl::SetSpeedOverride(grpc::ServerContext*, const v1::Sp
   return grpc::Status::OK;
 }
 
-grpc::Status SimServiceImpl::ProtectiveStop(grpc::ServerContext*, const v1::ProtectiveStopRequest* req,
+grpc::Status SimServiceImpl::ProtectiveStop(grpc::ServerContext*,
+                                            const v1::ProtectiveStopRequest* req,
                                             v1::ControllerState* resp) {
   std::lock_guard<std::mutex> lock(sim_mu_);
   sim_->SetProtectiveStop(req->engaged());
-  rpc::Log("ilot-sim", "INFO", req->engaged() ? "protective stop engaged" : "protective stop released");
+  rpc::Log("ilot-sim", "INFO",
+           req->engaged() ? "protective stop engaged" : "protective stop released");
   *resp = StateLocked();
   return grpc::Status::OK;
 }

@@ -23,7 +23,8 @@ void Increment(uint16_t* count, std::unordered_map<uint32_t, uint32_t>& excess, 
       }
     }
     p[i] = static_cast<uint16_t>(v + 1);
-    if (v == 0) [[unlikely]] touch(start + i);
+    if (v == 0) [[unlikely]]
+      touch(start + i);
   }
 }
 
@@ -44,7 +45,8 @@ void Decrement(uint16_t* count, std::unordered_map<uint32_t, uint32_t>& excess, 
       }
     }
     p[i] = static_cast<uint16_t>(v - 1);
-    if (v == 1) [[unlikely]] touch(start + i);
+    if (v == 1) [[unlikely]]
+      touch(start + i);
   }
 }
 
@@ -64,7 +66,8 @@ CSpaceProjection::CSpaceProjection(std::shared_ptr<RunSource> robot) {
 absl::StatusOr<CSpaceProjection> CSpaceProjection::Create(std::shared_ptr<RunSource> robot) {
   if (robot == nullptr) return absl::InvalidArgumentError("null robot run source");
   if (robot->CSpaceCells() == 0 || robot->CSpaceCells() > UINT32_MAX) {
-    return absl::InvalidArgumentError(absl::StrCat("unsupported C-space size ", robot->CSpaceCells()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("unsupported C-space size ", robot->CSpaceCells()));
   }
   return CSpaceProjection(std::move(robot));
 }
@@ -72,7 +75,8 @@ absl::StatusOr<CSpaceProjection> CSpaceProjection::Create(std::shared_ptr<RunSou
 absl::StatusOr<int> CSpaceProjection::AddPart(std::shared_ptr<RunSource> part, bool enabled) {
   if (part == nullptr) return absl::InvalidArgumentError("null part run source");
   if (!(part->grid() == grid())) {
-    return absl::InvalidArgumentError("part source has a different workspace grid than the robot's");
+    return absl::InvalidArgumentError(
+        "part source has a different workspace grid than the robot's");
   }
   if (part->cspace_dims() != cspace_dims()) {
     return absl::InvalidArgumentError("part source has a different C-space than the robot's");
@@ -99,7 +103,8 @@ absl::Status CSpaceProjection::SetPartEnabled(int part, bool enabled) {
   // Order matters for NeedsCheck: count the source while it is active in either direction.
   if (enabled) sources_[s].enabled = true;
   for (size_t c = 0; c < labels_.size(); ++c) {
-    if (labels_[c] != 0) Walk(s, static_cast<int64_t>(c), static_cast<Label>(labels_[c]), enabled ? 1 : -1);
+    if (labels_[c] != 0)
+      Walk(s, static_cast<int64_t>(c), static_cast<Label>(labels_[c]), enabled ? 1 : -1);
   }
   sources_[s].enabled = enabled;
   return absl::OkStatus();
@@ -109,7 +114,8 @@ absl::Status CSpaceProjection::Check(std::span<const LabelledCell> cells) const 
   const auto n = static_cast<int64_t>(labels_.size());
   for (const LabelledCell& lc : cells) {
     if (lc.cell < 0 || lc.cell >= n) {
-      return absl::InvalidArgumentError(absl::StrCat("workspace cell ", lc.cell, " outside [0, ", n, ")"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("workspace cell ", lc.cell, " outside [0, ", n, ")"));
     }
     if (static_cast<uint8_t>(lc.label) > 2) {
       return absl::InvalidArgumentError(

@@ -55,8 +55,8 @@ absl::StatusOr<RunSource> RunSource::FromRuns(const grid::WorkspaceGrid& grid,
     s.begin_[c] = static_cast<int64_t>(s.runs_.size());
     for (const lut::Run& r : runs[c]) {
       if (r.length == 0 || uint64_t{r.start} + r.length > s.ccells_) {
-        return absl::InvalidArgumentError(absl::StrCat("cell ", c, ": run [", r.start, ", +",
-                                                       r.length, ") outside ", s.ccells_, " C-cells"));
+        return absl::InvalidArgumentError(absl::StrCat(
+            "cell ", c, ": run [", r.start, ", +", r.length, ") outside ", s.ccells_, " C-cells"));
       }
       s.runs_.push_back(r);
     }

@@ -1,11 +1,12 @@
 // CSpaceProjection against a brute-force recount, on a real (small) SCARA LUT built here.
+#include "ilot/cspace/cspace_projection.h"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <random>
 
-#include "ilot/cspace/cspace_projection.h"
 #include "ilot/lut/lut_file.h"
 
 namespace ilot::cspace {
@@ -62,8 +63,8 @@ std::shared_ptr<RunSource> Open(const std::string& path) {
 struct Reference {
   std::vector<uint32_t> obstacle, human;
 };
-Reference Recount(std::span<const uint8_t> labels, const std::vector<std::shared_ptr<RunSource>>& srcs,
-                  uint64_t ccells) {
+Reference Recount(std::span<const uint8_t> labels,
+                  const std::vector<std::shared_ptr<RunSource>>& srcs, uint64_t ccells) {
   Reference r{std::vector<uint32_t>(ccells, 0), std::vector<uint32_t>(ccells, 0)};
   for (size_t c = 0; c < labels.size(); ++c) {
     if (labels[c] == 0) continue;
@@ -99,7 +100,8 @@ std::vector<LabelledCell> RandomCells(std::mt19937& rng, int64_t wcells, int n) 
 
 TEST(CSpaceProjection, LutSourceRunsEqualProjector) {
   auto file = Open(BuiltLuts().robot);
-  auto proj = RunSource::FromProjector(ScaraWithTool(), SmallGrid(), {.robot = true, .parts = false});
+  auto proj =
+      RunSource::FromProjector(ScaraWithTool(), SmallGrid(), {.robot = true, .parts = false});
   EXPECT_STREQ(file->kind(), "file");
   EXPECT_STREQ(proj.kind(), "projector");
   EXPECT_EQ(file->cspace_dims(), proj.cspace_dims());
@@ -134,7 +136,8 @@ TEST(CSpaceProjection, IncrementalEqualsRebuildAfterRandomDeltas) {
     // Mix single deltas and whole-grid label updates.
     if (step % 50 == 49) {
       std::vector<uint8_t> labels(dut->labels().begin(), dut->labels().end());
-      for (const auto& lc : RandomCells(rng, wcells, 60)) labels[static_cast<size_t>(lc.cell)] = static_cast<uint8_t>(lc.label);
+      for (const auto& lc : RandomCells(rng, wcells, 60))
+        labels[static_cast<size_t>(lc.cell)] = static_cast<uint8_t>(lc.label);
       ASSERT_TRUE(dut->ApplyLabels(labels).ok());
     } else {
       ASSERT_TRUE(dut->Apply(RandomCells(rng, wcells, batch(rng))).ok());
@@ -165,12 +168,14 @@ TEST(CSpaceProjection, IncrementalEqualsRebuildAfterRandomDeltas) {
   ASSERT_TRUE(fresh.ok());
   std::vector<LabelledCell> occupied;
   for (size_t c = 0; c < dut->labels().size(); ++c) {
-    if (dut->labels()[c] != 0) occupied.push_back({static_cast<int64_t>(c), static_cast<Label>(dut->labels()[c])});
+    if (dut->labels()[c] != 0)
+      occupied.push_back({static_cast<int64_t>(c), static_cast<Label>(dut->labels()[c])});
   }
   EXPECT_GT(occupied.size(), 100u);
   ASSERT_TRUE(fresh->Rebuild(occupied).ok());
   fresh->Publish();
-  EXPECT_TRUE(std::equal(fresh->obstacle().begin(), fresh->obstacle().end(), dut->obstacle().begin()));
+  EXPECT_TRUE(
+      std::equal(fresh->obstacle().begin(), fresh->obstacle().end(), dut->obstacle().begin()));
   EXPECT_TRUE(std::equal(fresh->human().begin(), fresh->human().end(), dut->human().begin()));
   EXPECT_GT(dut->OccupiedCells(Label::kObstacle) + dut->OccupiedCells(Label::kHuman), 0);
 }
@@ -202,11 +207,13 @@ TEST(CSpaceProjection, PartOnOffEqualsRebuildWithAndWithoutPart) {
     }
     std::vector<LabelledCell> occ;
     for (size_t c = 0; c < dut->labels().size(); ++c) {
-      if (dut->labels()[c] != 0) occ.push_back({static_cast<int64_t>(c), static_cast<Label>(dut->labels()[c])});
+      if (dut->labels()[c] != 0)
+        occ.push_back({static_cast<int64_t>(c), static_cast<Label>(dut->labels()[c])});
     }
     ASSERT_TRUE(fresh->Rebuild(occ).ok());
     fresh->Publish();
-    EXPECT_TRUE(std::equal(fresh->obstacle().begin(), fresh->obstacle().end(), dut->obstacle().begin()));
+    EXPECT_TRUE(
+        std::equal(fresh->obstacle().begin(), fresh->obstacle().end(), dut->obstacle().begin()));
     EXPECT_TRUE(std::equal(fresh->human().begin(), fresh->human().end(), dut->human().begin()));
   }
 }
@@ -246,7 +253,8 @@ TEST(CSpaceProjection, CountersPastUint16StayExact) {
   auto changed = dut->Publish();
   EXPECT_EQ(dut->ObstacleCount(0), 3u);
   EXPECT_EQ(dut->ObstacleCount(4), 0u);
-  EXPECT_EQ(std::vector<uint32_t>(changed.begin(), changed.end()), (std::vector<uint32_t>{4, 5, 6, 7}));
+  EXPECT_EQ(std::vector<uint32_t>(changed.begin(), changed.end()),
+            (std::vector<uint32_t>{4, 5, 6, 7}));
   EXPECT_EQ(dut->obstacle()[0], 1);
   EXPECT_EQ(dut->obstacle()[4], 0);
 }
@@ -259,11 +267,13 @@ TEST(CSpaceProjection, RejectsBadInput) {
   EXPECT_EQ(dut->Apply(bad).code(), absl::StatusCode::kInvalidArgument);
   const std::vector<LabelledCell> bad_label{{0, static_cast<Label>(7)}};
   EXPECT_EQ(dut->Rebuild(bad_label).code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(dut->ApplyLabels(std::vector<uint8_t>(3, 0)).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(dut->ApplyLabels(std::vector<uint8_t>(3, 0)).code(),
+            absl::StatusCode::kInvalidArgument);
   EXPECT_EQ(dut->SetPartEnabled(1, true).code(), absl::StatusCode::kInvalidArgument);
   // A part with another grid is refused.
   const grid::WorkspaceGrid other{{0, 0, 0}, 0.1, {2, 2, 2}};
-  auto table = RunSource::FromRuns(other, robot->cspace_dims(), std::vector<std::vector<lut::Run>>(8));
+  auto table =
+      RunSource::FromRuns(other, robot->cspace_dims(), std::vector<std::vector<lut::Run>>(8));
   ASSERT_TRUE(table.ok());
   EXPECT_EQ(dut->AddPart(std::make_shared<RunSource>(*std::move(table)), true).status().code(),
             absl::StatusCode::kInvalidArgument);

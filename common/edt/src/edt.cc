@@ -28,8 +28,8 @@ namespace ilot::edt {
 namespace {
 
 constexpr float kInf = std::numeric_limits<float>::infinity();
-constexpr int kBlock = 16;     // lines gathered per strided block (16 floats = 64 bytes)
-constexpr int kFar = 1 << 29;  // "no obstacle" sentinel distance in the 1-D scan
+constexpr int kBlock = 16;          // lines gathered per strided block (16 floats = 64 bytes)
+constexpr int kFar = 1 << 29;       // "no obstacle" sentinel distance in the 1-D scan
 constexpr int kDirectLimit = 1024;  // kDirect beyond this length falls back to FH (n^2 tables)
 // kAuto: the direct kernel up to kDirectMaxLen cells; on axes longer than kDirectNoBudgetLen a
 // block is handed to FH once it has tried more than kDirectBudget candidates per cell, and the
@@ -43,8 +43,8 @@ struct Axis {
   int64_t stride = 1;  // flat-index step of one cell along the axis
   float w2 = 1.0F;     // squared weight
   bool periodic = false;
-  int half = 0;  // periodic: cells unrolled on each side ((n - 1) / 2)
-  int ext = 1;   // length of the unrolled line
+  int half = 0;                              // periodic: cells unrolled on each side ((n - 1) / 2)
+  int ext = 1;                               // length of the unrolled line
   Algorithm alg = Algorithm::kFelzenszwalb;  // for strided passes: kFelzenszwalb/kSegments/kDirect
   // kDirect: for each q, the cells p in increasing distance order and that squared distance.
   // direct_budget: candidates per cell (on average over a block) before handing the block to
@@ -192,8 +192,8 @@ inline float Cross(int a1, int b1, float h1, int a2, int b2, float h2, float w2,
   const float fa2 = static_cast<float>(a2);
   const float fb1 = static_cast<float>(b1);
   // Left shoulder of the new run against the right shoulder of the old one.
-  const float s = ((h2 + w2 * fa2 * fa2) - (h1 + w2 * fb1 * fb1)) * inv_2w2 /
-                  static_cast<float>(a2 - b1);
+  const float s =
+      ((h2 + w2 * fa2 * fa2) - (h1 + w2 * fb1 * fb1)) * inv_2w2 / static_cast<float>(a2 - b1);
   if (s < fb1) {
     // The new run is already lower at b1 (so h2 < h1): its left shoulder meets the old flat
     // part at g = h1, i.e. x = a2 - sqrt((h1 - h2) / w2) (thesis: s = v - sqrt(g_seg^2 -
@@ -202,8 +202,7 @@ inline float Cross(int a1, int b1, float h1, int a2, int b2, float h2, float w2,
     const float x = fa2 - std::sqrt((h1 - h2) * inv_w2);
     if (x >= static_cast<float>(a1)) return x;
     const float fa1 = static_cast<float>(a1);
-    return ((h2 + w2 * fa2 * fa2) - (h1 + w2 * fa1 * fa1)) * inv_2w2 /
-           static_cast<float>(a2 - a1);
+    return ((h2 + w2 * fa2 * fa2) - (h1 + w2 * fa1 * fa1)) * inv_2w2 / static_cast<float>(a2 - a1);
   }
   if (s > fa2) {
     // Still higher at a2 (h2 > h1): the old right shoulder meets the new flat part.
@@ -211,8 +210,7 @@ inline float Cross(int a1, int b1, float h1, int a2, int b2, float h2, float w2,
     const float x = fb1 + std::sqrt((h2 - h1) * inv_w2);
     if (x <= static_cast<float>(b2)) return x;
     const float fb2 = static_cast<float>(b2);
-    return ((h2 + w2 * fb2 * fb2) - (h1 + w2 * fb1 * fb1)) * inv_2w2 /
-           static_cast<float>(b2 - b1);
+    return ((h2 + w2 * fb2 * fb2) - (h1 + w2 * fb1 * fb1)) * inv_2w2 / static_cast<float>(b2 - b1);
   }
   return s;
 }
@@ -353,19 +351,17 @@ typedef int32_t VecI __attribute__((vector_size(kBlock * sizeof(int32_t))));
   T v;                         \
   std::memcpy(&(v), (p), sizeof(T))
 
-#define ILOT_EDT_HMAX(w, v)                                                                    \
-  do {                                                                                         \
-    VecF m_ = (v);                                                                             \
-    VecF s_ = __builtin_shufflevector(m_, m_, 8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, \
-                                      6, 7);                                                   \
-    m_ = m_ > s_ ? m_ : s_;                                                                    \
-    s_ = __builtin_shufflevector(m_, m_, 4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10,    \
-                                 11);                                                          \
-    m_ = m_ > s_ ? m_ : s_;                                                                    \
-    s_ = __builtin_shufflevector(m_, m_, 2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12,    \
-                                 13);                                                          \
-    m_ = m_ > s_ ? m_ : s_;                                                                    \
-    (w) = m_[0] > m_[1] ? m_[0] : m_[1];                                                       \
+#define ILOT_EDT_HMAX(w, v)                                                                     \
+  do {                                                                                          \
+    VecF m_ = (v);                                                                              \
+    VecF s_ =                                                                                   \
+        __builtin_shufflevector(m_, m_, 8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7);  \
+    m_ = m_ > s_ ? m_ : s_;                                                                     \
+    s_ = __builtin_shufflevector(m_, m_, 4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10, 11); \
+    m_ = m_ > s_ ? m_ : s_;                                                                     \
+    s_ = __builtin_shufflevector(m_, m_, 2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13); \
+    m_ = m_ > s_ ? m_ : s_;                                                                     \
+    (w) = m_[0] > m_[1] ? m_[0] : m_[1];                                                        \
   } while (false)
 
 static_assert(kBlock == 16, "the shuffles above assume 16 lanes");
@@ -373,29 +369,29 @@ static_assert(kBlock == 16, "the shuffles above assume 16 lanes");
 // Copies the block (rows of `bw` lanes at stride S) into in[cell][lane], padding lanes with
 // +inf, and returns kIdentity when the pass would be the identity: all +inf (nothing reachable yet)
 // or all 0 (solid obstacle; a partial block never counts as that because of its padding).
-#define ILOT_EDT_GATHER()                                                  \
-  VecF lo_v = {};                                                          \
-  VecF hi_v = {};                                                          \
-  for (int l = 0; l < kBlock; ++l) lo_v[l] = kInf;                         \
-  for (int i = 0; i < n; ++i) {                                            \
-    const float* row = src + i * S;                                        \
-    float* dst = in + i * kBlock;                                          \
-    if (bw == kBlock) {                                                    \
-      std::memcpy(dst, row, sizeof(VecF));                                 \
-    } else {                                                               \
-      for (int l = 0; l < bw; ++l) dst[l] = row[l];                        \
-      for (int l = bw; l < kBlock; ++l) dst[l] = kInf;                     \
-    }                                                                      \
-    ILOT_EDT_LOAD(VecF, v, dst);                                           \
-    lo_v = v < lo_v ? v : lo_v;                                            \
-    hi_v = v > hi_v ? v : hi_v;                                            \
-  }                                                                        \
-  float lo = kInf;                                                         \
-  float hi = 0.0F;                                                         \
-  for (int l = 0; l < kBlock; ++l) {                                       \
-    lo = lo_v[l] < lo ? lo_v[l] : lo;                                      \
-    hi = hi_v[l] > hi ? hi_v[l] : hi;                                      \
-  }                                                                        \
+#define ILOT_EDT_GATHER()                              \
+  VecF lo_v = {};                                      \
+  VecF hi_v = {};                                      \
+  for (int l = 0; l < kBlock; ++l) lo_v[l] = kInf;     \
+  for (int i = 0; i < n; ++i) {                        \
+    const float* row = src + i * S;                    \
+    float* dst = in + i * kBlock;                      \
+    if (bw == kBlock) {                                \
+      std::memcpy(dst, row, sizeof(VecF));             \
+    } else {                                           \
+      for (int l = 0; l < bw; ++l) dst[l] = row[l];    \
+      for (int l = bw; l < kBlock; ++l) dst[l] = kInf; \
+    }                                                  \
+    ILOT_EDT_LOAD(VecF, v, dst);                       \
+    lo_v = v < lo_v ? v : lo_v;                        \
+    hi_v = v > hi_v ? v : hi_v;                        \
+  }                                                    \
+  float lo = kInf;                                     \
+  float hi = 0.0F;                                     \
+  for (int l = 0; l < kBlock; ++l) {                   \
+    lo = lo_v[l] < lo ? lo_v[l] : lo;                  \
+    hi = hi_v[l] > hi ? hi_v[l] : hi;                  \
+  }                                                    \
   if (lo == kInf || hi == 0.0F) return kIdentity
 
 // Returns kIdentity (nothing to do), kDone, or kGaveUp once more than `budget` candidates were
@@ -442,9 +438,8 @@ int DirectBlock(float* __restrict src, int64_t S, int bw, int n, float* __restri
 
 ILOT_EDT_CLONES
 int DirectBlockNearest(float* __restrict src, int32_t* __restrict nsrc, int64_t S, int bw, int n,
-                       float* __restrict in, int32_t* __restrict nin,
-                       const int* __restrict order_p, const float* __restrict order_d2,
-                       int64_t budget) {
+                       float* __restrict in, int32_t* __restrict nin, const int* __restrict order_p,
+                       const float* __restrict order_d2, int64_t budget) {
   ILOT_EDT_GATHER();
   int64_t tried = 0;
   for (int i = 0; i < n; ++i) {
@@ -534,7 +529,7 @@ void StridedPassEnvelope(float* d2, int32_t* near, const Axis& ax, int64_t base,
         if (lo == kInf || hi == 0.0F) continue;
         any = true;
         if (ax.periodic) {
-          std::copy(line + n, line + e0 + n, line);           // cells n-half .. n-1 before 0
+          std::copy(line + n, line + e0 + n, line);            // cells n-half .. n-1 before 0
           std::copy(line + e0, line + 2 * e0, line + e0 + n);  // cells 0 .. half-1 after n-1
           if constexpr (kNearest) {
             std::copy(nline + n, nline + e0 + n, nline);
@@ -598,8 +593,8 @@ void StridedPassDirect(float* d2, int32_t* near, const Axis& ax, int64_t base, i
 }
 
 template <bool kNearest>
-void StridedPass(float* d2, int32_t* near, const Axis& ax, int64_t base, int64_t outer,
-                 int64_t j0, int64_t j1, Workspace& ws) {
+void StridedPass(float* d2, int32_t* near, const Axis& ax, int64_t base, int64_t outer, int64_t j0,
+                 int64_t j1, Workspace& ws) {
   if (ax.alg == Algorithm::kDirect) {
     StridedPassDirect<kNearest>(d2, near, ax, base, outer, j0, j1, ws);
   } else {
@@ -621,16 +616,15 @@ void SlabPasses(const Plan& plan, const MapRef& map, int64_t slab_begin, int64_t
   const Axis& last = plan.axes.back();
   bool any = false;
   for (int64_t off = slab_begin; off < slab_begin + slab_cells; off += last.n) {
-    any |= ScanLine<kNearest>(map.obstacle + off, map.d2 + off,
-                              kNearest ? map.nearest + off : nullptr, last,
-                              static_cast<int32_t>(off), ws.pos.data());
+    any |=
+        ScanLine<kNearest>(map.obstacle + off, map.d2 + off, kNearest ? map.nearest + off : nullptr,
+                           last, static_cast<int32_t>(off), ws.pos.data());
   }
   if (!any) return;  // no obstacle in the slab: everything stays +inf for these axes
   for (int a = plan.rank - 2; a >= 1; --a) {
     const Axis& ax = plan.axes[static_cast<size_t>(a)];
     const int64_t outer = slab_cells / (ax.n * ax.stride);
-    StridedPass<kNearest>(map.d2, map.nearest, ax, slab_begin, outer, 0, ax.stride,
-                                     ws);
+    StridedPass<kNearest>(map.d2, map.nearest, ax, slab_begin, outer, 0, ax.stride, ws);
   }
 }
 
@@ -669,8 +663,8 @@ void Work(Job& job) {
   Workspace& ws = ThreadWorkspace(job.max_ext);
   for (int phase = 0; phase < 2; ++phase) {
     bool waited = false;
-    for (int64_t u; (u = job.next[phase].fetch_add(1, std::memory_order_relaxed)) <
-                    job.units[phase];) {
+    for (int64_t u;
+         (u = job.next[phase].fetch_add(1, std::memory_order_relaxed)) < job.units[phase];) {
       if (phase == 1 && !waited) {
         WaitFor(job.done[0], job.units[0]);
         waited = true;
@@ -680,7 +674,6 @@ void Work(Job& job) {
     }
   }
 }
-
 
 // Runs every pass for all `maps` and calls finish(begin, count) on each final contiguous run of
 // cells (after the last pass of every map has produced it).
@@ -720,8 +713,8 @@ void RunPlan(const Plan& plan, std::span<const MapRef> maps, int threads, const 
     for (const MapRef& map : maps) StridedPass<kNearest>(map.d2, map.nearest, a0, 0, 1, j0, j1, ws);
     for (int i = 0; i < a0.n; ++i) finish(i * slab + j0, j1 - j0);
   };
-  const int helpers = static_cast<int>(
-      std::min<int64_t>(threads - 1, std::max(job->units[0], job->units[1]) - 1));
+  const int helpers =
+      static_cast<int>(std::min<int64_t>(threads - 1, std::max(job->units[0], job->units[1]) - 1));
   util::PostToHelpers(helpers, [job] { Work(*job); });
   Work(*job);
   // Wait for units claimed by helpers; then no helper will call job->run again.
@@ -743,9 +736,9 @@ absl::Status CheckSizes(const GridShape& shape, std::span<const uint8_t> obstacl
   if (auto st = ValidateShape(shape); !st.ok()) return st;
   const auto cells = static_cast<size_t>(shape.Cells());
   if (obstacle.size() != cells || out != cells || (nearest != 0 && nearest != cells)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "edt: size mismatch: shape has ", cells, " cells, obstacle ", obstacle.size(),
-        ", output ", out, ", nearest ", nearest));
+    return absl::InvalidArgumentError(absl::StrCat("edt: size mismatch: shape has ", cells,
+                                                   " cells, obstacle ", obstacle.size(),
+                                                   ", output ", out, ", nearest ", nearest));
   }
   return absl::OkStatus();
 }
@@ -773,8 +766,8 @@ absl::Status ValidateShape(const GridShape& shape) {
     }
   }
   if (!shape.periodic.empty() && static_cast<int>(shape.periodic.size()) != rank) {
-    return absl::InvalidArgumentError(absl::StrCat("edt: ", shape.periodic.size(),
-                                                   " periodic flags for rank ", rank));
+    return absl::InvalidArgumentError(
+        absl::StrCat("edt: ", shape.periodic.size(), " periodic flags for rank ", rank));
   }
   if (!shape.weights.empty()) {
     if (static_cast<int>(shape.weights.size()) != rank) {
@@ -802,7 +795,8 @@ Algorithm ResolveAlgorithm(int n) {
 
 Algorithm ResolveAlgorithm(const GridShape& shape) {
   int longest = 1;
-  for (int a = 0; a + 1 < shape.Rank(); ++a) longest = std::max(longest, shape.dims[static_cast<size_t>(a)]);
+  for (int a = 0; a + 1 < shape.Rank(); ++a)
+    longest = std::max(longest, shape.dims[static_cast<size_t>(a)]);
   return ResolveAlgorithm(longest);
 }
 
@@ -858,8 +852,7 @@ absl::Status AdaptiveDistance(const GridShape& shape, std::span<const uint8_t> o
     return absl::InvalidArgumentError("AdaptiveDistance: adapt has the wrong size");
   }
   if (out.nearest.empty() != out.nearest_human.empty()) {
-    return absl::InvalidArgumentError(
-        "AdaptiveDistance: request both nearest maps or neither");
+    return absl::InvalidArgumentError("AdaptiveDistance: request both nearest maps or neither");
   }
   if (!(k_h >= 1.0F) || !std::isfinite(k_h)) {
     return absl::InvalidArgumentError(absl::StrCat("AdaptiveDistance: k_h = ", k_h, " < 1"));

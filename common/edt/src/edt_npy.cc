@@ -53,8 +53,8 @@ absl::Status DistanceNpyFile(const NpyDistanceRequest& request) {
   auto grid = npy::ReadNpy(request.in);
   if (!grid.ok()) return grid.status();
   if (grid->dtype != "uint8" && grid->dtype != "bool") {
-    return absl::InvalidArgumentError(absl::StrCat(
-        request.in, ": dtype ", grid->dtype, " not supported, expected uint8 or bool"));
+    return absl::InvalidArgumentError(absl::StrCat(request.in, ": dtype ", grid->dtype,
+                                                   " not supported, expected uint8 or bool"));
   }
   const int rank = static_cast<int>(grid->shape.size());
   if (rank < 1 || rank > kMaxDims) {

@@ -1,3 +1,5 @@
+#include "ilot/edt/edt_npy.h"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -7,7 +9,6 @@
 #include <fstream>
 #include <vector>
 
-#include "ilot/edt/edt_npy.h"
 #include "ilot/npy/npy.h"
 
 namespace ilot::edt {
@@ -42,14 +43,17 @@ TEST_F(DistanceNpyFileTest, WritesFloatDistancesWithWeightsAndPeriodicAxes) {
   std::vector<uint8_t> grid(16, 0);
   grid[1] = 1;
   ASSERT_TRUE(npy::WriteNpy(Path("g.npy"), "bool", {2, 8}, grid.data()).ok());
-  NpyDistanceRequest dut{.in = Path("g.npy"), .out = Path("d.npy"), .weights = "3,1",
-                         .periodic = "0,1", .options = {}};
+  NpyDistanceRequest dut{.in = Path("g.npy"),
+                         .out = Path("d.npy"),
+                         .weights = "3,1",
+                         .periodic = "0,1",
+                         .options = {}};
   ASSERT_TRUE(DistanceNpyFile(dut).ok());
   const auto d = ReadFloats(Path("d.npy"));
   ASSERT_EQ(d.size(), 16U);
   EXPECT_EQ(d[1], 0.0F);
-  EXPECT_EQ(d[7], 2.0F);   // wraps 7 -> 0 -> 1
-  EXPECT_EQ(d[5], 4.0F);   // 5 -> 1 either way round
+  EXPECT_EQ(d[7], 2.0F);  // wraps 7 -> 0 -> 1
+  EXPECT_EQ(d[5], 4.0F);  // 5 -> 1 either way round
   EXPECT_EQ(d[8 + 1], 3.0F);
   EXPECT_EQ(d[8 + 7], std::sqrt(13.0F));
   auto shape = npy::ReadNpy(Path("d.npy"));

@@ -45,7 +45,8 @@ std::vector<double> BruteForce(const GridShape& shape, const std::vector<uint8_t
   std::vector<double> out(static_cast<size_t>(cells), std::numeric_limits<double>::infinity());
   for (int64_t i = 0; i < cells; ++i) {
     const auto c = Coords(shape.dims, i);
-    for (const auto& o : obs) out[static_cast<size_t>(i)] = std::min(out[static_cast<size_t>(i)], Dist2(shape, c, o));
+    for (const auto& o : obs)
+      out[static_cast<size_t>(i)] = std::min(out[static_cast<size_t>(i)], Dist2(shape, c, o));
   }
   return out;
 }
@@ -86,7 +87,8 @@ std::vector<uint8_t> RandomGrid(const GridShape& shape, Pattern pattern, double 
 GridShape RandomShape(int rank, int max_cells, bool periodic, bool weighted, std::mt19937& rng) {
   GridShape s;
   const int side = std::max(1, static_cast<int>(std::pow(max_cells, 1.0 / rank)));
-  for (int a = 0; a < rank; ++a) s.dims.push_back(1 + static_cast<int>(rng() % static_cast<unsigned>(side + 2)));
+  for (int a = 0; a < rank; ++a)
+    s.dims.push_back(1 + static_cast<int>(rng() % static_cast<unsigned>(side + 2)));
   if (periodic) {
     for (int a = 0; a < rank; ++a) s.periodic.push_back(rng() % 2 == 0);
   }
@@ -131,9 +133,9 @@ class EdtContract : public ::testing::TestWithParam<std::tuple<Algorithm, int>> 
       ASSERT_GE(nearest[i], 0);
       ASSERT_LT(static_cast<size_t>(nearest[i]), cells);
       ASSERT_NE(obstacle[static_cast<size_t>(nearest[i])], 0) << Describe(shape) << " cell " << i;
-      ASSERT_EQ(Dist2(shape, Coords(shape.dims, static_cast<int64_t>(i)),
-                      Coords(shape.dims, nearest[i])),
-                want[i])
+      ASSERT_EQ(
+          Dist2(shape, Coords(shape.dims, static_cast<int64_t>(i)), Coords(shape.dims, nearest[i])),
+          want[i])
           << Describe(shape) << " cell " << i;
     }
   }
@@ -148,7 +150,8 @@ TEST_P(EdtContract, MatchesBruteForce1To5D) {
         for (const double density : densities) {
           for (const Pattern pattern : {Pattern::kPixels, Pattern::kBoxes}) {
             for (int rep = 0; rep < 2; ++rep) {
-              const GridShape shape = RandomShape(rank, rank == 1 ? 40 : 900, periodic, weighted, rng);
+              const GridShape shape =
+                  RandomShape(rank, rank == 1 ? 40 : 900, periodic, weighted, rng);
               const auto grid = RandomGrid(shape, pattern, density, rng);
               CheckExact(shape, grid);
               if (HasFatalFailure()) return;
@@ -206,7 +209,8 @@ TEST_P(EdtContract, NonIntegerWeightsWithinFloatTolerance) {
         continue;
       }
       ASSERT_NEAR(dut[i], want[i], 1e-5 * (1.0 + want[i])) << Describe(shape) << " cell " << i;
-      const double via = Dist2(shape, Coords(shape.dims, static_cast<int64_t>(i)), Coords(shape.dims, nearest[i]));
+      const double via =
+          Dist2(shape, Coords(shape.dims, static_cast<int64_t>(i)), Coords(shape.dims, nearest[i]));
       ASSERT_NEAR(via, want[i], 1e-5 * (1.0 + want[i])) << Describe(shape) << " cell " << i;
     }
   }
@@ -246,7 +250,8 @@ TEST_P(EdtContract, LongAxesUseEveryKernel) {
 
 TEST_P(EdtContract, SixDimensions) {
   std::mt19937 rng(66);
-  GridShape shape{.dims = {3, 4, 2, 5, 3, 4}, .periodic = {false, true, false, true, false, false},
+  GridShape shape{.dims = {3, 4, 2, 5, 3, 4},
+                  .periodic = {false, true, false, true, false, false},
                   .weights = {1, 2, 1, 1, 3, 1}};
   for (const double density : {0.01, 0.2}) {
     CheckExact(shape, RandomGrid(shape, Pattern::kPixels, density, rng));
@@ -310,19 +315,19 @@ TEST_P(EdtContract, AdaptiveDistanceEqualsSeparateMapsAndFusion) {
   EXPECT_EQ(adh[0], kInf);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    AllAlgorithms, EdtContract,
-    ::testing::Combine(::testing::Values(Algorithm::kFelzenszwalb, Algorithm::kSegments,
-                                         Algorithm::kAuto, Algorithm::kDirect),
-                       ::testing::Values(1, 2)),
-    [](const auto& param_info) {
-      const Algorithm a = std::get<0>(param_info.param);
-      const std::string name = a == Algorithm::kFelzenszwalb ? "Fh"
-                               : a == Algorithm::kSegments   ? "Segments"
-                               : a == Algorithm::kDirect     ? "Direct"
-                                                             : "Auto";
-      return name + std::to_string(std::get<1>(param_info.param)) + "Threads";
-    });
+INSTANTIATE_TEST_SUITE_P(AllAlgorithms, EdtContract,
+                         ::testing::Combine(::testing::Values(Algorithm::kFelzenszwalb,
+                                                              Algorithm::kSegments,
+                                                              Algorithm::kAuto, Algorithm::kDirect),
+                                            ::testing::Values(1, 2)),
+                         [](const auto& param_info) {
+                           const Algorithm a = std::get<0>(param_info.param);
+                           const std::string name = a == Algorithm::kFelzenszwalb ? "Fh"
+                                                    : a == Algorithm::kSegments   ? "Segments"
+                                                    : a == Algorithm::kDirect     ? "Direct"
+                                                                                  : "Auto";
+                           return name + std::to_string(std::get<1>(param_info.param)) + "Threads";
+                         });
 
 TEST(EdtTest, DistanceIsSqrtOfSquaredDistance) {
   std::mt19937 rng(8);
@@ -342,11 +347,11 @@ TEST(EdtTest, RejectsInvalidShapes) {
     return SquaredDistance(s, g, out, near).code();
   };
   const auto kBad = absl::StatusCode::kInvalidArgument;
-  EXPECT_EQ(code(GridShape{}, d, n), kBad);                                    // rank 0
-  EXPECT_EQ(code(GridShape{.dims = {1, 1, 1, 1, 1, 1, 8}}, d, n), kBad);        // rank 7
-  EXPECT_EQ(code(GridShape{.dims = {8, 0}}, d, n), kBad);                      // empty axis
-  EXPECT_EQ(code(GridShape{.dims = {-2, -4}}, d, n), kBad);                    // negative
-  EXPECT_EQ(code(GridShape{.dims = {3, 3}}, d, n), kBad);                      // 9 != 8 cells
+  EXPECT_EQ(code(GridShape{}, d, n), kBad);                               // rank 0
+  EXPECT_EQ(code(GridShape{.dims = {1, 1, 1, 1, 1, 1, 8}}, d, n), kBad);  // rank 7
+  EXPECT_EQ(code(GridShape{.dims = {8, 0}}, d, n), kBad);                 // empty axis
+  EXPECT_EQ(code(GridShape{.dims = {-2, -4}}, d, n), kBad);               // negative
+  EXPECT_EQ(code(GridShape{.dims = {3, 3}}, d, n), kBad);                 // 9 != 8 cells
   EXPECT_EQ(code(GridShape{.dims = {2, 4}}, std::span<float>(d).first(7), n), kBad);
   EXPECT_EQ(code(GridShape{.dims = {2, 4}}, d, std::span<int32_t>(n).first(3)), kBad);
   EXPECT_EQ(code(GridShape{.dims = {2, 4}, .periodic = {true}}, d, n), kBad);

@@ -2,9 +2,9 @@
 
 #include <fcl/fcl.h>
 
-#include "ilot/robot/fcl_geometry.h"
-
 #include <memory>
+
+#include "ilot/robot/fcl_geometry.h"
 
 namespace ilot::lut {
 
@@ -38,7 +38,8 @@ struct BruteForce::Impl {
   bool Hits(const Geom& g, const Eigen::Isometry3d& X_0F, const fcl::Boxd& cube,
             const fcl::Transform3d& X_cube, const Eigen::Vector3d& c) const {
     const Eigen::Vector3d bc = X_0F * g.shape.BoundingCenter();
-    const Eigen::Vector3d excess = ((bc - c).cwiseAbs().array() - 0.5 * grid.cell).max(0.0).matrix();
+    const Eigen::Vector3d excess =
+        ((bc - c).cwiseAbs().array() - 0.5 * grid.cell).max(0.0).matrix();
     if (excess.norm() > g.shape.BoundingRadius()) return false;
     fcl::CollisionRequestd req;
     fcl::CollisionResultd res;
@@ -79,7 +80,8 @@ std::vector<uint8_t> BruteForce::Colliding(int64_t cell) const {
       for (const auto& g : m.geoms[static_cast<size_t>(frame)]) {
         if (m.Hits(g, X, cube, X_cube, c)) {
           std::fill(out.begin() + static_cast<int64_t>(base),
-                    out.begin() + static_cast<int64_t>(base + stride[static_cast<size_t>(frame)]), 1);
+                    out.begin() + static_cast<int64_t>(base + stride[static_cast<size_t>(frame)]),
+                    1);
           return;
         }
       }
@@ -87,7 +89,8 @@ std::vector<uint8_t> BruteForce::Colliding(int64_t cell) const {
       const auto& ax = axes[static_cast<size_t>(frame)];
       const auto& joint = m.robot.joints()[static_cast<size_t>(frame)];
       for (int i = 0; i < ax.cells; ++i) {
-        Go(frame + 1, X * joint.Transform(ax.Center(i)), base + static_cast<uint64_t>(i) * stride[static_cast<size_t>(frame) + 1]);
+        Go(frame + 1, X * joint.Transform(ax.Center(i)),
+           base + static_cast<uint64_t>(i) * stride[static_cast<size_t>(frame) + 1]);
       }
     }
   };

@@ -87,9 +87,9 @@ void DiscArcs(double rho, const Eigen::Vector2d& ctr, double w, Arcs& out) {
   AddCosArc(k, c, std::atan2(ctr.y(), ctr.x()), out);
 }
 
-// Angles at which rho*(cos psi, sin psi) lies in the rectangle {|(x - c).u| <= hu, |(x - c).v| <= hv}
-// (v = u rotated by +90 degrees): the circle is cut by the four side lines, arcs between cuts are
-// classified by their mid-point (thesis Algorithm 3).
+// Angles at which rho*(cos psi, sin psi) lies in the rectangle {|(x - c).u| <= hu, |(x - c).v| <=
+// hv} (v = u rotated by +90 degrees): the circle is cut by the four side lines, arcs between cuts
+// are classified by their mid-point (thesis Algorithm 3).
 void RectArcs(double rho, const Eigen::Vector2d& c, const Eigen::Vector2d& u, double hu, double hv,
               Arcs& out) {
   if (hu < 0 || hv < 0) return;
@@ -106,8 +106,8 @@ void RectArcs(double rho, const Eigen::Vector2d& c, const Eigen::Vector2d& u, do
   std::array<double, 8> cut{};
   int nc = 0;
   const double au = std::atan2(u.y(), u.x()), av = std::atan2(v.y(), v.x());
-  for (const auto& [a, vals] : {std::pair{au, std::array{cu - hu, cu + hu}},
-                                std::pair{av, std::array{cv - hv, cv + hv}}}) {
+  for (const auto& [a, vals] :
+       {std::pair{au, std::array{cu - hu, cu + hu}}, std::pair{av, std::array{cv - hv, cv + hv}}}) {
     for (double val : vals) {
       const double x = val / rho;
       if (x < -1 || x > 1) continue;
@@ -123,7 +123,8 @@ void RectArcs(double rho, const Eigen::Vector2d& c, const Eigen::Vector2d& u, do
   for (int i = 1; i < nc; ++i) {  // insertion sort of at most 8 angles
     const double key = cut[static_cast<size_t>(i)];
     int j = i - 1;
-    for (; j >= 0 && cut[static_cast<size_t>(j)] > key; --j) cut[static_cast<size_t>(j) + 1] = cut[static_cast<size_t>(j)];
+    for (; j >= 0 && cut[static_cast<size_t>(j)] > key; --j)
+      cut[static_cast<size_t>(j) + 1] = cut[static_cast<size_t>(j)];
     cut[static_cast<size_t>(j + 1)] = key;
   }
   bool any_out = false;
@@ -181,9 +182,11 @@ CellProjector::CellProjector(const robot::RobotModel& robot, const grid::Workspa
         if (std::abs(t.rotation(2, c)) > 1 - 1e-12) upright_col = c;
       }
       if (j.type == robot::JointType::kRevolute) {
-        if (t.type == ShapeType::kSphere) ls.method = Method::kDisc;
-        else if (vertical) ls.method = t.type == ShapeType::kCapsule ? Method::kVerticalCapsule
-                                                                      : Method::kVerticalCylinder;
+        if (t.type == ShapeType::kSphere)
+          ls.method = Method::kDisc;
+        else if (vertical)
+          ls.method =
+              t.type == ShapeType::kCapsule ? Method::kVerticalCapsule : Method::kVerticalCylinder;
         else if (horizontal) {
           // Cylinders are solved as their enclosing capsule (conservative).
           const Eigen::Vector2d a2 = t.a.head<2>(), b2 = t.b.head<2>();
@@ -194,8 +197,10 @@ CellProjector::CellProjector(const robot::RobotModel& robot, const grid::Workspa
           ls.method = Method::kUprightBox;
         }
       } else {
-        if (t.type == ShapeType::kSphere) ls.method = Method::kLineSphere;
-        else if (vertical) ls.method = Method::kLineVertical;
+        if (t.type == ShapeType::kSphere)
+          ls.method = Method::kLineSphere;
+        else if (vertical)
+          ls.method = Method::kLineVertical;
       }
       ls.rho_a = t.a.head<2>().norm();
       ls.phi_a = std::atan2(t.a.y(), t.a.x());
@@ -250,9 +255,10 @@ CellProjector::CellProjector(const robot::RobotModel& robot, const grid::Workspa
     }
     // rho of frame k: add the offset of frame k+1's origin.
     if (rho >= 0) {
-      const double t = j.type == robot::JointType::kRevolute
-                           ? std::hypot(j.d, j.r)
-                           : std::hypot(j.r, std::max(std::abs(j.d + j.min), std::abs(j.d + j.max)));
+      const double t =
+          j.type == robot::JointType::kRevolute
+              ? std::hypot(j.d, j.r)
+              : std::hypot(j.r, std::max(std::abs(j.d + j.min), std::abs(j.d + j.max)));
       rho_next = t + rho;
     } else {
       rho_next = -1;
@@ -339,7 +345,8 @@ namespace {
 
 // Bits i (i < end) with cp[i] * cb + sp[i] * sb >= thr. Same operations and rounding in both
 // versions (no FMA), so the LUT's bytes do not depend on the CPU.
-uint64_t CosBitsScalar(const double* cp, const double* sp, int end, double cb, double sb, double thr) {
+uint64_t CosBitsScalar(const double* cp, const double* sp, int end, double cb, double sb,
+                       double thr) {
   uint64_t bits = 0;
   for (int i = 0; i < end; ++i) bits |= static_cast<uint64_t>(cp[i] * cb + sp[i] * sb >= thr) << i;
   return bits;
@@ -371,8 +378,9 @@ void CellProjector::CosMask(const Level& lv, double cb, double sb, double c, Axi
   const double* sp = lv.sin_psi.data();
   for (int w = 0; w * 64 < n; ++w) {
     const int end = std::min(64, n - w * 64);
-    m.w[static_cast<size_t>(w)] |= kHasAvx2 ? CosBitsAvx2(cp + w * 64, sp + w * 64, end, cb, sb, thr)
-                                            : CosBitsScalar(cp + w * 64, sp + w * 64, end, cb, sb, thr);
+    m.w[static_cast<size_t>(w)] |= kHasAvx2
+                                       ? CosBitsAvx2(cp + w * 64, sp + w * 64, end, cb, sb, thr)
+                                       : CosBitsScalar(cp + w * 64, sp + w * 64, end, cb, sb, thr);
   }
 }
 
@@ -408,7 +416,8 @@ AxisMask CellProjector::ReachMask(int level, const Eigen::Vector3d& p, double ra
   if (c > 1) return m;
   const double cphi = p.x() / rho, sphi = p.y() / rho;
   // cos(phi - psi - phi_o) >= c  <=>  cos(psi - (phi - phi_o)) >= c
-  CosMask(lv, cphi * lv.reach_cos + sphi * lv.reach_sin, sphi * lv.reach_cos - cphi * lv.reach_sin, c, m);
+  CosMask(lv, cphi * lv.reach_cos + sphi * lv.reach_sin, sphi * lv.reach_cos - cphi * lv.reach_sin,
+          c, m);
   return m;
 }
 
@@ -427,7 +436,8 @@ AxisMask CellProjector::SolveLevel(int level, const Eigen::Vector3d& p, double r
         const double h = std::sqrt(rs * rs - d2);
         ValueIntervalToMask(lv, pz - s.a.z() - h, pz - s.a.z() + h, m);
       } else if (ls.method == Method::kLineVertical) {
-        const double dxy = std::sqrt((px - s.a.x()) * (px - s.a.x()) + (py - s.a.y()) * (py - s.a.y()));
+        const double dxy =
+            std::sqrt((px - s.a.x()) * (px - s.a.x()) + (py - s.a.y()) * (py - s.a.y()));
         const double zlo = std::min(s.a.z(), s.b.z()), zhi = std::max(s.a.z(), s.b.z());
         double h = 0;
         if (s.type == ShapeType::kCapsule) {
@@ -534,7 +544,8 @@ AxisMask CellProjector::SolveLevel(int level, const Eigen::Vector3d& p, double r
         RectArcs(rho, ctr, u, hu + w, hv, arcs);
         RectArcs(rho, ctr, u, hu, hv + w, arcs);
         for (int sx = -1; sx <= 1; sx += 2) {
-          for (int sy = -1; sy <= 1; sy += 2) DiscArcs(rho, ctr + sx * hu * u + sy * hv * v, w, arcs);
+          for (int sy = -1; sy <= 1; sy += 2)
+            DiscArcs(rho, ctr + sx * hu * u + sy * hv * v, w, arcs);
         }
         break;
       }

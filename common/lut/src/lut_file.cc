@@ -111,9 +111,11 @@ std::array<uint8_t, 32> ContentHash(const robot::RobotModel& robot, const grid::
                                     BodySelection bodies) {
   util::Sha256 h;
   h.Update(absl::StrCat(kBuilderVersion, "\n", robot.CanonicalText()));
-  h.Update(absl::StrFormat("bodies robot=%d parts=%d\n", bodies.robot ? 1 : 0, bodies.parts ? 1 : 0));
-  h.Update(absl::StrFormat("grid %.17g %.17g %.17g %.17g %d %d %d\n", grid.origin.x(), grid.origin.y(),
-                           grid.origin.z(), grid.cell, grid.dims[0], grid.dims[1], grid.dims[2]));
+  h.Update(
+      absl::StrFormat("bodies robot=%d parts=%d\n", bodies.robot ? 1 : 0, bodies.parts ? 1 : 0));
+  h.Update(absl::StrFormat("grid %.17g %.17g %.17g %.17g %d %d %d\n", grid.origin.x(),
+                           grid.origin.y(), grid.origin.z(), grid.cell, grid.dims[0], grid.dims[1],
+                           grid.dims[2]));
   return h.Digest();
 }
 
@@ -134,7 +136,8 @@ absl::StatusOr<BuildStats> BuildLut(const robot::RobotModel& robot, const BuildO
   if (grid.Cells() <= 0 || !(grid.cell > 0)) {
     return absl::InvalidArgumentError("workspace grid is empty or has a non-positive cell edge");
   }
-  if (options.shard_count < 1 || options.shard_index < 0 || options.shard_index >= options.shard_count) {
+  if (options.shard_count < 1 || options.shard_index < 0 ||
+      options.shard_index >= options.shard_count) {
     return absl::InvalidArgumentError(
         absl::StrFormat("bad shard %d/%d", options.shard_index, options.shard_count));
   }
@@ -142,8 +145,8 @@ absl::StatusOr<BuildStats> BuildLut(const robot::RobotModel& robot, const BuildO
     return absl::InvalidArgumentError("C-space too large for 32-bit run indices");
   }
   const auto t0 = std::chrono::steady_clock::now();
-  const auto [begin, end] = ShardRange(static_cast<uint64_t>(grid.Cells()), options.shard_index,
-                                       options.shard_count);
+  const auto [begin, end] =
+      ShardRange(static_cast<uint64_t>(grid.Cells()), options.shard_index, options.shard_count);
   const CellProjector projector(robot, grid, options.bodies);
   LutWriter writer(path, MakeHeader(robot, grid, options.bodies, begin, end));
   if (options.progress != nullptr) options.progress->SetTotal(end - begin);
@@ -236,8 +239,9 @@ absl::Status MergeLutShards(const std::vector<std::string>& shard_paths, const s
   for (const auto& s : shards) {
     const FileHeader& h = s.header();
     if (std::memcmp(h.content_hash, h0.content_hash, sizeof h.content_hash) != 0) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "merge: ", s.path(), " belongs to another LUT (content hash ", s.content_hash_hex(), ")"));
+      return absl::FailedPreconditionError(absl::StrCat("merge: ", s.path(),
+                                                        " belongs to another LUT (content hash ",
+                                                        s.content_hash_hex(), ")"));
     }
     if (h.shard_begin != expect) {
       return absl::FailedPreconditionError(absl::StrFormat(
@@ -300,13 +304,15 @@ absl::StatusOr<LutFile> LutFile::Open(const std::string& path,
                                sizeof(FileHeader)));
   }
   const auto* h = reinterpret_cast<const FileHeader*>(bytes.data());
-  if (std::memcmp(h->magic, kMagic, sizeof kMagic) != 0) return bad("wrong magic (not an ilot LUT file)");
+  if (std::memcmp(h->magic, kMagic, sizeof kMagic) != 0)
+    return bad("wrong magic (not an ilot LUT file)");
   if (h->version != kFormatVersion) {
-    return absl::FailedPreconditionError(absl::StrFormat(
-        "%s: LUT format version %d, this build reads version %d: rebuild the LUT", path, h->version,
-        kFormatVersion));
+    return absl::FailedPreconditionError(
+        absl::StrFormat("%s: LUT format version %d, this build reads version %d: rebuild the LUT",
+                        path, h->version, kFormatVersion));
   }
-  if (h->header_checksum != HeaderChecksum(*h)) return bad("header checksum mismatch (corrupt header)");
+  if (h->header_checksum != HeaderChecksum(*h))
+    return bad("header checksum mismatch (corrupt header)");
   const uint64_t cells = h->shard_end - h->shard_begin;
   const uint64_t want = sizeof(FileHeader) + h->data_bytes + (cells + 1) * sizeof(uint64_t);
   if (h->shard_end > h->wcells || h->shard_begin > h->shard_end ||
@@ -319,9 +325,8 @@ absl::StatusOr<LutFile> LutFile::Open(const std::string& path,
                                bytes.size() < want ? "truncated" : "trailing bytes", want,
                                bytes.size()));
   }
-  if (verify_body &&
-      util::Checksum64(bytes.data() + sizeof(FileHeader), bytes.size() - sizeof(FileHeader)) !=
-          h->body_checksum) {
+  if (verify_body && util::Checksum64(bytes.data() + sizeof(FileHeader),
+                                      bytes.size() - sizeof(FileHeader)) != h->body_checksum) {
     return bad("body checksum mismatch (corrupt data)");
   }
   if (expected && std::memcmp(expected->data(), h->content_hash, 32) != 0) {
@@ -334,7 +339,8 @@ absl::StatusOr<LutFile> LutFile::Open(const std::string& path,
   f.index_ = reinterpret_cast<const uint64_t*>(bytes.data() + h->index_offset);
   // Index sanity: monotone and inside the data section (cheap, catches corrupt offsets even when
   // the body checksum is skipped).
-  if (f.index_[0] != 0 || f.index_[cells] != h->data_bytes) return bad("index does not span the data");
+  if (f.index_[0] != 0 || f.index_[cells] != h->data_bytes)
+    return bad("index does not span the data");
   return f;
 }
 

@@ -19,7 +19,8 @@ absl::StatusOr<grid::WorkspaceGrid> ParseGrid(const std::string& spec) {
   double v[4];
   for (int i = 0; i < 4; ++i) {
     if (!absl::SimpleAtod(f[static_cast<size_t>(i)], &v[i])) {
-      return absl::InvalidArgumentError(absl::StrCat("--grid: '", f[static_cast<size_t>(i)], "' is not a number"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("--grid: '", f[static_cast<size_t>(i)], "' is not a number"));
     }
   }
   g.origin = {v[0], v[1], v[2]};
@@ -27,7 +28,8 @@ absl::StatusOr<grid::WorkspaceGrid> ParseGrid(const std::string& spec) {
   for (int i = 0; i < 3; ++i) {
     if (!absl::SimpleAtoi(f[static_cast<size_t>(4 + i)], &g.dims[static_cast<size_t>(i)]) ||
         g.dims[static_cast<size_t>(i)] <= 0) {
-      return absl::InvalidArgumentError(absl::StrCat("--grid: cell count '", f[static_cast<size_t>(4 + i)], "' must be a positive integer"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          "--grid: cell count '", f[static_cast<size_t>(4 + i)], "' must be a positive integer"));
     }
   }
   if (!(g.cell > 0)) return absl::InvalidArgumentError("--grid: cell edge must be > 0");
@@ -35,8 +37,8 @@ absl::StatusOr<grid::WorkspaceGrid> ParseGrid(const std::string& spec) {
 }
 
 std::string FormatGrid(const grid::WorkspaceGrid& g) {
-  return absl::StrFormat("%.17g,%.17g,%.17g,%.17g,%d,%d,%d", g.origin.x(), g.origin.y(), g.origin.z(),
-                         g.cell, g.dims[0], g.dims[1], g.dims[2]);
+  return absl::StrFormat("%.17g,%.17g,%.17g,%.17g,%d,%d,%d", g.origin.x(), g.origin.y(),
+                         g.origin.z(), g.cell, g.dims[0], g.dims[1], g.dims[2]);
 }
 
 absl::StatusOr<std::pair<int, int>> ParseShard(const std::string& spec) {
@@ -45,12 +47,14 @@ absl::StatusOr<std::pair<int, int>> ParseShard(const std::string& spec) {
   std::string first = f.empty() ? "" : f[0];
   if (first == "env") {
     const char* e = std::getenv("JOB_COMPLETION_INDEX");
-    if (e == nullptr) return absl::InvalidArgumentError("--shard env/N: JOB_COMPLETION_INDEX is not set");
+    if (e == nullptr)
+      return absl::InvalidArgumentError("--shard env/N: JOB_COMPLETION_INDEX is not set");
     first = e;
   }
-  if (f.size() != 2 || !absl::SimpleAtoi(first, &i) || !absl::SimpleAtoi(f[1], &n) || n < 1 || i < 0 ||
-      i >= n) {
-    return absl::InvalidArgumentError(absl::StrCat("--shard '", spec, "': expected i/N with 0 <= i < N"));
+  if (f.size() != 2 || !absl::SimpleAtoi(first, &i) || !absl::SimpleAtoi(f[1], &n) || n < 1 ||
+      i < 0 || i >= n) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--shard '", spec, "': expected i/N with 0 <= i < N"));
   }
   return std::pair{i, n};
 }
@@ -72,9 +76,11 @@ absl::StatusOr<LutInputs> ResolveInputs(const std::string& robot_path,
     in.bodies = {true, false};
   } else if (bodies == "parts") {
     in.bodies = {false, true};
-    if (part_paths.empty()) return absl::InvalidArgumentError("--bodies parts needs at least one --tool");
+    if (part_paths.empty())
+      return absl::InvalidArgumentError("--bodies parts needs at least one --tool");
   } else {
-    return absl::InvalidArgumentError(absl::StrCat("--bodies '", bodies, "': expected all, robot or parts"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--bodies '", bodies, "': expected all, robot or parts"));
   }
   if (!grid_spec.empty()) {
     auto g = ParseGrid(grid_spec);
@@ -95,7 +101,8 @@ absl::StatusOr<LutInputs> InputsFromArgs(const cli::Args& args) {
   for (size_t i = 0; i + 1 < args.size(); ++i) {
     if (args[i] == "--tool") parts.push_back(args[i + 1]);
   }
-  return ResolveInputs(*robot, parts, cli::FlagOr(args, "--bodies", "all"), cli::FlagOr(args, "--grid", ""));
+  return ResolveInputs(*robot, parts, cli::FlagOr(args, "--bodies", "all"),
+                       cli::FlagOr(args, "--grid", ""));
 }
 
 }  // namespace ilot::lut

@@ -1,9 +1,10 @@
+#include "ilot/lut/cell_projector.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
 
 #include "ilot/lut/brute_force.h"
-#include "ilot/lut/cell_projector.h"
 
 namespace ilot::lut {
 namespace {
@@ -40,7 +41,8 @@ TEST(CellProjector, LevelSolveMatchesSampling) {
     const auto grid = *robot.reference_grid();
     const CellProjector dut(robot, grid, {});
     for (int level = 0; level < robot.planning_dofs(); ++level) {
-      std::uniform_real_distribution<> coord(-1.2, 1.2), rad(0.0, 0.05), unit(-1, 1), turn(-M_PI, M_PI);
+      std::uniform_real_distribution<> coord(-1.2, 1.2), rad(0.0, 0.05), unit(-1, 1),
+          turn(-M_PI, M_PI);
       // Half the points anywhere, half near a body of this level (rotated about the joint axis).
       const auto& joint = robot.joints()[static_cast<size_t>(level)];
       std::vector<robot::Shape> near;
@@ -66,10 +68,10 @@ TEST(CellProjector, LevelSolveMatchesSampling) {
         const AxisMask ref = dut.SolveLevelBySampling(level, p, r);
         const AxisMask loose = dut.SolveLevelBySampling(level, p, r + 1e-6);
         for (int i = 0; i < robot.axes()[level].cells; ++i) {
-          ASSERT_FALSE(ref.Test(i) && !fast.Test(i)) << "missed: level " << level << " cell " << i
-                                                      << " p=" << p.transpose() << " r=" << r;
-          ASSERT_FALSE(fast.Test(i) && !loose.Test(i)) << "extra: level " << level << " cell " << i
-                                                        << " p=" << p.transpose() << " r=" << r;
+          ASSERT_FALSE(ref.Test(i) && !fast.Test(i))
+              << "missed: level " << level << " cell " << i << " p=" << p.transpose() << " r=" << r;
+          ASSERT_FALSE(fast.Test(i) && !loose.Test(i))
+              << "extra: level " << level << " cell " << i << " p=" << p.transpose() << " r=" << r;
         }
         nonempty += ref.Any() ? 1 : 0;
       }
@@ -116,8 +118,8 @@ TEST(CellProjector, ConservativeAndTightAgainstBruteForce) {
     }
     EXPECT_GT(acc.true_cells, 0u);
     std::printf("%s%s: %d cells, LUT %llu C-cells, false positives %.2f %%\n", rc.path.c_str(),
-                rc.with_tool ? " +tool" : "", tested, static_cast<unsigned long long>(acc.lut_cells),
-                100 * acc.FalsePositiveShare());
+                rc.with_tool ? " +tool" : "", tested,
+                static_cast<unsigned long long>(acc.lut_cells), 100 * acc.FalsePositiveShare());
     EXPECT_LT(acc.FalsePositiveShare(), 0.10);
   }
 }

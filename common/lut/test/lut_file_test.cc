@@ -1,10 +1,11 @@
+#include "ilot/lut/lut_file.h"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 
-#include "ilot/lut/lut_file.h"
 #include "ilot/util/mapped_file.h"
 
 namespace ilot::lut {
@@ -90,7 +91,8 @@ TEST(LutFile, ThreadsAndShardsGiveTheSameBytes) {
 TEST(LutFile, CorruptTruncatedAndMismatchedFilesAreRejected) {
   const std::string good = ReadAll(Build("good.lut", 2));
   const std::string p = Dir() + "/bad.lut";
-  auto expect_error = [&](const std::string& bytes, absl::StatusCode code, const std::string& what) {
+  auto expect_error = [&](const std::string& bytes, absl::StatusCode code,
+                          const std::string& what) {
     WriteAll(p, bytes);
     auto f = LutFile::Open(p);
     ASSERT_FALSE(f.ok()) << what;

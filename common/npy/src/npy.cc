@@ -20,8 +20,8 @@ constexpr size_t kMagicLen = 6;
 // for one-byte types; '=' is native order, which on every platform we target is little.
 const std::map<std::string, std::string>& DescrToDtype() {
   static const auto* m = new std::map<std::string, std::string>{
-      {"|u1", "uint8"}, {"<u1", "uint8"}, {"u1", "uint8"},   {"=u1", "uint8"},
-      {"|b1", "bool"},  {"<b1", "bool"},  {"b1", "bool"},    {"=b1", "bool"},
+      {"|u1", "uint8"}, {"<u1", "uint8"}, {"u1", "uint8"},    {"=u1", "uint8"},
+      {"|b1", "bool"},  {"<b1", "bool"},  {"b1", "bool"},     {"=b1", "bool"},
       {"<i4", "int32"}, {"=i4", "int32"}, {"<f4", "float32"}, {"=f4", "float32"},
   };
   return *m;
@@ -197,8 +197,8 @@ absl::StatusOr<NpyArray> ParseNpy(const std::string& name, const std::string& by
   const int major = static_cast<uint8_t>(bytes[6]);
   const int len_bytes = major == 1 ? 2 : (major == 2 || major == 3) ? 4 : 0;
   if (len_bytes == 0) {
-    return fail(absl::InvalidArgumentError(absl::StrCat("unsupported .npy version ", major, ".",
-                                                        static_cast<int>(bytes[7]))));
+    return fail(absl::InvalidArgumentError(
+        absl::StrCat("unsupported .npy version ", major, ".", static_cast<int>(bytes[7]))));
   }
   const size_t prefix = kMagicLen + 2 + static_cast<size_t>(len_bytes);
   if (bytes.size() < prefix) return fail(absl::DataLossError("truncated file (in the header)"));
@@ -242,9 +242,9 @@ absl::StatusOr<NpyArray> ParseNpy(const std::string& name, const std::string& by
   const size_t want = static_cast<size_t>(elements * item);
   const size_t have = bytes.size() - prefix - header_len;
   if (have < want) {
-    return fail(absl::DataLossError(
-        absl::StrCat("truncated file: shape (", absl::StrJoin(out.shape, ", "), ") of ",
-                     out.dtype, " needs ", want, " data bytes, file has ", have)));
+    return fail(absl::DataLossError(absl::StrCat("truncated file: shape (",
+                                                 absl::StrJoin(out.shape, ", "), ") of ", out.dtype,
+                                                 " needs ", want, " data bytes, file has ", have)));
   }
   if (have > want) {
     return fail(absl::DataLossError(
@@ -278,8 +278,8 @@ absl::StatusOr<std::string> SerializeNpy(const std::string& dtype,
   if (data == nullptr && elements > 0) return absl::InvalidArgumentError("null data");
   const std::string shape_str =
       absl::StrCat("(", absl::StrJoin(shape, ", "), shape.size() == 1 ? ",)" : ")");
-  std::string header = absl::StrCat("{'descr': '", descr, "', 'fortran_order': False, 'shape': ",
-                                    shape_str, ", }");
+  std::string header =
+      absl::StrCat("{'descr': '", descr, "', 'fortran_order': False, 'shape': ", shape_str, ", }");
   // Pad with spaces so the data starts on a 64-byte boundary; the header ends with '\n'.
   int len_bytes = 2;
   size_t total = kMagicLen + 2 + 2 + header.size() + 1;
@@ -316,8 +316,8 @@ absl::Status WriteNpy(const std::string& path, const std::string& dtype,
 absl::Status WriteNpy(const std::string& path, const NpyArray& array) {
   const int64_t need = array.Elements() * ItemSize(array.dtype);
   if (ItemSize(array.dtype) != 0 && static_cast<int64_t>(array.data.size()) != need) {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": data has ", array.data.size(),
-                                                   " bytes, shape needs ", need));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": data has ", array.data.size(), " bytes, shape needs ", need));
   }
   return WriteNpy(path, array.dtype, array.shape, array.data.data());
 }

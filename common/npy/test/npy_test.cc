@@ -96,13 +96,12 @@ TEST_F(NpyTest, RejectsBadFilesWithClearMessages) {
     std::string name, bytes, expect;
   };
   const std::vector<Case> cases = {
-      {"f8.npy", RawNpy("{'descr': '<f8', 'fortran_order': False, 'shape': (1,), }",
-                        std::string(8, '\0')),
+      {"f8.npy",
+       RawNpy("{'descr': '<f8', 'fortran_order': False, 'shape': (1,), }", std::string(8, '\0')),
        "unsupported dtype '<f8'"},
       {"be.npy", RawNpy("{'descr': '>f4', 'fortran_order': False, 'shape': (1,), }", four),
        "unsupported dtype '>f4'"},
-      {"fortran.npy",
-       RawNpy("{'descr': '|u1', 'fortran_order': True, 'shape': (2, 2), }", four),
+      {"fortran.npy", RawNpy("{'descr': '|u1', 'fortran_order': True, 'shape': (2, 2), }", four),
        "fortran_order is True"},
       {"rank7.npy",
        RawNpy("{'descr': '|u1', 'fortran_order': False, 'shape': (1,1,1,1,1,1,1), }", "x"),
@@ -115,8 +114,8 @@ TEST_F(NpyTest, RejectsBadFilesWithClearMessages) {
        "bad header"},
       {"noshape.npy", RawNpy("{'descr': '|u1', 'fortran_order': False}", "ab"), "no tuple 'shape'"},
       {"magic.npy", "PK\x03\x04 not numpy", "bad magic"},
-      {"short.npy", RawNpy("{'descr': '|u1', 'fortran_order': False, 'shape': (2,), }", "ab")
-                        .substr(0, 30),
+      {"short.npy",
+       RawNpy("{'descr': '|u1', 'fortran_order': False, 'shape': (2,), }", "ab").substr(0, 30),
        "truncated file"},
   };
   for (const auto& c : cases) {
@@ -141,7 +140,9 @@ TEST_F(NpyTest, ReadsFilesWrittenByNumpy) {
   if (!HaveNumpy()) GTEST_SKIP() << "/usr/bin/python3 with numpy not available";
   const std::string script =
       "import numpy as np\n"
-      "d = '" + dir_.string() + "'\n"
+      "d = '" +
+      dir_.string() +
+      "'\n"
       "a = (np.arange(2*3*4).reshape(2,3,4) % 5).astype(np.uint8); np.save(d+'/u8.npy', a)\n"
       "np.save(d+'/b.npy', a > 2)\n"
       "np.save(d+'/i4.npy', (np.arange(6, dtype=np.int32) - 3).reshape(3, 2))\n"

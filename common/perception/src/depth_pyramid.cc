@@ -105,8 +105,7 @@ bool MinMaxPyramid::AnyInRange(const float* depth_m, int u_lo, int u_hi, int v_l
   return false;
 }
 
-MinMaxPyramid::WindowRef MinMaxPyramid::WindowFor(int u_lo, int u_hi, int v_lo,
-                                                   int v_hi) const {
+MinMaxPyramid::WindowRef MinMaxPyramid::WindowFor(int u_lo, int u_hi, int v_lo, int v_hi) const {
   const int span = std::max(std::max(u_hi - u_lo, v_hi - v_lo), 1);
   int level = static_cast<int>(std::bit_width(static_cast<unsigned>(span - 1)));  // 2^L >= span
   level = std::min(level, static_cast<int>(levels_.size()) - 1);

@@ -11,12 +11,18 @@ namespace ilot::perception {
 
 cv::Vec3b LabelColourBgr(CellLabel label) {
   switch (label) {
-    case CellLabel::kUnknown: return {70, 70, 70};
-    case CellLabel::kFree: return {225, 225, 225};
-    case CellLabel::kRobot: return {220, 120, 30};       // blue
-    case CellLabel::kBackground: return {110, 150, 110};  // grey-green
-    case CellLabel::kHuman: return {40, 200, 250};       // yellow-orange
-    case CellLabel::kObstacle: return {40, 40, 220};     // red
+    case CellLabel::kUnknown:
+      return {70, 70, 70};
+    case CellLabel::kFree:
+      return {225, 225, 225};
+    case CellLabel::kRobot:
+      return {220, 120, 30};  // blue
+    case CellLabel::kBackground:
+      return {110, 150, 110};  // grey-green
+    case CellLabel::kHuman:
+      return {40, 200, 250};  // yellow-orange
+    case CellLabel::kObstacle:
+      return {40, 40, 220};  // red
   }
   return {0, 0, 0};
 }

@@ -71,7 +71,8 @@ std::vector<LegDetection> LegDetector::Detect(
 void PeopleTracker::Correct(Track* t, const Eigen::Vector2d& z, double stddev) const {
   Eigen::Matrix<double, 2, 4> H = Eigen::Matrix<double, 2, 4>::Zero();
   H(0, 0) = H(1, 1) = 1.0;
-  const Eigen::Matrix2d S = H * t->P * H.transpose() + Eigen::Matrix2d::Identity() * stddev * stddev;
+  const Eigen::Matrix2d S =
+      H * t->P * H.transpose() + Eigen::Matrix2d::Identity() * stddev * stddev;
   const Eigen::Matrix<double, 4, 2> K = t->P * H.transpose() * S.inverse();
   t->x += K * (z - H * t->x);
   t->P = (Eigen::Matrix4d::Identity() - K * H) * t->P;

@@ -16,7 +16,7 @@ namespace {
 // it (hit), it is partly hidden (partial), only the central ray passes it clearly (weak
 // miss), a LiDAR beam passes it (lidar miss; a line, not a footprint).
 constexpr std::uint8_t kMiss = 1, kHit = 2, kPartial = 4, kWeakMiss = 8, kLidarMiss = 16,
-                        kStrongHit = 32;
+                       kStrongHit = 32;
 constexpr std::uint8_t kBackgroundFlag = 1, kRobotFlag = 2, kPriorObstacleFlag = 4;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr float kPrior = 0.5f;
@@ -25,19 +25,24 @@ constexpr int kShards = 8;
 
 std::uint8_t L(CellLabel l) { return static_cast<std::uint8_t>(l); }
 
-
 bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
 }  // namespace
 
 const char* ToString(CellLabel label) {
   switch (label) {
-    case CellLabel::kUnknown: return "unknown";
-    case CellLabel::kFree: return "free";
-    case CellLabel::kRobot: return "robot";
-    case CellLabel::kBackground: return "background";
-    case CellLabel::kHuman: return "human";
-    case CellLabel::kObstacle: return "obstacle";
+    case CellLabel::kUnknown:
+      return "unknown";
+    case CellLabel::kFree:
+      return "free";
+    case CellLabel::kRobot:
+      return "robot";
+    case CellLabel::kBackground:
+      return "background";
+    case CellLabel::kHuman:
+      return "human";
+    case CellLabel::kObstacle:
+      return "obstacle";
   }
   return "?";
 }
@@ -125,7 +130,8 @@ int SemanticGrid::AddCamera(const PinholeCamera& camera) {
   for (std::uint32_t c = 0; c < n; ++c) {
     const Eigen::Vector3d p_C = X_CW * spec_.CellCenter(c);
     const double z = p_C.z();
-    if (z < static_cast<double>(params_.min_depth_m) || p_C.norm() > camera.max_range_m + h) continue;
+    if (z < static_cast<double>(params_.min_depth_m) || p_C.norm() > camera.max_range_m + h)
+      continue;
     const double u = camera.fx * p_C.x() / z + camera.cu + 0.5;
     const double v = camera.fy * p_C.y() / z + camera.cv + 0.5;
     if (u < 0 || v < 0 || u >= camera.width || v >= camera.height) continue;
@@ -138,19 +144,20 @@ int SemanticGrid::AddCamera(const PinholeCamera& camera) {
     const MinMaxPyramid::WindowRef w = cam->pyramid.WindowFor(u_lo, u_hi, v_lo, v_hi);
     cam->used_levels |= 1u << w.level;
     const int shard = spec_.Coords(c).y() * kShards / spec_.ny;
-    cam->shards[static_cast<std::size_t>(shard)].entries.push_back({c, static_cast<std::uint32_t>(cam->pyramid.Offset(w)),
-                            static_cast<std::uint32_t>(static_cast<int>(std::floor(v)) *
-                                                           camera.width +
-                                                       static_cast<int>(std::floor(u))),
-                            static_cast<float>(z)});
+    cam->shards[static_cast<std::size_t>(shard)].entries.push_back(
+        {c, static_cast<std::uint32_t>(cam->pyramid.Offset(w)),
+         static_cast<std::uint32_t>(static_cast<int>(std::floor(v)) * camera.width +
+                                    static_cast<int>(std::floor(u))),
+         static_cast<float>(z)});
   }
   cam->footprint_r_m = static_cast<float>(r);
   // Pixel order: depth and pyramid reads stream through memory, the per-cell bit writes go to
   // a byte array that stays in cache.
   for (CameraState::Shard& sh : cam->shards) {
     sh.pending.resize(sh.entries.size());
-    std::stable_sort(sh.entries.begin(), sh.entries.end(),
-                     [](const CameraState::Entry& x, const CameraState::Entry& y) { return x.pixel < y.pixel; });
+    std::stable_sort(
+        sh.entries.begin(), sh.entries.end(),
+        [](const CameraState::Entry& x, const CameraState::Entry& y) { return x.pixel < y.pixel; });
   }
   cameras_.push_back(std::move(cam));
   return static_cast<int>(cameras_.size()) - 1;
@@ -290,8 +297,7 @@ void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ra
   const double a = spec_.cell_m;
   const Eigen::Vector3d o = lidar.X_WL.translation();
   const Eigen::Vector3d lo = spec_.origin_W;
-  const Eigen::Vector3d hi =
-      spec_.origin_W + a * Eigen::Vector3d(spec_.nx, spec_.ny, spec_.nz);
+  const Eigen::Vector3d hi = spec_.origin_W + a * Eigen::Vector3d(spec_.nx, spec_.ny, spec_.nz);
   for (std::size_t b = 0; b < ranges_m.size(); ++b) {
     const double r = ranges_m[b];
     if (!(r > 0.0) || r > lidar.max_range_m) continue;
@@ -314,7 +320,8 @@ void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ra
     const double step = 0.5 * a;
     // Free up to a full cell diagonal (not h) short of the return: a sample 0.87 a before the
     // surface can still lie in the cell that holds it when the beam crosses the cell diagonally.
-    const double t_end = std::min(t1, r - std::sqrt(3.0) * a - static_cast<double>(params_.free_margin_m));
+    const double t_end =
+        std::min(t1, r - std::sqrt(3.0) * a - static_cast<double>(params_.free_margin_m));
     // March in grid units (the [t0, t1] part is inside the grid box; clamp for rounding).
     const Eigen::Vector3d q0 = (o - lo) / a, dq = d / a;
     for (double t = t0; t < t_end; t += step) {
@@ -433,9 +440,8 @@ void SemanticGrid::LabelHumans() {
             const int i = ijk.x() + di;
             if (i < 0 || i >= spec_.nx) continue;
             const std::uint32_t n = spec_.Index(i, j, k);
-            if (visit_stamp_[n] == stamp_counter_ ||
-                next_labels_[n] != L(CellLabel::kObstacle) || (flags_[n] & kPriorObstacleFlag) ||
-                !in_reach(i, j, k)) {
+            if (visit_stamp_[n] == stamp_counter_ || next_labels_[n] != L(CellLabel::kObstacle) ||
+                (flags_[n] & kPriorObstacleFlag) || !in_reach(i, j, k)) {
               continue;
             }
             visit_stamp_[n] = stamp_counter_;
@@ -445,7 +451,8 @@ void SemanticGrid::LabelHumans() {
       }
     }
     person.human_cells = static_cast<int>(queue.size());
-    if (support >= params_.person_support_cells) tracker_.Support(person.id, c + support_xy / support);
+    if (support >= params_.person_support_cells)
+      tracker_.Support(person.id, c + support_xy / support);
   }
   std::sort(human_owner_.begin(), human_owner_.end());
 }
@@ -466,7 +473,8 @@ void SemanticGrid::LabelNewObstaclesHuman(std::int64_t stamp_ns) {
     const std::size_t end = n * static_cast<std::size_t>(shard + 1) / kShards;
     for (std::size_t i = n * static_cast<std::size_t>(shard) / kShards; i < end; ++i) {
       if (next[i] != L(CellLabel::kObstacle)) continue;
-      const bool was_occupied = labels_[i] == L(CellLabel::kObstacle) || labels_[i] == L(CellLabel::kHuman);
+      const bool was_occupied =
+          labels_[i] == L(CellLabel::kObstacle) || labels_[i] == L(CellLabel::kHuman);
       if (!was_occupied) appeared_s_[i] = warming_up ? -kInf : now_s;
       if (now_s - appeared_s_[i] <= window_s) next[i] = L(CellLabel::kHuman);
     }
@@ -530,8 +538,10 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
     PrepareCamera(*cameras_[d.camera], d);
   });
   util::ParallelFor(kShards, threads, [&](std::int64_t shard) {
-    for (const DepthFrame& d : frame.depth) FuseCamera(*cameras_[d.camera], static_cast<std::size_t>(shard));
-    for (const DepthFrame& d : frame.depth) ResolvePartial(*cameras_[d.camera], static_cast<std::size_t>(shard));
+    for (const DepthFrame& d : frame.depth)
+      FuseCamera(*cameras_[d.camera], static_cast<std::size_t>(shard));
+    for (const DepthFrame& d : frame.depth)
+      ResolvePartial(*cameras_[d.camera], static_cast<std::size_t>(shard));
   });
   std::vector<LegDetection> detections;
   for (const LidarFrame& l : frame.lidar) {
@@ -541,7 +551,9 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
     // column up to kLegColumnM above the scan plane: table legs and machine feet, also when
     // the scan plane lies below the grid (a grid that starts above the floor).
     auto reject = [this](const Eigen::Vector3d& p_W) {
-      if (const auto c = spec_.IndexOf(p_W); c && (flags_[*c] & (kBackgroundFlag | kRobotFlag)) != 0) return true;
+      if (const auto c = spec_.IndexOf(p_W);
+          c && (flags_[*c] & (kBackgroundFlag | kRobotFlag)) != 0)
+        return true;
       constexpr double kLegColumnM = 0.8;
       const double a = spec_.cell_m;
       const Eigen::Vector3d q = (p_W - spec_.origin_W) / a;

@@ -1,10 +1,10 @@
+#include <gtest/gtest.h>
+
 #include <array>
 #include <cmath>
 #include <filesystem>
-#include <random>
-
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 
 #include "ilot/perception/depth_pyramid.h"
 #include "ilot/perception/grid_export.h"
@@ -46,11 +46,15 @@ struct Rig {
     if (two_cameras) poses.push_back(LookAt({-0.3, 0.9, 1.9}, {1.2, -0.1, 0.4}));
     std::uint64_t seed = 11;
     for (const auto& X_WC : poses) {
-      cams.emplace_back(sim::DepthCameraConfig{.K = K, .X_WC = X_WC, .max_range_m = 6.0,
+      cams.emplace_back(sim::DepthCameraConfig{.K = K,
+                                               .X_WC = X_WC,
+                                               .max_range_m = 6.0,
                                                .noise_stddev_m = 0.004,
-                                               .dropout_probability = 0.01, .seed = seed++});
+                                               .dropout_probability = 0.01,
+                                               .seed = seed++});
     }
-    lidars.emplace_back(sim::LidarConfig{.X_WL = At(0.05, 0.0, 0.21), .noise_stddev_m = 0.005, .seed = 99});
+    lidars.emplace_back(
+        sim::LidarConfig{.X_WL = At(0.05, 0.0, 0.21), .noise_stddev_m = 0.005, .seed = 99});
     params.threads = threads;
     MakeGrid(params);
   }
@@ -65,7 +69,8 @@ struct Rig {
     if (!lidar) lidars.clear();
     for (const auto& l : lidars) {
       const auto& lc = l.config();
-      grid->AddLidar({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(), lc.max_range_m});
+      grid->AddLidar(
+          {lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(), lc.max_range_m});
     }
   }
 
@@ -171,12 +176,12 @@ TEST(SemanticGrid, BoxObstacleFreeAirAndHiddenSpace) {
   rig.LoadBackground(scene);
   scene.AddBox(At(1.0, 0.3, 0.15), {0.15, 0.15, 0.15}, Label::kObstacle, {200, 40, 40});
   for (int f = 0; f < 3; ++f) rig.Step(scene);
-  EXPECT_EQ(rig.At3(1.0, 0.3, 0.29), CellLabel::kObstacle);  // top face
+  EXPECT_EQ(rig.At3(1.0, 0.3, 0.29), CellLabel::kObstacle);   // top face
   EXPECT_EQ(rig.At3(0.86, 0.3, 0.15), CellLabel::kObstacle);  // front face
-  EXPECT_EQ(rig.At3(1.5, -0.3, 0.5), CellLabel::kFree);     // air in front of the wall
+  EXPECT_EQ(rig.At3(1.5, -0.3, 0.5), CellLabel::kFree);       // air in front of the wall
   EXPECT_EQ(rig.At3(1.0, -0.5, 0.2), CellLabel::kFree);
-  EXPECT_EQ(rig.At3(1.0, 0.3, 0.1), CellLabel::kUnknown);   // inside the box
-  EXPECT_EQ(rig.At3(1.25, 0.3, 0.1), CellLabel::kUnknown);  // in its shadow
+  EXPECT_EQ(rig.At3(1.0, 0.3, 0.1), CellLabel::kUnknown);      // inside the box
+  EXPECT_EQ(rig.At3(1.25, 0.3, 0.1), CellLabel::kUnknown);     // in its shadow
   EXPECT_EQ(rig.At3(1.5, 0.0, 0.01), CellLabel::kBackground);  // floor
   // Every obstacle cell is on or next to the box.
   std::size_t obstacles = 0, near_box = 0;
@@ -370,8 +375,8 @@ std::array<std::size_t, 3> SeenHumanCells(const Rig& rig, const sim::Scene& scen
         const int pi = prim[static_cast<std::size_t>(v) * K.width + u];
         if (pi < 0 || scene.primitives()[pi].label != Label::kHuman) continue;
         const double z = truth.at(u, v);
-        const auto cell = rig.spec.IndexOf(cam.config().X_WC *
-                                           Eigen::Vector3d((u - K.cu) / K.fx * z, (v - K.cv) / K.fy * z, z));
+        const auto cell = rig.spec.IndexOf(
+            cam.config().X_WC * Eigen::Vector3d((u - K.cu) / K.fx * z, (v - K.cv) / K.fy * z, z));
         if (!cell || done[*cell] || rig.grid->label(*cell) == CellLabel::kBackground) continue;
         done[*cell] = 1;
         ++out[0];
@@ -510,8 +515,8 @@ TEST(SemanticGrid, RegionGrowingDoesNotSpillIntoPriorObstacle) {
     seq.Then(std::make_unique<sim::WalkWaypoints>(
                  std::vector<Eigen::Vector2d>{{1.95, -0.6}, {1.6, 0.0}}, 1.0, false, M_PI),
              0.8)
-        .Then(std::make_unique<sim::StandAndReach>(Eigen::Vector2d(1.6, 0.0), M_PI / 2, 1.0,
-                                                   0.8, true),
+        .Then(std::make_unique<sim::StandAndReach>(Eigen::Vector2d(1.6, 0.0), M_PI / 2, 1.0, 0.8,
+                                                   true),
               1e9);
     std::size_t spilled = 0, human = 0;
     for (int f = 0; f < 20; ++f) {
@@ -590,9 +595,9 @@ TEST(LegDetector, FindsBothLegsOfASimulatedPerson) {
   sim::Lidar lidar(lc);
   const sim::LidarScan scan = lidar.Render(scene);
   LegDetector dut;
-  const auto dets = dut.Detect({lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad,
-                                lc.num_beams(), lc.max_range_m},
-                               scan.ranges_m);
+  const auto dets = dut.Detect(
+      {lc.X_WL, lc.angle_min_rad, lc.angle_increment_rad, lc.num_beams(), lc.max_range_m},
+      scan.ranges_m);
   ASSERT_EQ(dut.last_legs().size(), 2u);
   ASSERT_EQ(dets.size(), 1u);
   EXPECT_TRUE(dets[0].paired);

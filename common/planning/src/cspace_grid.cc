@@ -80,7 +80,8 @@ double CSpaceGrid::DistanceAt(const CellPoint& u) const {
 }
 
 // Amanatides-Woo traversal in cell coordinates shifted by 0.5 (cell k spans [k, k + 1)).
-double ChordMinDistance(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b, double stop_below) {
+double ChordMinDistance(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b,
+                        double stop_below) {
   // Closed boxes: a cell touched only at a face, edge or corner counts (within kEps), so the
   // result never depends on how a sample exactly on a boundary would round.
   constexpr double kEps = 1e-9;
@@ -115,7 +116,10 @@ double ChordMinDistance(const CSpaceGrid& grid, const CellPoint& a, const CellPo
       for (int k = 0; k < rank; ++k) {
         if (sub & (1u << k)) c[k] += offset[k];
       }
-      min_d = std::min(min_d, t.Normalize(c) ? static_cast<double>(grid.distance[static_cast<size_t>(t.Index(c))]) : 0.0);
+      min_d =
+          std::min(min_d, t.Normalize(c)
+                              ? static_cast<double>(grid.distance[static_cast<size_t>(t.Index(c))])
+                              : 0.0);
     }
   };
   if (on_boundary != 0) {
@@ -125,7 +129,9 @@ double ChordMinDistance(const CSpaceGrid& grid, const CellPoint& a, const CellPo
   }
   while (true) {
     Coord c = cell;
-    min_d = std::min(min_d, t.Normalize(c) ? static_cast<double>(grid.distance[static_cast<size_t>(t.Index(c))]) : 0.0);
+    min_d = std::min(
+        min_d,
+        t.Normalize(c) ? static_cast<double>(grid.distance[static_cast<size_t>(t.Index(c))]) : 0.0);
     if (min_d < stop_below) return min_d;
     double t_min = std::numeric_limits<double>::infinity();
     for (int k = 0; k < rank; ++k) t_min = std::min(t_min, t_max[k]);

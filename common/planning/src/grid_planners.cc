@@ -94,9 +94,8 @@ double SearchWorkspace::Heuristic(const GridTopology& t, const Coord& a, const C
   for (int i = 1; i < rank; ++i) {  // insertion sort, descending (rank <= 6)
     for (int j = i; j > 0 && m[j - 1] < m[j]; --j) std::swap(m[j - 1], m[j]);
   }
-  static constexpr std::array<double, kMaxDims + 1> kSqrt = {0.0, 1.0, 1.4142135623730951,
-                                                             1.7320508075688772, 2.0,
-                                                             2.23606797749979, 2.449489742783178};
+  static constexpr std::array<double, kMaxDims + 1> kSqrt = {
+      0.0, 1.0, 1.4142135623730951, 1.7320508075688772, 2.0, 2.23606797749979, 2.449489742783178};
   double h = 0.0;
   for (int k = 1; k <= rank; ++k) {
     const int next = k < rank ? m[k] : 0;

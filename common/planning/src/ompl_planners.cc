@@ -131,8 +131,8 @@ class GridValidity final : public ob::StateValidityChecker {
 // (ChordMinDistance: exact, no corner of an obstacle cell is cut between samples).
 class GridMotionValidator final : public ob::MotionValidator {
  public:
-  GridMotionValidator(const ob::SpaceInformationPtr& si, const CSpaceGrid& grid, const StateCodec& codec,
-                      double min_clearance)
+  GridMotionValidator(const ob::SpaceInformationPtr& si, const CSpaceGrid& grid,
+                      const StateCodec& codec, double min_clearance)
       : ob::MotionValidator(si), grid_(grid), codec_(codec), min_clearance_(min_clearance) {}
   bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
     const bool ok = si_->isValid(s2) && Clear(codec_.ToCoords(s1), codec_.ToCoords(s2));
@@ -158,7 +158,8 @@ class GridMotionValidator final : public ob::MotionValidator {
       prev = p;
       t_ok = static_cast<double>(i) / n;
     }
-    if (last_valid.first != nullptr) si_->getStateSpace()->interpolate(s1, s2, t_ok, last_valid.first);
+    if (last_valid.first != nullptr)
+      si_->getStateSpace()->interpolate(s1, s2, t_ok, last_valid.first);
     last_valid.second = t_ok;
     return false;
   }
@@ -216,7 +217,8 @@ PlanResult OmplPlanner::Plan(const CSpaceGrid& grid, const PlanRequest& request)
   auto si = std::make_shared<ob::SpaceInformation>(codec.MakeSpace());
   si->setStateValidityChecker(
       std::make_shared<GridValidity>(si, grid, codec, options_.min_clearance));
-  si->setMotionValidator(std::make_shared<GridMotionValidator>(si, grid, codec, options_.min_clearance));
+  si->setMotionValidator(
+      std::make_shared<GridMotionValidator>(si, grid, codec, options_.min_clearance));
   si->setup();
 
   auto to_cell_point = [&](int64_t cell) {
@@ -242,7 +244,8 @@ PlanResult OmplPlanner::Plan(const CSpaceGrid& grid, const PlanRequest& request)
   const ob::PlannerStatus st = planner->solve(options_.time_limit_s);
   if (st != ob::PlannerStatus::EXACT_SOLUTION || !pdef->hasExactSolution()) {
     r.status = PlanStatus::kTimeout;
-    r.detail = absl::StrCat(std::string(Name()), ": ", st.asString(), " after ", options_.time_limit_s, " s");
+    r.detail = absl::StrCat(std::string(Name()), ": ", st.asString(), " after ",
+                            options_.time_limit_s, " s");
     return finish(r);
   }
   og::PathGeometric path = *pdef->getSolutionPath()->as<og::PathGeometric>();

@@ -15,14 +15,16 @@ namespace {
 /// each joint is driven within its own speed limit, so at a common limit v the
 /// step takes (time length) / v. Returns false iff it stopped early.
 template <typename Visit>
-bool WalkChord(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b, double step, Visit&& visit) {
+bool WalkChord(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b, double step,
+               Visit&& visit) {
   const int rank = grid.topology.Rank();
   double disp[kMaxDims] = {};
   grid.topology.Displacement(a.data(), b.data(), disp);
   double span = 0.0, joint_span = 0.0;
   for (int k = 0; k < rank; ++k) {
     span = std::max(span, std::abs(disp[k]));
-    const double res = grid.resolution.empty() ? 1.0 : std::abs(grid.resolution[static_cast<size_t>(k)]);
+    const double res =
+        grid.resolution.empty() ? 1.0 : std::abs(grid.resolution[static_cast<size_t>(k)]);
     joint_span = std::max(joint_span, std::abs(disp[k]) * res);
   }
   const int n = std::max(1, static_cast<int>(std::ceil(span / step)));
@@ -79,10 +81,12 @@ Polyline ShortcutPass(const CSpaceGrid& grid, const Polyline& in, double floor, 
       const double threshold = std::min(floor, stretch_keep);
       const double budget = (prefix[j] - prefix[i]) * (1.0 - kMinGain);
       double c = 0.0;
-      const bool ok = WalkChord(grid, path[i], path[j], kStep, [&](const CellPoint& p, double dt) {
-        c += dt * cost(grid.DistanceAt(p));
-        return c <= budget;
-      }) && ChordMinDistance(grid, path[i], path[j], threshold) >= threshold;
+      const bool ok = WalkChord(grid, path[i], path[j], kStep,
+                                [&](const CellPoint& p, double dt) {
+                                  c += dt * cost(grid.DistanceAt(p));
+                                  return c <= budget;
+                                }) &&
+                      ChordMinDistance(grid, path[i], path[j], threshold) >= threshold;
       if (ok) {
         best = j;
         best_cost = c;
@@ -153,8 +157,8 @@ PlanStatus CheckRequest(const CSpaceGrid& grid, const PlanRequest& request, std:
   }
   const int64_t n = grid.topology.Cells();
   if (request.start < 0 || request.start >= n || request.goal < 0 || request.goal >= n) {
-    *detail = absl::StrCat("start ", request.start, " / goal ", request.goal, " outside [0, ", n,
-                           ")");
+    *detail =
+        absl::StrCat("start ", request.start, " / goal ", request.goal, " outside [0, ", n, ")");
     return PlanStatus::kInvalidInput;
   }
   if (grid.occupancy[request.start] != 0 || !(grid.distance[request.start] > 0.0F)) {
@@ -186,7 +190,8 @@ void FinishGridPath(const CSpaceGrid& grid, PlanResult& result) {
   result.cumulative_clearance = m.cumulative_clearance;
 }
 
-void FinishPolylinePath(const CSpaceGrid& grid, std::span<const CellPoint> pts, PlanResult& result) {
+void FinishPolylinePath(const CSpaceGrid& grid, std::span<const CellPoint> pts,
+                        PlanResult& result) {
   result.cells.clear();
   result.joints.clear();
   for (const CellPoint& u : pts) result.joints.push_back(grid.JointsOf(u));
@@ -207,8 +212,8 @@ void FinishPolylinePath(const CSpaceGrid& grid, std::span<const CellPoint> pts, 
   result.cumulative_clearance = m.cumulative_clearance;
 }
 
-std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid, std::span<const CellPoint> path,
-                                              double floor) {
+std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid,
+                                              std::span<const CellPoint> path, double floor) {
   if (!(floor > 0.0) || path.size() < 3) return {path.begin(), path.end()};
   // Greedy passes from either end (the cheaper one wins, so both directions of a round trip
   // get the same quality), repeated on the resampled result while that still gains > 0.1 %:

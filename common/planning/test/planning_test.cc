@@ -28,8 +28,8 @@ GridTopology Topo(std::vector<int> dims, std::vector<bool> periodic = {}) {
 
 CSpaceGrid MakeGrid(const GridTopology& t, std::vector<uint8_t> occ) {
   const auto m = SeparableEdt(t, occ);
-  CSpaceGrid g{.topology = t, .occupancy = std::move(occ), .distance = m.distance,
-               .nearest = m.nearest};
+  CSpaceGrid g{
+      .topology = t, .occupancy = std::move(occ), .distance = m.distance, .nearest = m.nearest};
   return g;
 }
 
@@ -72,8 +72,8 @@ bool Contains(const std::vector<int64_t>& v, int64_t c) {
 }
 
 // Checks every documented property of a successful grid path.
-void ExpectValidPath(const CSpaceGrid& g, const PlanRequest& req, const PlanResult& r,
-                     double delta, Connectivity conn) {
+void ExpectValidPath(const CSpaceGrid& g, const PlanRequest& req, const PlanResult& r, double delta,
+                     Connectivity conn) {
   ASSERT_EQ(r.status, PlanStatus::kSuccess) << r.detail;
   ASSERT_FALSE(r.cells.empty());
   EXPECT_EQ(r.cells.front(), req.start);
@@ -198,8 +198,8 @@ TEST_P(Completeness, FindsAPathIffTheFullSkeletonHasOneAndItIsShortest) {
       std::vector<uint8_t> admit = full;
       for (const int64_t c : cs) admit[c] = 1;
       for (const int64_t c : cg) admit[c] = 1;
-      ref = req.start == req.goal ? 0.0 : RefDijkstra(g, admit, req.start, req.goal,
-                                                      Connectivity::kFull);
+      ref = req.start == req.goal ? 0.0
+                                  : RefDijkstra(g, admit, req.start, req.goal, Connectivity::kFull);
     }
     if (ref < 0.0) {
       EXPECT_EQ(r.status, PlanStatus::kGoalUnreachable) << "trial " << trial;
@@ -216,10 +216,11 @@ TEST_P(Completeness, FindsAPathIffTheFullSkeletonHasOneAndItIsShortest) {
   EXPECT_GT(found, 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Grids, Completeness,
-    ::testing::Values(Scene{{40, 45}, {false, false}, 10, 3}, Scene{{16, 17, 18}, {false, true, false}, 8, 2},
-                      Scene{{10, 9, 12, 8}, {false, false, true, false}, 6, 1}));
+INSTANTIATE_TEST_SUITE_P(Grids, Completeness,
+                         ::testing::Values(Scene{{40, 45}, {false, false}, 10, 3},
+                                           Scene{{16, 17, 18}, {false, true, false}, 8, 2},
+                                           Scene{
+                                               {10, 9, 12, 8}, {false, false, true, false}, 6, 1}));
 
 TEST(BaselineTest, SkeletonKeepsMoreClearanceThanInflatedAStarInCorridors) {
   // An L-shaped corridor 11 cells wide, and a 3-D room with pillars.
@@ -254,8 +255,8 @@ TEST(BaselineTest, SkeletonKeepsMoreClearanceThanInflatedAStarInCorridors) {
     ExpectValidPath(scenes[i], reqs[i], a, 2.0, Connectivity::kFull);
     ExpectValidPath(scenes[i], reqs[i], b, 2.0, Connectivity::kFull);
     std::cout << "scene " << i << ": skeleton D_cumul " << a.cumulative_clearance << " len "
-              << a.length << "; inflated D_cumul " << b.cumulative_clearance << " len "
-              << b.length << "\n";
+              << a.length << "; inflated D_cumul " << b.cumulative_clearance << " len " << b.length
+              << "\n";
     EXPECT_GE(a.cumulative_clearance, b.cumulative_clearance) << "scene " << i;
     EXPECT_LE(b.length, a.length + 1e-9) << "inflated A* is the shortest admitted path";
   }
@@ -264,13 +265,15 @@ TEST(BaselineTest, SkeletonKeepsMoreClearanceThanInflatedAStarInCorridors) {
 // Brute-force travel-time cost of a polyline (every joint at up to lambda sqrt(min(D, floor)):
 // time = largest joint displacement / speed), sampled far finer than the implementation, and
 // its min D.
-std::pair<double, double> TimeCostAndMin(const CSpaceGrid& g, const std::vector<CellPoint>& pts, double floor) {
+std::pair<double, double> TimeCostAndMin(const CSpaceGrid& g, const std::vector<CellPoint>& pts,
+                                         double floor) {
   double cost = 0.0, min_d = g.DistanceAt(pts[0]);
   for (size_t i = 0; i + 1 < pts.size(); ++i) {
     double disp[kMaxDims] = {};
     g.topology.Displacement(pts[i].data(), pts[i + 1].data(), disp);
     double joint_span = 0.0;
-    for (int a = 0; a < g.topology.Rank(); ++a) joint_span = std::max(joint_span, std::abs(disp[a]));
+    for (int a = 0; a < g.topology.Rank(); ++a)
+      joint_span = std::max(joint_span, std::abs(disp[a]));
     const int n = std::max(1, static_cast<int>(std::ceil(joint_span / 0.02)));
     for (int k = 1; k <= n; ++k) {
       CellPoint p{};
@@ -333,7 +336,8 @@ TEST(ChordMinDistanceTest, EqualsClosedBoxBruteForce) {
   int generic = 0, lattice = 0;
   for (int trial = 0; trial < 400; ++trial) {
     const bool three_d = trial % 2 == 1;
-    const GridTopology t = three_d ? Topo({12, 10, 9}, {false, false, true}) : Topo({20, 16}, {true, false});
+    const GridTopology t =
+        three_d ? Topo({12, 10, 9}, {false, false, true}) : Topo({20, 16}, {true, false});
     std::vector<uint8_t> occ(t.Cells(), 0);
     AddRandomBoxes(t, 4, 2, rng, occ);
     const CSpaceGrid g = MakeGrid(t, occ);
@@ -414,7 +418,7 @@ TEST(ShortcutTest, TautPathIsNoSlowerNoNearerAndShorter) {
 TEST(OutcomeTest, ReportsEveryNoPathReason) {
   const GridTopology t = Topo({21, 41});
   std::vector<uint8_t> occ(t.Cells(), 0);
-  FillBox(t, occ, {0, 20}, {20, 20});  // a full wall: two rooms
+  FillBox(t, occ, {0, 20}, {20, 20});     // a full wall: two rooms
   FillBox(t, occ, {9, 20}, {11, 20}, 0);  // with a 3-cell door
   const CSpaceGrid g = MakeGrid(t, occ);
   const PlanRequest ok{.start = t.Index({10, 5}), .goal = t.Index({10, 35})};

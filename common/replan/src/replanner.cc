@@ -25,7 +25,8 @@ absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, Repl
   r.maps_ = *std::move(maps);
   planning::GridPlannerOptions po;
   po.skeleton.delta = options.delta;
-  if (options.taut && options.lambda > 0) po.shortcut_floor = std::pow(options.collaborative_max / options.lambda, 2);
+  if (options.taut && options.lambda > 0)
+    po.shortcut_floor = std::pow(options.collaborative_max / options.lambda, 2);
   r.planner_ = std::make_unique<planning::SkeletonAStar>(po);
   return r;
 }
@@ -56,7 +57,8 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
     out.total_ms = Ms(t0);
     return out;
   };
-  const planning::PlanResult plan = planner_->Plan(g, {.start = g.CellAtJoints(current), .goal = g.CellAtJoints(goal)});
+  const planning::PlanResult plan =
+      planner_->Plan(g, {.start = g.CellAtJoints(current), .goal = g.CellAtJoints(goal)});
   r.plan_ms = plan.plan_time_s * 1e3;
   r.status = plan.status;
   r.reason = std::string(planning::PlanStatusName(plan.status));
@@ -89,8 +91,9 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
   const int n = static_cast<int>(current.size());
   const trajectory::JointLimits limits{Eigen::VectorXd::Constant(n, options_.max_velocity),
                                        Eigen::VectorXd::Constant(n, options_.max_acceleration)};
-  const trajectory::SpeedParams speed{options_.lambda, options_.d_secu,
-                                      std::vector<double>(static_cast<size_t>(n), options_.collaborative_max)};
+  const trajectory::SpeedParams speed{
+      options_.lambda, options_.d_secu,
+      std::vector<double>(static_cast<size_t>(n), options_.collaborative_max)};
   auto timed = trajectory::Parametrize(path, dist, limits, speed, period_);
   if (!timed.ok()) {
     r.status = planning::PlanStatus::kInvalidInput;

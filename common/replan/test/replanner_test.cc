@@ -21,7 +21,8 @@ std::vector<uint8_t> Disc(const robot::RobotModel& robot, int c0, int c1, int r)
   std::vector<uint8_t> occ(static_cast<size_t>(robot.CSpaceCells()), 0);
   for (int i = 0; i < dims[0]; ++i) {
     for (int j = 0; j < dims[1]; ++j) {
-      if ((i - c0) * (i - c0) + (j - c1) * (j - c1) <= r * r) occ[static_cast<size_t>(i * dims[1] + j)] = 1;
+      if ((i - c0) * (i - c0) + (j - c1) * (j - c1) <= r * r)
+        occ[static_cast<size_t>(i * dims[1] + j)] = 1;
     }
   }
   return occ;
@@ -61,8 +62,11 @@ TEST(Replanner, PlansAroundObstaclesFusesAndStopsWhenBlocked) {
   EXPECT_TRUE(again.fused);
   EXPECT_LT((again.trajectory.waypoints.front().q - now).norm(), 1e-9);
   // A human around the robot's current configuration: no plan, the robot stays where it is.
-  const auto human = Disc(robot, static_cast<int>(std::lround((now[0] - robot.axes()[0].min) / robot.axes()[0].step - 0.5)),
-                          static_cast<int>(std::lround((now[1] - robot.axes()[1].min) / robot.axes()[1].step - 0.5)), 3);
+  const auto human = Disc(
+      robot,
+      static_cast<int>(std::lround((now[0] - robot.axes()[0].min) / robot.axes()[0].step - 0.5)),
+      static_cast<int>(std::lround((now[1] - robot.axes()[1].min) / robot.axes()[1].step - 0.5)),
+      3);
   ASSERT_TRUE(dut->Update(moved, human).ok());
   const ReplanResult blocked = dut->Replan(now, goal);
   EXPECT_EQ(blocked.status, planning::PlanStatus::kStartInCollision);

@@ -22,7 +22,8 @@ FclShape ToFcl(const Shape& s) {
       }
       g.X_FG.translation() = 0.5 * (s.a + s.b);
       if (len >= 1e-12) {
-        g.X_FG.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ab / len).toRotationMatrix();
+        g.X_FG.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ab / len)
+                              .toRotationMatrix();
       }
       break;
     }

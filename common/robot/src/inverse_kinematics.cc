@@ -67,9 +67,9 @@ absl::StatusOr<std::vector<double>> SolvePositionIk(const RobotModel& robot,
     }
     if (err < options.tolerance_m) return q;
   }
-  return absl::NotFoundError(absl::StrFormat(
-      "no configuration of %s reaches (%.3f, %.3f, %.3f) m: best residual %.4f m", robot.name(),
-      target_0.x(), target_0.y(), target_0.z(), best_err));
+  return absl::NotFoundError(
+      absl::StrFormat("no configuration of %s reaches (%.3f, %.3f, %.3f) m: best residual %.4f m",
+                      robot.name(), target_0.x(), target_0.y(), target_0.z(), best_err));
 }
 
 }  // namespace ilot::robot

@@ -2,8 +2,6 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "ilot/util/yaml_reader.h"
-
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -13,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "ilot/util/yaml_reader.h"
 
 namespace ilot::robot {
 namespace {
@@ -109,8 +108,8 @@ absl::StatusOr<std::vector<Shape>> ReadShapes(const Reader& rd, const YAML::Node
 
 void AppendShape(std::string& out, const Shape& s) {
   absl::StrAppendFormat(&out, "%s a=%.17g,%.17g,%.17g b=%.17g,%.17g,%.17g r=%.17g",
-                        ShapeTypeName(s.type), s.a.x(), s.a.y(), s.a.z(), s.b.x(), s.b.y(),
-                        s.b.z(), s.radius);
+                        ShapeTypeName(s.type), s.a.x(), s.a.y(), s.a.z(), s.b.x(), s.b.y(), s.b.z(),
+                        s.radius);
   if (s.type == ShapeType::kBox) {
     absl::StrAppendFormat(&out, " half=%.17g,%.17g,%.17g R=", s.half.x(), s.half.y(), s.half.z());
     for (int i = 0; i < 9; ++i) absl::StrAppendFormat(&out, "%.17g,", s.rotation(i / 3, i % 3));
@@ -290,15 +289,15 @@ absl::StatusOr<RobotModel> RobotModel::Parse(const std::string& yaml_text,
       ax.cells = std::max(1, static_cast<int>(std::ceil((j.max - j.min) / ax.step - 1e-9)));
     }
     if (ax.cells > kMaxAxisCells) {
-      return rd.Error(steps[i], absl::StrCat("cspace.step[", i, "]"),
-                      absl::StrFormat("%d cells on %s: at most %d per axis", ax.cells, jn,
-                                      kMaxAxisCells));
+      return rd.Error(
+          steps[i], absl::StrCat("cspace.step[", i, "]"),
+          absl::StrFormat("%d cells on %s: at most %d per axis", ax.cells, jn, kMaxAxisCells));
     }
     total *= ax.cells;
     if (total > kMaxCSpaceCells) {
-      return rd.Error(cs, "cspace",
-                      absl::StrFormat("C-space too large for memory: more than %d cells",
-                                      kMaxCSpaceCells));
+      return rd.Error(
+          cs, "cspace",
+          absl::StrFormat("C-space too large for memory: more than %d cells", kMaxCSpaceCells));
     }
     m.axes_.push_back(ax);
   }
@@ -438,7 +437,8 @@ absl::Status RobotModel::Attach(const Part& part) {
   // Envelope: a sphere about the wrist centre enclosing the part for every pose of the
   // non-planning joints: |c - p| <= max_q |c - o_flange(q)| + max over the part of |p - o|.
   double part_radius = 0;
-  for (const Shape& s : part.shapes) part_radius = std::max(part_radius, s.BoundingRadiusAboutOrigin());
+  for (const Shape& s : part.shapes)
+    part_radius = std::max(part_radius, s.BoundingRadiusAboutOrigin());
   double reach = 0;
   // Deterministic sweep of the non-planning joints (5 values each, plus mid-points).
   const int free_joints = static_cast<int>(joints_.size()) - n_plan;
@@ -450,7 +450,8 @@ absl::Status RobotModel::Attach(const Part& part) {
     int64_t rem = c;
     for (int i = 0; i < free_joints; ++i) {
       const Joint& j = joints_[n_plan + i];
-      q[n_plan + i] = j.min + (j.max - j.min) * static_cast<double>(rem % samples_per) / (samples_per - 1);
+      q[n_plan + i] =
+          j.min + (j.max - j.min) * static_cast<double>(rem % samples_per) / (samples_per - 1);
       rem /= samples_per;
     }
     const auto X = Forward(q);
@@ -510,9 +511,9 @@ std::string RobotModel::CanonicalText() const {
   pose("flange", X_NF_);
   for (size_t k = 0; k < joints_.size(); ++k) {
     const Joint& j = joints_[k];
-    absl::StrAppendFormat(&out, "joint %s %d d=%.17g th=%.17g r=%.17g al=%.17g [%.17g,%.17g] rest=%.17g\n",
-                          j.name, static_cast<int>(j.type), j.d, j.theta, j.r, j.alpha, j.min,
-                          j.max, rest_[k]);
+    absl::StrAppendFormat(
+        &out, "joint %s %d d=%.17g th=%.17g r=%.17g al=%.17g [%.17g,%.17g] rest=%.17g\n", j.name,
+        static_cast<int>(j.type), j.d, j.theta, j.r, j.alpha, j.min, j.max, rest_[k]);
   }
   for (const auto& a : axes_) {
     absl::StrAppendFormat(&out, "axis %d min=%.17g step=%.17g n=%d p=%d\n", a.joint, a.min, a.step,

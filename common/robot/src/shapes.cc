@@ -7,10 +7,14 @@ namespace ilot::robot {
 
 std::string_view ShapeTypeName(ShapeType t) {
   switch (t) {
-    case ShapeType::kSphere: return "sphere";
-    case ShapeType::kCapsule: return "capsule";
-    case ShapeType::kCylinder: return "cylinder";
-    case ShapeType::kBox: return "box";
+    case ShapeType::kSphere:
+      return "sphere";
+    case ShapeType::kCapsule:
+      return "capsule";
+    case ShapeType::kCylinder:
+      return "cylinder";
+    case ShapeType::kBox:
+      return "box";
   }
   return "?";
 }
@@ -59,29 +63,38 @@ Shape Shape::Transformed(const Eigen::Isometry3d& X_GF) const {
 Eigen::Vector3d Shape::BoundingCenter() const {
   switch (type) {
     case ShapeType::kSphere:
-    case ShapeType::kBox: return a;
+    case ShapeType::kBox:
+      return a;
     case ShapeType::kCapsule:
-    case ShapeType::kCylinder: return 0.5 * (a + b);
+    case ShapeType::kCylinder:
+      return 0.5 * (a + b);
   }
   return a;
 }
 
 double Shape::BoundingRadius() const {
   switch (type) {
-    case ShapeType::kSphere: return radius;
-    case ShapeType::kBox: return half.norm();
-    case ShapeType::kCapsule: return 0.5 * (b - a).norm() + radius;
-    case ShapeType::kCylinder: return std::hypot(0.5 * (b - a).norm(), radius);
+    case ShapeType::kSphere:
+      return radius;
+    case ShapeType::kBox:
+      return half.norm();
+    case ShapeType::kCapsule:
+      return 0.5 * (b - a).norm() + radius;
+    case ShapeType::kCylinder:
+      return std::hypot(0.5 * (b - a).norm(), radius);
   }
   return 0;
 }
 
 double Shape::BoundingRadiusAboutOrigin() const {
   switch (type) {
-    case ShapeType::kSphere: return a.norm() + radius;
-    case ShapeType::kBox: return a.norm() + half.norm();
+    case ShapeType::kSphere:
+      return a.norm() + radius;
+    case ShapeType::kBox:
+      return a.norm() + half.norm();
     case ShapeType::kCapsule:
-    case ShapeType::kCylinder: return std::max(a.norm(), b.norm()) + radius;
+    case ShapeType::kCylinder:
+      return std::max(a.norm(), b.norm()) + radius;
   }
   return 0;
 }
@@ -97,8 +110,10 @@ double PointSegmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
 
 double DistanceToPoint(const Shape& s, const Eigen::Vector3d& p) {
   switch (s.type) {
-    case ShapeType::kSphere: return std::max(0.0, (p - s.a).norm() - s.radius);
-    case ShapeType::kCapsule: return std::max(0.0, PointSegmentDistance(p, s.a, s.b) - s.radius);
+    case ShapeType::kSphere:
+      return std::max(0.0, (p - s.a).norm() - s.radius);
+    case ShapeType::kCapsule:
+      return std::max(0.0, PointSegmentDistance(p, s.a, s.b) - s.radius);
     case ShapeType::kCylinder: {
       const Eigen::Vector3d ab = s.b - s.a;
       const double len = ab.norm();

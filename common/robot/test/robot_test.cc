@@ -21,7 +21,8 @@ RobotModel LoadOrDie(const std::string& path) {
 
 std::vector<double> RandomConfig(const RobotModel& m, std::mt19937& rng) {
   std::vector<double> q;
-  for (const Joint& j : m.joints()) q.push_back(std::uniform_real_distribution<>(j.min, j.max)(rng));
+  for (const Joint& j : m.joints())
+    q.push_back(std::uniform_real_distribution<>(j.min, j.max)(rng));
   return q;
 }
 
@@ -109,7 +110,8 @@ TEST(RobotModel, EnvelopesEncloseTheWrist) {
               const Eigen::Vector3d u = (e.b - e.a).normalized();
               const double t = (c - e.a).dot(u);
               const double radial = (c - e.a - t * u).norm();
-              if (radial + r <= e.radius + 1e-9 && t - r >= -1e-9 && t + r <= (e.b - e.a).norm() + 1e-9) {
+              if (radial + r <= e.radius + 1e-9 && t - r >= -1e-9 &&
+                  t + r <= (e.b - e.a).norm() + 1e-9) {
                 inside = true;
               }
             }
@@ -145,33 +147,47 @@ struct BadCase {
 };
 
 TEST(RobotModel, BadFilesGiveClearErrors) {
-  const std::string joints = "joints: [{name: a, type: revolute, r: 0.3, min_deg: -90, max_deg: 90}]\n";
+  const std::string joints =
+      "joints: [{name: a, type: revolute, r: 0.3, min_deg: -90, max_deg: 90}]\n";
   const std::string cspace = "cspace: {joints: [a], step: [10]}\n";
-  const std::string body = "bodies: [{name: l, frame: 1, shapes: [{type: sphere, center: [0, 0, 0], radius: 0.05}]}]\n";
+  const std::string body =
+      "bodies: [{name: l, frame: 1, shapes: [{type: sphere, center: [0, 0, 0], radius: 0.05}]}]\n";
   const std::vector<BadCase> cases = {
-      {"unknown shape", "name: r\n" + joints + cspace +
+      {"unknown shape",
+       "name: r\n" + joints + cspace +
            "bodies: [{name: l, frame: 1, shapes: [{type: cone, center: [0, 0, 0], radius: 1}]}]\n",
        "bad.yaml:4:46: bodies[0].shapes[0].type: unknown shape 'cone'"},
-      {"negative radius", "name: r\n" + joints + cspace +
-           "bodies: [{name: l, frame: 1, shapes: [{type: sphere, center: [0, 0, 0], radius: -0.1}]}]\n",
+      {"negative radius",
+       "name: r\n" + joints + cspace +
+           "bodies: [{name: l, frame: 1, shapes: [{type: sphere, center: [0, 0, 0], radius: "
+           "-0.1}]}]\n",
        "negative radius"},
-      {"min > max", "name: r\njoints: [{name: a, type: revolute, min_deg: 90, max_deg: -90}]\n" + cspace + body,
+      {"min > max",
+       "name: r\njoints: [{name: a, type: revolute, min_deg: 90, max_deg: -90}]\n" + cspace + body,
        "joints[0]: limits min > max"},
       {"resolution 0", "name: r\n" + joints + "cspace: {joints: [a], step: [0]}\n" + body,
        "cspace.step[0]: resolution must be > 0"},
-      {"too large", "name: r\n"
-           "joints: [{name: a, min_deg: -180, max_deg: 180}, {name: b, min_deg: -180, max_deg: 180},"
-           " {name: c, min_deg: -180, max_deg: 180}, {name: d, min_deg: -180, max_deg: 180}]\n"
-           "cspace: {joints: [a, b, c, d], step: [1.5, 1.5, 1.5, 1.5]}\n" + body,
+      {"too large",
+       "name: r\n"
+       "joints: [{name: a, min_deg: -180, max_deg: 180}, {name: b, min_deg: -180, max_deg: 180},"
+       " {name: c, min_deg: -180, max_deg: 180}, {name: d, min_deg: -180, max_deg: 180}]\n"
+       "cspace: {joints: [a, b, c, d], step: [1.5, 1.5, 1.5, 1.5]}\n" +
+           body,
        "C-space too large for memory"},
-      {"missing field", "name: r\n" + joints + cspace + "bodies: [{name: l, frame: 1, shapes: [{type: sphere, radius: 1}]}]\n",
+      {"missing field",
+       "name: r\n" + joints + cspace +
+           "bodies: [{name: l, frame: 1, shapes: [{type: sphere, radius: 1}]}]\n",
        "bodies[0].shapes[0].center: required field is missing"},
-      {"bad frame", "name: r\n" + joints + cspace + "bodies: [{name: l, frame: 5, shapes: [{type: sphere, center: [0,0,0], radius: 1}]}]\n",
+      {"bad frame",
+       "name: r\n" + joints + cspace +
+           "bodies: [{name: l, frame: 5, shapes: [{type: sphere, center: [0,0,0], radius: 1}]}]\n",
        "bodies[0].frame: frame must be an integer in 0..1"},
       {"yaml syntax", "name: r\njoints: [\n", "YAML syntax error"},
-      {"not first joints", "name: r\n"
-           "joints: [{name: a, min_deg: -90, max_deg: 90}, {name: b, min_deg: -90, max_deg: 90}]\n"
-           "cspace: {joints: [b], step: [10]}\n" + body,
+      {"not first joints",
+       "name: r\n"
+       "joints: [{name: a, min_deg: -90, max_deg: 90}, {name: b, min_deg: -90, max_deg: 90}]\n"
+       "cspace: {joints: [b], step: [10]}\n" +
+           body,
        "C-space joints must be the first joints"},
   };
   for (const auto& c : cases) {
@@ -182,7 +198,8 @@ TEST(RobotModel, BadFilesGiveClearErrors) {
     EXPECT_NE(dut.status().message().find(c.expect), std::string::npos) << dut.status().message();
     EXPECT_NE(dut.status().message().find("bad.yaml"), std::string::npos);
   }
-  EXPECT_EQ(RobotModel::Load("robots/does-not-exist.yaml").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(RobotModel::Load("robots/does-not-exist.yaml").status().code(),
+            absl::StatusCode::kNotFound);
 }
 
 TEST(Shapes, PointDistances) {
@@ -192,9 +209,11 @@ TEST(Shapes, PointDistances) {
   EXPECT_NEAR(DistanceToPoint(cyl, {1.5, 0, 2}), std::hypot(1.0, 1.0), 1e-12);
   const Shape cap = Shape::Capsule({0, 0, 0}, {0, 0, 1}, 0.5);
   EXPECT_NEAR(DistanceToPoint(cap, {0, 0, 2}), 0.5, 1e-12);
-  const Shape box = Shape::Box({1, 0, 0}, {0.5, 0.5, 0.5},
-                               Eigen::AngleAxisd(M_PI / 4, Eigen::Vector3d::UnitZ()).toRotationMatrix());
-  EXPECT_NEAR(DistanceToPoint(box, {1 + std::sqrt(2.0), 0, 0}), std::sqrt(2.0) - std::sqrt(0.5), 1e-12);
+  const Shape box =
+      Shape::Box({1, 0, 0}, {0.5, 0.5, 0.5},
+                 Eigen::AngleAxisd(M_PI / 4, Eigen::Vector3d::UnitZ()).toRotationMatrix());
+  EXPECT_NEAR(DistanceToPoint(box, {1 + std::sqrt(2.0), 0, 0}), std::sqrt(2.0) - std::sqrt(0.5),
+              1e-12);
 }
 
 }  // namespace

@@ -14,8 +14,8 @@ std::int64_t ToNs(double s) { return static_cast<std::int64_t>(std::llround(s * 
 
 /// Due time of the n-th event of a periodic source (no drift from a rounded period).
 std::int64_t DueNs(double phase_s, double rate_hz, std::int64_t n) {
-  return ToNs(phase_s) + static_cast<std::int64_t>(
-                             std::llround(static_cast<double>(n) * 1e9 / rate_hz));
+  return ToNs(phase_s) +
+         static_cast<std::int64_t>(std::llround(static_cast<double>(n) * 1e9 / rate_hz));
 }
 
 sim::Shape Transformed(const sim::Shape& shape, const Eigen::Isometry3d& X) {
@@ -169,7 +169,8 @@ absl::Status CellSimulator::SetTrajectory(JointTrajectory trajectory) {
     }
     last_t = p.t_s;
     for (std::size_t j = 0; j < joints.size(); ++j) {
-      if (!std::isfinite(p.q[j]) || p.q[j] < joints[j].min - 1e-9 || p.q[j] > joints[j].max + 1e-9) {
+      if (!std::isfinite(p.q[j]) || p.q[j] < joints[j].min - 1e-9 ||
+          p.q[j] > joints[j].max + 1e-9) {
         return absl::InvalidArgumentError(
             absl::StrFormat("point %d: joint %s = %g outside its limits [%g, %g]", i,
                             joints[j].name, p.q[j], joints[j].min, joints[j].max));
@@ -244,7 +245,8 @@ sim::Scene CellSimulator::SceneAt(double t_s) const {
   sim::Scene scene = static_scene_;
   for (const Movable& m : scenario_.movables) {
     if (auto X = m.PoseAt(t_s)) {
-      for (const Solid& s : m.solids) scene.Add({Transformed(s.shape, *X), sim::Label::kObstacle, s.colour, -1});
+      for (const Solid& s : m.solids)
+        scene.Add({Transformed(s.shape, *X), sim::Label::kObstacle, s.colour, -1});
     }
   }
   for (std::size_t i = 0; i < behaviours_.size(); ++i) {
@@ -289,9 +291,15 @@ std::vector<SensorBundle> CellSimulator::Step(double dt_s) {
       f.stamp_ns = next;
       const auto dev = static_cast<std::size_t>(device_of_sensor_[s]);
       switch (spec.kind) {
-        case SensorKind::kTof: f.depth = tofs_[dev].Render(*scene); break;
-        case SensorKind::kRgb: f.bgr = rgbs_[dev].Render(*scene); break;
-        case SensorKind::kLidar: f.scan = lidars_[dev].Render(*scene); break;
+        case SensorKind::kTof:
+          f.depth = tofs_[dev].Render(*scene);
+          break;
+        case SensorKind::kRgb:
+          f.bgr = rgbs_[dev].Render(*scene);
+          break;
+        case SensorKind::kLidar:
+          f.scan = lidars_[dev].Render(*scene);
+          break;
       }
       b.frames.push_back(std::move(f));
     }

@@ -57,11 +57,13 @@ std::vector<std::uint32_t> BackgroundCells(const Scenario& sc, const perception:
   return cells;
 }
 
-std::vector<perception::Capsule> HumanCapsules0(const Scenario& scenario, const GroundTruth& truth) {
+std::vector<perception::Capsule> HumanCapsules0(const Scenario& scenario,
+                                                const GroundTruth& truth) {
   const Eigen::Isometry3d X_0W = scenario.X_W0().inverse();
   std::vector<perception::Capsule> out;
   for (const PersonTruth& p : truth.people) {
-    for (const sim::Capsule& c : p.capsules_W) out.push_back({X_0W * c.a_W, X_0W * c.b_W, c.radius_m});
+    for (const sim::Capsule& c : p.capsules_W)
+      out.push_back({X_0W * c.a_W, X_0W * c.b_W, c.radius_m});
   }
   return out;
 }
@@ -88,8 +90,9 @@ absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
     switch (s.kind) {
       case SensorKind::kTof: {
         const auto& K = s.tof.K;
-        rig->grid_id_.push_back(rig->grid_->AddCamera(
-            {K.fx, K.fy, K.cu, K.cv, K.width, K.height, rig->X_0W_ * s.tof.X_WC, s.tof.max_range_m}));
+        rig->grid_id_.push_back(
+            rig->grid_->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height,
+                                   rig->X_0W_ * s.tof.X_WC, s.tof.max_range_m}));
         break;
       }
       case SensorKind::kRgb:
@@ -97,8 +100,9 @@ absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
         break;
       case SensorKind::kLidar: {
         const auto& L = s.lidar;
-        rig->grid_id_.push_back(rig->grid_->AddLidar(
-            {rig->X_0W_ * L.X_WL, L.angle_min_rad, L.angle_increment_rad, L.num_beams(), L.max_range_m}));
+        rig->grid_id_.push_back(
+            rig->grid_->AddLidar({rig->X_0W_ * L.X_WL, L.angle_min_rad, L.angle_increment_rad,
+                                  L.num_beams(), L.max_range_m}));
         break;
       }
     }
@@ -115,8 +119,8 @@ absl::StatusOr<std::optional<perception::GridUpdate>> PerceptionRig::Feed(
   const std::size_t n_sensors = scenario_.sensors.size();
   for (const SensorFrame& f : bundle.frames) {
     if (f.sensor < 0 || static_cast<std::size_t>(f.sensor) >= n_sensors) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "frame for sensor %d: the scenario has %d sensors", f.sensor, n_sensors));
+      return absl::InvalidArgumentError(
+          absl::StrFormat("frame for sensor %d: the scenario has %d sensors", f.sensor, n_sensors));
     }
     if (scenario_.sensors[static_cast<std::size_t>(f.sensor)].kind != f.kind) {
       return absl::InvalidArgumentError(absl::StrFormat(
@@ -125,9 +129,9 @@ absl::StatusOr<std::optional<perception::GridUpdate>> PerceptionRig::Feed(
     }
   }
   if (bundle.joints && bundle.joints->q.size() != scenario_.robot.joints().size()) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "joint state with %d values, the robot has %d", bundle.joints->q.size(),
-        scenario_.robot.joints().size()));
+    return absl::InvalidArgumentError(
+        absl::StrFormat("joint state with %d values, the robot has %d", bundle.joints->q.size(),
+                        scenario_.robot.joints().size()));
   }
   if (bundle.joints) joints_ = bundle.joints;
 

@@ -128,7 +128,8 @@ absl::Status RawlogWriter::Write(const SensorBundle& b) {
         if (f.bgr.type() != CV_8UC3) return absl::InvalidArgumentError("rgb frame: need CV_8UC3");
         p.Put<std::int32_t>(f.bgr.cols);
         p.Put<std::int32_t>(f.bgr.rows);
-        for (int r = 0; r < f.bgr.rows; ++r) p.PutBytes(f.bgr.ptr(r), static_cast<std::size_t>(f.bgr.cols) * 3);
+        for (int r = 0; r < f.bgr.rows; ++r)
+          p.PutBytes(f.bgr.ptr(r), static_cast<std::size_t>(f.bgr.cols) * 3);
         break;
       }
       case SensorKind::kLidar:
@@ -173,8 +174,8 @@ absl::StatusOr<std::unique_ptr<RawlogReader>> RawlogReader::Open(const std::stri
   r->in_.read(reinterpret_cast<char*>(&version), sizeof(version));
   r->in_.read(reinterpret_cast<char*>(&zero), sizeof(zero));
   if (!r->in_ || version != kVersion) {
-    return absl::DataLossError(absl::StrFormat("%s: unsupported rawlog version %d (want %d)", path,
-                                               version, kVersion));
+    return absl::DataLossError(
+        absl::StrFormat("%s: unsupported rawlog version %d (want %d)", path, version, kVersion));
   }
   util::Checksum64Stream sum;
   std::uint64_t digest = 0;
@@ -183,7 +184,8 @@ absl::StatusOr<std::unique_ptr<RawlogReader>> RawlogReader::Open(const std::stri
       !r->in_.read(reinterpret_cast<char*>(&digest), sizeof(digest))) {
     return absl::DataLossError(absl::StrCat(path, ": truncated header"));
   }
-  if (digest != sum.Digest()) return absl::DataLossError(absl::StrCat(path, ": header checksum mismatch"));
+  if (digest != sum.Digest())
+    return absl::DataLossError(absl::StrCat(path, ": header checksum mismatch"));
   return r;
 }
 
@@ -227,22 +229,26 @@ absl::StatusOr<std::optional<SensorBundle>> RawlogReader::Next() {
   for (std::uint32_t i = 0; i < frames; ++i) {
     SensorFrame f;
     std::uint32_t kind = 0, sensor = 0;
-    if (!c.Get(&kind) || !c.Get(&sensor) || !c.Get(&f.stamp_ns) || kind > 2) return bad("bad frame header");
+    if (!c.Get(&kind) || !c.Get(&sensor) || !c.Get(&f.stamp_ns) || kind > 2)
+      return bad("bad frame header");
     f.kind = static_cast<SensorKind>(kind);
     f.sensor = static_cast<int>(sensor);
     if (f.kind == SensorKind::kTof || f.kind == SensorKind::kRgb) {
       std::int32_t w = 0, h = 0;
-      if (!c.Get(&w) || !c.Get(&h) || w <= 0 || h <= 0 || w > 8192 || h > 8192) return bad("bad image size");
+      if (!c.Get(&w) || !c.Get(&h) || w <= 0 || h <= 0 || w > 8192 || h > 8192)
+        return bad("bad image size");
       const std::size_t px = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
       if (f.kind == SensorKind::kTof) {
         f.depth.width = w;
         f.depth.height = h;
         f.depth.depth_m.resize(px);
-        if (!c.GetBytes(f.depth.depth_m.data(), px * sizeof(float))) return bad("short depth image");
+        if (!c.GetBytes(f.depth.depth_m.data(), px * sizeof(float)))
+          return bad("short depth image");
       } else {
         f.bgr.create(h, w, CV_8UC3);
         for (int r = 0; r < h; ++r) {
-          if (!c.GetBytes(f.bgr.ptr(r), static_cast<std::size_t>(w) * 3)) return bad("short rgb image");
+          if (!c.GetBytes(f.bgr.ptr(r), static_cast<std::size_t>(w) * 3))
+            return bad("short rgb image");
         }
       }
     } else {

@@ -2,8 +2,6 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "ilot/util/yaml_reader.h"
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -15,12 +13,12 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "ilot/util/yaml_reader.h"
 
 namespace ilot::scenario {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-
 
 // The shared YAML field reader plus the scenario's colours.
 class Reader : public util::YamlReader {
@@ -33,7 +31,8 @@ class Reader : public util::YamlReader {
     std::vector<double> v;
     ILOT_ASSIGN_OR_RETURN(v, List(parent, "colour", field, 3));
     for (double c : v) {
-      if (c < 0 || c > 255) return Error(parent["colour"], field + ".colour", "components in 0..255");
+      if (c < 0 || c > 255)
+        return Error(parent["colour"], field + ".colour", "components in 0..255");
     }
     return sim::Rgb{static_cast<std::uint8_t>(v[0]), static_cast<std::uint8_t>(v[1]),
                     static_cast<std::uint8_t>(v[2])};
@@ -80,7 +79,8 @@ absl::StatusOr<Solid> ReadSolid(const Reader& rd, const YAML::Node& n, const std
                                 sim::Rgb default_colour) {
   if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
   ILOT_RETURN_IF_ERROR(rd.Keys(
-      n, field, {"name", "type", "center", "size", "rpy_deg", "radius", "height", "a", "b", "colour"}));
+      n, field,
+      {"name", "type", "center", "size", "rpy_deg", "radius", "height", "a", "b", "colour"}));
   Solid s;
   std::string type;
   ILOT_ASSIGN_OR_RETURN(s.name, rd.String(n, "name", field, ""));
@@ -129,8 +129,9 @@ absl::StatusOr<std::vector<Solid>> ReadSolids(const Reader& rd, const YAML::Node
   if (!n.IsSequence()) return rd.Error(n, field + "." + key, "expected a list of solids");
   for (std::size_t i = 0; i < n.size(); ++i) {
     Solid s;
-    ILOT_ASSIGN_OR_RETURN(s, ReadSolid(rd, n[i], absl::StrCat(field, key.empty() ? "" : ".", key, "[", i, "]"),
-                                colour));
+    ILOT_ASSIGN_OR_RETURN(
+        s,
+        ReadSolid(rd, n[i], absl::StrCat(field, key.empty() ? "" : ".", key, "[", i, "]"), colour));
     out.push_back(std::move(s));
   }
   return out;
@@ -150,9 +151,9 @@ absl::StatusOr<std::vector<double>> ReadJointMap(const Reader& rd, const YAML::N
     if (it == joints.end()) {
       std::vector<std::string> names;
       for (const auto& j : joints) names.push_back(j.name);
-      return rd.Error(kv.first, field + "." + name,
-                      absl::StrCat("no such joint in ", robot.name(), " (",
-                                   absl::StrJoin(names, ", "), ")"));
+      return rd.Error(
+          kv.first, field + "." + name,
+          absl::StrCat("no such joint in ", robot.name(), " (", absl::StrJoin(names, ", "), ")"));
     }
     double v = 0;
     ILOT_ASSIGN_OR_RETURN(v, rd.Number(n, name, field, std::nullopt));
@@ -171,8 +172,7 @@ absl::StatusOr<std::vector<double>> ReadJointMap(const Reader& rd, const YAML::N
 
 absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
                                       const std::string& field,
-                                      const std::vector<SensorSpec>& earlier,
-                                      std::uint64_t seed) {
+                                      const std::vector<SensorSpec>& earlier, std::uint64_t seed) {
   if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
   SensorSpec s;
   std::string type;
@@ -187,8 +187,10 @@ absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
   auto intrinsics = [&](sim::PinholeIntrinsics* K) -> absl::Status {
     ILOT_ASSIGN_OR_RETURN(K->width, rd.Int(n, "width", field, std::nullopt));
     ILOT_ASSIGN_OR_RETURN(K->height, rd.Int(n, "height", field, std::nullopt));
-    if (K->width <= 0 || K->width > 4096) return rd.Error(n["width"], field + ".width", "must be in 1..4096");
-    if (K->height <= 0 || K->height > 4096) return rd.Error(n["height"], field + ".height", "must be in 1..4096");
+    if (K->width <= 0 || K->width > 4096)
+      return rd.Error(n["width"], field + ".width", "must be in 1..4096");
+    if (K->height <= 0 || K->height > 4096)
+      return rd.Error(n["height"], field + ".height", "must be in 1..4096");
     ILOT_ASSIGN_OR_RETURN(K->fx, rd.Positive(n, "fx", field, std::nullopt));
     ILOT_ASSIGN_OR_RETURN(K->fy, rd.Positive(n, "fy", field, std::nullopt));
     ILOT_ASSIGN_OR_RETURN(K->cu, rd.Number(n, "cu", field, 0.5 * (K->width - 1)));
@@ -197,9 +199,10 @@ absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
   };
   if (type == "tof") {
     s.kind = SensorKind::kTof;
-    ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"name", "type", "rate_hz", "phase_s", "width", "height",
-                                               "fx", "fy", "cu", "cv", "xyz", "rpy_deg", "look_at",
-                                               "noise_m", "dropout", "max_range_m"}));
+    ILOT_RETURN_IF_ERROR(
+        rd.Keys(n, field,
+                {"name", "type", "rate_hz", "phase_s", "width", "height", "fx", "fy", "cu", "cv",
+                 "xyz", "rpy_deg", "look_at", "noise_m", "dropout", "max_range_m"}));
     ILOT_RETURN_IF_ERROR(intrinsics(&s.tof.K));
     ILOT_ASSIGN_OR_RETURN(s.tof.X_WC, ReadCameraPose(rd, n, field));
     ILOT_ASSIGN_OR_RETURN(s.tof.noise_stddev_m, rd.Number(n, "noise_m", field, 0.005));
@@ -209,14 +212,16 @@ absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
     s.tof.seed = seed;
   } else if (type == "rgb") {
     s.kind = SensorKind::kRgb;
-    ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"name", "type", "rate_hz", "phase_s", "width", "height",
-                                               "fx", "fy", "cu", "cv", "xyz", "rpy_deg", "look_at",
-                                               "registered_to", "max_range_m"}));
+    ILOT_RETURN_IF_ERROR(
+        rd.Keys(n, field,
+                {"name", "type", "rate_hz", "phase_s", "width", "height", "fx", "fy", "cu", "cv",
+                 "xyz", "rpy_deg", "look_at", "registered_to", "max_range_m"}));
     if (n["registered_to"].IsDefined()) {
       std::string to;
       ILOT_ASSIGN_OR_RETURN(to, rd.String(n, "registered_to", field, std::nullopt));
       for (std::size_t i = 0; i < earlier.size(); ++i) {
-        if (earlier[i].name == to && earlier[i].kind == SensorKind::kTof) s.registered_to = static_cast<int>(i);
+        if (earlier[i].name == to && earlier[i].kind == SensorKind::kTof)
+          s.registered_to = static_cast<int>(i);
       }
       if (s.registered_to < 0) {
         return rd.Error(n["registered_to"], field + ".registered_to",
@@ -236,10 +241,10 @@ absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
     ILOT_ASSIGN_OR_RETURN(s.rgb.max_range_m, rd.Positive(n, "max_range_m", field, 10.0));
   } else if (type == "lidar") {
     s.kind = SensorKind::kLidar;
-    ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"name", "type", "rate_hz", "phase_s", "xy", "height",
-                                               "yaw_deg", "angle_min_deg", "angle_max_deg",
-                                               "increment_deg", "max_range_m", "noise_m",
-                                               "dropout"}));
+    ILOT_RETURN_IF_ERROR(
+        rd.Keys(n, field,
+                {"name", "type", "rate_hz", "phase_s", "xy", "height", "yaw_deg", "angle_min_deg",
+                 "angle_max_deg", "increment_deg", "max_range_m", "noise_m", "dropout"}));
     Eigen::Vector2d xy;
     double height = 0, yaw = 0, amin = 0, amax = 0, inc = 0;
     ILOT_ASSIGN_OR_RETURN(xy, rd.Vec2(n, "xy", field));
@@ -252,16 +257,19 @@ absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
       return rd.Error(n["angle_max_deg"], field + ".angle_max_deg",
                       "need angle_min_deg < angle_max_deg within one turn");
     }
-    if ((amax - amin) / inc > 20000) return rd.Error(n["increment_deg"], field + ".increment_deg", "too many beams (> 20000)");
+    if ((amax - amin) / inc > 20000)
+      return rd.Error(n["increment_deg"], field + ".increment_deg", "too many beams (> 20000)");
     s.lidar.X_WL = Eigen::Isometry3d::Identity();
     s.lidar.X_WL.translation() = Eigen::Vector3d(xy.x(), xy.y(), height);
-    s.lidar.X_WL.linear() = Eigen::AngleAxisd(yaw * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    s.lidar.X_WL.linear() =
+        Eigen::AngleAxisd(yaw * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     s.lidar.angle_min_rad = amin * kDeg;
     s.lidar.angle_max_rad = amax * kDeg;
     s.lidar.angle_increment_rad = inc * kDeg;
     ILOT_ASSIGN_OR_RETURN(s.lidar.max_range_m, rd.Positive(n, "max_range_m", field, 8.0));
     ILOT_ASSIGN_OR_RETURN(s.lidar.noise_stddev_m, rd.Number(n, "noise_m", field, 0.01));
-    if (s.lidar.noise_stddev_m < 0) return rd.Error(n["noise_m"], field + ".noise_m", "must be >= 0");
+    if (s.lidar.noise_stddev_m < 0)
+      return rd.Error(n["noise_m"], field + ".noise_m", "must be >= 0");
     ILOT_ASSIGN_OR_RETURN(s.lidar.dropout_probability, rd.Fraction(n, "dropout", field, 0.0));
     s.lidar.seed = seed;
   } else {
@@ -282,8 +290,8 @@ absl::StatusOr<BehaviourStep> ReadStep(const Reader& rd, const YAML::Node& n,
   if (st.duration_s < 0) return rd.Error(n["duration_s"], field + ".duration_s", "must be >= 0");
   if (type == "walk") {
     st.type = BehaviourStep::Type::kWalk;
-    ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"type", "duration_s", "waypoints", "speed", "loop",
-                                               "final_heading_deg"}));
+    ILOT_RETURN_IF_ERROR(rd.Keys(
+        n, field, {"type", "duration_s", "waypoints", "speed", "loop", "final_heading_deg"}));
     ILOT_ASSIGN_OR_RETURN(st.waypoints_W, rd.Polyline(n, "waypoints", field, 1));
     ILOT_ASSIGN_OR_RETURN(st.speed_mps, rd.Positive(n, "speed", field, 1.0));
     ILOT_ASSIGN_OR_RETURN(st.loop, rd.Bool(n, "loop", field, false));
@@ -294,15 +302,17 @@ absl::StatusOr<BehaviourStep> ReadStep(const Reader& rd, const YAML::Node& n,
     }
   } else if (type == "reach") {
     st.type = BehaviourStep::Type::kStandAndReach;
-    ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"type", "duration_s", "position", "heading_deg",
-                                               "period_s", "reach_s", "reach_max", "both_arms"}));
+    ILOT_RETURN_IF_ERROR(rd.Keys(n, field,
+                                 {"type", "duration_s", "position", "heading_deg", "period_s",
+                                  "reach_s", "reach_max", "both_arms"}));
     double h = 0;
     ILOT_ASSIGN_OR_RETURN(st.position_W, rd.Vec2(n, "position", field));
     ILOT_ASSIGN_OR_RETURN(h, rd.Number(n, "heading_deg", field, std::nullopt));
     st.heading_rad = h * kDeg;
     ILOT_ASSIGN_OR_RETURN(st.period_s, rd.Positive(n, "period_s", field, 3.0));
     ILOT_ASSIGN_OR_RETURN(st.reach_s, rd.Positive(n, "reach_s", field, 1.5));
-    if (st.reach_s > st.period_s) return rd.Error(n["reach_s"], field + ".reach_s", "must be <= period_s");
+    if (st.reach_s > st.period_s)
+      return rd.Error(n["reach_s"], field + ".reach_s", "must be <= period_s");
     ILOT_ASSIGN_OR_RETURN(st.reach_max, rd.Fraction(n, "reach_max", field, 1.0));
     ILOT_ASSIGN_OR_RETURN(st.both_arms, rd.Bool(n, "both_arms", field, false));
   } else if (type == "wander") {
@@ -311,7 +321,8 @@ absl::StatusOr<BehaviourStep> ReadStep(const Reader& rd, const YAML::Node& n,
     std::string zone;
     ILOT_ASSIGN_OR_RETURN(zone, rd.String(n, "zone", field, std::nullopt));
     const int z = sc.FindZone(zone);
-    if (z < 0) return rd.Error(n["zone"], field + ".zone", absl::StrCat("no zone named '", zone, "'"));
+    if (z < 0)
+      return rd.Error(n["zone"], field + ".zone", absl::StrCat("no zone named '", zone, "'"));
     st.polygon_W = sc.zones[static_cast<std::size_t>(z)].polygon_W;
     ILOT_ASSIGN_OR_RETURN(st.speed_mps, rd.Positive(n, "speed", field, 1.0));
     int s = 0;
@@ -328,12 +339,13 @@ absl::StatusOr<sim::BodyDims> ReadBody(const Reader& rd, const YAML::Node& n,
                                        const std::string& field) {
   sim::BodyDims d;
   if (!n.IsDefined()) return d;
-  ILOT_RETURN_IF_ERROR(rd.Keys(n, field, {"scale", "arm_length_m", "arm_radius_m",
-                                             "torso_radius_m", "leg_radius_m",
-                                             "shoulder_height_m"}));
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, field,
+                               {"scale", "arm_length_m", "arm_radius_m", "torso_radius_m",
+                                "leg_radius_m", "shoulder_height_m"}));
   double scale = 1.0;
   ILOT_ASSIGN_OR_RETURN(scale, rd.Positive(n, "scale", field, 1.0));
-  if (scale < 0.5 || scale > 1.5) return rd.Error(n["scale"], field + ".scale", "must be in [0.5, 1.5]");
+  if (scale < 0.5 || scale > 1.5)
+    return rd.Error(n["scale"], field + ".scale", "must be in [0.5, 1.5]");
   for (double* v : {&d.leg_radius_m, &d.hip_height_m, &d.hip_half_width_m, &d.step_amplitude_m,
                     &d.torso_radius_m, &d.torso_bottom_m, &d.torso_top_m, &d.shoulder_height_m,
                     &d.shoulder_half_width_m, &d.arm_radius_m, &d.arm_length_m, &d.head_radius_m,
@@ -342,9 +354,11 @@ absl::StatusOr<sim::BodyDims> ReadBody(const Reader& rd, const YAML::Node& n,
   }
   ILOT_ASSIGN_OR_RETURN(d.arm_length_m, rd.Positive(n, "arm_length_m", field, d.arm_length_m));
   ILOT_ASSIGN_OR_RETURN(d.arm_radius_m, rd.Positive(n, "arm_radius_m", field, d.arm_radius_m));
-  ILOT_ASSIGN_OR_RETURN(d.torso_radius_m, rd.Positive(n, "torso_radius_m", field, d.torso_radius_m));
+  ILOT_ASSIGN_OR_RETURN(d.torso_radius_m,
+                        rd.Positive(n, "torso_radius_m", field, d.torso_radius_m));
   ILOT_ASSIGN_OR_RETURN(d.leg_radius_m, rd.Positive(n, "leg_radius_m", field, d.leg_radius_m));
-  ILOT_ASSIGN_OR_RETURN(d.shoulder_height_m, rd.Positive(n, "shoulder_height_m", field, d.shoulder_height_m));
+  ILOT_ASSIGN_OR_RETURN(d.shoulder_height_m,
+                        rd.Positive(n, "shoulder_height_m", field, d.shoulder_height_m));
   return d;
 }
 
@@ -386,18 +400,24 @@ std::unique_ptr<sim::Behaviour> MakeStep(const BehaviourStep& s, double* natural
 
 const char* ToString(ZoneKind kind) {
   switch (kind) {
-    case ZoneKind::kRobotOnly: return "robot_only";
-    case ZoneKind::kCollaborative: return "collaborative";
-    case ZoneKind::kHumanOnly: return "human_only";
+    case ZoneKind::kRobotOnly:
+      return "robot_only";
+    case ZoneKind::kCollaborative:
+      return "collaborative";
+    case ZoneKind::kHumanOnly:
+      return "human_only";
   }
   return "?";
 }
 
 const char* ToString(SensorKind kind) {
   switch (kind) {
-    case SensorKind::kTof: return "tof";
-    case SensorKind::kRgb: return "rgb";
-    case SensorKind::kLidar: return "lidar";
+    case SensorKind::kTof:
+      return "tof";
+    case SensorKind::kRgb:
+      return "rgb";
+    case SensorKind::kLidar:
+      return "lidar";
   }
   return "?";
 }
@@ -423,8 +443,7 @@ std::optional<Eigen::Isometry3d> Movable::PoseAt(double t_s) const {
 }
 
 bool Zone::Contains(const Eigen::Vector3d& p_W) const {
-  return p_W.z() >= z_min_m && p_W.z() <= z_max_m &&
-         sim::InsidePolygon(polygon_W, p_W.head<2>());
+  return p_W.z() >= z_min_m && p_W.z() <= z_max_m && sim::InsidePolygon(polygon_W, p_W.head<2>());
 }
 
 std::unique_ptr<sim::Behaviour> Person::MakeBehaviour() const {
@@ -487,13 +506,14 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
   try {
     root = YAML::Load(yaml_text);
   } catch (const YAML::ParserException& e) {
-    return absl::InvalidArgumentError(
-        absl::StrFormat("%s:%d:%d: YAML syntax: %s", source, e.mark.line + 1, e.mark.column + 1, e.msg));
+    return absl::InvalidArgumentError(absl::StrFormat("%s:%d:%d: YAML syntax: %s", source,
+                                                      e.mark.line + 1, e.mark.column + 1, e.msg));
   }
   if (!root.IsMap()) return rd.Error(root, "(top)", "expected a map");
-  ILOT_RETURN_IF_ERROR(rd.Keys(root, "(top)", {"name", "description", "seed", "robot", "grid",
-                                                  "background", "obstacles", "movables", "zones",
-                                                  "stations", "sensors", "people"}));
+  ILOT_RETURN_IF_ERROR(
+      rd.Keys(root, "(top)",
+              {"name", "description", "seed", "robot", "grid", "background", "obstacles",
+               "movables", "zones", "stations", "sensors", "people"}));
   Scenario sc;
   sc.source = source;
   sc.yaml_text = yaml_text;
@@ -516,7 +536,8 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     sc.robot_text = *robot_text;
   } else {
     std::ifstream in(sc.robot_path);
-    if (!in) return rd.Error(rn["model"], "robot.model", absl::StrCat("cannot open ", sc.robot_path));
+    if (!in)
+      return rd.Error(rn["model"], "robot.model", absl::StrCat("cannot open ", sc.robot_path));
     std::stringstream ss;
     ss << in.rdbuf();
     sc.robot_text = ss.str();
@@ -538,7 +559,8 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     sc.q_initial[j] = std::clamp(0.0, jt.min, jt.max);
   }
   if (rn["initial"].IsDefined()) {
-    ILOT_ASSIGN_OR_RETURN(sc.q_initial, ReadJointMap(rd, rn["initial"], "robot.initial", sc.robot, sc.q_initial));
+    ILOT_ASSIGN_OR_RETURN(sc.q_initial,
+                          ReadJointMap(rd, rn["initial"], "robot.initial", sc.robot, sc.q_initial));
   }
 
   // Grid.
@@ -551,7 +573,8 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     std::string frame;
     ILOT_ASSIGN_OR_RETURN(frame, rd.String(g, "frame", "grid", "cell"));
     if (frame != "base" && frame != "cell") {
-      return rd.Error(g["frame"], "grid.frame", absl::StrCat("unknown frame '", frame, "' (base, cell)"));
+      return rd.Error(g["frame"], "grid.frame",
+                      absl::StrCat("unknown frame '", frame, "' (base, cell)"));
     }
     Eigen::Vector3d origin;
     ILOT_ASSIGN_OR_RETURN(origin, rd.Vec3(g, "origin", "grid", std::nullopt));
@@ -559,9 +582,11 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     std::vector<double> dims;
     ILOT_ASSIGN_OR_RETURN(dims, rd.List(g, "dims", "grid", 3));
     for (double d : dims) {
-      if (d < 1 || d > 1024 || d != std::floor(d)) return rd.Error(g["dims"], "grid.dims", "integers in 1..1024");
+      if (d < 1 || d > 1024 || d != std::floor(d))
+        return rd.Error(g["dims"], "grid.dims", "integers in 1..1024");
     }
-    if (dims[0] * dims[1] * dims[2] > 64e6) return rd.Error(g["dims"], "grid.dims", "more than 64M cells");
+    if (dims[0] * dims[1] * dims[2] > 64e6)
+      return rd.Error(g["dims"], "grid.dims", "more than 64M cells");
     sc.grid.nx = static_cast<int>(dims[0]);
     sc.grid.ny = static_cast<int>(dims[1]);
     sc.grid.nz = static_cast<int>(dims[2]);
@@ -569,10 +594,11 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
       sc.grid.origin_0 = origin;
     } else {
       if (!X_W0.linear().isIdentity(1e-9)) {
-        return rd.Error(g, "grid",
-                        "the grid is axis-aligned in the robot base frame and this base is rotated: "
-                        "give `frame: base` and the origin in the base frame (or omit the grid for "
-                        "the robot's reference_grid)");
+        return rd.Error(
+            g, "grid",
+            "the grid is axis-aligned in the robot base frame and this base is rotated: "
+            "give `frame: base` and the origin in the base frame (or omit the grid for "
+            "the robot's reference_grid)");
       }
       sc.grid.origin_0 = origin - X_W0.translation();
     }
@@ -603,7 +629,8 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
       if (m.solids.empty()) return rd.Error(n, f + ".solids", "at least one solid is required");
       const YAML::Node sch = n["schedule"];
       if (!sch.IsSequence() || sch.size() == 0) {
-        return rd.Error(sch.IsDefined() ? sch : n, f + ".schedule", "expected a non-empty list of keys");
+        return rd.Error(sch.IsDefined() ? sch : n, f + ".schedule",
+                        "expected a non-empty list of keys");
       }
       for (std::size_t k = 0; k < sch.size(); ++k) {
         const std::string fk = absl::StrCat(f, ".schedule[", k, "]");
@@ -633,7 +660,8 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
       Zone z;
       std::string kind;
       ILOT_ASSIGN_OR_RETURN(z.name, rd.String(zn[i], "name", f, std::nullopt));
-      if (sc.FindZone(z.name) >= 0) return rd.Error(zn[i]["name"], f + ".name", "duplicate zone name");
+      if (sc.FindZone(z.name) >= 0)
+        return rd.Error(zn[i]["name"], f + ".name", "duplicate zone name");
       ILOT_ASSIGN_OR_RETURN(kind, rd.String(zn[i], "kind", f, std::nullopt));
       if (kind == "robot_only") {
         z.kind = ZoneKind::kRobotOnly;
@@ -642,14 +670,16 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
       } else if (kind == "human_only") {
         z.kind = ZoneKind::kHumanOnly;
       } else {
-        return rd.Error(zn[i]["kind"], f + ".kind",
-                        absl::StrCat("unknown zone kind '", kind, "' (robot_only, collaborative, human_only)"));
+        return rd.Error(
+            zn[i]["kind"], f + ".kind",
+            absl::StrCat("unknown zone kind '", kind, "' (robot_only, collaborative, human_only)"));
       }
       ILOT_ASSIGN_OR_RETURN(z.polygon_W, rd.Polyline(zn[i], "polygon", f, 3));
       if (zn[i]["z"].IsDefined()) {
         std::vector<double> zr;
         ILOT_ASSIGN_OR_RETURN(zr, rd.List(zn[i], "z", f, 2));
-        if (zr[1] <= zr[0]) return rd.Error(zn[i]["z"], f + ".z", "need [z_min, z_max] with z_min < z_max");
+        if (zr[1] <= zr[0])
+          return rd.Error(zn[i]["z"], f + ".z", "need [z_min, z_max] with z_min < z_max");
         z.z_min_m = zr[0];
         z.z_max_m = zr[1];
       }
@@ -665,9 +695,12 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
       ILOT_RETURN_IF_ERROR(rd.Keys(st[i], f, {"name", "joints"}));
       Station s;
       ILOT_ASSIGN_OR_RETURN(s.name, rd.String(st[i], "name", f, std::nullopt));
-      if (sc.FindStation(s.name) >= 0) return rd.Error(st[i]["name"], f + ".name", "duplicate station name");
-      if (!st[i]["joints"].IsDefined()) return rd.Error(st[i], f + ".joints", "required field is missing");
-      ILOT_ASSIGN_OR_RETURN(s.q, ReadJointMap(rd, st[i]["joints"], f + ".joints", sc.robot, sc.q_initial));
+      if (sc.FindStation(s.name) >= 0)
+        return rd.Error(st[i]["name"], f + ".name", "duplicate station name");
+      if (!st[i]["joints"].IsDefined())
+        return rd.Error(st[i], f + ".joints", "required field is missing");
+      ILOT_ASSIGN_OR_RETURN(
+          s.q, ReadJointMap(rd, st[i]["joints"], f + ".joints", sc.robot, sc.q_initial));
       sc.stations.push_back(std::move(s));
     }
   }
@@ -676,12 +709,15 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     RobotCycle c;
     const YAML::Node names = cy["stations"];
     if (!names.IsSequence() || names.size() < 2) {
-      return rd.Error(names.IsDefined() ? names : cy, "robot.cycle.stations", "expected a list of >= 2 station names");
+      return rd.Error(names.IsDefined() ? names : cy, "robot.cycle.stations",
+                      "expected a list of >= 2 station names");
     }
     for (std::size_t i = 0; i < names.size(); ++i) {
       const std::string name = names[i].as<std::string>();
       const int k = sc.FindStation(name);
-      if (k < 0) return rd.Error(names[i], absl::StrCat("robot.cycle.stations[", i, "]"), absl::StrCat("no station named '", name, "'"));
+      if (k < 0)
+        return rd.Error(names[i], absl::StrCat("robot.cycle.stations[", i, "]"),
+                        absl::StrCat("no station named '", name, "'"));
       c.stations.push_back(k);
     }
     ILOT_ASSIGN_OR_RETURN(c.move_s, rd.Positive(cy, "move_s", "robot.cycle", 2.0));
@@ -696,7 +732,7 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
     for (std::size_t i = 0; i < sn.size(); ++i) {
       SensorSpec s;
       ILOT_ASSIGN_OR_RETURN(s, ReadSensor(rd, sn[i], absl::StrCat("sensors[", i, "]"), sc.sensors,
-                                   sc.seed * 7919u + 17u * (i + 1)));
+                                          sc.seed * 7919u + 17u * (i + 1)));
       sc.sensors.push_back(std::move(s));
     }
   }
@@ -713,12 +749,13 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
       ILOT_ASSIGN_OR_RETURN(p.body, ReadBody(rd, pn[i]["body"], f + ".body"));
       const YAML::Node script = pn[i]["script"];
       if (!script.IsSequence() || script.size() == 0) {
-        return rd.Error(script.IsDefined() ? script : pn[i], f + ".script", "expected a non-empty list of steps");
+        return rd.Error(script.IsDefined() ? script : pn[i], f + ".script",
+                        "expected a non-empty list of steps");
       }
       for (std::size_t k = 0; k < script.size(); ++k) {
         BehaviourStep step;
         ILOT_ASSIGN_OR_RETURN(step, ReadStep(rd, script[k], absl::StrCat(f, ".script[", k, "]"), sc,
-                                      sc.seed + 101u * (i + 1)));
+                                             sc.seed + 101u * (i + 1)));
         p.script.push_back(std::move(step));
       }
       sc.people.push_back(std::move(p));

@@ -1,15 +1,16 @@
+#include "ilot/scenario/scenario.h"
+
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <random>
 
-#include <gtest/gtest.h>
-
 #include "ilot/scenario/cell_simulator.h"
 #include "ilot/scenario/perception_rig.h"
 #include "ilot/scenario/rawlog.h"
-#include "ilot/scenario/scenario.h"
 
 namespace ilot::scenario {
 namespace {
@@ -77,8 +78,10 @@ TEST(Scenario, ShippedScenariosLoad) {
     // The robot's initial configuration and every station lie inside the perception grid.
     const auto spec = GridSpecOf(*sc);
     for (const auto& st : sc->stations) {
-      const Eigen::Vector3d p = (sc->X_W0().inverse() * sc->X_W_R * sc->robot.Flange(st.q)).translation();
-      EXPECT_TRUE(spec.IndexOf(p).has_value()) << name << " station " << st.name << " at " << p.transpose();
+      const Eigen::Vector3d p =
+          (sc->X_W0().inverse() * sc->X_W_R * sc->robot.Flange(st.q)).translation();
+      EXPECT_TRUE(spec.IndexOf(p).has_value())
+          << name << " station " << st.name << " at " << p.transpose();
     }
   }
   absl::StatusOr<Scenario> ci = Scenario::Load("scenarios/cooking-island.yaml");
@@ -112,22 +115,26 @@ TEST(Scenario, GridIsRobotCentred) {
     t.replace(t.find(b), b.size(), base);
     return Scenario::Parse(t, kFakeSource);
   };
-  auto same = with("grid: {frame: base, origin: [-0.6, -0.6, -0.95], cell: 0.05, dims: [40, 30, 30]}",
-                   "base: {xyz: [0, 0, 0.95]}");
+  auto same =
+      with("grid: {frame: base, origin: [-0.6, -0.6, -0.95], cell: 0.05, dims: [40, 30, 30]}",
+           "base: {xyz: [0, 0, 0.95]}");
   ASSERT_TRUE(same.ok()) << same.status();
   EXPECT_EQ(same->grid.origin_0, small.grid.origin_0);
   // ... but a rotated base needs a base-frame grid.
   auto rotated = with(legacy, "base: {xyz: [0, 0, 0.95], rpy_deg: [0, 0, 30]}");
   ASSERT_FALSE(rotated.ok());
-  EXPECT_NE(std::string(rotated.status().message()).find("frame: base"), std::string::npos) << rotated.status();
+  EXPECT_NE(std::string(rotated.status().message()).find("frame: base"), std::string::npos)
+      << rotated.status();
   auto bad = with("grid: {frame: world, origin: [0, 0, 0], cell: 0.05, dims: [4, 4, 4]}",
                   "base: {xyz: [0, 0, 0.95]}");
   ASSERT_FALSE(bad.ok());
-  EXPECT_NE(std::string(bad.status().message()).find("grid.frame"), std::string::npos) << bad.status();
+  EXPECT_NE(std::string(bad.status().message()).find("grid.frame"), std::string::npos)
+      << bad.status();
   // A rotated, raised base: sensors, background and robot land in the base-frame grid where
   // they are in the cell. The LiDAR sees the floor-standing pillar; ToF sees the table top.
-  auto yawed = with("grid: {frame: base, origin: [-1.0, -1.0, -0.95], cell: 0.05, dims: [40, 40, 30]}",
-                    "base: {xyz: [0.5, 0, 0.95], rpy_deg: [0, 0, -45]}");
+  auto yawed =
+      with("grid: {frame: base, origin: [-1.0, -1.0, -0.95], cell: 0.05, dims: [40, 40, 30]}",
+           "base: {xyz: [0.5, 0, 0.95], rpy_deg: [0, 0, -45]}");
   ASSERT_TRUE(yawed.ok()) << yawed.status();
   auto rig = PerceptionRig::Create(*yawed);
   ASSERT_TRUE(rig.ok()) << rig.status();
@@ -135,8 +142,9 @@ TEST(Scenario, GridIsRobotCentred) {
   const Eigen::Isometry3d X_0W = yawed->X_W0().inverse();
   for (const std::uint32_t c : BackgroundCells(*yawed, spec)) {
     // Every background cell centre is near a background solid in W.
-    EXPECT_GE(yawed->StaticScene().FindContaining((*rig)->X_W0() * spec.CellCenter(c), sim::Label::kBackground,
-                                                  2.61 * spec.cell_m), 0);
+    EXPECT_GE(yawed->StaticScene().FindContaining((*rig)->X_W0() * spec.CellCenter(c),
+                                                  sim::Label::kBackground, 2.61 * spec.cell_m),
+              0);
   }
   // The robot's own volumes are labelled robot at their base-frame place.
   SensorBundle j;
@@ -157,7 +165,9 @@ TEST(Scenario, GridIsRobotCentred) {
     ++robot_cells;
     for (const auto& cap : RobotCapsules(shapes0)) {
       const Eigen::Vector3d p = spec.CellCenter(c), ab = cap.b_W - cap.a_W;
-      const double t = ab.squaredNorm() > 0 ? std::clamp((p - cap.a_W).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+      const double t = ab.squaredNorm() > 0
+                           ? std::clamp((p - cap.a_W).dot(ab) / ab.squaredNorm(), 0.0, 1.0)
+                           : 0.0;
       if ((p - cap.a_W - t * ab).norm() <= cap.radius_m + 0.08 + spec.cell_m) {
         ++robot_hits;
         break;
@@ -180,7 +190,9 @@ TEST(Scenario, GridIsRobotCentred) {
     const Eigen::Vector3d p = spec.CellCenter(c);
     for (const auto& cap : humans0) {
       const Eigen::Vector3d ab = cap.b_W - cap.a_W;
-      const double t = ab.squaredNorm() > 0 ? std::clamp((p - cap.a_W).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+      const double t = ab.squaredNorm() > 0
+                           ? std::clamp((p - cap.a_W).dot(ab) / ab.squaredNorm(), 0.0, 1.0)
+                           : 0.0;
       if ((p - cap.a_W - t * ab).norm() <= cap.radius_m + 0.25) {
         ++near_person;
         break;
@@ -190,8 +202,9 @@ TEST(Scenario, GridIsRobotCentred) {
   EXPECT_GT(occupied, 10u);
   EXPECT_GE(near_person * 10, occupied * 9) << near_person << " of " << occupied;
   // A tilted base cannot carry the grid.
-  auto tilted = with("grid: {frame: base, origin: [-1.0, -1.0, -0.95], cell: 0.05, dims: [40, 40, 30]}",
-                     "base: {xyz: [0, 0, 0.95], rpy_deg: [20, 0, 0]}");
+  auto tilted =
+      with("grid: {frame: base, origin: [-1.0, -1.0, -0.95], cell: 0.05, dims: [40, 40, 30]}",
+           "base: {xyz: [0, 0, 0.95], rpy_deg: [20, 0, 0]}");
   ASSERT_TRUE(tilted.ok()) << tilted.status();
   EXPECT_EQ(PerceptionRig::Create(*tilted).status().code(), absl::StatusCode::kInvalidArgument);
 }
@@ -232,21 +245,26 @@ TEST(Scenario, MovableSchedule) {
 struct BadCase {
   std::string extra_or_replace;  // appended YAML (or a replacement of `from`)
   std::string from;
-  std::string expect;            // substring of the error
+  std::string expect;  // substring of the error
 };
 
 TEST(Scenario, ErrorsNameFileLineAndField) {
   const std::vector<BadCase> cases = {
       {"bogus: 1\n", "", "small.yaml:36:1: (top).bogus: unknown field"},
-      {"rate_hz: 15, noise_m", "rate_hz: 15, noise_m: 0.005", "sensors[0].noise_m: expected a number"},
+      {"rate_hz: 15, noise_m", "rate_hz: 15, noise_m: 0.005",
+       "sensors[0].noise_m: expected a number"},
       {"q1: -200", "q1: -60", "stations[0].joints.q1: -200 deg outside the joint limits"},
       {"type: cone", "type: box, center: [0, 0, 0.73]", "background[1].type: unknown solid 'cone'"},
-      {"registered_to: nope", "registered_to: tof", "sensors[1].registered_to: no ToF sensor named 'nope'"},
-      {"{t_s: 0.5, xy: [1.2, 0.4]}", "{t_s: 2, xy: [1.2, 0.4]}", "movables[0].schedule[2].t_s: schedule times must increase"},
+      {"registered_to: nope", "registered_to: tof",
+       "sensors[1].registered_to: no ToF sensor named 'nope'"},
+      {"{t_s: 0.5, xy: [1.2, 0.4]}", "{t_s: 2, xy: [1.2, 0.4]}",
+       "movables[0].schedule[2].t_s: schedule times must increase"},
       {"kind: robot_ony", "kind: robot_only", "zones[0].kind: unknown zone kind 'robot_ony'"},
       {"fx: -140", "fx: 140", "sensors[0].fx: must be > 0"},
-      {"model: ../../../robots/nope.yaml", "model: ../../../robots/abb-irb910sc-3d.yaml", "robot.model: cannot open"},
-      {"rate_Hz: 15, noise_m: 0.005", "rate_hz: 15, noise_m: 0.005", "sensors[0].rate_hz: required field is missing"},
+      {"model: ../../../robots/nope.yaml", "model: ../../../robots/abb-irb910sc-3d.yaml",
+       "robot.model: cannot open"},
+      {"rate_Hz: 15, noise_m: 0.005", "rate_hz: 15, noise_m: 0.005",
+       "sensors[0].rate_hz: required field is missing"},
   };
   for (const BadCase& c : cases) {
     std::string text = SmallYaml();
@@ -262,7 +280,8 @@ TEST(Scenario, ErrorsNameFileLineAndField) {
     EXPECT_EQ(sc.status().code(), absl::StatusCode::kInvalidArgument);
     EXPECT_NE(std::string(sc.status().message()).find(c.expect), std::string::npos)
         << "got: " << sc.status().message() << "\nwant: " << c.expect;
-    EXPECT_EQ(std::string(sc.status().message()).rfind(kFakeSource, 0), 0u) << sc.status().message();
+    EXPECT_EQ(std::string(sc.status().message()).rfind(kFakeSource, 0), 0u)
+        << sc.status().message();
   }
   // A wander in an unknown zone names the step.
   std::string text = SmallYaml();
@@ -270,8 +289,9 @@ TEST(Scenario, ErrorsNameFileLineAndField) {
                "{type: wander, zone: nowhere, duration_s: 1}\n      - ");
   absl::StatusOr<Scenario> sc = Scenario::Parse(text, kFakeSource);
   ASSERT_FALSE(sc.ok());
-  EXPECT_NE(std::string(sc.status().message()).find("people[0].script[0].zone: no zone named 'nowhere'"),
-            std::string::npos)
+  EXPECT_NE(
+      std::string(sc.status().message()).find("people[0].script[0].zone: no zone named 'nowhere'"),
+      std::string::npos)
       << sc.status().message();
 }
 
@@ -481,7 +501,8 @@ TEST(Rawlog, ReplayDrivesPerceptionLikeLive) {
   std::vector<perception::GridUpdate> live;
   {
     auto sim = *CellSimulator::Create(sc);
-    ASSERT_TRUE(sim->SetTrajectory({{{1.0, sc.stations[0].q}, {2.0, sc.stations[1].q}}, false}).ok());
+    ASSERT_TRUE(
+        sim->SetTrajectory({{{1.0, sc.stations[0].q}, {2.0, sc.stations[1].q}}, false}).ok());
     auto rig = *PerceptionRig::Create(sc);
     auto w = RawlogWriter::Create(path, sc);
     ASSERT_TRUE(w.ok()) << w.status();
@@ -500,7 +521,8 @@ TEST(Rawlog, ReplayDrivesPerceptionLikeLive) {
     EXPECT_GT(changes, 100u);
     EXPECT_GT(rig->grid().Count(perception::CellLabel::kRobot), 10u);
     EXPECT_GT(rig->grid().Count(perception::CellLabel::kObstacle) +
-                  rig->grid().Count(perception::CellLabel::kHuman), 10u);
+                  rig->grid().Count(perception::CellLabel::kHuman),
+              10u);
   }
   ASSERT_EQ(live.size(), 31u + 21u - 11u);  // ToF 31 + LiDAR 21 stamps, 11 shared (every 0.2 s)
 

@@ -22,7 +22,6 @@ double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-
 std::string Num(double v) {
   if (!std::isfinite(v)) return "null";
   return absl::StrFormat("%.6g", v);
@@ -67,31 +66,38 @@ absl::StatusOr<CSpaceMaps> EmptyMaps(const robot::RobotModel& robot) {
   return m;
 }
 
-absl::Status UpdateMaps(std::span<const uint8_t> obstacle, std::span<const uint8_t> human, float k_h,
-                        CSpaceMaps& m, int threads) {
+absl::Status UpdateMaps(std::span<const uint8_t> obstacle, std::span<const uint8_t> human,
+                        float k_h, CSpaceMaps& m, int threads) {
   const size_t n = m.grid.occupancy.size();
   if (obstacle.size() != n || human.size() != n) {
     return absl::InvalidArgumentError(absl::StrCat("C-space grids of ", obstacle.size(), " / ",
                                                    human.size(), " cells, planning grid ", n));
   }
   edt::GridShape shape{.dims = m.grid.topology.dims(), .periodic = {}};
-  for (int a = 0; a < m.grid.topology.Rank(); ++a) shape.periodic.push_back(m.grid.topology.Periodic(a));
-  const edt::AdaptiveMaps out{.dist = m.dist_obstacle, .dist_human = m.dist_human, .adapt = m.grid.distance,
-                              .nearest = m.nearest_obstacle, .nearest_human = m.nearest_human};
+  for (int a = 0; a < m.grid.topology.Rank(); ++a)
+    shape.periodic.push_back(m.grid.topology.Periodic(a));
+  const edt::AdaptiveMaps out{.dist = m.dist_obstacle,
+                              .dist_human = m.dist_human,
+                              .adapt = m.grid.distance,
+                              .nearest = m.nearest_obstacle,
+                              .nearest_human = m.nearest_human};
   for (size_t c = 0; c < n; ++c) m.with_walls[c] = obstacle[c] | m.walls[c];
-  if (auto st = edt::AdaptiveDistance(shape, m.with_walls, human, k_h, out, {.threads = threads}); !st.ok()) {
+  if (auto st = edt::AdaptiveDistance(shape, m.with_walls, human, k_h, out, {.threads = threads});
+      !st.ok()) {
     return st;
   }
   for (size_t c = 0; c < n; ++c) {
     m.grid.occupancy[c] = (obstacle[c] | human[c]) != 0 ? 1 : 0;
-    m.grid.nearest[c] = m.dist_obstacle[c] * k_h <= m.dist_human[c] ? m.nearest_obstacle[c] : m.nearest_human[c];
+    m.grid.nearest[c] =
+        m.dist_obstacle[c] * k_h <= m.dist_human[c] ? m.nearest_obstacle[c] : m.nearest_human[c];
   }
   return absl::OkStatus();
 }
 
 std::vector<double> Periods(const robot::RobotModel& robot) {
   std::vector<double> p;
-  for (const robot::CSpaceAxis& a : robot.axes()) p.push_back(a.periodic ? 2 * std::numbers::pi : 0.0);
+  for (const robot::CSpaceAxis& a : robot.axes())
+    p.push_back(a.periodic ? 2 * std::numbers::pi : 0.0);
   return p;
 }
 
@@ -111,7 +117,8 @@ absl::StatusOr<Eigen::VectorXd> PlanningJointsFromUser(const robot::RobotModel& 
   return q;
 }
 
-trajectory::Path Densify(const planning::CSpaceGrid& grid, const trajectory::Path& path, double max_cells) {
+trajectory::Path Densify(const planning::CSpaceGrid& grid, const trajectory::Path& path,
+                         double max_cells) {
   trajectory::Path out;
   if (path.empty()) return out;
   const int rank = grid.topology.Rank();
@@ -158,33 +165,39 @@ int64_t NearestClearCell(const planning::CSpaceGrid& grid, int64_t cell, double 
 }
 
 std::string ReportJson(const PlanReport& r, const robot::RobotModel& robot, bool waypoints) {
-  std::string j = absl::StrCat("{\"planner\":\"", r.planner, "\",\"found\":", r.found ? "true" : "false",
-                               ",\"reason\":\"");
+  std::string j = absl::StrCat("{\"planner\":\"", r.planner,
+                               "\",\"found\":", r.found ? "true" : "false", ",\"reason\":\"");
   for (char c : r.reason) {
     if (c == '"' || c == '\\') j += '\\';
     j += c;
   }
-  absl::StrAppend(&j, "\",\"length_rad\":", Num(r.length_rad), ",\"min_clearance_cells\":",
-                  Num(r.min_clearance_cells), ",\"cum_clearance_cspace\":", Num(r.cum_clearance_cspace),
-                  ",\"min_clearance_ws_m\":", Num(r.min_clearance_ws_m), ",\"cum_clearance_ws_m\":",
-                  Num(r.cum_clearance_ws_m), ",\"travel_time_s\":", Num(r.travel_time_s),
-                  ",\"plan_ms\":", Num(r.plan_ms), ",\"path_cells\":", r.result.cells.size(),
-                  ",\"expanded\":", r.result.expanded, ",\"skeleton_evaluations\":",
-                  r.result.skeleton_evaluations, ",\"stopped_early\":",
-                  r.trajectory.stopped_early ? "true" : "false", ",\"smoothed\":", r.smoothed ? "true" : "false");
+  absl::StrAppend(&j, "\",\"length_rad\":", Num(r.length_rad),
+                  ",\"min_clearance_cells\":", Num(r.min_clearance_cells),
+                  ",\"cum_clearance_cspace\":", Num(r.cum_clearance_cspace),
+                  ",\"min_clearance_ws_m\":", Num(r.min_clearance_ws_m),
+                  ",\"cum_clearance_ws_m\":", Num(r.cum_clearance_ws_m),
+                  ",\"travel_time_s\":", Num(r.travel_time_s), ",\"plan_ms\":", Num(r.plan_ms),
+                  ",\"path_cells\":", r.result.cells.size(), ",\"expanded\":", r.result.expanded,
+                  ",\"skeleton_evaluations\":", r.result.skeleton_evaluations,
+                  ",\"stopped_early\":", r.trajectory.stopped_early ? "true" : "false",
+                  ",\"smoothed\":", r.smoothed ? "true" : "false");
   if (waypoints) {
     std::vector<double> scale;
     for (const robot::CSpaceAxis& a : robot.axes()) {
-      scale.push_back(robot.joints()[static_cast<size_t>(a.joint)].type == robot::JointType::kRevolute
-                          ? 180.0 / std::numbers::pi : 1.0);
+      scale.push_back(robot.joints()[static_cast<size_t>(a.joint)].type ==
+                              robot::JointType::kRevolute
+                          ? 180.0 / std::numbers::pi
+                          : 1.0);
     }
     absl::StrAppend(&j, ",\"waypoints\":[");
     for (size_t i = 0; i < r.trajectory.waypoints.size(); ++i) {
       const auto& w = r.trajectory.waypoints[i];
       absl::StrAppend(&j, i ? "," : "", "{\"t\":", Num(w.t), ",\"q\":[");
-      for (int a = 0; a < w.q.size(); ++a) absl::StrAppend(&j, a ? "," : "", Num(w.q[a] * scale[static_cast<size_t>(a)]));
+      for (int a = 0; a < w.q.size(); ++a)
+        absl::StrAppend(&j, a ? "," : "", Num(w.q[a] * scale[static_cast<size_t>(a)]));
       absl::StrAppend(&j, "],\"qdot\":[");
-      for (int a = 0; a < w.qdot.size(); ++a) absl::StrAppend(&j, a ? "," : "", Num(w.qdot[a] * scale[static_cast<size_t>(a)]));
+      for (int a = 0; a < w.qdot.size(); ++a)
+        absl::StrAppend(&j, a ? "," : "", Num(w.qdot[a] * scale[static_cast<size_t>(a)]));
       absl::StrAppend(&j, "]}");
     }
     absl::StrAppend(&j, "]");
@@ -202,21 +215,26 @@ absl::StatusOr<OfflinePipeline> OfflinePipeline::Create(robot::RobotModel robot,
     auto file = lut::LutFile::Open(lut_path);
     if (!file.ok()) return file.status();
     if (grid && !(*grid == file->grid())) {
-      return absl::InvalidArgumentError(absl::StrCat(lut_path, ": its workspace grid differs from the one asked for"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(lut_path, ": its workspace grid differs from the one asked for"));
     }
     const auto want = lut::ContentHashHex(*p.robot_, file->grid(), {});
     if (file->content_hash_hex() != want) {
       return absl::FailedPreconditionError(absl::StrCat(
           lut_path, ": built for another robot/parts/grid/body selection (content hash ",
-          file->content_hash_hex().substr(0, 12), ", this robot with all bodies: ", want.substr(0, 12), ")"));
+          file->content_hash_hex().substr(0, 12),
+          ", this robot with all bodies: ", want.substr(0, 12), ")"));
     }
     auto src = cspace::RunSource::FromFile(*std::move(file));
     if (!src.ok()) return src.status();
     p.source_ = std::make_shared<cspace::RunSource>(*std::move(src));
   } else {
     if (!grid) grid = p.robot_->reference_grid();
-    if (!grid) return absl::InvalidArgumentError(absl::StrCat(p.robot_->name(), " has no reference_grid: give --grid"));
-    p.source_ = std::make_shared<cspace::RunSource>(cspace::RunSource::FromProjector(*p.robot_, *grid, {}));
+    if (!grid)
+      return absl::InvalidArgumentError(
+          absl::StrCat(p.robot_->name(), " has no reference_grid: give --grid"));
+    p.source_ =
+        std::make_shared<cspace::RunSource>(cspace::RunSource::FromProjector(*p.robot_, *grid, {}));
   }
   auto proj = cspace::CSpaceProjection::Create(p.source_);
   if (!proj.ok()) return proj.status();
@@ -240,7 +258,9 @@ absl::Status OfflinePipeline::SetScene(Scene scene, double k_h) {
   projection_->Publish();
   timing_.project_ms = MsSince(t0);
   t0 = Clock::now();
-  if (auto st = UpdateMaps(projection_->obstacle(), projection_->human(), static_cast<float>(k_h), maps_); !st.ok()) {
+  if (auto st =
+          UpdateMaps(projection_->obstacle(), projection_->human(), static_cast<float>(k_h), maps_);
+      !st.ok()) {
     return st;
   }
   timing_.maps_ms = MsSince(t0);
@@ -250,8 +270,8 @@ absl::Status OfflinePipeline::SetScene(Scene scene, double k_h) {
 
 planning::Planner& OfflinePipeline::PlannerFor(const PlanOptions& o) {
   const double floor = o.taut && o.lambda > 0 ? std::pow(o.collaborative_max / o.lambda, 2) : 0.0;
-  const std::string key =
-      absl::StrCat(o.planner, "/", o.delta, "/", o.sampling_time_s, "/", o.seed, "/", o.simplify, "/", floor);
+  const std::string key = absl::StrCat(o.planner, "/", o.delta, "/", o.sampling_time_s, "/", o.seed,
+                                       "/", o.simplify, "/", floor);
   auto& slot = planners_[key];
   if (!slot) {
     const planning::GridPlannerOptions g{.skeleton = {.delta = o.delta}, .shortcut_floor = floor};
@@ -261,8 +281,11 @@ planning::Planner& OfflinePipeline::PlannerFor(const PlanOptions& o) {
       slot = std::make_unique<planning::InflatedAStar>(g);
     } else {
       slot = std::make_unique<planning::OmplPlanner>(planning::OmplPlannerOptions{
-          .algorithm = o.planner == "prm" ? planning::OmplAlgorithm::kPrm : planning::OmplAlgorithm::kRrtConnect,
-          .time_limit_s = o.sampling_time_s, .seed = o.seed, .simplify = o.simplify,
+          .algorithm = o.planner == "prm" ? planning::OmplAlgorithm::kPrm
+                                          : planning::OmplAlgorithm::kRrtConnect,
+          .time_limit_s = o.sampling_time_s,
+          .seed = o.seed,
+          .simplify = o.simplify,
           // Drivable paths only: the speed modulation does not move where D < d_secu.
           .min_clearance = std::nextafter(o.d_secu, 0.0)});
     }
@@ -270,11 +293,13 @@ planning::Planner& OfflinePipeline::PlannerFor(const PlanOptions& o) {
   return *slot;
 }
 
-absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start, const Eigen::VectorXd& goal,
+absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start,
+                                                 const Eigen::VectorXd& goal,
                                                  const PlanOptions& o) {
-  if (o.planner != "skeleton" && o.planner != "astar-inflated" && o.planner != "rrtconnect" && o.planner != "prm") {
-    return absl::InvalidArgumentError(absl::StrCat("unknown planner '", o.planner,
-                                                   "' (skeleton, astar-inflated, rrtconnect, prm)"));
+  if (o.planner != "skeleton" && o.planner != "astar-inflated" && o.planner != "rrtconnect" &&
+      o.planner != "prm") {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "unknown planner '", o.planner, "' (skeleton, astar-inflated, rrtconnect, prm)"));
   }
   const planning::CSpaceGrid& g = maps_.grid;
   const int rank = g.topology.Rank();
@@ -298,7 +323,9 @@ absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start, c
   for (const Eigen::VectorXd& q : r.result.joints) raw.push_back(q);
   raw.push_back(goal);
   const std::vector<double> period = Periods(*robot_);
-  const trajectory::DistanceFn dist = [&g](const Eigen::VectorXd& q) { return g.DistanceAt(g.CoordsOf(q)); };
+  const trajectory::DistanceFn dist = [&g](const Eigen::VectorXd& q) {
+    return g.DistanceAt(g.CoordsOf(q));
+  };
   r.path = Densify(g, raw, 0.5);
   if (o.smooth_cells > 0) {
     // Control points every k cells of the densified path, then a cubic B-spline, kept only if
@@ -308,10 +335,13 @@ absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start, c
     const trajectory::Path densified = r.path;
     for (const double factor : {4.0, 2.0, 1.0}) {
       trajectory::Path control;
-      const size_t every = std::max<size_t>(1, static_cast<size_t>(std::lround(2 * o.smooth_cells * factor)));
+      const size_t every =
+          std::max<size_t>(1, static_cast<size_t>(std::lround(2 * o.smooth_cells * factor)));
       for (size_t i = 0; i < densified.size(); i += every) control.push_back(densified[i]);
-      if (control.size() < 2 || (control.back() - densified.back()).norm() > 0) control.push_back(densified.back());
-      const trajectory::SmoothedPath sm = trajectory::SmoothBSpline(control, 8, dist, o.d_secu, period);
+      if (control.size() < 2 || (control.back() - densified.back()).norm() > 0)
+        control.push_back(densified.back());
+      const trajectory::SmoothedPath sm =
+          trajectory::SmoothBSpline(control, 8, dist, o.d_secu, period);
       if (!sm.smoothed) continue;
       const trajectory::Path dense = Densify(g, sm.path, 0.25);
       bool clear = true;
@@ -327,11 +357,15 @@ absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start, c
   const planning::PathMetrics pm = planning::EvaluatePath(g, cells);
   r.min_clearance_cells = pm.min_clearance;
   r.cum_clearance_cspace = pm.cumulative_clearance;
-  for (size_t i = 1; i < r.path.size(); ++i) r.length_rad += trajectory::Diff(r.path[i - 1], r.path[i], period).norm();
-  trajectory::JointLimits limits{.max_velocity = Eigen::VectorXd::Constant(rank, o.max_velocity),
-                                 .max_acceleration = Eigen::VectorXd::Constant(rank, o.max_acceleration)};
-  const trajectory::SpeedParams speed{.lambda = o.lambda, .d_secu = o.d_secu,
-                                      .collaborative_max = std::vector<double>(static_cast<size_t>(rank), o.collaborative_max)};
+  for (size_t i = 1; i < r.path.size(); ++i)
+    r.length_rad += trajectory::Diff(r.path[i - 1], r.path[i], period).norm();
+  trajectory::JointLimits limits{
+      .max_velocity = Eigen::VectorXd::Constant(rank, o.max_velocity),
+      .max_acceleration = Eigen::VectorXd::Constant(rank, o.max_acceleration)};
+  const trajectory::SpeedParams speed{
+      .lambda = o.lambda,
+      .d_secu = o.d_secu,
+      .collaborative_max = std::vector<double>(static_cast<size_t>(rank), o.collaborative_max)};
   auto timed = trajectory::Parametrize(r.path, dist, limits, speed, period);
   if (!timed.ok()) return timed.status();
   r.trajectory = *std::move(timed);
@@ -340,7 +374,8 @@ absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start, c
     // The speed modulation stops before the first point below d_secu: the goal is not reached.
     r.found = false;
     r.reason = absl::StrCat("STOPPED_EARLY: the path comes closer than d_secu = ", o.d_secu,
-                            " C-cells to an obstacle; the robot stops there after ", r.travel_time_s, " s");
+                            " C-cells to an obstacle; the robot stops there after ",
+                            r.travel_time_s, " s");
   }
   if (o.workspace_clearance && clearance_) {
     const PathClearance pc = clearance_->Along(r.path, period);
@@ -351,8 +386,8 @@ absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start, c
 }
 
 absl::StatusOr<std::vector<uint8_t>> OfflinePipeline::Skeleton(double delta) const {
-  auto dma = skeleton::DeltaMedialAxis::Create(maps_.grid.topology, maps_.grid.distance, maps_.grid.nearest,
-                                               {.delta = delta});
+  auto dma = skeleton::DeltaMedialAxis::Create(maps_.grid.topology, maps_.grid.distance,
+                                               maps_.grid.nearest, {.delta = delta});
   if (!dma.ok()) return dma.status();
   return dma->ComputeAll();
 }

@@ -21,8 +21,11 @@ void DrawSlice(const RenderInput& in, const Coord& fixed, int scale, cv::Mat& im
   for (float d : in.grid->distance) {
     if (std::isfinite(d)) dmax = std::max(dmax, d);
   }
-  std::span<const uint8_t> obs = in.obstacle.empty() ? std::span<const uint8_t>(in.grid->occupancy) : in.obstacle;
-  auto pixel = [&](int i, int j) { return cv::Point(i * scale + scale / 2, (n1 - 1 - j) * scale + scale / 2); };
+  std::span<const uint8_t> obs =
+      in.obstacle.empty() ? std::span<const uint8_t>(in.grid->occupancy) : in.obstacle;
+  auto pixel = [&](int i, int j) {
+    return cv::Point(i * scale + scale / 2, (n1 - 1 - j) * scale + scale / 2);
+  };
   for (int i = 0; i < n0; ++i) {
     for (int j = 0; j < n1; ++j) {
       Coord c = fixed;
@@ -38,11 +41,13 @@ void DrawSlice(const RenderInput& in, const Coord& fixed, int scale, cv::Mat& im
         colour = {200, 90, 20};
       } else {
         const float d = in.grid->distance[f];
-        const double s = std::isfinite(d) ? std::min(1.0, std::sqrt(static_cast<double>(d / dmax))) : 1.0;
+        const double s =
+            std::isfinite(d) ? std::min(1.0, std::sqrt(static_cast<double>(d / dmax))) : 1.0;
         const double v = 150 + 105 * s;
         colour = {v, v, v};
       }
-      cv::rectangle(img, cv::Rect(i * scale, (n1 - 1 - j) * scale, scale, scale), colour, cv::FILLED);
+      cv::rectangle(img, cv::Rect(i * scale, (n1 - 1 - j) * scale, scale, scale), colour,
+                    cv::FILLED);
     }
   }
   // Path: projected into every slice (light), its cells in this slice (strong).
@@ -52,13 +57,15 @@ void DrawSlice(const RenderInput& in, const Coord& fixed, int scale, cv::Mat& im
     if (std::abs(a[0] - b[0]) > 1 || std::abs(a1 - b1) > 1) continue;  // wrap-around step
     bool in_slice = true;
     for (int ax = 2; ax < t.Rank(); ++ax) in_slice = in_slice && a[ax] == fixed[ax];
-    cv::line(img, pixel(a[0], a1), pixel(b[0], b1), in_slice ? cv::Scalar(30, 170, 30) : cv::Scalar(150, 220, 150),
-             std::max(1, scale / 2), cv::LINE_AA);
+    cv::line(img, pixel(a[0], a1), pixel(b[0], b1),
+             in_slice ? cv::Scalar(30, 170, 30) : cv::Scalar(150, 220, 150), std::max(1, scale / 2),
+             cv::LINE_AA);
   }
   auto mark = [&](int64_t cell, const cv::Scalar& colour) {
     if (cell < 0) return;
     const Coord c = t.Coords(cell);
-    cv::circle(img, pixel(c[0], t.Rank() > 1 ? c[1] : 0), std::max(3, scale * 2), colour, cv::FILLED, cv::LINE_AA);
+    cv::circle(img, pixel(c[0], t.Rank() > 1 ? c[1] : 0), std::max(3, scale * 2), colour,
+               cv::FILLED, cv::LINE_AA);
   };
   mark(in.start, {0, 160, 0});
   mark(in.goal, {0, 0, 200});
@@ -71,7 +78,8 @@ absl::Status RenderCSpacePng(const RenderInput& in, const std::string& path) {
   const auto& t = in.grid->topology;
   const auto n = static_cast<size_t>(t.Cells());
   if (in.grid->distance.size() != n || (!in.obstacle.empty() && in.obstacle.size() != n) ||
-      (!in.human.empty() && in.human.size() != n) || (!in.skeleton.empty() && in.skeleton.size() != n)) {
+      (!in.human.empty() && in.human.size() != n) ||
+      (!in.skeleton.empty() && in.skeleton.size() != n)) {
     return absl::InvalidArgumentError("render: map sizes differ from the grid");
   }
   const int n0 = t.Dim(0), n1 = t.Rank() > 1 ? t.Dim(1) : 1;
@@ -94,31 +102,35 @@ absl::Status RenderCSpacePng(const RenderInput& in, const std::string& path) {
     }
     add(in.goal);
     if (slices.empty()) slices.push_back(Coord{});
-    if (static_cast<int>(slices.size()) > in.max_slices) slices.resize(static_cast<size_t>(in.max_slices));
+    if (static_cast<int>(slices.size()) > in.max_slices)
+      slices.resize(static_cast<size_t>(in.max_slices));
   }
   const int target = t.Rank() <= 2 ? 640 : 300;
   const int scale = std::max(2, target / std::max(n0, n1));
   const int header = 28, label = t.Rank() > 2 ? 18 : 0, gap = 8;
   const int w = n0 * scale, h = n1 * scale;
-  cv::Mat img(header + label + h, static_cast<int>(slices.size()) * (w + gap) - gap, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::Mat img(header + label + h, static_cast<int>(slices.size()) * (w + gap) - gap, CV_8UC3,
+              cv::Scalar(255, 255, 255));
   for (size_t s = 0; s < slices.size(); ++s) {
     cv::Mat tile = img(cv::Rect(static_cast<int>(s) * (w + gap), header + label, w, h));
     DrawSlice(in, slices[s], scale, tile);
     if (t.Rank() > 2) {
       std::string l = "slice";
       for (int ax = 2; ax < t.Rank(); ++ax) absl::StrAppend(&l, " a", ax, "=", slices[s][ax]);
-      cv::putText(img, l, cv::Point(static_cast<int>(s) * (w + gap) + 2, header + 13), cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                  cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+      cv::putText(img, l, cv::Point(static_cast<int>(s) * (w + gap) + 2, header + 13),
+                  cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
     }
   }
-  cv::putText(img, in.title, cv::Point(4, 19), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0), 1, cv::LINE_AA);
+  cv::putText(img, in.title, cv::Point(4, 19), cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 0, 0),
+              1, cv::LINE_AA);
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(parent, ec);
   }
   try {
-    if (!cv::imwrite(path, img)) return absl::InternalError(absl::StrCat(path, ": cannot write PNG"));
+    if (!cv::imwrite(path, img))
+      return absl::InternalError(absl::StrCat(path, ": cannot write PNG"));
   } catch (const cv::Exception& e) {
     return absl::InternalError(absl::StrCat(path, ": ", e.what()));
   }

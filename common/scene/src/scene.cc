@@ -55,7 +55,8 @@ class Reader {
       } catch (const YAML::Exception&) {
         return Error(n[i], field + "." + key, "expected a number");
       }
-      if (!std::isfinite(v[static_cast<int>(i)])) return Error(n[i], field + "." + key, "not finite");
+      if (!std::isfinite(v[static_cast<int>(i)]))
+        return Error(n[i], field + "." + key, "not finite");
     }
     return v;
   }
@@ -64,11 +65,11 @@ class Reader {
   std::string source_;
 };
 
-#define ILOT_SCENE_ASSIGN(lhs, expr)    \
-  do {                                  \
-    auto _v = (expr);                   \
-    if (!_v.ok()) return _v.status();   \
-    lhs = *std::move(_v);               \
+#define ILOT_SCENE_ASSIGN(lhs, expr)  \
+  do {                                \
+    auto _v = (expr);                 \
+    if (!_v.ok()) return _v.status(); \
+    lhs = *std::move(_v);             \
   } while (false)
 
 Eigen::Matrix3d RpyDeg(const Eigen::Vector3d& rpy) {
@@ -78,7 +79,8 @@ Eigen::Matrix3d RpyDeg(const Eigen::Vector3d& rpy) {
       .toRotationMatrix();
 }
 
-absl::StatusOr<SceneObject> ReadObject(const Reader& rd, const YAML::Node& n, const std::string& field) {
+absl::StatusOr<SceneObject> ReadObject(const Reader& rd, const YAML::Node& n,
+                                       const std::string& field) {
   if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
   SceneObject o;
   o.name = n["name"].IsDefined() ? n["name"].as<std::string>() : field;
@@ -109,14 +111,16 @@ absl::StatusOr<SceneObject> ReadObject(const Reader& rd, const YAML::Node& n, co
     ILOT_SCENE_ASSIGN(b, rd.Vec3(n, "b", field, true));
     ILOT_SCENE_ASSIGN(r, rd.Number(n, "radius", field));
     if (auto st = positive(r, "radius"); !st.ok()) return st;
-    if (type == "cylinder" && (a - b).norm() <= 0) return rd.Error(n, field, "cylinder axis ends a and b coincide");
+    if (type == "cylinder" && (a - b).norm() <= 0)
+      return rd.Error(n, field, "cylinder axis ends a and b coincide");
     o.shape = type == "capsule" ? robot::Shape::Capsule(a, b, r) : robot::Shape::Cylinder(a, b, r);
   } else if (type == "box") {
     Eigen::Vector3d c, half, rpy;
     ILOT_SCENE_ASSIGN(c, rd.Vec3(n, "center", field, true));
     ILOT_SCENE_ASSIGN(half, rd.Vec3(n, "half", field, true));
     ILOT_SCENE_ASSIGN(rpy, rd.Vec3(n, "rpy_deg", field, false));
-    if (half.minCoeff() <= 0) return rd.Error(n["half"], field + ".half", "half extents must be > 0");
+    if (half.minCoeff() <= 0)
+      return rd.Error(n["half"], field + ".half", "half extents must be > 0");
     o.shape = robot::Shape::Box(c, half, RpyDeg(rpy));
   } else {
     return rd.Error(n["type"], field + ".type",
@@ -125,7 +129,9 @@ absl::StatusOr<SceneObject> ReadObject(const Reader& rd, const YAML::Node& n, co
   return o;
 }
 
-std::string V3(const Eigen::Vector3d& v) { return absl::StrFormat("[%.6g, %.6g, %.6g]", v.x(), v.y(), v.z()); }
+std::string V3(const Eigen::Vector3d& v) {
+  return absl::StrFormat("[%.6g, %.6g, %.6g]", v.x(), v.y(), v.z());
+}
 
 }  // namespace
 
@@ -142,8 +148,8 @@ absl::StatusOr<Scene> Scene::Parse(const std::string& yaml_text, const std::stri
   try {
     root = YAML::Load(yaml_text);
   } catch (const YAML::ParserException& e) {
-    return absl::InvalidArgumentError(absl::StrCat(source, ":", e.mark.line + 1, ":", e.mark.column + 1,
-                                                   ": YAML syntax: ", e.msg));
+    return absl::InvalidArgumentError(absl::StrCat(source, ":", e.mark.line + 1, ":",
+                                                   e.mark.column + 1, ": YAML syntax: ", e.msg));
   }
   const Reader rd(source);
   if (!root.IsMap()) return rd.Error(root, "(root)", "expected a map with 'objects'");
@@ -153,7 +159,8 @@ absl::StatusOr<Scene> Scene::Parse(const std::string& yaml_text, const std::stri
     return rd.Error(root["frame"], "frame", "only 'base' (the robot base frame) is supported");
   }
   const YAML::Node list = root["objects"];
-  if (!list.IsDefined()) return rd.Error(root, "objects", "missing (use 'objects: []' for an empty scene)");
+  if (!list.IsDefined())
+    return rd.Error(root, "objects", "missing (use 'objects: []' for an empty scene)");
   if (!list.IsSequence()) return rd.Error(list, "objects", "expected a list");
   for (size_t i = 0; i < list.size(); ++i) {
     SceneObject o;
@@ -164,23 +171,26 @@ absl::StatusOr<Scene> Scene::Parse(const std::string& yaml_text, const std::stri
 }
 
 std::string Scene::ToYaml() const {
-  std::string out = absl::StrCat("name: ", name, "\nframe: base\nobjects:", objects.empty() ? " []\n" : "\n");
+  std::string out =
+      absl::StrCat("name: ", name, "\nframe: base\nobjects:", objects.empty() ? " []\n" : "\n");
   for (const SceneObject& o : objects) {
     const robot::Shape& sh = o.shape;
-    absl::StrAppend(&out, "  - {name: ", o.name, ", type: ", std::string(robot::ShapeTypeName(sh.type)));
+    absl::StrAppend(&out, "  - {name: ", o.name,
+                    ", type: ", std::string(robot::ShapeTypeName(sh.type)));
     switch (sh.type) {
       case robot::ShapeType::kSphere:
-        absl::StrAppend(&out, ", center: ", V3(sh.a), ", radius: ", absl::StrFormat("%.6g", sh.radius));
+        absl::StrAppend(&out, ", center: ", V3(sh.a),
+                        ", radius: ", absl::StrFormat("%.6g", sh.radius));
         break;
       case robot::ShapeType::kCapsule:
       case robot::ShapeType::kCylinder:
-        absl::StrAppend(&out, ", a: ", V3(sh.a), ", b: ", V3(sh.b), ", radius: ",
-                        absl::StrFormat("%.6g", sh.radius));
+        absl::StrAppend(&out, ", a: ", V3(sh.a), ", b: ", V3(sh.b),
+                        ", radius: ", absl::StrFormat("%.6g", sh.radius));
         break;
       case robot::ShapeType::kBox: {
         const Eigen::Vector3d ypr = sh.rotation.eulerAngles(2, 1, 0) / kDeg;
-        absl::StrAppend(&out, ", center: ", V3(sh.a), ", half: ", V3(sh.half), ", rpy_deg: ",
-                        V3({ypr[2], ypr[1], ypr[0]}));
+        absl::StrAppend(&out, ", center: ", V3(sh.a), ", half: ", V3(sh.half),
+                        ", rpy_deg: ", V3({ypr[2], ypr[1], ypr[0]}));
         break;
       }
     }
@@ -198,9 +208,11 @@ std::vector<uint8_t> Voxelize(const Scene& scene, const grid::WorkspaceGrid& gri
     std::array<int, 3> lo{}, hi{};
     for (int a = 0; a < 3; ++a) {
       lo[a] = std::max(0, static_cast<int>(std::floor((c[a] - r - grid.origin[a]) / grid.cell)));
-      hi[a] = std::min(grid.dims[a] - 1, static_cast<int>(std::floor((c[a] + r - grid.origin[a]) / grid.cell)));
+      hi[a] = std::min(grid.dims[a] - 1,
+                       static_cast<int>(std::floor((c[a] + r - grid.origin[a]) / grid.cell)));
     }
-    const uint8_t label = static_cast<uint8_t>(o.human ? cspace::Label::kHuman : cspace::Label::kObstacle);
+    const uint8_t label =
+        static_cast<uint8_t>(o.human ? cspace::Label::kHuman : cspace::Label::kObstacle);
     for (int k = lo[2]; k <= hi[2]; ++k) {
       for (int j = lo[1]; j <= hi[1]; ++j) {
         for (int i = lo[0]; i <= hi[0]; ++i) {
@@ -218,7 +230,8 @@ std::vector<uint8_t> Voxelize(const Scene& scene, const grid::WorkspaceGrid& gri
 std::vector<cspace::LabelledCell> OccupiedCells(std::span<const uint8_t> labels) {
   std::vector<cspace::LabelledCell> out;
   for (size_t c = 0; c < labels.size(); ++c) {
-    if (labels[c] != 0) out.push_back({static_cast<int64_t>(c), static_cast<cspace::Label>(labels[c])});
+    if (labels[c] != 0)
+      out.push_back({static_cast<int64_t>(c), static_cast<cspace::Label>(labels[c])});
   }
   return out;
 }
@@ -248,11 +261,11 @@ Scene RandomClutter(uint32_t seed, const ClutterOptions& opt) {
       const double yaw = uni(0, 90);
       o.name = absl::StrCat("box", idx);
       o.shape = robot::Shape::Box({xy.x(), xy.y(), 0.5 * (opt.table_z + top)},
-                                  {hx, hy, 0.5 * (top - opt.table_z)},
-                                  RpyDeg({0, 0, yaw}));
+                                  {hx, hy, 0.5 * (top - opt.table_z)}, RpyDeg({0, 0, yaw}));
     } else {
       o.name = absl::StrCat("cylinder", idx);
-      o.shape = robot::Shape::Cylinder({xy.x(), xy.y(), opt.table_z}, {xy.x(), xy.y(), top}, 0.5 * (hx + hy));
+      o.shape = robot::Shape::Cylinder({xy.x(), xy.y(), opt.table_z}, {xy.x(), xy.y(), top},
+                                       0.5 * (hx + hy));
     }
     s.objects.push_back(std::move(o));
   }

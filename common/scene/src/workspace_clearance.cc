@@ -2,12 +2,12 @@
 
 #include <fcl/fcl.h>
 
-#include "ilot/robot/fcl_geometry.h"
-#include "ilot/trajectory/trajectory.h"
-
 #include <cmath>
 #include <limits>
 #include <numbers>
+
+#include "ilot/robot/fcl_geometry.h"
+#include "ilot/trajectory/trajectory.h"
 
 namespace ilot::scene {
 namespace {
@@ -44,7 +44,8 @@ WorkspaceClearance::WorkspaceClearance(const robot::RobotModel& robot, const Sce
   impl_->robot = &robot;
   impl_->X_0W = robot.X_W0().inverse();
   for (const SceneObject& o : scene.objects) {
-    if ((o.human && options.humans) || (!o.human && options.obstacles)) impl_->objects.push_back(MakeGeom(o.shape));
+    if ((o.human && options.humans) || (!o.human && options.obstacles))
+      impl_->objects.push_back(MakeGeom(o.shape));
   }
 }
 WorkspaceClearance::~WorkspaceClearance() = default;
@@ -65,7 +66,8 @@ double WorkspaceClearance::MinDistance(const Eigen::VectorXd& q_planning) const 
       if (lower >= best) continue;
       fcl::DistanceRequestd req;
       fcl::DistanceResultd res;
-      const double d = fcl::distance(body.geom.get(), X_body, o.geom.get(), fcl::Transform3d(o.X_SG), req, res);
+      const double d =
+          fcl::distance(body.geom.get(), X_body, o.geom.get(), fcl::Transform3d(o.X_SG), req, res);
       best = std::min(best, std::max(0.0, d));
       if (best == 0) return 0;
     }

@@ -1,5 +1,7 @@
 // Scene files, voxelisation, workspace clearance (FCL against analytic point distances) and the
 // offline pipeline on the SCARA (LUT file == on-demand projector, every planner, failure reasons).
+#include "ilot/scene/scene.h"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -12,7 +14,6 @@
 #include "ilot/lut/lut_file.h"
 #include "ilot/scene/pipeline.h"
 #include "ilot/scene/render.h"
-#include "ilot/scene/scene.h"
 #include "ilot/scene/workspace_clearance.h"
 
 namespace ilot::scene {
@@ -39,7 +40,8 @@ robot::RobotModel Scara() {
 Eigen::VectorXd Deg(double a, double b) { return Eigen::Vector2d(a * kDeg, b * kDeg); }
 
 TEST(Scene, ParsesShippedScenesAndRoundTrips) {
-  for (const char* f : {"scenes/scara-clutter.yaml", "scenes/scara-empty.yaml", "scenes/baxter-table.yaml"}) {
+  for (const char* f :
+       {"scenes/scara-clutter.yaml", "scenes/scara-empty.yaml", "scenes/baxter-table.yaml"}) {
     auto s = Scene::Load(f);
     ASSERT_TRUE(s.ok()) << s.status();
     auto again = Scene::Parse(s->ToYaml(), "round-trip");
@@ -67,7 +69,8 @@ TEST(Scene, ErrorsNameTheFieldAndLine) {
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("x.yaml:2:"), std::string::npos) << bad.status();
   EXPECT_NE(bad.status().message().find("unknown shape 'cone'"), std::string::npos);
-  auto neg = Scene::Parse("objects:\n  - {type: sphere, center: [0, 0, 0], radius: -1}\n", "y.yaml");
+  auto neg =
+      Scene::Parse("objects:\n  - {type: sphere, center: [0, 0, 0], radius: -1}\n", "y.yaml");
   ASSERT_FALSE(neg.ok());
   EXPECT_NE(neg.status().message().find("objects[0].radius"), std::string::npos) << neg.status();
   EXPECT_FALSE(Scene::Parse("name: a\n", "z.yaml").ok());
@@ -79,7 +82,8 @@ TEST(Scene, VoxelisationMatchesVolumeAndLabels) {
   const grid::WorkspaceGrid g{{-0.5, -0.5, -0.5}, 0.02, {50, 50, 50}};
   Scene s;
   s.objects.push_back({"ball", robot::Shape::Sphere({0.1, 0, 0}, 0.15), false});
-  s.objects.push_back({"hand", robot::Shape::Capsule({-0.3, -0.3, 0}, {-0.3, -0.3, 0.2}, 0.05), true});
+  s.objects.push_back(
+      {"hand", robot::Shape::Capsule({-0.3, -0.3, 0}, {-0.3, -0.3, 0.2}, 0.05), true});
   s.objects.push_back({"overlap", robot::Shape::Sphere({-0.3, -0.3, 0.1}, 0.08), false});
   const auto labels = Voxelize(s, g);
   int64_t obstacle = 0, human = 0;
@@ -131,7 +135,9 @@ TEST(Scene, WorkspaceClearanceEqualsAnalyticSphereDistance) {
   Scene h;
   h.objects.push_back({"h", robot::Shape::Sphere({0.3, 0, 0}, 0.05), true});
   EXPECT_TRUE(std::isinf(WorkspaceClearance(robot, h).MinDistance(Deg(0, 0))));
-  EXPECT_EQ(WorkspaceClearance(robot, h, {.obstacles = false, .humans = true}).MinDistance(Deg(0, 0)), 0.0);
+  EXPECT_EQ(
+      WorkspaceClearance(robot, h, {.obstacles = false, .humans = true}).MinDistance(Deg(0, 0)),
+      0.0);
 }
 
 TEST(Scene, RandomClutterIsSeededAndKeepsPointsClear) {
@@ -169,7 +175,8 @@ TEST_F(Pipeline, LutFileAndProjectorGiveTheSameCSpace) {
   EXPECT_STREQ(from_file.lut_kind(), "file");
   EXPECT_STREQ(on_demand.lut_kind(), "projector");
   ASSERT_EQ(from_file.obstacle().size(), on_demand.obstacle().size());
-  EXPECT_TRUE(std::equal(from_file.obstacle().begin(), from_file.obstacle().end(), on_demand.obstacle().begin()));
+  EXPECT_TRUE(std::equal(from_file.obstacle().begin(), from_file.obstacle().end(),
+                         on_demand.obstacle().begin()));
   EXPECT_EQ(from_file.maps().grid.distance, on_demand.maps().grid.distance);
   int64_t obstacles = 0;
   for (uint8_t v : on_demand.obstacle()) obstacles += v;
@@ -188,7 +195,8 @@ TEST_F(Pipeline, EveryPlannerFindsAValidTimedPath) {
   OfflinePipeline dut = Make("");
   const auto& g = dut.maps().grid;
   for (const char* planner : {"skeleton", "astar-inflated", "rrtconnect", "prm"}) {
-    auto r = dut.Plan(Deg(-110, 70), Deg(110, -70), {.planner = planner, .delta = 2.0, .sampling_time_s = 0.5});
+    auto r = dut.Plan(Deg(-110, 70), Deg(110, -70),
+                      {.planner = planner, .delta = 2.0, .sampling_time_s = 0.5});
     ASSERT_TRUE(r.ok()) << r.status();
     ASSERT_TRUE(r->found) << planner << ": " << r->reason;
     EXPECT_EQ(r->reason, "SUCCESS");
@@ -203,9 +211,10 @@ TEST_F(Pipeline, EveryPlannerFindsAValidTimedPath) {
     EXPECT_GT(r->travel_time_s, r->length_rad / std::sqrt(2.0) / 1.5) << planner;
     EXPECT_FALSE(r->trajectory.stopped_early) << planner;
     const std::string json = ReportJson(*r, dut.robot(), true);
-    for (const char* key : {"\"found\":true", "\"waypoints\":[", "\"length_rad\":", "\"min_clearance_cells\":",
-                            "\"cum_clearance_cspace\":", "\"cum_clearance_ws_m\":", "\"travel_time_s\":",
-                            "\"plan_ms\":", "\"reason\":\"SUCCESS\""}) {
+    for (const char* key :
+         {"\"found\":true", "\"waypoints\":[", "\"length_rad\":", "\"min_clearance_cells\":",
+          "\"cum_clearance_cspace\":", "\"cum_clearance_ws_m\":", "\"travel_time_s\":",
+          "\"plan_ms\":", "\"reason\":\"SUCCESS\""}) {
       EXPECT_NE(json.find(key), std::string::npos) << key;
     }
   }
@@ -256,9 +265,14 @@ TEST_F(Pipeline, RendersAPng) {
   for (uint8_t v : *skel) on += v;
   EXPECT_GT(on, 100);
   const std::string png = Dir() + "/c.png";
-  ASSERT_TRUE(RenderCSpacePng({.grid = &dut.maps().grid, .obstacle = dut.obstacle(), .human = dut.human(),
-                               .skeleton = *skel, .path = r->result.cells, .start = r->result.cells.front(),
-                               .goal = r->result.cells.back(), .title = "test"},
+  ASSERT_TRUE(RenderCSpacePng({.grid = &dut.maps().grid,
+                               .obstacle = dut.obstacle(),
+                               .human = dut.human(),
+                               .skeleton = *skel,
+                               .path = r->result.cells,
+                               .start = r->result.cells.front(),
+                               .goal = r->result.cells.back(),
+                               .title = "test"},
                               png)
                   .ok());
   const cv::Mat img = cv::imread(png);

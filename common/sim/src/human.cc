@@ -19,13 +19,14 @@ std::vector<Capsule> HumanBody(const HumanPose& pose, const BodyDims& d) {
   const double swing = std::sin(pose.gait_phase_rad) * d.step_amplitude_m * 0.5;
   for (int side : {+1, -1}) {  // left leg, right leg
     const Eigen::Vector3d hip = base + side * d.hip_half_width_m * left + d.hip_height_m * up;
-    const Eigen::Vector3d foot = base + side * d.hip_half_width_m * left +
-                                 (side * swing) * fwd + d.leg_radius_m * up;
+    const Eigen::Vector3d foot =
+        base + side * d.hip_half_width_m * left + (side * swing) * fwd + d.leg_radius_m * up;
     out.push_back({foot, hip, d.leg_radius_m});
   }
   out.push_back({base + d.torso_bottom_m * up, base + d.torso_top_m * up, d.torso_radius_m});
   for (int side : {+1, -1}) {  // left arm, right arm
-    const double reach = std::clamp(side > 0 ? pose.left_arm_reach : pose.right_arm_reach, 0.0, 1.0);
+    const double reach =
+        std::clamp(side > 0 ? pose.left_arm_reach : pose.right_arm_reach, 0.0, 1.0);
     const double a = reach * 0.5 * kPi;
     const Eigen::Vector3d shoulder =
         base + side * d.shoulder_half_width_m * left + d.shoulder_height_m * up;
@@ -44,8 +45,8 @@ void AddHuman(Scene* scene, const HumanPose& pose, int person_id, Rgb colour,
   }
 }
 
-WalkWaypoints::WalkWaypoints(std::vector<Eigen::Vector2d> waypoints_W, double speed_mps,
-                             bool loop, std::optional<double> final_heading_rad)
+WalkWaypoints::WalkWaypoints(std::vector<Eigen::Vector2d> waypoints_W, double speed_mps, bool loop,
+                             std::optional<double> final_heading_rad)
     : pts_(std::move(waypoints_W)),
       speed_mps_(speed_mps),
       loop_(loop),

@@ -2,10 +2,9 @@
 // returns the smallest t > eps at which o + t d crosses the surface (entry, or exit when o is
 // inside), or +infinity. d need not be unit length: t is in units of |d|.
 #pragma once
+#include <Eigen/Core>
 #include <cmath>
 #include <limits>
-
-#include <Eigen/Core>
 
 namespace ilot::sim::internal {
 

@@ -108,23 +108,24 @@ Eigen::Vector3d NormalAt(const Shape& shape, const Eigen::Vector3d& p_W) {
 }
 
 std::pair<Eigen::Vector3d, double> BoundingSphere(const Shape& shape) {
-  return std::visit(
-      Overloaded{
-          [](const Box& b) {
-            return std::pair<Eigen::Vector3d, double>{b.X_WB.translation(),
-                                                      b.half_extents_m.norm()};
-          },
-          [](const Cylinder& c) {
-            return std::pair<Eigen::Vector3d, double>{c.X_WB.translation(),
-                                                      std::hypot(c.radius_m, c.half_height_m)};
-          },
-          [](const Sphere& s) { return std::pair<Eigen::Vector3d, double>{s.center_W, s.radius_m}; },
-          [](const Capsule& c) {
-            return std::pair<Eigen::Vector3d, double>{0.5 * (c.a_W + c.b_W),
-                                                      0.5 * (c.b_W - c.a_W).norm() + c.radius_m};
-          },
-      },
-      shape);
+  return std::visit(Overloaded{
+                        [](const Box& b) {
+                          return std::pair<Eigen::Vector3d, double>{b.X_WB.translation(),
+                                                                    b.half_extents_m.norm()};
+                        },
+                        [](const Cylinder& c) {
+                          return std::pair<Eigen::Vector3d, double>{
+                              c.X_WB.translation(), std::hypot(c.radius_m, c.half_height_m)};
+                        },
+                        [](const Sphere& s) {
+                          return std::pair<Eigen::Vector3d, double>{s.center_W, s.radius_m};
+                        },
+                        [](const Capsule& c) {
+                          return std::pair<Eigen::Vector3d, double>{
+                              0.5 * (c.a_W + c.b_W), 0.5 * (c.b_W - c.a_W).norm() + c.radius_m};
+                        },
+                    },
+                    shape);
 }
 
 int Scene::Add(Primitive primitive) {
@@ -132,8 +133,8 @@ int Scene::Add(Primitive primitive) {
   return static_cast<int>(primitives_.size()) - 1;
 }
 
-int Scene::AddBox(const Eigen::Isometry3d& X_WB, const Eigen::Vector3d& half_extents_m,
-                  Label label, Rgb colour, int object_id) {
+int Scene::AddBox(const Eigen::Isometry3d& X_WB, const Eigen::Vector3d& half_extents_m, Label label,
+                  Rgb colour, int object_id) {
   return Add({Box{X_WB, half_extents_m}, label, colour, object_id});
 }
 int Scene::AddCylinder(const Eigen::Isometry3d& X_WB, double radius_m, double half_height_m,

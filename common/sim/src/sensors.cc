@@ -19,8 +19,8 @@ enum class Kind : std::uint8_t { kBox, kCylinder, kSphere, kCapsule };
 /// A primitive expressed in a sensor frame S (float), ready for ray casting from S's origin.
 struct Prepared {
   Kind kind = Kind::kSphere;
-  M3f R_LS = M3f::Identity();  // sensor -> local (box, cylinder)
-  V3f o_L = V3f::Zero();       // sensor origin in the local frame
+  M3f R_LS = M3f::Identity();              // sensor -> local (box, cylinder)
+  V3f o_L = V3f::Zero();                   // sensor origin in the local frame
   V3f p0 = V3f::Zero(), p1 = V3f::Zero();  // sphere centre / capsule ends in S
   V3f half = V3f::Zero();
   float r = 0.0f, h = 0.0f;
@@ -234,7 +234,10 @@ const std::array<float, kGaussTable>& GaussTable() {
       double lo = -6.0, hi = 6.0;
       for (int it = 0; it < 60; ++it) {
         const double mid = 0.5 * (lo + hi);
-        if (0.5 * std::erfc(-mid / std::sqrt(2.0)) < q) lo = mid; else hi = mid;
+        if (0.5 * std::erfc(-mid / std::sqrt(2.0)) < q)
+          lo = mid;
+        else
+          hi = mid;
       }
       t[i] = static_cast<float>(0.5 * (lo + hi));
     }
@@ -245,7 +248,8 @@ const std::array<float, kGaussTable>& GaussTable() {
 
 }  // namespace
 
-std::optional<Eigen::Isometry3d> CameraLookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+std::optional<Eigen::Isometry3d> CameraLookAt(const Eigen::Vector3d& eye,
+                                              const Eigen::Vector3d& target) {
   if ((target - eye).norm() < 1e-6) return std::nullopt;
   const Eigen::Vector3d z = (target - eye).normalized();
   const Eigen::Vector3d x_raw = z.cross(Eigen::Vector3d::UnitZ());
@@ -269,8 +273,9 @@ float NoiseStream::Uniform() { return static_cast<float>(Next() >> 40) * (1.0f /
 float NoiseStream::Gaussian() { return GaussTable()[Next() >> 52]; }
 
 int LidarConfig::num_beams() const {
-  return static_cast<int>(std::floor((angle_max_rad - angle_min_rad) / angle_increment_rad +
-                                     1e-9)) + 1;
+  return static_cast<int>(
+             std::floor((angle_max_rad - angle_min_rad) / angle_increment_rad + 1e-9)) +
+         1;
 }
 
 DepthCamera::DepthCamera(DepthCameraConfig config)
@@ -342,9 +347,9 @@ cv::Mat RgbCamera::Render(const Scene& scene) const {
       const V3f n = NormalPrepared(p, depth[i] * d);
       const float shade = 0.3f + 0.7f * std::abs(n.dot(d.normalized()));
       const Rgb& c = scene.primitives()[p.index].colour;
-      row[u] = cv::Vec3b(static_cast<std::uint8_t>(c.b * shade),
-                         static_cast<std::uint8_t>(c.g * shade),
-                         static_cast<std::uint8_t>(c.r * shade));
+      row[u] =
+          cv::Vec3b(static_cast<std::uint8_t>(c.b * shade), static_cast<std::uint8_t>(c.g * shade),
+                    static_cast<std::uint8_t>(c.r * shade));
     }
   }
   return img;

@@ -1,6 +1,6 @@
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "ilot/sim/human.h"
 #include "ilot/sim/scene.h"
@@ -56,7 +56,9 @@ TEST(DepthCamera, SphereDepthMatchesAnalyticRoot) {
 TEST(DepthCamera, CulledRenderMatchesBruteForceOnRandomScene) {
   Scene scene;
   NoiseStream rng(7);
-  auto r = [&](double lo, double hi) { return lo + (hi - lo) * static_cast<double>(rng.Uniform()); };
+  auto r = [&](double lo, double hi) {
+    return lo + (hi - lo) * static_cast<double>(rng.Uniform());
+  };
   scene.AddBox(Translation(0, 0, 6.0), {10, 10, 0.1}, Label::kBackground, {});
   for (int i = 0; i < 30; ++i) {
     const Eigen::Vector3d c(r(-1.5, 1.5), r(-1, 1), r(1.0, 5.0));
@@ -65,10 +67,19 @@ TEST(DepthCamera, CulledRenderMatchesBruteForceOnRandomScene) {
                      .toRotationMatrix();
     X.translation() = c;
     switch (i % 4) {
-      case 0: scene.AddBox(X, {r(0.05, 0.4), r(0.05, 0.4), r(0.05, 0.4)}, Label::kObstacle, {}); break;
-      case 1: scene.AddCylinder(X, r(0.05, 0.3), r(0.1, 0.5), Label::kObstacle, {}); break;
-      case 2: scene.AddSphere(c, r(0.05, 0.4), Label::kObstacle, {}); break;
-      default: scene.AddCapsule(c, c + Eigen::Vector3d(r(-.5, .5), r(-.5, .5), r(-.5, .5)), r(0.03, 0.2), Label::kHuman, {}); break;
+      case 0:
+        scene.AddBox(X, {r(0.05, 0.4), r(0.05, 0.4), r(0.05, 0.4)}, Label::kObstacle, {});
+        break;
+      case 1:
+        scene.AddCylinder(X, r(0.05, 0.3), r(0.1, 0.5), Label::kObstacle, {});
+        break;
+      case 2:
+        scene.AddSphere(c, r(0.05, 0.4), Label::kObstacle, {});
+        break;
+      default:
+        scene.AddCapsule(c, c + Eigen::Vector3d(r(-.5, .5), r(-.5, .5), r(-.5, .5)), r(0.03, 0.2),
+                         Label::kHuman, {});
+        break;
     }
   }
   Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
@@ -93,8 +104,8 @@ TEST(DepthCamera, CulledRenderMatchesBruteForceOnRandomScene) {
 TEST(DepthCamera, DeterministicUnderSeedAndNoiseHasRequestedStatistics) {
   Scene scene;
   scene.AddBox(Translation(0, 0, 2.1), {5, 5, 0.1}, Label::kBackground, {});
-  DepthCameraConfig cfg{.K = SmallK(), .noise_stddev_m = 0.01, .dropout_probability = 0.05,
-                        .seed = 42};
+  DepthCameraConfig cfg{
+      .K = SmallK(), .noise_stddev_m = 0.01, .dropout_probability = 0.05, .seed = 42};
   DepthCamera a(cfg), b(cfg);
   cfg.seed = 43;
   DepthCamera c(cfg);
@@ -105,7 +116,10 @@ TEST(DepthCamera, DeterministicUnderSeedAndNoiseHasRequestedStatistics) {
   double sum = 0, sum2 = 0;
   int valid = 0, dropped = 0;
   for (float z : ia.depth_m) {
-    if (z == 0.0f) { ++dropped; continue; }
+    if (z == 0.0f) {
+      ++dropped;
+      continue;
+    }
     ++valid;
     const double e = static_cast<double>(z) - 2.0;
     sum += e;
@@ -146,7 +160,8 @@ TEST(Lidar, RangeToCylinderAndToHumanLegs) {
   const LidarScan legs = dut.Render(person);
   for (double y : {0.1, -0.1}) {
     const double a = std::atan2(y, 2.0);
-    const int i = static_cast<int>(std::lround((a - legs.angle_min_rad) / legs.angle_increment_rad));
+    const int i =
+        static_cast<int>(std::lround((a - legs.angle_min_rad) / legs.angle_increment_rad));
     EXPECT_NEAR(legs.ranges_m[i], std::hypot(2.0, y) - 0.07, 3e-3);
   }
   EXPECT_EQ(legs.ranges_m[centre], 0.0f);  // between the legs

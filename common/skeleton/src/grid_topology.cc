@@ -11,7 +11,8 @@ absl::StatusOr<GridTopology> GridTopology::Create(std::vector<int> dims, std::ve
                                                   std::vector<float> weights) {
   const int rank = static_cast<int>(dims.size());
   if (rank < 1 || rank > kMaxDims) {
-    return absl::InvalidArgumentError(absl::StrCat("grid rank must be 1..", kMaxDims, ", got ", rank));
+    return absl::InvalidArgumentError(
+        absl::StrCat("grid rank must be 1..", kMaxDims, ", got ", rank));
   }
   if (!periodic.empty() && static_cast<int>(periodic.size()) != rank) {
     return absl::InvalidArgumentError("periodic must be empty or have one entry per axis");

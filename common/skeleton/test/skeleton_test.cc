@@ -118,7 +118,8 @@ TEST(DeltaMedialAxisTest, SampledSegmentRejectsChordsThroughLowClearance) {
   p[x] = static_cast<int32_t>(t.Index({0, 2}));
   p[t.Index({2, 11})] = static_cast<int32_t>(t.Index({0, 18}));
   auto sampled = DeltaMedialAxis::Create(t, d, p, {.delta = 2.0});
-  auto length = DeltaMedialAxis::Create(t, d, p, {.delta = 2.0, .segment_test = SegmentTest::kLength});
+  auto length =
+      DeltaMedialAxis::Create(t, d, p, {.delta = 2.0, .segment_test = SegmentTest::kLength});
   ASSERT_TRUE(sampled.ok() && length.ok());
   EXPECT_FALSE(sampled->Evaluate(x));
   EXPECT_TRUE(length->Evaluate(x));

@@ -80,7 +80,8 @@ absl::StatusOr<TimedTrajectory> Parametrize(const Path& path, const DistanceFn& 
   if (limits.max_velocity.size() != n || limits.max_acceleration.size() != n) {
     return absl::InvalidArgumentError("limits need one entry per joint");
   }
-  if ((limits.max_velocity.array() <= 0.0).any() || (limits.max_acceleration.array() <= 0.0).any()) {
+  if ((limits.max_velocity.array() <= 0.0).any() ||
+      (limits.max_acceleration.array() <= 0.0).any()) {
     return absl::InvalidArgumentError("limits must be > 0");
   }
   if (!(speed.lambda > 0.0) || speed.d_secu < 0.0) {
@@ -171,11 +172,13 @@ absl::StatusOr<TimedTrajectory> Parametrize(const Path& path, const DistanceFn& 
   };
   // Backward: decelerate ahead of slow segments, over as many segments as it takes.
   for (size_t j = m - 2; j >= 1; --j) {
-    if (r[j - 1] > r[j] && r[j] > 0.0) r[j - 1] = largest(r[j], r[j - 1], [&](double x) { return ok_rates(j, x, r[j]); });
+    if (r[j - 1] > r[j] && r[j] > 0.0)
+      r[j - 1] = largest(r[j], r[j - 1], [&](double x) { return ok_rates(j, x, r[j]); });
   }
   // Forward: accelerate only as fast as allowed.
   for (size_t j = 1; j + 1 < m; ++j) {
-    if (r[j] > r[j - 1] && r[j - 1] > 0.0) r[j] = largest(r[j - 1], r[j], [&](double x) { return ok_rates(j, r[j - 1], x); });
+    if (r[j] > r[j - 1] && r[j - 1] > 0.0)
+      r[j] = largest(r[j - 1], r[j], [&](double x) { return ok_rates(j, r[j - 1], x); });
   }
   bool feasible = true;
   for (size_t j = 0; j + 1 < m; ++j) feasible = feasible && r[j] > 0.0 && std::isfinite(r[j]);
@@ -185,49 +188,49 @@ absl::StatusOr<TimedTrajectory> Parametrize(const Path& path, const DistanceFn& 
     for (size_t j = 0; j + 1 < m; ++j) dt[j] = 1.0 / r[j];
   } else {
     // Fallback (never seen in the tests, kept for safety): grow durations one segment at a time.
-  for (size_t j = 0; j + 1 < m; ++j) {
-    for (int i = 0; i < nj; ++i) {
-      const double v = std::min(cap[j][i], cap[j + 1][i]);
-      const double dq = std::abs(delta[j][i]);
-      if (dq == 0.0) continue;
-      dt[j] = std::max(dt[j], v > 0.0 ? dq / v : std::numeric_limits<double>::infinity());
-      if (j == 0 || j + 2 == m) dt[j] = std::max(dt[j], std::sqrt(2.0 * dq / a[i]));
-    }
-  }
-  // Acceleration at interior waypoint j (between segments j-1 and j).
-  auto ok_at = [&](size_t j, double dt_prev, double dt_next) {
-    const double room = 0.5 * (dt_prev + dt_next);
-    for (int i = 0; i < nj; ++i) {
-      const double dv = delta[j][i] / dt_next - delta[j - 1][i] / dt_prev;
-      if (std::abs(dv) > a[i] * room * (1.0 - 1e-12)) return false;
-    }
-    return true;
-  };
-  // Smallest x >= x0 (to 2 %, then bisection) with pred(x); pred holds for large x. The steps
-  // are fine because the feasible set need not be an interval (a cruise window, then slower).
-  auto grow = [](double x0, auto&& pred) {
-    if (pred(x0)) return x0;
-    double lo = x0, hi = x0 * 1.02;
-    for (int it = 0; !pred(hi); ++it) {
-      lo = hi;
-      hi *= it < 500 ? 1.02 : 2.0;
-    }
-    for (int it = 0; it < 30; ++it) {
-      const double mid = 0.5 * (lo + hi);
-      if (pred(mid)) {
-        hi = mid;
-      } else {
-        lo = mid;
+    for (size_t j = 0; j + 1 < m; ++j) {
+      for (int i = 0; i < nj; ++i) {
+        const double v = std::min(cap[j][i], cap[j + 1][i]);
+        const double dq = std::abs(delta[j][i]);
+        if (dq == 0.0) continue;
+        dt[j] = std::max(dt[j], v > 0.0 ? dq / v : std::numeric_limits<double>::infinity());
+        if (j == 0 || j + 2 == m) dt[j] = std::max(dt[j], std::sqrt(2.0 * dq / a[i]));
       }
     }
-    return hi;
-  };
-  for (size_t j = m - 2; j >= 1; --j) {  // backward: slow down before slow segments
-    dt[j - 1] = grow(dt[j - 1], [&](double x) { return ok_at(j, x, dt[j]); });
-  }
-  for (size_t j = 1; j + 1 < m; ++j) {  // forward: guarantees every interior bound
-    dt[j] = grow(dt[j], [&](double x) { return ok_at(j, dt[j - 1], x); });
-  }
+    // Acceleration at interior waypoint j (between segments j-1 and j).
+    auto ok_at = [&](size_t j, double dt_prev, double dt_next) {
+      const double room = 0.5 * (dt_prev + dt_next);
+      for (int i = 0; i < nj; ++i) {
+        const double dv = delta[j][i] / dt_next - delta[j - 1][i] / dt_prev;
+        if (std::abs(dv) > a[i] * room * (1.0 - 1e-12)) return false;
+      }
+      return true;
+    };
+    // Smallest x >= x0 (to 2 %, then bisection) with pred(x); pred holds for large x. The steps
+    // are fine because the feasible set need not be an interval (a cruise window, then slower).
+    auto grow = [](double x0, auto&& pred) {
+      if (pred(x0)) return x0;
+      double lo = x0, hi = x0 * 1.02;
+      for (int it = 0; !pred(hi); ++it) {
+        lo = hi;
+        hi *= it < 500 ? 1.02 : 2.0;
+      }
+      for (int it = 0; it < 30; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        if (pred(mid)) {
+          hi = mid;
+        } else {
+          lo = mid;
+        }
+      }
+      return hi;
+    };
+    for (size_t j = m - 2; j >= 1; --j) {  // backward: slow down before slow segments
+      dt[j - 1] = grow(dt[j - 1], [&](double x) { return ok_at(j, x, dt[j]); });
+    }
+    for (size_t j = 1; j + 1 < m; ++j) {  // forward: guarantees every interior bound
+      dt[j] = grow(dt[j], [&](double x) { return ok_at(j, dt[j - 1], x); });
+    }
   }
   out.waypoints.resize(m);
   double t = 0.0;
@@ -252,7 +255,8 @@ SmoothedPath SmoothBSpline(const Path& path, int samples_per_span, const Distanc
   c.push_back(path[0]);
   c.push_back(path[0]);
   c.push_back(path[0]);
-  for (size_t k = 1; k < path.size(); ++k) c.push_back(c.back() + Diff(path[k - 1], path[k], period));
+  for (size_t k = 1; k < path.size(); ++k)
+    c.push_back(c.back() + Diff(path[k - 1], path[k], period));
   c.push_back(c.back());
   c.push_back(c.back());
   Path samples;

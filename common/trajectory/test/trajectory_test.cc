@@ -1,9 +1,10 @@
+#include "ilot/trajectory/trajectory.h"
+
 #include <cmath>
 #include <numbers>
 #include <random>
 
 #include "gtest/gtest.h"
-#include "ilot/trajectory/trajectory.h"
 
 namespace ilot::trajectory {
 namespace {
@@ -46,8 +47,8 @@ TEST(FusionTest, FarFromObstaclesBlendsOverKNearThemSwitchesAtOnce) {
   ASSERT_TRUE(near.ok());
   for (const auto& q : *near) EXPECT_NEAR(q[0], 1.0, 1e-12);
   // A shorter current trajectory: the new one past its end.
-  const auto short_cur = FuseTrajectories({cur[0]}, fresh,
-                                          [](const Eigen::VectorXd&) { return 1e3; }, {});
+  const auto short_cur =
+      FuseTrajectories({cur[0]}, fresh, [](const Eigen::VectorXd&) { return 1e3; }, {});
   ASSERT_TRUE(short_cur.ok());
   EXPECT_NEAR((*short_cur)[1][0], 1.0, 1e-12);
 }
@@ -97,7 +98,8 @@ Check CheckLimits(const TimedTrajectory& tr, const DistanceFn& dist, const Joint
     const Eigen::VectorXd cap = MaxJointSpeed(dist(w[j].q), n, sp)
                                     .cwiseMin(MaxJointSpeed(dist(w[j + 1].q), n, sp))
                                     .cwiseMin(lim.max_velocity);
-    for (int i = 0; i < n; ++i) c.max_v_ratio = std::max(c.max_v_ratio, std::abs(vel.back()[i]) / cap[i]);
+    for (int i = 0; i < n; ++i)
+      c.max_v_ratio = std::max(c.max_v_ratio, std::abs(vel.back()[i]) / cap[i]);
   }
   for (size_t j = 0; j <= vel.size(); ++j) {
     const Eigen::VectorXd prev = j == 0 ? Eigen::VectorXd::Zero(n) : vel[j - 1];
@@ -142,14 +144,16 @@ TEST(ParametrizeTest, StraightLineIsATrapezoid) {
   for (int k = 0; k <= 100; ++k) path.push_back(V({0.05 * k}));
   const JointLimits lim{.max_velocity = V({1.0}), .max_acceleration = V({2.0})};
   const SpeedParams sp{.lambda = 100.0};
-  const auto dut = Parametrize(path, [](const Eigen::VectorXd&) { return 1e3; }, lim, sp);
+  const auto dut = Parametrize(
+      path, [](const Eigen::VectorXd&) { return 1e3; }, lim, sp);
   ASSERT_TRUE(dut.ok());
   const auto& w = dut->waypoints;
   EXPECT_NEAR(w[50].qdot[0], 1.0, 1e-6);  // cruising at the limit mid-way
   // 5 m at 1 m/s with 2 m/s^2 ramps: ideal 5.5 s; the discrete profile is a bit slower.
   EXPECT_GT(w.back().t, 5.4);
   EXPECT_LT(w.back().t, 6.5);
-  const Check c = CheckLimits(*dut, [](const Eigen::VectorXd&) { return 1e3; }, lim, sp);
+  const Check c = CheckLimits(
+      *dut, [](const Eigen::VectorXd&) { return 1e3; }, lim, sp);
   EXPECT_LE(c.max_a_ratio, 1.0 + 1e-9);
 }
 
@@ -183,7 +187,9 @@ TEST(ParametrizeTest, RejectsBadInput) {
   const JointLimits lim{.max_velocity = V({1.0}), .max_acceleration = V({1.0})};
   EXPECT_FALSE(Parametrize({}, d, lim, {}).ok());
   EXPECT_FALSE(Parametrize({V({0.0, 1.0})}, d, lim, {}).ok());
-  EXPECT_FALSE(Parametrize({V({0.0})}, d, {.max_velocity = V({0.0}), .max_acceleration = V({1.0})}, {}).ok());
+  EXPECT_FALSE(
+      Parametrize({V({0.0})}, d, {.max_velocity = V({0.0}), .max_acceleration = V({1.0})}, {})
+          .ok());
   EXPECT_FALSE(Parametrize({V({0.0})}, d, lim, {.lambda = 0.0}).ok());
 }
 
@@ -203,7 +209,8 @@ TEST(SmoothingTest, SmoothsFarFromObstaclesAndKeepsTheEnds) {
   EXPECT_TRUE(dut.path.back().isApprox(raw.back()));
   // The corner is cut: no sample is at (10, 0).
   double nearest_corner = 1e9;
-  for (const auto& q : dut.path) nearest_corner = std::min(nearest_corner, (q - V({10.0, 0.0})).norm());
+  for (const auto& q : dut.path)
+    nearest_corner = std::min(nearest_corner, (q - V({10.0, 0.0})).norm());
   EXPECT_GT(nearest_corner, 0.05);
   // Smoothed paths time-parametrise like any other.
   const JointLimits lim{.max_velocity = V({1.0, 1.0}), .max_acceleration = V({1.0, 1.0})};

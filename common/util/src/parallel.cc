@@ -78,7 +78,8 @@ void PostToHelpers(int helpers, std::function<void()> work) {
 
 void ParallelFor(std::int64_t units, int threads, const std::function<void(std::int64_t)>& fn) {
   if (threads <= 0) threads = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
-  const int helpers = static_cast<int>(std::min<std::int64_t>(std::min(threads, 64) - 1, units - 1));
+  const int helpers =
+      static_cast<int>(std::min<std::int64_t>(std::min(threads, 64) - 1, units - 1));
   if (helpers <= 0) {
     for (std::int64_t u = 0; u < units; ++u) fn(u);
     return;

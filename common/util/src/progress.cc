@@ -33,8 +33,10 @@ double Progress::EtaSeconds() const {
 std::string FormatDuration(double s) {
   if (s < 0) return "?";
   if (s < 60) return absl::StrFormat("%.1f s", s);
-  if (s < 3600) return absl::StrFormat("%d min %02d s", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
-  return absl::StrFormat("%d h %02d min", static_cast<int>(s) / 3600, (static_cast<int>(s) / 60) % 60);
+  if (s < 3600)
+    return absl::StrFormat("%d min %02d s", static_cast<int>(s) / 60, static_cast<int>(s) % 60);
+  return absl::StrFormat("%d h %02d min", static_cast<int>(s) / 3600,
+                         (static_cast<int>(s) / 60) % 60);
 }
 
 ProgressBar::ProgressBar(const Progress& progress, std::string label, bool force,

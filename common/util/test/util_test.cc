@@ -1,10 +1,10 @@
 #include <gtest/gtest.h>
-#include <atomic>
-#include <thread>
-#include <vector>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
+#include <thread>
+#include <vector>
 
 #include "ilot/util/atomic_file.h"
 #include "ilot/util/cli.h"
@@ -16,7 +16,8 @@ namespace ilot::util {
 namespace {
 
 std::filesystem::path TempDir() {
-  auto dir = std::filesystem::temp_directory_path() / ("ilot_util_test_" + std::to_string(::getpid()));
+  auto dir =
+      std::filesystem::temp_directory_path() / ("ilot_util_test_" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   return dir;
 }
@@ -24,11 +25,14 @@ std::filesystem::path TempDir() {
 TEST(ParallelFor, RunsEveryUnitOnceFromConcurrentCallers) {
   for (const int threads : {1, 2, 4, 0}) {
     for (const std::int64_t units : {0, 1, 3, 64, 1000}) {
-      std::vector<std::atomic<int>> hits_a(static_cast<size_t>(units)), hits_b(static_cast<size_t>(units));
+      std::vector<std::atomic<int>> hits_a(static_cast<size_t>(units)),
+          hits_b(static_cast<size_t>(units));
       std::thread other([&] {
-        ilot::util::ParallelFor(units, threads, [&](std::int64_t u) { hits_b[static_cast<size_t>(u)]++; });
+        ilot::util::ParallelFor(units, threads,
+                                [&](std::int64_t u) { hits_b[static_cast<size_t>(u)]++; });
       });
-      ilot::util::ParallelFor(units, threads, [&](std::int64_t u) { hits_a[static_cast<size_t>(u)]++; });
+      ilot::util::ParallelFor(units, threads,
+                              [&](std::int64_t u) { hits_a[static_cast<size_t>(u)]++; });
       other.join();
       for (std::int64_t u = 0; u < units; ++u) {
         ASSERT_EQ(hits_a[static_cast<size_t>(u)].load(), 1) << threads << " threads, unit " << u;

@@ -7,8 +7,8 @@
 #include <prometheus/exposer.h>
 
 #include <csignal>
-#include <ctime>
 #include <cstdio>
+#include <ctime>
 #include <mutex>
 
 #include "absl/strings/str_cat.h"
@@ -20,16 +20,18 @@ namespace {
 // Counts finished RPCs per method and status code: ilot_rpc_total{service,method,code}.
 class MetricsInterceptor final : public grpc::experimental::Interceptor {
  public:
-  MetricsInterceptor(grpc::experimental::ServerRpcInfo* info, prometheus::Family<prometheus::Counter>* family,
-                     std::string service)
+  MetricsInterceptor(grpc::experimental::ServerRpcInfo* info,
+                     prometheus::Family<prometheus::Counter>* family, std::string service)
       : method_(info->method()), family_(family), service_(std::move(service)) {}
 
   void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
     if (methods->QueryInterceptionHookPoint(
             grpc::experimental::InterceptionHookPoints::PRE_SEND_STATUS)) {
       const grpc::Status st = methods->GetSendStatus();
-      family_->Add({{"service", service_}, {"method", method_},
-                    {"code", std::to_string(static_cast<int>(st.error_code()))}})
+      family_
+          ->Add({{"service", service_},
+                 {"method", method_},
+                 {"code", std::to_string(static_cast<int>(st.error_code()))}})
           .Increment();
     }
     methods->Proceed();
@@ -41,7 +43,8 @@ class MetricsInterceptor final : public grpc::experimental::Interceptor {
   std::string service_;
 };
 
-class MetricsInterceptorFactory final : public grpc::experimental::ServerInterceptorFactoryInterface {
+class MetricsInterceptorFactory final
+    : public grpc::experimental::ServerInterceptorFactoryInterface {
  public:
   MetricsInterceptorFactory(prometheus::Family<prometheus::Counter>* family, std::string service)
       : family_(family), service_(std::move(service)) {}
@@ -66,9 +69,9 @@ ServerOptions ServerOptions::FromArgs(std::string name, const cli::Args& args,
   return o;
 }
 
-absl::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& options,
-                                                      const std::vector<grpc::Service*>& services,
-                                                      std::shared_ptr<prometheus::Registry> registry) {
+absl::StatusOr<std::unique_ptr<Server>> Server::Start(
+    const ServerOptions& options, const std::vector<grpc::Service*>& services,
+    std::shared_ptr<prometheus::Registry> registry) {
   std::unique_ptr<Server> s(new Server());
   s->options_ = options;
   s->registry_ = registry ? std::move(registry) : std::make_shared<prometheus::Registry>();
@@ -88,7 +91,8 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(const ServerOptions& optio
   builder.experimental().SetInterceptorCreators(std::move(factories));
   s->server_ = builder.BuildAndStart();
   if (!s->server_ || s->port_ == 0) {
-    return absl::UnavailableError(absl::StrCat(options.name, ": cannot listen on ", options.listen));
+    return absl::UnavailableError(
+        absl::StrCat(options.name, ": cannot listen on ", options.listen));
   }
   s->server_->GetHealthCheckService()->SetServingStatus(true);
   if (!options.metrics_listen.empty()) {

@@ -81,7 +81,9 @@ class CSpaceProjection {
   [[nodiscard]] std::span<const uint8_t> labels() const { return labels_; }
   [[nodiscard]] int64_t OccupiedCells(Label label) const;
   [[nodiscard]] const grid::WorkspaceGrid& grid() const { return sources_[0].source->grid(); }
-  [[nodiscard]] const std::vector<int>& cspace_dims() const { return sources_[0].source->cspace_dims(); }
+  [[nodiscard]] const std::vector<int>& cspace_dims() const {
+    return sources_[0].source->cspace_dims();
+  }
   [[nodiscard]] uint64_t CSpaceCells() const { return ccells_; }
   /// Work of the updates since the last Publish() (reset by Publish).
   [[nodiscard]] const UpdateStats& pending_stats() const { return stats_; }

@@ -27,8 +27,8 @@ namespace ilot::cspace {
 class RunSource {
  public:
   /// Opens and validates a complete LUT file (see lut::LutFile::Open).
-  static absl::StatusOr<RunSource> Open(const std::string& path,
-                                        const std::optional<std::array<uint8_t, 32>>& expected = {});
+  static absl::StatusOr<RunSource> Open(
+      const std::string& path, const std::optional<std::array<uint8_t, 32>>& expected = {});
   /// Wraps an opened LUT. @returns FailedPrecondition for a shard (incomplete LUT).
   static absl::StatusOr<RunSource> FromFile(lut::LutFile file);
   /// Projects cells with a CellProjector the first time they are asked for.
@@ -36,7 +36,8 @@ class RunSource {
                                  lut::BodySelection bodies);
   /// Explicit table: runs[cell] for every workspace cell. @returns InvalidArgument when the
   /// table size differs from grid.Cells() or a run leaves the C-space.
-  static absl::StatusOr<RunSource> FromRuns(const grid::WorkspaceGrid& grid, std::vector<int> cspace_dims,
+  static absl::StatusOr<RunSource> FromRuns(const grid::WorkspaceGrid& grid,
+                                            std::vector<int> cspace_dims,
                                             const std::vector<std::vector<lut::Run>>& runs);
 
   [[nodiscard]] const grid::WorkspaceGrid& grid() const { return grid_; }
@@ -45,7 +46,8 @@ class RunSource {
   /// "file", "projector" or "table".
   [[nodiscard]] const char* kind() const;
 
-  /// Calls fn(start, length) for every run of workspace cell `cell`. @pre 0 <= cell < grid().Cells().
+  /// Calls fn(start, length) for every run of workspace cell `cell`. @pre 0 <= cell <
+  /// grid().Cells().
   template <typename Fn>
   void ForEachRun(int64_t cell, Fn&& fn) {
     if (file_) {
@@ -54,8 +56,8 @@ class RunSource {
     }
     const auto c = static_cast<size_t>(cell);
     if (begin_[c] < 0) Memoise(cell);
-    for (int64_t i = begin_[c]; i < end_[c]; ++i) fn(runs_[static_cast<size_t>(i)].start,
-                                                    runs_[static_cast<size_t>(i)].length);
+    for (int64_t i = begin_[c]; i < end_[c]; ++i)
+      fn(runs_[static_cast<size_t>(i)].start, runs_[static_cast<size_t>(i)].length);
   }
   /// Runs of `cell` as a vector (tests, tools).
   [[nodiscard]] std::vector<lut::Run> Runs(int64_t cell);

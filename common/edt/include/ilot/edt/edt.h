@@ -25,7 +25,7 @@ namespace ilot::edt {
 inline constexpr int kMaxDims = 6;
 
 struct GridShape {
-  std::vector<int> dims{};     ///< cells per axis, row-major, last axis fastest
+  std::vector<int> dims{};       ///< cells per axis, row-major, last axis fastest
   std::vector<bool> periodic{};  ///< per axis; empty = no axis wraps
   std::vector<float> weights{};  ///< per-axis length of one cell step; empty = all 1
   [[nodiscard]] int64_t Cells() const;
@@ -66,10 +66,10 @@ absl::Status FuseHuman(std::span<const float> dist, std::span<const float> dist_
 /// Outputs of AdaptiveDistance; every span has shape.Cells() elements except the optional
 /// nearest maps, which may be empty.
 struct AdaptiveMaps {
-  std::span<float> dist{};              ///< D: distance to the nearest obstacle
-  std::span<float> dist_human{};        ///< D_human: distance to the nearest human cell
-  std::span<float> adapt{};             ///< D_adapt = min(D, D_human / k_h)
-  std::span<int32_t> nearest{};       ///< optional projection map for D
+  std::span<float> dist{};             ///< D: distance to the nearest obstacle
+  std::span<float> dist_human{};       ///< D_human: distance to the nearest human cell
+  std::span<float> adapt{};            ///< D_adapt = min(D, D_human / k_h)
+  std::span<int32_t> nearest{};        ///< optional projection map for D
   std::span<int32_t> nearest_human{};  ///< optional projection map for D_human
 };
 

@@ -14,10 +14,10 @@
 namespace ilot::edt {
 
 struct NpyDistanceRequest {
-  std::string in{};       ///< N-D uint8 or bool .npy, nonzero = obstacle
-  std::string out{};      ///< written as float32 distances (weighted cell units), 0 on obstacles
-  std::string weights{};  ///< "w1,w2,..." one per axis, or empty (all 1)
-  std::string periodic{}; ///< "0,0,1,..." one per axis, or empty (none wraps)
+  std::string in{};        ///< N-D uint8 or bool .npy, nonzero = obstacle
+  std::string out{};       ///< written as float32 distances (weighted cell units), 0 on obstacles
+  std::string weights{};   ///< "w1,w2,..." one per axis, or empty (all 1)
+  std::string periodic{};  ///< "0,0,1,..." one per axis, or empty (none wraps)
   Options options{};
 };
 

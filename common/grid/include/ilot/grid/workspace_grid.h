@@ -36,7 +36,8 @@ struct WorkspaceGrid {
     const int i = static_cast<int>(std::floor(u.x()));
     const int j = static_cast<int>(std::floor(u.y()));
     const int k = static_cast<int>(std::floor(u.z()));
-    if (i < 0 || j < 0 || k < 0 || i >= dims[0] || j >= dims[1] || k >= dims[2]) return std::nullopt;
+    if (i < 0 || j < 0 || k < 0 || i >= dims[0] || j >= dims[1] || k >= dims[2])
+      return std::nullopt;
     return Flat(i, j, k);
   }
   /// Radius of the ball circumscribing a cell: sqrt(3) a / 2.

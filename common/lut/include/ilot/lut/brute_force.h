@@ -27,12 +27,13 @@ class BruteForce {
 };
 
 struct Accuracy {
-  uint64_t lut_cells = 0;        ///< C-cells the LUT marks, summed over the sampled cells
-  uint64_t true_cells = 0;       ///< C-cells brute force marks
-  uint64_t missing = 0;          ///< brute force yes, LUT no (must be 0)
-  uint64_t false_positive = 0;   ///< LUT yes, brute force no
+  uint64_t lut_cells = 0;       ///< C-cells the LUT marks, summed over the sampled cells
+  uint64_t true_cells = 0;      ///< C-cells brute force marks
+  uint64_t missing = 0;         ///< brute force yes, LUT no (must be 0)
+  uint64_t false_positive = 0;  ///< LUT yes, brute force no
   [[nodiscard]] double FalsePositiveShare() const {
-    return lut_cells == 0 ? 0.0 : static_cast<double>(false_positive) / static_cast<double>(lut_cells);
+    return lut_cells == 0 ? 0.0
+                          : static_cast<double>(false_positive) / static_cast<double>(lut_cells);
   }
 };
 

@@ -64,14 +64,24 @@ class CellProjector {
   /// within `radius` of point p (in frame `level`, before the joint's motion). Exposed for tests.
   [[nodiscard]] AxisMask SolveLevel(int level, const Eigen::Vector3d& p, double radius) const;
   /// Reference for SolveLevel: exact distance evaluated at every cell centre.
-  [[nodiscard]] AxisMask SolveLevelBySampling(int level, const Eigen::Vector3d& p, double radius) const;
+  [[nodiscard]] AxisMask SolveLevelBySampling(int level, const Eigen::Vector3d& p,
+                                              double radius) const;
 
   [[nodiscard]] const grid::WorkspaceGrid& grid() const { return grid_; }
   [[nodiscard]] uint64_t CSpaceCells() const { return ccells_; }
 
   /// How each shape of a level is solved (for tests and statistics).
-  enum class Method { kDisc, kVerticalCapsule, kVerticalCylinder, kRadialCapsule,
-                      kHorizontalCapsule, kUprightBox, kLineSphere, kLineVertical, kSampled };
+  enum class Method {
+    kDisc,
+    kVerticalCapsule,
+    kVerticalCylinder,
+    kRadialCapsule,
+    kHorizontalCapsule,
+    kUprightBox,
+    kLineSphere,
+    kLineVertical,
+    kSampled
+  };
   [[nodiscard]] std::vector<Method> Methods(int level) const;
 
  private:

@@ -35,8 +35,7 @@ class MinMaxPyramid {
   /// [v_lo, v_hi] (inclusive, already clamped to the image).
   WindowRef WindowFor(int u_lo, int u_hi, int v_lo, int v_hi) const;
   std::size_t Offset(const WindowRef& w) const {
-    return levels_[w.level].offset + static_cast<std::size_t>(w.y0) * levels_[w.level].width +
-           w.x0;
+    return levels_[w.level].offset + static_cast<std::size_t>(w.y0) * levels_[w.level].width + w.x0;
   }
   /// Min/max over level-L texels (x0..x0+1, y0..y0+1), i.e. over pixels
   /// [x0 2^L, (x0 + 2) 2^L) x [y0 2^L, (y0 + 2) 2^L) clipped to the image.

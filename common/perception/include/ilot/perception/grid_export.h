@@ -2,10 +2,9 @@
 //   WriteColorOcTree(grid, "/tmp/grid.ot");
 //   WritePng(RenderTopView(grid), "/tmp/top.png");
 #pragma once
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "absl/status/status.h"
 #include "ilot/perception/semantic_grid.h"

@@ -5,26 +5,25 @@
 //   std::vector<LegDetection> d = legs.Detect(lidar, scan.ranges_m);
 //   tracker.Update(stamp_s, d);   // tracker.people() -> confirmed people with ids
 #pragma once
+#include <Eigen/Core>
 #include <cstdint>
 #include <functional>
 #include <span>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ilot/perception/types.h"
 
 namespace ilot::perception {
 
 struct LegDetectorParams {
-  double jump_m = 0.10;            ///< consecutive points farther apart split a cluster
+  double jump_m = 0.10;  ///< consecutive points farther apart split a cluster
   int min_points = 3;
   double min_leg_width_m = 0.05;
   double max_leg_width_m = 0.25;
   /// One cluster up to this wide counts as two legs side by side (0 = off: flat boxes of
   /// that width would pass too).
   double max_feet_together_m = 0.0;
-  double max_leg_pair_m = 0.55;       ///< two legs at most this far apart form a person
+  double max_leg_pair_m = 0.55;  ///< two legs at most this far apart form a person
 };
 
 /// A person candidate in W (xy). `paired` false = a lone leg (only updates known tracks).
@@ -37,9 +36,9 @@ class LegDetector {
  public:
   explicit LegDetector(LegDetectorParams params = {}) : params_(params) {}
   /// `reject(p_W)` may veto a leg (e.g. a background table leg); may be empty.
-  std::vector<LegDetection> Detect(const PlanarLidar& lidar, std::span<const float> ranges_m,
-                                   const std::function<bool(const Eigen::Vector3d&)>& reject =
-                                       {}) const;
+  std::vector<LegDetection> Detect(
+      const PlanarLidar& lidar, std::span<const float> ranges_m,
+      const std::function<bool(const Eigen::Vector3d&)>& reject = {}) const;
   /// Leg centres of the last Detect call (for tests and displays).
   const std::vector<Eigen::Vector2d>& last_legs() const { return legs_; }
 
@@ -49,16 +48,16 @@ class LegDetector {
 };
 
 struct TrackerParams {
-  double gate_m = 0.6;            ///< max distance prediction-detection for association
+  double gate_m = 0.6;  ///< max distance prediction-detection for association
   double lone_leg_gate_m = 0.4;
   double new_track_clearance_m = 0.6;  ///< no new track this close to an existing one
-  int min_hits = 2;               ///< detections before a track is published
-  int max_coast_frames = 15;      ///< frames without detection before a track is dropped
+  int min_hits = 2;                    ///< detections before a track is published
+  int max_coast_frames = 15;           ///< frames without detection before a track is dropped
   double measurement_stddev_m = 0.05;
   double lone_leg_stddev_m = 0.15;
   double accel_stddev_mps2 = 2.0;
   double coast_velocity_decay = 0.85;  ///< per missed frame
-  double body_stddev_m = 0.15;  ///< Support(): the centroid of visible body cells
+  double body_stddev_m = 0.15;         ///< Support(): the centroid of visible body cells
 };
 
 /// Not thread-safe; one instance per perception pipeline.

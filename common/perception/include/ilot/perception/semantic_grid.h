@@ -21,12 +21,11 @@
 // person's reach cylinder. Not thread-safe: one Update at a time (which itself runs the camera
 // and cell passes on GridParams::threads threads).
 #pragma once
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -60,14 +59,14 @@ struct GridParams {
   float hit_half_depth_factor = 0.866f;  ///< h = factor * a
   float free_margin_m = 0.02f;           ///< extra range beyond z + h before a miss
   float min_depth_m = 0.1f;              ///< cells nearer than this to a camera are skipped
-  float hit_increment = 0.7f;   ///< one hit turns a free cell occupied
-  float miss_decrement = 0.5f;   ///< two misses turn an occupied cell free
-  float occupied_threshold = 0.6f;  ///< occupancy >= this: occupied
-  float free_threshold = 0.4f;      ///< occupancy <= this: free; in between: unknown
+  float hit_increment = 0.7f;            ///< one hit turns a free cell occupied
+  float miss_decrement = 0.5f;           ///< two misses turn an occupied cell free
+  float occupied_threshold = 0.6f;       ///< occupancy >= this: occupied
+  float free_threshold = 0.4f;           ///< occupancy <= this: free; in between: unknown
   float knowledge_threshold = 0.5f;
-  float knowledge_loss_per_s = 1.0f;  ///< unobserved cells lose this much knowledge per second
+  float knowledge_loss_per_s = 1.0f;    ///< unobserved cells lose this much knowledge per second
   float partial_knowledge_loss = 0.6f;  ///< per frame, for partly hidden, ambiguous cells
-  double robot_margin_m = 0.08;  ///< >= 2 cells: grazing surfaces thicken by ~2 cells
+  double robot_margin_m = 0.08;         ///< >= 2 cells: grazing surfaces thicken by ~2 cells
   double person_seed_radius_m = 0.3;
   /// A tracked person with at least this many fresh (not prior-obstacle) cells in the seed disc
   /// at least person_support_min_height_m above the floor (a torso, a head: not a cart) is

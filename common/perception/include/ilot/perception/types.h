@@ -1,11 +1,10 @@
 // Plain sensor and geometry types of the perception library (no simulator, no proto).
 #pragma once
+#include <Eigen/Geometry>
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <span>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <opencv2/core.hpp>
 
 namespace ilot::perception {
 

@@ -61,7 +61,8 @@ struct PathMetrics {
 /// below stop_below. Exact (a voxel traversal that visits every cell around each crossing), so
 /// unlike point sampling it never skips a cell whose corner the segment cuts, and every sample
 /// of the segment, however it rounds, lies in a visited cell.
-double ChordMinDistance(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b, double stop_below = -1.0);
+double ChordMinDistance(const CSpaceGrid& grid, const CellPoint& a, const CellPoint& b,
+                        double stop_below = -1.0);
 
 /// Samples every segment of the polyline (minimal image on periodic axes) every <= 0.25 cell
 /// and integrates D by the trapezoid rule over arc length. A single point gives its own D.

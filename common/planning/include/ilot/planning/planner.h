@@ -37,18 +37,18 @@ struct PlanRequest {
 
 struct PlanResult {
   PlanStatus status = PlanStatus::kInvalidInput;
-  std::string detail{};            ///< human-readable reason on failure
-  std::vector<int64_t> cells{};    ///< path as cells, start first; consecutive cells are neighbours
+  std::string detail{};          ///< human-readable reason on failure
+  std::vector<int64_t> cells{};  ///< path as cells, start first; consecutive cells are neighbours
   std::vector<Eigen::VectorXd> joints{};  ///< path as joint values (cell centres or planner states)
-  double length = 0.0;                  ///< weighted cells (see EvaluatePath)
-  double min_clearance = 0.0;           ///< min D along the path
-  double cumulative_clearance = 0.0;    ///< D_cumul = integral_0^1 D(t) dt
-  double plan_time_s = 0.0;             ///< wall time of Plan()
+  double length = 0.0;                    ///< weighted cells (see EvaluatePath)
+  double min_clearance = 0.0;             ///< min D along the path
+  double cumulative_clearance = 0.0;      ///< D_cumul = integral_0^1 D(t) dt
+  double plan_time_s = 0.0;               ///< wall time of Plan()
   // Diagnostics.
   std::vector<int64_t> start_ascent{};  ///< grid planners: gradient-ascent chain from the start
   std::vector<int64_t> goal_ascent{};   ///< grid planners: chain from the goal (goal first)
-  int64_t expanded = 0;               ///< grid planners: A* expansions
-  int64_t skeleton_evaluations = 0;   ///< skeleton planner: cells evaluated (memo misses)
+  int64_t expanded = 0;                 ///< grid planners: A* expansions
+  int64_t skeleton_evaluations = 0;     ///< skeleton planner: cells evaluated (memo misses)
 };
 
 class Planner {
@@ -79,7 +79,7 @@ void FinishPolylinePath(const CSpaceGrid& grid, std::span<const CellPoint> pts, 
 /// With floor = the clearance at which the speed modulation saturates, (cap / lambda)^2, the
 /// chord is never nearer than floor to an obstacle where the stretch was farther, and never
 /// slower. floor <= 0 returns `path` unchanged.
-std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid, std::span<const CellPoint> path,
-                                              double floor);
+std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid,
+                                              std::span<const CellPoint> path, double floor);
 
 }  // namespace ilot::planning

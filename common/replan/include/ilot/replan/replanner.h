@@ -25,15 +25,15 @@
 namespace ilot::replan {
 
 struct ReplanOptions {
-  double delta = 2.0;   ///< skeleton margin, C-cells
-  float k_h = 1.5F;     ///< human factor of D_adapt
+  double delta = 2.0;                 ///< skeleton margin, C-cells
+  float k_h = 1.5F;                   ///< human factor of D_adapt
   trajectory::FusionParams fusion{};  ///< period is filled from the robot
-  double lambda = 0.5;              ///< rad/s per sqrt(C-cell)
-  double d_secu = 1.0;              ///< C-cells
-  double collaborative_max = 1.0;   ///< rad/s per joint
-  double max_velocity = 2.0;        ///< rad/s
-  double max_acceleration = 10.0;   ///< rad/s^2
-  int threads = 2;                  ///< distance-map threads
+  double lambda = 0.5;                ///< rad/s per sqrt(C-cell)
+  double d_secu = 1.0;                ///< C-cells
+  double collaborative_max = 1.0;     ///< rad/s per joint
+  double max_velocity = 2.0;          ///< rad/s
+  double max_acceleration = 10.0;     ///< rad/s^2
+  int threads = 2;                    ///< distance-map threads
   /// Pull the skeleton path taut where that costs no speed (planning::ShortcutAboveClearance at
   /// the saturation clearance (collaborative_max / lambda)^2).
   bool taut = true;

@@ -49,9 +49,9 @@ struct CSpaceAxis {
 
 struct Body {
   std::string name;
-  int frame = 0;          ///< 0 = base, k = after joint k
-  bool envelope = false;  ///< encloses every pose of the non-planning joints (envelope mode)
-  bool tool = false;      ///< part of an attached tool / grasped object
+  int frame = 0;              ///< 0 = base, k = after joint k
+  bool envelope = false;      ///< encloses every pose of the non-planning joints (envelope mode)
+  bool tool = false;          ///< part of an attached tool / grasped object
   std::vector<Shape> shapes;  ///< in the body's frame
 };
 
@@ -78,7 +78,9 @@ class RobotModel {
   [[nodiscard]] const Eigen::Isometry3d& X_W0() const { return X_W0_; }
   [[nodiscard]] WristMode wrist_mode() const { return wrist_mode_; }
   /// The workspace grid the robot file proposes for its LUT (`reference_grid`), if any.
-  [[nodiscard]] const std::optional<grid::WorkspaceGrid>& reference_grid() const { return reference_grid_; }
+  [[nodiscard]] const std::optional<grid::WorkspaceGrid>& reference_grid() const {
+    return reference_grid_;
+  }
   [[nodiscard]] int planning_dofs() const { return static_cast<int>(axes_.size()); }
   /// The wrist centre (envelope mode): a point of planning frame wrist_center_frame().
   [[nodiscard]] int wrist_center_frame() const { return wrist_center_frame_; }

@@ -18,8 +18,8 @@ struct Shape {
   Eigen::Vector3d a = Eigen::Vector3d::Zero();
   /// capsule/cylinder: second axis end (unused otherwise).
   Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  double radius = 0;  ///< sphere/capsule/cylinder
-  Eigen::Vector3d half = Eigen::Vector3d::Zero();       ///< box half extents (box frame)
+  double radius = 0;                                       ///< sphere/capsule/cylinder
+  Eigen::Vector3d half = Eigen::Vector3d::Zero();          ///< box half extents (box frame)
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  ///< box axes in the frame
 
   static Shape Sphere(const Eigen::Vector3d& c, double r);

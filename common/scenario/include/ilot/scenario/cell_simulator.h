@@ -10,10 +10,9 @@
 #pragma once
 #include <cstdint>
 #include <memory>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -127,12 +126,12 @@ class CellSimulator {
   SimOptions options_;
   sim::Scene static_scene_;
   std::vector<std::unique_ptr<sim::Behaviour>> behaviours_;
-  std::vector<sim::DepthCamera> tofs_;    // per kTof sensor, in sensor order
+  std::vector<sim::DepthCamera> tofs_;  // per kTof sensor, in sensor order
   std::vector<sim::RgbCamera> rgbs_;
   std::vector<sim::Lidar> lidars_;
-  std::vector<int> device_of_sensor_;     // index into tofs_/rgbs_/lidars_
+  std::vector<int> device_of_sensor_;       // index into tofs_/rgbs_/lidars_
   std::vector<std::int64_t> sensor_count_;  // events emitted per sensor
-  std::int64_t joint_count_ = 0;             // joint states emitted
+  std::int64_t joint_count_ = 0;            // joint states emitted
   std::int64_t now_ns_ = 0;
   std::int64_t robot_ns_ = 0;  // time up to which the robot has been integrated
   std::optional<JointTrajectory> trajectory_;

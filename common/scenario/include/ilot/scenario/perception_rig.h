@@ -35,16 +35,17 @@ std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& 
 /// Ground-truth human capsules in the grid's frame (robot base frame 0), to compare with it.
 std::vector<perception::Capsule> HumanCapsules0(const Scenario& scenario, const GroundTruth& truth);
 
-/// Background cells: centres (frame 0, tested against the W-frame solids) within `inflate_cells` cells of a background solid (default 2.6:
-/// surfaces seen at grazing angles thicken by about two cells, see semantic_grid.h).
+/// Background cells: centres (frame 0, tested against the W-frame solids) within `inflate_cells`
+/// cells of a background solid (default 2.6: surfaces seen at grazing angles thicken by about two
+/// cells, see semantic_grid.h).
 std::vector<std::uint32_t> BackgroundCells(const Scenario& scenario,
                                            const perception::GridSpec& spec,
                                            double inflate_cells = 2.6);
 
 class PerceptionRig {
  public:
-  static absl::StatusOr<std::unique_ptr<PerceptionRig>> Create(
-      const Scenario& scenario, perception::GridParams params = {});
+  static absl::StatusOr<std::unique_ptr<PerceptionRig>> Create(const Scenario& scenario,
+                                                               perception::GridParams params = {});
 
   /// Keeps the bundle's joint state; when it holds depth or scan frames, fuses them (with the
   /// registered RGB image for colour, the robot volumes at the latest joint state) and

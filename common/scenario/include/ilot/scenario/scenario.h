@@ -7,14 +7,13 @@
 //   sim::Scene scene = sc->StaticScene();          // background + static obstacles
 // Immutable after loading; share freely across threads.
 #pragma once
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "absl/status/statusor.h"
 #include "ilot/robot/robot_model.h"
@@ -74,12 +73,12 @@ struct SensorSpec {
   std::string name;
   SensorKind kind = SensorKind::kTof;
   double rate_hz = 15.0;
-  double phase_s = 0.0;  ///< first frame at phase_s, then every 1 / rate_hz
-  sim::DepthCameraConfig tof;   ///< kTof (seed filled from the scenario seed)
-  sim::RgbCameraConfig rgb;     ///< kRgb
+  double phase_s = 0.0;        ///< first frame at phase_s, then every 1 / rate_hz
+  sim::DepthCameraConfig tof;  ///< kTof (seed filled from the scenario seed)
+  sim::RgbCameraConfig rgb;    ///< kRgb
   /// kRgb only: index of the ToF sensor this camera is registered to (same pixels), or -1.
   int registered_to = -1;
-  sim::LidarConfig lidar;       ///< kLidar
+  sim::LidarConfig lidar;  ///< kLidar
 };
 
 /// One step of a person's script; the last step runs forever.
@@ -124,16 +123,16 @@ struct GridSpecYaml {
 /// Repeating pick-and-place cycle between stations, the robot's default program.
 struct RobotCycle {
   std::vector<int> stations;  ///< indices into Scenario::stations
-  double move_s = 2.0;         ///< per move between consecutive stations
-  double dwell_s = 1.0;        ///< standing at each station
+  double move_s = 2.0;        ///< per move between consecutive stations
+  double dwell_s = 1.0;       ///< standing at each station
 };
 
 struct Scenario {
   std::string name;
-  std::string source;        ///< file the scenario came from
-  std::string yaml_text;     ///< its text (recorded in logs)
-  std::string robot_path;    ///< resolved robot model file
-  std::string robot_text;    ///< its text (recorded in logs)
+  std::string source;      ///< file the scenario came from
+  std::string yaml_text;   ///< its text (recorded in logs)
+  std::string robot_path;  ///< resolved robot model file
+  std::string robot_text;  ///< its text (recorded in logs)
   std::uint64_t seed = 1;
   robot::RobotModel robot;
   /// Pose in the cell W of the robot file's own world frame (`robot.base` of the scenario);

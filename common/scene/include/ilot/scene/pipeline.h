@@ -45,8 +45,8 @@ struct CSpaceMaps {
 /// resolution per axis, maps sized but empty of obstacles (D = +inf).
 absl::StatusOr<CSpaceMaps> EmptyMaps(const robot::RobotModel& robot);
 /// Recomputes every map of `maps` from the obstacle and human C-space grids (uint8, != 0 set).
-absl::Status UpdateMaps(std::span<const uint8_t> obstacle, std::span<const uint8_t> human, float k_h,
-                        CSpaceMaps& maps, int threads = 1);
+absl::Status UpdateMaps(std::span<const uint8_t> obstacle, std::span<const uint8_t> human,
+                        float k_h, CSpaceMaps& maps, int threads = 1);
 /// 2 pi on periodic axes, 0 elsewhere (trajectory::Parametrize's `period`).
 std::vector<double> Periods(const robot::RobotModel& robot);
 /// Joint values of the planning axes from user units: degrees for revolute joints, metres for
@@ -55,7 +55,8 @@ absl::StatusOr<Eigen::VectorXd> PlanningJointsFromUser(const robot::RobotModel& 
                                                        const std::vector<double>& values);
 /// Inserts points so that no step moves more than `max_cells` cells along any axis (short way
 /// round on periodic axes; positions stay unwrapped).
-trajectory::Path Densify(const planning::CSpaceGrid& grid, const trajectory::Path& path, double max_cells);
+trajectory::Path Densify(const planning::CSpaceGrid& grid, const trajectory::Path& path,
+                         double max_cells);
 
 /// The cell nearest to `cell` (breadth-first over axis neighbours, periodic axes wrap) whose D
 /// exceeds min_d; `cell` itself if it qualifies, -1 if none does.
@@ -66,17 +67,17 @@ struct PlanOptions {
   double delta = 2.0;                ///< skeleton margin / inflation radius, C-cells
   double sampling_time_s = 1.0;      ///< rrtconnect / prm time limit
   uint32_t seed = 1;
-  bool simplify = true;              ///< OMPL path simplification
+  bool simplify = true;  ///< OMPL path simplification
   /// Skeleton planner: pull the skeleton path taut where that costs no speed
   /// (planning::ShortcutAboveClearance at the saturation clearance (collaborative_max / lambda)^2).
   bool taut = true;
   // Speed modulation (the same for every planner): qdot_max = lambda sqrt(D), capped.
-  double lambda = 0.5;               ///< rad/s per sqrt(C-cell)
-  double d_secu = 1.0;               ///< C-cells: no motion closer than this
-  double collaborative_max = 1.5;    ///< rad/s per joint
-  double max_velocity = 3.0;         ///< rad/s per joint (m/s for prismatic)
-  double max_acceleration = 20.0;    ///< rad/s^2 per joint
-  bool workspace_clearance = true;   ///< compute cum_clearance_ws_m (FCL, the costly metric)
+  double lambda = 0.5;              ///< rad/s per sqrt(C-cell)
+  double d_secu = 1.0;              ///< C-cells: no motion closer than this
+  double collaborative_max = 1.5;   ///< rad/s per joint
+  double max_velocity = 3.0;        ///< rad/s per joint (m/s for prismatic)
+  double max_acceleration = 20.0;   ///< rad/s^2 per joint
+  bool workspace_clearance = true;  ///< compute cum_clearance_ws_m (FCL, the costly metric)
   /// Smoothing (the same for every planner): a cubic B-spline whose control points are taken
   /// every smooth_cells C-cells along the path, kept only if it stays at D >= d_secu; 0 = off.
   /// Grid paths are staircases whose every corner would otherwise cost an acceleration limit.
@@ -86,16 +87,16 @@ struct PlanOptions {
 struct PlanReport {
   std::string planner;
   bool found = false;
-  std::string reason;                 ///< "SUCCESS" or the status and its detail
+  std::string reason;  ///< "SUCCESS" or the status and its detail
   planning::PlanResult result;
-  trajectory::Path path;              ///< driven joint path: densified (and smoothed), timed and measured
-  bool smoothed = false;              ///< the B-spline was kept
+  trajectory::Path path;  ///< driven joint path: densified (and smoothed), timed and measured
+  bool smoothed = false;  ///< the B-spline was kept
   trajectory::TimedTrajectory trajectory;
-  double length_rad = 0;              ///< joint-space length of the path
+  double length_rad = 0;  ///< joint-space length of the path
   double travel_time_s = 0;
   double min_clearance_cells = 0, cum_clearance_cspace = 0;  ///< of D_adapt along `path`, C-cells
   double min_clearance_ws_m = 0, cum_clearance_ws_m = 0;     ///< robot bodies to obstacles
-  double plan_ms = 0;                 ///< wall time of the planner's Plan()
+  double plan_ms = 0;                                        ///< wall time of the planner's Plan()
 };
 
 /// One JSON object (no newline): found, reason, waypoints (if asked: q in the user's units — deg

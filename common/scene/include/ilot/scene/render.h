@@ -24,7 +24,7 @@ struct RenderInput {
   std::vector<int64_t> path{};                 ///< cells, start first
   int64_t start = -1, goal = -1;
   std::string title{};
-  int max_slices = 6;                          ///< N-D: at most this many slices
+  int max_slices = 6;  ///< N-D: at most this many slices
 };
 
 /// @returns InvalidArgument on mismatched sizes, Internal when the file cannot be written.

@@ -48,11 +48,11 @@ std::vector<cspace::LabelledCell> OccupiedCells(std::span<const uint8_t> labels)
 /// Seeded random clutter on a table (boxes and upright cylinders standing on z = table_z).
 struct ClutterOptions {
   int objects = 8;
-  double table_z = -0.40;                ///< base frame, m
-  double r_min = 0.20, r_max = 0.60;     ///< distance of object centres from the base axis, m
+  double table_z = -0.40;                   ///< base frame, m
+  double r_min = 0.20, r_max = 0.60;        ///< distance of object centres from the base axis, m
   double half_min = 0.03, half_max = 0.07;  ///< footprint half size, m
   double top_min = -0.25, top_max = -0.12;  ///< object top height (low objects), m
-  double tall_share = 0.15;              ///< share of tall posts, top at tall_top
+  double tall_share = 0.15;                 ///< share of tall posts, top at tall_top
   double tall_top = 0.0;
   /// Points (base frame, x-y) that must stay clear: no object footprint within keep_clear_m.
   std::vector<Eigen::Vector2d> keep_clear{};

@@ -29,7 +29,8 @@ struct PathClearance {
 
 class WorkspaceClearance {
  public:
-  WorkspaceClearance(const robot::RobotModel& robot, const Scene& scene, ClearanceOptions options = {});
+  WorkspaceClearance(const robot::RobotModel& robot, const Scene& scene,
+                     ClearanceOptions options = {});
   ~WorkspaceClearance();
   WorkspaceClearance(WorkspaceClearance&&) noexcept;
   WorkspaceClearance& operator=(WorkspaceClearance&&) noexcept;

@@ -3,12 +3,11 @@
 //   ilot::sim::WalkWaypoints walk({{3.0, 0.0}, {1.7, 0.0}}, 1.0);
 //   ilot::sim::AddHuman(&scene, walk.PoseAt(t_s), /*person_id=*/0, {40, 90, 200});
 #pragma once
+#include <Eigen/Core>
 #include <cstdint>
 #include <memory>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "ilot/sim/scene.h"
 
@@ -19,7 +18,7 @@ struct HumanPose {
   double heading_rad = 0.0;                              ///< facing direction about +z_W
   double right_arm_reach = 0.0;  ///< 0 = arm hanging, 1 = arm horizontal, straight ahead
   double left_arm_reach = 0.0;
-  double gait_phase_rad = 0.0;   ///< leg swing phase; 0 = both legs vertical
+  double gait_phase_rad = 0.0;  ///< leg swing phase; 0 = both legs vertical
 };
 
 struct BodyDims {

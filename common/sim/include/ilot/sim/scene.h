@@ -4,12 +4,11 @@
 //   scene.AddBox(X_WB, {0.4, 0.3, 0.2}, Label::kObstacle, {200, 40, 40});
 //   std::optional<Hit> hit = scene.Raycast(p_W, dir_W, 5.0);
 #pragma once
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <optional>
 #include <variant>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 namespace ilot::sim {
 
@@ -75,8 +74,8 @@ class Scene {
   int Add(Primitive primitive);
   int AddBox(const Eigen::Isometry3d& X_WB, const Eigen::Vector3d& half_extents_m, Label label,
              Rgb colour, int object_id = -1);
-  int AddCylinder(const Eigen::Isometry3d& X_WB, double radius_m, double half_height_m,
-                  Label label, Rgb colour, int object_id = -1);
+  int AddCylinder(const Eigen::Isometry3d& X_WB, double radius_m, double half_height_m, Label label,
+                  Rgb colour, int object_id = -1);
   int AddSphere(const Eigen::Vector3d& center_W, double radius_m, Label label, Rgb colour,
                 int object_id = -1);
   int AddCapsule(const Eigen::Vector3d& a_W, const Eigen::Vector3d& b_W, double radius_m,

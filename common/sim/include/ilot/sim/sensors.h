@@ -7,12 +7,11 @@
 // conservative screen rectangle is computed from its bounding volume, primitives are drawn
 // near-to-far and a pixel skips a primitive whose nearest depth is behind the current hit.
 #pragma once
+#include <Eigen/Geometry>
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <opencv2/core.hpp>
 
 #include "ilot/sim/scene.h"
 
@@ -25,7 +24,8 @@ struct PinholeIntrinsics {
 
 /// Camera pose X_WC at `eye` looking at `target` (camera z forward, x = z cross world up, y
 /// down in the image); nullopt when target coincides with eye or lies straight above / below.
-std::optional<Eigen::Isometry3d> CameraLookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target);
+std::optional<Eigen::Isometry3d> CameraLookAt(const Eigen::Vector3d& eye,
+                                              const Eigen::Vector3d& target);
 
 struct DepthCameraConfig {
   PinholeIntrinsics K;

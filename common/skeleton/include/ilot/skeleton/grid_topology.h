@@ -2,8 +2,8 @@
 // their tests: flat index <-> coordinates, axis steps with wrapping on periodic axes (revolute
 // joints covering a full turn), minimal-image displacements and their weighted lengths.
 //
-//   auto topo = ilot::skeleton::GridTopology::Create({20, 19, 36, 16}, {false, false, true, false});
-//   int64_t next = topo->Step(cell, /*axis=*/2, /*dir=*/+1);  // wraps from 35 to 0
+//   auto topo = ilot::skeleton::GridTopology::Create({20, 19, 36, 16}, {false, false, true,
+//   false}); int64_t next = topo->Step(cell, /*axis=*/2, /*dir=*/+1);  // wraps from 35 to 0
 //
 // Layout: row-major, the LAST axis varies fastest (same as ilot/edt/edt.h).
 // Lengths are in "weighted cells": one step along axis a has length weights[a] (default 1),

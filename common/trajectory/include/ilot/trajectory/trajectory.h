@@ -26,12 +26,13 @@ using Path = std::vector<Eigen::VectorXd>;
 using DistanceFn = std::function<double(const Eigen::VectorXd& q)>;
 
 /// b - a, the short way round on joints with period[i] > 0 (period may be shorter than a).
-Eigen::VectorXd Diff(const Eigen::VectorXd& a, const Eigen::VectorXd& b, const std::vector<double>& period);
+Eigen::VectorXd Diff(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
+                     const std::vector<double>& period);
 
 // ---------------------------------------------------------------------------- dynamic fusion
 struct FusionParams {
-  int horizon = 10;             ///< K: points over which a far-from-obstacle change is blended
-  double gamma = 0.5;           ///< steepness of 1 - tanh(gamma D); >= 0
+  int horizon = 10;              ///< K: points over which a far-from-obstacle change is blended
+  double gamma = 0.5;            ///< steepness of 1 - tanh(gamma D); >= 0
   std::vector<double> period{};  ///< per joint, 0 = not periodic; empty = none
 };
 
@@ -46,8 +47,8 @@ absl::StatusOr<Path> FuseTrajectories(const Path& current, const Path& fresh,
 
 // ---------------------------------------------------------------------------- speed modulation
 struct SpeedParams {
-  double lambda = 1.0;  ///< sqrt(2 C_brake_min / I_max)
-  double d_secu = 0.0;  ///< no motion where D < d_secu
+  double lambda = 1.0;                      ///< sqrt(2 C_brake_min / I_max)
+  double d_secu = 0.0;                      ///< no motion where D < d_secu
   std::vector<double> collaborative_max{};  ///< per-joint cap (ISO/TS 15066); empty = none
 };
 
@@ -68,7 +69,7 @@ struct Waypoint {
 
 struct TimedTrajectory {
   std::vector<Waypoint> waypoints{};
-  bool stopped_early = false;  ///< the path entered D < d_secu: it stops before that point
+  bool stopped_early = false;   ///< the path entered D < d_secu: it stops before that point
   size_t path_points_used = 0;  ///< input points kept (after dropping duplicates)
 };
 

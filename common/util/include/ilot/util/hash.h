@@ -1,5 +1,6 @@
 // Content hashing: SHA-256 (identity of a LUT's inputs) and XXH3-64 (fast body checksums).
-//   ilot::util::Sha256 h; h.Update(robot_text); h.Update(grid_bytes); std::string id = h.HexDigest();
+//   ilot::util::Sha256 h; h.Update(robot_text); h.Update(grid_bytes); std::string id =
+//   h.HexDigest();
 #pragma once
 #include <array>
 #include <cstdint>

@@ -1,6 +1,7 @@
 // Progress of long work: a thread-safe counter plus rate/ETA, and a terminal progress bar.
 //   ilot::util::Progress p(total); ... p.Add(n); ...
-//   ilot::util::ProgressBar bar(p, "LUT");  // redraws on stderr from its own thread until destroyed
+//   ilot::util::ProgressBar bar(p, "LUT");  // redraws on stderr from its own thread until
+//   destroyed
 #pragma once
 #include <atomic>
 #include <chrono>

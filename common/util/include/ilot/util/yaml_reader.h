@@ -184,7 +184,6 @@ class YamlReader {
     return n.as<std::string>();
   }
 
-
  protected:
   std::string source_;
 };

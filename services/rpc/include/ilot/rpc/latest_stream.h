@@ -3,18 +3,18 @@
 // each message is a complete state).
 //   LatestStream<v1::Trajectory> trajectories_;
 //   trajectories_.Publish(t);                                   // any thread
-//   auto sub = trajectories_.Subscribe(first);                  // under the lock Publish runs under
-//   return trajectories_.Serve(ctx, writer, std::move(sub));    // without it
+//   auto sub = trajectories_.Subscribe(first);                  // under the lock Publish runs
+//   under return trajectories_.Serve(ctx, writer, std::move(sub));    // without it
 // Lock order: a caller's own lock, then the stream's; Serve takes only the stream's.
 #pragma once
+#include <grpcpp/grpcpp.h>
+
 #include <chrono>
 #include <condition_variable>
 #include <list>
 #include <memory>
 #include <mutex>
 #include <optional>
-
-#include <grpcpp/grpcpp.h>
 
 namespace ilot::rpc {
 
@@ -55,13 +55,15 @@ class LatestStream {
   }
 
   /// Writes the subscriber's values until the client cancels, a write fails or Close().
-  grpc::Status Serve(grpc::ServerContext* ctx, grpc::ServerWriter<T>* writer, std::unique_ptr<Subscription> sub) {
+  grpc::Status Serve(grpc::ServerContext* ctx, grpc::ServerWriter<T>* writer,
+                     std::unique_ptr<Subscription> sub) {
     while (true) {
       T value;
       {
         std::unique_lock<std::mutex> lock(mu_);
         // Bounded waits: a cancelled client is noticed within 200 ms.
-        cv_.wait_for(lock, std::chrono::milliseconds(200), [&] { return sub->latest_.has_value() || closed_; });
+        cv_.wait_for(lock, std::chrono::milliseconds(200),
+                     [&] { return sub->latest_.has_value() || closed_; });
         if (closed_ || ctx->IsCancelled()) break;
         if (!sub->latest_) continue;
         value = std::move(*sub->latest_);

@@ -36,9 +36,9 @@ struct ServerOptions {
 class Server {
  public:
   /// Starts serving `services` (not owned; they must outlive the server).
-  static absl::StatusOr<std::unique_ptr<Server>> Start(const ServerOptions& options,
-                                                       const std::vector<grpc::Service*>& services,
-                                                       std::shared_ptr<prometheus::Registry> registry = nullptr);
+  static absl::StatusOr<std::unique_ptr<Server>> Start(
+      const ServerOptions& options, const std::vector<grpc::Service*>& services,
+      std::shared_ptr<prometheus::Registry> registry = nullptr);
   ~Server();
   [[nodiscard]] int port() const { return port_; }
   [[nodiscard]] int metrics_port() const { return metrics_port_; }
