@@ -1,24 +1,18 @@
 #include "ilot/replan/replanner.h"
 
-#include <chrono>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
 #include "ilot/edt/edt.h"
 
 namespace ilot::replan {
-namespace {
 
-double Ms(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
-
-absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, ReplanOptions options) {
+absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, ReplanOptions options,
+                                            const util::Clock& clock) {
   auto maps = scene::EmptyMaps(robot);
   if (!maps.ok()) return maps.status();
   Replanner r;
+  r.clock_ = &clock;
   r.options_ = options;
   r.period_ = scene::Periods(robot);
   r.options_.fusion.period = r.period_;
@@ -32,9 +26,9 @@ absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, Repl
 }
 
 absl::Status Replanner::Update(std::span<const uint8_t> obstacle, std::span<const uint8_t> human) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const int64_t t0 = clock_->MonotonicNs();
   auto st = scene::UpdateMaps(obstacle, human, options_.k_h, maps_, options_.threads);
-  last_maps_ms_ = Ms(t0);
+  last_maps_ms_ = clock_->MsSince(t0);
   return st;
 }
 
@@ -43,7 +37,7 @@ double Replanner::ClearanceAt(const Eigen::VectorXd& q) const {
 }
 
 ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const int64_t t0 = clock_->MonotonicNs();
   ReplanResult r;
   r.maps_ms = last_maps_ms_;
   const planning::CSpaceGrid& g = maps_.grid;
@@ -54,7 +48,7 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
     out.trajectory.waypoints = {w};
     out.clearance = {ClearanceAt(current)};
     previous_.reset();
-    out.total_ms = Ms(t0);
+    out.total_ms = clock_->MsSince(t0);
     return out;
   };
   const planning::PlanResult plan =
@@ -104,7 +98,7 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
   r.path = path;
   for (const auto& w : r.trajectory.waypoints) r.clearance.push_back(ClearanceAt(w.q));
   previous_ = path;
-  r.total_ms = Ms(t0) + r.maps_ms;
+  r.total_ms = clock_->MsSince(t0) + r.maps_ms;
   return r;
 }
 

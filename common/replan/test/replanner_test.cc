@@ -75,5 +75,27 @@ TEST(Replanner, PlansAroundObstaclesFusesAndStopsWhenBlocked) {
   EXPECT_EQ(blocked.trajectory.waypoints[0].qdot.norm(), 0.0);
 }
 
+// maps_ms and total_ms come from the injected clock: time that does not move measures zero,
+// time moved by hand measures exactly that.
+TEST(Replanner, TimesOnTheInjectedClock) {
+  const auto robot = Scara();
+  util::SimulatedClock clock;
+  auto dut = Replanner::Create(robot, {}, clock);
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  const std::vector<uint8_t> none(static_cast<size_t>(robot.CSpaceCells()), 0);
+  ASSERT_TRUE(dut->Update(none, none).ok());
+  Eigen::VectorXd start(2), goal(2);
+  start << -60 * kDeg, -60 * kDeg;
+  goal << 60 * kDeg, 60 * kDeg;
+  const ReplanResult r = dut->Replan(start, goal);
+  ASSERT_EQ(r.status, planning::PlanStatus::kSuccess) << r.reason;
+  EXPECT_EQ(r.maps_ms, 0.0);
+  EXPECT_EQ(r.total_ms, 0.0);
+  clock.AdvanceNs(1'000'000);  // between calls: counted by neither
+  const ReplanResult again = dut->Replan(start, goal);
+  EXPECT_EQ(again.maps_ms, 0.0);
+  EXPECT_EQ(again.total_ms, 0.0);
+}
+
 }  // namespace
 }  // namespace ilot::replan

@@ -8,7 +8,8 @@
 
 namespace ilot::util {
 
-Progress::Progress(uint64_t total) : total_(total), start_(std::chrono::steady_clock::now()) {}
+Progress::Progress(uint64_t total, const Clock& clock)
+    : total_(total), clock_(clock), start_ns_(clock.MonotonicNs()) {}
 
 double Progress::Fraction() const {
   const uint64_t t = total();
@@ -16,7 +17,7 @@ double Progress::Fraction() const {
 }
 
 double Progress::ElapsedSeconds() const {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  return static_cast<double>(clock_.MonotonicNs() - start_ns_) * 1e-9;
 }
 
 double Progress::RatePerSecond() const {
@@ -44,19 +45,18 @@ ProgressBar::ProgressBar(const Progress& progress, std::string label, bool force
     : progress_(progress), label_(std::move(label)), tty_(force || ::isatty(STDERR_FILENO) != 0) {
   // On a terminal: redraw in place. Elsewhere (logs, CI): one line every 5 s.
   const auto step = tty_ ? period : std::chrono::milliseconds(5000);
-  thread_ = std::thread([this, step] {
-    auto next = std::chrono::steady_clock::now() + step;
-    while (!stop_.load()) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      if (std::chrono::steady_clock::now() < next) continue;
-      next += step;
+  const int64_t step_ns = std::chrono::nanoseconds(step).count();
+  thread_ = std::jthread([this, step_ns](std::stop_token stop) {
+    const Clock& clock = progress_.clock();
+    for (int64_t next = clock.MonotonicNs() + step_ns; clock.SleepUntil(next, stop);
+         next += step_ns) {
       Draw(false);
     }
   });
 }
 
 ProgressBar::~ProgressBar() {
-  stop_.store(true);
+  thread_.request_stop();
   if (thread_.joinable()) thread_.join();
   Draw(true);
 }

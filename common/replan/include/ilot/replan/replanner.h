@@ -10,7 +10,8 @@
 //
 // Joint limits count as walls in the distance maps (scene::UpdateMaps), so the skeleton and the
 // speed modulation keep away from the limits too.
-// Units: joints rad (m); D in C-cells; times s / ms. Threading: one instance per thread.
+// Units: joints rad (m); D in C-cells; times s / ms (measured on the injected util::Clock).
+// Threading: one instance per thread.
 #pragma once
 #include <optional>
 #include <span>
@@ -21,6 +22,7 @@
 #include "ilot/robot/robot_model.h"
 #include "ilot/scene/pipeline.h"
 #include "ilot/trajectory/trajectory.h"
+#include "ilot/util/clock.h"
 
 namespace ilot::replan {
 
@@ -51,7 +53,9 @@ struct ReplanResult {
 
 class Replanner {
  public:
-  static absl::StatusOr<Replanner> Create(const robot::RobotModel& robot, ReplanOptions options);
+  /// `clock` times the maps and replans (maps_ms, total_ms); not owned, it must outlive this.
+  static absl::StatusOr<Replanner> Create(const robot::RobotModel& robot, ReplanOptions options,
+                                          const util::Clock& clock = util::RealClock::Instance());
   /// New C-space state (uint8 grids in the robot's C-space order, != 0 occupied).
   absl::Status Update(std::span<const uint8_t> obstacle, std::span<const uint8_t> human);
   /// Plans from `current` to `goal` (planning joints). On failure the result holds the reason
@@ -64,6 +68,7 @@ class Replanner {
 
  private:
   Replanner() = default;
+  const util::Clock* clock_ = nullptr;  // never null after Create
   ReplanOptions options_;
   std::vector<double> period_;
   scene::CSpaceMaps maps_;
