@@ -70,12 +70,14 @@ TEST(CSpace, ProjectsSubscribesRejectsAndSwitchesParts) {
   auto stub = v1::CSpaceService::NewStub(channel);
 
   grpc::ClientContext sub_ctx;
+  rpc::SetDeadline(sub_ctx, std::chrono::seconds(120));
   auto sub = stub->Subscribe(&sub_ctx, {});
   v1::CSpaceUpdate initial;
   ASSERT_TRUE(sub->Read(&initial));
   EXPECT_EQ(initial.obstacle_runs_size(), 0);
 
   grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, std::chrono::seconds(120));
   auto stream = stub->Project(&ctx);
   // Obstacles near the robot, one human cell.
   std::vector<uint32_t> obstacles = {static_cast<uint32_t>(luts.grid.Flat(15, 12, 4)),
@@ -109,6 +111,7 @@ TEST(CSpace, ProjectsSubscribesRejectsAndSwitchesParts) {
   // Picking up the preform: its LUT part now counts for the occupied cells.
   {
     grpc::ClientContext pctx;
+    rpc::SetDeadline(pctx, std::chrono::seconds(10));
     v1::SetPartRequest req;
     req.set_part("preform");
     req.set_enabled(true);
@@ -141,6 +144,7 @@ TEST(CSpace, ProjectsSubscribesRejectsAndSwitchesParts) {
   const auto st = stream->Finish();
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
   grpc::ClientContext ictx;
+  rpc::SetDeadline(ictx, std::chrono::seconds(10));
   v1::CSpaceInfo info;
   ASSERT_TRUE(stub->GetInfo(&ictx, {}, &info).ok());
   EXPECT_EQ(info.updates(), 4u);  // initial snapshot, two deltas, one part switch

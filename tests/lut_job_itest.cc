@@ -116,6 +116,7 @@ TEST(LutJob, BuildsCachesSharesAndSurvivesRestart) {
   EXPECT_TRUE(again.cached());
   {
     grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, std::chrono::seconds(30));
     v1::GetJobRequest g;
     g.set_job_id(again.job_id());
     v1::JobProgress p;
@@ -127,12 +128,14 @@ TEST(LutJob, BuildsCachesSharesAndSurvivesRestart) {
   auto channel = rpc::MakeChannel(svc.address());
   {
     grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, std::chrono::seconds(30));
     ::grpc::health::v1::HealthCheckResponse h;
     ASSERT_TRUE(::grpc::health::v1::Health::NewStub(channel)->Check(&ctx, {}, &h).ok());
     EXPECT_EQ(h.status(), ::grpc::health::v1::HealthCheckResponse::SERVING);
   }
   {
     grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, std::chrono::seconds(30));
     auto stream =
         ::grpc::reflection::v1alpha::ServerReflection::NewStub(channel)->ServerReflectionInfo(&ctx);
     ::grpc::reflection::v1alpha::ServerReflectionRequest r;
@@ -167,11 +170,13 @@ TEST(LutJob, BuildsCachesSharesAndSurvivesRestart) {
   ASSERT_TRUE(again_svc.Start()) << again_svc.log();
   auto stub2 = v1::LutJobService::NewStub(rpc::MakeChannel(again_svc.address()));
   grpc::ClientContext lctx;
+  rpc::SetDeadline(lctx, std::chrono::seconds(30));
   v1::ListLutsResponse list;
   ASSERT_TRUE(stub2->ListLuts(&lctx, {}, &list).ok());
   ASSERT_EQ(list.luts_size(), 1);
   EXPECT_EQ(list.luts(0).content_hash(), done.content_hash());
   grpc::ClientContext gctx;
+  rpc::SetDeadline(gctx, std::chrono::seconds(30));
   v1::GetLutRequest gl;
   gl.set_content_hash(done.content_hash());
   v1::LutInfo info;
@@ -201,6 +206,7 @@ TEST(LutJob, CrashMidBuildLeavesNothingThatPassesForComplete) {
   EXPECT_TRUE(fs::is_empty(cache + "/jobs"));
   auto stub = v1::LutJobService::NewStub(rpc::MakeChannel(svc.address()));
   grpc::ClientContext lctx;
+  rpc::SetDeadline(lctx, std::chrono::seconds(30));
   v1::ListLutsResponse list;
   ASSERT_TRUE(stub->ListLuts(&lctx, {}, &list).ok());
   EXPECT_EQ(list.luts_size(), 0);
@@ -215,6 +221,7 @@ TEST(LutJob, CrashMidBuildLeavesNothingThatPassesForComplete) {
   auto f = lut::LutFile::Open(path);
   EXPECT_FALSE(f.ok());
   grpc::ClientContext gctx;
+  rpc::SetDeadline(gctx, std::chrono::seconds(30));
   v1::GetLutRequest gl;
   gl.set_content_hash(done.content_hash());
   v1::LutInfo info;

@@ -23,6 +23,7 @@
 #include "ilot/lut/lut_request.h"
 #include "ilot/robot/robot_model.h"
 #include "ilot/rpc/client.h"
+#include "ilot/v1/controller.grpc.pb.h"
 #include "ilot/v1/cspace.grpc.pb.h"
 #include "ilot/v1/perception.grpc.pb.h"
 #include "ilot/v1/sim.grpc.pb.h"
@@ -153,6 +154,7 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
   // Subscribers: grid deltas into a mirror, people updates (latest).
   GridMirror mirror;
   grpc::ClientContext grid_ctx;
+  rpc::SetDeadline(grid_ctx, seconds(300));
   std::thread grid_reader([&] {
     auto reader = pstub->GridUpdates(&grid_ctx, {});
     v1::GridDelta d;
@@ -163,6 +165,7 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
   uint64_t last_people_seq = 0;
   bool people_seq_ok = true;
   grpc::ClientContext people_ctx;
+  rpc::SetDeadline(people_ctx, seconds(300));
   std::thread people_reader([&] {
     auto reader = pstub->People(&people_ctx, {});
     v1::PeopleUpdate u;
@@ -188,6 +191,8 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
   std::vector<int64_t> human_run_ccells;    // human C-cells of each update
   v1::WorkspaceGrid forwarded_grid;
   grpc::ClientContext fwd_grid_ctx, project_ctx;
+  rpc::SetDeadline(fwd_grid_ctx, seconds(300));
+  rpc::SetDeadline(project_ctx, seconds(300));
   grpc::Status project_status;
   auto project = cstub->Project(&project_ctx);
   std::thread cs_reader([&] {
@@ -534,16 +539,19 @@ TEST(Sim, ControllerStopsOverridesAndFollowsTrajectories) {
   testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim",
                               {"--scenario", kScenario, "--realtime-factor", "2"});
   ASSERT_TRUE(sim.Start()) << sim.log();
-  auto stub = v1::SimService::NewStub(rpc::MakeChannel(sim.address()));
+  // ilot-sim serves the controller API beside the simulator's own.
+  auto channel = rpc::MakeChannel(sim.address());
+  auto stub = v1::SimService::NewStub(channel);
+  auto controller = v1::ControllerService::NewStub(channel);
   auto call = [&](auto method, const auto& req, auto* resp) {
     grpc::ClientContext ctx;
     rpc::SetDeadline(ctx, seconds(10));
-    return ((*stub).*method)(&ctx, req, resp);
+    return ((*controller).*method)(&ctx, req, resp);
   };
   v1::ControllerState state;
   v1::ProtectiveStopRequest stop;
   stop.set_engaged(true);
-  ASSERT_TRUE(call(&v1::SimService::Stub::ProtectiveStop, stop, &state).ok());
+  ASSERT_TRUE(call(&v1::ControllerService::Stub::ProtectiveStop, stop, &state).ok());
   EXPECT_TRUE(state.protective_stop());
   std::this_thread::sleep_for(milliseconds(100));
   const v1::ControllerState held = Truth(*stub).controller();
@@ -552,29 +560,37 @@ TEST(Sim, ControllerStopsOverridesAndFollowsTrajectories) {
   EXPECT_GT(later.source_time_unix_ns(), held.source_time_unix_ns());
   ASSERT_EQ(later.positions_rad_or_m_size(), 7);
   for (int i = 0; i < 7; ++i) EXPECT_EQ(later.positions_rad_or_m(i), held.positions_rad_or_m(i));
+  // GetState reports the same controller, commanding nothing.
+  v1::ControllerState got;
+  ASSERT_TRUE(
+      call(&v1::ControllerService::Stub::GetState, v1::GetControllerStateRequest(), &got).ok());
+  EXPECT_TRUE(got.protective_stop());
+  EXPECT_GE(got.source_time_unix_ns(), later.source_time_unix_ns());
+  ASSERT_EQ(got.positions_rad_or_m_size(), 7);
+  for (int i = 0; i < 7; ++i) EXPECT_EQ(got.positions_rad_or_m(i), held.positions_rad_or_m(i));
 
   v1::SpeedOverrideRequest o;
   o.set_factor(2.5);
-  ASSERT_TRUE(call(&v1::SimService::Stub::SetSpeedOverride, o, &state).ok());
+  ASSERT_TRUE(call(&v1::ControllerService::Stub::SetSpeedOverride, o, &state).ok());
   EXPECT_EQ(state.speed_override(), 1.0);  // clamped
 
   v1::JointTrajectory bad;
   bad.add_waypoints()->add_q(0.0);  // one value for seven joints
   bad.mutable_waypoints(0)->set_t_s(1.0);
   v1::SetTrajectoryResponse tr;
-  EXPECT_EQ(call(&v1::SimService::Stub::SetTrajectory, bad, &tr).error_code(),
+  EXPECT_EQ(call(&v1::ControllerService::Stub::SetTrajectory, bad, &tr).error_code(),
             grpc::StatusCode::INVALID_ARGUMENT);
 
   v1::JointTrajectory move;
-  v1::JointWaypoint* w = move.add_waypoints();
+  v1::TrajectoryWaypoint* w = move.add_waypoints();
   *w->mutable_q() = later.positions_rad_or_m();
   const double q0 = later.positions_rad_or_m(0);
   const double target = q0 > 0 ? q0 - 0.1 : q0 + 0.1;
   w->set_q(0, target);
   w->set_t_s(0.5);
-  ASSERT_TRUE(call(&v1::SimService::Stub::SetTrajectory, move, &tr).ok());
+  ASSERT_TRUE(call(&v1::ControllerService::Stub::SetTrajectory, move, &tr).ok());
   stop.set_engaged(false);
-  ASSERT_TRUE(call(&v1::SimService::Stub::ProtectiveStop, stop, &state).ok());
+  ASSERT_TRUE(call(&v1::ControllerService::Stub::ProtectiveStop, stop, &state).ok());
   v1::ControllerState done;
   for (int i = 0; i < 100 && !done.trajectory_done(); ++i) {
     std::this_thread::sleep_for(milliseconds(50));

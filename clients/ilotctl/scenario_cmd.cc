@@ -6,7 +6,6 @@
 // the LiDAR height, 0.8 m and 1.2 m), DIR/<name>.ot (OctoMap ColorOcTree, octovis), one
 // DIR/<name>_<sensor>.png per camera (last depth / RGB image) and prints a JSON summary.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -21,6 +20,7 @@
 #include "ilot/scenario/rawlog.h"
 #include "ilot/scenario/scenario.h"
 #include "ilot/util/cli.h"
+#include "ilot/util/clock.h"
 
 namespace {
 
@@ -44,12 +44,12 @@ int Fail(const absl::Status& st) {
 
 absl::Status Feed(ilot::scenario::PerceptionRig& rig, const SensorBundle& b, Stats* s) {
   ++s->bundles;
-  const auto t0 = std::chrono::steady_clock::now();
+  const ilot::util::Clock& clock = ilot::util::RealClock::Instance();
+  const int64_t t0 = clock.MonotonicNs();
   auto up = rig.Feed(b);
   if (!up.ok()) return up.status();
   if (*up) {
-    s->update_ms +=
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    s->update_ms += clock.MsSince(t0);
     ++s->updates;
     s->changes += (*up)->changes.size();
   }

@@ -1,7 +1,5 @@
 #include "cspace_service.h"
 
-#include <chrono>
-
 #include "absl/strings/str_cat.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/grid_convert.h"
@@ -9,12 +7,6 @@
 
 namespace ilot::cspacesvc {
 namespace {
-
-int64_t NowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 // THESIS-DIGEST.md §2: obstacles are {background, obstacle, human, unknown}; free and robot cells
 // are not. Human cells also feed the human map (the projection keeps them apart; D_adapt and the
@@ -54,8 +46,9 @@ void Runs(std::span<const uint8_t> bits, google::protobuf::RepeatedField<uint32_
 
 CSpaceServiceImpl::CSpaceServiceImpl(cspace::CSpaceProjection projection, std::string robot,
                                      std::string lut_hash, std::map<std::string, int> parts,
-                                     prometheus::Registry& registry)
-    : projection_(std::move(projection)),
+                                     prometheus::Registry& registry, const util::Clock& clock)
+    : clock_(clock),
+      projection_(std::move(projection)),
       robot_(std::move(robot)),
       lut_hash_(std::move(lut_hash)),
       parts_(std::move(parts)),
@@ -79,7 +72,7 @@ v1::CSpaceUpdate CSpaceServiceImpl::MakeUpdate(const v1::StreamHeader* source, u
                                                double ms) {
   v1::CSpaceUpdate u;
   u.mutable_header()->set_sequence(++seq_);
-  u.mutable_header()->set_publish_time_unix_ns(NowNs());
+  u.mutable_header()->set_publish_time_unix_ns(clock_.UnixNs());
   if (source != nullptr) {
     *u.mutable_source() = *source;
     u.mutable_header()->set_source_time_unix_ns(source->source_time_unix_ns());
@@ -119,12 +112,11 @@ absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ApplyDelta(const v1::GridDel
     if (!l.ok()) return reject("label", std::string(l.status().message()));
     cells.push_back({static_cast<int64_t>(delta.cells(i)), *l});
   }
-  const auto t0 = std::chrono::steady_clock::now();
+  const int64_t t0 = clock_.MonotonicNs();
   const absl::Status st = delta.snapshot() ? projection_.Rebuild(cells) : projection_.Apply(cells);
   if (!st.ok()) return reject("apply", std::string(st.message()));
   const uint32_t changed = static_cast<uint32_t>(projection_.Publish().size());
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  const double ms = clock_.MsSince(t0);
   project_ms_.Observe(ms);
   const uint64_t s = delta.header().sequence();
   if (s != 0 && last_source_seq_ != 0 && s != last_source_seq_ + 1) gaps_.Increment();

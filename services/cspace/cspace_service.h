@@ -11,15 +11,18 @@
 
 #include "ilot/cspace/cspace_projection.h"
 #include "ilot/rpc/latest_stream.h"
+#include "ilot/util/clock.h"
 #include "ilot/v1/cspace.grpc.pb.h"
 
 namespace ilot::cspacesvc {
 
 class CSpaceServiceImpl final : public v1::CSpaceService::Service {
  public:
-  /// `parts` maps part names to their ids in `projection`.
+  /// `parts` maps part names to their ids in `projection`. `clock` stamps publish times and
+  /// times the projection; not owned, it must outlive this.
   CSpaceServiceImpl(cspace::CSpaceProjection projection, std::string robot, std::string lut_hash,
-                    std::map<std::string, int> parts, prometheus::Registry& registry);
+                    std::map<std::string, int> parts, prometheus::Registry& registry,
+                    const util::Clock& clock = util::RealClock::Instance());
 
   grpc::Status Project(grpc::ServerContext* ctx,
                        grpc::ServerReaderWriter<v1::CSpaceUpdate, v1::GridDelta>* stream) override;
@@ -38,6 +41,7 @@ class CSpaceServiceImpl final : public v1::CSpaceService::Service {
   absl::StatusOr<v1::CSpaceUpdate> ApplyDelta(const v1::GridDelta& delta);
   v1::CSpaceUpdate MakeUpdate(const v1::StreamHeader* source, uint32_t changed, double ms);
 
+  const util::Clock& clock_;
   std::mutex mu_;  // guards projection_, seq_; orders updates_.Publish
   cspace::CSpaceProjection projection_;
   std::string robot_, lut_hash_;

@@ -24,7 +24,7 @@ namespace fs = std::filesystem;
 struct JobManager::Job {
   JobSnapshot snap;
   std::vector<pid_t> pids;
-  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  int64_t start_ns = 0;  // clock_.MonotonicNs() at submission
 };
 
 namespace {
@@ -72,8 +72,8 @@ absl::StatusOr<std::pair<pid_t, int>> Spawn(const std::vector<std::string>& argv
 
 }  // namespace
 
-JobManager::JobManager(std::string cache_dir, std::string worker)
-    : cache_dir_(std::move(cache_dir)), worker_(std::move(worker)) {
+JobManager::JobManager(std::string cache_dir, std::string worker, const util::Clock& clock)
+    : cache_dir_(std::move(cache_dir)), worker_(std::move(worker)), clock_(clock) {
   fs::create_directories(cache_dir_ + "/jobs");
   util::RemoveStaleTempFiles(cache_dir_);
   // Shards of builds that a crash interrupted are never resumed: remove them.
@@ -124,6 +124,7 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
   }
   const std::string id = absl::StrCat("job-", next_id_.fetch_add(1));
   auto job = std::make_shared<Job>();
+  job->start_ns = clock_.MonotonicNs();
   job->snap.id = id;
   job->snap.content_hash = hash;
   if (fs::exists(LutPath(hash))) {
@@ -222,8 +223,7 @@ void JobManager::Run(std::shared_ptr<Job> job, std::vector<std::string> worker_a
     uint64_t total_done = 0;
     for (uint64_t d : done) total_done += d;
     std::lock_guard<std::mutex> lock(mu_);
-    const double s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - job->start).count();
+    const double s = clock_.MsSince(job->start_ns) * 1e-3;
     job->snap.cells_done = std::min(total_done, job->snap.cells_total);
     job->snap.cells_per_second = s > 0 ? static_cast<double>(total_done) / s : 0;
     job->snap.eta_seconds =
@@ -257,8 +257,7 @@ void JobManager::Run(std::shared_ptr<Job> job, std::vector<std::string> worker_a
   if (auto st = lut::MergeLutShards(shard_paths, out); !st.ok())
     return fail(std::string(st.message()));
   lut::BuildStats stats;
-  stats.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - job->start).count();
+  stats.seconds = clock_.MsSince(job->start_ns) * 1e-3;
   stats.threads = shards;
   if (auto st = lut::WriteSideFile(out, stats); !st.ok()) return fail(std::string(st.message()));
   std::error_code ec;

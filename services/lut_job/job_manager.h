@@ -18,6 +18,7 @@
 
 #include "absl/status/statusor.h"
 #include "ilot/lut/lut_file.h"
+#include "ilot/util/clock.h"
 
 namespace ilot::lutjob {
 
@@ -62,8 +63,10 @@ struct SubmitResult {
 
 class JobManager {
  public:
-  /// `worker` is the ilotctl executable that runs shard builds.
-  JobManager(std::string cache_dir, std::string worker);
+  /// `worker` is the ilotctl executable that runs shard builds. `clock` times the builds (rate,
+  /// ETA, build seconds); not owned, it must outlive this.
+  JobManager(std::string cache_dir, std::string worker,
+             const util::Clock& clock = util::RealClock::Instance());
   ~JobManager();  ///< stops running workers (SIGTERM) and joins
 
   /// InvalidArgument for a bad robot/part/grid (message names the problem).
@@ -88,6 +91,7 @@ class JobManager {
 
   std::string cache_dir_;
   std::string worker_;
+  const util::Clock& clock_;
   mutable std::mutex mu_;
   mutable std::condition_variable cv_;
   std::map<std::string, std::shared_ptr<Job>> jobs_;    // by id

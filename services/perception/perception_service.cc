@@ -1,18 +1,10 @@
 #include "perception_service.h"
 
-#include <chrono>
-
 #include "absl/strings/str_cat.h"
 #include "ilot/rpc/server.h"
 
 namespace ilot::perceptionsvc {
 namespace {
-
-std::int64_t NowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 constexpr perception::CellLabel kLabels[] = {
     perception::CellLabel::kUnknown, perception::CellLabel::kFree,
@@ -23,8 +15,10 @@ constexpr perception::CellLabel kLabels[] = {
 
 PerceptionServiceImpl::PerceptionServiceImpl(scenario::Scenario scenario,
                                              std::unique_ptr<scenario::PerceptionRig> rig,
-                                             prometheus::Registry& registry)
-    : scenario_(std::move(scenario)),
+                                             prometheus::Registry& registry,
+                                             const util::Clock& clock)
+    : clock_(clock),
+      scenario_(std::move(scenario)),
       rig_(std::move(rig)),
       grid_proto_(ToProto(rig_->grid().spec())),
       sensor_last_ns_(scenario_.sensors.size(), 0),
@@ -136,7 +130,7 @@ void PerceptionServiceImpl::Flush(v1::IngestSummary* summary) {
   if (!pending_) return;
   const scenario::SensorBundle bundle = std::move(*pending_);
   pending_.reset();
-  const auto t0 = std::chrono::steady_clock::now();
+  const std::int64_t t0 = clock_.MonotonicNs();
   absl::StatusOr<std::optional<perception::GridUpdate>> up = rig_->Feed(bundle);
   if (!up.ok()) {  // the rig leaves the grid untouched on error
     Reject({"fuse_failed", absl::StrCat("bundle at ", bundle.stamp_ns, " (", bundle.frames.size(),
@@ -145,8 +139,7 @@ void PerceptionServiceImpl::Flush(v1::IngestSummary* summary) {
     return;
   }
   if (!up->has_value()) return;  // a joint state only, or only RGB
-  fuse_ms_.Observe(
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  fuse_ms_.Observe(clock_.MsSince(t0));
   fused_ns_ = bundle.stamp_ns;
   Publish(**up);
   if (summary != nullptr) summary->set_grid_updates(summary->grid_updates() + 1);
@@ -159,7 +152,7 @@ void PerceptionServiceImpl::Publish(const perception::GridUpdate& up) {
     auto d = std::make_shared<v1::GridDelta>();
     d->mutable_header()->set_sequence(++seq_);
     d->mutable_header()->set_source_time_unix_ns(up.stamp_ns);
-    d->mutable_header()->set_publish_time_unix_ns(NowNs());
+    d->mutable_header()->set_publish_time_unix_ns(clock_.UnixNs());
     *d->mutable_grid() = grid_proto_;
     d->mutable_cells()->Reserve(static_cast<int>(up.changes.size()));
     std::string labels(up.changes.size(), '\0');
@@ -186,7 +179,7 @@ v1::GridDelta PerceptionServiceImpl::Snapshot() const {
   v1::GridDelta d;
   d.mutable_header()->set_sequence(seq_);
   d.mutable_header()->set_source_time_unix_ns(fused_ns_);
-  d.mutable_header()->set_publish_time_unix_ns(NowNs());
+  d.mutable_header()->set_publish_time_unix_ns(clock_.UnixNs());
   *d.mutable_grid() = grid_proto_;
   d.set_snapshot(true);
   const perception::SemanticGrid& g = rig_->grid();
@@ -205,7 +198,7 @@ v1::PeopleUpdate PerceptionServiceImpl::PeopleNow() const {
   v1::PeopleUpdate u;
   u.mutable_header()->set_sequence(people_seq_);
   u.mutable_header()->set_source_time_unix_ns(fused_ns_);
-  u.mutable_header()->set_publish_time_unix_ns(NowNs());
+  u.mutable_header()->set_publish_time_unix_ns(clock_.UnixNs());
   for (const perception::TrackedPerson& p : rig_->grid().people())
     *u.add_people() = ToProto(p, rig_->X_W0());
   return u;

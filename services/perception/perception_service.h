@@ -24,15 +24,18 @@
 #include "frame_convert.h"
 #include "ilot/rpc/latest_stream.h"
 #include "ilot/scenario/perception_rig.h"
+#include "ilot/util/clock.h"
 #include "ilot/v1/perception.grpc.pb.h"
 
 namespace ilot::perceptionsvc {
 
 class PerceptionServiceImpl final : public v1::PerceptionService::Service {
  public:
-  /// `rig` must be built for `scenario`.
+  /// `rig` must be built for `scenario`. `clock` stamps publish times and times the fusion; not
+  /// owned, it must outlive this.
   PerceptionServiceImpl(scenario::Scenario scenario, std::unique_ptr<scenario::PerceptionRig> rig,
-                        prometheus::Registry& registry);
+                        prometheus::Registry& registry,
+                        const util::Clock& clock = util::RealClock::Instance());
 
   grpc::Status Ingest(grpc::ServerContext* ctx, grpc::ServerReader<v1::SensorInput>* reader,
                       v1::IngestSummary* summary) override;
@@ -65,6 +68,7 @@ class PerceptionServiceImpl final : public v1::PerceptionService::Service {
   v1::GridDelta Snapshot() const;
   v1::PeopleUpdate PeopleNow() const;
 
+  const util::Clock& clock_;
   std::mutex mu_;
   std::condition_variable cv_;
   scenario::Scenario scenario_;

@@ -11,12 +11,6 @@
 namespace ilot::planningsvc {
 namespace {
 
-int64_t NowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
 void Expand(const google::protobuf::RepeatedField<uint32_t>& runs, std::vector<uint8_t>& out) {
   std::fill(out.begin(), out.end(), 0);
   for (int i = 0; i + 1 < runs.size(); i += 2) {
@@ -29,10 +23,30 @@ void Expand(const google::protobuf::RepeatedField<uint32_t>& runs, std::vector<u
 
 }  // namespace
 
+v1::PlanStatus ToProto(planning::PlanStatus status) {
+  switch (status) {
+    case planning::PlanStatus::kSuccess:
+      return v1::PLAN_STATUS_SUCCESS;
+    case planning::PlanStatus::kInvalidInput:
+      return v1::PLAN_STATUS_INVALID_INPUT;
+    case planning::PlanStatus::kStartInCollision:
+      return v1::PLAN_STATUS_START_IN_COLLISION;
+    case planning::PlanStatus::kGoalInCollision:
+      return v1::PLAN_STATUS_GOAL_IN_COLLISION;
+    case planning::PlanStatus::kGoalUnreachable:
+      return v1::PLAN_STATUS_GOAL_UNREACHABLE;
+    case planning::PlanStatus::kTimeout:
+      return v1::PLAN_STATUS_TIMEOUT;
+  }
+  return v1::PLAN_STATUS_UNSPECIFIED;  // not reached: the switch names every status
+}
+
 PlanningServiceImpl::PlanningServiceImpl(robot::RobotModel robot, replan::Replanner replanner,
-                                         std::string cspace_address, prometheus::Registry& registry)
+                                         std::string cspace_address, prometheus::Registry& registry,
+                                         const util::Clock& clock)
     : robot_(std::move(robot)),
       cspace_address_(std::move(cspace_address)),
+      clock_(clock),
       replanner_(std::move(replanner)),
       replan_ms_(
           prometheus::BuildHistogram()
@@ -107,9 +121,9 @@ void PlanningServiceImpl::ReplanLocked() {
   v1::Trajectory t;
   t.mutable_header()->set_sequence(++seq_);
   t.mutable_header()->set_source_time_unix_ns(last_source_.source_time_unix_ns());
-  t.mutable_header()->set_publish_time_unix_ns(NowNs());
+  t.mutable_header()->set_publish_time_unix_ns(clock_.UnixNs());
   t.set_cspace_sequence(cspace_seq_);
-  t.set_status(std::string(planning::PlanStatusName(r.status)));
+  t.set_status(ToProto(r.status));
   t.set_reason(r.reason);
   for (size_t i = 0; i < r.trajectory.waypoints.size(); ++i) {
     const auto& w = r.trajectory.waypoints[i];
@@ -124,7 +138,7 @@ void PlanningServiceImpl::ReplanLocked() {
   t.set_plan_ms(r.plan_ms);
   t.set_total_ms(r.total_ms);
   replan_ms_.Observe(r.total_ms);
-  outcomes_.Add({{"status", t.status()}}).Increment();
+  outcomes_.Add({{"status", std::string(planning::PlanStatusName(r.status))}}).Increment();
   last_status_ = t.status();
   trajectories_.Publish(t);
 }

@@ -13,15 +13,21 @@
 
 #include "ilot/replan/replanner.h"
 #include "ilot/rpc/latest_stream.h"
+#include "ilot/util/clock.h"
 #include "ilot/v1/cspace.grpc.pb.h"
 #include "ilot/v1/planning.grpc.pb.h"
 
 namespace ilot::planningsvc {
 
+/// The wire form of a replan outcome (one value per planning::PlanStatus, never UNSPECIFIED).
+v1::PlanStatus ToProto(planning::PlanStatus status);
+
 class PlanningServiceImpl final : public v1::PlanningService::Service {
  public:
+  /// Publish times come from `clock` (not owned; it must outlive this).
   PlanningServiceImpl(robot::RobotModel robot, replan::Replanner replanner,
-                      std::string cspace_address, prometheus::Registry& registry);
+                      std::string cspace_address, prometheus::Registry& registry,
+                      const util::Clock& clock = util::RealClock::Instance());
   ~PlanningServiceImpl() override;  ///< stops the C-space subscription
 
   grpc::Status SetGoal(grpc::ServerContext* ctx, const v1::SetGoalRequest* req,
@@ -41,6 +47,7 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
 
   robot::RobotModel robot_;
   std::string cspace_address_;
+  const util::Clock& clock_;
   std::mutex mu_;
   std::condition_variable cv_;
   replan::Replanner replanner_;
@@ -48,7 +55,7 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
   bool have_maps_ = false;
   v1::StreamHeader last_source_;
   uint64_t cspace_seq_ = 0, cspace_updates_ = 0, seq_ = 0;
-  std::string last_status_;
+  v1::PlanStatus last_status_ = v1::PLAN_STATUS_UNSPECIFIED;
   rpc::LatestStream<v1::Trajectory> trajectories_;
   std::atomic<bool> closed_{false};
   std::atomic<bool> connected_{false};

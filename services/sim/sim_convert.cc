@@ -55,7 +55,7 @@ absl::StatusOr<scenario::JointTrajectory> FromProto(const v1::JointTrajectory& t
   scenario::JointTrajectory t;
   t.loop = trajectory.loop();
   for (int i = 0; i < trajectory.waypoints_size(); ++i) {
-    const v1::JointWaypoint& w = trajectory.waypoints(i);
+    const v1::TrajectoryWaypoint& w = trajectory.waypoints(i);
     if (w.qdot_size() != 0 && w.qdot_size() != w.q_size()) {
       return absl::InvalidArgumentError(absl::StrCat("waypoint ", i, ": ", w.qdot_size(),
                                                      " velocities for ", w.q_size(), " joints"));

@@ -4,6 +4,7 @@
 
 #include "absl/status/statusor.h"
 #include "ilot/scenario/cell_simulator.h"
+#include "ilot/v1/controller.pb.h"
 #include "ilot/v1/sim.pb.h"
 
 namespace ilot::simsvc {

@@ -1,26 +1,19 @@
 #include "sim_service.h"
 
 #include <chrono>
+#include <cmath>
 
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
 #include "sim_convert.h"
 
 namespace ilot::simsvc {
-namespace {
-
-std::int64_t UnixNowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-}  // namespace
 
 SimServiceImpl::SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
-                               prometheus::Registry& registry)
+                               prometheus::Registry& registry, const util::Clock& clock)
     : sim_(std::move(sim)),
       realtime_factor_(realtime_factor),
+      clock_(clock),
       published_(prometheus::BuildCounter()
                      .Name("ilot_sim_published_total")
                      .Help("Sensor stream messages produced, by kind (before fan-out)")
@@ -40,7 +33,7 @@ SimServiceImpl::SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, dou
 SimServiceImpl::~SimServiceImpl() { Close(); }
 
 void SimServiceImpl::Start() {
-  epoch_unix_ns_ = UnixNowNs() - sim_->now_ns();
+  epoch_unix_ns_ = clock_.UnixNs() - sim_->now_ns();
   thread_ = std::thread([this] { Run(); });
 }
 
@@ -49,27 +42,27 @@ void SimServiceImpl::Close() {
     std::lock_guard<std::mutex> lock(subs_mu_);
     stop_ = true;
   }
+  stop_source_.request_stop();
   subs_cv_.notify_all();
   if (thread_.joinable()) thread_.join();
 }
 
 void SimServiceImpl::Run() {
-  using Clock = std::chrono::steady_clock;
-  Clock::time_point wall0 = Clock::now();
+  constexpr std::int64_t kMaxLagNs = 1'000'000'000;
+  const std::stop_token stop = stop_source_.get_token();
+  std::int64_t wall0 = clock_.MonotonicNs();
   std::int64_t sim0 = sim_->now_ns();
   std::int64_t sim_ns = sim0;
   while (true) {
     const std::int64_t next = sim_ns + kStepNs;
-    const auto due = wall0 + std::chrono::nanoseconds(static_cast<std::int64_t>(
-                                 static_cast<double>(next - sim0) / realtime_factor_));
-    {
-      std::unique_lock<std::mutex> lock(subs_mu_);
-      if (subs_cv_.wait_until(lock, due, [&] { return stop_; })) return;
-    }
-    if (Clock::now() - due > std::chrono::seconds(1)) {  // too slow: drop the debt
+    const std::int64_t due =
+        wall0 + static_cast<std::int64_t>(static_cast<double>(next - sim0) / realtime_factor_);
+    if (!clock_.SleepUntil(due, stop)) return;
+    if (const std::int64_t now = clock_.MonotonicNs(); now - due > kMaxLagNs) {
+      // too slow: drop the debt
       overruns_.Increment();
-      rpc::Log("ilot-sim", "WARN", "more than 1 s behind the wall clock; not catching up");
-      wall0 = Clock::now();
+      rpc::Log("ilot-sim", "WARN", "more than 1 s behind the clock; not catching up");
+      wall0 = now;
       sim0 = sim_ns;
     }
     std::vector<scenario::SensorBundle> bundles;
@@ -137,7 +130,7 @@ grpc::Status SimServiceImpl::Sensors(grpc::ServerContext* ctx, const v1::Subscri
     v1::StreamHeader* h = msg.has_frame() ? msg.mutable_frame()->mutable_header()
                                           : msg.mutable_joint_state()->mutable_header();
     h->set_sequence(++seq);
-    h->set_publish_time_unix_ns(UnixNowNs());
+    h->set_publish_time_unix_ns(clock_.UnixNs());
     if (!writer->Write(msg)) break;
   }
   std::lock_guard<std::mutex> lock(subs_mu_);
@@ -157,36 +150,45 @@ v1::ControllerState SimServiceImpl::StateLocked() const {
   return s;
 }
 
-grpc::Status SimServiceImpl::SetTrajectory(grpc::ServerContext*, const v1::JointTrajectory* req,
-                                           v1::SetTrajectoryResponse* resp) {
+grpc::Status SimServiceImpl::Controller::SetTrajectory(grpc::ServerContext*,
+                                                       const v1::JointTrajectory* req,
+                                                       v1::SetTrajectoryResponse* resp) {
   absl::StatusOr<scenario::JointTrajectory> t = FromProto(*req);
   if (!t.ok()) return rpc::ToGrpc(t.status());
-  std::lock_guard<std::mutex> lock(sim_mu_);
-  if (absl::Status st = sim_->SetTrajectory(*std::move(t)); !st.ok()) return rpc::ToGrpc(st);
-  *resp->mutable_state() = StateLocked();
+  std::lock_guard<std::mutex> lock(sim_.sim_mu_);
+  if (absl::Status st = sim_.sim_->SetTrajectory(*std::move(t)); !st.ok()) return rpc::ToGrpc(st);
+  *resp->mutable_state() = sim_.StateLocked();
   return grpc::Status::OK;
 }
 
-grpc::Status SimServiceImpl::SetSpeedOverride(grpc::ServerContext*,
-                                              const v1::SpeedOverrideRequest* req,
-                                              v1::ControllerState* resp) {
+grpc::Status SimServiceImpl::Controller::SetSpeedOverride(grpc::ServerContext*,
+                                                          const v1::SpeedOverrideRequest* req,
+                                                          v1::ControllerState* resp) {
   if (!std::isfinite(req->factor())) {
     return {grpc::StatusCode::INVALID_ARGUMENT, "speed override must be finite"};
   }
-  std::lock_guard<std::mutex> lock(sim_mu_);
-  sim_->SetSpeedOverride(req->factor());
-  *resp = StateLocked();
+  std::lock_guard<std::mutex> lock(sim_.sim_mu_);
+  sim_.sim_->SetSpeedOverride(req->factor());
+  *resp = sim_.StateLocked();
   return grpc::Status::OK;
 }
 
-grpc::Status SimServiceImpl::ProtectiveStop(grpc::ServerContext*,
-                                            const v1::ProtectiveStopRequest* req,
-                                            v1::ControllerState* resp) {
-  std::lock_guard<std::mutex> lock(sim_mu_);
-  sim_->SetProtectiveStop(req->engaged());
+grpc::Status SimServiceImpl::Controller::ProtectiveStop(grpc::ServerContext*,
+                                                        const v1::ProtectiveStopRequest* req,
+                                                        v1::ControllerState* resp) {
+  std::lock_guard<std::mutex> lock(sim_.sim_mu_);
+  sim_.sim_->SetProtectiveStop(req->engaged());
   rpc::Log("ilot-sim", "INFO",
            req->engaged() ? "protective stop engaged" : "protective stop released");
-  *resp = StateLocked();
+  *resp = sim_.StateLocked();
+  return grpc::Status::OK;
+}
+
+grpc::Status SimServiceImpl::Controller::GetState(grpc::ServerContext*,
+                                                  const v1::GetControllerStateRequest*,
+                                                  v1::ControllerState* resp) {
+  std::lock_guard<std::mutex> lock(sim_.sim_mu_);
+  *resp = sim_.StateLocked();
   return grpc::Status::OK;
 }
 

@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "ilot/util/atomic_file.h"
+#include "ilot/util/clock.h"
 #include "ilot/util/hash.h"
 
 namespace ilot::lut {
@@ -144,7 +145,8 @@ absl::StatusOr<BuildStats> BuildLut(const robot::RobotModel& robot, const BuildO
   if (robot.CSpaceCells() >= (int64_t{1} << 32)) {
     return absl::InvalidArgumentError("C-space too large for 32-bit run indices");
   }
-  const auto t0 = std::chrono::steady_clock::now();
+  const util::Clock& clock = util::RealClock::Instance();  // build seconds: wall time
+  const int64_t t0 = clock.MonotonicNs();
   const auto [begin, end] =
       ShardRange(static_cast<uint64_t>(grid.Cells()), options.shard_index, options.shard_count);
   const CellProjector projector(robot, grid, options.bodies);
@@ -219,7 +221,7 @@ absl::StatusOr<BuildStats> BuildLut(const robot::RobotModel& robot, const BuildO
   stats.cells = end - begin;
   stats.file_bytes = *size;
   stats.threads = threads;
-  stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  stats.seconds = clock.MsSince(t0) * 1e-3;
   return stats;
 }
 
