@@ -15,6 +15,13 @@ robot::RobotModel Scara() {
   return *std::move(m);
 }
 
+// SCARA planning joints from degrees.
+Eigen::VectorXd Deg(double q0, double q1) {
+  Eigen::VectorXd q(2);
+  q << q0 * kDeg, q1 * kDeg;
+  return q;
+}
+
 // C-space obstacle: a disc of radius r cells around (c0, c1) on the SCARA's 140 x 150 grid.
 std::vector<uint8_t> Disc(const robot::RobotModel& robot, int c0, int c1, int r) {
   const auto dims = robot.CSpaceDims();
@@ -36,9 +43,7 @@ TEST(Replanner, PlansAroundObstaclesFusesAndStopsWhenBlocked) {
   // An obstacle in the middle of the straight line from start to goal (cells ~ (70, 75)).
   const auto obstacle = Disc(robot, 70, 75, 12);
   ASSERT_TRUE(dut->Update(obstacle, none).ok());
-  Eigen::VectorXd start(2), goal(2);
-  start << -60 * kDeg, -60 * kDeg;
-  goal << 60 * kDeg, 60 * kDeg;
+  const Eigen::VectorXd start = Deg(-60, -60), goal = Deg(60, 60);
   const ReplanResult r = dut->Replan(start, goal);
   ASSERT_EQ(r.status, planning::PlanStatus::kSuccess) << r.reason;
   ASSERT_GE(r.trajectory.waypoints.size(), 3u);
@@ -84,9 +89,7 @@ TEST(Replanner, TimesOnTheInjectedClock) {
   ASSERT_TRUE(dut.ok()) << dut.status();
   const std::vector<uint8_t> none(static_cast<size_t>(robot.CSpaceCells()), 0);
   ASSERT_TRUE(dut->Update(none, none).ok());
-  Eigen::VectorXd start(2), goal(2);
-  start << -60 * kDeg, -60 * kDeg;
-  goal << 60 * kDeg, 60 * kDeg;
+  const Eigen::VectorXd start = Deg(-60, -60), goal = Deg(60, 60);
   const ReplanResult r = dut->Replan(start, goal);
   ASSERT_EQ(r.status, planning::PlanStatus::kSuccess) << r.reason;
   EXPECT_EQ(r.maps_ms, 0.0);
