@@ -1,13 +1,13 @@
-// Test helper: runs an ilot service binary as a real process on loopback and stops it.
+// Test helper: runs an ilot service binary as a real process on loopback and stops it. Start()
+// picks two free loopback ports (bind to port 0), passes them as --listen / --metrics-listen and
+// waits until the service answers grpc.health.v1 Check with SERVING.
 //   ServiceProcess svc("build/bin/lut-job", {"--cache", dir});
 //   ASSERT_TRUE(svc.Start()); auto ch = ilot::rpc::MakeChannel(svc.address());
 #pragma once
 #include <arpa/inet.h>
-#include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
 #include <sys/socket.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -18,7 +18,30 @@
 #include <thread>
 #include <vector>
 
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "ilot/rpc/client.h"
+#include "ilot/util/subprocess.h"
+
 namespace ilot::testing {
+
+/// Two distinct loopback ports that were free a moment ago (both bound at once, then released).
+inline bool FreePorts(int* a, int* b) {
+  util::UniqueFd fds[2];
+  int* out[2] = {a, b};
+  for (int i = 0; i < 2; ++i) {
+    fds[i].Reset(::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof addr;
+    if (!fds[i].valid() || ::bind(fds[i].get(), reinterpret_cast<sockaddr*>(&addr), len) != 0 ||
+        ::getsockname(fds[i].get(), reinterpret_cast<sockaddr*>(&addr), &len) != 0) {
+      return false;
+    }
+    *out[i] = ntohs(addr.sin_port);
+  }
+  return true;
+}
 
 class ServiceProcess {
  public:
@@ -26,53 +49,38 @@ class ServiceProcess {
       : binary_(std::move(binary)), args_(std::move(args)) {}
   ~ServiceProcess() { Stop(SIGKILL); }
 
-  /// Starts the process on a free port and waits until it logs that it serves.
-  bool Start() {
-    log_ =
-        "/tmp/ilot_itest_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++) + ".log";
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      const int fd = ::open(log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      ::dup2(fd, STDERR_FILENO);
-      std::vector<std::string> all = {binary_, "--listen", "127.0.0.1:0", "--metrics-listen",
-                                      "127.0.0.1:0"};
-      all.insert(all.end(), args_.begin(), args_.end());
-      std::vector<char*> argv;
-      for (auto& a : all) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      ::execv(argv[0], argv.data());
-      ::_exit(127);
-    }
-    for (int i = 0; i < 200; ++i) {
-      std::ifstream in(log_);
-      std::stringstream ss;
-      ss << in.rdbuf();
-      const std::string s = ss.str();
-      const auto p = s.find("(port ");
-      const auto m = s.find("metrics on port ");
-      if (p != std::string::npos && m != std::string::npos) {
-        port_ = std::atoi(s.c_str() + p + 6);
-        metrics_port_ = std::atoi(s.c_str() + m + 16);
-        return port_ > 0;
-      }
-      int status = 0;
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
+  /// Starts the process on free ports and waits until its gRPC health check says SERVING.
+  /// False when it exits first or is not serving within `timeout`. A start that loses its
+  /// ports to another process in the meantime is retried on new ones.
+  bool Start(std::chrono::seconds timeout = std::chrono::seconds(60)) {
+    for (int attempt = 0; attempt < 3; ++attempt) {
+      log_ = "/tmp/ilot_itest_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++) +
+             ".log";
+      if (!FreePorts(&port_, &metrics_port_)) return false;
+      std::vector<std::string> argv = {binary_, "--listen", address(), "--metrics-listen",
+                                       "127.0.0.1:" + std::to_string(metrics_port_)};
+      argv.insert(argv.end(), args_.begin(), args_.end());
+      util::SpawnOptions o;
+      o.err = util::Stream::kFile;
+      o.err_path = log_;
+      auto proc = util::Subprocess::Spawn(argv, o);
+      if (!proc.ok()) {
+        std::fprintf(stderr, "ServiceProcess: %s\n", std::string(proc.status().message()).c_str());
         return false;
       }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      proc_ = std::move(*proc);
+      if (WaitServing(timeout)) return true;
+      if (!proc_.reaped() || log().find("cannot listen on") == std::string::npos) break;
     }
+    Stop(SIGKILL);
     return false;
   }
 
-  /// Sends `sig` and waits; returns the exit status (or -1).
+  /// Sends `sig` and waits; returns the wait status (or -1 when not running).
   int Stop(int sig = SIGTERM) {
-    if (pid_ <= 0) return -1;
-    ::kill(pid_, sig);
-    int status = 0;
-    ::waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return status;
+    if (proc_.reaped()) return -1;
+    proc_.Kill(sig);
+    return proc_.Wait().raw;
   }
 
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
@@ -85,10 +93,28 @@ class ServiceProcess {
   }
 
  private:
+  // Polls grpc.health.v1 Check until SERVING; false when the process ends or time runs out.
+  bool WaitServing(std::chrono::seconds timeout) {
+    auto health = ::grpc::health::v1::Health::NewStub(rpc::MakeChannel(address()));
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end) {
+      if (proc_.TryWait()) return false;
+      grpc::ClientContext ctx;
+      rpc::SetDeadline(ctx, std::chrono::milliseconds(200));
+      ::grpc::health::v1::HealthCheckResponse resp;
+      if (health->Check(&ctx, {}, &resp).ok() &&
+          resp.status() == ::grpc::health::v1::HealthCheckResponse::SERVING) {
+        return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return false;
+  }
+
   std::string binary_;
   std::vector<std::string> args_;
   std::string log_;
-  pid_t pid_ = -1;
+  util::Subprocess proc_;
   int port_ = 0, metrics_port_ = 0;
   static inline int counter_ = 0;
 };

@@ -16,6 +16,7 @@
 #include "ilot/npy/npy.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/grid_convert.h"
+#include "ilot/rpc/ports.h"
 #include "ilot/util/cli.h"
 #include "ilot/util/progress.h"
 #include "ilot/v1/lut.grpc.pb.h"
@@ -260,10 +261,14 @@ int Cobs(const cli::Args& args) {
 int RunLut(const cli::Args& args) {
   const auto pos = cli::Positionals(args, {"--progress-lines", "--no-wait"});
   const std::string sub = pos.empty() ? "" : pos[0];
+  // --server takes an address or a service name of the port table; status and list default to
+  // lut-job's address, build without --server builds locally.
   const auto server = cli::Flag(args, "--server");
-  if (sub == "build") return server ? BuildRemote(args, *server) : BuildLocal(args);
-  if (sub == "status" && server) return Status(args, *server);
-  if (sub == "list" && server) return List(*server);
+  const std::string lut_job =
+      server ? rpc::ports::ResolveAddress(*server) : rpc::ports::kLutJob.listen();
+  if (sub == "build") return server ? BuildRemote(args, lut_job) : BuildLocal(args);
+  if (sub == "status") return Status(args, lut_job);
+  if (sub == "list") return List(lut_job);
   if (sub == "info" && pos.size() == 2) {
     auto f = lut::LutFile::Open(pos[1]);
     if (!f.ok()) return Fail(f.status());
@@ -288,11 +293,13 @@ int RunLut(const cli::Args& args) {
                "i/N] --out FILE\n"
                "       ilotctl lut build --server ADDR --robot FILE [--tool FILE]... [--grid ...] "
                "[--shards N] [--no-wait]\n"
-               "       ilotctl lut status --server ADDR --job ID\n"
-               "       ilotctl lut list --server ADDR\n"
+               "       ilotctl lut status [--server ADDR] --job ID\n"
+               "       ilotctl lut list [--server ADDR]\n"
                "       ilotctl lut info FILE\n"
                "       ilotctl lut merge --out FILE SHARD...\n"
-               "       ilotctl lut cobs --lut FILE --cell i,j,k --out FILE.npy\n");
+               "       ilotctl lut cobs --lut FILE --cell i,j,k --out FILE.npy\n"
+               "ADDR is host:port or a service name (lut-job = %s)\n",
+               rpc::ports::kLutJob.listen().c_str());
   return 2;
 }
 

@@ -1,21 +1,28 @@
-// ilotctl services --server ADDR: lists a server's gRPC services (server reflection) and its
-// health status, as JSON.
+// ilotctl services --server ADDR|NAME: lists a server's gRPC services (server reflection) and
+// its health status, as JSON. NAME is a service of the port table (ilot/rpc/ports.h).
 #include <cstdio>
 
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "grpc/reflection/v1alpha/reflection.grpc.pb.h"
 #include "ilot/rpc/client.h"
+#include "ilot/rpc/ports.h"
 #include "ilot/util/cli.h"
 
 namespace ilot {
 namespace {
 
 int RunServices(const cli::Args& args) {
-  const auto server = cli::Flag(args, "--server");
-  if (!server) {
-    std::fprintf(stderr, "usage: ilotctl services --server ADDR\n");
+  const auto flag = cli::Flag(args, "--server");
+  if (!flag) {
+    std::fprintf(stderr, "usage: ilotctl services --server ADDR|NAME\n  NAME:");
+    for (const auto& p : rpc::ports::kAll) {
+      std::fprintf(stderr, " %.*s (%s)", static_cast<int>(p.name.size()), p.name.data(),
+                   p.listen().c_str());
+    }
+    std::fprintf(stderr, "\n");
     return 2;
   }
+  const auto server = std::optional<std::string>(rpc::ports::ResolveAddress(*flag));
   auto channel = rpc::MakeChannel(*server);
   grpc::ClientContext hctx;
   rpc::SetDeadline(hctx, std::chrono::seconds(5));

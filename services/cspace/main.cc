@@ -41,7 +41,7 @@ int main(int argc, char** argv) {
   auto registry = std::make_shared<prometheus::Registry>();
   ilot::cspacesvc::CSpaceServiceImpl service(*std::move(projection), robot, hash, parts, *registry);
   auto server = ilot::rpc::Server::Start(
-      ilot::rpc::ServerOptions::FromArgs("cspace", args, "127.0.0.1:50062"), {&service}, registry);
+      ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kCSpace, args), {&service}, registry);
   if (!server.ok()) return fail(server.status());
   ilot::rpc::WaitForTerminationSignal();
   service.Close();

@@ -1,12 +1,11 @@
 #include "job_manager.h"
 
-#include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
-#include <sys/prctl.h>
-#include <sys/wait.h>
+#include <sys/eventfd.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
@@ -23,7 +22,10 @@ namespace fs = std::filesystem;
 
 struct JobManager::Job {
   JobSnapshot snap;
-  std::vector<pid_t> pids;
+  std::vector<std::string> worker_args;  // the worker command and its arguments but the shard's
+  int shards = 1;
+  bool cancel = false;  // guarded by mu_
+  util::UniqueFd wake;  // guarded by mu_; readable once the job must stop (while it runs)
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
 };
 
@@ -44,54 +46,86 @@ std::string Tail(const std::string& path, size_t n) {
   return s.size() > n ? s.substr(s.size() - n) : s;
 }
 
-// Spawns argv with stdout to a pipe (returned) and stderr to `err_path`.
-absl::StatusOr<std::pair<pid_t, int>> Spawn(const std::vector<std::string>& argv,
-                                            const std::string& err_path) {
-  int fds[2];
-  if (::pipe2(fds, O_CLOEXEC) != 0) return absl::InternalError("pipe failed");
-  const pid_t pid = ::fork();
-  if (pid < 0) return absl::InternalError("fork failed");
-  if (pid == 0) {
-    ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // a worker never outlives its service
-    ::dup2(fds[1], STDOUT_FILENO);
-    const int err = ::open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (err >= 0) ::dup2(err, STDERR_FILENO);
-    sigset_t none;
-    sigemptyset(&none);
-    pthread_sigmask(SIG_SETMASK, &none, nullptr);
-    std::vector<char*> args;
-    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    ::execv(args[0], args.data());
-    std::fprintf(stderr, "exec %s: %s\n", args[0], std::strerror(errno));
-    ::_exit(127);
+// One shard worker of a running job.
+struct Shard {
+  util::Subprocess proc;
+  std::string err_path;
+  std::string partial;  // stdout bytes after the last newline
+  uint64_t done = 0;    // cells reported by its last "progress <done> <total>" line
+};
+
+// Reads what `shard`'s stdout pipe holds; closes the pipe at end of file.
+void ReadProgress(Shard& shard) {
+  char buf[4096];
+  const ssize_t n = ::read(shard.proc.stdout_fd(), buf, sizeof buf);
+  if (n <= 0) {
+    if (n == 0 || (errno != EINTR && errno != EAGAIN)) shard.proc.CloseStdout();
+    return;
   }
-  ::close(fds[1]);
-  return std::pair{pid, fds[0]};
+  shard.partial.append(buf, static_cast<size_t>(n));
+  size_t nl;
+  while ((nl = shard.partial.find('\n')) != std::string::npos) {
+    const std::string line = shard.partial.substr(0, nl);
+    shard.partial.erase(0, nl + 1);
+    unsigned long long d = 0, t = 0;
+    if (std::sscanf(line.c_str(), "progress %llu %llu", &d, &t) == 2) shard.done = d;
+  }
 }
 
 }  // namespace
 
-JobManager::JobManager(std::string cache_dir, std::string worker)
-    : cache_dir_(std::move(cache_dir)), worker_(std::move(worker)) {
-  fs::create_directories(cache_dir_ + "/jobs");
+absl::StatusOr<std::unique_ptr<JobManager>> JobManager::Create(JobManagerOptions options) {
+  if (options.cache_dir.empty()) return absl::InvalidArgumentError("cache_dir is empty");
+  if (options.worker.empty() || options.worker[0].empty()) {
+    return absl::InvalidArgumentError("worker command is empty");
+  }
+  if (options.max_running_jobs < 1 || options.max_running_jobs > 16) {
+    return absl::InvalidArgumentError("max_running_jobs must be 1..16");
+  }
+  if (options.kill_grace.count() < 0) return absl::InvalidArgumentError("kill_grace < 0");
+  std::error_code ec;
+  fs::create_directories(options.cache_dir + "/jobs", ec);
+  if (ec) {
+    return absl::InternalError(
+        absl::StrCat("cannot create cache directory ", options.cache_dir, "/jobs: ", ec.message()));
+  }
+  if (!options.spawn) options.spawn = &util::Subprocess::Spawn;
+  return std::unique_ptr<JobManager>(new JobManager(std::move(options)));
+}
+
+JobManager::JobManager(JobManagerOptions options)
+    : options_(std::move(options)), cache_dir_(options_.cache_dir) {
   util::RemoveStaleTempFiles(cache_dir_);
   // Shards of builds that a crash interrupted are never resumed: remove them.
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(cache_dir_ + "/jobs", ec))
     fs::remove_all(e.path(), ec);
+  for (int i = 0; i < options_.max_running_jobs; ++i)
+    runners_.emplace_back([this] { RunnerLoop(); });
 }
 
 JobManager::~JobManager() {
-  stopping_.store(true);
   {
     std::lock_guard<std::mutex> lock(mu_);
+    stopping_ = true;
+    for (auto& job : queue_) Fail(*job, "service stopping");
+    queue_.clear();
     for (auto& [id, job] : jobs_) {
-      for (pid_t p : job->pids) ::kill(p, SIGTERM);
+      job->cancel = true;
+      if (job->wake.valid()) (void)::eventfd_write(job->wake.get(), 1);
     }
   }
   cv_.notify_all();
-  for (auto& t : threads_) t.join();
+  for (auto& t : runners_) t.join();
+}
+
+void JobManager::Fail(Job& job, const std::string& why) {
+  job.snap.state = JobState::kFailed;
+  job.snap.error = why;
+  ++job.snap.version;
+  running_by_hash_.erase(job.snap.content_hash);
+  builds_failed_.fetch_add(1);
+  cv_.notify_all();
 }
 
 absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
@@ -118,135 +152,124 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
   if (req.shards < 1 || req.shards > 64) return absl::InvalidArgumentError("shards must be 1..64");
   const std::string hash = lut::ContentHashHex(*robot, g, req.bodies);
 
-  std::unique_lock<std::mutex> lock(mu_);
-  if (auto it = running_by_hash_.find(hash); it != running_by_hash_.end()) {
-    return SubmitResult{it->second, hash, false, true};
-  }
-  const std::string id = absl::StrCat("job-", next_id_.fetch_add(1));
+  // Reserve the hash (identical requests join this job), then check the cache and write the
+  // job's files without holding mu_.
   auto job = std::make_shared<Job>();
-  job->snap.id = id;
-  job->snap.content_hash = hash;
-  if (fs::exists(LutPath(hash))) {
-    lock.unlock();
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (stopping_) return absl::UnavailableError("service stopping");
+    if (auto it = running_by_hash_.find(hash); it != running_by_hash_.end()) {
+      return SubmitResult{it->second, hash, false, true};
+    }
+    job->snap.id = absl::StrCat("job-", next_id_.fetch_add(1));
+    job->snap.content_hash = hash;
+    job->snap.cells_total = static_cast<uint64_t>(g.Cells());
+    jobs_[job->snap.id] = job;
+    running_by_hash_[hash] = job->snap.id;
+  }
+  const std::string& id = job->snap.id;
+  std::error_code ec;
+  if (fs::exists(LutPath(hash), ec)) {
     auto summary = Summarise(LutPath(hash));
-    lock.lock();
     if (summary.ok()) {
+      std::lock_guard<std::mutex> lock(mu_);
       job->snap.state = JobState::kDone;
       job->snap.lut = *summary;
       job->snap.cells_done = job->snap.cells_total = static_cast<uint64_t>(summary->grid.Cells());
       job->snap.version = 1;
-      jobs_[id] = job;
+      running_by_hash_.erase(hash);
       cache_hits_.fetch_add(1);
+      cv_.notify_all();
       return SubmitResult{id, hash, true, false};
     }
     // A cached file that no longer validates is rebuilt (and replaced atomically).
   }
-  const std::string dir = cache_dir_ + "/jobs/" + id;
-  fs::create_directories(dir);
-  std::vector<std::string> args = {worker_,
-                                   "lut",
-                                   "build",
-                                   "--robot",
-                                   dir + "/robot.yaml",
-                                   "--grid",
-                                   lut::FormatGrid(g),
-                                   "--threads",
-                                   "1",
-                                   "--progress-lines"};
-  if (auto st = WriteText(dir + "/robot.yaml", req.robot_yaml); !st.ok()) return st;
+  auto fail = [&](const absl::Status& st) {
+    fs::remove_all(JobDir(id), ec);
+    std::lock_guard<std::mutex> lock(mu_);
+    Fail(*job, std::string(st.message()));
+    return st;
+  };
+  const std::string dir = JobDir(id);
+  fs::create_directories(dir, ec);
+  if (ec) return fail(absl::InternalError(absl::StrCat("cannot create ", dir, ": ", ec.message())));
+  std::vector<std::string> args = options_.worker;
+  args.insert(args.end(), {"lut", "build", "--robot", dir + "/robot.yaml", "--grid",
+                           lut::FormatGrid(g), "--threads", "1", "--progress-lines"});
+  if (auto st = WriteText(dir + "/robot.yaml", req.robot_yaml); !st.ok()) return fail(st);
   for (size_t i = 0; i < req.part_yaml.size(); ++i) {
     const std::string p = absl::StrCat(dir, "/part", i, ".yaml");
-    if (auto st = WriteText(p, req.part_yaml[i]); !st.ok()) return st;
+    if (auto st = WriteText(p, req.part_yaml[i]); !st.ok()) return fail(st);
     args.insert(args.end(), {"--tool", p});
   }
   args.insert(args.end(),
               {"--bodies", !req.bodies.parts ? "robot" : (!req.bodies.robot ? "parts" : "all")});
-  job->snap.cells_total = static_cast<uint64_t>(g.Cells());
-  jobs_[id] = job;
-  running_by_hash_[hash] = id;
-  threads_.emplace_back([this, job, args, shards = req.shards] { Run(job, args, shards); });
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (stopping_) {
+      Fail(*job, "service stopping");
+      return absl::UnavailableError("service stopping");
+    }
+    job->worker_args = std::move(args);
+    job->shards = req.shards;
+    if (job->cancel) {
+      Fail(*job, "cancelled");
+    } else {
+      queue_.push_back(job);
+    }
+  }
+  cv_.notify_all();
   return SubmitResult{id, hash, false, false};
 }
 
-void JobManager::Run(std::shared_ptr<Job> job, std::vector<std::string> worker_args, int shards) {
-  const std::string dir = cache_dir_ + "/jobs/" + job->snap.id;
-  auto fail = [&](const std::string& why) {
-    std::lock_guard<std::mutex> lock(mu_);
-    job->snap.state = JobState::kFailed;
-    job->snap.error = why;
-    ++job->snap.version;
-    running_by_hash_.erase(job->snap.content_hash);
-    builds_failed_.fetch_add(1);
-    cv_.notify_all();
-  };
-  std::vector<int> fds;
-  std::vector<std::string> shard_paths, err_paths;
-  for (int i = 0; i < shards; ++i) {
-    auto args = worker_args;
+absl::Status JobManager::Cancel(const std::string& job_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = jobs_.find(job_id);
+  if (it == jobs_.end()) return absl::NotFoundError(absl::StrCat("no job '", job_id, "'"));
+  Job& job = *it->second;
+  if (job.snap.state == JobState::kDone || job.snap.state == JobState::kFailed) {
+    return absl::FailedPreconditionError(absl::StrCat("job '", job_id, "' has ended"));
+  }
+  job.cancel = true;
+  if (auto q = std::find(queue_.begin(), queue_.end(), it->second); q != queue_.end()) {
+    queue_.erase(q);
+    Fail(job, "cancelled");
+    std::error_code ec;
+    fs::remove_all(JobDir(job_id), ec);
+  } else if (job.wake.valid()) {
+    (void)::eventfd_write(job.wake.get(), 1);
+  }
+  return absl::OkStatus();
+}
+
+void JobManager::RunnerLoop() {
+  for (;;) {
+    std::shared_ptr<Job> job;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      cv_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      if (stopping_) return;
+      job = queue_.front();
+      queue_.pop_front();
+      job->start = std::chrono::steady_clock::now();
+    }
+    Run(job);
+  }
+}
+
+void JobManager::Run(const std::shared_ptr<Job>& job) {
+  const std::string dir = JobDir(job->snap.id);
+  std::vector<std::string> shard_paths;
+  for (int i = 0; i < job->shards; ++i)
     shard_paths.push_back(absl::StrCat(dir, "/shard-", i, ".lut"));
-    err_paths.push_back(absl::StrCat(dir, "/shard-", i, ".err"));
-    args.insert(args.end(), {"--shard", absl::StrCat(i, "/", shards), "--out", shard_paths.back()});
-    auto sp = Spawn(args, err_paths.back());
-    if (!sp.ok()) return fail(std::string(sp.status().message()));
+  const absl::Status shards_status = RunShards(*job, shard_paths);
+  std::error_code ec;
+  auto fail = [&](const absl::Status& st) {
+    fs::remove_all(dir, ec);
     std::lock_guard<std::mutex> lock(mu_);
-    job->pids.push_back(sp->first);
-    fds.push_back(sp->second);
-  }
-  // Read "progress <done> <total>" lines from every worker until all pipes close.
-  std::vector<uint64_t> done(static_cast<size_t>(shards), 0);
-  std::vector<std::string> partial(static_cast<size_t>(shards));
-  int open = shards;
-  while (open > 0) {
-    std::vector<pollfd> pfd;
-    for (int fd : fds) pfd.push_back({fd, POLLIN, 0});
-    ::poll(pfd.data(), pfd.size(), 500);
-    for (size_t i = 0; i < fds.size(); ++i) {
-      if (fds[i] < 0 || (pfd[i].revents & (POLLIN | POLLHUP)) == 0) continue;
-      char buf[4096];
-      const ssize_t n = ::read(fds[i], buf, sizeof buf);
-      if (n <= 0) {
-        ::close(fds[i]);
-        fds[i] = -1;
-        --open;
-        continue;
-      }
-      partial[i].append(buf, static_cast<size_t>(n));
-      size_t nl;
-      while ((nl = partial[i].find('\n')) != std::string::npos) {
-        const std::string line = partial[i].substr(0, nl);
-        partial[i].erase(0, nl + 1);
-        unsigned long long d = 0, t = 0;
-        if (std::sscanf(line.c_str(), "progress %llu %llu", &d, &t) == 2) done[i] = d;
-      }
-    }
-    uint64_t total_done = 0;
-    for (uint64_t d : done) total_done += d;
-    std::lock_guard<std::mutex> lock(mu_);
-    const double s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - job->start).count();
-    job->snap.cells_done = std::min(total_done, job->snap.cells_total);
-    job->snap.cells_per_second = s > 0 ? static_cast<double>(total_done) / s : 0;
-    job->snap.eta_seconds =
-        job->snap.cells_per_second > 0
-            ? static_cast<double>(job->snap.cells_total - job->snap.cells_done) /
-                  job->snap.cells_per_second
-            : -1;
-    ++job->snap.version;
-    cv_.notify_all();
-  }
-  for (size_t i = 0; i < job->pids.size(); ++i) {
-    int status = 0;
-    ::waitpid(job->pids[i], &status, 0);
-    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-      std::error_code ec;
-      fs::remove_all(dir, ec);
-      return fail(absl::StrFormat("shard %d/%d failed (%s): %s", i, shards,
-                                  WIFSIGNALED(status) ? absl::StrCat("signal ", WTERMSIG(status))
-                                                      : absl::StrCat("exit ", WEXITSTATUS(status)),
-                                  Tail(err_paths[i], 400)));
-    }
-  }
-  if (stopping_.load()) return fail("service stopping");
+    Fail(*job, std::string(st.message()));
+  };
+  if (!shards_status.ok()) return fail(shards_status);
   {
     std::lock_guard<std::mutex> lock(mu_);
     job->snap.state = JobState::kMerging;
@@ -254,27 +277,138 @@ void JobManager::Run(std::shared_ptr<Job> job, std::vector<std::string> worker_a
     cv_.notify_all();
   }
   const std::string out = LutPath(job->snap.content_hash);
-  if (auto st = lut::MergeLutShards(shard_paths, out); !st.ok())
-    return fail(std::string(st.message()));
+  if (auto st = lut::MergeLutShards(shard_paths, out); !st.ok()) return fail(st);
   lut::BuildStats stats;
   stats.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - job->start).count();
-  stats.threads = shards;
-  if (auto st = lut::WriteSideFile(out, stats); !st.ok()) return fail(std::string(st.message()));
-  std::error_code ec;
+  stats.threads = job->shards;
+  if (auto st = lut::WriteSideFile(out, stats); !st.ok()) return fail(st);
   fs::remove_all(dir, ec);
   auto summary = Summarise(out);
-  if (!summary.ok()) return fail(std::string(summary.status().message()));
+  if (!summary.ok()) return fail(summary.status());
   std::lock_guard<std::mutex> lock(mu_);
   job->snap.state = JobState::kDone;
   job->snap.lut = *summary;
   job->snap.cells_done = job->snap.cells_total;
   job->snap.eta_seconds = 0;
   ++job->snap.version;
-  job->pids.clear();
   running_by_hash_.erase(job->snap.content_hash);
   builds_done_.fetch_add(1);
   cv_.notify_all();
+}
+
+absl::Status JobManager::RunShards(Job& job, const std::vector<std::string>& shard_paths) {
+  const int n = static_cast<int>(shard_paths.size());
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (job.cancel) return absl::CancelledError(stopping_ ? "service stopping" : "cancelled");
+    // Cancel and ~JobManager write to it under mu_; only this thread changes it.
+    job.wake.Reset(::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK));
+    if (!job.wake.valid())
+      return absl::InternalError(absl::StrCat("eventfd: ", std::strerror(errno)));
+  }
+  // Whatever happens below, the wake descriptor is closed on return.
+  struct CloseWake {
+    std::mutex& mu;
+    util::UniqueFd& fd;
+    ~CloseWake() {
+      std::lock_guard<std::mutex> lock(mu);
+      fd.Reset();
+    }
+  } close_wake{mu_, job.wake};
+  const int wake = job.wake.get();
+
+  absl::Status error;  // the first failure (spawn or shard), or the cancellation
+  std::vector<Shard> shards(static_cast<size_t>(n));
+  int started = 0;
+  for (; started < n; ++started) {
+    Shard& s = shards[static_cast<size_t>(started)];
+    s.err_path = absl::StrCat(JobDir(job.snap.id), "/shard-", started, ".err");
+    auto args = job.worker_args;
+    args.insert(args.end(), {"--shard", absl::StrCat(started, "/", n), "--out",
+                             shard_paths[static_cast<size_t>(started)]});
+    util::SpawnOptions o;
+    o.out = util::Stream::kPipe;
+    o.err = util::Stream::kFile;
+    o.err_path = s.err_path;
+    o.kill_with_parent_thread = true;  // a worker never outlives its service
+    auto proc = options_.spawn(args, o);
+    if (!proc.ok()) {
+      error = absl::Status(proc.status().code(),
+                           absl::StrFormat("shard %d/%d: %s", started, n, proc.status().message()));
+      break;
+    }
+    s.proc = std::move(*proc);
+  }
+  shards.resize(static_cast<size_t>(started));  // the started ones are stopped and reaped below
+
+  // Read "progress <done> <total>" lines and reap workers until every one is reaped; on the
+  // first failure or a cancellation stop the others (SIGTERM, then SIGKILL after kill_grace).
+  bool stopping_workers = false;
+  std::chrono::steady_clock::time_point kill_at;
+  auto running = [&] {
+    return std::any_of(shards.begin(), shards.end(),
+                       [](const Shard& s) { return !s.proc.reaped(); });
+  };
+  while (running()) {
+    if (error.ok()) {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (job.cancel) error = absl::CancelledError(stopping_ ? "service stopping" : "cancelled");
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (!error.ok() && !stopping_workers) {
+      for (auto& s : shards) s.proc.Kill(SIGTERM);
+      stopping_workers = true;
+      kill_at = now + options_.kill_grace;
+    } else if (stopping_workers && now >= kill_at) {
+      for (auto& s : shards) s.proc.Kill(SIGKILL);
+    }
+    std::vector<pollfd> pfd;
+    std::vector<Shard*> readers;
+    if (!stopping_workers) pfd.push_back({wake, POLLIN, 0});
+    bool exited_unreaped = stopping_workers;
+    for (auto& s : shards) {
+      if (s.proc.reaped()) continue;
+      if (s.proc.stdout_fd() >= 0) {
+        pfd.push_back({s.proc.stdout_fd(), POLLIN, 0});
+        readers.push_back(&s);
+      } else {
+        exited_unreaped = true;  // stdout closed: it is ending, reap it soon
+      }
+    }
+    // Without a closed-but-unreaped worker the pipes and the wake descriptor say when to look.
+    ::poll(pfd.data(), pfd.size(), exited_unreaped ? 20 : -1);
+    const size_t first_reader = stopping_workers ? 0 : 1;
+    for (size_t i = 0; i < readers.size(); ++i) {
+      if ((pfd[first_reader + i].revents & (POLLIN | POLLHUP | POLLERR)) != 0)
+        ReadProgress(*readers[i]);
+    }
+    for (size_t i = 0; i < shards.size(); ++i) {
+      Shard& s = shards[i];
+      if (s.proc.reaped() || (s.proc.stdout_fd() >= 0 && !stopping_workers)) continue;
+      if (!s.proc.TryWait()) continue;
+      s.proc.CloseStdout();
+      if (!s.proc.status().success() && error.ok()) {
+        error =
+            absl::InternalError(absl::StrFormat("shard %d/%d failed (%s): %s", i, n,
+                                                s.proc.status().ToString(), Tail(s.err_path, 400)));
+      }
+    }
+    uint64_t total_done = 0;
+    for (const Shard& s : shards) total_done += s.done;
+    std::lock_guard<std::mutex> lock(mu_);
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - job.start).count();
+    job.snap.cells_done = std::min(total_done, job.snap.cells_total);
+    job.snap.cells_per_second = secs > 0 ? static_cast<double>(total_done) / secs : 0;
+    job.snap.eta_seconds = job.snap.cells_per_second > 0
+                               ? static_cast<double>(job.snap.cells_total - job.snap.cells_done) /
+                                     job.snap.cells_per_second
+                               : -1;
+    ++job.snap.version;
+    cv_.notify_all();
+  }
+  return error;
 }
 
 absl::StatusOr<LutSummary> JobManager::Summarise(const std::string& path) const {
@@ -332,7 +466,8 @@ absl::StatusOr<LutSummary> JobManager::Lookup(const std::string& content_hash) c
       content_hash.find_first_not_of("0123456789abcdef") != std::string::npos) {
     return absl::InvalidArgumentError("content_hash must be 64 lowercase hex digits");
   }
-  if (!fs::exists(LutPath(content_hash)))
+  std::error_code ec;
+  if (!fs::exists(LutPath(content_hash), ec))
     return absl::NotFoundError("no cached LUT " + content_hash);
   return Summarise(LutPath(content_hash));
 }

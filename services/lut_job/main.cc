@@ -25,10 +25,17 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "lut-job: worker '%s' is not executable (--worker)\n", worker.c_str());
     return 2;
   }
-  const auto options = ilot::rpc::ServerOptions::FromArgs("lut-job", args, "127.0.0.1:50061");
+  const auto options = ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kLutJob, args);
   auto registry = std::make_shared<prometheus::Registry>();
-  ilot::lutjob::JobManager jobs(*cache, worker);
-  ilot::lutjob::LutJobServiceImpl service(jobs, *registry);
+  ilot::lutjob::JobManagerOptions job_options;
+  job_options.cache_dir = *cache;
+  job_options.worker = {worker};
+  auto jobs = ilot::lutjob::JobManager::Create(std::move(job_options));
+  if (!jobs.ok()) {
+    std::fprintf(stderr, "lut-job: %s (--cache)\n", std::string(jobs.status().message()).c_str());
+    return 2;
+  }
+  ilot::lutjob::LutJobServiceImpl service(**jobs, *registry);
   auto server = ilot::rpc::Server::Start(options, {&service}, registry);
   if (!server.ok()) {
     std::fprintf(stderr, "lut-job: %s\n", std::string(server.status().message()).c_str());

@@ -2,7 +2,7 @@
 // the sensors' intrinsics and extrinsics and the background; frames arrive over gRPC (Ingest).
 // The grid is axis-aligned in the robot base frame (the LUT's frame); --grid overrides the
 // scenario's (origin in the base frame, e.g. a LUT's coarser grid).
-//   perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--listen 127.0.0.1:50063]
+//   perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--listen 127.0.0.1:50065]
 //              [--metrics-listen ADDR]
 #include "ilot/rpc/server.h"
 #include "ilot/scenario/perception_rig.h"
@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
   ilot::perceptionsvc::PerceptionServiceImpl service(*std::move(scenario), *std::move(rig),
                                                      *registry);
   auto server = ilot::rpc::Server::Start(
-      ilot::rpc::ServerOptions::FromArgs("perception", args, "127.0.0.1:50063"), {&service},
+      ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kPerception, args), {&service},
       registry);
   if (!server.ok()) return fail(server.status());
   const int sig = ilot::rpc::WaitForTerminationSignal();

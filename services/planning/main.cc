@@ -29,8 +29,7 @@ int main(int argc, char** argv) {
   ilot::planningsvc::PlanningServiceImpl service(*std::move(robot), *std::move(replanner), *cspace,
                                                  *registry);
   auto server = ilot::rpc::Server::Start(
-      ilot::rpc::ServerOptions::FromArgs("planning", args, "127.0.0.1:50063"), {&service},
-      registry);
+      ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kPlanning, args), {&service}, registry);
   if (!server.ok()) return fail(server.status());
   ilot::rpc::WaitForTerminationSignal();
   service.Close();

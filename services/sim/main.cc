@@ -52,8 +52,7 @@ int main(int argc, char** argv) {
   auto registry = std::make_shared<prometheus::Registry>();
   ilot::simsvc::SimServiceImpl service(*std::move(sim), factor, *registry);
   auto server = ilot::rpc::Server::Start(
-      ilot::rpc::ServerOptions::FromArgs("ilot-sim", args, "127.0.0.1:50064"), {&service},
-      registry);
+      ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kSim, args), {&service}, registry);
   if (!server.ok()) return fail(server.status());
   service.Start();
   const int sig = ilot::rpc::WaitForTerminationSignal();

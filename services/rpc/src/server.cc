@@ -60,12 +60,11 @@ class MetricsInterceptorFactory final
 
 }  // namespace
 
-ServerOptions ServerOptions::FromArgs(std::string name, const cli::Args& args,
-                                      const std::string& default_listen) {
+ServerOptions ServerOptions::FromArgs(const ServicePorts& service, const cli::Args& args) {
   ServerOptions o;
-  o.name = std::move(name);
-  o.listen = cli::FlagOr(args, "--listen", default_listen);
-  o.metrics_listen = cli::FlagOr(args, "--metrics-listen", "127.0.0.1:0");
+  o.name = std::string(service.name);
+  o.listen = cli::FlagOr(args, "--listen", service.listen());
+  o.metrics_listen = cli::FlagOr(args, "--metrics-listen", service.metrics_listen());
   return o;
 }
 
@@ -80,10 +79,26 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
                      .Help("Finished RPCs by service, method and gRPC status code")
                      .Register(*s->registry_);
 
+  // /metrics first: once gRPC answers, health says SERVING (readiness probes and tests wait
+  // for that), so everything must be up by then.
+  if (!options.metrics_listen.empty()) {
+    try {
+      s->exposer_ = std::make_unique<prometheus::Exposer>(options.metrics_listen);
+      s->exposer_->RegisterCollectable(s->registry_);
+      const auto listening = s->exposer_->GetListeningPorts();
+      s->metrics_port_ = listening.empty() ? 0 : listening.front();
+    } catch (const std::exception& e) {
+      return absl::UnavailableError(absl::StrCat(options.name, ": cannot serve metrics on ",
+                                                 options.metrics_listen, ": ", e.what()));
+    }
+  }
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
   builder.AddListeningPort(options.listen, grpc::InsecureServerCredentials(), &s->port_);
+  // Without this gRPC binds with SO_REUSEPORT and a second server on a taken port starts fine
+  // (calls are then split between the two): a taken port must fail start-up instead.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.SetMaxReceiveMessageSize(64 << 20);
   for (grpc::Service* svc : services) builder.RegisterService(svc);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> factories;
@@ -91,21 +106,11 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
   builder.experimental().SetInterceptorCreators(std::move(factories));
   s->server_ = builder.BuildAndStart();
   if (!s->server_ || s->port_ == 0) {
-    return absl::UnavailableError(
-        absl::StrCat(options.name, ": cannot listen on ", options.listen));
+    return absl::UnavailableError(absl::StrCat(
+        "cannot listen on ", options.listen,
+        " (address already in use by another process, or not a local address; --listen)"));
   }
   s->server_->GetHealthCheckService()->SetServingStatus(true);
-  if (!options.metrics_listen.empty()) {
-    try {
-      s->exposer_ = std::make_unique<prometheus::Exposer>(options.metrics_listen);
-      s->exposer_->RegisterCollectable(s->registry_);
-      const auto ports = s->exposer_->GetListeningPorts();
-      s->metrics_port_ = ports.empty() ? 0 : ports.front();
-    } catch (const std::exception& e) {
-      return absl::UnavailableError(absl::StrCat(options.name, ": cannot serve metrics on ",
-                                                 options.metrics_listen, ": ", e.what()));
-    }
-  }
   Log(options.name, "INFO",
       absl::StrFormat("serving gRPC on %s (port %d), metrics on port %d", options.listen, s->port_,
                       s->metrics_port_));
@@ -118,7 +123,7 @@ std::string Server::address() const {
 }
 
 void Server::Shutdown(std::chrono::milliseconds grace) {
-  if (shut_down_) return;
+  if (shut_down_ || !server_) return;  // never started (Start failed): nothing to stop
   shut_down_ = true;
   server_->GetHealthCheckService()->SetServingStatus(false);
   server_->Shutdown(std::chrono::system_clock::now() + grace);

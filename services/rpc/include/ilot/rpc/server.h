@@ -2,7 +2,7 @@
 // reflection, Prometheus /metrics (per-method RPC counters from an interceptor), graceful
 // shutdown on SIGTERM/SIGINT.
 //
-//   ilot::rpc::ServerOptions opts = ilot::rpc::ServerOptions::FromArgs("lut-job", args);
+//   auto opts = ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kLutJob, args);
 //   auto server = ilot::rpc::Server::Start(opts, {&service});
 //   ilot::rpc::WaitForTerminationSignal();   // blocks
 //   (*server)->Shutdown();
@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "ilot/rpc/ports.h"
 #include "ilot/util/cli.h"
 
 namespace prometheus {
@@ -28,14 +29,15 @@ struct ServerOptions {
   std::string name;                            ///< service name, in logs and metric labels
   std::string listen = "127.0.0.1:0";          ///< gRPC address; port 0 picks a free port
   std::string metrics_listen = "127.0.0.1:0";  ///< Prometheus address; empty disables
-  /// Reads --listen and --metrics-listen from a command line.
-  static ServerOptions FromArgs(std::string name, const cli::Args& args,
-                                const std::string& default_listen);
+  /// Reads --listen and --metrics-listen from a command line; the defaults and the name come
+  /// from the service's entry of the port table (ports.h).
+  static ServerOptions FromArgs(const ServicePorts& service, const cli::Args& args);
 };
 
 class Server {
  public:
-  /// Starts serving `services` (not owned; they must outlive the server).
+  /// Starts serving `services` (not owned; they must outlive the server). A port already in use
+  /// is an error naming the address (SO_REUSEPORT is off: two servers never share a port).
   static absl::StatusOr<std::unique_ptr<Server>> Start(
       const ServerOptions& options, const std::vector<grpc::Service*>& services,
       std::shared_ptr<prometheus::Registry> registry = nullptr);
