@@ -133,264 +133,375 @@ v1::TruthSnapshot Truth(v1::SimService::Stub& stub) {
   return t;
 }
 
-TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
-  const std::string lut_path = BuildCoarseBaxterLut();
-  ASSERT_FALSE(lut_path.empty());
-  testing::ServiceProcess cspace(ILOT_BIN_DIR "/cspace", {"--lut", lut_path});
-  ASSERT_TRUE(cspace.Start()) << cspace.log();
-  testing::ServiceProcess perception(ILOT_BIN_DIR "/perception",
-                                     {"--scenario", kScenario, "--grid", kCoarseGrid});
-  ASSERT_TRUE(perception.Start()) << perception.log();
-  testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim",
-                              {"--scenario", kScenario, "--seed", "7", "--realtime-factor", "1"});
-  ASSERT_TRUE(sim.Start()) << sim.log();
-  auto pstub = v1::PerceptionService::NewStub(rpc::MakeChannel(perception.address()));
-  auto sstub = v1::SimService::NewStub(rpc::MakeChannel(sim.address()));
-  const int64_t t_start = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                              std::chrono::system_clock::now().time_since_epoch())
-                              .count();
+// The baxter-table pipeline as real processes, run once for the Pipeline tests: cspace (coarse
+// LUT), perception (the LUT's grid) and ilot-sim; subscribers mirror perception's grid deltas
+// and people, a forwarder pipes the deltas into cspace's Project, and the sim's Sensors stream
+// is piped into perception's Ingest until the operator has been labelled human for a while.
+class Pipeline {
+ public:
+  Pipeline()
+      : lut_path(BuildCoarseBaxterLut()),
+        cspace(ILOT_BIN_DIR "/cspace", {"--lut", lut_path}),
+        perception(ILOT_BIN_DIR "/perception", {"--scenario", kScenario, "--grid", kCoarseGrid}),
+        sim(ILOT_BIN_DIR "/ilot-sim",
+            {"--scenario", kScenario, "--seed", "7", "--realtime-factor", "1"}) {}
 
-  // Subscribers: grid deltas into a mirror, people updates (latest).
+  /// Starts everything, pipes until the person is seen, waits for the subscribers to catch up.
+  /// Sets `ready` when all of it worked (failures are reported where they happen).
+  void Run() {
+    ASSERT_FALSE(lut_path.empty());
+    StartServices();
+    if (::testing::Test::HasFatalFailure()) return;
+    t_start = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                  std::chrono::system_clock::now().time_since_epoch())
+                  .count();
+    SubscribeToPerception();
+    ForwardDeltasToCSpace();
+    if (::testing::Test::HasFatalFailure()) return;
+    PipeSimToPerception();
+    RunUntilThePersonIsLabelled();
+    sensors_ctx.TryCancel();
+    pipe.join();
+    truth = Truth(*sstub);
+    std::printf(
+        "piped %llu messages: %llu frames, %llu joint states, %llu grid updates; %lld human "
+        "cells; person at (%.2f, %.2f)\n",
+        static_cast<unsigned long long>(templates.messages),
+        static_cast<unsigned long long>(summary.accepted_frames()),
+        static_cast<unsigned long long>(summary.accepted_joint_states()),
+        static_cast<unsigned long long>(summary.grid_updates()),
+        static_cast<long long>(mirror.human_cells),
+        truth.people_size() ? truth.people(0).position_m().x() : 0.0,
+        truth.people_size() ? truth.people(0).position_m().y() : 0.0);
+    stats_after_pipe = Stats(*pstub);
+    WaitForSubscribers();
+    ready = true;
+  }
+
+  /// Ends the streams and the processes; checks they end cleanly.
+  void Shutdown() {
+    grid_ctx.TryCancel();
+    people_ctx.TryCancel();
+    fwd_grid_ctx.TryCancel();
+    sensors_ctx.TryCancel();
+    for (std::thread* t : {&grid_reader, &people_reader, &forwarder, &cs_reader, &pipe}) {
+      if (t->joinable()) t->join();
+    }
+    if (project) {
+      const grpc::Status project_status = project->Finish();
+      EXPECT_TRUE(project_status.ok()) << project_status.error_message() << cspace.log();
+    }
+    if (!ready) return;
+    EXPECT_EQ(perception.Stop(SIGTERM), 0);
+    EXPECT_NE(testing::HttpGet(sim.metrics_port(), "/metrics")
+                  .find("ilot_sim_published_total{kind=\"tof\"}"),
+              std::string::npos);
+  }
+
+  bool ready = false;
+  std::string lut_path;
+  testing::ServiceProcess cspace, perception, sim;
+  std::unique_ptr<v1::PerceptionService::Stub> pstub;
+  std::unique_ptr<v1::SimService::Stub> sstub;
+  std::unique_ptr<v1::CSpaceService::Stub> cstub;
+  int64_t t_start = 0;
+  v1::CSpaceInfo cinfo;
+
+  // Perception's subscribers: grid deltas into a mirror, people updates (latest with a person).
   GridMirror mirror;
   grpc::ClientContext grid_ctx;
-  std::thread grid_reader([&] {
-    auto reader = pstub->GridUpdates(&grid_ctx, {});
-    v1::GridDelta d;
-    while (reader->Read(&d)) mirror.Apply(d);
-  });
+  std::thread grid_reader;
   std::mutex people_mu;
   v1::PeopleUpdate last_people_with_person;
   uint64_t last_people_seq = 0;
   bool people_seq_ok = true;
   grpc::ClientContext people_ctx;
-  std::thread people_reader([&] {
-    auto reader = pstub->People(&people_ctx, {});
-    v1::PeopleUpdate u;
-    while (reader->Read(&u)) {
-      std::lock_guard<std::mutex> lock(people_mu);
-      if (u.header().sequence() <= last_people_seq && last_people_seq != 0) people_seq_ok = false;
-      last_people_seq = u.header().sequence();
-      if (u.people_size() > 0) last_people_with_person = u;
-    }
-  });
+  std::thread people_reader;
 
   // perception GridUpdates -> cspace Project: one C-space update per delta, with its header.
-  auto cstub = v1::CSpaceService::NewStub(rpc::MakeChannel(cspace.address()));
-  v1::CSpaceInfo cinfo;
-  {
-    grpc::ClientContext ctx;
-    rpc::SetDeadline(ctx, seconds(10));
-    ASSERT_TRUE(cstub->GetInfo(&ctx, {}, &cinfo).ok());
-  }
   std::mutex cs_mu;
   std::vector<v1::StreamHeader> forwarded;  // headers of the deltas sent to cspace
   std::vector<v1::CSpaceUpdate> cupdates;   // what came back (runs dropped after counting)
   std::vector<int64_t> human_run_ccells;    // human C-cells of each update
   v1::WorkspaceGrid forwarded_grid;
   grpc::ClientContext fwd_grid_ctx, project_ctx;
-  grpc::Status project_status;
-  auto project = cstub->Project(&project_ctx);
-  std::thread cs_reader([&] {
-    v1::CSpaceUpdate u;
-    while (project->Read(&u)) {
-      int64_t n = 0;
-      for (int i = 1; i < u.human_runs_size(); i += 2) n += u.human_runs(i);
-      u.clear_obstacle_runs();
-      u.clear_human_runs();
-      std::lock_guard<std::mutex> lock(cs_mu);
-      cupdates.push_back(u);
-      human_run_ccells.push_back(n);
-    }
-  });
-  std::thread forwarder([&] {
-    auto reader = pstub->GridUpdates(&fwd_grid_ctx, {});
-    v1::GridDelta d;
-    while (reader->Read(&d)) {
-      {
-        std::lock_guard<std::mutex> lock(cs_mu);
-        forwarded.push_back(d.header());
-        if (d.has_grid()) forwarded_grid = d.grid();
-      }
-      if (!project->Write(d)) break;
-    }
-    project->WritesDone();
-  });
+  std::unique_ptr<grpc::ClientReaderWriter<v1::GridDelta, v1::CSpaceUpdate>> project;
+  std::thread cs_reader, forwarder;
 
   // The pipe: sim Sensors -> perception Ingest.
   Templates templates;
   grpc::ClientContext sensors_ctx, ingest_ctx;
-  rpc::SetDeadline(sensors_ctx, seconds(300));
-  rpc::SetDeadline(ingest_ctx, seconds(300));
   v1::IngestSummary summary;
   grpc::Status ingest_status;
-  std::thread pipe([&] {
-    auto sensors = sstub->Sensors(&sensors_ctx, {});
-    auto ingest = pstub->Ingest(&ingest_ctx, &summary);
-    v1::SensorInput in;
-    uint64_t last_seq = 0;
-    int64_t last_time = 0;
-    while (sensors->Read(&in)) {
-      const v1::StreamHeader& h = in.has_frame() ? in.frame().header() : in.joint_state().header();
-      {
-        std::lock_guard<std::mutex> lock(templates.mu);
-        if (h.sequence() != last_seq + 1) templates.sequence_ok = false;
-        if (h.source_time_unix_ns() < last_time) templates.time_ok = false;
-        last_seq = h.sequence();
-        last_time = h.source_time_unix_ns();
-        ++templates.messages;
-        if (in.has_joint_state()) templates.joints = in.joint_state();
-        if (in.has_frame() && in.frame().has_depth()) templates.tof = in.frame();
-        if (in.has_frame() && in.frame().has_scan()) templates.lidar = in.frame();
-      }
-      if (!ingest->Write(in)) break;
-    }
-    ingest->WritesDone();
-    ingest_status = ingest->Finish();
-  });
-
-  // Run until the operator has been labelled human for a while (they walk in and stay).
-  const auto deadline = std::chrono::steady_clock::now() + seconds(90);
+  std::thread pipe;
   int frames_with_humans = 0;
-  while (std::chrono::steady_clock::now() < deadline && frames_with_humans < 10) {
-    std::this_thread::sleep_for(milliseconds(100));
-    const v1::TruthSnapshot t = Truth(*sstub);
-    bool inside = false;  // the person's floor position is inside the grid (base frame)
-    if (t.people_size() == 1) {
-      const Eigen::Vector3d p0 =
-          BaxterX_W0().inverse() *
-          Eigen::Vector3d(t.people(0).position_m().x(), t.people(0).position_m().y(), 0);
-      inside = std::abs(p0.x()) < 1.03 && std::abs(p0.y()) < 1.03;
-    }
-    std::lock_guard<std::mutex> lock(mirror.mu);
-    if (inside && mirror.human_cells >= 20) ++frames_with_humans;
-  }
-  sensors_ctx.TryCancel();
-  pipe.join();
-  const v1::TruthSnapshot truth = Truth(*sstub);
-  std::printf(
-      "piped %llu messages: %llu frames, %llu joint states, %llu grid updates; %lld human cells; "
-      "person at (%.2f, %.2f)\n",
-      static_cast<unsigned long long>(templates.messages),
-      static_cast<unsigned long long>(summary.accepted_frames()),
-      static_cast<unsigned long long>(summary.accepted_joint_states()),
-      static_cast<unsigned long long>(summary.grid_updates()),
-      static_cast<long long>(mirror.human_cells),
-      truth.people_size() ? truth.people(0).position_m().x() : 0.0,
-      truth.people_size() ? truth.people(0).position_m().y() : 0.0);
-  ASSERT_TRUE(ingest_status.ok()) << ingest_status.error_message();
-  EXPECT_GT(summary.accepted_frames(), 10u);
-  EXPECT_GT(summary.accepted_joint_states(), 50u);
-  EXPECT_EQ(summary.rejected(), 0u);
-  EXPECT_GT(summary.grid_updates(), 5u);
-  {
-    std::lock_guard<std::mutex> lock(templates.mu);
-    EXPECT_TRUE(templates.sequence_ok);
-    EXPECT_TRUE(templates.time_ok);
-    ASSERT_TRUE(templates.tof.has_depth());
-    ASSERT_TRUE(templates.lidar.has_scan());
-    ASSERT_GT(templates.joints.positions_rad_or_m_size(), 0);
+  v1::TruthSnapshot truth;               // the sim's truth when the pipe stopped
+  v1::PerceptionStats stats_after_pipe;  // perception's stats then
+
+ private:
+  void StartServices() {
+    ASSERT_TRUE(cspace.Start()) << cspace.log();
+    ASSERT_TRUE(perception.Start()) << perception.log();
+    ASSERT_TRUE(sim.Start()) << sim.log();
+    pstub = v1::PerceptionService::NewStub(rpc::MakeChannel(perception.address()));
+    sstub = v1::SimService::NewStub(rpc::MakeChannel(sim.address()));
+    cstub = v1::CSpaceService::NewStub(rpc::MakeChannel(cspace.address()));
   }
 
-  // Wait for the mirror to catch up with everything perception published.
-  v1::PerceptionStats stats0 = Stats(*pstub);
-  for (int i = 0; i < 100; ++i) {
+  void SubscribeToPerception() {
+    grid_reader = std::thread([this] {
+      auto reader = pstub->GridUpdates(&grid_ctx, {});
+      v1::GridDelta d;
+      while (reader->Read(&d)) mirror.Apply(d);
+    });
+    people_reader = std::thread([this] {
+      auto reader = pstub->People(&people_ctx, {});
+      v1::PeopleUpdate u;
+      while (reader->Read(&u)) {
+        std::lock_guard<std::mutex> lock(people_mu);
+        if (u.header().sequence() <= last_people_seq && last_people_seq != 0) {
+          people_seq_ok = false;
+        }
+        last_people_seq = u.header().sequence();
+        if (u.people_size() > 0) last_people_with_person = u;
+      }
+    });
+  }
+
+  void ForwardDeltasToCSpace() {
     {
+      grpc::ClientContext ctx;
+      rpc::SetDeadline(ctx, seconds(10));
+      ASSERT_TRUE(cstub->GetInfo(&ctx, {}, &cinfo).ok());
+    }
+    project = cstub->Project(&project_ctx);
+    cs_reader = std::thread([this] {
+      v1::CSpaceUpdate u;
+      while (project->Read(&u)) {
+        int64_t n = 0;
+        for (int i = 1; i < u.human_runs_size(); i += 2) n += u.human_runs(i);
+        u.clear_obstacle_runs();
+        u.clear_human_runs();
+        std::lock_guard<std::mutex> lock(cs_mu);
+        cupdates.push_back(u);
+        human_run_ccells.push_back(n);
+      }
+    });
+    forwarder = std::thread([this] {
+      auto reader = pstub->GridUpdates(&fwd_grid_ctx, {});
+      v1::GridDelta d;
+      while (reader->Read(&d)) {
+        {
+          std::lock_guard<std::mutex> lock(cs_mu);
+          forwarded.push_back(d.header());
+          if (d.has_grid()) forwarded_grid = d.grid();
+        }
+        if (!project->Write(d)) break;
+      }
+      project->WritesDone();
+    });
+  }
+
+  void PipeSimToPerception() {
+    rpc::SetDeadline(sensors_ctx, seconds(300));
+    rpc::SetDeadline(ingest_ctx, seconds(300));
+    pipe = std::thread([this] {
+      auto sensors = sstub->Sensors(&sensors_ctx, {});
+      auto ingest = pstub->Ingest(&ingest_ctx, &summary);
+      v1::SensorInput in;
+      uint64_t last_seq = 0;
+      int64_t last_time = 0;
+      while (sensors->Read(&in)) {
+        const v1::StreamHeader& h =
+            in.has_frame() ? in.frame().header() : in.joint_state().header();
+        {
+          std::lock_guard<std::mutex> lock(templates.mu);
+          if (h.sequence() != last_seq + 1) templates.sequence_ok = false;
+          if (h.source_time_unix_ns() < last_time) templates.time_ok = false;
+          last_seq = h.sequence();
+          last_time = h.source_time_unix_ns();
+          ++templates.messages;
+          if (in.has_joint_state()) templates.joints = in.joint_state();
+          if (in.has_frame() && in.frame().has_depth()) templates.tof = in.frame();
+          if (in.has_frame() && in.frame().has_scan()) templates.lidar = in.frame();
+        }
+        if (!ingest->Write(in)) break;
+      }
+      ingest->WritesDone();
+      ingest_status = ingest->Finish();
+    });
+  }
+
+  // Runs until the operator has been labelled human for a while (they walk in and stay).
+  void RunUntilThePersonIsLabelled() {
+    const auto deadline = std::chrono::steady_clock::now() + seconds(90);
+    while (std::chrono::steady_clock::now() < deadline && frames_with_humans < 10) {
+      std::this_thread::sleep_for(milliseconds(100));
+      const v1::TruthSnapshot t = Truth(*sstub);
+      bool inside = false;  // the person's floor position is inside the grid (base frame)
+      if (t.people_size() == 1) {
+        const Eigen::Vector3d p0 =
+            BaxterX_W0().inverse() *
+            Eigen::Vector3d(t.people(0).position_m().x(), t.people(0).position_m().y(), 0);
+        inside = std::abs(p0.x()) < 1.03 && std::abs(p0.y()) < 1.03;
+      }
       std::lock_guard<std::mutex> lock(mirror.mu);
-      if (!mirror.sequences.empty() && mirror.sequences.back() == stats0.grid_updates()) break;
+      if (inside && mirror.human_cells >= 20) ++frames_with_humans;
     }
-    std::this_thread::sleep_for(milliseconds(50));
-  }
-  {
-    std::lock_guard<std::mutex> lock(mirror.mu);
-    ASSERT_TRUE(mirror.error.empty()) << mirror.error;
-    ASSERT_GE(mirror.sequences.size(), 5u);
-    EXPECT_TRUE(mirror.snapshots.front());
-    EXPECT_EQ(mirror.sequences.back(), stats0.grid_updates());
-    for (size_t i = 1; i < mirror.sequences.size(); ++i) {
-      EXPECT_GT(mirror.sequences[i], mirror.sequences[i - 1]) << i;
-      if (!mirror.snapshots[i]) {
-        EXPECT_EQ(mirror.sequences[i], mirror.sequences[i - 1] + 1) << i;
-        EXPECT_GT(mirror.source_times[i], mirror.source_times[i - 1]) << i;
-        EXPECT_GT(mirror.source_times[i], t_start - 60'000'000'000) << "source times are unix ns";
-        EXPECT_LE(mirror.source_times[i], stats0.horizon_unix_ns());
-      }
-    }
-    EXPECT_GE(frames_with_humans, 10) << "no human cells in time";
-    EXPECT_EQ(static_cast<uint64_t>(mirror.human_cells), stats0.cells_by_label().at("human"));
-    // The human cells surround the true person (arms reach toward the table: loose bound).
-    double sx = 0, sy = 0;
-    int64_t n = 0;
-    const v1::WorkspaceGrid& g = mirror.grid;
-    for (size_t c = 0; c < mirror.labels.size(); ++c) {
-      if (mirror.labels[c] != v1::CELL_LABEL_HUMAN) continue;
-      sx += g.origin_m().x() + (static_cast<double>(c % g.nx()) + 0.5) * g.cell_m();
-      sy += g.origin_m().y() + (static_cast<double>((c / g.nx()) % g.ny()) + 0.5) * g.cell_m();
-      ++n;
-    }
-    ASSERT_GT(n, 0);
-    ASSERT_EQ(truth.people_size(), 1);
-    // The grid is in the robot base frame: compare there.
-    const Eigen::Vector3d truth0 =
-        BaxterX_W0().inverse() *
-        Eigen::Vector3d(truth.people(0).position_m().x(), truth.people(0).position_m().y(), 0);
-    EXPECT_NEAR(sx / static_cast<double>(n), truth0.x(), 0.5);
-    EXPECT_NEAR(sy / static_cast<double>(n), truth0.y(), 0.5);
-    // perception's grid is the LUT's grid.
-    EXPECT_EQ(g.nx(), cinfo.grid().nx());
-    EXPECT_EQ(g.ny(), cinfo.grid().ny());
-    EXPECT_EQ(g.nz(), cinfo.grid().nz());
-    EXPECT_DOUBLE_EQ(g.cell_m(), cinfo.grid().cell_m());
-    EXPECT_NEAR(g.origin_m().x(), cinfo.grid().origin_m().x(), 1e-9);
-    EXPECT_NEAR(g.origin_m().y(), cinfo.grid().origin_m().y(), 1e-9);
-    EXPECT_NEAR(g.origin_m().z(), cinfo.grid().origin_m().z(), 1e-9);
-  }
-  // cspace answered every forwarded delta, in order, with the delta's source header; once the
-  // person was seen, the human C-obstacle is not empty.
-  for (int i = 0; i < 100; ++i) {
-    {
-      std::lock_guard<std::mutex> lock(cs_mu);
-      if (!forwarded.empty() && forwarded.back().sequence() == stats0.grid_updates() &&
-          cupdates.size() == forwarded.size()) {
-        break;
-      }
-    }
-    std::this_thread::sleep_for(milliseconds(50));
-  }
-  {
-    std::lock_guard<std::mutex> lock(cs_mu);
-    ASSERT_GE(cupdates.size(), 5u) << cspace.log();
-    ASSERT_EQ(cupdates.size(), forwarded.size()) << cspace.log();
-    EXPECT_EQ(forwarded_grid.nx(), cinfo.grid().nx());
-    int64_t max_human = 0;
-    for (size_t i = 0; i < cupdates.size(); ++i) {
-      EXPECT_EQ(cupdates[i].source().sequence(), forwarded[i].sequence()) << i;
-      EXPECT_EQ(cupdates[i].source().source_time_unix_ns(), forwarded[i].source_time_unix_ns())
-          << i;
-      max_human = std::max(max_human, human_run_ccells[i]);
-    }
-    EXPECT_GT(human_run_ccells.back(), 0) << "no human C-obstacle at the end";
-    std::printf("cspace: %zu updates, human C-obstacle up to %lld C-cells (last %lld)\n",
-                cupdates.size(), static_cast<long long>(max_human),
-                static_cast<long long>(human_run_ccells.back()));
-  }
-  {
-    std::lock_guard<std::mutex> lock(people_mu);
-    EXPECT_TRUE(people_seq_ok);
-    ASSERT_GT(last_people_with_person.people_size(), 0);
-    const auto& p = last_people_with_person.people(0);
-    EXPECT_GE(p.id(), 0);
-    EXPECT_NEAR(p.position_m().x(), truth.people(0).position_m().x(), 0.6);
-    EXPECT_NEAR(p.position_m().y(), truth.people(0).position_m().y(), 0.6);
   }
 
-  // Direct inputs, each wrong in one way (and one good joint state that makes the last late).
-  stats0 = Stats(*pstub);
-  const int64_t h = stats0.horizon_unix_ns();
-  int64_t lidar_last = 0;
-  for (const auto& s : stats0.sensors()) {
-    if (s.name() == templates.lidar.sensor()) lidar_last = s.last_source_time_unix_ns();
+  // Waits until the mirror and cspace have seen everything perception published.
+  void WaitForSubscribers() {
+    for (int i = 0; i < 100; ++i) {
+      {
+        std::lock_guard<std::mutex> lock(mirror.mu);
+        if (!mirror.sequences.empty() &&
+            mirror.sequences.back() == stats_after_pipe.grid_updates()) {
+          break;
+        }
+      }
+      std::this_thread::sleep_for(milliseconds(50));
+    }
+    for (int i = 0; i < 100; ++i) {
+      {
+        std::lock_guard<std::mutex> lock(cs_mu);
+        if (!forwarded.empty() && forwarded.back().sequence() == stats_after_pipe.grid_updates() &&
+            cupdates.size() == forwarded.size()) {
+          break;
+        }
+      }
+      std::this_thread::sleep_for(milliseconds(50));
+    }
   }
-  ASSERT_GT(lidar_last, 0);
+};
+
+class PerceptionPipeline : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    pipeline_ = new Pipeline();
+    pipeline_->Run();
+  }
+  static void TearDownTestSuite() {
+    pipeline_->Shutdown();
+    delete pipeline_;
+    pipeline_ = nullptr;
+  }
+  void SetUp() override { ASSERT_TRUE(pipeline_->ready) << "the pipeline did not start"; }
+  static Pipeline* pipeline_;
+};
+Pipeline* PerceptionPipeline::pipeline_ = nullptr;
+
+TEST_F(PerceptionPipeline, IngestsEverySimulatedMessageInOrder) {
+  Pipeline& p = *pipeline_;
+  ASSERT_TRUE(p.ingest_status.ok()) << p.ingest_status.error_message();
+  EXPECT_GT(p.summary.accepted_frames(), 10u);
+  EXPECT_GT(p.summary.accepted_joint_states(), 50u);
+  EXPECT_EQ(p.summary.rejected(), 0u);
+  EXPECT_GT(p.summary.grid_updates(), 5u);
+  std::lock_guard<std::mutex> lock(p.templates.mu);
+  EXPECT_TRUE(p.templates.sequence_ok);
+  EXPECT_TRUE(p.templates.time_ok);
+  ASSERT_TRUE(p.templates.tof.has_depth());
+  ASSERT_TRUE(p.templates.lidar.has_scan());
+  ASSERT_GT(p.templates.joints.positions_rad_or_m_size(), 0);
+}
+
+TEST_F(PerceptionPipeline, GridDeltasArriveInOrderWithSourceTimes) {
+  Pipeline& p = *pipeline_;
+  const v1::PerceptionStats& stats0 = p.stats_after_pipe;
+  std::lock_guard<std::mutex> lock(p.mirror.mu);
+  const GridMirror& mirror = p.mirror;
+  ASSERT_TRUE(mirror.error.empty()) << mirror.error;
+  ASSERT_GE(mirror.sequences.size(), 5u);
+  EXPECT_TRUE(mirror.snapshots.front());
+  EXPECT_EQ(mirror.sequences.back(), stats0.grid_updates());
+  for (size_t i = 1; i < mirror.sequences.size(); ++i) {
+    EXPECT_GT(mirror.sequences[i], mirror.sequences[i - 1]) << i;
+    if (!mirror.snapshots[i]) {
+      EXPECT_EQ(mirror.sequences[i], mirror.sequences[i - 1] + 1) << i;
+      EXPECT_GT(mirror.source_times[i], mirror.source_times[i - 1]) << i;
+      EXPECT_GT(mirror.source_times[i], p.t_start - 60'000'000'000) << "source times are unix ns";
+      EXPECT_LE(mirror.source_times[i], stats0.horizon_unix_ns());
+    }
+  }
+}
+
+TEST_F(PerceptionPipeline, ThePersonBecomesHumanCellsAroundTheirTruePosition) {
+  Pipeline& p = *pipeline_;
+  std::lock_guard<std::mutex> lock(p.mirror.mu);
+  const GridMirror& mirror = p.mirror;
+  EXPECT_GE(p.frames_with_humans, 10) << "no human cells in time";
+  EXPECT_EQ(static_cast<uint64_t>(mirror.human_cells),
+            p.stats_after_pipe.cells_by_label().at("human"));
+  // The human cells surround the true person (arms reach toward the table: loose bound).
+  double sx = 0, sy = 0;
+  int64_t n = 0;
+  const v1::WorkspaceGrid& g = mirror.grid;
+  for (size_t c = 0; c < mirror.labels.size(); ++c) {
+    if (mirror.labels[c] != v1::CELL_LABEL_HUMAN) continue;
+    sx += g.origin_m().x() + (static_cast<double>(c % g.nx()) + 0.5) * g.cell_m();
+    sy += g.origin_m().y() + (static_cast<double>((c / g.nx()) % g.ny()) + 0.5) * g.cell_m();
+    ++n;
+  }
+  ASSERT_GT(n, 0);
+  ASSERT_EQ(p.truth.people_size(), 1);
+  // The grid is in the robot base frame: compare there.
+  const Eigen::Vector3d truth0 =
+      BaxterX_W0().inverse() *
+      Eigen::Vector3d(p.truth.people(0).position_m().x(), p.truth.people(0).position_m().y(), 0);
+  EXPECT_NEAR(sx / static_cast<double>(n), truth0.x(), 0.5);
+  EXPECT_NEAR(sy / static_cast<double>(n), truth0.y(), 0.5);
+}
+
+TEST_F(PerceptionPipeline, PerceptionsGridIsTheLutsGrid) {
+  Pipeline& p = *pipeline_;
+  std::lock_guard<std::mutex> lock(p.mirror.mu);
+  const v1::WorkspaceGrid& g = p.mirror.grid;
+  const v1::WorkspaceGrid& lut = p.cinfo.grid();
+  EXPECT_EQ(g.nx(), lut.nx());
+  EXPECT_EQ(g.ny(), lut.ny());
+  EXPECT_EQ(g.nz(), lut.nz());
+  EXPECT_DOUBLE_EQ(g.cell_m(), lut.cell_m());
+  EXPECT_NEAR(g.origin_m().x(), lut.origin_m().x(), 1e-9);
+  EXPECT_NEAR(g.origin_m().y(), lut.origin_m().y(), 1e-9);
+  EXPECT_NEAR(g.origin_m().z(), lut.origin_m().z(), 1e-9);
+}
+
+// cspace answered every forwarded delta, in order, with the delta's source header; once the
+// person was seen, the human C-obstacle is not empty.
+TEST_F(PerceptionPipeline, CSpaceAnswersEveryDeltaWithItsHeaderAndSeesTheHuman) {
+  Pipeline& p = *pipeline_;
+  std::lock_guard<std::mutex> lock(p.cs_mu);
+  ASSERT_GE(p.cupdates.size(), 5u) << p.cspace.log();
+  ASSERT_EQ(p.cupdates.size(), p.forwarded.size()) << p.cspace.log();
+  EXPECT_EQ(p.forwarded_grid.nx(), p.cinfo.grid().nx());
+  int64_t max_human = 0;
+  for (size_t i = 0; i < p.cupdates.size(); ++i) {
+    EXPECT_EQ(p.cupdates[i].source().sequence(), p.forwarded[i].sequence()) << i;
+    EXPECT_EQ(p.cupdates[i].source().source_time_unix_ns(), p.forwarded[i].source_time_unix_ns())
+        << i;
+    max_human = std::max(max_human, p.human_run_ccells[i]);
+  }
+  EXPECT_GT(p.human_run_ccells.back(), 0) << "no human C-obstacle at the end";
+  std::printf("cspace: %zu updates, human C-obstacle up to %lld C-cells (last %lld)\n",
+              p.cupdates.size(), static_cast<long long>(max_human),
+              static_cast<long long>(p.human_run_ccells.back()));
+}
+
+TEST_F(PerceptionPipeline, PeopleStreamTracksThePerson) {
+  Pipeline& p = *pipeline_;
+  std::lock_guard<std::mutex> lock(p.people_mu);
+  EXPECT_TRUE(p.people_seq_ok);
+  ASSERT_GT(p.last_people_with_person.people_size(), 0);
+  ASSERT_EQ(p.truth.people_size(), 1);
+  const auto& person = p.last_people_with_person.people(0);
+  EXPECT_GE(person.id(), 0);
+  EXPECT_NEAR(person.position_m().x(), p.truth.people(0).position_m().x(), 0.6);
+  EXPECT_NEAR(person.position_m().y(), p.truth.people(0).position_m().y(), 0.6);
+}
+
+// Direct inputs, each wrong in one way (and one good joint state that makes the last late).
+std::vector<v1::SensorInput> BadInputs(const Templates& templates, int64_t h, int64_t lidar_last) {
   std::vector<v1::SensorInput> bad;
   auto frame = [&](const v1::SensorFrame& f, int64_t t) {
     v1::SensorInput in;
@@ -398,38 +509,53 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
     in.mutable_frame()->mutable_header()->set_source_time_unix_ns(t);
     return in;
   };
+  v1::SensorInput unknown = frame(templates.tof, h + 1'000'000);
+  unknown.mutable_frame()->set_sensor("tof_ceiling");
+  bad.push_back(unknown);
+  v1::SensorInput small = frame(templates.tof, h + 1'000'000);
+  small.mutable_frame()->mutable_depth()->set_width(320);
+  small.mutable_frame()->mutable_depth()->set_height(240);
+  small.mutable_frame()->mutable_depth()->mutable_depth_m()->resize(320 * 240 * 4);
+  bad.push_back(small);
+  v1::SensorInput nan = frame(templates.tof, h + 1'000'000);
+  const float q = std::numeric_limits<float>::quiet_NaN();
+  std::memcpy(nan.mutable_frame()->mutable_depth()->mutable_depth_m()->data() + 4 * 1000, &q, 4);
+  bad.push_back(nan);
+  v1::SensorInput kind = frame(templates.tof, h + 1'000'000);
+  kind.mutable_frame()->set_sensor(templates.lidar.sensor());
+  bad.push_back(kind);
+  bad.push_back(frame(templates.lidar, lidar_last - 1'000'000));  // out of order
+  v1::SensorInput joints;
+  *joints.mutable_joint_state() = templates.joints;
+  joints.mutable_joint_state()->mutable_header()->set_source_time_unix_ns(h + 5'000'000);
+  bad.push_back(joints);                                 // accepted: moves the horizon
+  bad.push_back(frame(templates.lidar, h + 2'000'000));  // after its own last, behind: late
+  v1::SensorInput short_joints = joints;
+  short_joints.mutable_joint_state()->mutable_positions_rad_or_m()->RemoveLast();
+  short_joints.mutable_joint_state()->mutable_header()->set_source_time_unix_ns(h + 6'000'000);
+  bad.push_back(short_joints);
+  return bad;
+}
+
+TEST_F(PerceptionPipeline, BadInputsAreRefusedCountedAndLeaveTheGridAsItWas) {
+  Pipeline& p = *pipeline_;
+  const v1::PerceptionStats stats0 = Stats(*p.pstub);
+  const int64_t h = stats0.horizon_unix_ns();
+  int64_t lidar_last = 0;
+  std::vector<v1::SensorInput> bad;
   {
-    v1::SensorInput unknown = frame(templates.tof, h + 1'000'000);
-    unknown.mutable_frame()->set_sensor("tof_ceiling");
-    bad.push_back(unknown);
-    v1::SensorInput small = frame(templates.tof, h + 1'000'000);
-    small.mutable_frame()->mutable_depth()->set_width(320);
-    small.mutable_frame()->mutable_depth()->set_height(240);
-    small.mutable_frame()->mutable_depth()->mutable_depth_m()->resize(320 * 240 * 4);
-    bad.push_back(small);
-    v1::SensorInput nan = frame(templates.tof, h + 1'000'000);
-    const float q = std::numeric_limits<float>::quiet_NaN();
-    std::memcpy(nan.mutable_frame()->mutable_depth()->mutable_depth_m()->data() + 4 * 1000, &q, 4);
-    bad.push_back(nan);
-    v1::SensorInput kind = frame(templates.tof, h + 1'000'000);
-    kind.mutable_frame()->set_sensor(templates.lidar.sensor());
-    bad.push_back(kind);
-    bad.push_back(frame(templates.lidar, lidar_last - 1'000'000));  // out of order
-    v1::SensorInput joints;
-    *joints.mutable_joint_state() = templates.joints;
-    joints.mutable_joint_state()->mutable_header()->set_source_time_unix_ns(h + 5'000'000);
-    bad.push_back(joints);                                 // accepted: moves the horizon
-    bad.push_back(frame(templates.lidar, h + 2'000'000));  // after its own last, behind: late
-    v1::SensorInput short_joints = joints;
-    short_joints.mutable_joint_state()->mutable_positions_rad_or_m()->RemoveLast();
-    short_joints.mutable_joint_state()->mutable_header()->set_source_time_unix_ns(h + 6'000'000);
-    bad.push_back(short_joints);
+    std::lock_guard<std::mutex> lock(p.templates.mu);
+    for (const auto& s : stats0.sensors()) {
+      if (s.name() == p.templates.lidar.sensor()) lidar_last = s.last_source_time_unix_ns();
+    }
+    ASSERT_GT(lidar_last, 0);
+    bad = BadInputs(p.templates, h, lidar_last);
   }
   v1::IngestSummary bad_summary;
   {
     grpc::ClientContext ctx;
     rpc::SetDeadline(ctx, seconds(30));
-    auto ingest = pstub->Ingest(&ctx, &bad_summary);
+    auto ingest = p.pstub->Ingest(&ctx, &bad_summary);
     for (const auto& in : bad) ASSERT_TRUE(ingest->Write(in));
     ingest->WritesDone();
     ASSERT_TRUE(ingest->Finish().ok());
@@ -442,7 +568,7 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
                                                 {"non_finite", 1},     {"wrong_kind", 1},
                                                 {"out_of_order", 1},   {"late", 1}};
   EXPECT_EQ(AsMap(bad_summary.rejected_by_reason()), want);
-  const v1::PerceptionStats stats1 = Stats(*pstub);
+  const v1::PerceptionStats stats1 = Stats(*p.pstub);
   EXPECT_EQ(stats1.rejected(), 7u);
   EXPECT_EQ(stats1.grid_updates(), stats0.grid_updates());
   EXPECT_EQ(stats1.accepted_frames(), stats0.accepted_frames());
@@ -453,18 +579,19 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
     GridMirror fresh;
     grpc::ClientContext ctx;
     rpc::SetDeadline(ctx, seconds(30));
-    auto reader = pstub->GridUpdates(&ctx, {});
+    auto reader = p.pstub->GridUpdates(&ctx, {});
     v1::GridDelta d;
     ASSERT_TRUE(reader->Read(&d));
     EXPECT_TRUE(d.snapshot());
     EXPECT_EQ(d.header().sequence(), stats0.grid_updates());
     fresh.Apply(d);
     ctx.TryCancel();
-    std::lock_guard<std::mutex> lock(mirror.mu);
-    EXPECT_EQ(mirror.sequences.back(), stats0.grid_updates()) << "the bad inputs published a delta";
-    EXPECT_TRUE(fresh.labels == mirror.labels);
+    std::lock_guard<std::mutex> lock(p.mirror.mu);
+    EXPECT_EQ(p.mirror.sequences.back(), stats0.grid_updates())
+        << "the bad inputs published a delta";
+    EXPECT_TRUE(fresh.labels == p.mirror.labels);
   }
-  const std::string metrics = testing::HttpGet(perception.metrics_port(), "/metrics");
+  const std::string metrics = testing::HttpGet(p.perception.metrics_port(), "/metrics");
   EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"unknown_sensor\"} 1"),
             std::string::npos)
       << metrics.substr(0, 2000);
@@ -473,21 +600,7 @@ TEST(Perception, FusesSimulatedSensorsRejectsBadInputAndKeepsTheGrid) {
   EXPECT_NE(metrics.find("ilot_perception_rejected_frames_total{reason=\"late\"} 1"),
             std::string::npos);
   EXPECT_NE(metrics.find("ilot_rpc_total{"), std::string::npos);
-  EXPECT_NE(perception.log().find("unknown_sensor"), std::string::npos);
-
-  grid_ctx.TryCancel();
-  people_ctx.TryCancel();
-  fwd_grid_ctx.TryCancel();
-  grid_reader.join();
-  people_reader.join();
-  forwarder.join();
-  cs_reader.join();
-  project_status = project->Finish();
-  EXPECT_TRUE(project_status.ok()) << project_status.error_message() << cspace.log();
-  EXPECT_EQ(perception.Stop(SIGTERM), 0);
-  EXPECT_NE(testing::HttpGet(sim.metrics_port(), "/metrics")
-                .find("ilot_sim_published_total{kind=\"tof\"}"),
-            std::string::npos);
+  EXPECT_NE(p.perception.log().find("unknown_sensor"), std::string::npos);
 }
 
 // Every shipped scenario's sensors (RGB included) pass perception's validation unchanged.

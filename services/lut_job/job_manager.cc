@@ -346,6 +346,7 @@ absl::Status JobManager::RunShards(Job& job, const std::vector<std::string>& sha
   // first failure or a cancellation stop the others (SIGTERM, then SIGKILL after kill_grace).
   bool stopping_workers = false;
   std::chrono::steady_clock::time_point kill_at;
+  uint64_t reported_done = 0;  // cells in the job's snapshot
   auto running = [&] {
     return std::any_of(shards.begin(), shards.end(),
                        [](const Shard& s) { return !s.proc.reaped(); });
@@ -396,6 +397,8 @@ absl::Status JobManager::RunShards(Job& job, const std::vector<std::string>& sha
     }
     uint64_t total_done = 0;
     for (const Shard& s : shards) total_done += s.done;
+    if (total_done == reported_done) continue;
+    reported_done = total_done;
     std::lock_guard<std::mutex> lock(mu_);
     const double secs =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - job.start).count();
@@ -444,7 +447,7 @@ absl::StatusOr<JobSnapshot> JobManager::WaitChange(const std::string& job_id, ui
   auto it = jobs_.find(job_id);
   if (it == jobs_.end()) return absl::NotFoundError(absl::StrCat("no job '", job_id, "'"));
   const auto job = it->second;
-  cv_.wait_for(lock, timeout, [&] { return job->snap.version > after || stopping_.load(); });
+  cv_.wait_for(lock, timeout, [&] { return job->snap.version > after || stopping_; });
   return job->snap;
 }
 

@@ -46,85 +46,92 @@ struct LutSummary {
 struct JobSnapshot {
   std::string id;
   std::string content_hash;
-  JobState state  /// Starts one shard worker (the test seam for spawn failures;
-                  /// util::Subprocess::Spawn by default).
-      using SpawnFn = std::function<absl::StatusOr<util::Subprocess>(
-          const std::vector<std::string>& argv, const util::SpawnOptions& options)>;
+  JobState state = JobState::kRunning;
+  uint64_t cells_done = 0, cells_total = 0;
+  double cells_per_second = 0, eta_seconds = -1;
+  std::string error;
+  std::optional<LutSummary> lut;
+  uint64_t version = 0;  ///< increases on every change (for watchers)
+};
 
-  struct JobManagerOptions {
-    std::string cache_dir;
-    /// The shard worker command: {"/path/to/ilotctl"}; a shard's arguments ("lut build ...") are
-    /// appended. argv[0] is a path (not searched in PATH).
-    std::vector<std::string> worker;
-    int max_running_jobs = 2;  ///< jobs built at once, 1..16 (each runs its shards as processes)
-    /// How long stopped shards get between SIGTERM and SIGKILL.
-    std::chrono::milliseconds kill_grace{3000};
-    SpawnFn spawn;  ///< empty: util::Subprocess::Spawn
-  };
+struct BuildRequest {
+  std::string robot_yaml;
+  std::vector<std::string> part_yaml;
+  std::optional<grid::WorkspaceGrid> grid;
+  lut::BodySelection bodies;
+  int shards = 2;
+};
 
-  class JobManager {
-   public:
-    /// Creates the cache directory (and <cache>/jobs), removes leftovers of a crash and starts the
-    /// runner threads. InvalidArgument for bad options, Internal when the directory cannot be made.
-    static absl::StatusOr<std::unique_ptr<JobManager>> Create(JobManagerOptions options);
-    ~JobManager();  ///< stops running workers (SIGTERM, then SIGKILL), reaps them and joins
-    JobManager(const JobManager&) = delete;
-    JobManager& operator=(const JobManager&) = delete;
+struct SubmitResult {
+  std::string job_id;
+  std::string content_hash;
+  bool cached = false;
+  bool joined = false;
+};
 
-    /// InvalidArgument for a bad robot/part/grid (message names the problem); Internal when the
-    /// job's files cannot be written (the job is then failed with that reason).
-    absl::StatusOr<SubmitResult> Submit(const BuildRequest& req);
-    /// Stops a queued or running job: it fails with "cancelled" once every worker is reaped.
-    /// NotFound for an unknown id, FailedPrecondition for a job that already ended.
-    absl::Status Cancel(const std::string& job_id);
-    absl::StatusOr<JobSnapshot> Get(const std::string& job_id) const;
-    /// Blocks until the job's version exceeds `after` or `timeout` passes.
-    absl::StatusOr<JobSnapshot> WaitChange(const std::string& job_id, uint64_t after,
-                                           std::chrono::milliseconds timeout) const;
-    std::vector<LutSummary> List() const;
-    absl::StatusOr<LutSummary> Lookup(const std::string& content_hash) const;
+/// Starts one shard worker (util::Subprocess::Spawn by default; a test seam for spawn failures).
+using SpawnFn = std::function<absl::StatusOr<util::Subprocess>(const std::vector<std::string>& argv,
+                                                               const util::SpawnOptions& options)>;
 
-    int running_jobs() const;
-    uint64_t cache_hits() const { return cache_hits_.load(); }
-    uint64_t builds_done() const { return builds_done_.load(); }
-    uint64_t builds_failed() const { return builds_failed_.load(); }
+struct JobManagerOptions {
+  std::string cache_dir;
+  /// The shard worker command: {"/path/to/ilotctl"}; a shard's arguments ("lut build ...") are
+  /// appended. argv[0] is a path (not searched in PATH).
+  std::vector<std::string> worker;
+  int max_running_jobs = 2;  ///< jobs built at once, 1..16 (each runs its shards as processes)
+  /// How long stopped shards get between SIGTERM and SIGKILL.
+  std::chrono::milliseconds kill_grace{3000};
+  SpawnFn spawn;  ///< empty: util::Subprocess::Spawn
+};
 
-   private:
-    struct Job;
-    explicit JobManager(JobManagerOptions options);
-    void RunnerLoop();
-    void Run(const std::shared_ptr<Job>& job);
-    /// Runs the job's shard workers until every one is reaped; OK when all succeeded.
-    absl::Status RunShards(Job& job, const std::vector<std::string>& shard_paths);
-    void Fail(Job& job, const std::string& why);  // requires mu_
-    absl::StatusOr<LutSummary> Summarise(const std::string& path) const;
-    std::string LutPath(const std::string& hash) const { return cache_dir_ + "/" + hash + ".lut"; }
-    std::string JobDir(const std::string& id) const { return cache_dir_ + "/jobs/" + id; }
+class JobManager {
+ public:
+  /// Creates the cache directory (and <cache>/jobs), removes leftovers of a crash and starts the
+  /// runner threads. InvalidArgument for bad options, Internal when the directory cannot be made.
+  static absl::StatusOr<std::unique_ptr<JobManager>> Create(JobManagerOptions options);
+  ~JobManager();  ///< stops running workers (SIGTERM, then SIGKILL), reaps them and joins
+  JobManager(const JobManager&) = delete;
+  JobManager& operator=(const JobManager&) = delete;
 
-    const JobManagerOptions options_;
-    const std::string cache_dir_;
-    mutable std::mutex mu_;
-    mutable std::condition_variable cv_;
-    std::map<std::string, std::shared_ptr<Job>> jobs_;    // by id
-    std::map<std::string, std::string> running_by_hash_;  // hash -> id (queued or running)
-    std::deque<std::shared_ptr<Job>> queue_;              // submitted, not yet run
-    std::vector<std::thread> runners_;                    // options_.max_running_jobs threads
-    bool stopping_ = false;                               // guarded by mu_
-    std::atomic<uint64_t> next_id_{1};
-    std::atomic<uint64_t> cache_hits_{0}, builds_done_{0}, builds_failed_{0};
-  };
+  /// InvalidArgument for a bad robot/part/grid (message names the problem); Internal when the
+  /// job's files cannot be written (the job is then failed with that reason).
+  absl::StatusOr<SubmitResult> Submit(const BuildRequest& req);
+  /// Stops a queued or running job: it fails with "cancelled" once every worker is reaped.
+  /// NotFound for an unknown id, FailedPrecondition for a job that already ended.
+  absl::Status Cancel(const std::string& job_id);
+  absl::StatusOr<JobSnapshot> Get(const std::string& job_id) const;
+  /// Blocks until the job's version exceeds `after` or `timeout` passes.
+  absl::StatusOr<JobSnapshot> WaitChange(const std::string& job_id, uint64_t after,
+                                         std::chrono::milliseconds timeout) const;
+  std::vector<LutSummary> List() const;
+  absl::StatusOr<LutSummary> Lookup(const std::string& content_hash) const;
 
-  const;
+  int running_jobs() const;
+  uint64_t cache_hits() const { return cache_hits_.load(); }
+  uint64_t builds_done() const { return builds_done_.load(); }
+  uint64_t builds_failed() const { return builds_failed_.load(); }
+
+ private:
+  struct Job;
+  explicit JobManager(JobManagerOptions options);
+  void RunnerLoop();
+  void Run(const std::shared_ptr<Job>& job);
+  /// Runs the job's shard workers until every one is reaped; OK when all succeeded.
+  absl::Status RunShards(Job& job, const std::vector<std::string>& shard_paths);
+  void Fail(Job& job, const std::string& why);  // requires mu_
+  absl::StatusOr<LutSummary> Summarise(const std::string& path) const;
   std::string LutPath(const std::string& hash) const { return cache_dir_ + "/" + hash + ".lut"; }
+  std::string JobDir(const std::string& id) const { return cache_dir_ + "/jobs/" + id; }
 
-  std::string cache_dir_;
-  std::string worker_;
+  const JobManagerOptions options_;
+  const std::string cache_dir_;
   mutable std::mutex mu_;
   mutable std::condition_variable cv_;
   std::map<std::string, std::shared_ptr<Job>> jobs_;    // by id
-  std::map<std::string, std::string> running_by_hash_;  // hash -> id
-  std::vector<std::thread> threads_;
-  std::atomic<bool> stopping_{false};
+  std::map<std::string, std::string> running_by_hash_;  // hash -> id (queued or running)
+  std::deque<std::shared_ptr<Job>> queue_;              // submitted, not yet run
+  std::vector<std::thread> runners_;                    // options_.max_running_jobs threads
+  bool stopping_ = false;                               // guarded by mu_
   std::atomic<uint64_t> next_id_{1};
   std::atomic<uint64_t> cache_hits_{0}, builds_done_{0}, builds_failed_{0};
 };
