@@ -28,13 +28,7 @@ std::string Read(const std::string& p) {
   return ss.str();
 }
 
-std::string CacheDir(const std::string& name) {
-  const auto d =
-      fs::temp_directory_path() / ("ilot_lutjob_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d.string();
-}
+std::string CacheDir(const std::string& name) { return testing::FreshTempDir("lutjob_" + name); }
 
 v1::SubmitBuildRequest ScaraRequest(double cell = 0.05) {
   v1::SubmitBuildRequest req;

@@ -13,28 +13,19 @@
 namespace ilot {
 namespace {
 
-namespace fs = std::filesystem;
-
-std::string TempDir(const std::string& name) {
-  const auto d =
-      fs::temp_directory_path() / ("ilot_ports_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d.string();
-}
-
 TEST(Ports, ASecondServerOnATakenPortExitsNonZeroNamingTheAddress) {
-  testing::ServiceProcess first(ILOT_BIN_DIR "/lut-job", {"--cache", TempDir("first")});
+  testing::ServiceProcess first(ILOT_BIN_DIR "/lut-job",
+                                {"--cache", testing::FreshTempDir("ports_first")});
   ASSERT_TRUE(first.Start()) << first.log();
 
-  const std::string err = TempDir("second") + "/stderr.log";
+  const std::string err = testing::FreshTempDir("ports_second") + "/stderr.log";
   util::SpawnOptions o;
   o.err = util::Stream::kFile;
   o.err_path = err;
-  auto second =
-      util::Subprocess::Spawn({ILOT_BIN_DIR "/lut-job", "--cache", TempDir("second_cache"),
-                               "--listen", first.address(), "--metrics-listen", "127.0.0.1:0"},
-                              o);
+  auto second = util::Subprocess::Spawn(
+      {ILOT_BIN_DIR "/lut-job", "--cache", testing::FreshTempDir("ports_second_cache"), "--listen",
+       first.address(), "--metrics-listen", "127.0.0.1:0"},
+      o);
   ASSERT_TRUE(second.ok()) << second.status();
   const util::ExitStatus st = second->Wait();
   EXPECT_TRUE(st.exited()) << st.ToString();

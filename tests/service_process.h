@@ -12,6 +12,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -23,6 +24,15 @@
 #include "ilot/util/subprocess.h"
 
 namespace ilot::testing {
+
+/// A fresh empty directory <tmp>/ilot_<name>_<pid> (whatever was there is removed).
+inline std::string FreshTempDir(const std::string& name) {
+  const auto d =
+      std::filesystem::temp_directory_path() / ("ilot_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d.string();
+}
 
 /// Two distinct loopback ports that were free a moment ago (both bound at once, then released).
 inline bool FreePorts(int* a, int* b) {

@@ -11,23 +11,15 @@
 #include <cerrno>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 namespace ilot::lutjob {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Read(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
+// A fresh directory for one test's cache (below gtest's temporary directory).
 std::string CacheDir(const std::string& name) {
-  const auto d =
-      fs::temp_directory_path() / ("ilot_jobmgr_" + std::to_string(::getpid()) + "_" + name);
+  const fs::path d = fs::path(::testing::TempDir()) / ("ilot_jobmgr_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d.string();
@@ -63,7 +55,8 @@ JobManagerOptions Options(const std::string& cache, std::vector<std::string> wor
 // A small SCARA build; `x0` moves the grid so that every value is a different job.
 BuildRequest ScaraRequest(double x0 = -0.6, int shards = 2) {
   BuildRequest r;
-  r.robot_yaml = Read("robots/abb-irb910sc-2d.yaml");
+  std::ifstream robot("robots/abb-irb910sc-2d.yaml");
+  r.robot_yaml.assign(std::istreambuf_iterator<char>(robot), {});
   grid::WorkspaceGrid g;
   g.origin = Eigen::Vector3d(x0, -0.6, -0.2);
   g.cell = 0.1;
