@@ -105,7 +105,14 @@ class ServiceProcess {
  private:
   // Polls grpc.health.v1 Check until SERVING; false when the process ends or time runs out.
   bool WaitServing(std::chrono::seconds timeout) {
-    auto health = ::grpc::health::v1::Health::NewStub(rpc::MakeChannel(address()));
+    // Reconnect quickly: the first attempts come before the server listens, and gRPC's default
+    // backoff (1 s, growing) would make every start take seconds.
+    grpc::ChannelArguments args;
+    args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 20);
+    args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 20);
+    args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 100);
+    auto health = ::grpc::health::v1::Health::NewStub(
+        grpc::CreateCustomChannel(address(), grpc::InsecureChannelCredentials(), args));
     const auto end = std::chrono::steady_clock::now() + timeout;
     while (std::chrono::steady_clock::now() < end) {
       if (proc_.TryWait()) return false;
