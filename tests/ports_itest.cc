@@ -29,7 +29,7 @@ TEST(Ports, ASecondServerOnATakenPortExitsNonZeroNamingTheAddress) {
   ASSERT_TRUE(second.ok()) << second.status();
   const util::ExitStatus st = second->Wait();
   EXPECT_TRUE(st.exited()) << st.ToString();
-  EXPECT_NE(st.exit_code(), 0);
+  EXPECT_EQ(st.exit_code(), 1);  // lut-job: the server could not start
   std::ifstream in(err);
   const std::string log((std::istreambuf_iterator<char>(in)), {});
   EXPECT_NE(log.find("lut-job: cannot listen on " + first.address()), std::string::npos) << log;

@@ -103,29 +103,38 @@ class ServiceProcess {
   }
 
  private:
-  // Polls grpc.health.v1 Check until SERVING; false when the process ends or time runs out.
+  // Waits until the port accepts connections, then asks grpc.health.v1 Check until SERVING;
+  // false when the process ends or time runs out.
   bool WaitServing(std::chrono::seconds timeout) {
-    // Reconnect quickly: the first attempts come before the server listens, and gRPC's default
-    // backoff (1 s, growing) would make every start take seconds.
-    grpc::ChannelArguments args;
-    args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 20);
-    args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 20);
-    args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 100);
-    auto health = ::grpc::health::v1::Health::NewStub(
-        grpc::CreateCustomChannel(address(), grpc::InsecureChannelCredentials(), args));
     const auto end = std::chrono::steady_clock::now() + timeout;
+    while (!Listening()) {
+      if (proc_.TryWait() || std::chrono::steady_clock::now() >= end) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    auto health = ::grpc::health::v1::Health::NewStub(rpc::MakeChannel(address()));
     while (std::chrono::steady_clock::now() < end) {
       if (proc_.TryWait()) return false;
       grpc::ClientContext ctx;
-      rpc::SetDeadline(ctx, std::chrono::milliseconds(200));
+      ctx.set_wait_for_ready(true);
+      rpc::SetDeadline(ctx, std::chrono::seconds(2));
       ::grpc::health::v1::HealthCheckResponse resp;
       if (health->Check(&ctx, {}, &resp).ok() &&
           resp.status() == ::grpc::health::v1::HealthCheckResponse::SERVING) {
         return true;
       }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
     return false;
+  }
+
+  // True when a TCP connection to the gRPC port succeeds.
+  bool Listening() const {
+    util::UniqueFd fd(::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0));
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<uint16_t>(port_));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    return fd.valid() && ::connect(fd.get(), reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0;
   }
 
   std::string binary_;

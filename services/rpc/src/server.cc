@@ -106,6 +106,12 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
   builder.experimental().SetInterceptorCreators(std::move(factories));
   s->server_ = builder.BuildAndStart();
   if (!s->server_ || s->port_ == 0) {
+    // gRPC may return a server that listens nowhere: stop it here, quietly.
+    if (s->server_) {
+      s->server_->Shutdown(std::chrono::system_clock::now());
+      s->server_->Wait();
+    }
+    s->shut_down_ = true;
     return absl::UnavailableError(absl::StrCat(
         "cannot listen on ", options.listen,
         " (address already in use by another process, or not a local address; --listen)"));
@@ -123,7 +129,7 @@ std::string Server::address() const {
 }
 
 void Server::Shutdown(std::chrono::milliseconds grace) {
-  if (shut_down_ || !server_) return;  // never started (Start failed): nothing to stop
+  if (shut_down_) return;
   shut_down_ = true;
   server_->GetHealthCheckService()->SetServingStatus(false);
   server_->Shutdown(std::chrono::system_clock::now() + grace);
