@@ -7,3 +7,5 @@ ilot_library(NAME planning
 target_include_directories(ilot_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS} ${Boost_INCLUDE_DIRS})
 ilot_test(NAME planning_test SOURCES test/planning_test.cc DEPS ilot::planning)
 target_include_directories(planning_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../skeleton/test)
+ilot_test(NAME planner_contract_test SOURCES test/planner_contract_test.cc DEPS ilot::planning)
+target_include_directories(planner_contract_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../skeleton/test)

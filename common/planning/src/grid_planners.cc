@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <string_view>
 
 #include "absl/strings/str_cat.h"
 #include "grid_search.h"
@@ -60,21 +61,21 @@ void SearchWorkspace::Prepare(const GridTopology& t, Connectivity connectivity) 
   periodic_ = periodic;
   connectivity_ = connectivity;
   offsets_ = MakeOffsets(t, connectivity);
-  const size_t n = static_cast<size_t>(t.Cells());
-  g_.assign(n, 0.0);
-  parent_.assign(n, -1);
-  seen_.assign(n, 0);
-  closed_.assign(n, 0);
-  chain_.assign(n, 0);
+  cells_ = static_cast<size_t>(t.Cells());
+  g_ = Allocate<double>(cells_, false);
+  parent_ = Allocate<int32_t>(cells_, false);
+  seen_ = Allocate<uint32_t>(cells_, true);
+  closed_ = Allocate<uint32_t>(cells_, true);
+  chain_ = Allocate<uint32_t>(cells_, true);
   heap_.reserve(4096);
   gen_ = 0;
 }
 
 void SearchWorkspace::NewGeneration() {
   if (++gen_ == 0) {  // wrapped: clear the stamps once every 2^32 searches
-    std::fill(seen_.begin(), seen_.end(), 0);
-    std::fill(closed_.begin(), closed_.end(), 0);
-    std::fill(chain_.begin(), chain_.end(), 0);
+    std::fill_n(seen_.get(), cells_, 0U);
+    std::fill_n(closed_.get(), cells_, 0U);
+    std::fill_n(chain_.get(), cells_, 0U);
     gen_ = 1;
   }
 }
@@ -129,6 +130,15 @@ double Seconds(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+/// Marks `r` kStopped and drops its path (the diagnostics counters stay).
+void Stop(PlanResult& r, const char* where) {
+  r.status = PlanStatus::kStopped;
+  r.detail = absl::StrCat("stop condition true ", where);
+  r.cells.clear();
+  r.joints.clear();
+  r.raw_joints.clear();
+}
+
 // Ascent from both ends to `target`, then A* over admit() or the chains.
 template <typename Target, typename Admit>
 PlanResult PlanGrid(const CSpaceGrid& grid, const PlanRequest& req,
@@ -158,12 +168,18 @@ PlanResult PlanGrid(const CSpaceGrid& grid, const PlanRequest& req,
   for (const int64_t c : r.start_ascent) ws.MarkChain(c);
   for (const int64_t c : r.goal_ascent) ws.MarkChain(c);
   auto admitted = [&](int64_t c) { return ws.InChain(c) || admit(c); };
-  if (!ws.AStar(t, req.start, req.goal, admitted, r.cells, r.expanded)) {
-    r.status = PlanStatus::kGoalUnreachable;
-    r.detail = "no path between the ascent ends over the admitted cells";
-    return r;
+  switch (ws.AStar(t, req.start, req.goal, admitted, req.stop, r.cells, r.expanded)) {
+    case internal::SearchOutcome::kFound:
+      r.status = PlanStatus::kSuccess;
+      return r;
+    case internal::SearchOutcome::kExhausted:
+      r.status = PlanStatus::kGoalUnreachable;
+      r.detail = "no path between the ascent ends over the admitted cells";
+      return r;
+    case internal::SearchOutcome::kStopped:
+      break;
   }
-  r.status = PlanStatus::kSuccess;
+  Stop(r, "during the search");
   return r;
 }
 
@@ -178,6 +194,11 @@ PlanResult SkeletonAStar::Plan(const CSpaceGrid& grid, const PlanRequest& reques
   PlanResult r;
   r.status = CheckRequest(grid, request, &r.detail);
   if (r.status != PlanStatus::kSuccess) {
+    r.plan_time_s = Seconds(t0);
+    return r;
+  }
+  if (request.stop()) {
+    Stop(r, "before planning");
     r.plan_time_s = Seconds(t0);
     return r;
   }
@@ -218,11 +239,15 @@ PlanResult SkeletonAStar::Plan(const CSpaceGrid& grid, const PlanRequest& reques
   if (r.status == PlanStatus::kSuccess) {
     if (options_.shortcut_floor > 0.0) {
       std::vector<CellPoint> pts(r.cells.size());
+      r.raw_joints.clear();
       for (size_t i = 0; i < r.cells.size(); ++i) {
         const Coord c = grid.topology.Coords(r.cells[i]);
         for (int a = 0; a < grid.topology.Rank(); ++a) pts[i][a] = c[a];
+        r.raw_joints.push_back(grid.JointsOf(pts[i]));
       }
-      FinishPolylinePath(grid, ShortcutAboveClearance(grid, pts, options_.shortcut_floor), r);
+      FinishPolylinePath(
+          grid, ShortcutAboveClearance(grid, pts, options_.shortcut_floor, request.stop), r);
+      if (request.stop()) Stop(r, "while pulling the path taut");
     } else {
       FinishGridPath(grid, r);
     }
@@ -240,6 +265,11 @@ PlanResult InflatedAStar::Plan(const CSpaceGrid& grid, const PlanRequest& reques
   PlanResult r;
   r.status = CheckRequest(grid, request, &r.detail);
   if (r.status != PlanStatus::kSuccess) {
+    r.plan_time_s = Seconds(t0);
+    return r;
+  }
+  if (request.stop()) {
+    Stop(r, "before planning");
     r.plan_time_s = Seconds(t0);
     return r;
   }

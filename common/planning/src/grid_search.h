@@ -4,7 +4,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <functional>
+#include <memory>
+#include <new>
 #include <vector>
 
 #include "ilot/planning/grid_planners.h"
@@ -19,6 +22,10 @@ struct Offsets {
 
 Offsets MakeOffsets(const GridTopology& t, Connectivity connectivity);
 
+enum class SearchOutcome { kFound, kExhausted, kStopped };
+/// Expansions between two polls of the stop condition (an expansion is <= 3^N - 1 admissions).
+inline constexpr int64_t kStopPollEvery = 8;
+
 class SearchWorkspace {
  public:
   void Prepare(const GridTopology& t, Connectivity connectivity);
@@ -30,11 +37,12 @@ class SearchWorkspace {
   void MarkChain(int64_t c) { chain_[c] = gen_; }
   bool InChain(int64_t c) const { return chain_[c] == gen_; }
 
-  /// A* from start to goal over cells with admit(c) true (start and goal must be admitted).
-  /// Fills `path` (start first). @returns false if the goal is unreachable.
+  /// A* from start to goal over cells with admit(c) true (start and goal must be admitted),
+  /// polling `stop` before the first and every kStopPollEvery-th expansion. Fills `path`
+  /// (start first) when the goal is found.
   template <typename Admit>
-  bool AStar(const GridTopology& t, int64_t start, int64_t goal, Admit&& admit,
-             std::vector<int64_t>& path, int64_t& expanded);
+  SearchOutcome AStar(const GridTopology& t, int64_t start, int64_t goal, Admit&& admit,
+                      const StopCondition& stop, std::vector<int64_t>& path, int64_t& expanded);
 
  private:
   double Heuristic(const GridTopology& t, const Coord& a, const Coord& goal) const;
@@ -43,18 +51,35 @@ class SearchWorkspace {
   std::vector<bool> periodic_;
   Connectivity connectivity_ = Connectivity::kFull;
   Offsets offsets_;
-  std::vector<double> g_;
-  std::vector<int32_t> parent_;
-  std::vector<uint32_t> seen_;
-  std::vector<uint32_t> closed_;
-  std::vector<uint32_t> chain_;
+  // Per-cell arrays of the whole grid, of which a search touches only a few cells: the stamps
+  // come from calloc (fresh zero pages, faulted in only where touched) and g_ / parent_ are
+  // left uninitialised (read only where the generation stamps say they were written), so a
+  // fresh workspace costs no pass over the grid.
+  struct FreeDeleter {
+    void operator()(void* p) const { std::free(p); }
+  };
+  template <typename T>
+  using Array = std::unique_ptr<T[], FreeDeleter>;
+  template <typename T>
+  static Array<T> Allocate(size_t n, bool zero) {
+    void* p = zero ? std::calloc(n, sizeof(T)) : std::malloc(n * sizeof(T));
+    if (p == nullptr) throw std::bad_alloc();
+    return Array<T>(static_cast<T*>(p));
+  }
+  size_t cells_ = 0;
+  Array<double> g_;
+  Array<int32_t> parent_;
+  Array<uint32_t> seen_;
+  Array<uint32_t> closed_;
+  Array<uint32_t> chain_;
   std::vector<std::pair<double, int32_t>> heap_;
   uint32_t gen_ = 0;
 };
 
 template <typename Admit>
-bool SearchWorkspace::AStar(const GridTopology& t, int64_t start, int64_t goal, Admit&& admit,
-                            std::vector<int64_t>& path, int64_t& expanded) {
+SearchOutcome SearchWorkspace::AStar(const GridTopology& t, int64_t start, int64_t goal,
+                                     Admit&& admit, const StopCondition& stop,
+                                     std::vector<int64_t>& path, int64_t& expanded) {
   path.clear();
   const Coord goal_c = t.Coords(goal);
   const int rank = t.Rank();
@@ -66,17 +91,23 @@ bool SearchWorkspace::AStar(const GridTopology& t, int64_t start, int64_t goal, 
   parent_[start] = -1;
   seen_[start] = gen_;
   heap_.emplace_back(Heuristic(t, t.Coords(start), goal_c), static_cast<int32_t>(start));
+  const bool polls = stop.Active();
+  int64_t since_poll = kStopPollEvery - 1;  // the first expansion polls
   while (!heap_.empty()) {
     std::pop_heap(heap_.begin(), heap_.end(), cmp);
     const int64_t cur = heap_.back().second;
     heap_.pop_back();
     if (closed_[cur] == gen_) continue;
+    if (polls && ++since_poll >= kStopPollEvery) {
+      since_poll = 0;
+      if (stop()) return SearchOutcome::kStopped;
+    }
     closed_[cur] = gen_;
     ++expanded;
     if (cur == goal) {
       for (int64_t c = goal; c >= 0; c = parent_[c]) path.push_back(c);
       std::reverse(path.begin(), path.end());
-      return true;
+      return SearchOutcome::kFound;
     }
     const Coord cc = t.Coords(cur);
     bool interior = true;
@@ -104,7 +135,7 @@ bool SearchWorkspace::AStar(const GridTopology& t, int64_t start, int64_t goal, 
       std::push_heap(heap_.begin(), heap_.end(), cmp);
     }
   }
-  return false;
+  return SearchOutcome::kExhausted;
 }
 
 /// Gradient ascent on D over the axis neighbours until target(c); chain starts with `start`.

@@ -9,6 +9,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "ompl/base/MotionValidator.h"
+#include "ompl/base/PlannerTerminationCondition.h"
 #include "ompl/base/ProblemDefinition.h"
 #include "ompl/base/ScopedState.h"
 #include "ompl/base/SpaceInformation.h"
@@ -199,6 +200,14 @@ PlanResult OmplPlanner::Plan(const CSpaceGrid& grid, const PlanRequest& request)
   };
   r.status = CheckRequest(grid, request, &r.detail);
   if (r.status != PlanStatus::kSuccess) return finish(r);
+  auto stopped = [&](PlanResult& res) {
+    res.status = PlanStatus::kStopped;
+    res.detail = absl::StrCat(std::string(Name()), ": stop condition true");
+    res.cells.clear();
+    res.joints.clear();
+    return finish(res);
+  };
+  if (request.stop()) return stopped(r);
   const GridTopology& t = grid.topology;
   if (static_cast<double>(grid.distance[request.start]) <= options_.min_clearance ||
       static_cast<double>(grid.distance[request.goal]) <= options_.min_clearance) {
@@ -241,14 +250,23 @@ PlanResult OmplPlanner::Plan(const CSpaceGrid& grid, const PlanRequest& request)
   }
   planner->setProblemDefinition(pdef);
   planner->setup();
-  const ob::PlannerStatus st = planner->solve(options_.time_limit_s);
+  // OMPL polls the termination condition in its loops (PRM also from its solution thread).
+  const StopCondition& stop = request.stop;
+  const ob::PlannerStatus st =
+      stop.Active() ? planner->solve(ob::plannerOrTerminationCondition(
+                          ob::timedPlannerTerminationCondition(
+                              options_.time_limit_s, std::min(options_.time_limit_s / 100.0, 0.1)),
+                          ob::PlannerTerminationCondition([&stop] { return stop(); })))
+                    : planner->solve(options_.time_limit_s);
   if (st != ob::PlannerStatus::EXACT_SOLUTION || !pdef->hasExactSolution()) {
+    if (stop()) return stopped(r);
     r.status = PlanStatus::kTimeout;
     r.detail = absl::StrCat(std::string(Name()), ": ", st.asString(), " after ",
                             options_.time_limit_s, " s");
     return finish(r);
   }
   og::PathGeometric path = *pdef->getSolutionPath()->as<og::PathGeometric>();
+  if (stop()) return stopped(r);
   if (options_.simplify) og::PathSimplifier(si).simplifyMax(path);
 
   std::vector<CellPoint> pts;

@@ -46,7 +46,8 @@ struct Polyline {
 };
 
 /// One greedy pass of ShortcutAboveClearance from in.pts.front(); also returns the cost.
-Polyline ShortcutPass(const CSpaceGrid& grid, const Polyline& in, double floor, double* cost_out) {
+Polyline ShortcutPass(const CSpaceGrid& grid, const Polyline& in, double floor,
+                      const StopCondition& stop, double* cost_out) {
   // Travel-time cost of a sample: the speed modulation drives each joint at up to
   // lambda sqrt(min(D, floor)), so time per unit of the largest joint displacement is
   // proportional to 1 / sqrt(min(D, floor)) (lambda cancels).
@@ -72,6 +73,14 @@ Polyline ShortcutPass(const CSpaceGrid& grid, const Polyline& in, double floor, 
   double total = 0.0;
   size_t i = 0;
   while (i + 1 < n) {
+    if (stop()) {  // keep the rest of the input as it is
+      for (size_t k = i + 1; k < n; ++k) {
+        out.pts.push_back(path[k]);
+        out.keep.push_back(in.keep[k - 1]);
+      }
+      total += prefix[n - 1] - prefix[i];
+      break;
+    }
     size_t best = i + 1;
     double best_cost = prefix[i + 1] - prefix[i], best_keep = in.keep[i];
     double stretch_keep = in.keep[i];
@@ -146,6 +155,8 @@ std::string_view PlanStatusName(PlanStatus status) {
       return "GOAL_UNREACHABLE";
     case PlanStatus::kTimeout:
       return "TIMEOUT";
+    case PlanStatus::kStopped:
+      return "STOPPED";
   }
   return "UNKNOWN";
 }
@@ -213,7 +224,8 @@ void FinishPolylinePath(const CSpaceGrid& grid, std::span<const CellPoint> pts,
 }
 
 std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid,
-                                              std::span<const CellPoint> path, double floor) {
+                                              std::span<const CellPoint> path, double floor,
+                                              const StopCondition& stop) {
   if (!(floor > 0.0) || path.size() < 3) return {path.begin(), path.end()};
   // Greedy passes from either end (the cheaper one wins, so both directions of a round trip
   // get the same quality), repeated on the resampled result while that still gains > 0.1 %:
@@ -234,8 +246,8 @@ std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid,
   double best_cost = std::numeric_limits<double>::infinity();
   for (int pass = 0; pass < 4; ++pass) {
     double fwd_cost = 0.0, rev_cost = 0.0;
-    Polyline fwd = ShortcutPass(grid, input, floor, &fwd_cost);
-    Polyline rev = Reversed(ShortcutPass(grid, Reversed(input), floor, &rev_cost));
+    Polyline fwd = ShortcutPass(grid, input, floor, stop, &fwd_cost);
+    Polyline rev = Reversed(ShortcutPass(grid, Reversed(input), floor, stop, &rev_cost));
     if (rev_cost < fwd_cost) {
       fwd = std::move(rev);
       fwd_cost = rev_cost;
@@ -245,7 +257,7 @@ std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid,
       best = std::move(fwd);
       best_cost = fwd_cost;
     }
-    if (!gained) break;
+    if (!gained || stop()) break;
     input = Resample(grid, best, 1.0);
   }
   return best.pts;

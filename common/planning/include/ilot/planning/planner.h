@@ -6,10 +6,17 @@
 //   PlanResult r = dut.Plan(grid, {.start = s, .goal = g});
 //   if (r.status == PlanStatus::kSuccess) Follow(r.joints);
 //
+// Stopping: PlanRequest::stop (as OMPL's PlannerTerminationCondition) is polled in the search
+// loops; once it is true, Plan() returns kStopped promptly (a newer C-space update, a deadline).
+//
 // Threading: a Planner keeps workspaces (and, for the skeleton planner, the skeleton memo)
-// between calls: one instance per thread.
+// between calls: one instance per thread. A StopCondition may be polled from helper threads of
+// the planner (OMPL's PRM), so its predicate must be thread-safe (an atomic, a clock).
 #pragma once
+#include <chrono>
 #include <cstdint>
+#include <functional>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -27,12 +34,59 @@ enum class PlanStatus {
   kGoalInCollision,   ///< goal cell is a C-obstacle
   kGoalUnreachable,   ///< no path (for the skeleton planner: on the skeleton at this delta)
   kTimeout,           ///< sampling planners only: no solution within the time limit
+  kStopped,           ///< the request's StopCondition became true before a path was found
 };
 std::string_view PlanStatusName(PlanStatus status);
+
+/// When to give up a Plan() (OMPL's PlannerTerminationCondition): a predicate and/or a
+/// deadline, polled by the planners between bounded pieces of work (every few A* expansions,
+/// every shortcut chord scan, OMPL's own termination checks). Cheap to poll; the default never
+/// stops.
+///   std::atomic<uint64_t> maps_seq;  // bumped by every C-space update
+///   const uint64_t mine = maps_seq.load();
+///   PlanRequest req{.start = s, .goal = g,
+///                   .stop = StopCondition([&, mine] { return maps_seq.load() != mine; })
+///                               .Or(StopCondition::Deadline(Clock::now() + 50ms))};
+class StopCondition {
+ public:
+  using Clock = std::chrono::steady_clock;
+  StopCondition() = default;
+  /// Stops once `predicate` returns true (thread-safe, non-blocking, cheap).
+  explicit StopCondition(std::function<bool()> predicate) : predicate_(std::move(predicate)) {}
+  /// Stops at or after `deadline`.
+  static StopCondition Deadline(Clock::time_point deadline) {
+    StopCondition s;
+    s.deadline_ = deadline;
+    return s;
+  }
+  /// Stops when this or `other` does.
+  [[nodiscard]] StopCondition Or(StopCondition other) const {
+    StopCondition s = other;
+    if (deadline_ && (!s.deadline_ || *deadline_ < *s.deadline_)) s.deadline_ = deadline_;
+    if (predicate_) {
+      s.predicate_ =
+          other.predicate_
+              ? std::function<bool()>([a = predicate_, b = other.predicate_] { return a() || b(); })
+              : predicate_;
+    }
+    return s;
+  }
+  /// True once the plan should stop.
+  [[nodiscard]] bool operator()() const {
+    return (deadline_ && Clock::now() >= *deadline_) || (predicate_ && predicate_());
+  }
+  /// True if it can ever stop.
+  [[nodiscard]] bool Active() const { return deadline_.has_value() || predicate_ != nullptr; }
+
+ private:
+  std::function<bool()> predicate_{};
+  std::optional<Clock::time_point> deadline_{};
+};
 
 struct PlanRequest {
   int64_t start = -1;  ///< flat cell index
   int64_t goal = -1;
+  StopCondition stop{};  ///< ends the plan early with kStopped; default: never
 };
 
 struct PlanResult {
@@ -40,10 +94,14 @@ struct PlanResult {
   std::string detail{};          ///< human-readable reason on failure
   std::vector<int64_t> cells{};  ///< path as cells, start first; consecutive cells are neighbours
   std::vector<Eigen::VectorXd> joints{};  ///< path as joint values (cell centres or planner states)
-  double length = 0.0;                    ///< weighted cells (see EvaluatePath)
-  double min_clearance = 0.0;             ///< min D along the path
-  double cumulative_clearance = 0.0;      ///< D_cumul = integral_0^1 D(t) dt
-  double plan_time_s = 0.0;               ///< wall time of Plan()
+  /// Skeleton planner pulling taut (shortcut_floor > 0): the raw skeleton path's joints (cell
+  /// centres), so that a caller who smooths and times paths can keep whichever of the two is
+  /// faster once timed (the shortcut's time model is not the final trajectory's). Else empty.
+  std::vector<Eigen::VectorXd> raw_joints{};
+  double length = 0.0;                ///< weighted cells (see EvaluatePath)
+  double min_clearance = 0.0;         ///< min D along the path
+  double cumulative_clearance = 0.0;  ///< D_cumul = integral_0^1 D(t) dt
+  double plan_time_s = 0.0;           ///< wall time of Plan()
   // Diagnostics.
   std::vector<int64_t> start_ascent{};  ///< grid planners: gradient-ascent chain from the start
   std::vector<int64_t> goal_ascent{};   ///< grid planners: chain from the goal (goal first)
@@ -79,7 +137,10 @@ void FinishPolylinePath(const CSpaceGrid& grid, std::span<const CellPoint> pts, 
 /// With floor = the clearance at which the speed modulation saturates, (cap / lambda)^2, the
 /// chord is never nearer than floor to an obstacle where the stretch was farther, and never
 /// slower. floor <= 0 returns `path` unchanged.
+/// `stop` is polled once per chord scan; once true, the best path so far is returned (the caller
+/// reports kStopped).
 std::vector<CellPoint> ShortcutAboveClearance(const CSpaceGrid& grid,
-                                              std::span<const CellPoint> path, double floor);
+                                              std::span<const CellPoint> path, double floor,
+                                              const StopCondition& stop = {});
 
 }  // namespace ilot::planning
