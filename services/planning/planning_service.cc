@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <numeric>
+#include <utility>
 
 #include "absl/strings/str_cat.h"
 #include "ilot/robot/inverse_kinematics.h"
@@ -44,6 +45,7 @@ PlanningServiceImpl::PlanningServiceImpl(robot::RobotModel robot, replan::Replan
                     .Name("ilot_planning_outcomes_total")
                     .Help("Replans by outcome")
                     .Register(registry)) {
+  replan_thread_ = std::thread([this] { ReplanLoop(); });
   sub_thread_ = std::thread([this] { SubscribeLoop(); });
 }
 
@@ -55,9 +57,42 @@ void PlanningServiceImpl::Close() {
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (sub_ctx_) sub_ctx_->TryCancel();
+    ++work_seq_;  // stops a running replan
     cv_.notify_all();
+    work_cv_.notify_all();
   }
   if (sub_thread_.joinable()) sub_thread_.join();
+  if (replan_thread_.joinable()) replan_thread_.join();
+}
+
+void PlanningServiceImpl::SetBeforeReplanHookForTest(std::function<void()> hook) {
+  std::lock_guard<std::mutex> lock(mu_);
+  before_replan_hook_ = std::move(hook);
+}
+
+void PlanningServiceImpl::OfferCSpaceForTest(std::vector<uint8_t> obstacle,
+                                             std::vector<uint8_t> human, uint64_t cspace_sequence) {
+  std::lock_guard<std::mutex> lock(mu_);
+  OfferCSpaceLocked(obstacle, human, v1::StreamHeader{}, cspace_sequence);
+}
+
+void PlanningServiceImpl::OfferCSpaceLocked(std::vector<uint8_t>& obstacle,
+                                            std::vector<uint8_t>& human,
+                                            const v1::StreamHeader& source,
+                                            uint64_t cspace_sequence) {
+  pending_obstacle_.swap(obstacle);
+  pending_human_.swap(human);
+  pending_source_ = source;
+  pending_cspace_seq_ = cspace_sequence;
+  pending_maps_ = true;
+  ++cspace_updates_;
+  RequestReplanLocked();
+}
+
+void PlanningServiceImpl::RequestReplanLocked() {
+  pending_replan_ = true;
+  ++work_seq_;
+  work_cv_.notify_one();
 }
 
 void PlanningServiceImpl::SubscribeLoop() {
@@ -79,18 +114,13 @@ void PlanningServiceImpl::SubscribeLoop() {
                  "C-space dims of the cspace service differ from the robot's: ignoring update");
         continue;
       }
+      obstacle.resize(cells);
+      human.resize(cells);
       Expand(u.obstacle_runs(), obstacle);
       Expand(u.human_runs(), human);
+      // Only the hand-over under the lock: the replan thread recomputes the maps and plans.
       std::lock_guard<std::mutex> lock(mu_);
-      if (auto st = replanner_.Update(obstacle, human); !st.ok()) {
-        rpc::Log("planning", "ERROR", std::string(st.message()));
-        continue;
-      }
-      have_maps_ = true;
-      last_source_ = u.source();
-      cspace_seq_ = u.header().sequence();
-      ++cspace_updates_;
-      ReplanLocked();
+      OfferCSpaceLocked(obstacle, human, u.source(), u.header().sequence());
     }
     connected_.store(false);
     const auto st = reader->Finish();
@@ -101,32 +131,79 @@ void PlanningServiceImpl::SubscribeLoop() {
   }
 }
 
-void PlanningServiceImpl::ReplanLocked() {
-  if (!goal_ || !state_ || !have_maps_) return;
-  const replan::ReplanResult r = replanner_.Replan(*state_, *goal_);
-  v1::Trajectory t;
-  t.mutable_header()->set_sequence(++seq_);
-  t.mutable_header()->set_source_time_unix_ns(last_source_.source_time_unix_ns());
-  t.mutable_header()->set_publish_time_unix_ns(NowNs());
-  t.set_cspace_sequence(cspace_seq_);
-  t.set_status(std::string(planning::PlanStatusName(r.status)));
-  t.set_reason(r.reason);
-  for (size_t i = 0; i < r.trajectory.waypoints.size(); ++i) {
-    const auto& w = r.trajectory.waypoints[i];
-    auto* p = t.add_waypoints();
-    for (int a = 0; a < w.q.size(); ++a) p->add_q(w.q[a]);
-    for (int a = 0; a < w.qdot.size(); ++a) p->add_qdot(w.qdot[a]);
-    p->set_t_s(w.t);
-    p->set_clearance_cells(i < r.clearance.size() ? r.clearance[i] : 0.0);
+void PlanningServiceImpl::ReplanLoop() {
+  std::vector<uint8_t> obstacle, human;
+  v1::StreamHeader last_source;
+  uint64_t cspace_seq = 0;
+  bool have_maps = false;
+  while (true) {
+    bool maps = false, reset = false;
+    std::optional<Eigen::VectorXd> goal, state;
+    uint64_t work = 0;
+    std::function<void()> hook;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      work_cv_.wait(lock, [&] { return closed_.load() || pending_maps_ || pending_replan_; });
+      if (closed_.load()) return;
+      maps = pending_maps_;
+      if (maps) {
+        obstacle.swap(pending_obstacle_);
+        human.swap(pending_human_);
+        last_source = pending_source_;
+        cspace_seq = pending_cspace_seq_;
+      }
+      reset = pending_reset_;
+      pending_maps_ = pending_reset_ = pending_replan_ = false;
+      goal = goal_;
+      state = state_;
+      work = work_seq_.load();
+      hook = before_replan_hook_;
+    }
+    // Without mu_ from here on: the maps, the plan, the timing.
+    if (maps) {
+      if (auto st = replanner_.Update(obstacle, human); !st.ok()) {
+        rpc::Log("planning", "ERROR", std::string(st.message()));
+        continue;
+      }
+      have_maps = true;
+    }
+    if (reset) replanner_.Reset();
+    if (!goal || !state || !have_maps) continue;
+    if (hook) hook();
+    const replan::ReplanResult r =
+        replanner_.Replan(*state, *goal, planning::StopCondition([this, work] {
+          return closed_.load() || work_seq_.load(std::memory_order_relaxed) != work;
+        }));
+    if (r.status == planning::PlanStatus::kStopped) {
+      // Newer inputs are pending: the loop replans on them at once.
+      outcomes_.Add({{"status", std::string(planning::PlanStatusName(r.status))}}).Increment();
+      continue;
+    }
+    v1::Trajectory t;
+    t.mutable_header()->set_source_time_unix_ns(last_source.source_time_unix_ns());
+    t.mutable_header()->set_publish_time_unix_ns(NowNs());
+    t.set_cspace_sequence(cspace_seq);
+    t.set_status(std::string(planning::PlanStatusName(r.status)));
+    t.set_reason(r.reason);
+    for (size_t i = 0; i < r.trajectory.waypoints.size(); ++i) {
+      const auto& w = r.trajectory.waypoints[i];
+      auto* p = t.add_waypoints();
+      for (int a = 0; a < w.q.size(); ++a) p->add_q(w.q[a]);
+      for (int a = 0; a < w.qdot.size(); ++a) p->add_qdot(w.qdot[a]);
+      p->set_t_s(w.t);
+      p->set_clearance_cells(i < r.clearance.size() ? r.clearance[i] : 0.0);
+    }
+    t.set_fused(r.fused);
+    t.set_maps_ms(r.maps_ms);
+    t.set_plan_ms(r.plan_ms);
+    t.set_total_ms(r.total_ms);
+    replan_ms_.Observe(r.total_ms);
+    outcomes_.Add({{"status", t.status()}}).Increment();
+    std::lock_guard<std::mutex> lock(mu_);
+    t.mutable_header()->set_sequence(++seq_);
+    last_status_ = t.status();
+    trajectories_.Publish(t);
   }
-  t.set_fused(r.fused);
-  t.set_maps_ms(r.maps_ms);
-  t.set_plan_ms(r.plan_ms);
-  t.set_total_ms(r.total_ms);
-  replan_ms_.Observe(r.total_ms);
-  outcomes_.Add({{"status", t.status()}}).Increment();
-  last_status_ = t.status();
-  trajectories_.Publish(t);
 }
 
 grpc::Status PlanningServiceImpl::SetGoal(grpc::ServerContext*, const v1::SetGoalRequest* req,
@@ -162,9 +239,9 @@ grpc::Status PlanningServiceImpl::SetGoal(grpc::ServerContext*, const v1::SetGoa
   }
   std::lock_guard<std::mutex> lock(mu_);
   goal_ = goal;
-  replanner_.Reset();
+  pending_reset_ = true;  // a new goal starts without fusion
   for (int i = 0; i < n; ++i) resp->add_goal(goal[i]);
-  ReplanLocked();
+  RequestReplanLocked();
   return grpc::Status::OK;
 }
 
@@ -184,7 +261,7 @@ grpc::Status PlanningServiceImpl::SetRobotState(grpc::ServerContext*, const v1::
   std::lock_guard<std::mutex> lock(mu_);
   const bool first = !state_;
   state_ = q;
-  if (first) ReplanLocked();
+  if (first) RequestReplanLocked();
   return grpc::Status::OK;
 }
 

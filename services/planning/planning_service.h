@@ -1,5 +1,14 @@
 // gRPC adapter of the planning service: C-space updates (subscribed from cspace) and goal/state
 // calls -> replan::Replanner -> Trajectory stream. The planning itself lives in common/replan.
+//
+// Threads and locking: the subscription thread only reads and expands C-space updates; one
+// replan thread owns the Replanner. mu_ guards the inputs (newest maps, goal, state, pending
+// work) and the status. It is held only to hand inputs over and to publish, never while the
+// maps are recomputed or a path is planned, so GetStatus, SetGoal and SetRobotState answer
+// during a replan. Every new piece of work (a C-space update, a goal, the first robot state)
+// bumps work_seq_; a running replan whose inputs are older stops (planning::StopCondition,
+// PlanStatus::kStopped, not published, counted in ilot_planning_outcomes_total) and the replan
+// thread starts over on the newest inputs.
 #pragma once
 #include <prometheus/counter.h>
 #include <prometheus/histogram.h>
@@ -7,6 +16,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -22,7 +32,7 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
  public:
   PlanningServiceImpl(robot::RobotModel robot, replan::Replanner replanner,
                       std::string cspace_address, prometheus::Registry& registry);
-  ~PlanningServiceImpl() override;  ///< stops the C-space subscription
+  ~PlanningServiceImpl() override;  ///< stops the C-space subscription and the replan thread
 
   grpc::Status SetGoal(grpc::ServerContext* ctx, const v1::SetGoalRequest* req,
                        v1::SetGoalResponse* resp) override;
@@ -34,26 +44,46 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
                          v1::PlanningStatus* resp) override;
   void Close();
 
+  /// Test hook: called on the replan thread, without mu_, just before each replan starts.
+  void SetBeforeReplanHookForTest(std::function<void()> hook);
+  /// Feeds a C-space state as the subscription thread does (tests without a cspace service).
+  void OfferCSpaceForTest(std::vector<uint8_t> obstacle, std::vector<uint8_t> human,
+                          uint64_t cspace_sequence);
+
  private:
   void SubscribeLoop();
-  /// Replans on the current maps and publishes; mu_ held.
-  void ReplanLocked();
+  /// The replan thread: waits for work, takes the inputs under mu_, updates the maps and
+  /// replans without mu_, publishes.
+  void ReplanLoop();
+  /// Hands a new C-space state to the replan thread; mu_ held.
+  void OfferCSpaceLocked(std::vector<uint8_t>& obstacle, std::vector<uint8_t>& human,
+                         const v1::StreamHeader& source, uint64_t cspace_sequence);
+  /// Queues a replan on the current inputs and stops a running one; mu_ held.
+  void RequestReplanLocked();
 
   robot::RobotModel robot_;
   std::string cspace_address_;
   std::mutex mu_;
-  std::condition_variable cv_;
-  replan::Replanner replanner_;
+  std::condition_variable cv_;       ///< reconnect wait of the subscription thread
+  std::condition_variable work_cv_;  ///< wakes the replan thread
+  replan::Replanner replanner_;      ///< replan thread only
+  // Inputs and status, guarded by mu_.
   std::optional<Eigen::VectorXd> goal_, state_;
-  bool have_maps_ = false;
-  v1::StreamHeader last_source_;
-  uint64_t cspace_seq_ = 0, cspace_updates_ = 0, seq_ = 0;
+  std::vector<uint8_t> pending_obstacle_, pending_human_;  ///< newest C-space, not yet in maps
+  bool pending_maps_ = false, pending_reset_ = false, pending_replan_ = false;
+  v1::StreamHeader pending_source_;
+  uint64_t pending_cspace_seq_ = 0;
+  uint64_t cspace_updates_ = 0, seq_ = 0;
   std::string last_status_;
+  std::function<void()> before_replan_hook_;
+  /// Bumped under mu_ by every new piece of work; a replan started at another value stops.
+  std::atomic<uint64_t> work_seq_{0};
   rpc::LatestStream<v1::Trajectory> trajectories_;
   std::atomic<bool> closed_{false};
   std::atomic<bool> connected_{false};
   std::unique_ptr<grpc::ClientContext> sub_ctx_;
   std::thread sub_thread_;
+  std::thread replan_thread_;
   prometheus::Histogram& replan_ms_;
   prometheus::Family<prometheus::Counter>& outcomes_;
 };

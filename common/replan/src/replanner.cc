@@ -42,7 +42,8 @@ double Replanner::ClearanceAt(const Eigen::VectorXd& q) const {
   return maps_.grid.DistanceAt(maps_.grid.CoordsOf(q));
 }
 
-ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal) {
+ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal,
+                              const planning::StopCondition& stop) {
   const auto t0 = std::chrono::steady_clock::now();
   ReplanResult r;
   r.maps_ms = last_maps_ms_;
@@ -53,12 +54,12 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
     trajectory::Waypoint w{current, Eigen::VectorXd::Zero(current.size()), 0.0};
     out.trajectory.waypoints = {w};
     out.clearance = {ClearanceAt(current)};
-    previous_.reset();
+    if (out.status != planning::PlanStatus::kStopped) previous_.reset();
     out.total_ms = Ms(t0);
     return out;
   };
-  const planning::PlanResult plan =
-      planner_->Plan(g, {.start = g.CellAtJoints(current), .goal = g.CellAtJoints(goal)});
+  const planning::PlanResult plan = planner_->Plan(
+      g, {.start = g.CellAtJoints(current), .goal = g.CellAtJoints(goal), .stop = stop});
   r.plan_ms = plan.plan_time_s * 1e3;
   r.status = plan.status;
   r.reason = std::string(planning::PlanStatusName(plan.status));

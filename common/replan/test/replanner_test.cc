@@ -75,5 +75,28 @@ TEST(Replanner, PlansAroundObstaclesFusesAndStopsWhenBlocked) {
   EXPECT_EQ(blocked.trajectory.waypoints[0].qdot.norm(), 0.0);
 }
 
+// A stop condition already true (a newer C-space update is waiting): kStopped at once, the
+// robot stays, and the previous path is kept, so the next replan still fuses with it.
+TEST(Replanner, AStoppedReplanStaysAndKeepsThePreviousPath) {
+  const auto robot = Scara();
+  auto dut = Replanner::Create(robot, {});
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  const std::vector<uint8_t> none(static_cast<size_t>(robot.CSpaceCells()), 0);
+  ASSERT_TRUE(dut->Update(Disc(robot, 70, 75, 12), none).ok());
+  Eigen::VectorXd start(2), goal(2);
+  start << -60 * kDeg, -60 * kDeg;
+  goal << 60 * kDeg, 60 * kDeg;
+  const ReplanResult first = dut->Replan(start, goal);
+  ASSERT_EQ(first.status, planning::PlanStatus::kSuccess) << first.reason;
+  const Eigen::VectorXd now = first.trajectory.waypoints[2].q;
+  const ReplanResult stopped = dut->Replan(now, goal, planning::StopCondition([] { return true; }));
+  EXPECT_EQ(stopped.status, planning::PlanStatus::kStopped) << stopped.reason;
+  ASSERT_EQ(stopped.trajectory.waypoints.size(), 1U);
+  EXPECT_LT((stopped.trajectory.waypoints[0].q - now).norm(), 1e-12);
+  const ReplanResult next = dut->Replan(now, goal);
+  ASSERT_EQ(next.status, planning::PlanStatus::kSuccess) << next.reason;
+  EXPECT_TRUE(next.fused);
+}
+
 }  // namespace
 }  // namespace ilot::replan

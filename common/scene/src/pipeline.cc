@@ -180,7 +180,8 @@ std::string ReportJson(const PlanReport& r, const robot::RobotModel& robot, bool
                   ",\"path_cells\":", r.result.cells.size(), ",\"expanded\":", r.result.expanded,
                   ",\"skeleton_evaluations\":", r.result.skeleton_evaluations,
                   ",\"stopped_early\":", r.trajectory.stopped_early ? "true" : "false",
-                  ",\"smoothed\":", r.smoothed ? "true" : "false");
+                  ",\"smoothed\":", r.smoothed ? "true" : "false",
+                  ",\"taut\":", r.taut ? "true" : "false");
   if (waypoints) {
     std::vector<double> scale;
     for (const robot::CSpaceAxis& a : robot.axes()) {
@@ -293,6 +294,70 @@ planning::Planner& OfflinePipeline::PlannerFor(const PlanOptions& o) {
   return *slot;
 }
 
+OfflinePipeline::Driven OfflinePipeline::Drive(const Eigen::VectorXd& start,
+                                               const std::vector<Eigen::VectorXd>& states,
+                                               const Eigen::VectorXd& goal,
+                                               const PlanOptions& o) const {
+  const planning::CSpaceGrid& g = maps_.grid;
+  const int rank = g.topology.Rank();
+  Driven out;
+  // The path actually driven: exact start, the planner's states, exact goal.
+  trajectory::Path raw;
+  raw.push_back(start);
+  for (const Eigen::VectorXd& q : states) raw.push_back(q);
+  raw.push_back(goal);
+  const std::vector<double> period = Periods(*robot_);
+  const trajectory::DistanceFn dist = [&g](const Eigen::VectorXd& q) {
+    return g.DistanceAt(g.CoordsOf(q));
+  };
+  out.path = Densify(g, raw, 0.5);
+  if (o.smooth_cells > 0) {
+    // Control points every k cells of the densified path, then a cubic B-spline, kept only if
+    // it (samples and densified chords) never comes closer than d_secu. The smoothest spline that
+    // stays clear wins, k = 4, 2, 1 times smooth_cells: the same rule for every planner, so a path
+    // with more clearance gets a smoother, faster spline.
+    const trajectory::Path densified = out.path;
+    for (const double factor : {4.0, 2.0, 1.0}) {
+      trajectory::Path control;
+      const size_t every =
+          std::max<size_t>(1, static_cast<size_t>(std::lround(2 * o.smooth_cells * factor)));
+      for (size_t i = 0; i < densified.size(); i += every) control.push_back(densified[i]);
+      if (control.size() < 2 || (control.back() - densified.back()).norm() > 0)
+        control.push_back(densified.back());
+      const trajectory::SmoothedPath sm =
+          trajectory::SmoothBSpline(control, 8, dist, o.d_secu, period);
+      if (!sm.smoothed) continue;
+      const trajectory::Path dense = Densify(g, sm.path, 0.25);
+      bool clear = true;
+      for (const Eigen::VectorXd& q : dense) clear = clear && dist(q) >= o.d_secu;
+      if (!clear) continue;
+      out.path = Densify(g, sm.path, 0.5);
+      out.smoothed = true;
+      break;
+    }
+  }
+  trajectory::JointLimits limits{
+      .max_velocity = Eigen::VectorXd::Constant(rank, o.max_velocity),
+      .max_acceleration = Eigen::VectorXd::Constant(rank, o.max_acceleration)};
+  const trajectory::SpeedParams speed{
+      .lambda = o.lambda,
+      .d_secu = o.d_secu,
+      .collaborative_max = std::vector<double>(static_cast<size_t>(rank), o.collaborative_max)};
+  auto timed = trajectory::Parametrize(out.path, dist, limits, speed, period);
+  if (!timed.ok()) {
+    out.status = timed.status();
+    return out;
+  }
+  out.trajectory = *std::move(timed);
+  out.travel_time_s = out.trajectory.waypoints.empty() ? 0.0 : out.trajectory.waypoints.back().t;
+  return out;
+}
+
+bool OfflinePipeline::Faster(const Driven& a, const Driven& b) {
+  if (a.trajectory.stopped_early != b.trajectory.stopped_early) return !a.trajectory.stopped_early;
+  return a.travel_time_s < b.travel_time_s;
+}
+
 absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start,
                                                  const Eigen::VectorXd& goal,
                                                  const PlanOptions& o) {
@@ -317,41 +382,31 @@ absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start,
     if (!r.result.detail.empty()) absl::StrAppend(&r.reason, ": ", r.result.detail);
     return r;
   }
-  // The path actually driven: exact start, the planner's states, exact goal.
-  trajectory::Path raw;
-  raw.push_back(start);
-  for (const Eigen::VectorXd& q : r.result.joints) raw.push_back(q);
-  raw.push_back(goal);
   const std::vector<double> period = Periods(*robot_);
-  const trajectory::DistanceFn dist = [&g](const Eigen::VectorXd& q) {
-    return g.DistanceAt(g.CoordsOf(q));
-  };
-  r.path = Densify(g, raw, 0.5);
-  if (o.smooth_cells > 0) {
-    // Control points every k cells of the densified path, then a cubic B-spline, kept only if
-    // it (samples and densified chords) never comes closer than d_secu. The smoothest spline that
-    // stays clear wins, k = 4, 2, 1 times smooth_cells: the same rule for every planner, so a path
-    // with more clearance gets a smoother, faster spline.
-    const trajectory::Path densified = r.path;
-    for (const double factor : {4.0, 2.0, 1.0}) {
-      trajectory::Path control;
-      const size_t every =
-          std::max<size_t>(1, static_cast<size_t>(std::lround(2 * o.smooth_cells * factor)));
-      for (size_t i = 0; i < densified.size(); i += every) control.push_back(densified[i]);
-      if (control.size() < 2 || (control.back() - densified.back()).norm() > 0)
-        control.push_back(densified.back());
-      const trajectory::SmoothedPath sm =
-          trajectory::SmoothBSpline(control, 8, dist, o.d_secu, period);
-      if (!sm.smoothed) continue;
-      const trajectory::Path dense = Densify(g, sm.path, 0.25);
-      bool clear = true;
-      for (const Eigen::VectorXd& q : dense) clear = clear && dist(q) >= o.d_secu;
-      if (!clear) continue;
-      r.path = Densify(g, sm.path, 0.5);
-      r.smoothed = true;
-      break;
+  Driven driven = Drive(start, r.result.joints, goal, o);
+  if (!driven.status.ok()) return driven.status;
+  if (!r.result.raw_joints.empty()) {
+    // The pulled-taut path is kept only if its final trajectory (smoothed and timed) is no
+    // slower than the raw skeleton path's: the shortcut's time model ignores the smoothing and
+    // the acceleration limits.
+    Driven raw = Drive(start, r.result.raw_joints, goal, o);
+    if (!raw.status.ok()) return raw.status;
+    if (Faster(raw, driven)) {
+      driven = std::move(raw);
+      r.taut = false;
+      r.result.joints = std::move(r.result.raw_joints);
+      r.result.cells.clear();
+      for (const Eigen::VectorXd& q : r.result.joints) r.result.cells.push_back(g.CellAtJoints(q));
+      planning::FinishGridPath(g, r.result);
+    } else {
+      r.taut = true;
     }
+    r.result.raw_joints.clear();
   }
+  r.path = std::move(driven.path);
+  r.smoothed = driven.smoothed;
+  r.trajectory = std::move(driven.trajectory);
+  r.travel_time_s = driven.travel_time_s;
   std::vector<planning::CellPoint> cells;
   for (const Eigen::VectorXd& q : r.path) cells.push_back(g.CoordsOf(q));
   const planning::PathMetrics pm = planning::EvaluatePath(g, cells);
@@ -359,17 +414,6 @@ absl::StatusOr<PlanReport> OfflinePipeline::Plan(const Eigen::VectorXd& start,
   r.cum_clearance_cspace = pm.cumulative_clearance;
   for (size_t i = 1; i < r.path.size(); ++i)
     r.length_rad += trajectory::Diff(r.path[i - 1], r.path[i], period).norm();
-  trajectory::JointLimits limits{
-      .max_velocity = Eigen::VectorXd::Constant(rank, o.max_velocity),
-      .max_acceleration = Eigen::VectorXd::Constant(rank, o.max_acceleration)};
-  const trajectory::SpeedParams speed{
-      .lambda = o.lambda,
-      .d_secu = o.d_secu,
-      .collaborative_max = std::vector<double>(static_cast<size_t>(rank), o.collaborative_max)};
-  auto timed = trajectory::Parametrize(r.path, dist, limits, speed, period);
-  if (!timed.ok()) return timed.status();
-  r.trajectory = *std::move(timed);
-  r.travel_time_s = r.trajectory.waypoints.empty() ? 0.0 : r.trajectory.waypoints.back().t;
   if (r.trajectory.stopped_early) {
     // The speed modulation stops before the first point below d_secu: the goal is not reached.
     r.found = false;

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
@@ -236,6 +237,60 @@ TEST_F(Pipeline, SkeletonKeepsMoreClearanceThanInflatedAStar) {
   EXPECT_LT(skel->result.length, raw->result.length);
   EXPECT_LE(skel->travel_time_s, raw->travel_time_s);
   EXPECT_GE(skel->result.min_clearance, std::min(9.0, raw->result.min_clearance) - 1e-9);
+}
+
+// "Pulled taut where that costs no speed" holds on the final (smoothed, timed) trajectory: the
+// issue's Baxter case, where the taut path used to time 1.693 s against the raw path's 1.555 s.
+TEST(TautPath, BaxterTableTautIsNoSlowerThanRaw) {
+  auto robot = robot::RobotModel::Load("robots/baxter-right.yaml");
+  auto scene = Scene::Load("scenes/baxter-table.yaml");
+  ASSERT_TRUE(robot.ok() && scene.ok());
+  const std::string cached = "out/luts/baxter-right.lut";
+  auto p =
+      OfflinePipeline::Create(*robot, std::nullopt, std::filesystem::exists(cached) ? cached : "");
+  if (!p.ok()) p = OfflinePipeline::Create(*robot, std::nullopt, "");  // a stale cache
+  ASSERT_TRUE(p.ok()) << p.status();
+  ASSERT_TRUE(p->SetScene(*scene, 1.5).ok());
+  const Eigen::VectorXd start = Eigen::Vector4d(-40, -30, 0, 70) * kDeg,
+                        goal = Eigen::Vector4d(40, -30, 0, 70) * kDeg;
+  auto taut = p->Plan(start, goal, {.planner = "skeleton", .workspace_clearance = false});
+  auto raw =
+      p->Plan(start, goal, {.planner = "skeleton", .taut = false, .workspace_clearance = false});
+  ASSERT_TRUE(taut.ok() && raw.ok());
+  ASSERT_TRUE(taut->found && raw->found) << taut->reason << " / " << raw->reason;
+  EXPECT_LE(taut->travel_time_s, raw->travel_time_s + 1e-3);
+  std::cout << "baxter-table taut " << taut->travel_time_s << " s (taut path kept: " << taut->taut
+            << "), raw " << raw->travel_time_s << " s\n";
+}
+
+// The same rule over seeded random SCARA clutter, both directions.
+TEST(TautPath, RandomScenesTautIsNoSlowerThanRaw) {
+  auto p = OfflinePipeline::Create(Scara(), std::nullopt, "");
+  ASSERT_TRUE(p.ok()) << p.status();
+  ClutterOptions clutter;
+  clutter.objects = 10;
+  clutter.tall_share = 0.0;
+  const Eigen::VectorXd qa = Deg(-110, 70), qb = Deg(110, -70);
+  int compared = 0, raw_kept = 0;
+  for (uint32_t seed = 2000; seed < 2016; ++seed) {
+    ASSERT_TRUE(p->SetScene(RandomClutter(seed, clutter), 1.5).ok());
+    for (int dir = 0; dir < 2; ++dir) {
+      const Eigen::VectorXd& from = dir == 0 ? qa : qb;
+      const Eigen::VectorXd& to = dir == 0 ? qb : qa;
+      auto taut = p->Plan(from, to, {.planner = "skeleton", .workspace_clearance = false});
+      auto raw =
+          p->Plan(from, to, {.planner = "skeleton", .taut = false, .workspace_clearance = false});
+      ASSERT_TRUE(taut.ok() && raw.ok());
+      ASSERT_EQ(taut->found, raw->found) << "seed " << seed;
+      if (!raw->found) continue;
+      ++compared;
+      raw_kept += taut->taut ? 0 : 1;
+      EXPECT_LE(taut->travel_time_s, raw->travel_time_s + 1e-3)
+          << "seed " << seed << " dir " << dir;
+    }
+  }
+  std::cout << compared << " plans compared, raw path kept in " << raw_kept << "\n";
+  EXPECT_GE(compared, 8);
 }
 
 TEST_F(Pipeline, ReportsCollisionAndBadInput) {

@@ -72,9 +72,10 @@ Eigen::VectorXd MaxJointSpeed(double distance, int joints, const SpeedParams& pa
   return v;
 }
 
-absl::StatusOr<TimedTrajectory> Parametrize(const Path& path, const DistanceFn& distance,
-                                            const JointLimits& limits, const SpeedParams& speed,
-                                            const std::vector<double>& period) {
+namespace parametrize {
+
+absl::Status CheckInputs(const Path& path, const JointLimits& limits, const SpeedParams& speed,
+                         const std::vector<double>& period) {
   if (path.empty()) return absl::InvalidArgumentError("empty path");
   const Eigen::Index n = path.front().size();
   if (limits.max_velocity.size() != n || limits.max_acceleration.size() != n) {
@@ -91,38 +92,38 @@ absl::StatusOr<TimedTrajectory> Parametrize(const Path& path, const DistanceFn& 
   for (const Eigen::VectorXd& q : path) {
     if (q.size() != n) return absl::InvalidArgumentError("joint count mismatch");
   }
-  const int nj = static_cast<int>(n);
-  // Points kept: duplicates dropped, cut before the first point (after q_0) below d_secu.
-  TimedTrajectory out;
-  Path q;
-  std::vector<Eigen::VectorXd> cap;  // per-point per-joint speed limit
+  return absl::OkStatus();
+}
+
+KeptPoints KeepPoints(const Path& path, const DistanceFn& distance, const JointLimits& limits,
+                      const SpeedParams& speed, const std::vector<double>& period) {
+  KeptPoints out;
+  const int nj = static_cast<int>(path.front().size());
   for (size_t k = 0; k < path.size(); ++k) {
-    if (!q.empty() && Diff(q.back(), path[k], period).cwiseAbs().maxCoeff() == 0.0) continue;
+    if (!out.q.empty() && Diff(out.q.back(), path[k], period).cwiseAbs().maxCoeff() == 0.0)
+      continue;
     const double d = distance(path[k]);
     const bool too_close = !(d >= speed.d_secu) || !(d > 0.0);
-    if (!q.empty() && too_close) {
+    if (!out.q.empty() && too_close) {
       out.stopped_early = true;
       break;
     }
-    q.push_back(path[k]);
-    cap.push_back(MaxJointSpeed(d, nj, speed).cwiseMin(limits.max_velocity));
-    if (q.size() == 1 && too_close) {
+    out.q.push_back(path[k]);
+    out.cap.push_back(MaxJointSpeed(d, nj, speed).cwiseMin(limits.max_velocity));
+    if (out.q.size() == 1 && too_close) {
       out.stopped_early = k + 1 < path.size();
       break;
     }
   }
-  out.path_points_used = q.size();
-  const size_t m = q.size();
-  if (m == 1) {
-    out.waypoints.push_back({q[0], Eigen::VectorXd::Zero(n), 0.0});
-    return out;
-  }
-  const Eigen::VectorXd& a = limits.max_acceleration;
-  std::vector<Eigen::VectorXd> delta(m - 1);
-  for (size_t j = 0; j + 1 < m; ++j) delta[j] = Diff(q[j], q[j + 1], period);
-  // Work with segment rates r_j = 1 / dt_j (V_j = delta_j r_j). Upper bounds first: the speed
-  // caps, start/stop from rest on the end segments, and a corner bound at each interior waypoint
-  // (the bound for equal rates on both sides: |delta_j - delta_{j-1}|_i r^2 <= a_i).
+  return out;
+}
+
+std::vector<double> RateBounds(const std::vector<Eigen::VectorXd>& delta,
+                               const std::vector<Eigen::VectorXd>& cap,
+                               const Eigen::VectorXd& max_acceleration) {
+  const Eigen::VectorXd& a = max_acceleration;
+  const size_t m = delta.size() + 1;
+  const int nj = static_cast<int>(a.size());
   const double kInf = std::numeric_limits<double>::infinity();
   std::vector<double> r(m - 1, kInf);
   for (size_t j = 0; j + 1 < m; ++j) {
@@ -146,14 +147,25 @@ absl::StatusOr<TimedTrajectory> Parametrize(const Path& path, const DistanceFn& 
   for (double& x : r) {
     if (!(x > 0.0)) x = 0.0;
   }
-  // The interior acceleration bound at waypoint j (between segments j-1 and j), in rates.
+  return r;
+}
+
+bool RatesRespectAcceleration(const std::vector<Eigen::VectorXd>& delta,
+                              const Eigen::VectorXd& max_acceleration, size_t j, double r_prev,
+                              double r_next) {
+  const double room = 0.5 * (1.0 / r_prev + 1.0 / r_next);
+  for (int i = 0; i < max_acceleration.size(); ++i) {
+    const double dv = delta[j][i] * r_next - delta[j - 1][i] * r_prev;
+    if (std::abs(dv) > max_acceleration[i] * room * (1.0 - 1e-12)) return false;
+  }
+  return true;
+}
+
+bool ShapeRates(const std::vector<Eigen::VectorXd>& delta, const Eigen::VectorXd& max_acceleration,
+                std::vector<double>& r) {
+  const size_t m = delta.size() + 1;
   auto ok_rates = [&](size_t j, double r_prev, double r_next) {
-    const double room = 0.5 * (1.0 / r_prev + 1.0 / r_next);
-    for (int i = 0; i < nj; ++i) {
-      const double dv = delta[j][i] * r_next - delta[j - 1][i] * r_prev;
-      if (std::abs(dv) > a[i] * room * (1.0 - 1e-12)) return false;
-    }
-    return true;
+    return RatesRespectAcceleration(delta, max_acceleration, j, r_prev, r_next);
   };
   // Largest x in [lo, hi] such that pred holds on [lo, x], with pred(lo) true (equal rates on
   // both sides of a waypoint are feasible once the corner bound holds). Keeping to the interval
@@ -183,65 +195,109 @@ absl::StatusOr<TimedTrajectory> Parametrize(const Path& path, const DistanceFn& 
   bool feasible = true;
   for (size_t j = 0; j + 1 < m; ++j) feasible = feasible && r[j] > 0.0 && std::isfinite(r[j]);
   for (size_t j = 1; feasible && j + 1 < m; ++j) feasible = ok_rates(j, r[j - 1], r[j]);
+  return feasible;
+}
+
+std::vector<double> FallbackDurations(const std::vector<Eigen::VectorXd>& delta,
+                                      const std::vector<Eigen::VectorXd>& cap,
+                                      const Eigen::VectorXd& max_acceleration) {
+  const Eigen::VectorXd& a = max_acceleration;
+  const size_t m = delta.size() + 1;
+  const int nj = static_cast<int>(a.size());
   std::vector<double> dt(m - 1, 0.0);
-  if (feasible) {
-    for (size_t j = 0; j + 1 < m; ++j) dt[j] = 1.0 / r[j];
-  } else {
-    // Fallback (never seen in the tests, kept for safety): grow durations one segment at a time.
-    for (size_t j = 0; j + 1 < m; ++j) {
-      for (int i = 0; i < nj; ++i) {
-        const double v = std::min(cap[j][i], cap[j + 1][i]);
-        const double dq = std::abs(delta[j][i]);
-        if (dq == 0.0) continue;
-        dt[j] = std::max(dt[j], v > 0.0 ? dq / v : std::numeric_limits<double>::infinity());
-        if (j == 0 || j + 2 == m) dt[j] = std::max(dt[j], std::sqrt(2.0 * dq / a[i]));
-      }
-    }
-    // Acceleration at interior waypoint j (between segments j-1 and j).
-    auto ok_at = [&](size_t j, double dt_prev, double dt_next) {
-      const double room = 0.5 * (dt_prev + dt_next);
-      for (int i = 0; i < nj; ++i) {
-        const double dv = delta[j][i] / dt_next - delta[j - 1][i] / dt_prev;
-        if (std::abs(dv) > a[i] * room * (1.0 - 1e-12)) return false;
-      }
-      return true;
-    };
-    // Smallest x >= x0 (to 2 %, then bisection) with pred(x); pred holds for large x. The steps
-    // are fine because the feasible set need not be an interval (a cruise window, then slower).
-    auto grow = [](double x0, auto&& pred) {
-      if (pred(x0)) return x0;
-      double lo = x0, hi = x0 * 1.02;
-      for (int it = 0; !pred(hi); ++it) {
-        lo = hi;
-        hi *= it < 500 ? 1.02 : 2.0;
-      }
-      for (int it = 0; it < 30; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        if (pred(mid)) {
-          hi = mid;
-        } else {
-          lo = mid;
-        }
-      }
-      return hi;
-    };
-    for (size_t j = m - 2; j >= 1; --j) {  // backward: slow down before slow segments
-      dt[j - 1] = grow(dt[j - 1], [&](double x) { return ok_at(j, x, dt[j]); });
-    }
-    for (size_t j = 1; j + 1 < m; ++j) {  // forward: guarantees every interior bound
-      dt[j] = grow(dt[j], [&](double x) { return ok_at(j, dt[j - 1], x); });
+  for (size_t j = 0; j + 1 < m; ++j) {
+    for (int i = 0; i < nj; ++i) {
+      const double v = std::min(cap[j][i], cap[j + 1][i]);
+      const double dq = std::abs(delta[j][i]);
+      if (dq == 0.0) continue;
+      dt[j] = std::max(dt[j], v > 0.0 ? dq / v : std::numeric_limits<double>::infinity());
+      if (j == 0 || j + 2 == m) dt[j] = std::max(dt[j], std::sqrt(2.0 * dq / a[i]));
     }
   }
-  out.waypoints.resize(m);
+  // Acceleration at interior waypoint j (between segments j-1 and j).
+  auto ok_at = [&](size_t j, double dt_prev, double dt_next) {
+    const double room = 0.5 * (dt_prev + dt_next);
+    for (int i = 0; i < nj; ++i) {
+      const double dv = delta[j][i] / dt_next - delta[j - 1][i] / dt_prev;
+      if (std::abs(dv) > a[i] * room * (1.0 - 1e-12)) return false;
+    }
+    return true;
+  };
+  // Smallest x >= x0 (to 2 %, then bisection) with pred(x); pred holds for large x. The steps
+  // are fine because the feasible set need not be an interval (a cruise window, then slower).
+  auto grow = [](double x0, auto&& pred) {
+    if (pred(x0)) return x0;
+    double lo = x0, hi = x0 * 1.02;
+    for (int it = 0; !pred(hi); ++it) {
+      lo = hi;
+      hi *= it < 500 ? 1.02 : 2.0;
+    }
+    for (int it = 0; it < 30; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      if (pred(mid)) {
+        hi = mid;
+      } else {
+        lo = mid;
+      }
+    }
+    return hi;
+  };
+  for (size_t j = m - 2; j >= 1; --j) {  // backward: slow down before slow segments
+    dt[j - 1] = grow(dt[j - 1], [&](double x) { return ok_at(j, x, dt[j]); });
+  }
+  for (size_t j = 1; j + 1 < m; ++j) {  // forward: guarantees every interior bound
+    dt[j] = grow(dt[j], [&](double x) { return ok_at(j, dt[j - 1], x); });
+  }
+  return dt;
+}
+
+std::vector<Waypoint> Assemble(const Path& q, const std::vector<Eigen::VectorXd>& delta,
+                               const std::vector<double>& dt) {
+  const size_t m = q.size();
+  const Eigen::Index n = q.front().size();
+  std::vector<Waypoint> out(m);
   double t = 0.0;
   for (size_t j = 0; j < m; ++j) {
-    Waypoint& w = out.waypoints[j];
+    Waypoint& w = out[j];
     w.q = q[j];
     w.t = t;
     w.qdot = Eigen::VectorXd::Zero(n);
     if (j > 0 && j + 1 < m) w.qdot = 0.5 * (delta[j - 1] / dt[j - 1] + delta[j] / dt[j]);
     if (j + 1 < m) t += dt[j];
   }
+  return out;
+}
+
+}  // namespace parametrize
+
+absl::StatusOr<TimedTrajectory> Parametrize(const Path& path, const DistanceFn& distance,
+                                            const JointLimits& limits, const SpeedParams& speed,
+                                            const std::vector<double>& period) {
+  if (auto st = parametrize::CheckInputs(path, limits, speed, period); !st.ok()) return st;
+  const Eigen::Index n = path.front().size();
+  // Points kept: duplicates dropped, cut before the first point (after q_0) below d_secu.
+  parametrize::KeptPoints kept = parametrize::KeepPoints(path, distance, limits, speed, period);
+  TimedTrajectory out;
+  out.stopped_early = kept.stopped_early;
+  out.path_points_used = kept.q.size();
+  const Path& q = kept.q;
+  const size_t m = q.size();
+  if (m == 1) {
+    out.waypoints.push_back({q[0], Eigen::VectorXd::Zero(n), 0.0});
+    return out;
+  }
+  std::vector<Eigen::VectorXd> delta(m - 1);
+  for (size_t j = 0; j + 1 < m; ++j) delta[j] = Diff(q[j], q[j + 1], period);
+  // Work with segment rates r_j = 1 / dt_j (V_j = delta_j r_j): upper bounds, then the
+  // backward and forward passes; the duration-growing fallback if that is not feasible.
+  std::vector<double> r = parametrize::RateBounds(delta, kept.cap, limits.max_acceleration);
+  std::vector<double> dt(m - 1, 0.0);
+  if (parametrize::ShapeRates(delta, limits.max_acceleration, r)) {
+    for (size_t j = 0; j + 1 < m; ++j) dt[j] = 1.0 / r[j];
+  } else {
+    dt = parametrize::FallbackDurations(delta, kept.cap, limits.max_acceleration);
+  }
+  out.waypoints = parametrize::Assemble(q, delta, dt);
   return out;
 }
 

@@ -230,3 +230,106 @@ TEST(SmoothingTest, FallsBackToTheRawPathWhenTheSplineCutsIntoDSecu) {
 
 }  // namespace
 }  // namespace ilot::trajectory
+
+namespace ilot::trajectory {
+namespace {
+
+// Parametrize split into its steps: same outputs as the single function it was (figures
+// recorded from the 169-line version on these seeded paths, to the last bit printed).
+TEST(ParametrizeSteps, SameOutputsAsBeforeTheSplit) {
+  struct Golden {
+    int c;
+    size_t waypoints, used;
+    int stopped;
+    double duration, sum_t, sum_qdot;
+  };
+  const Golden golden[] = {
+      {0, 5, 5, 0, 0.64846273707450219, 1.7679294203185245, 1.5989658426147493},
+      {1, 18, 18, 0, 2.6770426812802, 23.67064394708299, 15.129096866537967},
+      {2, 31, 31, 0, 5.5604810733794627, 83.35045803514528, 23.667315611163399},
+      {3, 44, 44, 0, 29.236327581277799, 684.39779581436312, 3.5247799831514586},
+      {4, 27, 27, 1, 5.0875669783535509, 62.969845684644937, 18.498950748081047},
+      {5, 70, 70, 0, 11.087950313754209, 396.57553714258609, -4.3053445577892919},
+  };
+  for (const Golden& g : golden) {
+    const int c = g.c;
+    std::mt19937_64 rng(77 + c);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const int n = 2 + c % 3;
+    const int pts = 5 + 13 * c;
+    Path path;
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(n);
+    for (int k = 0; k < pts; ++k) {
+      for (int i = 0; i < n; ++i) q[i] += 0.2 * u(rng) + (c == 5 ? 0.0 : 0.05);
+      path.push_back(q);
+      if (k % 7 == 3) path.push_back(q);  // duplicates
+    }
+    const double lift = c == 4 ? 0.0 : 2.0;
+    const DistanceFn dist = [lift](const Eigen::VectorXd& x) {
+      return lift + 3.0 + 2.5 * std::sin(3 * x[0]);
+    };
+    const JointLimits lim{Eigen::VectorXd::Constant(n, 2.0),
+                          Eigen::VectorXd::Constant(n, c == 3 ? 1.0 : 10.0)};
+    const SpeedParams sp{0.5, 1.0, std::vector<double>(static_cast<size_t>(n), 1.5)};
+    std::vector<double> period;
+    if (c == 2) {
+      period.assign(static_cast<size_t>(n), 0.0);
+      period[1] = 2 * 3.14159265358979;
+    }
+    auto t = Parametrize(path, dist, lim, sp, period);
+    ASSERT_TRUE(t.ok()) << t.status();
+    double st = 0, sv = 0;
+    for (const auto& w : t->waypoints) {
+      st += w.t;
+      sv += w.qdot.sum();
+    }
+    SCOPED_TRACE(c);
+    EXPECT_EQ(t->waypoints.size(), g.waypoints);
+    EXPECT_EQ(t->path_points_used, g.used);
+    EXPECT_EQ(t->stopped_early ? 1 : 0, g.stopped);
+    EXPECT_NEAR(t->waypoints.back().t, g.duration, 1e-13 * g.duration);
+    EXPECT_NEAR(st, g.sum_t, 1e-13 * g.sum_t);
+    EXPECT_NEAR(sv, g.sum_qdot, 1e-12 * std::abs(g.sum_qdot) + 1e-12);
+  }
+}
+
+TEST(ParametrizeSteps, EachStepOnASmallPath) {
+  const Path path = {Eigen::Vector2d(0, 0), Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 0),
+                     Eigen::Vector2d(2, 1), Eigen::Vector2d(3, 1)};
+  const JointLimits lim{Eigen::Vector2d(2, 2), Eigen::Vector2d(4, 4)};
+  const SpeedParams sp{1.0, 0.5, {}};
+  EXPECT_TRUE(parametrize::CheckInputs(path, lim, sp, {}).ok());
+  EXPECT_FALSE(parametrize::CheckInputs({}, lim, sp, {}).ok());
+  EXPECT_FALSE(parametrize::CheckInputs(path, lim, {0.0, 0.5, {}}, {}).ok());
+  // D = 4 everywhere but 0.1 at x >= 2.5: the duplicate goes, the path is cut before (3, 1).
+  const DistanceFn dist = [](const Eigen::VectorXd& x) { return x[0] >= 2.5 ? 0.1 : 4.0; };
+  const parametrize::KeptPoints kept = parametrize::KeepPoints(path, dist, lim, sp, {});
+  ASSERT_EQ(kept.q.size(), 3U);
+  EXPECT_TRUE(kept.stopped_early);
+  EXPECT_DOUBLE_EQ(kept.cap[0][0], 2.0);  // min(lambda sqrt(4), max_velocity)
+  std::vector<Eigen::VectorXd> delta = {kept.q[1] - kept.q[0], kept.q[2] - kept.q[1]};
+  std::vector<double> r = parametrize::RateBounds(delta, kept.cap, lim.max_acceleration);
+  ASSERT_EQ(r.size(), 2U);
+  // End segments from rest: r <= sqrt(a / (2 dq)) = sqrt(2); the corner (0,1): r <= 2.
+  EXPECT_DOUBLE_EQ(r[0], std::sqrt(2.0));
+  EXPECT_DOUBLE_EQ(r[1], std::sqrt(2.0));
+  EXPECT_TRUE(parametrize::ShapeRates(delta, lim.max_acceleration, r));
+  EXPECT_TRUE(parametrize::RatesRespectAcceleration(delta, lim.max_acceleration, 1, r[0], r[1]));
+  EXPECT_FALSE(parametrize::RatesRespectAcceleration(delta, lim.max_acceleration, 1, 1.0, 100.0));
+  const std::vector<double> dt = {1.0 / r[0], 1.0 / r[1]};
+  const std::vector<Waypoint> w = parametrize::Assemble(kept.q, delta, dt);
+  ASSERT_EQ(w.size(), 3U);
+  EXPECT_DOUBLE_EQ(w[2].t, dt[0] + dt[1]);
+  EXPECT_TRUE(w[0].qdot.isZero());
+  EXPECT_TRUE(w[2].qdot.isZero());
+  EXPECT_TRUE(w[1].qdot.isApprox(0.5 * (delta[0] / dt[0] + delta[1] / dt[1])));
+  // The fallback meets every bound too (slower or equal).
+  const std::vector<double> slow =
+      parametrize::FallbackDurations(delta, kept.cap, lim.max_acceleration);
+  EXPECT_TRUE(parametrize::RatesRespectAcceleration(delta, lim.max_acceleration, 1, 1 / slow[0],
+                                                    1 / slow[1]));
+  EXPECT_GE(slow[0] + slow[1], dt[0] + dt[1] - 1e-12);
+}
+
+}  // namespace
+}  // namespace ilot::trajectory

@@ -55,8 +55,11 @@ class Replanner {
   /// New C-space state (uint8 grids in the robot's C-space order, != 0 occupied).
   absl::Status Update(std::span<const uint8_t> obstacle, std::span<const uint8_t> human);
   /// Plans from `current` to `goal` (planning joints). On failure the result holds the reason
-  /// and a trajectory that stays at `current`.
-  ReplanResult Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal);
+  /// and a trajectory that stays at `current`. `stop` (e.g. "a newer C-space update arrived")
+  /// ends the plan early with PlanStatus::kStopped: the result then stays at `current` too, and
+  /// the previous path is kept for the next replan's fusion.
+  ReplanResult Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal,
+                      const planning::StopCondition& stop = {});
   /// Forgets the current path (a new goal starts without fusion).
   void Reset() { previous_.reset(); }
   [[nodiscard]] const scene::CSpaceMaps& maps() const { return maps_; }

@@ -70,6 +70,8 @@ struct PlanOptions {
   bool simplify = true;  ///< OMPL path simplification
   /// Skeleton planner: pull the skeleton path taut where that costs no speed
   /// (planning::ShortcutAboveClearance at the saturation clearance (collaborative_max / lambda)^2).
+  /// The rule holds on the final trajectory: the raw skeleton path is smoothed and timed too,
+  /// and kept instead if it is faster (PlanReport::taut).
   bool taut = true;
   // Speed modulation (the same for every planner): qdot_max = lambda sqrt(D), capped.
   double lambda = 0.5;              ///< rad/s per sqrt(C-cell)
@@ -91,6 +93,10 @@ struct PlanReport {
   planning::PlanResult result;
   trajectory::Path path;  ///< driven joint path: densified (and smoothed), timed and measured
   bool smoothed = false;  ///< the B-spline was kept
+  /// Skeleton planner with PlanOptions::taut: true if the pulled-taut path was kept, false if
+  /// the raw skeleton path, smoothed and timed the same way, was faster (it is then the one in
+  /// `result` and `path`). False for the other planners.
+  bool taut = false;
   trajectory::TimedTrajectory trajectory;
   double length_rad = 0;  ///< joint-space length of the path
   double travel_time_s = 0;
@@ -135,6 +141,19 @@ class OfflinePipeline {
  private:
   OfflinePipeline() = default;
   planning::Planner& PlannerFor(const PlanOptions& options);
+  /// A planner's states between exact start and goal, densified, smoothed (PlanOptions::
+  /// smooth_cells) and time-parametrised with the speed modulation.
+  struct Driven {
+    absl::Status status;
+    trajectory::Path path;
+    bool smoothed = false;
+    trajectory::TimedTrajectory trajectory;
+    double travel_time_s = 0;
+  };
+  Driven Drive(const Eigen::VectorXd& start, const std::vector<Eigen::VectorXd>& states,
+               const Eigen::VectorXd& goal, const PlanOptions& options) const;
+  /// a reaches its goal where b stops early, or both do alike and a takes less time.
+  static bool Faster(const Driven& a, const Driven& b);
 
   std::unique_ptr<robot::RobotModel> robot_;
   std::shared_ptr<cspace::RunSource> source_;

@@ -86,6 +86,47 @@ absl::StatusOr<TimedTrajectory> Parametrize(const Path& path, const DistanceFn& 
                                             const JointLimits& limits, const SpeedParams& speed,
                                             const std::vector<double>& period = {});
 
+/// The steps of Parametrize, each testable on its own (Parametrize = CheckInputs, KeepPoints,
+/// RateBounds, ShapeRates or else FallbackDurations, Assemble). delta_j = Diff(q_j, q_{j+1}).
+namespace parametrize {
+/// InvalidArgument on an empty path, limits <= 0 or of the wrong size, lambda <= 0,
+/// d_secu < 0, a period of the wrong size or points of different sizes.
+absl::Status CheckInputs(const Path& path, const JointLimits& limits, const SpeedParams& speed,
+                         const std::vector<double>& period);
+struct KeptPoints {
+  Path q{};                            ///< duplicates dropped, cut before D < d_secu
+  std::vector<Eigen::VectorXd> cap{};  ///< per point: min(MaxJointSpeed(D), max_velocity)
+  bool stopped_early = false;          ///< as TimedTrajectory::stopped_early
+};
+/// The points Parametrize times: consecutive duplicates dropped; the path is cut before its
+/// first point (after q_0) with D < d_secu (q_0 alone if D(q_0) < d_secu). @pre CheckInputs ok.
+KeptPoints KeepPoints(const Path& path, const DistanceFn& distance, const JointLimits& limits,
+                      const SpeedParams& speed, const std::vector<double>& period);
+/// Upper bounds of the segment rates r_j = 1 / dt_j: the speed caps of both end points, start
+/// and stop from rest on the end segments, and the corner bound at each interior waypoint
+/// (equal rates on both sides: |delta_j - delta_{j-1}|_i r^2 <= a_i). 0 where no motion is
+/// allowed.
+std::vector<double> RateBounds(const std::vector<Eigen::VectorXd>& delta,
+                               const std::vector<Eigen::VectorXd>& cap,
+                               const Eigen::VectorXd& max_acceleration);
+/// The interior acceleration bound at waypoint j (between segments j-1 and j), in rates.
+bool RatesRespectAcceleration(const std::vector<Eigen::VectorXd>& delta,
+                              const Eigen::VectorXd& max_acceleration, size_t j, double r_prev,
+                              double r_next);
+/// Backward pass (slow down ahead of slow segments) then forward pass (accelerate within the
+/// limits) on the rates, in place. @returns true if every rate is then positive and finite and
+/// every interior bound holds.
+bool ShapeRates(const std::vector<Eigen::VectorXd>& delta, const Eigen::VectorXd& max_acceleration,
+                std::vector<double>& r);
+/// Durations grown one segment at a time until every bound holds (the checked fallback).
+std::vector<double> FallbackDurations(const std::vector<Eigen::VectorXd>& delta,
+                                      const std::vector<Eigen::VectorXd>& cap,
+                                      const Eigen::VectorXd& max_acceleration);
+/// Waypoints at the accumulated times, qdot_j = (V_{j-1} + V_j) / 2, 0 at both ends.
+std::vector<Waypoint> Assemble(const Path& q, const std::vector<Eigen::VectorXd>& delta,
+                               const std::vector<double>& dt);
+}  // namespace parametrize
+
 // ---------------------------------------------------------------------------- smoothing
 struct SmoothedPath {
   Path path{};
