@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <map>
 #include <numbers>
@@ -144,30 +145,41 @@ int BaxterLine(bool quick) {
   // The nominal configurations, moved to the nearest cell with clearance > delta + 1 if needed.
   const int64_t s_cell = ilot::scene::NearestClearCell(g, g.CellAtJoints(start), 3.0);
   const int64_t g_cell = ilot::scene::NearestClearCell(g, g.CellAtJoints(goal), 3.0);
-  std::vector<double> ms;
+  // Wall time and this thread's CPU time (the figure that other load on the machine disturbs
+  // least) of each cold plan.
+  auto thread_cpu_ms = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+  };
+  std::vector<double> ms, cpu_ms;
   ilot::planning::PlanResult last;
   for (int it = 0; it < (quick ? 5 : 30); ++it) {
     ilot::planning::SkeletonAStar dut({.skeleton = {.delta = 2.0}});
     const auto t = std::chrono::steady_clock::now();
+    const double c0 = thread_cpu_ms();
     last = dut.Plan(g, {.start = s_cell, .goal = g_cell});
+    cpu_ms.push_back(thread_cpu_ms() - c0);
     ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count());
   }
   std::sort(ms.begin(), ms.end());
+  std::sort(cpu_ms.begin(), cpu_ms.end());
   std::printf(
       "{\"bench\":\"planners\",\"robot\":\"baxter-right\",\"case\":\"plan+skeleton\",\"scene\":\"%"
       "s\","
       "\"ccells\":%lld,\"found\":%s,\"reason\":\"%s\",\"path_cells\":%zu,\"skeleton_evaluations\":%"
       "lld,"
-      "\"expanded\":%lld,\"ms_p50\":%.3f,\"ms_min\":%.3f,\"ms_max\":%.3f,\"target_ms\":10,\"lut\":"
+      "\"expanded\":%lld,\"ms_p50\":%.3f,\"ms_min\":%.3f,\"ms_max\":%.3f,\"cpu_ms_p50\":%.3f,"
+      "\"target_ms\":10,\"lut\":"
       "\"%s\","
       "\"setup_s\":%.2f,\"project_ms\":%.1f,\"maps_ms\":%.2f}\n",
       p->scene().name.c_str(), static_cast<long long>(g.topology.Cells()),
       last.status == ilot::planning::PlanStatus::kSuccess ? "true" : "false",
       std::string(ilot::planning::PlanStatusName(last.status)).c_str(), last.cells.size(),
       static_cast<long long>(last.skeleton_evaluations), static_cast<long long>(last.expanded),
-      ms[ms.size() / 2], ms.front(), ms.back(), lut.empty() ? "projector" : "file", setup_s,
-      p->timing().project_ms, p->timing().maps_ms);
+      ms[ms.size() / 2], ms.front(), ms.back(), cpu_ms[cpu_ms.size() / 2],
+      lut.empty() ? "projector" : "file", setup_s, p->timing().project_ms, p->timing().maps_ms);
   std::fflush(stdout);
   return 0;
 }
