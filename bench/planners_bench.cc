@@ -5,6 +5,8 @@
 // and speed-modulated the same way (scene::PlanOptions). One JSON line per (env, planner,
 // direction), a summary table on stderr, a bar plot PNG; then a Baxter 4-D line: plan + on-demand
 // skeleton on scenes/baxter-table.yaml (target <= 10 ms).
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -152,14 +154,22 @@ int BaxterLine(bool quick) {
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
     return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
   };
+  auto minor_faults = [] {
+    rusage u{};
+    getrusage(RUSAGE_THREAD, &u);
+    return static_cast<long long>(u.ru_minflt);
+  };
+  long long faults = 0;
   std::vector<double> ms, cpu_ms;
   ilot::planning::PlanResult last;
   for (int it = 0; it < (quick ? 5 : 30); ++it) {
     ilot::planning::SkeletonAStar dut({.skeleton = {.delta = 2.0}});
     const auto t = std::chrono::steady_clock::now();
     const double c0 = thread_cpu_ms();
+    const long long f0 = minor_faults();
     last = dut.Plan(g, {.start = s_cell, .goal = g_cell});
     cpu_ms.push_back(thread_cpu_ms() - c0);
+    faults += minor_faults() - f0;
     ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count());
   }
@@ -171,6 +181,7 @@ int BaxterLine(bool quick) {
       "\"ccells\":%lld,\"found\":%s,\"reason\":\"%s\",\"path_cells\":%zu,\"skeleton_evaluations\":%"
       "lld,"
       "\"expanded\":%lld,\"ms_p50\":%.3f,\"ms_min\":%.3f,\"ms_max\":%.3f,\"cpu_ms_p50\":%.3f,"
+      "\"page_faults_per_plan\":%lld,"
       "\"target_ms\":10,\"lut\":"
       "\"%s\","
       "\"setup_s\":%.2f,\"project_ms\":%.1f,\"maps_ms\":%.2f}\n",
@@ -179,7 +190,8 @@ int BaxterLine(bool quick) {
       std::string(ilot::planning::PlanStatusName(last.status)).c_str(), last.cells.size(),
       static_cast<long long>(last.skeleton_evaluations), static_cast<long long>(last.expanded),
       ms[ms.size() / 2], ms.front(), ms.back(), cpu_ms[cpu_ms.size() / 2],
-      lut.empty() ? "projector" : "file", setup_s, p->timing().project_ms, p->timing().maps_ms);
+      faults / static_cast<long long>(ms.size()), lut.empty() ? "projector" : "file", setup_s,
+      p->timing().project_ms, p->timing().maps_ms);
   std::fflush(stdout);
   return 0;
 }

@@ -62,20 +62,16 @@ void SearchWorkspace::Prepare(const GridTopology& t, Connectivity connectivity) 
   connectivity_ = connectivity;
   offsets_ = MakeOffsets(t, connectivity);
   cells_ = static_cast<size_t>(t.Cells());
-  g_ = Allocate<double>(cells_, false);
-  parent_ = Allocate<int32_t>(cells_, false);
-  seen_ = Allocate<uint32_t>(cells_, true);
-  closed_ = Allocate<uint32_t>(cells_, true);
-  chain_ = Allocate<uint32_t>(cells_, true);
+  void* nodes = std::calloc(cells_, sizeof(Node));
+  if (nodes == nullptr) throw std::bad_alloc();
+  node_.reset(static_cast<Node*>(nodes));
   heap_.reserve(4096);
   gen_ = 0;
 }
 
 void SearchWorkspace::NewGeneration() {
   if (++gen_ == 0) {  // wrapped: clear the stamps once every 2^32 searches
-    std::fill_n(seen_.get(), cells_, 0U);
-    std::fill_n(closed_.get(), cells_, 0U);
-    std::fill_n(chain_.get(), cells_, 0U);
+    for (size_t c = 0; c < cells_; ++c) node_[c].seen = node_[c].closed = node_[c].chain = 0;
     gen_ = 1;
   }
 }

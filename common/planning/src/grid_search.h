@@ -34,8 +34,8 @@ class SearchWorkspace {
 
   const Offsets& offsets() const { return offsets_; }
   Connectivity connectivity() const { return connectivity_; }
-  void MarkChain(int64_t c) { chain_[c] = gen_; }
-  bool InChain(int64_t c) const { return chain_[c] == gen_; }
+  void MarkChain(int64_t c) { node_[c].chain = gen_; }
+  bool InChain(int64_t c) const { return node_[c].chain == gen_; }
 
   /// A* from start to goal over cells with admit(c) true (start and goal must be admitted),
   /// polling `stop` before the first and every kStopPollEvery-th expansion. Fills `path`
@@ -51,27 +51,20 @@ class SearchWorkspace {
   std::vector<bool> periodic_;
   Connectivity connectivity_ = Connectivity::kFull;
   Offsets offsets_;
-  // Per-cell arrays of the whole grid, of which a search touches only a few cells: the stamps
-  // come from calloc (fresh zero pages, faulted in only where touched) and g_ / parent_ are
-  // left uninitialised (read only where the generation stamps say they were written), so a
-  // fresh workspace costs no pass over the grid.
+  // One record per cell of the whole grid, of which a search touches only a few cells: one
+  // array (a visited cell touches one page, not five) from calloc (fresh zero pages are faulted
+  // in only where touched), so a fresh workspace costs no pass over the grid. g and parent are
+  // valid only where the generation stamps say they were written.
+  struct Node {
+    double g;
+    int32_t parent;
+    uint32_t seen, closed, chain;  ///< generation stamps
+  };
   struct FreeDeleter {
     void operator()(void* p) const { std::free(p); }
   };
-  template <typename T>
-  using Array = std::unique_ptr<T[], FreeDeleter>;
-  template <typename T>
-  static Array<T> Allocate(size_t n, bool zero) {
-    void* p = zero ? std::calloc(n, sizeof(T)) : std::malloc(n * sizeof(T));
-    if (p == nullptr) throw std::bad_alloc();
-    return Array<T>(static_cast<T*>(p));
-  }
   size_t cells_ = 0;
-  Array<double> g_;
-  Array<int32_t> parent_;
-  Array<uint32_t> seen_;
-  Array<uint32_t> closed_;
-  Array<uint32_t> chain_;
+  std::unique_ptr<Node[], FreeDeleter> node_;
   std::vector<std::pair<double, int32_t>> heap_;
   uint32_t gen_ = 0;
 };
@@ -87,9 +80,9 @@ SearchOutcome SearchWorkspace::AStar(const GridTopology& t, int64_t start, int64
     return a.first > b.first;
   };
   heap_.clear();
-  g_[start] = 0.0;
-  parent_[start] = -1;
-  seen_[start] = gen_;
+  node_[start].g = 0.0;
+  node_[start].parent = -1;
+  node_[start].seen = gen_;
   heap_.emplace_back(Heuristic(t, t.Coords(start), goal_c), static_cast<int32_t>(start));
   const bool polls = stop.Active();
   int64_t since_poll = kStopPollEvery - 1;  // the first expansion polls
@@ -97,22 +90,22 @@ SearchOutcome SearchWorkspace::AStar(const GridTopology& t, int64_t start, int64
     std::pop_heap(heap_.begin(), heap_.end(), cmp);
     const int64_t cur = heap_.back().second;
     heap_.pop_back();
-    if (closed_[cur] == gen_) continue;
+    if (node_[cur].closed == gen_) continue;
     if (polls && ++since_poll >= kStopPollEvery) {
       since_poll = 0;
       if (stop()) return SearchOutcome::kStopped;
     }
-    closed_[cur] = gen_;
+    node_[cur].closed = gen_;
     ++expanded;
     if (cur == goal) {
-      for (int64_t c = goal; c >= 0; c = parent_[c]) path.push_back(c);
+      for (int64_t c = goal; c >= 0; c = node_[c].parent) path.push_back(c);
       std::reverse(path.begin(), path.end());
       return SearchOutcome::kFound;
     }
     const Coord cc = t.Coords(cur);
     bool interior = true;
     for (int a = 0; a < rank; ++a) interior = interior && cc[a] > 0 && cc[a] + 1 < t.Dim(a);
-    const double gc = g_[cur];
+    const double gc = node_[cur].g;
     for (size_t k = 0; k < offsets_.flat.size(); ++k) {
       int64_t nb;
       if (interior) {
@@ -124,13 +117,14 @@ SearchOutcome SearchWorkspace::AStar(const GridTopology& t, int64_t start, int64
         nb = t.Index(n);
         if (nb == cur) continue;  // a periodic axis of size <= 2
       }
-      if (closed_[nb] == gen_) continue;
+      Node& nn = node_[nb];
+      if (nn.closed == gen_) continue;
       const double ng = gc + offsets_.cost[k];
-      if (seen_[nb] == gen_ && g_[nb] <= ng) continue;
+      if (nn.seen == gen_ && nn.g <= ng) continue;
       if (!admit(nb)) continue;
-      seen_[nb] = gen_;
-      g_[nb] = ng;
-      parent_[nb] = static_cast<int32_t>(cur);
+      nn.seen = gen_;
+      nn.g = ng;
+      nn.parent = static_cast<int32_t>(cur);
       heap_.emplace_back(ng + Heuristic(t, t.Coords(nb), goal_c), static_cast<int32_t>(nb));
       std::push_heap(heap_.begin(), heap_.end(), cmp);
     }
