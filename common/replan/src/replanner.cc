@@ -43,7 +43,7 @@ double Replanner::ClearanceAt(const Eigen::VectorXd& q) const {
 }
 
 ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal,
-                              const planning::StopCondition& stop) {
+                               const planning::StopCondition& stop) {
   const auto t0 = std::chrono::steady_clock::now();
   ReplanResult r;
   r.maps_ms = last_maps_ms_;
