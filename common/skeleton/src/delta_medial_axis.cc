@@ -156,18 +156,59 @@ absl::StatusOr<UpdateStats> DeltaMedialAxis::Update(std::span<const float> dista
     double diag2 = 0.0;
     for (int i = 0; i < rank; ++i) diag2 += topology_.Weight(i) * topology_.Weight(i);
     const double slack = 1.0 + 0.5 * std::sqrt(diag2);
-    std::vector<Coord> fc;
-    fc.reserve(flipped.size());
-    Coord lo{}, hi{};  // bounding box of the flipped cells (not used on periodic axes)
-    lo.fill(std::numeric_limits<int>::max());
-    hi.fill(std::numeric_limits<int>::min());
-    for (const int64_t f : flipped) {
-      fc.push_back(topology_.Coords(f));
-      for (int i = 0; i < rank; ++i) {
-        lo[i] = std::min(lo[i], fc.back()[i]);
-        hi[i] = std::max(hi[i], fc.back()[i]);
+    // The flipped cells in blocks of kBlock^N lattice cells, each with the bounding box of its
+    // cells (non-periodic axes): a memo entry only tests the cells of blocks whose box is within
+    // its radius, instead of every flipped cell (same set of entries dropped).
+    constexpr int kBlock = 4;
+    struct Block {
+      Coord lo, hi;
+      std::vector<Coord> cells;
+    };
+    std::vector<Block> blocks;
+    {
+      std::vector<std::pair<int64_t, int64_t>> keyed;  // (block key, flipped cell)
+      keyed.reserve(flipped.size());
+      for (const int64_t f : flipped) {
+        const Coord c = topology_.Coords(f);
+        int64_t key = 0;
+        for (int i = 0; i < rank; ++i) key = key * (topology_.Dim(i) / kBlock + 1) + c[i] / kBlock;
+        keyed.emplace_back(key, f);
+      }
+      std::sort(keyed.begin(), keyed.end());
+      for (size_t k = 0; k < keyed.size(); ++k) {
+        if (k == 0 || keyed[k].first != keyed[k - 1].first) {
+          Block b;
+          b.lo.fill(std::numeric_limits<int>::max());
+          b.hi.fill(std::numeric_limits<int>::min());
+          blocks.push_back(std::move(b));
+        }
+        Block& b = blocks.back();
+        const Coord c = topology_.Coords(keyed[k].second);
+        for (int i = 0; i < rank; ++i) {
+          b.lo[i] = std::min(b.lo[i], c[i]);
+          b.hi[i] = std::max(b.hi[i], c[i]);
+        }
+        b.cells.push_back(c);
       }
     }
+    Coord lo{}, hi{};  // bounding box of all flipped cells (not used on periodic axes)
+    lo.fill(std::numeric_limits<int>::max());
+    hi.fill(std::numeric_limits<int>::min());
+    for (const Block& b : blocks) {
+      for (int i = 0; i < rank; ++i) {
+        lo[i] = std::min(lo[i], b.lo[i]);
+        hi[i] = std::max(hi[i], b.hi[i]);
+      }
+    }
+    auto gap2 = [&](const Coord& x, const Coord& box_lo, const Coord& box_hi) {
+      double g2 = 0.0;
+      for (int i = 0; i < rank; ++i) {
+        if (topology_.Periodic(i)) continue;
+        const double g = std::max({0, box_lo[i] - x[i], x[i] - box_hi[i]}) * topology_.Weight(i);
+        g2 += g * g;
+      }
+      return g2;
+    };
     for (size_t w = 0; w < known_.size(); ++w) {
       uint64_t bits = known_[w];
       while (bits != 0) {
@@ -178,19 +219,19 @@ absl::StatusOr<UpdateStats> DeltaMedialAxis::Update(std::span<const float> dista
         if (!(distance_[x] > delta) && !(distance[x] > delta)) continue;
         const double r = static_cast<double>(std::max(distance_[x], distance[x])) + slack;
         const Coord cx = topology_.Coords(x);
-        double gap2 = 0.0;
-        for (int i = 0; i < rank; ++i) {
-          if (topology_.Periodic(i)) continue;
-          const double g = std::max({0, lo[i] - cx[i], cx[i] - hi[i]}) * topology_.Weight(i);
-          gap2 += g * g;
-        }
-        if (gap2 > r * r) continue;
-        for (const Coord& f : fc) {
-          if (topology_.SquaredLength(topology_.Displacement(cx, f)) <= r * r) {
-            Forget(x);
-            break;
+        if (gap2(cx, lo, hi) > r * r) continue;
+        bool stale = false;
+        for (const Block& blk : blocks) {
+          if (gap2(cx, blk.lo, blk.hi) > r * r) continue;
+          for (const Coord& f : blk.cells) {
+            if (topology_.SquaredLength(topology_.Displacement(cx, f)) <= r * r) {
+              stale = true;
+              break;
+            }
           }
+          if (stale) break;
         }
+        if (stale) Forget(x);
       }
     }
   }
