@@ -4,6 +4,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 
 #include "absl/strings/str_cat.h"
@@ -136,18 +137,30 @@ absl::StatusOr<UpdateStats> DeltaMedialAxis::Update(std::span<const float> dista
   std::vector<int64_t> flipped;
   // Memo entries dropped by the kSampled rule keep the old D for their radius, so collect the
   // radius before the maps are overwritten.
-  for (int64_t c = 0; c < topology_.Cells(); ++c) {
-    const float d_old = distance_[c];
-    const float d_new = distance[c];
-    const bool changed = d_old != d_new || nearest_[c] != nearest[c];
-    if (!changed) continue;
-    ++stats.changed_cells;
-    if ((d_old > delta) != (d_new > delta)) flipped.push_back(c);
-    Forget(c);
-    for (int axis = 0; axis < rank; ++axis) {
-      for (int dir = -1; dir <= 1; dir += 2) {
-        const int64_t nb = topology_.Step(c, axis, dir);
-        if (nb >= 0) Forget(nb);
+  // Runs of kRun cells whose D and P are bitwise unchanged are skipped with memcmp (D has no
+  // NaN, so bitwise equal means equal); the others are compared cell by cell.
+  constexpr int64_t kRun = 64;
+  const int64_t cells = topology_.Cells();
+  for (int64_t base = 0; base < cells; base += kRun) {
+    const int64_t end = std::min(cells, base + kRun);
+    const size_t n = static_cast<size_t>(end - base);
+    if (std::memcmp(&distance_[base], &distance[base], n * sizeof(float)) == 0 &&
+        std::memcmp(&nearest_[base], &nearest[base], n * sizeof(int32_t)) == 0) {
+      continue;
+    }
+    for (int64_t c = base; c < end; ++c) {
+      const float d_old = distance_[c];
+      const float d_new = distance[c];
+      const bool changed = d_old != d_new || nearest_[c] != nearest[c];
+      if (!changed) continue;
+      ++stats.changed_cells;
+      if ((d_old > delta) != (d_new > delta)) flipped.push_back(c);
+      Forget(c);
+      for (int axis = 0; axis < rank; ++axis) {
+        for (int dir = -1; dir <= 1; dir += 2) {
+          const int64_t nb = topology_.Step(c, axis, dir);
+          if (nb >= 0) Forget(nb);
+        }
       }
     }
   }
