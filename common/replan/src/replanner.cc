@@ -65,12 +65,14 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
   r.reason = std::string(planning::PlanStatusName(plan.status));
   if (!plan.detail.empty()) absl::StrAppend(&r.reason, ": ", plan.detail);
   if (plan.status != planning::PlanStatus::kSuccess) return stay(r);
-  trajectory::Path fresh{current};
-  for (const Eigen::VectorXd& q : plan.joints) fresh.push_back(q);
-  fresh.push_back(goal);
-  fresh = scene::Densify(g, fresh, 0.5);
-  // Fuse with what is left of the previous path: from its point nearest to the robot on.
-  trajectory::Path path = fresh;
+  const int n = static_cast<int>(current.size());
+  const trajectory::JointLimits limits{Eigen::VectorXd::Constant(n, options_.max_velocity),
+                                       Eigen::VectorXd::Constant(n, options_.max_acceleration)};
+  const trajectory::SpeedParams speed{
+      options_.lambda, options_.d_secu,
+      std::vector<double>(static_cast<size_t>(n), options_.collaborative_max)};
+  // The remainder of the previous path, from its point nearest to the robot on.
+  trajectory::Path rest;
   if (previous_ && previous_->size() > 1) {
     size_t k = 0;
     double best = std::numeric_limits<double>::infinity();
@@ -81,21 +83,47 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
         k = i;
       }
     }
-    trajectory::Path rest(previous_->begin() + static_cast<int64_t>(k), previous_->end());
+    rest.assign(previous_->begin() + static_cast<int64_t>(k), previous_->end());
     rest.front() = current;
-    auto fused = trajectory::FuseTrajectories(rest, fresh, dist, options_.fusion);
-    if (fused.ok()) {
-      path = scene::Densify(g, *fused, 0.5);
-      r.fused = true;
+  }
+  struct Driven {
+    trajectory::Path path;
+    absl::StatusOr<trajectory::TimedTrajectory> timed;
+    bool fused = false;
+  };
+  // A planner path, densified, fused with the remainder and timed.
+  auto drive = [&](const std::vector<Eigen::VectorXd>& states) {
+    trajectory::Path fresh{current};
+    for (const Eigen::VectorXd& q : states) fresh.push_back(q);
+    fresh.push_back(goal);
+    fresh = scene::Densify(g, fresh, 0.5);
+    Driven d{.path = fresh, .timed = absl::UnknownError("not timed"), .fused = false};
+    if (!rest.empty()) {
+      auto fused = trajectory::FuseTrajectories(rest, fresh, dist, options_.fusion);
+      if (fused.ok()) {
+        d.path = scene::Densify(g, *fused, 0.5);
+        d.fused = true;
+      }
+    }
+    d.timed = trajectory::Parametrize(d.path, dist, limits, speed, period_);
+    return d;
+  };
+  Driven chosen = drive(plan.joints);
+  if (chosen.timed.ok() && !plan.raw_joints.empty()) {
+    // Pulled taut only where that costs no speed, on the final trajectory: the raw skeleton
+    // path is driven the same way and kept if it reaches the goal sooner.
+    Driven raw = drive(plan.raw_joints);
+    auto reaches = [](const trajectory::TimedTrajectory& t) { return !t.stopped_early; };
+    if (raw.timed.ok() &&
+        (reaches(*raw.timed) != reaches(*chosen.timed)
+             ? reaches(*raw.timed)
+             : raw.timed->waypoints.back().t < chosen.timed->waypoints.back().t)) {
+      chosen = std::move(raw);
     }
   }
-  const int n = static_cast<int>(current.size());
-  const trajectory::JointLimits limits{Eigen::VectorXd::Constant(n, options_.max_velocity),
-                                       Eigen::VectorXd::Constant(n, options_.max_acceleration)};
-  const trajectory::SpeedParams speed{
-      options_.lambda, options_.d_secu,
-      std::vector<double>(static_cast<size_t>(n), options_.collaborative_max)};
-  auto timed = trajectory::Parametrize(path, dist, limits, speed, period_);
+  auto& timed = chosen.timed;
+  const trajectory::Path& path = chosen.path;
+  r.fused = chosen.fused;
   if (!timed.ok()) {
     r.status = planning::PlanStatus::kInvalidInput;
     r.reason = std::string(timed.status().message());

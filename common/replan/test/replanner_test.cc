@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <numbers>
+#include <random>
 
 namespace ilot::replan {
 namespace {
@@ -96,6 +97,35 @@ TEST(Replanner, AStoppedReplanStaysAndKeepsThePreviousPath) {
   const ReplanResult next = dut->Replan(now, goal);
   ASSERT_EQ(next.status, planning::PlanStatus::kSuccess) << next.reason;
   EXPECT_TRUE(next.fused);
+}
+
+// Pulled taut only where that costs no speed, on the final trajectory: over seeded random discs,
+// the taut replanner's trajectory never takes longer than the raw skeleton one's (+1 ms).
+TEST(Replanner, TautIsNeverSlowerThanRaw) {
+  const auto robot = Scara();
+  const std::vector<uint8_t> none(static_cast<size_t>(robot.CSpaceCells()), 0);
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> pos(30, 110), radius(5, 15);
+  Eigen::VectorXd start(2), goal(2);
+  start << -60 * kDeg, -60 * kDeg;
+  goal << 60 * kDeg, 60 * kDeg;
+  int compared = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    const auto obstacle = Disc(robot, pos(rng), pos(rng), radius(rng));
+    ReplanOptions raw_options;
+    raw_options.taut = false;
+    auto taut = Replanner::Create(robot, {});
+    auto raw = Replanner::Create(robot, raw_options);
+    ASSERT_TRUE(taut.ok() && raw.ok());
+    ASSERT_TRUE(taut->Update(obstacle, none).ok() && raw->Update(obstacle, none).ok());
+    const ReplanResult a = taut->Replan(start, goal), b = raw->Replan(start, goal);
+    ASSERT_EQ(a.status, b.status) << "trial " << trial;
+    if (a.status != planning::PlanStatus::kSuccess) continue;
+    ++compared;
+    EXPECT_LE(a.trajectory.waypoints.back().t, b.trajectory.waypoints.back().t + 1e-3)
+        << "trial " << trial;
+  }
+  EXPECT_GE(compared, 6);
 }
 
 }  // namespace

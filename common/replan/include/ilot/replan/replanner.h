@@ -35,7 +35,8 @@ struct ReplanOptions {
   double max_acceleration = 10.0;     ///< rad/s^2
   int threads = 2;                    ///< distance-map threads
   /// Pull the skeleton path taut where that costs no speed (planning::ShortcutAboveClearance at
-  /// the saturation clearance (collaborative_max / lambda)^2).
+  /// the saturation clearance (collaborative_max / lambda)^2). Checked on the final trajectory:
+  /// the raw skeleton path is fused and timed too, and kept if it reaches the goal sooner.
   bool taut = true;
 };
 
