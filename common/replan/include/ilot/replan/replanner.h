@@ -37,7 +37,8 @@ struct ReplanOptions {
   double max_acceleration = 10.0;     ///< rad/s^2
   int threads = 2;                    ///< distance-map threads
   /// Pull the skeleton path taut where that costs no speed (planning::ShortcutAboveClearance at
-  /// the saturation clearance (collaborative_max / lambda)^2).
+  /// the saturation clearance (collaborative_max / lambda)^2). Checked on the final trajectory:
+  /// the raw skeleton path is fused and timed too, and kept if it reaches the goal sooner.
   bool taut = true;
 };
 
@@ -59,8 +60,11 @@ class Replanner {
   /// New C-space state (uint8 grids in the robot's C-space order, != 0 occupied).
   absl::Status Update(std::span<const uint8_t> obstacle, std::span<const uint8_t> human);
   /// Plans from `current` to `goal` (planning joints). On failure the result holds the reason
-  /// and a trajectory that stays at `current`.
-  ReplanResult Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal);
+  /// and a trajectory that stays at `current`. `stop` (e.g. "a newer C-space update arrived")
+  /// ends the plan early with PlanStatus::kStopped: the result then stays at `current` too, and
+  /// the previous path is kept for the next replan's fusion.
+  ReplanResult Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal,
+                      const planning::StopCondition& stop = {});
   /// Forgets the current path (a new goal starts without fusion).
   void Reset() { previous_.reset(); }
   [[nodiscard]] const scene::CSpaceMaps& maps() const { return maps_; }
