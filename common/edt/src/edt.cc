@@ -37,6 +37,13 @@ constexpr int kDirectLimit = 1024;  // kDirect beyond this length falls back to 
 constexpr int kDirectMaxLen = 1024;
 constexpr int kDirectNoBudgetLen = 128;
 constexpr int64_t kDirectBudget = 32;
+// 2-D grids: columns per unit of the column scan (a 1024-row unit stays in L2), the row-direct
+// kernel's budget (kAuto: the bound on its radius steps per block of kBlock cells, on average
+// over the line, below which it beats the envelope; tuned with `ilot-bench edt`) and the cells
+// per unit of the row pass.
+constexpr int kColumnChunk = 128;
+constexpr int64_t kRowDirectBudget = 48;
+constexpr int64_t kRowUnitCells = 8192;
 
 struct Axis {
   int n = 1;           // cells along the axis
@@ -56,6 +63,7 @@ struct Axis {
 
 struct Plan {
   int rank = 0;
+  bool two_d = false;  // rank 2, axis 0 not periodic: RunPlan2d
   int64_t cells = 0;
   std::vector<Axis> axes;
   int max_ext = 1;
@@ -64,6 +72,7 @@ struct Plan {
 Plan MakePlan(const GridShape& shape, Algorithm algorithm) {
   Plan p;
   p.rank = shape.Rank();
+  p.two_d = p.rank == 2 && (shape.periodic.empty() || !shape.periodic[0]);
   p.axes.resize(static_cast<size_t>(p.rank));
   int64_t stride = 1;
   for (int a = p.rank - 1; a >= 0; --a) {
@@ -77,6 +86,16 @@ Plan MakePlan(const GridShape& shape, Algorithm algorithm) {
     ax.half = ax.periodic ? (ax.n - 1) / 2 : 0;
     ax.ext = ax.n + 2 * ax.half;
     p.max_ext = std::max(p.max_ext, ax.ext);
+    if (p.two_d) {
+      // Axis 0 is the column scan; axis 1 the row pass (RowPass), where kAuto is the row-direct
+      // kernel with a budget on any length (it needs no tables).
+      ax.alg = algorithm == Algorithm::kAuto ? Algorithm::kDirect : algorithm;
+      if (algorithm == Algorithm::kAuto) ax.direct_budget = kRowDirectBudget;
+      if (algorithm == Algorithm::kDirect && ax.n > kDirectLimit) {
+        ax.alg = Algorithm::kFelzenszwalb;
+      }
+      continue;
+    }
     ax.alg = algorithm == Algorithm::kAuto ? ResolveAlgorithm(ax.n) : algorithm;
     if (algorithm == Algorithm::kAuto && ax.alg == Algorithm::kDirect &&
         ax.n > kDirectNoBudgetLen) {
@@ -126,7 +145,10 @@ struct Workspace {
         din(static_cast<size_t>(kBlock * max_ext)),
         dout(static_cast<size_t>(kBlock * max_ext)),
         dnin(static_cast<size_t>(kBlock * max_ext)),
-        dnout(static_cast<size_t>(kBlock * max_ext)) {}
+        dnout(static_cast<size_t>(kBlock * max_ext)),
+        row(static_cast<size_t>(3 * max_ext + 2 * kBlock)),
+        nrow(static_cast<size_t>(3 * max_ext + 2 * kBlock)),
+        last(static_cast<size_t>(kColumnChunk)) {}
   std::vector<float> f;
   std::vector<int32_t> nn;
   std::vector<int> va, vb;
@@ -136,6 +158,11 @@ struct Workspace {
   // kDirect: a block of kBlock lines interleaved, [cell][lane].
   std::vector<float> din, dout;
   std::vector<int32_t> dnin, dnout;
+  // 2-D row pass, kDirect: one line with max_ext cells of +inf padding before and after it
+  // (RowLine), and the per-column state of the column scan.
+  std::vector<float> row;
+  std::vector<int32_t> nrow;
+  std::vector<int> last;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -364,6 +391,19 @@ typedef int32_t VecI __attribute__((vector_size(kBlock * sizeof(int32_t))));
     (w) = m_[0] > m_[1] ? m_[0] : m_[1];                                                        \
   } while (false)
 
+#define ILOT_EDT_HMIN(w, v)                                                                     \
+  do {                                                                                          \
+    VecF m_ = (v);                                                                              \
+    VecF s_ =                                                                                   \
+        __builtin_shufflevector(m_, m_, 8, 9, 10, 11, 12, 13, 14, 15, 0, 1, 2, 3, 4, 5, 6, 7);  \
+    m_ = m_ < s_ ? m_ : s_;                                                                     \
+    s_ = __builtin_shufflevector(m_, m_, 4, 5, 6, 7, 0, 1, 2, 3, 12, 13, 14, 15, 8, 9, 10, 11); \
+    m_ = m_ < s_ ? m_ : s_;                                                                     \
+    s_ = __builtin_shufflevector(m_, m_, 2, 3, 0, 1, 6, 7, 4, 5, 10, 11, 8, 9, 14, 15, 12, 13); \
+    m_ = m_ < s_ ? m_ : s_;                                                                     \
+    (w) = m_[0] < m_[1] ? m_[0] : m_[1];                                                        \
+  } while (false)
+
 static_assert(kBlock == 16, "the shuffles above assume 16 lanes");
 
 // Copies the block (rows of `bw` lanes at stride S) into in[cell][lane], padding lanes with
@@ -482,9 +522,116 @@ int DirectBlockNearest(float* __restrict src, int32_t* __restrict nsrc, int64_t 
   return kDone;
 }
 
+// kDirect along one contiguous line (the row pass of a 2-D grid), kBlock consecutive cells at a
+// time: out[q] = min_r g[q -+ r] + w2 r^2 for r = 0, 1, ... until w2 r^2 reaches the largest
+// current minimum of the block. g[-n, 2n + kBlock) is readable and +inf outside [0, n); n >=
+// kBlock (the last block is shifted back to end at n, recomputing a few cells). A block takes
+// about max_q sqrt(out[q] / w2) + 2 radius steps (see ProfileRow).
+ILOT_EDT_CLONES
+void RowDirect(const float* __restrict g, float* __restrict out, int n, float w2) {
+  for (int q0 = 0; q0 < n; q0 += kBlock) {
+    const int q = std::min(q0, n - kBlock);
+    ILOT_EDT_LOAD(VecF, best, g + q);
+    float worst;
+    ILOT_EDT_HMAX(worst, best);
+    int r = 1;
+    for (; r < n; ++r) {
+      const float c = w2 * static_cast<float>(r * r);
+      if (c >= worst) break;
+      ILOT_EDT_LOAD(VecF, left, g + q - r);
+      ILOT_EDT_LOAD(VecF, right, g + q + r);
+      const VecF vl = left + c;
+      const VecF vr = right + c;
+      best = vl < best ? vl : best;
+      best = vr < best ? vr : best;
+      if ((r & 1) == 0) ILOT_EDT_HMAX(worst, best);
+    }
+    std::memcpy(out + q, &best, sizeof(best));
+  }
+}
+
+// The same with the nearest-obstacle indices (ng padded like g; the padding is never chosen).
+ILOT_EDT_CLONES
+void RowDirectNearest(const float* __restrict g, const int32_t* __restrict ng,
+                      float* __restrict out, int32_t* __restrict nout, int n, float w2) {
+  for (int q0 = 0; q0 < n; q0 += kBlock) {
+    const int q = std::min(q0, n - kBlock);
+    ILOT_EDT_LOAD(VecF, best, g + q);
+    ILOT_EDT_LOAD(VecI, arg, ng + q);
+    float worst;
+    ILOT_EDT_HMAX(worst, best);
+    int r = 1;
+    for (; r < n; ++r) {
+      const float c = w2 * static_cast<float>(r * r);
+      if (c >= worst) break;
+      ILOT_EDT_LOAD(VecF, left, g + q - r);
+      ILOT_EDT_LOAD(VecF, right, g + q + r);
+      ILOT_EDT_LOAD(VecI, nleft, ng + q - r);
+      ILOT_EDT_LOAD(VecI, nright, ng + q + r);
+      const VecF vl = left + c;
+      const VecF vr = right + c;
+      const VecI ltl = vl < best;
+      best = ltl ? vl : best;
+      arg = ltl ? nleft : arg;
+      const VecI ltr = vr < best;
+      best = ltr ? vr : best;
+      arg = ltr ? nright : arg;
+      if ((r & 1) == 0) ILOT_EDT_HMAX(worst, best);
+    }
+    std::memcpy(out + q, &best, sizeof(best));
+    std::memcpy(nout + q, &arg, sizeof(arg));
+  }
+}
+
+// What the row pass needs to know of a line before choosing its kernel (n >= kBlock): its
+// smallest and largest value, how many neighbouring cells differ (about the number of runs the
+// segment kernel would see), and an upper bound of the radius steps RowDirect would take: the
+// distance of a cell of block b is at most u_b = min over blocks c of (sqrt(min_c g / w2) +
+// kBlock - 1 + kBlock |b - c|) (via the smallest value of block c; sqrt(a + x^2) <= sqrt(a) + x),
+// two short sweeps over the block minima.
+struct RowProfile {
+  float lo = kInf;
+  float hi = 0.0F;
+  int changes = 0;
+  int64_t direct_steps = 0;
+};
+
+ILOT_EDT_CLONES
+RowProfile ProfileRow(const float* __restrict f, int n, float inv_w2, float* __restrict u) {
+  RowProfile p;
+  const int blocks = (n + kBlock - 1) / kBlock;
+  VecF vlo = VecF{} + kInf;
+  VecF vhi = VecF{};
+  for (int b = 0; b < blocks; ++b) {
+    ILOT_EDT_LOAD(VecF, v, f + std::min(b * kBlock, n - kBlock));
+    vlo = v < vlo ? v : vlo;
+    vhi = v > vhi ? v : vhi;
+    float m;
+    ILOT_EDT_HMIN(m, v);
+    u[b] = m == kInf ? kInf : std::sqrt(m * inv_w2) + static_cast<float>(kBlock - 1);
+  }
+  ILOT_EDT_HMIN(p.lo, vlo);
+  ILOT_EDT_HMAX(p.hi, vhi);
+  VecI vchg = VecI{};
+  int q = 0;
+  for (; q + kBlock < n; q += kBlock) {
+    ILOT_EDT_LOAD(VecF, a, f + q);
+    ILOT_EDT_LOAD(VecF, b, f + q + 1);
+    vchg -= a != b;
+  }
+  for (int l = 0; l < kBlock; ++l) p.changes += vchg[l];
+  for (; q + 1 < n; ++q) p.changes += f[q] != f[q + 1] ? 1 : 0;
+  const auto step = static_cast<float>(kBlock);
+  for (int b = 1; b < blocks; ++b) u[b] = std::min(u[b], u[b - 1] + step);
+  for (int b = blocks - 2; b >= 0; --b) u[b] = std::min(u[b], u[b + 1] + step);
+  const auto cap = static_cast<float>(n);
+  float steps = 0.0F;
+  for (int b = 0; b < blocks; ++b) steps += std::min(u[b], cap) + 2.0F;
+  p.direct_steps = static_cast<int64_t>(steps);
+  return p;
+}
+
 #undef ILOT_EDT_GATHER
-#undef ILOT_EDT_LOAD
-#undef ILOT_EDT_HMAX
 
 // One strided pass of axis `ax` over the lines starting at base + j, j in [j0, j1), for every
 // outer block o in [0, outer): line start = base + o * n * stride + j.
@@ -675,10 +822,282 @@ void Work(Job& job) {
   }
 }
 
+// ---------------------------------------------------------------------------------------------
+// 2-D grids with a non-periodic axis 0 (images, planar C-spaces): phase 1 is a two-sweep scan
+// DOWN the columns, vectorised across a chunk of neighbouring columns (every access is
+// row-contiguous, no gather), phase 2 the exact 1-D pass along the contiguous rows, in place:
+// FH, segments, or (kAuto, kDirect) the row-direct SIMD kernel with a budget that hands an
+// expensive row to FH.
+
+// Column scan of columns [j0, j1) (j1 - j0 <= kColumnChunk) of a grid of rows of `w` cells:
+// down the rows, last = the row of the last obstacle at or above (-kFar: none), kept as the
+// distance i - last in d2 (or, with nearest, as that row in `near`); then up the rows, last =
+// the next obstacle at or below (kFar: none), and the nearer of the two (the upper on a tie).
+// kBlock columns at a time in vector registers (explicitly: GCC does not if-convert the
+// selects of the plain loop), the remaining columns one by one.
+typedef uint8_t VecB __attribute__((vector_size(kBlock)));
+
+ILOT_EDT_CLONES
+void ColumnScanDist(const uint8_t* __restrict obs, float* __restrict d2, int n, int64_t w,
+                    int64_t j0, int cw, float w2, int* __restrict last) {
+  const int vec_end = cw / kBlock * kBlock;
+  const VecI none_below = VecI{} + kFar;
+  for (int l = 0; l < cw; ++l) last[l] = -kFar;
+  for (int i = 0; i < n; ++i) {
+    const uint8_t* o = obs + i * w + j0;
+    float* d = d2 + i * w + j0;
+    const VecI vi = VecI{} + i;
+    for (int l = 0; l < vec_end; l += kBlock) {
+      ILOT_EDT_LOAD(VecB, ob, o + l);
+      ILOT_EDT_LOAD(VecI, prev, last + l);
+      const VecI p = __builtin_convertvector(ob, VecI) != 0 ? vi : prev;
+      std::memcpy(last + l, &p, sizeof(p));
+      const VecF dist = __builtin_convertvector(vi - p, VecF);
+      std::memcpy(d + l, &dist, sizeof(dist));
+    }
+    for (int l = vec_end; l < cw; ++l) {
+      if (o[l] != 0) last[l] = i;
+      d[l] = static_cast<float>(i - last[l]);
+    }
+  }
+  for (int l = 0; l < cw; ++l) last[l] = kFar;
+  for (int i = n - 1; i >= 0; --i) {
+    const uint8_t* o = obs + i * w + j0;
+    float* d = d2 + i * w + j0;
+    const VecI vi = VecI{} + i;
+    for (int l = 0; l < vec_end; l += kBlock) {
+      ILOT_EDT_LOAD(VecB, ob, o + l);
+      ILOT_EDT_LOAD(VecI, prev, last + l);
+      ILOT_EDT_LOAD(VecF, upf, d + l);
+      const VecI p = __builtin_convertvector(ob, VecI) != 0 ? vi : prev;
+      std::memcpy(last + l, &p, sizeof(p));
+      const VecI up = __builtin_convertvector(upf, VecI);
+      const VecI down = p - vi;
+      const VecI dd = up < down ? up : down;
+      const VecI cap = VecI{} + (1 << 15);  // no overflow below; >= kFar / 2 means none
+      const VecI dc = dd < cap ? dd : cap;
+      const VecF sq = __builtin_convertvector(dc * dc, VecF) * w2;
+      const VecF inf = VecF{} + kInf;
+      const VecF res = dd >= none_below / 2 ? inf : sq;
+      std::memcpy(d + l, &res, sizeof(res));
+    }
+    for (int l = vec_end; l < cw; ++l) {
+      if (o[l] != 0) last[l] = i;
+      const int dd = std::min(static_cast<int>(d[l]), last[l] - i);
+      d[l] = dd >= kFar / 2 ? kInf : w2 * static_cast<float>(dd * dd);
+    }
+  }
+}
+
+ILOT_EDT_CLONES
+void ColumnScanNearest(const uint8_t* __restrict obs, float* __restrict d2,
+                       int32_t* __restrict near, int n, int64_t w, int64_t j0, int cw, float w2,
+                       int* __restrict last) {
+  const int vec_end = cw / kBlock * kBlock;
+  const auto wi = static_cast<int32_t>(w);
+  VecI lane{};
+  for (int l = 0; l < kBlock; ++l) lane[l] = l;
+  for (int l = 0; l < cw; ++l) last[l] = -kFar;
+  for (int i = 0; i < n; ++i) {
+    const uint8_t* o = obs + i * w + j0;
+    int32_t* nr = near + i * w + j0;
+    const VecI vi = VecI{} + i;
+    for (int l = 0; l < vec_end; l += kBlock) {
+      ILOT_EDT_LOAD(VecB, ob, o + l);
+      ILOT_EDT_LOAD(VecI, prev, last + l);
+      const VecI p = __builtin_convertvector(ob, VecI) != 0 ? vi : prev;
+      std::memcpy(last + l, &p, sizeof(p));
+      std::memcpy(nr + l, &p, sizeof(p));
+    }
+    for (int l = vec_end; l < cw; ++l) {
+      if (o[l] != 0) last[l] = i;
+      nr[l] = last[l];
+    }
+  }
+  for (int l = 0; l < cw; ++l) last[l] = kFar;
+  for (int i = n - 1; i >= 0; --i) {
+    const uint8_t* o = obs + i * w + j0;
+    float* d = d2 + i * w + j0;
+    int32_t* nr = near + i * w + j0;
+    const VecI vi = VecI{} + i;
+    for (int l = 0; l < vec_end; l += kBlock) {
+      ILOT_EDT_LOAD(VecB, ob, o + l);
+      ILOT_EDT_LOAD(VecI, prev, last + l);
+      ILOT_EDT_LOAD(VecI, above, nr + l);
+      const VecI p = __builtin_convertvector(ob, VecI) != 0 ? vi : prev;
+      std::memcpy(last + l, &p, sizeof(p));
+      const VecI up = vi - above;
+      const VecI down = p - vi;
+      const VecI dd = up < down ? up : down;
+      const VecI cap = VecI{} + (1 << 15);
+      const VecI dc = dd < cap ? dd : cap;
+      const VecF sq = __builtin_convertvector(dc * dc, VecF) * w2;
+      const VecI none = dd >= (VecI{} + kFar / 2);
+      const VecF inf = VecF{} + kInf;
+      const VecF res = none ? inf : sq;
+      std::memcpy(d + l, &res, sizeof(res));
+      // The row of the nearer one; 0 when there is none (no overflow), then -1.
+      const VecI src = none ? VecI{} : (down < up ? p : above);
+      const VecI idx = none ? VecI{} - 1 : src * wi + (static_cast<int32_t>(j0) + l) + lane;
+      std::memcpy(nr + l, &idx, sizeof(idx));
+    }
+    for (int l = vec_end; l < cw; ++l) {
+      if (o[l] != 0) last[l] = i;
+      const int up = i - nr[l];
+      const int down = last[l] - i;
+      const int dd = std::min(up, down);
+      if (dd >= kFar / 2) {
+        d[l] = kInf;
+        nr[l] = -1;
+        continue;
+      }
+      d[l] = w2 * static_cast<float>(dd * dd);
+      nr[l] = (down < up ? last[l] : nr[l]) * wi + static_cast<int32_t>(j0) + l;
+    }
+  }
+}
+
+template <bool kNearest>
+void ColumnScan(const uint8_t* obs, float* d2, int32_t* near, const Axis& ax, int64_t w, int64_t j0,
+                int64_t j1, int* last) {
+  const int cw = static_cast<int>(j1 - j0);
+  if constexpr (kNearest) {
+    ColumnScanNearest(obs, d2, near, ax.n, w, j0, cw, ax.w2, last);
+  } else {
+    ColumnScanDist(obs, d2, ax.n, w, j0, cw, ax.w2, last);
+  }
+}
+
+// Row pass over rows [r0, r1) of axis-1 lines (n cells each, contiguous), in place. kAuto
+// (direct_budget >= 0) picks per row from ProfileRow: the direct kernel when its step bound is
+// within the budget, else segments when runs of equal values make the line much shorter, else FH.
+template <bool kNearest>
+void RowPass(float* d2, int32_t* near, const Axis& ax, int64_t r0, int64_t r1, Workspace& ws) {
+  const int n = ax.n;
+  const float w2 = ax.w2;
+  const bool can_direct =
+      !ax.periodic && n >= kBlock && (ax.alg == Algorithm::kDirect || ax.direct_budget >= 0);
+  const bool choose = ax.direct_budget >= 0;
+  float* g = ws.row.data() + n;
+  int32_t* ng = ws.nrow.data() + n;
+  if (can_direct) {
+    std::fill(g - n, g, kInf);
+    std::fill(g + n, g + 2 * n + kBlock, kInf);
+    if constexpr (kNearest) {
+      std::fill(ng - n, ng, -1);
+      std::fill(ng + n, ng + 2 * n + kBlock, -1);
+    }
+  }
+  const int64_t budget = ax.direct_budget * ((n + kBlock - 1) / kBlock);
+  for (int64_t r = r0; r < r1; ++r) {
+    float* f = d2 + r * n;
+    int32_t* nn = kNearest ? near + r * n : nullptr;
+    RowProfile prof;
+    if (n >= kBlock) {
+      prof = ProfileRow(f, n, 1.0F / w2, ws.key.data());
+    } else {
+      for (int i = 0; i < n; ++i) {
+        prof.lo = std::min(prof.lo, f[i]);
+        prof.hi = std::max(prof.hi, f[i]);
+      }
+    }
+    // All +inf (no obstacle anywhere) or all 0 (a row of obstacles): the pass is the identity.
+    if (prof.lo == kInf || prof.hi == 0.0F) continue;
+    Algorithm alg = ax.alg;
+    if (choose) {
+      alg = can_direct && prof.direct_steps <= budget ? Algorithm::kDirect
+            : prof.changes * 4 < n * 3                ? Algorithm::kSegments
+                                                      : Algorithm::kFelzenszwalb;
+    }
+    if (ax.periodic) {
+      // The line unrolled to [-half, n + half) in the envelope buffer (see the file comment).
+      float* line = ws.f.data();
+      int32_t* nline = ws.nn.data();
+      const int e0 = ax.half;
+      std::copy(f, f + n, line + e0);
+      std::copy(f + n - e0, f + n, line);
+      std::copy(f, f + e0, line + e0 + n);
+      if constexpr (kNearest) {
+        std::copy(nn, nn + n, nline + e0);
+        std::copy(nn + n - e0, nn + n, nline);
+        std::copy(nn, nn + e0, nline + e0 + n);
+      }
+      if (alg == Algorithm::kSegments) {
+        SegLine<kNearest>(line, nline, ax.ext, e0, n, w2, ws);
+      } else {
+        FhLine<kNearest>(line, nline, ax.ext, e0, n, w2, ws);
+      }
+      std::copy(line + e0, line + e0 + n, f);
+      if constexpr (kNearest) std::copy(nline + e0, nline + e0 + n, nn);
+      continue;
+    }
+    if (alg == Algorithm::kDirect && can_direct) {
+      std::copy(f, f + n, g);
+      if constexpr (kNearest) {
+        std::copy(nn, nn + n, ng);
+        RowDirectNearest(g, ng, f, nn, n, w2);
+      } else {
+        RowDirect(g, f, n, w2);
+      }
+    } else if (alg == Algorithm::kSegments) {
+      SegLine<kNearest>(f, nn, n, 0, n, w2, ws);
+    } else {
+      FhLine<kNearest>(f, nn, n, 0, n, w2, ws);
+    }
+  }
+}
+
+#undef ILOT_EDT_LOAD
+#undef ILOT_EDT_HMAX
+#undef ILOT_EDT_HMIN
+
+template <bool kNearest, class Finish>
+void RunPlan2d(const Plan& plan, std::span<const MapRef> maps, int threads, const Finish& finish) {
+  const Axis& a0 = plan.axes[0];
+  const Axis& a1 = plan.axes[1];
+  const int64_t w = a1.n;
+  const int64_t rows = a0.n;
+  // Phase 1: chunks of columns (at least kColumnChunk / 2 wide unless the grid is narrower).
+  const int64_t col_units = (w + kColumnChunk - 1) / kColumnChunk;
+  const int64_t col_chunk = (w + col_units - 1) / col_units;
+  // Phase 2: groups of rows of about kRowUnitCells cells.
+  const int64_t row_group = std::max<int64_t>(1, kRowUnitCells / w);
+  auto job = std::make_shared<Job>();
+  job->max_ext = plan.max_ext;
+  job->units[0] = col_units;
+  job->units[1] = (rows + row_group - 1) / row_group;
+  job->run = [&](int phase, int64_t u, Workspace& ws) {
+    if (phase == 0) {
+      const int64_t j0 = u * col_chunk;
+      const int64_t j1 = std::min(w, j0 + col_chunk);
+      for (const MapRef& map : maps) {
+        ColumnScan<kNearest>(map.obstacle, map.d2, map.nearest, a0, w, j0, j1, ws.last.data());
+      }
+      return;
+    }
+    const int64_t r0 = u * row_group;
+    const int64_t r1 = std::min(rows, r0 + row_group);
+    for (const MapRef& map : maps) RowPass<kNearest>(map.d2, map.nearest, a1, r0, r1, ws);
+    finish(r0 * w, (r1 - r0) * w);
+  };
+  // Threads only when each gets enough work to pay for the hand-over (~64k cells).
+  const int64_t worth =
+      std::max<int64_t>(1, plan.cells * static_cast<int64_t>(maps.size()) / 65536);
+  const int helpers = static_cast<int>(std::min<int64_t>(
+      {static_cast<int64_t>(threads) - 1, worth - 1, std::min(job->units[0], job->units[1]) - 1}));
+  if (helpers > 0) util::PostToHelpers(helpers, [job] { Work(*job); });
+  Work(*job);
+  WaitFor(job->done[1], job->units[1]);
+}
+
 // Runs every pass for all `maps` and calls finish(begin, count) on each final contiguous run of
 // cells (after the last pass of every map has produced it).
 template <bool kNearest, class Finish>
 void RunPlan(const Plan& plan, std::span<const MapRef> maps, int threads, const Finish& finish) {
+  if (plan.two_d) {
+    RunPlan2d<kNearest>(plan, maps, threads, finish);
+    return;
+  }
   if (plan.rank == 1) {
     Workspace& ws = ThreadWorkspace(plan.max_ext);
     for (const MapRef& map : maps) SlabPasses<kNearest>(plan, map, 0, plan.cells, ws);
@@ -794,6 +1213,10 @@ Algorithm ResolveAlgorithm(int n) {
 }
 
 Algorithm ResolveAlgorithm(const GridShape& shape) {
+  // 2-D with axis 0 not periodic: the row pass uses the row-direct kernel (see RunPlan2d).
+  if (shape.Rank() == 2 && (shape.periodic.empty() || !shape.periodic[0])) {
+    return Algorithm::kDirect;
+  }
   int longest = 1;
   for (int a = 0; a + 1 < shape.Rank(); ++a)
     longest = std::max(longest, shape.dims[static_cast<size_t>(a)]);
