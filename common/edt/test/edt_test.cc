@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <limits>
 #include <random>
 #include <string>
@@ -242,6 +244,35 @@ TEST_P(EdtContract, LongAxesUseEveryKernel) {
         auto grid = RandomGrid(shape, Pattern::kPixels, density, rng);
         grid[rng() % grid.size()] = 1;
         CheckExact(shape, grid);
+        if (HasFatalFailure()) return;
+      }
+    }
+  }
+}
+
+TEST_P(EdtContract, TwoDimensionalRowsOfEveryKind) {
+  // 2-D grids (column scan, then the row pass): kAuto picks the direct kernel on dense rows,
+  // segments on rows with long runs (boxes) and FH on rows of distinct values far from any
+  // obstacle (one obstacle); rows that are not a multiple of the 16-cell block or shorter than
+  // it, weights on both axes, a wrapping row axis, a full row of obstacles, rows without any.
+  std::mt19937 rng(808);
+  for (const std::vector<int>& dims :
+       {std::vector<int>{23, 301}, std::vector<int>{40, 16}, std::vector<int>{7, 17},
+        std::vector<int>{300, 24}, std::vector<int>{5, 9}}) {
+    for (const bool wrap : {false, true}) {
+      for (const bool weighted : {false, true}) {
+        GridShape shape{.dims = dims,
+                        .periodic = {false, wrap},
+                        .weights = weighted ? std::vector<float>{2, 3} : std::vector<float>{}};
+        CheckExact(shape, RandomGrid(shape, Pattern::kPixels, 0.3, rng));
+        CheckExact(shape, RandomGrid(shape, Pattern::kBoxes, 0.5, rng));
+        auto sparse = RandomGrid(shape, Pattern::kPixels, 0.0, rng);
+        sparse[rng() % sparse.size()] = 1;
+        CheckExact(shape, sparse);
+        auto full_row = sparse;
+        const auto mid = static_cast<std::ptrdiff_t>(dims[1]) * (dims[0] / 2);
+        std::fill(full_row.begin() + mid, full_row.begin() + mid + dims[1], 1);
+        CheckExact(shape, full_row);
         if (HasFatalFailure()) return;
       }
     }
