@@ -4,6 +4,11 @@
 // gather kBlock neighbouring lines into a line buffer (transposed), run the 1-D lower envelope
 // in place and scatter back; or (kDirect) run a SIMD min-plus over 16 neighbouring lines at
 // once, branch-free, which beats the envelope on the short axes of C-space grids.
+// 2-D with axis 0 not periodic (RunPlan2d): the two-sweep scan runs DOWN the columns instead,
+// vectorised across neighbouring columns (row-contiguous, no gather), and the exact pass runs
+// along the contiguous rows in place, no transposition; kAuto picks that row's kernel from
+// ProfileRow. (The strided FH of the general path was 2-3x slower there, and the column-direct
+// kernel with its n^2 candidate tables far slower on 1024-row images.)
 // Periodic axes: the envelope runs on the line unrolled to [-h, n + h), h = (n - 1) / 2: the
 // wrapped distance min(|q - p|, n - |q - p|) <= h is attained by an image p - n, p or p + n
 // inside that window for every q in [0, n), so the envelope over the window is exact (the test
@@ -524,9 +529,9 @@ int DirectBlockNearest(float* __restrict src, int32_t* __restrict nsrc, int64_t 
 
 // kDirect along one contiguous line (the row pass of a 2-D grid), kBlock consecutive cells at a
 // time: out[q] = min_r g[q -+ r] + w2 r^2 for r = 0, 1, ... until w2 r^2 reaches the largest
-// current minimum of the block. g[-n, 2n + kBlock) is readable and +inf outside [0, n); n >=
-// kBlock (the last block is shifted back to end at n, recomputing a few cells). A block takes
-// about max_q sqrt(out[q] / w2) + 2 radius steps (see ProfileRow).
+// current minimum of the block. g[-n, 2n + kBlock) is readable: +inf outside [0, n), or copies
+// of the line on a wrapping axis. n >= kBlock (the last block is shifted back to end at n,
+// recomputing a few cells). A block takes about max_q sqrt(out[q] / w2) + 2 radius steps.
 ILOT_EDT_CLONES
 void RowDirect(const float* __restrict g, float* __restrict out, int n, float w2) {
   for (int q0 = 0; q0 < n; q0 += kBlock) {
@@ -975,12 +980,11 @@ template <bool kNearest>
 void RowPass(float* d2, int32_t* near, const Axis& ax, int64_t r0, int64_t r1, Workspace& ws) {
   const int n = ax.n;
   const float w2 = ax.w2;
-  const bool can_direct =
-      !ax.periodic && n >= kBlock && (ax.alg == Algorithm::kDirect || ax.direct_budget >= 0);
+  const bool can_direct = n >= kBlock && (ax.alg == Algorithm::kDirect || ax.direct_budget >= 0);
   const bool choose = ax.direct_budget >= 0;
   float* g = ws.row.data() + n;
   int32_t* ng = ws.nrow.data() + n;
-  if (can_direct) {
+  if (can_direct && !ax.periodic) {
     std::fill(g - n, g, kInf);
     std::fill(g + n, g + 2 * n + kBlock, kInf);
     if constexpr (kNearest) {
@@ -1009,6 +1013,28 @@ void RowPass(float* d2, int32_t* near, const Axis& ax, int64_t r0, int64_t r1, W
             : prof.changes * 4 < n * 3                ? Algorithm::kSegments
                                                       : Algorithm::kFelzenszwalb;
     }
+    if (alg == Algorithm::kDirect && can_direct) {
+      // A wrapping row is padded with its own copies: the direct kernel meets every cell first
+      // at its minimum-image distance (r <= n / 2), and later images only cost more.
+      std::copy(f, f + n, g);
+      if (ax.periodic) {
+        std::copy(f, f + n, g - n);
+        std::copy(f, f + n, g + n);
+        std::copy(f, f + kBlock, g + 2 * n);
+      }
+      if constexpr (kNearest) {
+        std::copy(nn, nn + n, ng);
+        if (ax.periodic) {
+          std::copy(nn, nn + n, ng - n);
+          std::copy(nn, nn + n, ng + n);
+          std::copy(nn, nn + kBlock, ng + 2 * n);
+        }
+        RowDirectNearest(g, ng, f, nn, n, w2);
+      } else {
+        RowDirect(g, f, n, w2);
+      }
+      continue;
+    }
     if (ax.periodic) {
       // The line unrolled to [-half, n + half) in the envelope buffer (see the file comment).
       float* line = ws.f.data();
@@ -1031,15 +1057,7 @@ void RowPass(float* d2, int32_t* near, const Axis& ax, int64_t r0, int64_t r1, W
       if constexpr (kNearest) std::copy(nline + e0, nline + e0 + n, nn);
       continue;
     }
-    if (alg == Algorithm::kDirect && can_direct) {
-      std::copy(f, f + n, g);
-      if constexpr (kNearest) {
-        std::copy(nn, nn + n, ng);
-        RowDirectNearest(g, ng, f, nn, n, w2);
-      } else {
-        RowDirect(g, f, n, w2);
-      }
-    } else if (alg == Algorithm::kSegments) {
+    if (alg == Algorithm::kSegments) {
       SegLine<kNearest>(f, nn, n, 0, n, w2, ws);
     } else {
       FhLine<kNearest>(f, nn, n, 0, n, w2, ws);

@@ -3,6 +3,10 @@
 // THESIS-DIGEST.md §4: Felzenszwalb-Huttenlocher separable lower envelope of parabolas, and the
 // thesis's segment optimisation (runs of equal g become one flat segment); both are kept, plus a
 // SIMD direct min-plus for short axes (kDirect), and kAuto chooses per axis from `ilot-bench edt`.
+// 2-D grids whose axis 0 does not wrap (images, planar C-spaces) take their own path: a
+// vectorised two-sweep scan down the columns, then the row pass in place along the contiguous
+// rows, where kAuto chooses per row (direct when a cheap bound on its work is small, else
+// segments when the row has long runs of equal values, else FH).
 //
 //   ilot::edt::GridShape shape{.dims = {20, 19, 36, 16}, .periodic = {false, false, true, false}};
 //   std::vector<float> d2(shape.Cells());
@@ -80,9 +84,10 @@ absl::Status AdaptiveDistance(const GridShape& shape, std::span<const uint8_t> o
                               const Options& options = {});
 
 /// The algorithm kAuto uses for the strided passes of an axis of `n` cells (never kAuto).
-/// The last (contiguous) axis always uses a two-sweep 1-D scan.
+/// The last (contiguous) axis always uses a two-sweep 1-D scan (on the 2-D path: axis 0).
 [[nodiscard]] Algorithm ResolveAlgorithm(int n);
-/// The algorithm kAuto uses for most cells of `shape` (that of its longest strided axis).
+/// The algorithm kAuto uses for most cells of `shape` (that of its longest strided axis; on the
+/// 2-D path kDirect, the row pass's first choice).
 [[nodiscard]] Algorithm ResolveAlgorithm(const GridShape& shape);
 
 /// Checks `shape` (rank, dims, weights, periodic flags, cell count fits int32).
