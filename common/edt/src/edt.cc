@@ -42,12 +42,14 @@ constexpr int kDirectLimit = 1024;  // kDirect beyond this length falls back to 
 constexpr int kDirectMaxLen = 1024;
 constexpr int kDirectNoBudgetLen = 128;
 constexpr int64_t kDirectBudget = 32;
-// 2-D grids: columns per unit of the column scan (a 1024-row unit stays in L2), the row-direct
-// kernel's budget (kAuto: the bound on its radius steps per block of kBlock cells, on average
-// over the line, below which it beats the envelope; tuned with `ilot-bench edt`) and the cells
-// per unit of the row pass.
+// 2-D grids: columns per unit of the column scan (a 1024-row unit stays in L2), the cost model
+// of kAuto's choice per row (in radius steps of the row-direct kernel, from `ilot-bench edt`:
+// random images go direct, rows across filled shapes to segments, long free rows to FH) and the
+// cells per unit of the row pass.
 constexpr int kColumnChunk = 128;
-constexpr int64_t kRowDirectBudget = 48;
+constexpr int64_t kFhStepsPerCell = 3;
+constexpr int64_t kSegStepsPerCell = 1;
+constexpr int64_t kSegStepsPerRun = 4;
 constexpr int64_t kRowUnitCells = 8192;
 
 struct Axis {
@@ -62,6 +64,7 @@ struct Axis {
   // direct_budget: candidates per cell (on average over a block) before handing the block to
   // FH; < 0 = never (explicit kDirect).
   int64_t direct_budget = -1;
+  bool choose_per_row = false;  // 2-D row pass under kAuto: RowPass picks each row's kernel
   std::vector<int> order_p;
   std::vector<float> order_d2;
 };
@@ -95,7 +98,7 @@ Plan MakePlan(const GridShape& shape, Algorithm algorithm) {
       // Axis 0 is the column scan; axis 1 the row pass (RowPass), where kAuto is the row-direct
       // kernel with a budget on any length (it needs no tables).
       ax.alg = algorithm == Algorithm::kAuto ? Algorithm::kDirect : algorithm;
-      if (algorithm == Algorithm::kAuto) ax.direct_budget = kRowDirectBudget;
+      ax.choose_per_row = algorithm == Algorithm::kAuto;
       if (algorithm == Algorithm::kDirect && ax.n > kDirectLimit) {
         ax.alg = Algorithm::kFelzenszwalb;
       }
@@ -974,14 +977,14 @@ void ColumnScan(const uint8_t* obs, float* d2, int32_t* near, const Axis& ax, in
 }
 
 // Row pass over rows [r0, r1) of axis-1 lines (n cells each, contiguous), in place. kAuto
-// (direct_budget >= 0) picks per row from ProfileRow: the direct kernel when its step bound is
-// within the budget, else segments when runs of equal values make the line much shorter, else FH.
+// (choose_per_row) picks per row from ProfileRow and the cost model above: the direct kernel
+// when its step bound is the cheapest, else segments or FH, whichever is estimated cheaper.
 template <bool kNearest>
 void RowPass(float* d2, int32_t* near, const Axis& ax, int64_t r0, int64_t r1, Workspace& ws) {
   const int n = ax.n;
   const float w2 = ax.w2;
-  const bool can_direct = n >= kBlock && (ax.alg == Algorithm::kDirect || ax.direct_budget >= 0);
-  const bool choose = ax.direct_budget >= 0;
+  const bool choose = ax.choose_per_row;
+  const bool can_direct = n >= kBlock && (ax.alg == Algorithm::kDirect || choose);
   float* g = ws.row.data() + n;
   int32_t* ng = ws.nrow.data() + n;
   if (can_direct && !ax.periodic) {
@@ -992,7 +995,6 @@ void RowPass(float* d2, int32_t* near, const Axis& ax, int64_t r0, int64_t r1, W
       std::fill(ng + n, ng + 2 * n + kBlock, -1);
     }
   }
-  const int64_t budget = ax.direct_budget * ((n + kBlock - 1) / kBlock);
   for (int64_t r = r0; r < r1; ++r) {
     float* f = d2 + r * n;
     int32_t* nn = kNearest ? near + r * n : nullptr;
@@ -1009,9 +1011,13 @@ void RowPass(float* d2, int32_t* near, const Axis& ax, int64_t r0, int64_t r1, W
     if (prof.lo == kInf || prof.hi == 0.0F) continue;
     Algorithm alg = ax.alg;
     if (choose) {
-      alg = can_direct && prof.direct_steps <= budget ? Algorithm::kDirect
-            : prof.changes * 4 < n * 3                ? Algorithm::kSegments
-                                                      : Algorithm::kFelzenszwalb;
+      // Costs in radius steps of the direct kernel (about 5 ns on a 16-cell block; FH costs ~3
+      // per cell, segments ~1 per cell plus ~4 per run).
+      const int64_t fh = kFhStepsPerCell * n;
+      const int64_t seg = kSegStepsPerCell * n + kSegStepsPerRun * prof.changes;
+      alg = can_direct && prof.direct_steps <= std::min(fh, seg) ? Algorithm::kDirect
+            : seg < fh                                           ? Algorithm::kSegments
+                                                                 : Algorithm::kFelzenszwalb;
     }
     if (alg == Algorithm::kDirect && can_direct) {
       // A wrapping row is padded with its own copies: the direct kernel meets every cell first
