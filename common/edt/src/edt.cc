@@ -95,8 +95,8 @@ Plan MakePlan(const GridShape& shape, Algorithm algorithm) {
     ax.ext = ax.n + 2 * ax.half;
     p.max_ext = std::max(p.max_ext, ax.ext);
     if (p.two_d) {
-      // Axis 0 is the column scan; axis 1 the row pass (RowPass), where kAuto is the row-direct
-      // kernel with a budget on any length (it needs no tables).
+      // Axis 0 is the column scan; axis 1 the row pass (RowPass), where kAuto chooses the kernel
+      // per row (the row-direct kernel needs no tables, so any length may use it).
       ax.alg = algorithm == Algorithm::kAuto ? Algorithm::kDirect : algorithm;
       ax.choose_per_row = algorithm == Algorithm::kAuto;
       if (algorithm == Algorithm::kDirect && ax.n > kDirectLimit) {
@@ -166,8 +166,8 @@ struct Workspace {
   // kDirect: a block of kBlock lines interleaved, [cell][lane].
   std::vector<float> din, dout;
   std::vector<int32_t> dnin, dnout;
-  // 2-D row pass, kDirect: one line with max_ext cells of +inf padding before and after it
-  // (RowLine), and the per-column state of the column scan.
+  // 2-D row pass, kDirect: one line with padding before and after it (RowDirect), and the
+  // per-column state of the column scan.
   std::vector<float> row;
   std::vector<int32_t> nrow;
   std::vector<int> last;
@@ -356,7 +356,8 @@ bool ScanLine(const uint8_t* obs, float* d2, int32_t* near, const Axis& ax, int3
     const int dl = i - pos[i];
     const int dr = p - i;
     const int d = std::min(dl, dr);
-    d2[i] = w2 * static_cast<float>(d * d);
+    const auto fd = static_cast<float>(d);  // no int overflow on lines longer than 46340
+    d2[i] = w2 * (fd * fd);
     if constexpr (kNearest) {
       int src = dr < dl ? p : pos[i];
       src = src < 0 ? src + n : (src >= n ? src - n : src);
@@ -544,7 +545,8 @@ void RowDirect(const float* __restrict g, float* __restrict out, int n, float w2
     ILOT_EDT_HMAX(worst, best);
     int r = 1;
     for (; r < n; ++r) {
-      const float c = w2 * static_cast<float>(r * r);
+      const auto fr = static_cast<float>(r);  // fr * fr rounds r^2 once, like float(r * r)
+      const float c = w2 * (fr * fr);
       if (c >= worst) break;
       ILOT_EDT_LOAD(VecF, left, g + q - r);
       ILOT_EDT_LOAD(VecF, right, g + q + r);
@@ -570,7 +572,8 @@ void RowDirectNearest(const float* __restrict g, const int32_t* __restrict ng,
     ILOT_EDT_HMAX(worst, best);
     int r = 1;
     for (; r < n; ++r) {
-      const float c = w2 * static_cast<float>(r * r);
+      const auto fr = static_cast<float>(r);  // fr * fr rounds r^2 once, like float(r * r)
+      const float c = w2 * (fr * fr);
       if (c >= worst) break;
       ILOT_EDT_LOAD(VecF, left, g + q - r);
       ILOT_EDT_LOAD(VecF, right, g + q + r);
@@ -882,9 +885,10 @@ void ColumnScanDist(const uint8_t* __restrict obs, float* __restrict d2, int n, 
       const VecI up = __builtin_convertvector(upf, VecI);
       const VecI down = p - vi;
       const VecI dd = up < down ? up : down;
-      const VecI cap = VecI{} + (1 << 15);  // no overflow below; >= kFar / 2 means none
+      const VecI cap = VecI{} + (1 << 24);  // exact in float; >= kFar / 2 means none
       const VecI dc = dd < cap ? dd : cap;
-      const VecF sq = __builtin_convertvector(dc * dc, VecF) * w2;
+      const VecF df = __builtin_convertvector(dc, VecF);
+      const VecF sq = w2 * (df * df);  // d^2 rounded once, as w2 * float(d * d) would
       const VecF inf = VecF{} + kInf;
       const VecF res = dd >= none_below / 2 ? inf : sq;
       std::memcpy(d + l, &res, sizeof(res));
@@ -892,7 +896,8 @@ void ColumnScanDist(const uint8_t* __restrict obs, float* __restrict d2, int n, 
     for (int l = vec_end; l < cw; ++l) {
       if (o[l] != 0) last[l] = i;
       const int dd = std::min(static_cast<int>(d[l]), last[l] - i);
-      d[l] = dd >= kFar / 2 ? kInf : w2 * static_cast<float>(dd * dd);
+      const auto df = static_cast<float>(dd);
+      d[l] = dd >= kFar / 2 ? kInf : w2 * (df * df);
     }
   }
 }
@@ -937,9 +942,10 @@ void ColumnScanNearest(const uint8_t* __restrict obs, float* __restrict d2,
       const VecI up = vi - above;
       const VecI down = p - vi;
       const VecI dd = up < down ? up : down;
-      const VecI cap = VecI{} + (1 << 15);
+      const VecI cap = VecI{} + (1 << 24);
       const VecI dc = dd < cap ? dd : cap;
-      const VecF sq = __builtin_convertvector(dc * dc, VecF) * w2;
+      const VecF df = __builtin_convertvector(dc, VecF);
+      const VecF sq = w2 * (df * df);
       const VecI none = dd >= (VecI{} + kFar / 2);
       const VecF inf = VecF{} + kInf;
       const VecF res = none ? inf : sq;
@@ -959,7 +965,8 @@ void ColumnScanNearest(const uint8_t* __restrict obs, float* __restrict d2,
         nr[l] = -1;
         continue;
       }
-      d[l] = w2 * static_cast<float>(dd * dd);
+      const auto df = static_cast<float>(dd);
+      d[l] = w2 * (df * df);
       nr[l] = (down < up ? last[l] : nr[l]) * wi + static_cast<int32_t>(j0) + l;
     }
   }
