@@ -820,13 +820,15 @@ void WaitFor(const std::atomic<int64_t>& counter, int64_t value) {
 void Work(Job& job) {
   Workspace& ws = ThreadWorkspace(job.max_ext);
   for (int phase = 0; phase < 2; ++phase) {
-    bool waited = false;
+    if (phase == 1) {
+      // Wait for phase 0 BEFORE claiming a unit of phase 1: a thread that claimed one and then
+      // waited (yielding) could be descheduled on a busy machine while holding it, and the
+      // caller would wait a whole time slice for it.
+      if (job.next[1].load(std::memory_order_relaxed) >= job.units[1]) return;
+      WaitFor(job.done[0], job.units[0]);
+    }
     for (int64_t u;
          (u = job.next[phase].fetch_add(1, std::memory_order_relaxed)) < job.units[phase];) {
-      if (phase == 1 && !waited) {
-        WaitFor(job.done[0], job.units[0]);
-        waited = true;
-      }
       job.run(phase, u, ws);
       job.done[phase].fetch_add(1, std::memory_order_acq_rel);
     }
