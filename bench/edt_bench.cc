@@ -6,7 +6,8 @@
 // distances (float tolerance), so the bench also verifies the results.
 //
 // Ours: "ilot" = kAuto on 2 threads; "ilot-1thread"; "ilot-fh", "ilot-seg", "ilot-direct" force
-// one kernel on every strided axis (1 thread); "ilot-separate-calls" = Distance x2 + FuseHuman.
+// one kernel on every strided axis (on 2-D grids: on the row pass, after the column scan; kAuto
+// chooses per row there) (1 thread); "ilot-separate-calls" = Distance x2 + FuseHuman.
 // Timings on a machine shared with compilers are noisy: compare ms_min too.
 //
 // Cases: Fabbri-style 2-D images (random pixels at several densities, disks, squares, lines),
