@@ -18,7 +18,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
 #include <limits>
@@ -786,9 +788,29 @@ void SlabPasses(const Plan& plan, const MapRef& map, int64_t slab_begin, int64_t
   }
 }
 
+// True when the machine already has more runnable threads than cores (1-minute load average,
+// checked at most every 250 ms). Then a helper rarely runs alongside the caller, and the barrier
+// between the passes costs whole time slices: on a 2-core machine under load 10, 2 threads took
+// 1.4-2x the time of 1 (`ilot-bench edt`, 2-D and 4-D cases).
+bool MachineBusy() {
+  static std::atomic<int64_t> next_check_ns{0};
+  static std::atomic<bool> busy{false};
+  const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::steady_clock::now().time_since_epoch())
+                          .count();
+  if (now >= next_check_ns.load(std::memory_order_relaxed)) {
+    next_check_ns.store(now + 250'000'000, std::memory_order_relaxed);
+    double load[1] = {0.0};
+    const double cores = std::max(1U, std::thread::hardware_concurrency());
+    busy.store(::getloadavg(load, 1) == 1 && load[0] > cores + 1.0, std::memory_order_relaxed);
+  }
+  return busy.load(std::memory_order_relaxed);
+}
+
 int ThreadCount(const Options& options) {
   int t = options.threads;
   if (t <= 0) t = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+  if (t > 1 && options.adapt_to_load && MachineBusy()) return 1;
   return std::min(t, 64);
 }
 

@@ -113,7 +113,8 @@ std::string Describe(const GridShape& s) {
 // The contract suite: every algorithm, with 1 and 2 threads.
 class EdtContract : public ::testing::TestWithParam<std::tuple<Algorithm, int>> {
  protected:
-  Options Opts() const { return {std::get<0>(GetParam()), std::get<1>(GetParam())}; }
+  // adapt_to_load off: the 2-thread cases must run on 2 threads even on a busy machine.
+  Options Opts() const { return {std::get<0>(GetParam()), std::get<1>(GetParam()), false}; }
 
   // Exact equality with brute force (integer weights); the nearest map points at an obstacle
   // exactly at that distance.

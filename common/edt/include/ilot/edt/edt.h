@@ -47,6 +47,9 @@ enum class Algorithm {
 struct Options {
   Algorithm algorithm = Algorithm::kAuto;
   int threads = 1;  ///< <= 0: std::thread::hardware_concurrency()
+  /// threads > 1: run on the calling thread alone while the 1-minute load average exceeds the
+  /// cores + 1 (helpers then rarely run alongside, and waiting for them costs time slices).
+  bool adapt_to_load = true;
 };
 
 /// Squared Euclidean distance (in weighted cell units) from every cell to the nearest cell with
