@@ -142,8 +142,8 @@ int BaxterLine(bool quick) {
   const Eigen::VectorXd start = Eigen::Vector4d(-40, -30, 0, 70) * kDeg,
                         goal = Eigen::Vector4d(40, -30, 0, 70) * kDeg;
   // The nominal configurations, moved to the nearest cell with clearance > delta + 1 if needed.
-  const int64_t s_cell = ilot::scene::NearestClearCell(g, g.CellAtJoints(start), 3.0);
-  const int64_t g_cell = ilot::scene::NearestClearCell(g, g.CellAtJoints(goal), 3.0);
+  const int64_t s_cell = ilot::maps::NearestClearCell(g, g.CellAtJoints(start), 3.0);
+  const int64_t g_cell = ilot::maps::NearestClearCell(g, g.CellAtJoints(goal), 3.0);
   std::vector<double> ms;
   ilot::planning::PlanResult last;
   for (int it = 0; it < (quick ? 5 : 30); ++it) {

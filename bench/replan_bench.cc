@@ -115,7 +115,7 @@ int RunReplanBench(const ilot::cli::Args& args) {
   }
   auto projection = ilot::cspace::CSpaceProjection::Create(
       std::make_shared<ilot::cspace::RunSource>(*std::move(src)));
-  auto maps = ilot::scene::EmptyMaps(*robot);
+  auto maps = ilot::maps::EmptyMaps(*robot);
   if (!projection.ok() || !maps.ok()) {
     std::fprintf(stderr, "replan bench: setup failed\n");
     return 1;
@@ -125,7 +125,7 @@ int RunReplanBench(const ilot::cli::Args& args) {
   const std::vector<uint8_t> static_labels = ilot::scene::Voxelize(statics, grid);
   const float k_h = 1.5f;
   const double delta = 2.0;
-  const auto period = ilot::scene::Periods(*robot);
+  const auto period = ilot::maps::Periods(*robot);
 
   Walk walk(2024, 0.5);
   const double dt = 1.0 / 30.0;
@@ -152,12 +152,12 @@ int RunReplanBench(const ilot::cli::Args& args) {
   compose(humans_at(Eigen::Vector2d::Zero(), 0));
   if (!projection->ApplyLabels(labels).ok()) return 1;
   projection->Publish();
-  if (!ilot::scene::UpdateMaps(projection->obstacle(), projection->human(), k_h, *maps).ok())
+  if (!ilot::maps::UpdateMaps(projection->obstacle(), projection->human(), k_h, *maps).ok())
     return 1;
   auto& g = maps->grid;
-  const int64_t a_cell = ilot::scene::NearestClearCell(
+  const int64_t a_cell = ilot::maps::NearestClearCell(
       g, g.CellAtJoints(Eigen::Vector4d(-40, -30, 0, 70) * kDeg), delta + 1);
-  const int64_t b_cell = ilot::scene::NearestClearCell(
+  const int64_t b_cell = ilot::maps::NearestClearCell(
       g, g.CellAtJoints(Eigen::Vector4d(40, -30, 0, 70) * kDeg), delta + 1);
   if (a_cell < 0 || b_cell < 0) {
     std::fprintf(stderr, "replan bench: no clear start/goal cell\n");

@@ -4,7 +4,6 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
-#include "ilot/edt/edt.h"
 
 namespace ilot::replan {
 namespace {
@@ -16,11 +15,11 @@ double Ms(std::chrono::steady_clock::time_point t0) {
 }  // namespace
 
 absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, ReplanOptions options) {
-  auto maps = scene::EmptyMaps(robot);
+  auto maps = maps::EmptyMaps(robot);
   if (!maps.ok()) return maps.status();
   Replanner r;
   r.options_ = options;
-  r.period_ = scene::Periods(robot);
+  r.period_ = maps::Periods(robot);
   r.options_.fusion.period = r.period_;
   r.maps_ = *std::move(maps);
   planning::GridPlannerOptions po;
@@ -33,7 +32,7 @@ absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, Repl
 
 absl::Status Replanner::Update(std::span<const uint8_t> obstacle, std::span<const uint8_t> human) {
   const auto t0 = std::chrono::steady_clock::now();
-  auto st = scene::UpdateMaps(obstacle, human, options_.k_h, maps_, options_.threads);
+  auto st = maps::UpdateMaps(obstacle, human, options_.k_h, maps_, options_.threads);
   last_maps_ms_ = Ms(t0);
   return st;
 }
@@ -67,7 +66,7 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
   trajectory::Path fresh{current};
   for (const Eigen::VectorXd& q : plan.joints) fresh.push_back(q);
   fresh.push_back(goal);
-  fresh = scene::Densify(g, fresh, 0.5);
+  fresh = maps::Densify(g, fresh, 0.5);
   // Fuse with what is left of the previous path: from its point nearest to the robot on.
   trajectory::Path path = fresh;
   if (previous_ && previous_->size() > 1) {
@@ -84,7 +83,7 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
     rest.front() = current;
     auto fused = trajectory::FuseTrajectories(rest, fresh, dist, options_.fusion);
     if (fused.ok()) {
-      path = scene::Densify(g, *fused, 0.5);
+      path = maps::Densify(g, *fused, 0.5);
       r.fused = true;
     }
   }

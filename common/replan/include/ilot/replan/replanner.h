@@ -8,7 +8,7 @@
 //   dut->Update(obstacle, human);
 //   ReplanResult r = dut->Replan(q_now, q_goal);   // r.trajectory.waypoints -> controller
 //
-// Joint limits count as walls in the distance maps (scene::UpdateMaps), so the skeleton and the
+// Joint limits count as walls in the distance maps (maps::UpdateMaps), so the skeleton and the
 // speed modulation keep away from the limits too.
 // Units: joints rad (m); D in C-cells; times s / ms. Threading: one instance per thread.
 #pragma once
@@ -17,9 +17,9 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "ilot/maps/cspace_maps.h"
 #include "ilot/planning/grid_planners.h"
 #include "ilot/robot/robot_model.h"
-#include "ilot/scene/pipeline.h"
 #include "ilot/trajectory/trajectory.h"
 
 namespace ilot::replan {
@@ -59,14 +59,14 @@ class Replanner {
   ReplanResult Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal);
   /// Forgets the current path (a new goal starts without fusion).
   void Reset() { previous_.reset(); }
-  [[nodiscard]] const scene::CSpaceMaps& maps() const { return maps_; }
+  [[nodiscard]] const maps::CSpaceMaps& maps() const { return maps_; }
   [[nodiscard]] double ClearanceAt(const Eigen::VectorXd& q) const;
 
  private:
   Replanner() = default;
   ReplanOptions options_;
   std::vector<double> period_;
-  scene::CSpaceMaps maps_;
+  maps::CSpaceMaps maps_;
   std::unique_ptr<planning::SkeletonAStar> planner_;
   std::optional<trajectory::Path> previous_;
   double last_maps_ms_ = 0;

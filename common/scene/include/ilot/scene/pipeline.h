@@ -21,6 +21,7 @@
 
 #include "absl/status/statusor.h"
 #include "ilot/cspace/cspace_projection.h"
+#include "ilot/maps/cspace_maps.h"
 #include "ilot/planning/planner.h"
 #include "ilot/robot/robot_model.h"
 #include "ilot/scene/scene.h"
@@ -29,39 +30,10 @@
 
 namespace ilot::scene {
 
-/// Distance maps of one C-space update and the planning grid built from them.
-struct CSpaceMaps {
-  /// occupancy = obstacle | human, distance = D_adapt, nearest = the projection map of D_adapt
-  /// (P where D <= D_human / k_h, else P_human).
-  planning::CSpaceGrid grid;
-  std::vector<float> dist_obstacle, dist_human;
-  std::vector<int32_t> nearest_obstacle, nearest_human;
-  /// Joint limits as walls: 1 on the outermost cell of every non-periodic axis. They count in D
-  /// (the skeleton and the speed modulation keep away from the limits) but not in occupancy.
-  std::vector<uint8_t> walls, with_walls;
-};
-
-/// The planning grid of a robot: topology (dims, periodic axes), origin (centre of cell 0) and
-/// resolution per axis, maps sized but empty of obstacles (D = +inf).
-absl::StatusOr<CSpaceMaps> EmptyMaps(const robot::RobotModel& robot);
-/// Recomputes every map of `maps` from the obstacle and human C-space grids (uint8, != 0 set).
-absl::Status UpdateMaps(std::span<const uint8_t> obstacle, std::span<const uint8_t> human,
-                        float k_h, CSpaceMaps& maps, int threads = 1);
-/// 2 pi on periodic axes, 0 elsewhere (trajectory::Parametrize's `period`).
-std::vector<double> Periods(const robot::RobotModel& robot);
 /// Joint values of the planning axes from user units: degrees for revolute joints, metres for
 /// prismatic ones. @returns InvalidArgument on a wrong count.
 absl::StatusOr<Eigen::VectorXd> PlanningJointsFromUser(const robot::RobotModel& robot,
                                                        const std::vector<double>& values);
-/// Inserts points so that no step moves more than `max_cells` cells along any axis (short way
-/// round on periodic axes; positions stay unwrapped).
-trajectory::Path Densify(const planning::CSpaceGrid& grid, const trajectory::Path& path,
-                         double max_cells);
-
-/// The cell nearest to `cell` (breadth-first over axis neighbours, periodic axes wrap) whose D
-/// exceeds min_d; `cell` itself if it qualifies, -1 if none does.
-int64_t NearestClearCell(const planning::CSpaceGrid& grid, int64_t cell, double min_d);
-
 struct PlanOptions {
   std::string planner = "skeleton";  ///< skeleton | astar-inflated | rrtconnect | prm
   double delta = 2.0;                ///< skeleton margin / inflation radius, C-cells
@@ -122,7 +94,7 @@ class OfflinePipeline {
   [[nodiscard]] const robot::RobotModel& robot() const { return *robot_; }
   [[nodiscard]] const grid::WorkspaceGrid& grid() const { return projection_->grid(); }
   [[nodiscard]] const Scene& scene() const { return scene_; }
-  [[nodiscard]] const CSpaceMaps& maps() const { return maps_; }
+  [[nodiscard]] const maps::CSpaceMaps& maps() const { return maps_; }
   [[nodiscard]] const std::vector<uint8_t>& labels() const { return labels_; }
   [[nodiscard]] std::span<const uint8_t> obstacle() const { return projection_->obstacle(); }
   [[nodiscard]] std::span<const uint8_t> human() const { return projection_->human(); }
@@ -142,7 +114,7 @@ class OfflinePipeline {
   Scene scene_;
   std::unique_ptr<WorkspaceClearance> clearance_;
   std::vector<uint8_t> labels_;
-  CSpaceMaps maps_;
+  maps::CSpaceMaps maps_;
   std::map<std::string, std::unique_ptr<planning::Planner>> planners_;
   Timing timing_;
 };
