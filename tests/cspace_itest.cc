@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <set>
 
+#include "ilot/cspace/cspace_runs.h"
 #include "ilot/lut/lut_file.h"
 #include "ilot/rpc/client.h"
 #include "ilot/v1/cspace.grpc.pb.h"
@@ -39,10 +40,18 @@ Luts BuildLuts() {
   return l;
 }
 
-std::set<uint32_t> Expand(const google::protobuf::RepeatedField<uint32_t>& runs) {
+// The C-cells of one run-length grid of `u`, through the codec the planning service decodes with
+// (it refuses malformed runs, so this also checks the encoding is well formed).
+std::set<uint32_t> Expand(const v1::CSpaceUpdate& u,
+                          const google::protobuf::RepeatedField<uint32_t>& runs) {
+  uint64_t n = 1;
+  for (uint32_t d : u.dims()) n *= d;
+  std::vector<uint8_t> grid(n);
+  const absl::Status st = cspace::DecodeRuns({runs.data(), static_cast<size_t>(runs.size())}, grid);
+  EXPECT_TRUE(st.ok()) << st;
   std::set<uint32_t> s;
-  for (int i = 0; i + 1 < runs.size(); i += 2) {
-    for (uint32_t c = runs[i]; c < runs[i] + runs[i + 1]; ++c) s.insert(c);
+  for (size_t c = 0; c < grid.size(); ++c) {
+    if (grid[c] != 0) s.insert(static_cast<uint32_t>(c));
   }
   return s;
 }
@@ -98,13 +107,13 @@ TEST(CSpace, ProjectsSubscribesRejectsAndSwitchesParts) {
   const auto want_obs = Union({luts.robot}, obstacles);
   const auto want_hum = Union({luts.robot}, {human});
   ASSERT_FALSE(want_obs.empty());
-  EXPECT_EQ(Expand(u.obstacle_runs()), want_obs);
-  EXPECT_EQ(Expand(u.human_runs()), want_hum);
+  EXPECT_EQ(Expand(u, u.obstacle_runs()), want_obs);
+  EXPECT_EQ(Expand(u, u.human_runs()), want_hum);
   EXPECT_GT(u.changed_ccells(), 0u);
   // The subscriber sees the same state.
   v1::CSpaceUpdate seen;
   ASSERT_TRUE(sub->Read(&seen));
-  EXPECT_EQ(Expand(seen.obstacle_runs()), want_obs);
+  EXPECT_EQ(Expand(seen, seen.obstacle_runs()), want_obs);
 
   // Picking up the preform: its LUT part now counts for the occupied cells.
   {
@@ -117,7 +126,8 @@ TEST(CSpace, ProjectsSubscribesRejectsAndSwitchesParts) {
     ASSERT_EQ(resp.enabled_parts_size(), 1);
     v1::CSpaceUpdate with_part;
     ASSERT_TRUE(sub->Read(&with_part));
-    EXPECT_EQ(Expand(with_part.obstacle_runs()), Union({luts.robot, luts.tool}, obstacles));
+    EXPECT_EQ(Expand(with_part, with_part.obstacle_runs()),
+              Union({luts.robot, luts.tool}, obstacles));
   }
 
   // Freeing a cell removes exactly its C-obstacle.
@@ -127,7 +137,7 @@ TEST(CSpace, ProjectsSubscribesRejectsAndSwitchesParts) {
   freed.mutable_labels()->push_back(static_cast<char>(v1::CELL_LABEL_FREE));
   ASSERT_TRUE(stream->Write(freed));
   ASSERT_TRUE(stream->Read(&u));
-  EXPECT_EQ(Expand(u.obstacle_runs()), Union({luts.robot, luts.tool}, {obstacles[0]}));
+  EXPECT_EQ(Expand(u, u.obstacle_runs()), Union({luts.robot, luts.tool}, {obstacles[0]}));
 
   // A malformed delta ends the stream with INVALID_ARGUMENT and changes nothing.
   v1::GridDelta bad;

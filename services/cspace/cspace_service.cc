@@ -3,6 +3,8 @@
 #include <chrono>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/cspace/cspace_runs.h"
+#include "ilot/cspace/label_policy.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/grid_convert.h"
 #include "ilot/rpc/server.h"
@@ -16,38 +18,12 @@ int64_t NowNs() {
       .count();
 }
 
-// THESIS-DIGEST.md §2: obstacles are {background, obstacle, human, unknown}; free and robot cells
-// are not. Human cells also feed the human map (the projection keeps them apart; D_adapt and the
-// planner's collision test take both).
-absl::StatusOr<cspace::Label> ToLabel(uint8_t l) {
-  switch (l) {
-    case v1::CELL_LABEL_FREE:
-    case v1::CELL_LABEL_ROBOT:
-      return cspace::Label::kFree;
-    case v1::CELL_LABEL_HUMAN:
-      return cspace::Label::kHuman;
-    case v1::CELL_LABEL_UNKNOWN:
-    case v1::CELL_LABEL_BACKGROUND:
-    case v1::CELL_LABEL_OBSTACLE:
-      return cspace::Label::kObstacle;
-    default:
-      return absl::InvalidArgumentError(absl::StrCat("unknown cell label ", l));
-  }
-}
-
-void Runs(std::span<const uint8_t> bits, google::protobuf::RepeatedField<uint32_t>* out) {
-  const uint32_t n = static_cast<uint32_t>(bits.size());
-  for (uint32_t i = 0; i < n;) {
-    if (bits[i] == 0) {
-      ++i;
-      continue;
-    }
-    uint32_t j = i;
-    while (j < n && bits[j] != 0) ++j;
-    out->Add(i);
-    out->Add(j - i);
-    i = j;
-  }
+absl::Status SetRuns(std::span<const uint8_t> grid,
+                     google::protobuf::RepeatedField<uint32_t>* out) {
+  auto runs = cspace::EncodeRuns(grid);
+  if (!runs.ok()) return runs.status();
+  out->Assign(runs->begin(), runs->end());
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -75,8 +51,8 @@ CSpaceServiceImpl::CSpaceServiceImpl(cspace::CSpaceProjection projection, std::s
                       .Add({}, prometheus::Histogram::BucketBoundaries{0.1, 0.25, 0.5, 1, 2, 5, 10,
                                                                        20, 50})) {}
 
-v1::CSpaceUpdate CSpaceServiceImpl::MakeUpdate(const v1::StreamHeader* source, uint32_t changed,
-                                               double ms) {
+absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::MakeUpdate(const v1::StreamHeader* source,
+                                                               uint32_t changed, double ms) {
   v1::CSpaceUpdate u;
   u.mutable_header()->set_sequence(++seq_);
   u.mutable_header()->set_publish_time_unix_ns(NowNs());
@@ -85,8 +61,8 @@ v1::CSpaceUpdate CSpaceServiceImpl::MakeUpdate(const v1::StreamHeader* source, u
     u.mutable_header()->set_source_time_unix_ns(source->source_time_unix_ns());
   }
   for (int d : projection_.cspace_dims()) u.add_dims(static_cast<uint32_t>(d));
-  Runs(projection_.obstacle(), u.mutable_obstacle_runs());
-  Runs(projection_.human(), u.mutable_human_runs());
+  if (auto st = SetRuns(projection_.obstacle(), u.mutable_obstacle_runs()); !st.ok()) return st;
+  if (auto st = SetRuns(projection_.human(), u.mutable_human_runs()); !st.ok()) return st;
   u.set_changed_ccells(changed);
   u.set_project_ms(ms);
   return u;
@@ -115,7 +91,7 @@ absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ApplyDelta(const v1::GridDel
     if (delta.cells(i) >= static_cast<uint64_t>(g.Cells())) {
       return reject("cell", absl::StrCat("cell ", delta.cells(i), " is outside the grid"));
     }
-    auto l = ToLabel(static_cast<uint8_t>(delta.labels()[static_cast<size_t>(i)]));
+    auto l = cspace::ProjectionLabel(static_cast<uint8_t>(delta.labels()[static_cast<size_t>(i)]));
     if (!l.ok()) return reject("label", std::string(l.status().message()));
     cells.push_back({static_cast<int64_t>(delta.cells(i)), *l});
   }
@@ -155,7 +131,9 @@ grpc::Status CSpaceServiceImpl::Subscribe(grpc::ServerContext* ctx,
   std::unique_ptr<rpc::LatestStream<v1::CSpaceUpdate>::Subscription> sub;
   {
     std::lock_guard<std::mutex> lock(mu_);
-    sub = updates_.Subscribe(MakeUpdate(nullptr, 0, 0));  // the current state first
+    auto current = MakeUpdate(nullptr, 0, 0);
+    if (!current.ok()) return rpc::ToGrpc(current.status());
+    sub = updates_.Subscribe(*std::move(current));  // the current state first
   }
   return updates_.Serve(ctx, writer, std::move(sub));
 }
@@ -168,7 +146,9 @@ grpc::Status CSpaceServiceImpl::SetPart(grpc::ServerContext*, const v1::SetPartR
   if (auto st = projection_.SetPartEnabled(it->second, req->enabled()); !st.ok())
     return rpc::ToGrpc(st);
   const uint32_t changed = static_cast<uint32_t>(projection_.Publish().size());
-  updates_.Publish(MakeUpdate(nullptr, changed, 0));
+  auto u = MakeUpdate(nullptr, changed, 0);
+  if (!u.ok()) return rpc::ToGrpc(u.status());
+  updates_.Publish(*std::move(u));
   for (const auto& [name, id] : parts_) {
     if (projection_.PartEnabled(id)) resp->add_enabled_parts(name);
   }

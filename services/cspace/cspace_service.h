@@ -36,7 +36,9 @@ class CSpaceServiceImpl final : public v1::CSpaceService::Service {
  private:
   /// Applies one delta; returns the update to publish, or an InvalidArgument status.
   absl::StatusOr<v1::CSpaceUpdate> ApplyDelta(const v1::GridDelta& delta);
-  v1::CSpaceUpdate MakeUpdate(const v1::StreamHeader* source, uint32_t changed, double ms);
+  /// The current state as an update (run-length C-grids, ilot/cspace/cspace_runs.h).
+  absl::StatusOr<v1::CSpaceUpdate> MakeUpdate(const v1::StreamHeader* source, uint32_t changed,
+                                              double ms);
 
   std::mutex mu_;  // guards projection_, seq_; orders updates_.Publish
   cspace::CSpaceProjection projection_;

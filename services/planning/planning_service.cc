@@ -4,6 +4,7 @@
 #include <numeric>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/cspace/cspace_runs.h"
 #include "ilot/robot/inverse_kinematics.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
@@ -17,14 +18,17 @@ int64_t NowNs() {
       .count();
 }
 
-void Expand(const google::protobuf::RepeatedField<uint32_t>& runs, std::vector<uint8_t>& out) {
-  std::fill(out.begin(), out.end(), 0);
-  for (int i = 0; i + 1 < runs.size(); i += 2) {
-    const size_t a = runs[i], n = runs[i + 1];
-    if (a + n <= out.size())
-      std::fill(out.begin() + static_cast<int64_t>(a), out.begin() + static_cast<int64_t>(a + n),
-                1);
-  }
+// Both C-grids of an update (sized by the caller), or an error: the update is then unusable.
+absl::Status DecodeUpdate(const v1::CSpaceUpdate& u, std::vector<uint8_t>& obstacle,
+                          std::vector<uint8_t>& human) {
+  auto runs = [](const google::protobuf::RepeatedField<uint32_t>& r) {
+    return std::span<const uint32_t>(r.data(), static_cast<size_t>(r.size()));
+  };
+  if (auto st = cspace::DecodeRuns(runs(u.obstacle_runs()), obstacle); !st.ok())
+    return absl::InvalidArgumentError(absl::StrCat("obstacle_runs: ", st.message()));
+  if (auto st = cspace::DecodeRuns(runs(u.human_runs()), human); !st.ok())
+    return absl::InvalidArgumentError(absl::StrCat("human_runs: ", st.message()));
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -43,6 +47,10 @@ PlanningServiceImpl::PlanningServiceImpl(robot::RobotModel robot, replan::Replan
       outcomes_(prometheus::BuildCounter()
                     .Name("ilot_planning_outcomes_total")
                     .Help("Replans by outcome")
+                    .Register(registry)),
+      rejected_(prometheus::BuildCounter()
+                    .Name("ilot_planning_rejected_cspace_updates_total")
+                    .Help("C-space updates ignored, by reason (runs: malformed run-length grids)")
                     .Register(registry)) {
   sub_thread_ = std::thread([this] { SubscribeLoop(); });
 }
@@ -79,8 +87,13 @@ void PlanningServiceImpl::SubscribeLoop() {
                  "C-space dims of the cspace service differ from the robot's: ignoring update");
         continue;
       }
-      Expand(u.obstacle_runs(), obstacle);
-      Expand(u.human_runs(), human);
+      if (auto st = DecodeUpdate(u, obstacle, human); !st.ok()) {
+        rejected_.Add({{"reason", "runs"}}).Increment();
+        rpc::Log("planning", "ERROR",
+                 "C-space update " + std::to_string(u.header().sequence()) +
+                     " ignored: " + std::string(st.message()));
+        continue;
+      }
       std::lock_guard<std::mutex> lock(mu_);
       if (auto st = replanner_.Update(obstacle, human); !st.ok()) {
         rpc::Log("planning", "ERROR", std::string(st.message()));

@@ -56,6 +56,7 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
   std::thread sub_thread_;
   prometheus::Histogram& replan_ms_;
   prometheus::Family<prometheus::Counter>& outcomes_;
+  prometheus::Family<prometheus::Counter>& rejected_;
 };
 
 }  // namespace ilot::planningsvc

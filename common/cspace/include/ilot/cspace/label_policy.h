@@ -1,0 +1,24 @@
+// Safety policy: how a perceived workspace cell counts in the C-space projection
+// (THESIS-DIGEST.md §2). Whatever could hide or be an obstacle blocks the robot:
+//   unknown, background, obstacle -> C-obstacle (Label::kObstacle)
+//   human                         -> human C-obstacle (Label::kHuman: kept apart for D_human and
+//                                    D_adapt; the planner's collision test takes both)
+//   free, robot                   -> free (the robot's own cells must not block it)
+// Changing a row of this table changes what the robot may collide with: it is reviewed as a
+// safety change, and label_policy_test pins every row.
+//
+//   absl::StatusOr<Label> k = ProjectionLabel(wire_label);  // InvalidArgument for a bad code
+#pragma once
+#include <cstdint>
+
+#include "absl/status/statusor.h"
+#include "ilot/cspace/cspace_projection.h"
+
+namespace ilot::cspace {
+
+/// The projection class of a perception cell label, given by its code: the value of
+/// perception::CellLabel and of the wire's v1::CellLabel (0 unknown, 1 free, 2 robot,
+/// 3 background, 4 human, 5 obstacle). @returns InvalidArgument for any other code.
+absl::StatusOr<Label> ProjectionLabel(uint8_t perception_label);
+
+}  // namespace ilot::cspace
