@@ -39,7 +39,7 @@
 namespace {
 
 using ilot::perception::CellLabel;
-using ilot::scenario::SensorKind;
+using ilot::sensors::SensorKind;
 using Clock = std::chrono::steady_clock;
 constexpr int kLabels = 6;
 
@@ -137,7 +137,7 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
   const int steps = static_cast<int>(sim_s / dt + 0.5);
   for (int step = 0; step < steps; ++step) {
     std::optional<ilot::perception::GridUpdate> last;
-    std::vector<const ilot::scenario::SensorFrame*> depth_frames;
+    std::vector<const ilot::sensors::SensorFrame*> depth_frames;
     // Step to the next frame time exactly (the simulator's due times are rounded to ns), so the
     // truth at now is the truth of the frames just fused.
     const std::int64_t target_ns = std::llround(static_cast<double>(step + 1) * 1e9 / max_rate);

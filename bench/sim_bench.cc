@@ -35,9 +35,9 @@ int RunSimBench(const ilot::cli::Args& args) {
     int tof = 0, rgb = 0, lidar = 0;
     double max_rate = 0.0;
     for (const auto& s : scenario->sensors) {
-      tof += s.kind == ilot::scenario::SensorKind::kTof;
-      rgb += s.kind == ilot::scenario::SensorKind::kRgb;
-      lidar += s.kind == ilot::scenario::SensorKind::kLidar;
+      tof += s.kind == ilot::sensors::SensorKind::kTof;
+      rgb += s.kind == ilot::sensors::SensorKind::kRgb;
+      lidar += s.kind == ilot::sensors::SensorKind::kLidar;
       max_rate = std::max(max_rate, s.rate_hz);
     }
     std::vector<double> ms;

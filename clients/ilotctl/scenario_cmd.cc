@@ -25,8 +25,8 @@
 namespace {
 
 using ilot::perception::CellLabel;
-using ilot::scenario::SensorBundle;
-using ilot::scenario::SensorKind;
+using ilot::sensors::SensorBundle;
+using ilot::sensors::SensorKind;
 
 struct Stats {
   int bundles = 0, updates = 0;
@@ -34,7 +34,7 @@ struct Stats {
   double update_ms = 0;
   double min_distance_m = std::numeric_limits<double>::infinity();
   bool contact = false, human_in_robot_only = false;
-  std::vector<ilot::scenario::SensorFrame> last_image;  // per sensor
+  std::vector<ilot::sensors::SensorFrame> last_image;  // per sensor
 };
 
 int Fail(const absl::Status& st) {

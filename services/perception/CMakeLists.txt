@@ -1,5 +1,5 @@
 if(TARGET ilot_scenario)
   add_executable(perception main.cc perception_service.cc frame_convert.cc)
   ilot_warnings(perception)
-  target_link_libraries(perception PRIVATE ilot::proto ilot::rpc_server ilot::rpc_client ilot::scenario)
+  target_link_libraries(perception PRIVATE ilot::proto ilot::rpc_server ilot::rpc_client ilot::sensors ilot::scenario)
 endif()

@@ -32,13 +32,13 @@ const char* DataName(v1::SensorFrame::DataCase c) {
   return "no data";
 }
 
-v1::SensorFrame::DataCase DataOf(scenario::SensorKind kind) {
+v1::SensorFrame::DataCase DataOf(sensors::SensorKind kind) {
   switch (kind) {
-    case scenario::SensorKind::kTof:
+    case sensors::SensorKind::kTof:
       return v1::SensorFrame::kDepth;
-    case scenario::SensorKind::kRgb:
+    case sensors::SensorKind::kRgb:
       return v1::SensorFrame::kRgb;
-    case scenario::SensorKind::kLidar:
+    case sensors::SensorKind::kLidar:
       return v1::SensorFrame::kScan;
   }
   return v1::SensorFrame::DATA_NOT_SET;
@@ -58,26 +58,26 @@ int FindSensor(const scenario::Scenario& sc, const std::string& name) {
   return -1;
 }
 
-Checked<scenario::SensorFrame> FrameFromProto(const v1::SensorFrame& msg,
-                                              const scenario::Scenario& sc) {
+Checked<sensors::SensorFrame> FrameFromProto(const v1::SensorFrame& msg,
+                                             const scenario::Scenario& sc) {
   const std::string& name = msg.sensor();
   const int index = FindSensor(sc, name);
   if (index < 0) return Reject("unknown_sensor", name, "not in scenario " + sc.name);
   const scenario::SensorSpec& spec = sc.sensors[static_cast<std::size_t>(index)];
   if (msg.data_case() != DataOf(spec.kind)) {
-    return Reject(
-        msg.data_case() == v1::SensorFrame::DATA_NOT_SET ? "empty" : "wrong_kind", name,
-        absl::StrCat("a ", KindName(spec.kind), " sensor sent ", DataName(msg.data_case())));
+    return Reject(msg.data_case() == v1::SensorFrame::DATA_NOT_SET ? "empty" : "wrong_kind", name,
+                  absl::StrCat("a ", sensors::ToString(spec.kind), " sensor sent ",
+                               DataName(msg.data_case())));
   }
   if (msg.header().source_time_unix_ns() <= 0) {
     return Reject("no_timestamp", name, "source_time_unix_ns must be > 0");
   }
-  scenario::SensorFrame f;
+  sensors::SensorFrame f;
   f.sensor = index;
   f.kind = spec.kind;
   f.stamp_ns = msg.header().source_time_unix_ns();
   switch (spec.kind) {
-    case scenario::SensorKind::kTof: {
+    case sensors::SensorKind::kTof: {
       const v1::DepthImage& d = msg.depth();
       const auto w = static_cast<std::uint32_t>(spec.tof.K.width);
       const auto h = static_cast<std::uint32_t>(spec.tof.K.height);
@@ -100,7 +100,7 @@ Checked<scenario::SensorFrame> FrameFromProto(const v1::SensorFrame& msg,
       }
       break;
     }
-    case scenario::SensorKind::kRgb: {
+    case sensors::SensorKind::kRgb: {
       const v1::RgbImage& c = msg.rgb();
       const auto w = static_cast<std::uint32_t>(spec.rgb.K.width);
       const auto h = static_cast<std::uint32_t>(spec.rgb.K.height);
@@ -114,7 +114,7 @@ Checked<scenario::SensorFrame> FrameFromProto(const v1::SensorFrame& msg,
       std::memcpy(f.bgr.data, c.bgr8().data(), c.bgr8().size());
       break;
     }
-    case scenario::SensorKind::kLidar: {
+    case sensors::SensorKind::kLidar: {
       const v1::LaserScan& s = msg.scan();
       const int beams = spec.lidar.num_beams();
       if (s.ranges_m_size() != beams || !Same(s.angle_min_rad(), spec.lidar.angle_min_rad) ||
@@ -140,8 +140,8 @@ Checked<scenario::SensorFrame> FrameFromProto(const v1::SensorFrame& msg,
   return f;
 }
 
-Checked<scenario::JointState> JointStateFromProto(const v1::JointState& msg,
-                                                  const scenario::Scenario& sc) {
+Checked<sensors::JointState> JointStateFromProto(const v1::JointState& msg,
+                                                 const scenario::Scenario& sc) {
   const std::size_t n = sc.robot.joints().size();
   if (static_cast<std::size_t>(msg.positions_rad_or_m_size()) != n) {
     return Rejection{"wrong_size", absl::StrCat("joint state with ", msg.positions_rad_or_m_size(),
@@ -150,7 +150,7 @@ Checked<scenario::JointState> JointStateFromProto(const v1::JointState& msg,
   if (msg.header().source_time_unix_ns() <= 0) {
     return Rejection{"no_timestamp", "joint state: source_time_unix_ns must be > 0"};
   }
-  scenario::JointState js;
+  sensors::JointState js;
   js.stamp_ns = msg.header().source_time_unix_ns();
   js.q.assign(msg.positions_rad_or_m().begin(), msg.positions_rad_or_m().end());
   for (std::size_t i = 0; i < n; ++i) {
@@ -183,18 +183,6 @@ std::string LabelName(perception::CellLabel label) {
   std::string s = v1::CellLabel_Name(ToProto(label)).substr(sizeof("CELL_LABEL_") - 1);
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
-}
-
-const char* KindName(scenario::SensorKind kind) {
-  switch (kind) {
-    case scenario::SensorKind::kTof:
-      return "tof";
-    case scenario::SensorKind::kRgb:
-      return "rgb";
-    case scenario::SensorKind::kLidar:
-      return "lidar";
-  }
-  return "?";
 }
 
 v1::WorkspaceGrid ToProto(const perception::GridSpec& spec) {

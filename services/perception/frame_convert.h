@@ -2,7 +2,7 @@
 // the validation a frame from the wire needs before it may touch the grid: the sensor must
 // exist in the scenario, the data kind must be the sensor's kind, sizes and scan geometry must
 // match the sensor's spec, and values must be finite (z-depths and ranges >= 0; 0 = no return).
-//   Checked<scenario::SensorFrame> f = FrameFromProto(msg, sc);
+//   Checked<sensors::SensorFrame> f = FrameFromProto(msg, sc);
 //   if (const Rejection* r = std::get_if<Rejection>(&f)) Count(r->reason);
 // No algorithm here: the grid and the rig do the work.
 #pragma once
@@ -13,8 +13,8 @@
 #include "absl/status/statusor.h"
 #include "ilot/perception/semantic_grid.h"
 #include "ilot/perception/types.h"
-#include "ilot/scenario/cell_simulator.h"
 #include "ilot/scenario/scenario.h"
+#include "ilot/sensors/sensor_frame.h"
 #include "ilot/v1/perception.pb.h"
 
 namespace ilot::perceptionsvc {
@@ -34,17 +34,16 @@ int FindSensor(const scenario::Scenario& sc, const std::string& name);
 
 /// A wire frame as a scenario frame (stamp_ns = source_time_unix_ns), validated against the
 /// spec of the sensor it names.
-Checked<scenario::SensorFrame> FrameFromProto(const v1::SensorFrame& msg,
-                                              const scenario::Scenario& sc);
+Checked<sensors::SensorFrame> FrameFromProto(const v1::SensorFrame& msg,
+                                             const scenario::Scenario& sc);
 
 /// A wire joint state, validated: one finite value per robot joint, a positive timestamp.
-Checked<scenario::JointState> JointStateFromProto(const v1::JointState& msg,
-                                                  const scenario::Scenario& sc);
+Checked<sensors::JointState> JointStateFromProto(const v1::JointState& msg,
+                                                 const scenario::Scenario& sc);
 
 v1::CellLabel ToProto(perception::CellLabel label);
 /// "unknown", "free", ... (CellLabel names without prefix, lower case).
 std::string LabelName(perception::CellLabel label);
-const char* KindName(scenario::SensorKind kind);
 
 /// The grid is axis-aligned in the robot base frame 0 (PerceptionRig), like the proto's.
 v1::WorkspaceGrid ToProto(const perception::GridSpec& spec);

@@ -71,9 +71,9 @@ void PerceptionServiceImpl::Reject(const Rejection& r, v1::IngestSummary* summar
 
 void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary* summary) {
   if (in.has_frame()) {
-    Checked<scenario::SensorFrame> c = FrameFromProto(in.frame(), scenario_);
+    Checked<sensors::SensorFrame> c = FrameFromProto(in.frame(), scenario_);
     if (const Rejection* r = std::get_if<Rejection>(&c)) return Reject(*r, summary);
-    scenario::SensorFrame& f = std::get<scenario::SensorFrame>(c);
+    sensors::SensorFrame& f = std::get<sensors::SensorFrame>(c);
     const auto i = static_cast<std::size_t>(f.sensor);
     const std::string& name = scenario_.sensors[i].name;
     if (f.stamp_ns <= sensor_last_ns_[i]) {
@@ -94,12 +94,12 @@ void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary*
     ++sensor_accepted_[i];
     ++accepted_frames_;
     summary->set_accepted_frames(summary->accepted_frames() + 1);
-    accepted_family_.Add({{"kind", KindName(f.kind)}}).Increment();
+    accepted_family_.Add({{"kind", sensors::ToString(f.kind)}}).Increment();
     pending_->frames.push_back(std::move(f));
   } else if (in.has_joint_state()) {
-    Checked<scenario::JointState> c = JointStateFromProto(in.joint_state(), scenario_);
+    Checked<sensors::JointState> c = JointStateFromProto(in.joint_state(), scenario_);
     if (const Rejection* r = std::get_if<Rejection>(&c)) return Reject(*r, summary);
-    scenario::JointState& js = std::get<scenario::JointState>(c);
+    sensors::JointState& js = std::get<sensors::JointState>(c);
     if (js.stamp_ns <= joints_last_ns_) {
       return Reject(
           {"out_of_order", absl::StrCat("joint state: source time ", js.stamp_ns,
@@ -134,7 +134,7 @@ void PerceptionServiceImpl::FlushBefore(std::int64_t stamp_ns, v1::IngestSummary
 
 void PerceptionServiceImpl::Flush(v1::IngestSummary* summary) {
   if (!pending_) return;
-  const scenario::SensorBundle bundle = std::move(*pending_);
+  const sensors::SensorBundle bundle = std::move(*pending_);
   pending_.reset();
   const auto t0 = std::chrono::steady_clock::now();
   absl::StatusOr<std::optional<perception::GridUpdate>> up = rig_->Feed(bundle);
@@ -282,7 +282,7 @@ grpc::Status PerceptionServiceImpl::GetStats(grpc::ServerContext*, const v1::Get
   for (std::size_t i = 0; i < scenario_.sensors.size(); ++i) {
     v1::SensorStats* s = resp->add_sensors();
     s->set_name(scenario_.sensors[i].name);
-    s->set_kind(KindName(scenario_.sensors[i].kind));
+    s->set_kind(sensors::ToString(scenario_.sensors[i].kind));
     s->set_accepted(sensor_accepted_[i]);
     s->set_last_source_time_unix_ns(sensor_last_ns_[i]);
   }

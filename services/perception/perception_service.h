@@ -70,7 +70,7 @@ class PerceptionServiceImpl final : public v1::PerceptionService::Service {
   scenario::Scenario scenario_;
   std::unique_ptr<scenario::PerceptionRig> rig_;
   v1::WorkspaceGrid grid_proto_;
-  std::optional<scenario::SensorBundle> pending_;
+  std::optional<sensors::SensorBundle> pending_;
   std::vector<std::int64_t> sensor_last_ns_;
   std::vector<std::uint64_t> sensor_accepted_;
   std::int64_t joints_last_ns_ = 0;

@@ -11,13 +11,13 @@ namespace ilot::simsvc {
 static_assert(std::endian::native == std::endian::little,
               "DepthImage.depth_m is little-endian float32; add a byte swap for this host");
 
-v1::SensorFrame ToProto(const scenario::SensorFrame& frame, const scenario::Scenario& sc,
+v1::SensorFrame ToProto(const sensors::SensorFrame& frame, const scenario::Scenario& sc,
                         std::int64_t epoch_unix_ns) {
   v1::SensorFrame f;
   f.mutable_header()->set_source_time_unix_ns(epoch_unix_ns + frame.stamp_ns);
   f.set_sensor(sc.sensors[static_cast<std::size_t>(frame.sensor)].name);
   switch (frame.kind) {
-    case scenario::SensorKind::kTof: {
+    case sensors::SensorKind::kTof: {
       v1::DepthImage* d = f.mutable_depth();
       d->set_width(static_cast<std::uint32_t>(frame.depth.width));
       d->set_height(static_cast<std::uint32_t>(frame.depth.height));
@@ -25,7 +25,7 @@ v1::SensorFrame ToProto(const scenario::SensorFrame& frame, const scenario::Scen
                      frame.depth.depth_m.size() * sizeof(float));
       break;
     }
-    case scenario::SensorKind::kRgb: {
+    case sensors::SensorKind::kRgb: {
       v1::RgbImage* c = f.mutable_rgb();
       const cv::Mat bgr = frame.bgr.isContinuous() ? frame.bgr : frame.bgr.clone();
       c->set_width(static_cast<std::uint32_t>(bgr.cols));
@@ -33,7 +33,7 @@ v1::SensorFrame ToProto(const scenario::SensorFrame& frame, const scenario::Scen
       c->set_bgr8(reinterpret_cast<const char*>(bgr.data), bgr.total() * bgr.elemSize());
       break;
     }
-    case scenario::SensorKind::kLidar: {
+    case sensors::SensorKind::kLidar: {
       v1::LaserScan* s = f.mutable_scan();
       s->set_angle_min_rad(frame.scan.angle_min_rad);
       s->set_angle_increment_rad(frame.scan.angle_increment_rad);
@@ -44,7 +44,7 @@ v1::SensorFrame ToProto(const scenario::SensorFrame& frame, const scenario::Scen
   return f;
 }
 
-v1::JointState ToProto(const scenario::JointState& joints, std::int64_t epoch_unix_ns) {
+v1::JointState ToProto(const sensors::JointState& joints, std::int64_t epoch_unix_ns) {
   v1::JointState j;
   j.mutable_header()->set_source_time_unix_ns(epoch_unix_ns + joints.stamp_ns);
   j.mutable_positions_rad_or_m()->Assign(joints.q.begin(), joints.q.end());

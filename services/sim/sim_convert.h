@@ -9,9 +9,9 @@
 namespace ilot::simsvc {
 
 /// A frame as it goes on the wire; `source_time_unix_ns` = epoch_unix_ns + frame.stamp_ns.
-v1::SensorFrame ToProto(const scenario::SensorFrame& frame, const scenario::Scenario& sc,
+v1::SensorFrame ToProto(const sensors::SensorFrame& frame, const scenario::Scenario& sc,
                         std::int64_t epoch_unix_ns);
-v1::JointState ToProto(const scenario::JointState& joints, std::int64_t epoch_unix_ns);
+v1::JointState ToProto(const sensors::JointState& joints, std::int64_t epoch_unix_ns);
 
 /// InvalidArgument for a qdot that is neither empty nor one finite value per q entry; the
 /// simulator checks the rest (joint count, limits, times).

@@ -72,24 +72,24 @@ void SimServiceImpl::Run() {
       wall0 = Clock::now();
       sim0 = sim_ns;
     }
-    std::vector<scenario::SensorBundle> bundles;
+    std::vector<sensors::SensorBundle> bundles;
     {
       std::lock_guard<std::mutex> lock(sim_mu_);
       bundles = sim_->Step(static_cast<double>(kStepNs) * 1e-9);
       sim_ns = sim_->now_ns();
     }
     std::vector<std::shared_ptr<const v1::SensorInput>> out;
-    for (const scenario::SensorBundle& b : bundles) {
+    for (const sensors::SensorBundle& b : bundles) {
       if (b.joints) {
         auto m = std::make_shared<v1::SensorInput>();
         *m->mutable_joint_state() = ToProto(*b.joints, epoch_unix_ns_);
         published_.Add({{"kind", "joint_state"}}).Increment();
         out.push_back(std::move(m));
       }
-      for (const scenario::SensorFrame& f : b.frames) {
+      for (const sensors::SensorFrame& f : b.frames) {
         auto m = std::make_shared<v1::SensorInput>();
         *m->mutable_frame() = ToProto(f, sim_->scenario(), epoch_unix_ns_);
-        published_.Add({{"kind", scenario::ToString(f.kind)}}).Increment();
+        published_.Add({{"kind", sensors::ToString(f.kind)}}).Increment();
         out.push_back(std::move(m));
       }
     }

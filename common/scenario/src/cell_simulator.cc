@@ -98,15 +98,15 @@ CellSimulator::CellSimulator(const Scenario& scenario, SimOptions options)
   for (const Person& p : scenario_.people) behaviours_.push_back(p.MakeBehaviour());
   for (const SensorSpec& s : scenario_.sensors) {
     switch (s.kind) {
-      case SensorKind::kTof:
+      case sensors::SensorKind::kTof:
         device_of_sensor_.push_back(static_cast<int>(tofs_.size()));
         tofs_.emplace_back(s.tof);
         break;
-      case SensorKind::kRgb:
+      case sensors::SensorKind::kRgb:
         device_of_sensor_.push_back(static_cast<int>(rgbs_.size()));
         rgbs_.emplace_back(s.rgb);
         break;
-      case SensorKind::kLidar:
+      case sensors::SensorKind::kLidar:
         device_of_sensor_.push_back(static_cast<int>(lidars_.size()));
         lidars_.emplace_back(s.lidar);
         break;
@@ -259,8 +259,8 @@ sim::Scene CellSimulator::SceneAt(double t_s) const {
 
 sim::Scene CellSimulator::SceneNow() const { return SceneAt(now_s()); }
 
-std::vector<SensorBundle> CellSimulator::Step(double dt_s) {
-  std::vector<SensorBundle> out;
+std::vector<sensors::SensorBundle> CellSimulator::Step(double dt_s) {
+  std::vector<sensors::SensorBundle> out;
   if (!std::isfinite(dt_s) || dt_s <= 0) return out;
   const std::int64_t target = now_ns_ + std::max<std::int64_t>(1, ToNs(dt_s));
   const double joint_rate = options_.joint_rate_hz;
@@ -273,10 +273,10 @@ std::vector<SensorBundle> CellSimulator::Step(double dt_s) {
     }
     if (next > target) break;
     AdvanceRobot(next);
-    SensorBundle b;
+    sensors::SensorBundle b;
     b.stamp_ns = next;
     if (DueNs(0.0, joint_rate, joint_count) == next) {
-      b.joints = JointState{next, q_};
+      b.joints = sensors::JointState{next, q_};
       ++joint_count;
     }
     std::optional<sim::Scene> scene;
@@ -285,19 +285,19 @@ std::vector<SensorBundle> CellSimulator::Step(double dt_s) {
       if (DueNs(spec.phase_s, spec.rate_hz, sensor_count_[s]) != next) continue;
       ++sensor_count_[s];
       if (!scene) scene = SceneAt(static_cast<double>(next) * 1e-9);
-      SensorFrame f;
+      sensors::SensorFrame f;
       f.sensor = static_cast<int>(s);
       f.kind = spec.kind;
       f.stamp_ns = next;
       const auto dev = static_cast<std::size_t>(device_of_sensor_[s]);
       switch (spec.kind) {
-        case SensorKind::kTof:
+        case sensors::SensorKind::kTof:
           f.depth = tofs_[dev].Render(*scene);
           break;
-        case SensorKind::kRgb:
+        case sensors::SensorKind::kRgb:
           f.bgr = rgbs_[dev].Render(*scene);
           break;
-        case SensorKind::kLidar:
+        case sensors::SensorKind::kLidar:
           f.scan = lidars_[dev].Render(*scene);
           break;
       }

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "absl/strings/str_format.h"
+#include "ilot/scenario/cell_simulator.h"
 
 namespace ilot::scenario {
 
@@ -88,17 +89,17 @@ absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
   std::unique_ptr<PerceptionRig> rig(new PerceptionRig(scenario, params));
   for (const SensorSpec& s : scenario.sensors) {
     switch (s.kind) {
-      case SensorKind::kTof: {
+      case sensors::SensorKind::kTof: {
         const auto& K = s.tof.K;
         rig->grid_id_.push_back(
             rig->grid_->AddCamera({K.fx, K.fy, K.cu, K.cv, K.width, K.height,
                                    rig->X_0W_ * s.tof.X_WC, s.tof.max_range_m}));
         break;
       }
-      case SensorKind::kRgb:
+      case sensors::SensorKind::kRgb:
         rig->grid_id_.push_back(-1);
         break;
-      case SensorKind::kLidar: {
+      case sensors::SensorKind::kLidar: {
         const auto& L = s.lidar;
         rig->grid_id_.push_back(
             rig->grid_->AddLidar({rig->X_0W_ * L.X_WL, L.angle_min_rad, L.angle_increment_rad,
@@ -115,9 +116,9 @@ absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
 }
 
 absl::StatusOr<std::optional<perception::GridUpdate>> PerceptionRig::Feed(
-    const SensorBundle& bundle) {
+    const sensors::SensorBundle& bundle) {
   const std::size_t n_sensors = scenario_.sensors.size();
-  for (const SensorFrame& f : bundle.frames) {
+  for (const sensors::SensorFrame& f : bundle.frames) {
     if (f.sensor < 0 || static_cast<std::size_t>(f.sensor) >= n_sensors) {
       return absl::InvalidArgumentError(
           absl::StrFormat("frame for sensor %d: the scenario has %d sensors", f.sensor, n_sensors));
@@ -137,19 +138,19 @@ absl::StatusOr<std::optional<perception::GridUpdate>> PerceptionRig::Feed(
 
   perception::FrameInput in;
   in.stamp_ns = bundle.stamp_ns;
-  for (const SensorFrame& f : bundle.frames) {
+  for (const sensors::SensorFrame& f : bundle.frames) {
     const int id = grid_id_[static_cast<std::size_t>(f.sensor)];
-    if (f.kind == SensorKind::kTof) {
+    if (f.kind == sensors::SensorKind::kTof) {
       const cv::Mat* bgr = nullptr;
-      for (const SensorFrame& g : bundle.frames) {
-        if (g.kind == SensorKind::kRgb &&
+      for (const sensors::SensorFrame& g : bundle.frames) {
+        if (g.kind == sensors::SensorKind::kRgb &&
             scenario_.sensors[static_cast<std::size_t>(g.sensor)].registered_to == f.sensor &&
             g.bgr.rows == f.depth.height && g.bgr.cols == f.depth.width) {
           bgr = &g.bgr;
         }
       }
       in.depth.push_back({id, f.depth.depth_m, bgr});
-    } else if (f.kind == SensorKind::kLidar) {
+    } else if (f.kind == sensors::SensorKind::kLidar) {
       in.lidar.push_back({id, f.scan.ranges_m});
     }
   }

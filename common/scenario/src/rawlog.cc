@@ -101,7 +101,7 @@ RawlogWriter::~RawlogWriter() {
   if (out_.is_open()) out_.close();
 }
 
-absl::Status RawlogWriter::Write(const SensorBundle& b) {
+absl::Status RawlogWriter::Write(const sensors::SensorBundle& b) {
   if (!out_.is_open()) return absl::FailedPreconditionError(absl::StrCat(path_, ": closed"));
   Buf p;
   p.Put<std::int64_t>(b.stamp_ns);
@@ -111,12 +111,12 @@ absl::Status RawlogWriter::Write(const SensorBundle& b) {
     p.PutBytes(b.joints->q.data(), b.joints->q.size() * sizeof(double));
   }
   p.Put<std::uint32_t>(static_cast<std::uint32_t>(b.frames.size()));
-  for (const SensorFrame& f : b.frames) {
+  for (const sensors::SensorFrame& f : b.frames) {
     p.Put<std::uint32_t>(static_cast<std::uint32_t>(f.kind));
     p.Put<std::uint32_t>(static_cast<std::uint32_t>(f.sensor));
     p.Put<std::int64_t>(f.stamp_ns);
     switch (f.kind) {
-      case SensorKind::kTof:
+      case sensors::SensorKind::kTof:
         if (f.depth.depth_m.size() != static_cast<std::size_t>(f.depth.width) * f.depth.height) {
           return absl::InvalidArgumentError("depth frame: size does not match width x height");
         }
@@ -124,7 +124,7 @@ absl::Status RawlogWriter::Write(const SensorBundle& b) {
         p.Put<std::int32_t>(f.depth.height);
         p.PutBytes(f.depth.depth_m.data(), f.depth.depth_m.size() * sizeof(float));
         break;
-      case SensorKind::kRgb: {
+      case sensors::SensorKind::kRgb: {
         if (f.bgr.type() != CV_8UC3) return absl::InvalidArgumentError("rgb frame: need CV_8UC3");
         p.Put<std::int32_t>(f.bgr.cols);
         p.Put<std::int32_t>(f.bgr.rows);
@@ -132,7 +132,7 @@ absl::Status RawlogWriter::Write(const SensorBundle& b) {
           p.PutBytes(f.bgr.ptr(r), static_cast<std::size_t>(f.bgr.cols) * 3);
         break;
       }
-      case SensorKind::kLidar:
+      case sensors::SensorKind::kLidar:
         p.Put<double>(f.scan.angle_min_rad);
         p.Put<double>(f.scan.angle_increment_rad);
         p.Put<std::uint32_t>(static_cast<std::uint32_t>(f.scan.ranges_m.size()));
@@ -193,11 +193,11 @@ absl::StatusOr<Scenario> RawlogReader::LoadScenario() const {
   return Scenario::Parse(yaml_, source_, robot_yaml_);
 }
 
-absl::StatusOr<std::optional<SensorBundle>> RawlogReader::Next() {
+absl::StatusOr<std::optional<sensors::SensorBundle>> RawlogReader::Next() {
   const std::streamoff offset = in_.tellg();
   std::uint32_t tag = 0;
   if (!in_.read(reinterpret_cast<char*>(&tag), sizeof(tag))) {
-    if (in_.gcount() == 0) return std::optional<SensorBundle>();  // clean end
+    if (in_.gcount() == 0) return std::optional<sensors::SensorBundle>();  // clean end
     return absl::DataLossError(absl::StrFormat("%s: truncated record at byte %d", path_, offset));
   }
   auto bad = [&](const std::string& what) {
@@ -215,30 +215,30 @@ absl::StatusOr<std::optional<SensorBundle>> RawlogReader::Next() {
   if (util::Checksum64(payload.data(), payload.size()) != sum) return bad("checksum mismatch");
 
   Cursor c(payload.data(), payload.size());
-  SensorBundle b;
+  sensors::SensorBundle b;
   std::uint32_t flags = 0, frames = 0;
   if (!c.Get(&b.stamp_ns) || !c.Get(&flags)) return bad("short payload");
   if (flags & 1u) {
     std::uint32_t nq = 0;
     if (!c.Get(&nq) || nq > 64) return bad("bad joint count");
-    JointState js{b.stamp_ns, std::vector<double>(nq)};
+    sensors::JointState js{b.stamp_ns, std::vector<double>(nq)};
     if (!c.GetBytes(js.q.data(), nq * sizeof(double))) return bad("short joint state");
     b.joints = std::move(js);
   }
   if (!c.Get(&frames) || frames > 4096) return bad("bad frame count");
   for (std::uint32_t i = 0; i < frames; ++i) {
-    SensorFrame f;
+    sensors::SensorFrame f;
     std::uint32_t kind = 0, sensor = 0;
     if (!c.Get(&kind) || !c.Get(&sensor) || !c.Get(&f.stamp_ns) || kind > 2)
       return bad("bad frame header");
-    f.kind = static_cast<SensorKind>(kind);
+    f.kind = static_cast<sensors::SensorKind>(kind);
     f.sensor = static_cast<int>(sensor);
-    if (f.kind == SensorKind::kTof || f.kind == SensorKind::kRgb) {
+    if (f.kind == sensors::SensorKind::kTof || f.kind == sensors::SensorKind::kRgb) {
       std::int32_t w = 0, h = 0;
       if (!c.Get(&w) || !c.Get(&h) || w <= 0 || h <= 0 || w > 8192 || h > 8192)
         return bad("bad image size");
       const std::size_t px = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-      if (f.kind == SensorKind::kTof) {
+      if (f.kind == sensors::SensorKind::kTof) {
         f.depth.width = w;
         f.depth.height = h;
         f.depth.depth_m.resize(px);
@@ -263,7 +263,7 @@ absl::StatusOr<std::optional<SensorBundle>> RawlogReader::Next() {
     b.frames.push_back(std::move(f));
   }
   if (c.left() != 0) return bad("trailing bytes in payload");
-  return std::optional<SensorBundle>(std::move(b));
+  return std::optional<sensors::SensorBundle>(std::move(b));
 }
 
 }  // namespace ilot::scenario

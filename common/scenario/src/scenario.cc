@@ -18,6 +18,8 @@
 namespace ilot::scenario {
 namespace {
 
+using sensors::SensorKind;
+
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 // The shared YAML field reader plus the scenario's colours.
@@ -406,18 +408,6 @@ const char* ToString(ZoneKind kind) {
       return "collaborative";
     case ZoneKind::kHumanOnly:
       return "human_only";
-  }
-  return "?";
-}
-
-const char* ToString(SensorKind kind) {
-  switch (kind) {
-    case SensorKind::kTof:
-      return "tof";
-    case SensorKind::kRgb:
-      return "rgb";
-    case SensorKind::kLidar:
-      return "lidar";
   }
   return "?";
 }

@@ -147,13 +147,13 @@ TEST(Scenario, GridIsRobotCentred) {
               0);
   }
   // The robot's own volumes are labelled robot at their base-frame place.
-  SensorBundle j;
+  sensors::SensorBundle j;
   j.stamp_ns = 1;
-  j.joints = JointState{1, yawed->q_initial};
+  j.joints = sensors::JointState{1, yawed->q_initial};
   ASSERT_TRUE((*rig)->Feed(j).ok());
   auto sim = *CellSimulator::Create(*yawed);
   for (int i = 0; i < 10; ++i) {
-    for (const SensorBundle& b : sim->Step(0.05)) ASSERT_TRUE((*rig)->Feed(b).ok());
+    for (const sensors::SensorBundle& b : sim->Step(0.05)) ASSERT_TRUE((*rig)->Feed(b).ok());
   }
   const auto shapes0 = yawed->RobotShapes0(yawed->q_initial);
   const auto shapesW = yawed->RobotShapesW(yawed->q_initial);
@@ -302,18 +302,18 @@ TEST(CellSimulator, SensorRatesAndJointStates) {
   int tof = 0, rgb = 0, lidar = 0, joints = 0;
   std::int64_t last = -1;
   for (int i = 0; i < 20; ++i) {  // 1 s in 50 ms steps
-    for (const SensorBundle& b : (*sim)->Step(0.05)) {
+    for (const sensors::SensorBundle& b : (*sim)->Step(0.05)) {
       EXPECT_GT(b.stamp_ns, last);
       last = b.stamp_ns;
       joints += b.joints.has_value();
-      for (const SensorFrame& f : b.frames) {
+      for (const sensors::SensorFrame& f : b.frames) {
         EXPECT_EQ(f.stamp_ns, b.stamp_ns);
-        tof += f.kind == SensorKind::kTof;
-        rgb += f.kind == SensorKind::kRgb;
-        lidar += f.kind == SensorKind::kLidar;
-        if (f.kind == SensorKind::kTof) {
+        tof += f.kind == sensors::SensorKind::kTof;
+        rgb += f.kind == sensors::SensorKind::kRgb;
+        lidar += f.kind == sensors::SensorKind::kLidar;
+        if (f.kind == sensors::SensorKind::kTof) {
           EXPECT_EQ(f.depth.depth_m.size(), 160u * 120u);
-        } else if (f.kind == SensorKind::kRgb) {
+        } else if (f.kind == sensors::SensorKind::kRgb) {
           EXPECT_EQ(f.bgr.cols, 160);
         } else {
           EXPECT_EQ(f.scan.ranges_m.size(), 271u);
@@ -507,7 +507,7 @@ TEST(Rawlog, ReplayDrivesPerceptionLikeLive) {
     auto w = RawlogWriter::Create(path, sc);
     ASSERT_TRUE(w.ok()) << w.status();
     for (int i = 0; i < 40; ++i) {  // 2 s
-      for (const SensorBundle& b : sim->Step(0.05)) {
+      for (const sensors::SensorBundle& b : sim->Step(0.05)) {
         ASSERT_TRUE((*w)->Write(b).ok());
         auto up = rig->Feed(b);
         ASSERT_TRUE(up.ok()) << up.status();
@@ -597,20 +597,20 @@ TEST(Rawlog, CorruptionAndTruncationAreReported) {
 TEST(PerceptionRig, RejectsUnknownSensorsAndKindMismatch) {
   const Scenario sc = Small();
   auto rig = *PerceptionRig::Create(sc);
-  SensorBundle b;
+  sensors::SensorBundle b;
   b.stamp_ns = 1;
   b.frames.push_back({});
   b.frames[0].sensor = 9;
   EXPECT_EQ(rig->Feed(b).status().code(), absl::StatusCode::kInvalidArgument);
   b.frames[0].sensor = 2;  // the LiDAR, claimed to be a ToF frame
-  b.frames[0].kind = SensorKind::kTof;
+  b.frames[0].kind = sensors::SensorKind::kTof;
   EXPECT_EQ(rig->Feed(b).status().code(), absl::StatusCode::kInvalidArgument);
-  b.frames[0].kind = SensorKind::kLidar;
+  b.frames[0].kind = sensors::SensorKind::kLidar;
   b.frames[0].scan.ranges_m.assign(5, 1.0f);  // wrong beam count: the grid refuses it
   EXPECT_FALSE(rig->Feed(b).ok());
-  SensorBundle j;
+  sensors::SensorBundle j;
   j.stamp_ns = 2;
-  j.joints = JointState{2, {0.0}};
+  j.joints = sensors::JointState{2, {0.0}};
   EXPECT_FALSE(rig->Feed(j).ok());
   j.joints->q = sc.q_initial;
   auto ok = rig->Feed(j);

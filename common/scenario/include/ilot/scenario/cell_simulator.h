@@ -2,8 +2,8 @@
 // robot (along a commanded trajectory, within joint limits, with a speed override and a
 // protective stop), renders every sensor when it is due and reports ground truth.
 //   auto sim = CellSimulator::Create(scenario);  // copies the scenario
-//   for (;;) for (const SensorBundle& b : sim->Step(0.05)) rig.Feed(b);   // 20 Hz stepping
-//   GroundTruth gt = sim->Truth();     // min human-robot distance, contact, true capsules
+//   for (;;) for (const sensors::SensorBundle& b : sim->Step(0.05)) rig.Feed(b);   // 20 Hz
+//   stepping GroundTruth gt = sim->Truth();     // min human-robot distance, contact, true capsules
 // Time is integer nanoseconds; sensor k fires at phase + n / rate; the robot's joint state is
 // published every 1 / joint_rate_hz (>= 100 Hz). Everything is deterministic for a given
 // scenario seed and call sequence (not for a given wall clock). Not thread-safe.
@@ -17,32 +17,11 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "ilot/scenario/scenario.h"
+#include "ilot/sensors/sensor_frame.h"
 #include "ilot/sim/scene.h"
 #include "ilot/sim/sensors.h"
 
 namespace ilot::scenario {
-
-/// One sensor measurement. Exactly one of depth / bgr / scan is filled, by kind.
-struct SensorFrame {
-  int sensor = 0;  ///< index into Scenario::sensors
-  SensorKind kind = SensorKind::kTof;
-  std::int64_t stamp_ns = 0;
-  sim::DepthImage depth;  ///< kTof
-  cv::Mat bgr;            ///< kRgb, CV_8UC3
-  sim::LidarScan scan;    ///< kLidar
-};
-
-struct JointState {
-  std::int64_t stamp_ns = 0;
-  std::vector<double> q;  ///< full joint vector (rad / m)
-};
-
-/// Everything stamped at one instant: an optional joint state and the frames due then.
-struct SensorBundle {
-  std::int64_t stamp_ns = 0;
-  std::optional<JointState> joints;
-  std::vector<SensorFrame> frames;
-};
 
 /// Waypoints with times relative to the trajectory's start (first t_s may be > 0: the robot
 /// moves there from where it is). Joint-space linear interpolation between waypoints.
@@ -86,7 +65,7 @@ class CellSimulator {
 
   /// Advances time by dt_s (rounded to ns) and returns the bundles stamped in (t, t + dt], in
   /// time order. Rendering happens at each bundle's own time (people, carts, robot moved there).
-  std::vector<SensorBundle> Step(double dt_s);
+  std::vector<sensors::SensorBundle> Step(double dt_s);
 
   /// Replaces the commanded trajectory, starting now. InvalidArgument (nothing changes) for a
   /// wrong joint count, non-increasing or negative times, a value outside the joint limits, or

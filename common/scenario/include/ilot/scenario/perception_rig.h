@@ -9,7 +9,7 @@
 // upright (rotated about the vertical only); GridParams::floor_z_m is set to the floor's height
 // in frame 0 (minus the base height), so person heights stay heights above the floor.
 //   auto rig = PerceptionRig::Create(scenario);
-//   for (const SensorBundle& b : sim->Step(0.05)) {
+//   for (const sensors::SensorBundle& b : sim->Step(0.05)) {
 //     absl::StatusOr<std::optional<perception::GridUpdate>> up = (*rig)->Feed(b);
 //   }
 // Not thread-safe (one Feed at a time), like the grid.
@@ -20,10 +20,12 @@
 
 #include "absl/status/statusor.h"
 #include "ilot/perception/semantic_grid.h"
-#include "ilot/scenario/cell_simulator.h"
 #include "ilot/scenario/scenario.h"
+#include "ilot/sensors/sensor_frame.h"
 
 namespace ilot::scenario {
+
+struct GroundTruth;  // cell_simulator.h: the rig takes sensor frames, not the simulator
 
 /// Grid spec of the scenario (its `grid` section, robot base frame 0).
 perception::GridSpec GridSpecOf(const Scenario& scenario);
@@ -52,7 +54,7 @@ class PerceptionRig {
   /// returns the update; nullopt when there was nothing to fuse. Errors: a frame for a sensor
   /// index the scenario does not have, a kind mismatch, a wrong joint count, or the grid's own
   /// validation (size, time order). The grid is left untouched on error.
-  absl::StatusOr<std::optional<perception::GridUpdate>> Feed(const SensorBundle& bundle);
+  absl::StatusOr<std::optional<perception::GridUpdate>> Feed(const sensors::SensorBundle& bundle);
 
   perception::SemanticGrid& grid() { return *grid_; }
   const perception::SemanticGrid& grid() const { return *grid_; }
@@ -69,7 +71,7 @@ class PerceptionRig {
   Eigen::Isometry3d X_W0_, X_0W_;
   std::unique_ptr<perception::SemanticGrid> grid_;
   std::vector<int> grid_id_;
-  std::optional<JointState> joints_;
+  std::optional<sensors::JointState> joints_;
 };
 
 }  // namespace ilot::scenario

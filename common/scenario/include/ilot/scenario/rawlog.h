@@ -1,6 +1,6 @@
 // Recording and replay of simulator (or real) sessions: the "ilot rawlog" binary format, one
-// file holding the scenario it was recorded with and every SensorBundle in time order, so a
-// replay rebuilds the same sensors and drives perception exactly like the live run.
+// file holding the scenario it was recorded with and every sensors::SensorBundle in time order, so
+// a replay rebuilds the same sensors and drives perception exactly like the live run.
 //   auto w = RawlogWriter::Create("run.ilotlog", scenario);   // then (*w)->Write(bundle) ...
 //   auto r = RawlogReader::Open("run.ilotlog");
 //   while (auto b = (*r)->Next()) { if (!b.ok() || !*b) break; rig->Feed(**b); }
@@ -25,8 +25,8 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
-#include "ilot/scenario/cell_simulator.h"
 #include "ilot/scenario/scenario.h"
+#include "ilot/sensors/sensor_frame.h"
 
 namespace ilot::scenario {
 
@@ -35,7 +35,7 @@ class RawlogWriter {
   static absl::StatusOr<std::unique_ptr<RawlogWriter>> Create(const std::string& path,
                                                               const Scenario& scenario);
   ~RawlogWriter();
-  absl::Status Write(const SensorBundle& bundle);
+  absl::Status Write(const sensors::SensorBundle& bundle);
   /// Flushes and closes; further writes fail.
   absl::Status Close();
   std::uint64_t bundles() const { return bundles_; }
@@ -52,7 +52,7 @@ class RawlogReader {
   /// NotFound if the file cannot be opened, DataLoss for a bad magic/version/header checksum.
   static absl::StatusOr<std::unique_ptr<RawlogReader>> Open(const std::string& path);
   /// The next bundle; nullopt at the clean end of the file.
-  absl::StatusOr<std::optional<SensorBundle>> Next();
+  absl::StatusOr<std::optional<sensors::SensorBundle>> Next();
   /// The recorded scenario (its robot model from the recorded text, not from disk).
   absl::StatusOr<Scenario> LoadScenario() const;
   const std::string& scenario_source() const { return source_; }

@@ -17,6 +17,7 @@
 
 #include "absl/status/statusor.h"
 #include "ilot/robot/robot_model.h"
+#include "ilot/sensors/sensor_frame.h"
 #include "ilot/sim/human.h"
 #include "ilot/sim/scene.h"
 #include "ilot/sim/sensors.h"
@@ -66,12 +67,9 @@ struct Station {
   std::vector<double> q;
 };
 
-enum class SensorKind { kTof, kRgb, kLidar };
-const char* ToString(SensorKind kind);
-
 struct SensorSpec {
   std::string name;
-  SensorKind kind = SensorKind::kTof;
+  sensors::SensorKind kind = sensors::SensorKind::kTof;
   double rate_hz = 15.0;
   double phase_s = 0.0;        ///< first frame at phase_s, then every 1 / rate_hz
   sim::DepthCameraConfig tof;  ///< kTof (seed filled from the scenario seed)

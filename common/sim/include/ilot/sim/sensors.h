@@ -13,6 +13,7 @@
 #include <optional>
 #include <vector>
 
+#include "ilot/sensors/sensor_frame.h"
 #include "ilot/sim/scene.h"
 
 namespace ilot::sim {
@@ -36,12 +37,9 @@ struct DepthCameraConfig {
   std::uint64_t seed = 1;
 };
 
-/// Depth image: z-depth along the optical axis in metres, row-major, 0 = no return.
-struct DepthImage {
-  int width = 0, height = 0;
-  std::vector<float> depth_m;
-  float at(int u, int v) const { return depth_m[static_cast<std::size_t>(v) * width + u]; }
-};
+// The renderers produce the sensor data types of ilot/sensors (what perception consumes).
+using sensors::DepthImage;
+using sensors::LidarScan;
 
 struct LidarConfig {
   /// Scan plane is the xy plane of L; angle 0 along +x_L, counter-clockwise about +z_L.
@@ -54,13 +52,6 @@ struct LidarConfig {
   double dropout_probability = 0.0;
   std::uint64_t seed = 2;
   int num_beams() const;
-};
-
-/// Ranges in metres per beam (beam i at angle_min + i * increment), 0 = no return.
-struct LidarScan {
-  double angle_min_rad = 0.0;
-  double angle_increment_rad = 0.0;
-  std::vector<float> ranges_m;
 };
 
 /// Fast deterministic generator (splitmix64) with a tabulated standard normal.
