@@ -1,5 +1,10 @@
 if(TARGET ilot_scenario)
-  add_executable(ilot-sim main.cc sim_service.cc sim_convert.cc)
+  # The adapter as a library: the binary and its unit test share it.
+  add_library(ilot_sim_service STATIC sim_service.cc sim_convert.cc)
+  target_link_libraries(ilot_sim_service PUBLIC ilot::proto ilot::rpc_server ilot::rpc_client ilot::scenario)
+  ilot_warnings(ilot_sim_service)
+  add_executable(ilot-sim main.cc)
   ilot_warnings(ilot-sim)
-  target_link_libraries(ilot-sim PRIVATE ilot::proto ilot::rpc_server ilot::rpc_client ilot::scenario yaml-cpp)
+  target_link_libraries(ilot-sim PRIVATE ilot_sim_service yaml-cpp)
+  ilot_test(NAME sim_service_test SOURCES sim_service_test.cc DEPS ilot_sim_service)
 endif()

@@ -50,15 +50,16 @@ int main(int argc, char** argv) {
   auto sim = ilot::scenario::CellSimulator::Create(*scenario);
   if (!sim.ok()) return fail(sim.status());
   auto registry = std::make_shared<prometheus::Registry>();
-  ilot::simsvc::SimServiceImpl service(*std::move(sim), factor, *registry);
+  auto service = ilot::simsvc::SimServiceImpl::Create(*std::move(sim), factor, *registry);
+  if (!service.ok()) return fail(service.status());
   auto server = ilot::rpc::Server::Start(
-      ilot::rpc::ServerOptions::FromArgs("ilot-sim", args, "127.0.0.1:50064"), {&service},
+      ilot::rpc::ServerOptions::FromArgs("ilot-sim", args, "127.0.0.1:50064"), {service->get()},
       registry);
   if (!server.ok()) return fail(server.status());
-  service.Start();
+  (*service)->Start();
   const int sig = ilot::rpc::WaitForTerminationSignal();
   ilot::rpc::Log("ilot-sim", "INFO", "signal " + std::to_string(sig) + ": shutting down");
-  service.Close();
+  (*service)->Close();
   (*server)->Shutdown();
   return 0;
 }

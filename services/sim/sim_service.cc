@@ -1,7 +1,9 @@
 #include "sim_service.h"
 
 #include <chrono>
+#include <cmath>
 
+#include "absl/strings/str_cat.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
 #include "sim_convert.h"
@@ -16,6 +18,18 @@ std::int64_t UnixNowNs() {
 }
 
 }  // namespace
+
+absl::StatusOr<std::unique_ptr<SimServiceImpl>> SimServiceImpl::Create(
+    std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
+    prometheus::Registry& registry) {
+  if (sim == nullptr) return absl::InvalidArgumentError("sim service: no simulator");
+  if (!std::isfinite(realtime_factor) || realtime_factor <= 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sim service: realtime_factor must be finite and > 0, got ", realtime_factor));
+  }
+  return std::unique_ptr<SimServiceImpl>(
+      new SimServiceImpl(std::move(sim), realtime_factor, registry));
+}
 
 SimServiceImpl::SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
                                prometheus::Registry& registry)

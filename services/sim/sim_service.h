@@ -3,8 +3,8 @@
 // the Sensors subscribers, and takes the robot controller's commands. Source timestamps are the
 // service's start time (unix ns) plus the simulated time. Conversions only; the simulator does
 // the work.
-//   SimServiceImpl svc(*CellSimulator::Create(scenario), 1.0, registry);
-//   svc.Start();  ... serve ...  svc.Close();
+//   auto svc = SimServiceImpl::Create(*CellSimulator::Create(scenario), 1.0, registry);
+//   (*svc)->Start();  ... serve ...  (*svc)->Close();
 // Threading: the stepping thread and the RPCs share the simulator under one mutex; stepping
 // holds it only while the simulator steps (rendering included), never while streaming.
 #pragma once
@@ -18,6 +18,7 @@
 #include <mutex>
 #include <thread>
 
+#include "absl/status/statusor.h"
 #include "ilot/scenario/cell_simulator.h"
 #include "ilot/v1/sim.grpc.pb.h"
 
@@ -25,9 +26,11 @@ namespace ilot::simsvc {
 
 class SimServiceImpl final : public v1::SimService::Service {
  public:
-  /// @pre realtime_factor > 0 (simulated seconds per wall-clock second).
-  SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
-                 prometheus::Registry& registry);
+  /// `realtime_factor`: simulated seconds per wall-clock second. @returns InvalidArgument for a
+  /// null simulator or a realtime_factor that is not finite and > 0.
+  static absl::StatusOr<std::unique_ptr<SimServiceImpl>> Create(
+      std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
+      prometheus::Registry& registry);
   ~SimServiceImpl() override;
 
   /// Starts the simulated clock (and the stepping thread).
@@ -52,6 +55,8 @@ class SimServiceImpl final : public v1::SimService::Service {
   static constexpr std::int64_t kStepNs = 10'000'000;
 
  private:
+  SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
+                 prometheus::Registry& registry);
   struct Subscriber {
     std::deque<std::shared_ptr<const v1::SensorInput>> queue;
   };

@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/util/check.h"
 
 namespace ilot::cspace {
 namespace {
@@ -195,7 +196,7 @@ void CSpaceProjection::Walk(size_t s, int64_t cell, Label k, int dir) {
   const bool checked = NeedsCheck(k);
   auto touch = [this](uint32_t c) { Touch(c); };
   int64_t runs = 0, incs = 0;
-  sources_[s].source->ForEachRun(cell, [&](uint32_t start, uint32_t len) {
+  const absl::Status st = sources_[s].source->ForEachRun(cell, [&](uint32_t start, uint32_t len) {
     ++runs;
     incs += len;
     if (dir > 0) {
@@ -206,6 +207,8 @@ void CSpaceProjection::Walk(size_t s, int64_t cell, Label k, int dir) {
               : Decrement<false>(count, excess, start, len, touch);
     }
   });
+  // Every cell walked passed Check() or is a current label: the source cannot refuse it.
+  ILOT_CHECK(st.ok(), "CSpaceProjection::Walk: the source refused a checked cell");
   stats_.runs += runs;
   stats_.increments += incs;
 }
@@ -235,15 +238,20 @@ std::span<const uint32_t> CSpaceProjection::Publish() {
   return changed_;
 }
 
-uint32_t CSpaceProjection::ObstacleCount(uint32_t c) const {
-  const auto it = obstacle_.excess.find(c);
-  return obstacle_.count[c] + (it == obstacle_.excess.end() ? 0U : it->second);
+absl::StatusOr<uint32_t> CSpaceProjection::Count(const Counters& k, uint32_t c) const {
+  if (c >= ccells_) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("C-cell ", c, " is outside the C-space of ", ccells_, " cells"));
+  }
+  const auto it = k.excess.find(c);
+  return k.count[c] + (it == k.excess.end() ? 0U : it->second);
 }
 
-uint32_t CSpaceProjection::HumanCount(uint32_t c) const {
-  const auto it = human_.excess.find(c);
-  return human_.count[c] + (it == human_.excess.end() ? 0U : it->second);
+absl::StatusOr<uint32_t> CSpaceProjection::ObstacleCount(uint32_t c) const {
+  return Count(obstacle_, c);
 }
+
+absl::StatusOr<uint32_t> CSpaceProjection::HumanCount(uint32_t c) const { return Count(human_, c); }
 
 int64_t CSpaceProjection::OccupiedCells(Label label) const {
   return occupied_[static_cast<size_t>(label)];

@@ -79,10 +79,21 @@ void RunSource::Memoise(int64_t cell) {
   end_[c] = static_cast<int64_t>(runs_.size());
 }
 
-std::vector<lut::Run> RunSource::Runs(int64_t cell) {
+absl::StatusOr<std::vector<lut::Run>> RunSource::Runs(int64_t cell) {
   std::vector<lut::Run> out;
-  ForEachRun(cell, [&](uint32_t s, uint32_t l) { out.push_back({s, l}); });
+  if (auto st = ForEachRun(cell,
+                           [&](uint32_t s, uint32_t l) {
+                             out.push_back({s, l});
+                           });
+      !st.ok()) {
+    return st;
+  }
   return out;
+}
+
+absl::Status RunSource::OutsideGrid(int64_t cell) const {
+  return absl::InvalidArgumentError(
+      absl::StrCat("workspace cell ", cell, " is outside the grid of ", grid_.Cells(), " cells"));
 }
 
 }  // namespace ilot::cspace

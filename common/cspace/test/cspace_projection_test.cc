@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <limits>
 #include <random>
 
 #include "ilot/lut/lut_file.h"
@@ -59,6 +60,14 @@ std::shared_ptr<RunSource> Open(const std::string& path) {
   return std::make_shared<RunSource>(*std::move(s));
 }
 
+constexpr uint32_t kRefused = std::numeric_limits<uint32_t>::max();  // never a real count
+
+std::vector<lut::Run> RunsOf(RunSource& s, int64_t cell) {
+  auto runs = s.Runs(cell);
+  EXPECT_TRUE(runs.ok()) << runs.status();
+  return runs.ok() ? *std::move(runs) : std::vector<lut::Run>{};
+}
+
 /// Brute force: counters recomputed from the labels, the LUT runs and the enabled sources.
 struct Reference {
   std::vector<uint32_t> obstacle, human;
@@ -70,7 +79,7 @@ Reference Recount(std::span<const uint8_t> labels,
     if (labels[c] == 0) continue;
     auto& dst = labels[c] == 2 ? r.human : r.obstacle;
     for (const auto& s : srcs) {
-      for (const lut::Run& run : s->Runs(static_cast<int64_t>(c))) {
+      for (const lut::Run& run : RunsOf(*s, static_cast<int64_t>(c))) {
         for (uint32_t i = 0; i < run.length; ++i) ++dst[run.start + i];
       }
     }
@@ -81,8 +90,8 @@ Reference Recount(std::span<const uint8_t> labels,
 void ExpectMatches(const CSpaceProjection& dut, const Reference& ref) {
   int64_t obstacle_cells = 0;
   for (uint32_t c = 0; c < dut.CSpaceCells(); ++c) {
-    ASSERT_EQ(dut.ObstacleCount(c), ref.obstacle[c]) << "C-cell " << c;
-    ASSERT_EQ(dut.HumanCount(c), ref.human[c]) << "C-cell " << c;
+    ASSERT_EQ(dut.ObstacleCount(c).value_or(kRefused), ref.obstacle[c]) << "C-cell " << c;
+    ASSERT_EQ(dut.HumanCount(c).value_or(kRefused), ref.human[c]) << "C-cell " << c;
     ASSERT_EQ(dut.obstacle()[c], ref.obstacle[c] > 0 ? 1 : 0) << "C-cell " << c;
     ASSERT_EQ(dut.human()[c], ref.human[c] > 0 ? 1 : 0) << "C-cell " << c;
     obstacle_cells += dut.obstacle()[c];
@@ -107,9 +116,9 @@ TEST(CSpaceProjection, LutSourceRunsEqualProjector) {
   EXPECT_EQ(file->cspace_dims(), proj.cspace_dims());
   int nonempty = 0;
   for (int64_t c = 0; c < SmallGrid().Cells(); c += 7) {
-    const auto want = file->Runs(c);
-    ASSERT_EQ(proj.Runs(c), want) << "cell " << c;
-    ASSERT_EQ(proj.Runs(c), want) << "cell " << c << " (memoised)";
+    const auto want = RunsOf(*file, c);
+    ASSERT_EQ(RunsOf(proj, c), want) << "cell " << c;
+    ASSERT_EQ(RunsOf(proj, c), want) << "cell " << c << " (memoised)";
     nonempty += want.empty() ? 0 : 1;
   }
   EXPECT_GT(nonempty, 50);
@@ -225,7 +234,7 @@ TEST(CSpaceProjection, TheToolAddsCObstacleCells) {
   auto part = Open(BuiltLuts().part);
   int64_t only_part = 0;
   for (int64_t c = 0; c < SmallGrid().Cells(); ++c) {
-    if (robot->Runs(c).empty() && !part->Runs(c).empty()) ++only_part;
+    if (RunsOf(*robot, c).empty() && !RunsOf(*part, c).empty()) ++only_part;
   }
   EXPECT_GT(only_part, 0);
 }
@@ -243,16 +252,16 @@ TEST(CSpaceProjection, CountersPastUint16StayExact) {
   for (int64_t c = 0; c < g.Cells(); ++c) all.push_back({c, Label::kObstacle});
   ASSERT_TRUE(dut->Rebuild(all).ok());
   dut->Publish();
-  EXPECT_EQ(dut->ObstacleCount(0), 69999u);  // cell 5 covers [2, 8) instead
-  EXPECT_EQ(dut->ObstacleCount(3), 70000u);
-  EXPECT_EQ(dut->ObstacleCount(4), 1u);
+  EXPECT_EQ(dut->ObstacleCount(0).value_or(kRefused), 69999u);  // cell 5 covers [2, 8) instead
+  EXPECT_EQ(dut->ObstacleCount(3).value_or(kRefused), 70000u);
+  EXPECT_EQ(dut->ObstacleCount(4).value_or(kRefused), 1u);
   // Free all but 3 cells, one at a time through the overflow and back.
   std::vector<LabelledCell> freed;
   for (int64_t c = 3; c < g.Cells(); ++c) freed.push_back({c, Label::kFree});
   ASSERT_TRUE(dut->Apply(freed).ok());
   auto changed = dut->Publish();
-  EXPECT_EQ(dut->ObstacleCount(0), 3u);
-  EXPECT_EQ(dut->ObstacleCount(4), 0u);
+  EXPECT_EQ(dut->ObstacleCount(0).value_or(kRefused), 3u);
+  EXPECT_EQ(dut->ObstacleCount(4).value_or(kRefused), 0u);
   EXPECT_EQ(std::vector<uint32_t>(changed.begin(), changed.end()),
             (std::vector<uint32_t>{4, 5, 6, 7}));
   EXPECT_EQ(dut->obstacle()[0], 1);
@@ -278,6 +287,29 @@ TEST(CSpaceProjection, RejectsBadInput) {
   EXPECT_EQ(dut->AddPart(std::make_shared<RunSource>(*std::move(table)), true).status().code(),
             absl::StatusCode::kInvalidArgument);
   EXPECT_FALSE(CSpaceProjection::Create(nullptr).ok());
+}
+
+TEST(CSpaceProjection, OutOfRangeCellsAreRefusedNotRead) {
+  const grid::WorkspaceGrid g{{0, 0, 0}, 0.1, {2, 2, 2}};
+  std::vector<std::vector<lut::Run>> runs(static_cast<size_t>(g.Cells()), {{1, 2}});
+  auto table = RunSource::FromRuns(g, {4, 2}, runs);
+  ASSERT_TRUE(table.ok()) << table.status();
+  int calls = 0;
+  for (const int64_t cell : {int64_t{-1}, g.Cells(), int64_t{1} << 40}) {
+    const absl::Status st = table->ForEachRun(cell, [&](uint32_t, uint32_t) { ++calls; });
+    EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument) << cell;
+    EXPECT_EQ(table->Runs(cell).status().code(), absl::StatusCode::kInvalidArgument) << cell;
+  }
+  EXPECT_EQ(calls, 0);
+  EXPECT_TRUE(table->ForEachRun(g.Cells() - 1, [&](uint32_t, uint32_t) { ++calls; }).ok());
+  EXPECT_EQ(calls, 1);
+
+  auto dut = CSpaceProjection::Create(std::make_shared<RunSource>(*std::move(table)));
+  ASSERT_TRUE(dut.ok());
+  const auto last = static_cast<uint32_t>(dut->CSpaceCells() - 1);
+  EXPECT_TRUE(dut->ObstacleCount(last).ok());
+  EXPECT_EQ(dut->ObstacleCount(last + 1).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(dut->HumanCount(last + 1).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace

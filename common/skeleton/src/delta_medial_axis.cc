@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/util/check.h"
 
 namespace ilot::skeleton {
 namespace {
@@ -98,6 +99,8 @@ bool DeltaMedialAxis::Evaluate(int64_t cell) const {
 }
 
 bool DeltaMedialAxis::IsSkeleton(int64_t cell) {
+  ILOT_CHECK(cell >= 0 && cell < topology_.Cells(),
+             "DeltaMedialAxis::IsSkeleton: cell outside the grid");
   const size_t w = static_cast<size_t>(cell >> 6);
   const uint64_t bit = uint64_t{1} << (cell & 63);
   if (known_[w] & bit) return (value_[w] & bit) != 0;

@@ -4,6 +4,7 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/util/check.h"
 
 namespace ilot::skeleton {
 
@@ -49,6 +50,7 @@ absl::StatusOr<GridTopology> GridTopology::Create(std::vector<int> dims, std::ve
 }
 
 Coord GridTopology::Coords(int64_t cell) const {
+  ILOT_CHECK(cell >= 0 && cell < cells_, "GridTopology::Coords: cell outside the grid");
   Coord c{};
   for (int a = rank_ - 1; a >= 0; --a) {
     c[a] = static_cast<int>(cell % dims_[a]);

@@ -54,6 +54,22 @@ TEST(GridTopologyTest, StepsWrapOnlyOnPeriodicAxes) {
   EXPECT_EQ(c[1], 3);
 }
 
+TEST(GridTopologyDeathTest, CoordsOfACellOutsideTheGridAborts) {
+  const GridTopology dut = Topo({4, 5}, {false, true});
+  EXPECT_DEATH((void)dut.Coords(-1), "GridTopology::Coords: cell outside the grid");
+  EXPECT_DEATH((void)dut.Coords(dut.Cells()), "GridTopology::Coords: cell outside the grid");
+}
+
+TEST(DeltaMedialAxisDeathTest, IsSkeletonOfACellOutsideTheGridAborts) {
+  const GridTopology t = Topo({6, 7});
+  const Maps m = BruteForceEdt(t, Rows(t, {0, 5}));
+  auto dut = DeltaMedialAxis::Create(t, m.distance, m.nearest, {.delta = 1.0});
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  EXPECT_DEATH((void)dut->IsSkeleton(-1), "IsSkeleton: cell outside the grid");
+  EXPECT_DEATH((void)dut->IsSkeleton(t.Cells()), "IsSkeleton: cell outside the grid");
+  EXPECT_EQ(dut->evaluations(), 0);  // the refused calls evaluated nothing in this process
+}
+
 TEST(GridTopologyTest, RejectsBadShapes) {
   EXPECT_FALSE(GridTopology::Create({}).ok());
   EXPECT_FALSE(GridTopology::Create({2, 2, 2, 2, 2, 2, 2}).ok());

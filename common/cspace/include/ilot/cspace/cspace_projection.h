@@ -74,9 +74,10 @@ class CSpaceProjection {
   /// 1 where the obstacle (human) counter was > 0 at the last Publish(); C order, C-space dims.
   [[nodiscard]] std::span<const uint8_t> obstacle() const { return obstacle_out_; }
   [[nodiscard]] std::span<const uint8_t> human() const { return human_out_; }
-  /// Exact counters (current, including any excess over 65535). @pre c < CSpaceCells().
-  [[nodiscard]] uint32_t ObstacleCount(uint32_t c) const;
-  [[nodiscard]] uint32_t HumanCount(uint32_t c) const;
+  /// Exact counters of C-cell c (current, including any excess over 65535).
+  /// @returns InvalidArgument for c >= CSpaceCells().
+  [[nodiscard]] absl::StatusOr<uint32_t> ObstacleCount(uint32_t c) const;
+  [[nodiscard]] absl::StatusOr<uint32_t> HumanCount(uint32_t c) const;
   /// Current workspace labels (Label values).
   [[nodiscard]] std::span<const uint8_t> labels() const { return labels_; }
   [[nodiscard]] int64_t OccupiedCells(Label label) const;
@@ -100,6 +101,7 @@ class CSpaceProjection {
     std::unordered_map<uint32_t, uint32_t> excess;  ///< counts above 65535, minus 65535
   };
   explicit CSpaceProjection(std::shared_ptr<RunSource> robot);
+  [[nodiscard]] absl::StatusOr<uint32_t> Count(const Counters& k, uint32_t c) const;
   absl::Status Check(std::span<const LabelledCell> cells) const;
   void SetLabel(int64_t cell, Label label);
   /// Adds (dir = +1) or removes (-1) the runs of `cell` in source `s` to/from counters `k`.

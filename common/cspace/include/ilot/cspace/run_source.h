@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "ilot/grid/workspace_grid.h"
 #include "ilot/lut/cell_projector.h"
@@ -46,25 +47,28 @@ class RunSource {
   /// "file", "projector" or "table".
   [[nodiscard]] const char* kind() const;
 
-  /// Calls fn(start, length) for every run of workspace cell `cell`. @pre 0 <= cell <
-  /// grid().Cells().
+  /// Calls fn(start, length) for every run of workspace cell `cell`.
+  /// @returns InvalidArgument (fn not called) for a cell outside [0, grid().Cells()).
   template <typename Fn>
-  void ForEachRun(int64_t cell, Fn&& fn) {
-    if (file_) {
+  absl::Status ForEachRun(int64_t cell, Fn&& fn) {
+    if (cell < 0 || cell >= grid_.Cells()) return OutsideGrid(cell);
+    if (file_) {  // a complete LUT (FromFile refuses shards): every grid cell is in it
       file_->ForEachRun(static_cast<uint64_t>(cell), fn);
-      return;
+      return absl::OkStatus();
     }
     const auto c = static_cast<size_t>(cell);
     if (begin_[c] < 0) Memoise(cell);
     for (int64_t i = begin_[c]; i < end_[c]; ++i)
       fn(runs_[static_cast<size_t>(i)].start, runs_[static_cast<size_t>(i)].length);
+    return absl::OkStatus();
   }
-  /// Runs of `cell` as a vector (tests, tools).
-  [[nodiscard]] std::vector<lut::Run> Runs(int64_t cell);
+  /// Runs of `cell` as a vector (tests, tools). @returns InvalidArgument outside the grid.
+  [[nodiscard]] absl::StatusOr<std::vector<lut::Run>> Runs(int64_t cell);
 
  private:
   RunSource() = default;
   void Memoise(int64_t cell);
+  [[nodiscard]] absl::Status OutsideGrid(int64_t cell) const;
 
   grid::WorkspaceGrid grid_;
   std::vector<int> dims_;

@@ -64,7 +64,8 @@ class DeltaMedialAxis {
                                                 std::span<const int32_t> nearest,
                                                 SkeletonOptions options = {});
 
-  /// Memoised membership test. @pre 0 <= cell < Cells().
+  /// Memoised membership test. A cell outside [0, Cells()) is a caller bug: checked, it aborts
+  /// with a message (ilot/util/check.h).
   bool IsSkeleton(int64_t cell);
   /// Same criterion without the memo.
   [[nodiscard]] bool Evaluate(int64_t cell) const;

@@ -40,7 +40,8 @@ class GridTopology {
   [[nodiscard]] int64_t Stride(int axis) const { return strides_[axis]; }
   [[nodiscard]] const std::vector<int>& dims() const { return dims_vec_; }
 
-  /// Coordinates of `cell`; entries past Rank() are set to 0. @pre 0 <= cell < Cells().
+  /// Coordinates of `cell`; entries past Rank() are set to 0. A cell outside [0, Cells()) is a
+  /// caller bug: checked, it aborts with a message (ilot/util/check.h).
   [[nodiscard]] Coord Coords(int64_t cell) const;
   /// Flat index of in-range coordinates.
   [[nodiscard]] int64_t Index(const Coord& c) const;
