@@ -41,7 +41,7 @@
 namespace {
 
 using ilot::perception::CellLabel;
-using ilot::scenario::SensorKind;
+using ilot::sensors::SensorKind;
 using Clock = std::chrono::steady_clock;
 constexpr int kLabels = 6;
 
@@ -124,10 +124,10 @@ struct Scores {
 
 // One simulation step's bundles and what perception made of them.
 struct FedStep {
-  std::vector<ilot::scenario::SensorBundle> bundles;
+  std::vector<ilot::sensors::SensorBundle> bundles;
   std::optional<ilot::perception::GridUpdate> last;  // the step's last grid update
   std::int64_t last_stamp_ns = -1;
-  std::vector<const ilot::scenario::SensorFrame*> depth_frames;  // into `bundles`
+  std::vector<const ilot::sensors::SensorFrame*> depth_frames;  // into `bundles`
 };
 
 absl::StatusOr<std::unique_ptr<ScenarioRun>> LoadRun(const std::string& name) {
@@ -185,7 +185,7 @@ absl::Status StepAndFeed(ScenarioRun& run, int step, Scores& scores, FedStep* ou
 // OctoMap insertPointCloud of the depth frames (points bounded to the grid box, frame 0);
 // returns the milliseconds spent in OctoMap.
 double OctomapInsert(const ScenarioRun& run,
-                     const std::vector<const ilot::scenario::SensorFrame*>& depth_frames,
+                     const std::vector<const ilot::sensors::SensorFrame*>& depth_frames,
                      octomap::OcTree& octree) {
   double ms = 0.0;
   for (const auto* f : depth_frames) {

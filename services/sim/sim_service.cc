@@ -3,11 +3,24 @@
 #include <chrono>
 #include <cmath>
 
+#include "absl/strings/str_cat.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
 #include "sim_convert.h"
 
 namespace ilot::simsvc {
+
+absl::StatusOr<std::unique_ptr<SimServiceImpl>> SimServiceImpl::Create(
+    std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
+    prometheus::Registry& registry, const util::Clock& clock) {
+  if (sim == nullptr) return absl::InvalidArgumentError("sim service: no simulator");
+  if (!std::isfinite(realtime_factor) || realtime_factor <= 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sim service: realtime_factor must be finite and > 0, got ", realtime_factor));
+  }
+  return std::unique_ptr<SimServiceImpl>(
+      new SimServiceImpl(std::move(sim), realtime_factor, registry, clock));
+}
 
 SimServiceImpl::SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
                                prometheus::Registry& registry, const util::Clock& clock)
@@ -65,24 +78,24 @@ void SimServiceImpl::Run() {
       wall0 = now;
       sim0 = sim_ns;
     }
-    std::vector<scenario::SensorBundle> bundles;
+    std::vector<sensors::SensorBundle> bundles;
     {
       std::lock_guard<std::mutex> lock(sim_mu_);
       bundles = sim_->Step(static_cast<double>(kStepNs) * 1e-9);
       sim_ns = sim_->now_ns();
     }
     std::vector<std::shared_ptr<const v1::SensorInput>> out;
-    for (const scenario::SensorBundle& b : bundles) {
+    for (const sensors::SensorBundle& b : bundles) {
       if (b.joints) {
         auto m = std::make_shared<v1::SensorInput>();
         *m->mutable_joint_state() = ToProto(*b.joints, epoch_unix_ns_);
         published_.Add({{"kind", "joint_state"}}).Increment();
         out.push_back(std::move(m));
       }
-      for (const scenario::SensorFrame& f : b.frames) {
+      for (const sensors::SensorFrame& f : b.frames) {
         auto m = std::make_shared<v1::SensorInput>();
         *m->mutable_frame() = ToProto(f, sim_->scenario(), epoch_unix_ns_);
-        published_.Add({{"kind", scenario::ToString(f.kind)}}).Increment();
+        published_.Add({{"kind", sensors::ToString(f.kind)}}).Increment();
         out.push_back(std::move(m));
       }
     }

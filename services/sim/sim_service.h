@@ -3,9 +3,9 @@
 // frame out to the Sensors subscribers (SimService), and takes the robot controller's commands
 // (ControllerService, served by controller()). Source timestamps are the clock's unix time at
 // Start plus the simulated time. Conversions only; the simulator does the work.
-//   SimServiceImpl svc(*CellSimulator::Create(scenario), 1.0, registry);
-//   Server::Start(options, {&svc, &svc.controller()}, registry);
-//   svc.Start();  ... serve ...  svc.Close();
+//   auto svc = SimServiceImpl::Create(*CellSimulator::Create(scenario), 1.0, registry);
+//   Server::Start(options, {svc->get(), &(*svc)->controller()}, registry);
+//   (*svc)->Start();  ... serve ...  (*svc)->Close();
 // Threading: the stepping thread and the RPCs share the simulator under one mutex; stepping
 // holds it only while the simulator steps (rendering included), never while streaming.
 #pragma once
@@ -20,6 +20,7 @@
 #include <stop_token>
 #include <thread>
 
+#include "absl/status/statusor.h"
 #include "ilot/scenario/cell_simulator.h"
 #include "ilot/util/clock.h"
 #include "ilot/v1/controller.grpc.pb.h"
@@ -29,11 +30,12 @@ namespace ilot::simsvc {
 
 class SimServiceImpl final : public v1::SimService::Service {
  public:
-  /// @pre realtime_factor > 0 (simulated seconds per second of `clock`). `clock` paces the
-  /// simulation and stamps the messages; not owned, it must outlive this.
-  SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
-                 prometheus::Registry& registry,
-                 const util::Clock& clock = util::RealClock::Instance());
+  /// `realtime_factor`: simulated seconds per second of `clock`; `clock` paces the simulation
+  /// and stamps the messages (not owned, it must outlive this). @returns InvalidArgument for a
+  /// null simulator or a realtime_factor that is not finite and > 0.
+  static absl::StatusOr<std::unique_ptr<SimServiceImpl>> Create(
+      std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
+      prometheus::Registry& registry, const util::Clock& clock = util::RealClock::Instance());
   ~SimServiceImpl() override;
 
   /// Starts the simulated clock (and the stepping thread).
@@ -55,6 +57,8 @@ class SimServiceImpl final : public v1::SimService::Service {
   static constexpr std::int64_t kStepNs = 10'000'000;
 
  private:
+  SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
+                 prometheus::Registry& registry, const util::Clock& clock);
   struct Subscriber {
     std::deque<std::shared_ptr<const v1::SensorInput>> queue;
   };

@@ -4,6 +4,7 @@
 // controller service answers from the same simulator.
 #include "sim_service.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <limits>
@@ -40,7 +41,9 @@ double Overruns(prometheus::Registry& registry) {
 TEST(SimService, StepsExactlyWhenTheInjectedClockSays) {
   util::SimulatedClock clock(0, kUnix0);
   prometheus::Registry registry;
-  SimServiceImpl dut(Sim(), 2.0, registry, clock);  // two simulated seconds per clock second
+  auto made = SimServiceImpl::Create(Sim(), 2.0, registry, clock);  // 2 simulated s per clock s
+  ASSERT_TRUE(made.ok()) << made.status();
+  SimServiceImpl& dut = **made;
   dut.Start();
   clock.WaitForSleepers(1);
   const int64_t step = SimServiceImpl::kStepNs;
@@ -82,6 +85,30 @@ TEST(SimService, StepsExactlyWhenTheInjectedClockSays) {
   dut.Close();  // ends the sleep on the clock: the thread is gone, time never moved for it
   EXPECT_EQ(clock.sleepers(), 0U);
   EXPECT_EQ(TruthTime(dut), kUnix0 + 2 * step);
+}
+
+TEST(SimService, CreateRefusesABadRealtimeFactor) {
+  prometheus::Registry registry;
+  for (const double f : {0.0, -1.0, std::numeric_limits<double>::quiet_NaN(),
+                         std::numeric_limits<double>::infinity()}) {
+    const auto dut = SimServiceImpl::Create(Sim(), f, registry);
+    EXPECT_EQ(dut.status().code(), absl::StatusCode::kInvalidArgument) << f;
+    EXPECT_THAT(dut.status().message(), testing::HasSubstr("realtime_factor")) << f;
+  }
+}
+
+TEST(SimService, CreateRefusesANullSimulator) {
+  prometheus::Registry registry;
+  const auto dut = SimServiceImpl::Create(nullptr, 1.0, registry);
+  EXPECT_EQ(dut.status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(SimService, CreateTakesAValidFactor) {
+  prometheus::Registry registry;
+  auto dut = SimServiceImpl::Create(Sim(), 2.5, registry);
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  (*dut)->Start();
+  (*dut)->Close();
 }
 
 }  // namespace

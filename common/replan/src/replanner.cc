@@ -3,18 +3,17 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
-#include "ilot/edt/edt.h"
 
 namespace ilot::replan {
 
 absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, ReplanOptions options,
                                             const util::Clock& clock) {
-  auto maps = scene::EmptyMaps(robot);
+  auto maps = maps::EmptyMaps(robot);
   if (!maps.ok()) return maps.status();
   Replanner r;
   r.clock_ = &clock;
   r.options_ = options;
-  r.period_ = scene::Periods(robot);
+  r.period_ = maps::Periods(robot);
   r.options_.fusion.period = r.period_;
   r.maps_ = *std::move(maps);
   planning::GridPlannerOptions po;
@@ -27,7 +26,7 @@ absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, Repl
 
 absl::Status Replanner::Update(std::span<const uint8_t> obstacle, std::span<const uint8_t> human) {
   const int64_t t0 = clock_->MonotonicNs();
-  auto st = scene::UpdateMaps(obstacle, human, options_.k_h, maps_, options_.threads);
+  auto st = maps::UpdateMaps(obstacle, human, options_.k_h, maps_, options_.threads);
   last_maps_ms_ = clock_->MsSince(t0);
   return st;
 }
@@ -90,12 +89,12 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
     trajectory::Path fresh{current};
     for (const Eigen::VectorXd& q : states) fresh.push_back(q);
     fresh.push_back(goal);
-    fresh = scene::Densify(g, fresh, 0.5);
+    fresh = maps::Densify(g, fresh, 0.5);
     Driven d{.path = fresh, .timed = absl::UnknownError("not timed"), .fused = false};
     if (!rest.empty()) {
       auto fused = trajectory::FuseTrajectories(rest, fresh, dist, options_.fusion);
       if (fused.ok()) {
-        d.path = scene::Densify(g, *fused, 0.5);
+        d.path = maps::Densify(g, *fused, 0.5);
         d.fused = true;
       }
     }
