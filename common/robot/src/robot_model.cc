@@ -3,14 +3,14 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
-#include <fstream>
 #include <map>
 #include <numbers>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "ilot/robot/robot_yaml.h"
+#include "ilot/util/text_file.h"
 #include "ilot/util/yaml_reader.h"
 
 namespace ilot::robot {
@@ -20,8 +20,7 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr int64_t kMaxCSpaceCells = int64_t{1} << 27;
 constexpr int kMaxAxisCells = 256;
 
-using Reader = util::YamlReader;
-#define ILOT_ASSIGN ILOT_ASSIGN_OR_RETURN
+using util::YamlReader;
 
 Eigen::Matrix3d RpyDeg(const Eigen::Vector3d& rpy_deg) {
   return (Eigen::AngleAxisd(rpy_deg.z() * kDeg, Eigen::Vector3d::UnitZ()) *
@@ -30,80 +29,95 @@ Eigen::Matrix3d RpyDeg(const Eigen::Vector3d& rpy_deg) {
       .toRotationMatrix();
 }
 
-absl::StatusOr<Eigen::Isometry3d> ReadPose(const Reader& rd, const YAML::Node& parent,
-                                           const std::string& key, const std::string& field) {
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  const YAML::Node n = parent[key];
-  if (!n.IsDefined()) return X;
-  if (!n.IsMap()) return rd.Error(n, field + "." + key, "expected a map {xyz, rpy_deg}");
-  Eigen::Vector3d xyz, rpy;
-  ILOT_ASSIGN(xyz, rd.Vec3(n, "xyz", field + "." + key, Eigen::Vector3d::Zero()));
-  ILOT_ASSIGN(rpy, rd.Vec3(n, "rpy_deg", field + "." + key, Eigen::Vector3d::Zero()));
-  X.translation() = xyz;
-  X.linear() = RpyDeg(rpy);
-  return X;
-}
-
-absl::StatusOr<Shape> ReadShape(const Reader& rd, const YAML::Node& n, const std::string& field) {
-  if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
+absl::StatusOr<Joint> ReadJoint(const YamlReader& rd, const YAML::Node& n, const std::string& f) {
+  ILOT_RETURN_IF_ERROR(rd.Keys(
+      n, f,
+      {"name", "type", "d", "r", "theta_deg", "alpha_deg", "min_deg", "max_deg", "min", "max"}));
+  Joint j;
+  ILOT_ASSIGN_OR_RETURN(j.name, rd.String(n, "name", f, std::nullopt));
   std::string type;
-  ILOT_ASSIGN(type, rd.String(n, "type", field, std::nullopt));
-  auto positive = [&](double v, const std::string& key) -> absl::Status {
-    if (v < 0) return rd.Error(n[key], field + "." + key, absl::StrCat("negative ", key, " ", v));
-    if (v == 0) return rd.Error(n[key], field + "." + key, absl::StrCat(key, " must be > 0"));
-    return absl::OkStatus();
-  };
-  if (type == "sphere") {
-    Eigen::Vector3d c;
-    double r = 0;
-    ILOT_ASSIGN(c, rd.Vec3(n, "center", field, std::nullopt));
-    ILOT_ASSIGN(r, rd.Number(n, "radius", field, std::nullopt));
-    if (auto st = positive(r, "radius"); !st.ok()) return st;
-    return Shape::Sphere(c, r);
+  ILOT_ASSIGN_OR_RETURN(type, rd.String(n, "type", f, "revolute"));
+  if (type == "revolute") {
+    j.type = JointType::kRevolute;
+  } else if (type == "prismatic") {
+    j.type = JointType::kPrismatic;
+  } else {
+    return rd.Error(n["type"], f + ".type",
+                    absl::StrCat("unknown joint type '", type, "' (revolute, prismatic)"));
   }
-  if (type == "capsule" || type == "cylinder") {
-    Eigen::Vector3d a, b;
-    double r = 0;
-    ILOT_ASSIGN(a, rd.Vec3(n, "a", field, std::nullopt));
-    ILOT_ASSIGN(b, rd.Vec3(n, "b", field, std::nullopt));
-    ILOT_ASSIGN(r, rd.Number(n, "radius", field, std::nullopt));
-    if (auto st = positive(r, "radius"); !st.ok()) return st;
-    if (type == "cylinder" && (a - b).norm() <= 0) {
-      return rd.Error(n, field, "cylinder axis ends a and b coincide");
-    }
-    return type == "capsule" ? Shape::Capsule(a, b, r) : Shape::Cylinder(a, b, r);
+  ILOT_ASSIGN_OR_RETURN(j.d, rd.Number(n, "d", f, 0.0));
+  ILOT_ASSIGN_OR_RETURN(j.r, rd.Number(n, "r", f, 0.0));
+  double theta_deg = 0, alpha_deg = 0;
+  ILOT_ASSIGN_OR_RETURN(theta_deg, rd.Number(n, "theta_deg", f, 0.0));
+  ILOT_ASSIGN_OR_RETURN(alpha_deg, rd.Number(n, "alpha_deg", f, 0.0));
+  j.theta = theta_deg * kDeg;
+  j.alpha = alpha_deg * kDeg;
+  const bool revolute = j.type == JointType::kRevolute;
+  ILOT_ASSIGN_OR_RETURN(j.min, rd.Number(n, revolute ? "min_deg" : "min", f, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(j.max, rd.Number(n, revolute ? "max_deg" : "max", f, std::nullopt));
+  if (revolute) {
+    j.min *= kDeg;
+    j.max *= kDeg;
   }
-  if (type == "box") {
-    Eigen::Vector3d c, half, rpy;
-    ILOT_ASSIGN(c, rd.Vec3(n, "center", field, std::nullopt));
-    ILOT_ASSIGN(half, rd.Vec3(n, "half", field, std::nullopt));
-    ILOT_ASSIGN(rpy, rd.Vec3(n, "rpy_deg", field, Eigen::Vector3d::Zero()));
-    for (int i = 0; i < 3; ++i) {
-      if (half[i] <= 0) {
-        return rd.Error(n["half"], field + ".half",
-                        absl::StrCat("half extents must be > 0, got ", half[i]));
-      }
-    }
-    return Shape::Box(c, half, RpyDeg(rpy));
+  if (j.min > j.max) {
+    return rd.Error(n, f, absl::StrFormat("limits min > max (%g > %g)", j.min, j.max));
   }
-  return rd.Error(n["type"], field + ".type",
-                  absl::StrCat("unknown shape '", type, "' (sphere, capsule, cylinder, box)"));
+  return j;
 }
 
-absl::StatusOr<std::vector<Shape>> ReadShapes(const Reader& rd, const YAML::Node& parent,
-                                              const std::string& field) {
-  const YAML::Node list = parent["shapes"];
-  if (!list.IsDefined() || !list.IsSequence() || list.size() == 0) {
-    return rd.Error(list.IsDefined() ? list : parent, field + ".shapes",
-                    "expected a non-empty list of shapes");
+/// One planning axis for joint j with its step (degrees or metres) from the file.
+absl::StatusOr<CSpaceAxis> MakeAxis(const YamlReader& rd, const YAML::Node& step_node,
+                                    const std::string& f, int index, const Joint& j, double step,
+                                    bool periodic, const YAML::Node& periodic_node) {
+  if (!(step > 0)) {
+    return rd.Error(step_node, f, absl::StrCat("resolution must be > 0, got ", step));
   }
-  std::vector<Shape> shapes;
-  for (size_t i = 0; i < list.size(); ++i) {
-    Shape s;
-    ILOT_ASSIGN(s, ReadShape(rd, list[i], absl::StrCat(field, ".shapes[", i, "]")));
-    shapes.push_back(s);
+  CSpaceAxis ax;
+  ax.joint = index;
+  ax.step = j.type == JointType::kRevolute ? step * kDeg : step;
+  ax.limit_min = j.min;
+  ax.limit_max = j.max;
+  ax.periodic = periodic;
+  if (ax.periodic) {
+    if (j.type != JointType::kRevolute) {
+      return rd.Error(periodic_node, "cspace.periodic", j.name + " is prismatic: cannot wrap");
+    }
+    const double turns = 2 * std::numbers::pi / ax.step;
+    ax.cells = static_cast<int>(std::lround(turns));
+    if (std::abs(turns - ax.cells) > 1e-6) {
+      return rd.Error(step_node, f, "a periodic axis needs a step that divides 360 degrees");
+    }
+    ax.min = -std::numbers::pi;
+  } else {
+    ax.min = j.min;
+    ax.cells = std::max(1, static_cast<int>(std::ceil((j.max - j.min) / ax.step - 1e-9)));
   }
-  return shapes;
+  if (ax.cells > kMaxAxisCells) {
+    return rd.Error(
+        step_node, f,
+        absl::StrFormat("%d cells on %s: at most %d per axis", ax.cells, j.name, kMaxAxisCells));
+  }
+  return ax;
+}
+
+absl::StatusOr<Body> ReadBody(const YamlReader& rd, const YAML::Node& n, const std::string& f,
+                              int n_joints, int n_plan) {
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "frame", "envelope", "shapes"}));
+  Body b;
+  ILOT_ASSIGN_OR_RETURN(b.name, rd.String(n, "name", f, std::nullopt));
+  double frame = 0;
+  ILOT_ASSIGN_OR_RETURN(frame, rd.Number(n, "frame", f, std::nullopt));
+  b.frame = static_cast<int>(frame);
+  if (b.frame < 0 || b.frame > n_joints || b.frame != frame) {
+    return rd.Error(n["frame"], f + ".frame",
+                    absl::StrFormat("frame must be an integer in 0..%d", n_joints));
+  }
+  ILOT_ASSIGN_OR_RETURN(b.envelope, rd.Bool(n, "envelope", f, false));
+  if (b.envelope && b.frame > n_plan) {
+    return rd.Error(n["frame"], f + ".frame", "an envelope body must sit on a planning frame");
+  }
+  ILOT_ASSIGN_OR_RETURN(b.shapes, yaml::ReadShapes(rd, n, f));
+  return b;
 }
 
 void AppendShape(std::string& out, const Shape& s) {
@@ -118,6 +132,257 @@ void AppendShape(std::string& out, const Shape& s) {
 }
 
 }  // namespace
+
+namespace yaml {
+
+absl::StatusOr<Eigen::Isometry3d> ReadPose(const YamlReader& rd, const YAML::Node& parent,
+                                           const std::string& key, const std::string& field) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  const YAML::Node n = YamlReader::Child(parent, key);
+  if (!n.IsDefined()) return X;
+  if (!n.IsMap()) return rd.Error(n, field + "." + key, "expected a map {xyz, rpy_deg}");
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, field + "." + key, {"xyz", "rpy_deg"}));
+  Eigen::Vector3d xyz, rpy;
+  ILOT_ASSIGN_OR_RETURN(xyz, rd.Vec3(n, "xyz", field + "." + key, Eigen::Vector3d::Zero()));
+  ILOT_ASSIGN_OR_RETURN(rpy, rd.Vec3(n, "rpy_deg", field + "." + key, Eigen::Vector3d::Zero()));
+  X.translation() = xyz;
+  X.linear() = RpyDeg(rpy);
+  return X;
+}
+
+absl::StatusOr<Shape> ReadShape(const YamlReader& rd, const YAML::Node& n,
+                                const std::string& field) {
+  if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
+  ILOT_RETURN_IF_ERROR(
+      rd.Keys(n, field, {"type", "center", "radius", "a", "b", "half", "rpy_deg"}));
+  std::string type;
+  ILOT_ASSIGN_OR_RETURN(type, rd.String(n, "type", field, std::nullopt));
+  auto radius = [&]() -> absl::StatusOr<double> {
+    double r = 0;
+    ILOT_ASSIGN_OR_RETURN(r, rd.Number(n, "radius", field, std::nullopt));
+    if (r < 0) return rd.Error(n["radius"], field + ".radius", absl::StrCat("negative radius ", r));
+    if (r == 0) return rd.Error(n["radius"], field + ".radius", "radius must be > 0");
+    return r;
+  };
+  if (type == "sphere") {
+    Eigen::Vector3d c;
+    double r = 0;
+    ILOT_ASSIGN_OR_RETURN(c, rd.Vec3(n, "center", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(r, radius());
+    return Shape::Sphere(c, r);
+  }
+  if (type == "capsule" || type == "cylinder") {
+    Eigen::Vector3d a, b;
+    double r = 0;
+    ILOT_ASSIGN_OR_RETURN(a, rd.Vec3(n, "a", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(b, rd.Vec3(n, "b", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(r, radius());
+    if (type == "cylinder" && (a - b).norm() <= 0) {
+      return rd.Error(n, field, "cylinder axis ends a and b coincide");
+    }
+    return type == "capsule" ? Shape::Capsule(a, b, r) : Shape::Cylinder(a, b, r);
+  }
+  if (type == "box") {
+    Eigen::Vector3d c, half, rpy;
+    ILOT_ASSIGN_OR_RETURN(c, rd.Vec3(n, "center", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(half, rd.Vec3(n, "half", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(rpy, rd.Vec3(n, "rpy_deg", field, Eigen::Vector3d::Zero()));
+    for (int i = 0; i < 3; ++i) {
+      if (half[i] <= 0) {
+        return rd.Error(n["half"], field + ".half",
+                        absl::StrCat("half extents must be > 0, got ", half[i]));
+      }
+    }
+    return Shape::Box(c, half, RpyDeg(rpy));
+  }
+  return rd.Error(n["type"], field + ".type",
+                  absl::StrCat("unknown shape '", type, "' (sphere, capsule, cylinder, box)"));
+}
+
+absl::StatusOr<std::vector<Shape>> ReadShapes(const YamlReader& rd, const YAML::Node& parent,
+                                              const std::string& field) {
+  const YAML::Node list = YamlReader::Child(parent, "shapes");
+  if (!list.IsDefined() || !list.IsSequence() || list.size() == 0) {
+    return rd.Error(list.IsDefined() ? list : parent, field + ".shapes",
+                    "expected a non-empty list of shapes");
+  }
+  std::vector<Shape> shapes;
+  for (size_t i = 0; i < list.size(); ++i) {
+    Shape s;
+    ILOT_ASSIGN_OR_RETURN(s, ReadShape(rd, list[i], absl::StrCat(field, ".shapes[", i, "]")));
+    shapes.push_back(s);
+  }
+  return shapes;
+}
+
+absl::StatusOr<std::vector<Joint>> ReadJoints(const YamlReader& rd, const YAML::Node& root) {
+  const YAML::Node jl = root["joints"];
+  if (!jl.IsDefined() || !jl.IsSequence() || jl.size() == 0) {
+    return rd.Error(jl.IsDefined() ? jl : root, "joints", "expected a non-empty list of joints");
+  }
+  std::vector<Joint> joints;
+  for (size_t i = 0; i < jl.size(); ++i) {
+    const std::string f = absl::StrCat("joints[", i, "]");
+    Joint j;
+    ILOT_ASSIGN_OR_RETURN(j, ReadJoint(rd, jl[i], f));
+    for (const Joint& k : joints) {
+      if (k.name == j.name) {
+        return rd.Error(jl[i]["name"], f + ".name",
+                        absl::StrCat("duplicate joint name '", j.name, "'"));
+      }
+    }
+    joints.push_back(j);
+  }
+  return joints;
+}
+
+absl::StatusOr<std::vector<CSpaceAxis>> ReadCSpace(const YamlReader& rd, const YAML::Node& root,
+                                                   const std::vector<Joint>& joints) {
+  const YAML::Node cs = root["cspace"];
+  if (!cs.IsDefined() || !cs.IsMap()) return rd.Error(root, "cspace", "required map is missing");
+  ILOT_RETURN_IF_ERROR(rd.Keys(cs, "cspace", {"joints", "step", "periodic"}));
+  std::vector<std::string> names, periodic;
+  ILOT_ASSIGN_OR_RETURN(names, rd.Names(cs, "joints", "cspace"));
+  if (names.empty()) {
+    return rd.Error(cs["joints"].IsDefined() ? cs["joints"] : cs, "cspace.joints",
+                    "expected a non-empty list");
+  }
+  const YAML::Node steps = cs["step"];
+  if (!steps.IsDefined() || !steps.IsSequence() || steps.size() != names.size()) {
+    return rd.Error(steps.IsDefined() ? steps : cs, "cspace.step",
+                    absl::StrCat("expected one step per C-space joint (", names.size(),
+                                 "): degrees for revolute, metres for prismatic"));
+  }
+  ILOT_ASSIGN_OR_RETURN(periodic, rd.Names(cs, "periodic", "cspace"));
+  std::vector<CSpaceAxis> axes;
+  int64_t total = 1;
+  for (size_t i = 0; i < names.size(); ++i) {
+    const std::string& jn = names[i];
+    const std::string f = absl::StrCat("cspace.joints[", i, "]");
+    const auto it =
+        std::find_if(joints.begin(), joints.end(), [&](const Joint& j) { return j.name == jn; });
+    if (it == joints.end()) {
+      return rd.Error(cs["joints"][i], f, absl::StrCat("unknown joint '", jn, "'"));
+    }
+    if (it - joints.begin() != static_cast<std::ptrdiff_t>(i)) {
+      return rd.Error(cs["joints"][i], f,
+                      "C-space joints must be the first joints of the chain, in chain order");
+    }
+    const std::string fs = absl::StrCat("cspace.step[", i, "]");
+    double step = 0;
+    ILOT_ASSIGN_OR_RETURN(step, rd.NumberAt(steps[i], fs));
+    const bool wraps = std::find(periodic.begin(), periodic.end(), jn) != periodic.end();
+    CSpaceAxis ax;
+    ILOT_ASSIGN_OR_RETURN(
+        ax, MakeAxis(rd, steps[i], fs, static_cast<int>(i), *it, step, wraps, cs["periodic"]));
+    total *= ax.cells;
+    if (total > kMaxCSpaceCells) {
+      return rd.Error(
+          cs, "cspace",
+          absl::StrFormat("C-space too large for memory: more than %d cells", kMaxCSpaceCells));
+    }
+    axes.push_back(ax);
+  }
+  return axes;
+}
+
+absl::StatusOr<WristSpec> ReadWrist(const YamlReader& rd, const YAML::Node& root,
+                                    const std::vector<Joint>& joints, int n_plan) {
+  WristSpec w;
+  for (const Joint& j : joints) w.rest.push_back(std::clamp(0.0, j.min, j.max));
+  w.center_frame = n_plan;
+  const YAML::Node wr = root["wrist"];
+  if (!wr.IsDefined()) return w;
+  ILOT_RETURN_IF_ERROR(rd.Keys(wr, "wrist", {"mode", "fixed", "center"}));
+  std::string mode;
+  ILOT_ASSIGN_OR_RETURN(mode, rd.String(wr, "mode", "wrist", "envelope"));
+  if (mode == "envelope") {
+    w.mode = WristMode::kEnvelope;
+  } else if (mode == "fixed") {
+    w.mode = WristMode::kFixed;
+  } else {
+    return rd.Error(wr["mode"], "wrist.mode", "expected 'envelope' or 'fixed'");
+  }
+  if (const YAML::Node fx = wr["fixed"]; fx.IsDefined()) {
+    if (!fx.IsMap()) return rd.Error(fx, "wrist.fixed", "expected a map joint -> value");
+    for (const auto& kv : fx) {
+      std::string jn;
+      ILOT_ASSIGN_OR_RETURN(jn, rd.Name(kv.first, "wrist.fixed"));
+      const auto it =
+          std::find_if(joints.begin(), joints.end(), [&](const Joint& j) { return j.name == jn; });
+      if (it == joints.end() || it - joints.begin() < n_plan) {
+        return rd.Error(kv.first, "wrist.fixed",
+                        absl::StrCat("'", jn, "' is not a non-planning joint"));
+      }
+      double v = 0;
+      ILOT_ASSIGN_OR_RETURN(v, rd.NumberAt(kv.second, "wrist.fixed." + jn));
+      if (it->type == JointType::kRevolute) v *= kDeg;
+      if (v < it->min || v > it->max) {
+        return rd.Error(kv.second, "wrist.fixed." + jn, "value outside the joint limits");
+      }
+      w.rest[static_cast<size_t>(it - joints.begin())] = v;
+    }
+  }
+  if (const YAML::Node c = wr["center"]; c.IsDefined()) {
+    ILOT_RETURN_IF_ERROR(rd.Keys(c, "wrist.center", {"frame", "xyz"}));
+    ILOT_ASSIGN_OR_RETURN(w.center_frame, rd.Int(c, "frame", "wrist.center", std::nullopt));
+    if (w.center_frame < 0 || w.center_frame > n_plan) {
+      return rd.Error(c, "wrist.center.frame", "must be a planning frame 0..N");
+    }
+    ILOT_ASSIGN_OR_RETURN(w.center, rd.Vec3(c, "xyz", "wrist.center", std::nullopt));
+  }
+  return w;
+}
+
+absl::StatusOr<std::optional<grid::WorkspaceGrid>> ReadReferenceGrid(const YamlReader& rd,
+                                                                     const YAML::Node& root) {
+  const YAML::Node g = root["reference_grid"];
+  if (!g.IsDefined()) return std::nullopt;
+  ILOT_RETURN_IF_ERROR(rd.Keys(g, "reference_grid", {"origin", "cell", "dims"}));
+  grid::WorkspaceGrid wg;
+  ILOT_ASSIGN_OR_RETURN(wg, ReadWorkspaceGrid(rd, g, "reference_grid"));
+  return wg;
+}
+
+absl::StatusOr<grid::WorkspaceGrid> ReadWorkspaceGrid(const YamlReader& rd, const YAML::Node& g,
+                                                      const std::string& field) {
+  grid::WorkspaceGrid wg;
+  ILOT_ASSIGN_OR_RETURN(wg.origin, rd.Vec3(g, "origin", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(wg.cell, rd.Positive(g, "cell", field, std::nullopt));
+  const YAML::Node d = YamlReader::Child(g, "dims");
+  if (!d.IsSequence() || d.size() != 3) {
+    return rd.Error(d.IsDefined() ? d : g, field + ".dims", "expected 3 integers");
+  }
+  for (size_t i = 0; i < 3; ++i) {
+    const std::string fi = absl::StrCat(field, ".dims[", i, "]");
+    ILOT_ASSIGN_OR_RETURN(wg.dims[i], rd.IntAt(d[i], fi));
+    if (wg.dims[i] < 1 || wg.dims[i] > grid::kMaxCellsPerAxis) {
+      return rd.Error(d[i], fi, absl::StrCat("must be in 1..", grid::kMaxCellsPerAxis));
+    }
+  }
+  if (wg.Cells() > grid::kMaxCells) {
+    return rd.Error(d, field + ".dims", absl::StrCat("more than ", grid::kMaxCells, " cells"));
+  }
+  return wg;
+}
+
+absl::StatusOr<std::vector<Body>> ReadBodies(const YamlReader& rd, const YAML::Node& root,
+                                             int n_joints, int n_plan) {
+  const YAML::Node bl = root["bodies"];
+  if (!bl.IsDefined() || !bl.IsSequence() || bl.size() == 0) {
+    return rd.Error(bl.IsDefined() ? bl : root, "bodies", "expected a non-empty list of bodies");
+  }
+  std::vector<Body> bodies;
+  for (size_t i = 0; i < bl.size(); ++i) {
+    Body b;
+    ILOT_ASSIGN_OR_RETURN(b,
+                          ReadBody(rd, bl[i], absl::StrCat("bodies[", i, "]"), n_joints, n_plan));
+    bodies.push_back(std::move(b));
+  }
+  return bodies;
+}
+
+}  // namespace yaml
 
 Eigen::Isometry3d Joint::Transform(double q) const {
   const double th = type == JointType::kRevolute ? theta + q : theta;
@@ -148,249 +413,53 @@ double CSpaceAxis::Center(int i) const {
 
 absl::StatusOr<Part> Part::Load(const std::string& path) {
   std::string text;
-  ILOT_ASSIGN(text, util::ReadTextFile(path));
+  ILOT_ASSIGN_OR_RETURN(text, util::ReadTextFile(path));
   return Parse(text, path);
 }
 
 absl::StatusOr<Part> Part::Parse(const std::string& yaml_text, const std::string& source) {
-  YAML::Node root;
-  ILOT_ASSIGN(root, util::ParseYamlMap(yaml_text, source));
-  Reader rd(source);
-  Part p;
-  ILOT_ASSIGN(p.name, rd.String(root, "name", "part", std::nullopt));
-  ILOT_ASSIGN(p.shapes, ReadShapes(rd, root, "part"));
-  return p;
+  return util::ReadYaml<Part>(
+      yaml_text, source, [](const YamlReader& rd, const YAML::Node& root) -> absl::StatusOr<Part> {
+        ILOT_RETURN_IF_ERROR(rd.Keys(root, "part", {"name", "shapes"}));
+        Part p;
+        ILOT_ASSIGN_OR_RETURN(p.name, rd.String(root, "name", "part", std::nullopt));
+        ILOT_ASSIGN_OR_RETURN(p.shapes, yaml::ReadShapes(rd, root, "part"));
+        return p;
+      });
 }
 
 absl::StatusOr<RobotModel> RobotModel::Load(const std::string& path) {
   std::string text;
-  ILOT_ASSIGN(text, util::ReadTextFile(path));
+  ILOT_ASSIGN_OR_RETURN(text, util::ReadTextFile(path));
   return Parse(text, path);
 }
 
 absl::StatusOr<RobotModel> RobotModel::Parse(const std::string& yaml_text,
                                              const std::string& source) {
-  YAML::Node root;
-  ILOT_ASSIGN(root, util::ParseYamlMap(yaml_text, source));
-  Reader rd(source);
-  RobotModel m;
-  ILOT_ASSIGN(m.name_, rd.String(root, "name", "robot", std::nullopt));
-  ILOT_ASSIGN(m.X_W0_, ReadPose(rd, root, "base", "robot"));
-  ILOT_ASSIGN(m.X_NF_, ReadPose(rd, root, "flange", "robot"));
-
-  // Joints.
-  const YAML::Node jl = root["joints"];
-  if (!jl.IsDefined() || !jl.IsSequence() || jl.size() == 0) {
-    return rd.Error(jl.IsDefined() ? jl : root, "joints", "expected a non-empty list of joints");
-  }
-  std::map<std::string, int> by_name;
-  for (size_t i = 0; i < jl.size(); ++i) {
-    const YAML::Node n = jl[i];
-    const std::string f = absl::StrCat("joints[", i, "]");
-    Joint j;
-    ILOT_ASSIGN(j.name, rd.String(n, "name", f, std::nullopt));
-    std::string type;
-    ILOT_ASSIGN(type, rd.String(n, "type", f, "revolute"));
-    if (type == "revolute") {
-      j.type = JointType::kRevolute;
-    } else if (type == "prismatic") {
-      j.type = JointType::kPrismatic;
-    } else {
-      return rd.Error(n["type"], f + ".type",
-                      absl::StrCat("unknown joint type '", type, "' (revolute, prismatic)"));
-    }
-    ILOT_ASSIGN(j.d, rd.Number(n, "d", f, 0.0));
-    ILOT_ASSIGN(j.r, rd.Number(n, "r", f, 0.0));
-    double theta_deg = 0, alpha_deg = 0;
-    ILOT_ASSIGN(theta_deg, rd.Number(n, "theta_deg", f, 0.0));
-    ILOT_ASSIGN(alpha_deg, rd.Number(n, "alpha_deg", f, 0.0));
-    j.theta = theta_deg * kDeg;
-    j.alpha = alpha_deg * kDeg;
-    if (j.type == JointType::kRevolute) {
-      double lo = 0, hi = 0;
-      ILOT_ASSIGN(lo, rd.Number(n, "min_deg", f, std::nullopt));
-      ILOT_ASSIGN(hi, rd.Number(n, "max_deg", f, std::nullopt));
-      j.min = lo * kDeg;
-      j.max = hi * kDeg;
-    } else {
-      ILOT_ASSIGN(j.min, rd.Number(n, "min", f, std::nullopt));
-      ILOT_ASSIGN(j.max, rd.Number(n, "max", f, std::nullopt));
-    }
-    if (j.min > j.max) {
-      return rd.Error(n, f, absl::StrFormat("limits min > max (%g > %g)", j.min, j.max));
-    }
-    if (by_name.count(j.name) != 0) {
-      return rd.Error(n["name"], f + ".name", absl::StrCat("duplicate joint name '", j.name, "'"));
-    }
-    by_name[j.name] = static_cast<int>(i);
-    m.joints_.push_back(j);
-  }
-  const int n_joints = static_cast<int>(m.joints_.size());
-
-  // C-space.
-  const YAML::Node cs = root["cspace"];
-  if (!cs.IsDefined() || !cs.IsMap()) return rd.Error(root, "cspace", "required map is missing");
-  const YAML::Node cj = cs["joints"];
-  if (!cj.IsDefined() || !cj.IsSequence() || cj.size() == 0) {
-    return rd.Error(cj.IsDefined() ? cj : cs, "cspace.joints", "expected a non-empty list");
-  }
-  const YAML::Node steps = cs["step"];
-  if (!steps.IsDefined() || !steps.IsSequence() || steps.size() != cj.size()) {
-    return rd.Error(steps.IsDefined() ? steps : cs, "cspace.step",
-                    absl::StrCat("expected one step per C-space joint (", cj.size(),
-                                 "): degrees for revolute, metres for prismatic"));
-  }
-  std::vector<std::string> periodic;
-  if (cs["periodic"].IsDefined()) {
-    if (!cs["periodic"].IsSequence()) {
-      return rd.Error(cs["periodic"], "cspace.periodic", "expected a list of joint names");
-    }
-    for (const auto& p : cs["periodic"]) periodic.push_back(p.as<std::string>());
-  }
-  int64_t total = 1;
-  for (size_t i = 0; i < cj.size(); ++i) {
-    const std::string f = absl::StrCat("cspace.joints[", i, "]");
-    const std::string jn = cj[i].as<std::string>();
-    if (by_name.count(jn) == 0) return rd.Error(cj[i], f, absl::StrCat("unknown joint '", jn, "'"));
-    if (by_name[jn] != static_cast<int>(i)) {
-      return rd.Error(cj[i], f,
-                      "C-space joints must be the first joints of the chain, in chain order");
-    }
-    const Joint& j = m.joints_[i];
-    double step = 0;
-    try {
-      step = steps[i].as<double>();
-    } catch (const YAML::Exception&) {
-      return rd.Error(steps[i], absl::StrCat("cspace.step[", i, "]"), "expected a number");
-    }
-    if (!(step > 0)) {
-      return rd.Error(steps[i], absl::StrCat("cspace.step[", i, "]"),
-                      absl::StrCat("resolution must be > 0, got ", step));
-    }
-    CSpaceAxis ax;
-    ax.joint = static_cast<int>(i);
-    ax.step = j.type == JointType::kRevolute ? step * kDeg : step;
-    ax.limit_min = j.min;
-    ax.limit_max = j.max;
-    ax.periodic = std::find(periodic.begin(), periodic.end(), jn) != periodic.end();
-    if (ax.periodic) {
-      if (j.type != JointType::kRevolute) {
-        return rd.Error(cs["periodic"], "cspace.periodic", jn + " is prismatic: cannot wrap");
-      }
-      const double turns = 2 * std::numbers::pi / ax.step;
-      ax.cells = static_cast<int>(std::lround(turns));
-      if (std::abs(turns - ax.cells) > 1e-6) {
-        return rd.Error(steps[i], absl::StrCat("cspace.step[", i, "]"),
-                        "a periodic axis needs a step that divides 360 degrees");
-      }
-      ax.min = -std::numbers::pi;
-    } else {
-      ax.min = j.min;
-      ax.cells = std::max(1, static_cast<int>(std::ceil((j.max - j.min) / ax.step - 1e-9)));
-    }
-    if (ax.cells > kMaxAxisCells) {
-      return rd.Error(
-          steps[i], absl::StrCat("cspace.step[", i, "]"),
-          absl::StrFormat("%d cells on %s: at most %d per axis", ax.cells, jn, kMaxAxisCells));
-    }
-    total *= ax.cells;
-    if (total > kMaxCSpaceCells) {
-      return rd.Error(
-          cs, "cspace",
-          absl::StrFormat("C-space too large for memory: more than %d cells", kMaxCSpaceCells));
-    }
-    m.axes_.push_back(ax);
-  }
-  const int n_plan = static_cast<int>(m.axes_.size());
-
-  // Non-planning joints.
-  m.rest_.assign(static_cast<size_t>(n_joints), 0.0);
-  for (int k = 0; k < n_joints; ++k) {
-    m.rest_[k] = std::clamp(0.0, m.joints_[k].min, m.joints_[k].max);
-  }
-  const YAML::Node wr = root["wrist"];
-  std::string mode = "envelope";
-  if (wr.IsDefined()) {
-    ILOT_ASSIGN(mode, rd.String(wr, "mode", "wrist", "envelope"));
-  }
-  if (mode == "envelope") {
-    m.wrist_mode_ = WristMode::kEnvelope;
-  } else if (mode == "fixed") {
-    m.wrist_mode_ = WristMode::kFixed;
-  } else {
-    return rd.Error(wr["mode"], "wrist.mode", "expected 'envelope' or 'fixed'");
-  }
-  if (wr.IsDefined() && wr["fixed"].IsDefined()) {
-    const YAML::Node fx = wr["fixed"];
-    if (!fx.IsMap()) return rd.Error(fx, "wrist.fixed", "expected a map joint -> value");
-    for (const auto& kv : fx) {
-      const std::string jn = kv.first.as<std::string>();
-      if (by_name.count(jn) == 0 || by_name[jn] < n_plan) {
-        return rd.Error(kv.first, "wrist.fixed",
-                        absl::StrCat("'", jn, "' is not a non-planning joint"));
-      }
-      const Joint& j = m.joints_[by_name[jn]];
-      double v = kv.second.as<double>();
-      if (j.type == JointType::kRevolute) v *= kDeg;
-      if (v < j.min || v > j.max) {
-        return rd.Error(kv.second, "wrist.fixed." + jn, "value outside the joint limits");
-      }
-      m.rest_[by_name[jn]] = v;
-    }
-  }
-  if (wr.IsDefined() && wr["center"].IsDefined()) {
-    double frame = 0;
-    ILOT_ASSIGN(frame, rd.Number(wr["center"], "frame", "wrist.center", std::nullopt));
-    m.wrist_center_frame_ = static_cast<int>(frame);
-    if (m.wrist_center_frame_ < 0 || m.wrist_center_frame_ > n_plan) {
-      return rd.Error(wr["center"], "wrist.center.frame", "must be a planning frame 0..N");
-    }
-    ILOT_ASSIGN(m.wrist_center_, rd.Vec3(wr["center"], "xyz", "wrist.center", std::nullopt));
-  } else {
-    m.wrist_center_frame_ = n_plan;
-  }
-
-  if (const YAML::Node g = root["reference_grid"]; g.IsDefined()) {
-    grid::WorkspaceGrid wg;
-    ILOT_ASSIGN(wg.origin, rd.Vec3(g, "origin", "reference_grid", std::nullopt));
-    ILOT_ASSIGN(wg.cell, rd.Number(g, "cell", "reference_grid", std::nullopt));
-    if (!(wg.cell > 0)) return rd.Error(g["cell"], "reference_grid.cell", "must be > 0");
-    const YAML::Node d = g["dims"];
-    if (!d.IsSequence() || d.size() != 3) {
-      return rd.Error(d.IsDefined() ? d : g, "reference_grid.dims", "expected 3 integers");
-    }
-    for (int i = 0; i < 3; ++i) {
-      wg.dims[i] = d[i].as<int>();
-      if (wg.dims[i] <= 0) return rd.Error(d[i], "reference_grid.dims", "must be > 0");
-    }
-    m.reference_grid_ = wg;
-  }
-
-  // Bodies.
-  const YAML::Node bl = root["bodies"];
-  if (!bl.IsDefined() || !bl.IsSequence() || bl.size() == 0) {
-    return rd.Error(bl.IsDefined() ? bl : root, "bodies", "expected a non-empty list of bodies");
-  }
-  for (size_t i = 0; i < bl.size(); ++i) {
-    const YAML::Node n = bl[i];
-    const std::string f = absl::StrCat("bodies[", i, "]");
-    Body b;
-    ILOT_ASSIGN(b.name, rd.String(n, "name", f, std::nullopt));
-    double frame = 0;
-    ILOT_ASSIGN(frame, rd.Number(n, "frame", f, std::nullopt));
-    b.frame = static_cast<int>(frame);
-    if (b.frame < 0 || b.frame > n_joints || b.frame != frame) {
-      return rd.Error(n["frame"], f + ".frame",
-                      absl::StrFormat("frame must be an integer in 0..%d", n_joints));
-    }
-    b.envelope = n["envelope"].IsDefined() && n["envelope"].as<bool>();
-    if (b.envelope && b.frame > n_plan) {
-      return rd.Error(n["frame"], f + ".frame", "an envelope body must sit on a planning frame");
-    }
-    ILOT_ASSIGN(b.shapes, ReadShapes(rd, n, f));
-    m.bodies_.push_back(std::move(b));
-  }
-  return m;
+  return util::ReadYaml<RobotModel>(
+      yaml_text, source,
+      [](const YamlReader& rd, const YAML::Node& root) -> absl::StatusOr<RobotModel> {
+        ILOT_RETURN_IF_ERROR(rd.Keys(
+            root, "robot",
+            {"name", "base", "flange", "joints", "cspace", "wrist", "reference_grid", "bodies"}));
+        RobotModel m;
+        ILOT_ASSIGN_OR_RETURN(m.name_, rd.String(root, "name", "robot", std::nullopt));
+        ILOT_ASSIGN_OR_RETURN(m.X_W0_, yaml::ReadPose(rd, root, "base", "robot"));
+        ILOT_ASSIGN_OR_RETURN(m.X_NF_, yaml::ReadPose(rd, root, "flange", "robot"));
+        ILOT_ASSIGN_OR_RETURN(m.joints_, yaml::ReadJoints(rd, root));
+        ILOT_ASSIGN_OR_RETURN(m.axes_, yaml::ReadCSpace(rd, root, m.joints_));
+        const int n_joints = static_cast<int>(m.joints_.size());
+        const int n_plan = static_cast<int>(m.axes_.size());
+        yaml::WristSpec wrist;
+        ILOT_ASSIGN_OR_RETURN(wrist, yaml::ReadWrist(rd, root, m.joints_, n_plan));
+        m.wrist_mode_ = wrist.mode;
+        m.rest_ = std::move(wrist.rest);
+        m.wrist_center_frame_ = wrist.center_frame;
+        m.wrist_center_ = wrist.center;
+        ILOT_ASSIGN_OR_RETURN(m.reference_grid_, yaml::ReadReferenceGrid(rd, root));
+        ILOT_ASSIGN_OR_RETURN(m.bodies_, yaml::ReadBodies(rd, root, n_joints, n_plan));
+        return m;
+      });
 }
 
 int64_t RobotModel::CSpaceCells() const {

@@ -1,7 +1,11 @@
 #include "ilot/util/cli.h"
 
 #include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <cstdio>
+
+#include "absl/strings/str_cat.h"
 
 namespace ilot::cli {
 
@@ -60,6 +64,54 @@ Args Positionals(const Args& args, const std::vector<std::string>& switches) {
     out.push_back(a);
   }
   return out;
+}
+
+absl::StatusOr<double> ParseDouble(const std::string& text, const std::string& what) {
+  double v = 0;
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+  if (text.empty() || ec != std::errc() || ptr != end) {
+    return absl::InvalidArgumentError(absl::StrCat(what, ": '", text, "' is not a number"));
+  }
+  if (!std::isfinite(v)) {
+    return absl::InvalidArgumentError(absl::StrCat(what, ": '", text, "' is not a finite number"));
+  }
+  return v;
+}
+
+absl::StatusOr<int64_t> ParseInt(const std::string& text, const std::string& what, int64_t min,
+                                 int64_t max) {
+  int64_t v = 0;
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, v);
+  if (text.empty() || ec == std::errc::invalid_argument || ptr != end) {
+    return absl::InvalidArgumentError(absl::StrCat(what, ": '", text, "' is not an integer"));
+  }
+  if (ec == std::errc::result_out_of_range || v < min || v > max) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(what, ": ", text, " is outside [", min, ", ", max, "]"));
+  }
+  return v;
+}
+
+absl::StatusOr<double> FlagDouble(const Args& args, const std::string& name, double fallback) {
+  const std::optional<std::string> v = Flag(args, name);
+  if (!v) return fallback;
+  return ParseDouble(*v, name);
+}
+
+absl::StatusOr<int> FlagInt(const Args& args, const std::string& name, int fallback, int min,
+                            int max) {
+  const std::optional<std::string> v = Flag(args, name);
+  if (!v) return fallback;
+  absl::StatusOr<int64_t> n = ParseInt(*v, name, min, max);
+  if (!n.ok()) return n.status();
+  return static_cast<int>(*n);
+}
+
+int UsageError(const std::string& program, const absl::Status& status) {
+  std::fprintf(stderr, "%s: %s\n", program.c_str(), std::string(status.message()).c_str());
+  return 2;
 }
 
 }  // namespace ilot::cli

@@ -1,8 +1,5 @@
 #include "ilot/util/yaml_reader.h"
 
-#include <fstream>
-#include <sstream>
-
 namespace ilot::util {
 
 absl::StatusOr<YAML::Node> ParseYamlMap(const std::string& text, const std::string& source) {
@@ -14,14 +11,6 @@ absl::StatusOr<YAML::Node> ParseYamlMap(const std::string& text, const std::stri
     return absl::InvalidArgumentError(absl::StrFormat("%s:%d:%d: YAML syntax error: %s", source,
                                                       e.mark.line + 1, e.mark.column + 1, e.msg));
   }
-}
-
-absl::StatusOr<std::string> ReadTextFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open file"));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 }  // namespace ilot::util

@@ -12,6 +12,10 @@
 
 namespace ilot::grid {
 
+/// Limits every reader of a grid (files, flags, the wire) enforces.
+inline constexpr int kMaxCellsPerAxis = 1024;
+inline constexpr int64_t kMaxCells = 64'000'000;
+
 struct WorkspaceGrid {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  ///< corner of cell (0,0,0), metres
   double cell = 0.025;                               ///< cell edge, metres

@@ -1,0 +1,59 @@
+// The sections of a robot file (robots/README.md), one reader each, so that each can be tested
+// on its own; RobotModel::Parse and Part::Parse assemble them. Errors name file:line:column and
+// the field; unknown keys are rejected (a typo such as `min_dg` is an error, not a default).
+//   util::ReadYaml<std::vector<Joint>>(text, "r.yaml", [](const auto& rd, const YAML::Node& root) {
+//     return robot::yaml::ReadJoints(rd, root);
+//   });
+#pragma once
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "ilot/grid/workspace_grid.h"
+#include "ilot/robot/robot_model.h"
+#include "ilot/robot/shapes.h"
+#include "ilot/util/yaml_reader.h"
+
+namespace ilot::robot::yaml {
+
+/// parent[key] = {xyz, rpy_deg} (identity when the key is absent).
+absl::StatusOr<Eigen::Isometry3d> ReadPose(const util::YamlReader& rd, const YAML::Node& parent,
+                                           const std::string& key, const std::string& field);
+/// One shape {type: sphere|capsule|cylinder|box, ...}.
+absl::StatusOr<Shape> ReadShape(const util::YamlReader& rd, const YAML::Node& n,
+                                const std::string& field);
+/// parent["shapes"]: a non-empty list of shapes.
+absl::StatusOr<std::vector<Shape>> ReadShapes(const util::YamlReader& rd, const YAML::Node& parent,
+                                              const std::string& field);
+/// root["joints"]: the DH chain (limits in rad / m), names unique.
+absl::StatusOr<std::vector<Joint>> ReadJoints(const util::YamlReader& rd, const YAML::Node& root);
+/// root["cspace"]: the planning axes, the first joints of the chain in order.
+absl::StatusOr<std::vector<CSpaceAxis>> ReadCSpace(const util::YamlReader& rd,
+                                                   const YAML::Node& root,
+                                                   const std::vector<Joint>& joints);
+
+/// root["wrist"]: how the non-planning joints are handled.
+struct WristSpec {
+  WristMode mode = WristMode::kEnvelope;
+  std::vector<double> rest;  ///< value of every joint when not planned
+  int center_frame = 0;      ///< planning frame of the wrist centre
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+};
+absl::StatusOr<WristSpec> ReadWrist(const util::YamlReader& rd, const YAML::Node& root,
+                                    const std::vector<Joint>& joints, int n_plan);
+/// A workspace grid map {origin, cell, dims} (keys not checked: callers allow their own).
+absl::StatusOr<grid::WorkspaceGrid> ReadWorkspaceGrid(const util::YamlReader& rd,
+                                                      const YAML::Node& g,
+                                                      const std::string& field);
+/// root["reference_grid"] = {origin, cell, dims}, nullopt when absent.
+absl::StatusOr<std::optional<grid::WorkspaceGrid>> ReadReferenceGrid(const util::YamlReader& rd,
+                                                                     const YAML::Node& root);
+/// root["bodies"]: a non-empty list of bodies on frames 0..n_joints.
+absl::StatusOr<std::vector<Body>> ReadBodies(const util::YamlReader& rd, const YAML::Node& root,
+                                             int n_joints, int n_plan);
+
+}  // namespace ilot::robot::yaml
