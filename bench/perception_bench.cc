@@ -25,8 +25,8 @@
 
 namespace {
 
+using ilot::grid::WorkspaceGrid;
 using ilot::perception::CellLabel;
-using ilot::perception::GridSpec;
 using ilot::perception::SemanticGrid;
 using ilot::sim::Label;
 using Clock = std::chrono::steady_clock;
@@ -101,7 +101,7 @@ struct Result {
 };
 
 int RunScenario(const std::string& name, bool quick, const std::string& out_dir) {
-  const GridSpec spec = GridSpec::Thesis({0.0, -1.0125, 0.0});
+  const grid::WorkspaceGrid spec = grid::WorkspaceGrid::Thesis({0.0, -1.0125, 0.0});
   // The grid under test (GridParams' default threads) and a one-thread twin fed the same
   // frames: the thread speedup measured in the same run.
   SemanticGrid grid(spec);
@@ -134,8 +134,8 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
 
   // Background: cells of background primitives grown by 2.6 cells (grazing thickening).
   std::vector<std::uint32_t> bg;
-  for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
-    if (base.FindContaining(spec.CellCenter(c), Label::kBackground, 2.6 * spec.cell_m) >= 0) {
+  for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
+    if (base.FindContaining(spec.Center(c), Label::kBackground, 2.6 * spec.cell_m) >= 0) {
       bg.push_back(c);
     }
   }
@@ -161,8 +161,9 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
   const double dt = 1.0 / 15.0;
   const int octomap_every = quick ? 15 : 12;
   octomap::OcTree octree(spec.cell_m);
-  const Eigen::Vector3d lo = spec.origin_W;
-  const Eigen::Vector3d hi = lo + spec.cell_m * Eigen::Vector3d(spec.nx, spec.ny, spec.nz);
+  const Eigen::Vector3d lo = spec.origin_0;
+  const Eigen::Vector3d hi =
+      lo + spec.cell_m * Eigen::Vector3d(spec.dims[0], spec.dims[1], spec.dims[2]);
 
   Result res;
   res.scenario = name;
@@ -230,7 +231,7 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
     }
 
     // Ground truth: visible human cells (noise-free ray endpoints on a person).
-    std::vector<std::uint8_t> visible(spec.num_cells(), 0);
+    std::vector<std::uint8_t> visible(spec.Cells(), 0);
     std::size_t n_visible = 0, hit_visible = 0, free_visible = 0;
     std::size_t by_label[6] = {0, 0, 0, 0, 0, 0};
     for (const auto& cam : cams) {
@@ -243,7 +244,7 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
           const int pi = prim[static_cast<std::size_t>(v) * K.width + u];
           if (pi < 0 || scene.primitives()[pi].label != Label::kHuman) continue;
           const double z = truth.at(u, v);
-          const auto c = spec.IndexOf(
+          const auto c = spec.CellOf(
               cfg.X_WC * Eigen::Vector3d((u - K.cu) / K.fx * z, (v - K.cv) / K.fy * z, z));
           if (!c || visible[*c] || grid.label(*c) == CellLabel::kBackground) continue;
           visible[*c] = 1;
@@ -255,11 +256,11 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
       }
     }
     std::size_t labelled = 0, labelled_on_body = 0, volume = 0, volume_hit = 0;
-    for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+    for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
       const bool human = grid.label(c) == CellLabel::kHuman;
       const bool want = human || (f % 5 == 0);
       if (!want) continue;
-      const Eigen::Vector3d p = spec.CellCenter(c);
+      const Eigen::Vector3d p = spec.Center(c);
       if (human) {
         ++labelled;
         const bool on = scene.FindContaining(p, Label::kHuman, 2 * spec.cell_m) >= 0;
@@ -324,7 +325,7 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
       "\"frames_to_label\":%d,\"id_switches\":%d,\"frames_tracked\":%d,\"frames_visible\":%d,"
       "\"changes_per_frame\":%.0f,\"seen_human_share\":{\"unknown\":%.3f,\"free\":%.4f,"
       "\"robot\":%.3f,\"obstacle\":%.3f}}\n",
-      name.c_str(), spec.num_cells(), lc.num_beams(), res.frames, Percentile(res.update_ms, 0.5),
+      name.c_str(), spec.Cells(), lc.num_beams(), res.frames, Percentile(res.update_ms, 0.5),
       Percentile(res.update_ms, 0.9), grid.params().threads, Percentile(res.single_ms, 0.5),
       Percentile(res.single_ms, 0.5) / std::max(1e-9, Percentile(res.update_ms, 0.5)),
       Percentile(res.octomap_ms, 0.5), res.octomap_ms.size(),

@@ -95,7 +95,7 @@ int RunReplanBench(const ilot::cli::Args& args) {
   auto src = ilot::cspace::RunSource::Open(lut_path, hash);
   if (!src.ok()) {
     std::fprintf(stderr, "replan bench: building %s (%s)\n", lut_path.c_str(),
-                 ilot::lut::FormatGrid(grid).c_str());
+                 ilot::grid::FormatGrid(grid).c_str());
     std::error_code ec;
     std::filesystem::create_directories(std::filesystem::path(lut_path).parent_path(), ec);
     ilot::lut::BuildOptions o;
@@ -230,7 +230,7 @@ int RunReplanBench(const ilot::cli::Args& args) {
       "\"maps_p99_ms\":%.3f,\"plan_p50_ms\":%.3f,\"plan_p99_ms\":%.3f,\"fuse_p50_ms\":%.3f,"
       "\"voxelize_p50_ms\":%.3f,\"mean_changed_wcells\":%.1f,\"mean_changed_ccells\":%.1f,"
       "\"replans_ok\":%d,\"legs_done\":%d,\"threads\":2,\"lut_build_s\":%.1f}\n",
-      scene->name.c_str(), ilot::lut::FormatGrid(grid).c_str(),
+      scene->name.c_str(), ilot::grid::FormatGrid(grid).c_str(),
       static_cast<long long>(grid.Cells()), static_cast<long long>(g.topology.Cells()), frames,
       Pct(total, 0.5), Pct(total, 0.99), Pct(total, 1.0), Pct(update, 0.5), Pct(update, 0.99),
       Pct(maps_ms, 0.5), Pct(maps_ms, 0.99), Pct(plan, 0.5), Pct(plan, 0.99), Pct(fuse, 0.5),

@@ -102,7 +102,7 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
     return 1;
   }
   const auto& grid = (*rig)->grid();
-  const ilot::perception::GridSpec& spec = grid.spec();
+  const ilot::grid::WorkspaceGrid& spec = grid.spec();
   const Eigen::Isometry3d X_W0 = (*rig)->X_W0(), X_0W = (*rig)->X_0W();
   std::vector<ilot::sim::DepthCamera> truth_cams;
   std::vector<int> tof_sensor;
@@ -121,8 +121,9 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
   }
   const double sim_s = quick ? 4.0 : 12.0, dt = 1.0 / max_rate;  // one frame time per step
   const int eval_every = quick ? 3 : 2;
-  const Eigen::Vector3d box_lo = spec.origin_W;
-  const Eigen::Vector3d box_hi = box_lo + spec.cell_m * Eigen::Vector3d(spec.nx, spec.ny, spec.nz);
+  const Eigen::Vector3d box_lo = spec.origin_0;
+  const Eigen::Vector3d box_hi =
+      box_lo + spec.cell_m * Eigen::Vector3d(spec.dims[0], spec.dims[1], spec.dims[2]);
   octomap::OcTree octree(spec.cell_m);
 
   std::vector<double> feed_ms, octomap_ms;
@@ -133,7 +134,7 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
   int human_prec_frames = 0, seen_free_max = 0, updates = 0;
   std::size_t tp = 0, fp = 0, fn = 0;
   std::map<int, PersonTrack> persons;
-  std::vector<std::uint8_t> truth(spec.num_cells());
+  std::vector<std::uint8_t> truth(spec.Cells());
   const int steps = static_cast<int>(sim_s / dt + 0.5);
   for (int step = 0; step < steps; ++step) {
     std::optional<ilot::perception::GridUpdate> last;
@@ -209,7 +210,7 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
           const Eigen::Vector3d o0 = X_0W * cfg.X_WC.translation();
           const Eigen::Vector3d end0 = X_0W * (cfg.X_WC * (z * ray));
           const CellLabel l = FromSim(scene.primitives()[static_cast<std::size_t>(pi)].label);
-          if (auto c = spec.IndexOf(end0)) {
+          if (auto c = spec.CellOf(end0)) {
             if (truth[*c] == 0xff || Rank(l) > Rank(static_cast<CellLabel>(truth[*c]))) {
               truth[*c] = static_cast<std::uint8_t>(l);
             }
@@ -217,7 +218,7 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
           if (u % 4 != 0 || v % 4 != 0) continue;  // free space: every 4th ray
           const double len = (end0 - o0).norm(), stop = len - 2.0 * spec.cell_m;
           for (double t = 0.2; t < stop; t += 0.5 * spec.cell_m) {
-            if (auto c = spec.IndexOf(o0 + (end0 - o0) * (t / len)); c && truth[*c] == 0xff) {
+            if (auto c = spec.CellOf(o0 + (end0 - o0) * (t / len)); c && truth[*c] == 0xff) {
               truth[*c] = static_cast<std::uint8_t>(CellLabel::kFree);
             }
           }
@@ -225,7 +226,7 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
       }
     }
     int seen_free = 0;
-    for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+    for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
       if (truth[c] == 0xff) continue;
       const int pred = static_cast<int>(grid.label(c));
       confusion[truth[c]][static_cast<std::size_t>(pred)] += 1.0;
@@ -241,7 +242,7 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
             : pred == static_cast<int>(CellLabel::kBackground) ? ilot::sim::Label::kBackground
             : pred == static_cast<int>(CellLabel::kHuman)      ? ilot::sim::Label::kHuman
                                                                : ilot::sim::Label::kObstacle;
-        if (scene.FindContaining(X_W0 * spec.CellCenter(c), sl, tol) >= 0)
+        if (scene.FindContaining(X_W0 * spec.Center(c), sl, tol) >= 0)
           near_ok[static_cast<std::size_t>(pred)] += 1.0;
       }
       if (truth[c] == static_cast<std::uint8_t>(CellLabel::kHuman)) {
@@ -252,10 +253,10 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
     seen_free_max = std::max(seen_free_max, seen_free);
     // Human precision against the bodies (all labelled cells, within 2 cells).
     std::size_t labelled = 0, on_body = 0;
-    for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+    for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
       if (grid.label(c) != CellLabel::kHuman) continue;
       ++labelled;
-      on_body += scene.FindContaining(X_W0 * spec.CellCenter(c), ilot::sim::Label::kHuman,
+      on_body += scene.FindContaining(X_W0 * spec.Center(c), ilot::sim::Label::kHuman,
                                       2 * spec.cell_m) >= 0;
     }
     if (labelled > 0) {
@@ -290,7 +291,7 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
       // Entry and labelling times: the seen cells of this person's body.
       std::size_t mine = 0, mine_human = 0;
       for (std::uint32_t c : seen_human) {
-        const Eigen::Vector3d q = X_W0 * spec.CellCenter(c);
+        const Eigen::Vector3d q = X_W0 * spec.Center(c);
         bool on = false;
         for (const auto& cap : p.capsules_W) {
           const Eigen::Vector3d ab = cap.b_W - cap.a_W;
@@ -377,8 +378,8 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
       "\"labels\":%s,\"human_recall\":%s,\"human_precision\":%s,\"seen_human_cells_free_max\":%d,"
       "\"detection\":{\"precision\":%s,\"recall\":%s,\"matched\":%zu},\"id_switches\":%d,"
       "\"people\":%zu,\"time_to_label_ms\":%s}\n",
-      name, spec.num_cells(), n_tof, n_rgb, n_lidar, sim_s, feed_ms.size(),
-      Percentile(feed_ms, 0.5), Percentile(feed_ms, 0.9),
+      name, spec.Cells(), n_tof, n_rgb, n_lidar, sim_s, feed_ms.size(), Percentile(feed_ms, 0.5),
+      Percentile(feed_ms, 0.9),
       octomap_ms.empty() ? "null" : absl::StrFormat("%.1f", Percentile(octomap_ms, 0.5)), labels,
       human_truly > 0 ? absl::StrFormat("%.3f", confusion[4][4] / human_truly) : "null",
       human_prec_frames ? absl::StrFormat("%.3f", human_prec_sum / human_prec_frames) : "null",

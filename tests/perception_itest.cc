@@ -52,7 +52,7 @@ std::string BuildCoarseBaxterLut() {
   std::filesystem::create_directories(dir);
   auto robot = robot::RobotModel::Load("robots/baxter-right.yaml");
   EXPECT_TRUE(robot.ok()) << robot.status();
-  auto grid = lut::ParseGrid(kCoarseGrid);
+  auto grid = grid::ParseGrid(kCoarseGrid);
   EXPECT_TRUE(grid.ok()) << grid.status();
   if (!robot.ok() || !grid.ok()) return "";
   lut::BuildOptions o;

@@ -139,7 +139,7 @@ int BuildRemote(const cli::Args& args, const std::string& server) {
     if (!st.ok()) return Fail(st);
   }
   if (auto g = cli::Flag(args, "--grid")) {
-    auto grid = lut::ParseGrid(*g);
+    auto grid = grid::ParseGrid(*g);
     if (!grid.ok()) return Fail(grid.status());
     rpc::ToProto(*grid, req.mutable_grid());
   }

@@ -90,7 +90,7 @@ int RunPlan(const ilot::cli::Args& args) {
   if (!robot.ok()) return Fail(robot.status());
   std::optional<ilot::grid::WorkspaceGrid> grid;
   if (auto spec = Flag(args, "--grid")) {
-    auto g = ilot::lut::ParseGrid(*spec);
+    auto g = ilot::grid::ParseGrid(*spec);
     if (!g.ok()) return Fail(g.status());
     grid = *g;
   }

@@ -102,7 +102,7 @@ absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ApplyDelta(const v1::GridDel
   if (delta.has_grid() && (delta.grid().nx() != static_cast<uint32_t>(g.dims[0]) ||
                            delta.grid().ny() != static_cast<uint32_t>(g.dims[1]) ||
                            delta.grid().nz() != static_cast<uint32_t>(g.dims[2]) ||
-                           std::abs(delta.grid().cell_m() - g.cell) > 1e-9)) {
+                           std::abs(delta.grid().cell_m() - g.cell_m) > 1e-9)) {
     return reject("grid", "delta grid differs from the LUT's grid");
   }
   if (delta.labels().size() != static_cast<size_t>(delta.cells_size())) {

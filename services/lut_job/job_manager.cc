@@ -114,7 +114,7 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
   } else {
     return absl::InvalidArgumentError("no grid given and the robot file has no reference_grid");
   }
-  if (g.Cells() <= 0 || !(g.cell > 0)) return absl::InvalidArgumentError("grid is empty");
+  if (g.Cells() <= 0 || !(g.cell_m > 0)) return absl::InvalidArgumentError("grid is empty");
   if (req.shards < 1 || req.shards > 64) return absl::InvalidArgumentError("shards must be 1..64");
   const std::string hash = lut::ContentHashHex(*robot, g, req.bodies);
 
@@ -149,7 +149,7 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
                                    "--robot",
                                    dir + "/robot.yaml",
                                    "--grid",
-                                   lut::FormatGrid(g),
+                                   grid::FormatGrid(g),
                                    "--threads",
                                    "1",
                                    "--progress-lines"};

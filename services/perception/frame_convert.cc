@@ -4,9 +4,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_split.h"
 
 namespace ilot::perceptionsvc {
 namespace {
@@ -197,18 +195,6 @@ const char* KindName(scenario::SensorKind kind) {
   return "?";
 }
 
-v1::WorkspaceGrid ToProto(const perception::GridSpec& spec) {
-  v1::WorkspaceGrid g;
-  g.mutable_origin_m()->set_x(spec.origin_W.x());
-  g.mutable_origin_m()->set_y(spec.origin_W.y());
-  g.mutable_origin_m()->set_z(spec.origin_W.z());
-  g.set_cell_m(spec.cell_m);
-  g.set_nx(static_cast<std::uint32_t>(spec.nx));
-  g.set_ny(static_cast<std::uint32_t>(spec.ny));
-  g.set_nz(static_cast<std::uint32_t>(spec.nz));
-  return g;
-}
-
 v1::TrackedPersonState ToProto(const perception::TrackedPerson& person,
                                const Eigen::Isometry3d& X_W0) {
   v1::TrackedPersonState p;
@@ -225,34 +211,6 @@ v1::TrackedPersonState ToProto(const perception::TrackedPerson& person,
   p.set_missed_frames(person.missed_frames);
   p.set_human_cells(person.human_cells);
   return p;
-}
-
-absl::StatusOr<scenario::GridSpecYaml> ParseGridFlag(const std::string& spec) {
-  const std::vector<std::string> parts = absl::StrSplit(spec, ',');
-  double v[7];
-  if (parts.size() != 7) {
-    return absl::InvalidArgumentError("--grid: expected ox,oy,oz,cell,nx,ny,nz, got '" + spec +
-                                      "'");
-  }
-  for (std::size_t i = 0; i < 7; ++i) {
-    if (!absl::SimpleAtod(parts[i], &v[i]) || !std::isfinite(v[i])) {
-      return absl::InvalidArgumentError("--grid: '" + parts[i] + "' is not a number");
-    }
-  }
-  if (!(v[3] > 0)) return absl::InvalidArgumentError("--grid: the cell must be > 0");
-  for (int i = 4; i < 7; ++i) {
-    if (v[i] < 1 || v[i] > 1024 || v[i] != std::floor(v[i])) {
-      return absl::InvalidArgumentError("--grid: dims must be integers in 1..1024");
-    }
-  }
-  if (v[4] * v[5] * v[6] > 64e6) return absl::InvalidArgumentError("--grid: more than 64M cells");
-  scenario::GridSpecYaml g;
-  g.origin_0 = Eigen::Vector3d(v[0], v[1], v[2]);
-  g.cell_m = v[3];
-  g.nx = static_cast<int>(v[4]);
-  g.ny = static_cast<int>(v[5]);
-  g.nz = static_cast<int>(v[6]);
-  return g;
 }
 
 }  // namespace ilot::perceptionsvc

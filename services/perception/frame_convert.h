@@ -46,12 +46,8 @@ v1::CellLabel ToProto(perception::CellLabel label);
 std::string LabelName(perception::CellLabel label);
 const char* KindName(scenario::SensorKind kind);
 
-/// The grid is axis-aligned in the robot base frame 0 (PerceptionRig), like the proto's.
-v1::WorkspaceGrid ToProto(const perception::GridSpec& spec);
 /// A person tracked in the grid's frame 0, published in the cell frame W (floor, z = 0).
 v1::TrackedPersonState ToProto(const perception::TrackedPerson& person,
                                const Eigen::Isometry3d& X_W0);
-/// Parses a grid override "ox,oy,oz,cell,nx,ny,nz" (origin in the robot base frame).
-absl::StatusOr<scenario::GridSpecYaml> ParseGridFlag(const std::string& spec);
 
 }  // namespace ilot::perceptionsvc

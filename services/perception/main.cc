@@ -26,8 +26,8 @@ int main(int argc, char** argv) {
   auto scenario = ilot::scenario::Scenario::Load(*path);
   if (!scenario.ok()) return fail(scenario.status());
   if (const auto grid = ilot::cli::Flag(args, "--grid")) {
-    auto g = ilot::perceptionsvc::ParseGridFlag(*grid);
-    if (!g.ok()) return fail(g.status());
+    auto g = ilot::grid::ParseGrid(*grid);
+    if (!g.ok()) return ilot::cli::UsageError("perception", g.status());
     scenario->grid = *g;
   }
   auto rig = ilot::scenario::PerceptionRig::Create(*scenario);

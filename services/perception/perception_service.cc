@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/rpc/grid_convert.h"
 #include "ilot/rpc/server.h"
 
 namespace ilot::perceptionsvc {
@@ -19,6 +20,12 @@ constexpr perception::CellLabel kLabels[] = {
     perception::CellLabel::kRobot,   perception::CellLabel::kBackground,
     perception::CellLabel::kHuman,   perception::CellLabel::kObstacle};
 
+v1::WorkspaceGrid GridProto(const grid::WorkspaceGrid& g) {
+  v1::WorkspaceGrid p;
+  rpc::ToProto(g, &p);
+  return p;
+}
+
 }  // namespace
 
 PerceptionServiceImpl::PerceptionServiceImpl(scenario::Scenario scenario,
@@ -26,7 +33,7 @@ PerceptionServiceImpl::PerceptionServiceImpl(scenario::Scenario scenario,
                                              prometheus::Registry& registry)
     : scenario_(std::move(scenario)),
       rig_(std::move(rig)),
-      grid_proto_(ToProto(rig_->grid().spec())),
+      grid_proto_(GridProto(rig_->grid().spec())),
       sensor_last_ns_(scenario_.sensors.size(), 0),
       sensor_accepted_(scenario_.sensors.size(), 0),
       rejected_family_(prometheus::BuildCounter()
@@ -191,7 +198,7 @@ v1::GridDelta PerceptionServiceImpl::Snapshot() const {
   d.set_snapshot(true);
   const perception::SemanticGrid& g = rig_->grid();
   std::string labels;
-  for (std::uint32_t c = 0; c < g.spec().num_cells(); ++c) {
+  for (std::uint32_t c = 0; c < g.spec().Cells(); ++c) {
     const perception::CellLabel l = g.label(c);
     if (l == perception::CellLabel::kFree) continue;
     d.add_cells(c);

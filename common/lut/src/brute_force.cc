@@ -39,7 +39,7 @@ struct BruteForce::Impl {
             const fcl::Transform3d& X_cube, const Eigen::Vector3d& c) const {
     const Eigen::Vector3d bc = X_0F * g.shape.BoundingCenter();
     const Eigen::Vector3d excess =
-        ((bc - c).cwiseAbs().array() - 0.5 * grid.cell).max(0.0).matrix();
+        ((bc - c).cwiseAbs().array() - 0.5 * grid.cell_m).max(0.0).matrix();
     if (excess.norm() > g.shape.BoundingRadius()) return false;
     fcl::CollisionRequestd req;
     fcl::CollisionResultd res;
@@ -60,7 +60,7 @@ std::vector<uint8_t> BruteForce::Colliding(int64_t cell) const {
   const int n = static_cast<int>(axes.size());
   std::vector<uint8_t> out(static_cast<size_t>(m.robot.CSpaceCells()), 0);
   const Eigen::Vector3d c = m.grid.Center(cell);
-  const fcl::Boxd cube(m.grid.cell, m.grid.cell, m.grid.cell);
+  const fcl::Boxd cube(m.grid.cell_m, m.grid.cell_m, m.grid.cell_m);
   fcl::Transform3d X_cube = fcl::Transform3d::Identity();
   X_cube.translation() = c;
   // Depth-first over the C-cells; a body of frame k that hits at a prefix hits the whole subtree

@@ -41,10 +41,10 @@ FileHeader MakeHeader(const robot::RobotModel& robot, const grid::WorkspaceGrid&
   const auto hash = ContentHash(robot, grid, bodies);
   std::memcpy(h.content_hash, hash.data(), hash.size());
   for (int i = 0; i < 3; ++i) {
-    h.grid_origin[i] = grid.origin[i];
+    h.grid_origin[i] = grid.origin_0[i];
     h.grid_dims[i] = static_cast<uint32_t>(grid.dims[static_cast<size_t>(i)]);
   }
-  h.grid_cell = grid.cell;
+  h.grid_cell = grid.cell_m;
   const auto dims = robot.CSpaceDims();
   h.c_rank = static_cast<uint32_t>(dims.size());
   for (size_t i = 0; i < dims.size(); ++i) h.c_dims[i] = static_cast<uint32_t>(dims[i]);
@@ -113,9 +113,9 @@ std::array<uint8_t, 32> ContentHash(const robot::RobotModel& robot, const grid::
   h.Update(absl::StrCat(kBuilderVersion, "\n", robot.CanonicalText()));
   h.Update(
       absl::StrFormat("bodies robot=%d parts=%d\n", bodies.robot ? 1 : 0, bodies.parts ? 1 : 0));
-  h.Update(absl::StrFormat("grid %.17g %.17g %.17g %.17g %d %d %d\n", grid.origin.x(),
-                           grid.origin.y(), grid.origin.z(), grid.cell, grid.dims[0], grid.dims[1],
-                           grid.dims[2]));
+  h.Update(absl::StrFormat("grid %.17g %.17g %.17g %.17g %d %d %d\n", grid.origin_0.x(),
+                           grid.origin_0.y(), grid.origin_0.z(), grid.cell_m, grid.dims[0],
+                           grid.dims[1], grid.dims[2]));
   return h.Digest();
 }
 
@@ -133,7 +133,7 @@ std::pair<uint64_t, uint64_t> ShardRange(uint64_t wcells, int index, int count) 
 absl::StatusOr<BuildStats> BuildLut(const robot::RobotModel& robot, const BuildOptions& options,
                                     const std::string& path) {
   const auto& grid = options.grid;
-  if (grid.Cells() <= 0 || !(grid.cell > 0)) {
+  if (grid.Cells() <= 0 || !(grid.cell_m > 0)) {
     return absl::InvalidArgumentError("workspace grid is empty or has a non-positive cell edge");
   }
   if (options.shard_count < 1 || options.shard_index < 0 ||
@@ -348,8 +348,8 @@ std::string LutFile::content_hash_hex() const { return util::ToHex({header_->con
 
 grid::WorkspaceGrid LutFile::grid() const {
   grid::WorkspaceGrid g;
-  g.origin = {header_->grid_origin[0], header_->grid_origin[1], header_->grid_origin[2]};
-  g.cell = header_->grid_cell;
+  g.origin_0 = {header_->grid_origin[0], header_->grid_origin[1], header_->grid_origin[2]};
+  g.cell_m = header_->grid_cell;
   g.dims = {static_cast<int>(header_->grid_dims[0]), static_cast<int>(header_->grid_dims[1]),
             static_cast<int>(header_->grid_dims[2])};
   return g;

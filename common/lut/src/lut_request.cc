@@ -9,38 +9,6 @@
 
 namespace ilot::lut {
 
-absl::StatusOr<grid::WorkspaceGrid> ParseGrid(const std::string& spec) {
-  const std::vector<std::string> f = absl::StrSplit(spec, ',');
-  if (f.size() != 7) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("--grid '", spec, "': expected ox,oy,oz,cell,nx,ny,nz (metres, cells)"));
-  }
-  grid::WorkspaceGrid g;
-  double v[4];
-  for (int i = 0; i < 4; ++i) {
-    if (!absl::SimpleAtod(f[static_cast<size_t>(i)], &v[i])) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("--grid: '", f[static_cast<size_t>(i)], "' is not a number"));
-    }
-  }
-  g.origin = {v[0], v[1], v[2]};
-  g.cell = v[3];
-  for (int i = 0; i < 3; ++i) {
-    if (!absl::SimpleAtoi(f[static_cast<size_t>(4 + i)], &g.dims[static_cast<size_t>(i)]) ||
-        g.dims[static_cast<size_t>(i)] <= 0) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "--grid: cell count '", f[static_cast<size_t>(4 + i)], "' must be a positive integer"));
-    }
-  }
-  if (!(g.cell > 0)) return absl::InvalidArgumentError("--grid: cell edge must be > 0");
-  return g;
-}
-
-std::string FormatGrid(const grid::WorkspaceGrid& g) {
-  return absl::StrFormat("%.17g,%.17g,%.17g,%.17g,%d,%d,%d", g.origin.x(), g.origin.y(),
-                         g.origin.z(), g.cell, g.dims[0], g.dims[1], g.dims[2]);
-}
-
 absl::StatusOr<std::pair<int, int>> ParseShard(const std::string& spec) {
   const std::vector<std::string> f = absl::StrSplit(spec, '/');
   int i = 0, n = 0;
@@ -83,7 +51,7 @@ absl::StatusOr<LutInputs> ResolveInputs(const std::string& robot_path,
         absl::StrCat("--bodies '", bodies, "': expected all, robot or parts"));
   }
   if (!grid_spec.empty()) {
-    auto g = ParseGrid(grid_spec);
+    auto g = grid::ParseGrid(grid_spec);
     if (!g.ok()) return g.status();
     in.grid = *g;
   } else if (in.robot.reference_grid()) {

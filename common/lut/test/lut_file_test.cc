@@ -131,7 +131,7 @@ TEST(LutFile, ContentHashCoversToolGridAndBodies) {
   ASSERT_TRUE(tool.ok());
   ASSERT_TRUE(with_tool.Attach(*tool).ok());
   auto g2 = SmallGrid();
-  g2.cell = 0.04;
+  g2.cell_m = 0.04;
   const auto h = ContentHashHex(robot, SmallGrid(), {});
   EXPECT_NE(h, ContentHashHex(with_tool, SmallGrid(), {}));
   EXPECT_NE(h, ContentHashHex(robot, g2, {}));

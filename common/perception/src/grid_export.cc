@@ -29,12 +29,12 @@ cv::Vec3b LabelColourBgr(CellLabel label) {
 
 absl::Status WriteColorOcTree(const SemanticGrid& grid, const std::string& path,
                               bool use_cell_colour) {
-  const GridSpec& s = grid.spec();
+  const grid::WorkspaceGrid& s = grid.spec();
   octomap::ColorOcTree tree(s.cell_m);
-  for (std::uint32_t c = 0; c < s.num_cells(); ++c) {
+  for (std::uint32_t c = 0; c < s.Cells(); ++c) {
     const CellLabel l = grid.label(c);
     if (l == CellLabel::kFree || l == CellLabel::kUnknown) continue;
-    const Eigen::Vector3d p = s.CellCenter(c);
+    const Eigen::Vector3d p = s.Center(c);
     const octomap::point3d pt(static_cast<float>(p.x()), static_cast<float>(p.y()),
                               static_cast<float>(p.z()));
     tree.updateNode(pt, true);
@@ -52,20 +52,20 @@ absl::Status WriteColorOcTree(const SemanticGrid& grid, const std::string& path,
 }
 
 cv::Mat RenderTopView(const SemanticGrid& grid, int scale) {
-  const GridSpec& s = grid.spec();
-  cv::Mat img(s.ny, s.nx, CV_8UC3);
-  for (int j = 0; j < s.ny; ++j) {
-    for (int i = 0; i < s.nx; ++i) {
+  const grid::WorkspaceGrid& s = grid.spec();
+  cv::Mat img(s.dims[1], s.dims[0], CV_8UC3);
+  for (int j = 0; j < s.dims[1]; ++j) {
+    for (int i = 0; i < s.dims[0]; ++i) {
       cv::Vec3b out = LabelColourBgr(CellLabel::kUnknown);
       bool any_free = false;
-      for (int k = s.nz - 1; k >= 0; --k) {
-        const CellLabel l = grid.label(s.Index(i, j, k));
+      for (int k = s.dims[2] - 1; k >= 0; --k) {
+        const CellLabel l = grid.label(s.Flat(i, j, k));
         if (l == CellLabel::kFree) {
           any_free = true;
           continue;
         }
         if (l == CellLabel::kUnknown) continue;
-        const double shade = 0.45 + 0.55 * static_cast<double>(k + 1) / s.nz;
+        const double shade = 0.45 + 0.55 * static_cast<double>(k + 1) / s.dims[2];
         const cv::Vec3b c = LabelColourBgr(l);
         out = cv::Vec3b(static_cast<std::uint8_t>(c[0] * shade),
                         static_cast<std::uint8_t>(c[1] * shade),
@@ -74,7 +74,7 @@ cv::Mat RenderTopView(const SemanticGrid& grid, int scale) {
         break;
       }
       if (any_free) out = LabelColourBgr(CellLabel::kFree);
-      img.at<cv::Vec3b>(s.ny - 1 - j, i) = out;
+      img.at<cv::Vec3b>(s.dims[1] - 1 - j, i) = out;
     }
   }
   cv::Mat big;
@@ -83,15 +83,15 @@ cv::Mat RenderTopView(const SemanticGrid& grid, int scale) {
 }
 
 cv::Mat RenderSlices(const SemanticGrid& grid, const std::vector<int>& ks, int scale) {
-  const GridSpec& s = grid.spec();
-  const int w = s.nx * scale, h = s.ny * scale;
+  const grid::WorkspaceGrid& s = grid.spec();
+  const int w = s.dims[0] * scale, h = s.dims[1] * scale;
   cv::Mat out(h, static_cast<int>(ks.size()) * (w + 1), CV_8UC3, cv::Scalar(0, 0, 0));
   for (std::size_t n = 0; n < ks.size(); ++n) {
-    const int k = std::clamp(ks[n], 0, s.nz - 1);
-    cv::Mat img(s.ny, s.nx, CV_8UC3);
-    for (int j = 0; j < s.ny; ++j) {
-      for (int i = 0; i < s.nx; ++i) {
-        img.at<cv::Vec3b>(s.ny - 1 - j, i) = LabelColourBgr(grid.label(s.Index(i, j, k)));
+    const int k = std::clamp(ks[n], 0, s.dims[2] - 1);
+    cv::Mat img(s.dims[1], s.dims[0], CV_8UC3);
+    for (int j = 0; j < s.dims[1]; ++j) {
+      for (int i = 0; i < s.dims[0]; ++i) {
+        img.at<cv::Vec3b>(s.dims[1] - 1 - j, i) = LabelColourBgr(grid.label(s.Flat(i, j, k)));
       }
     }
     cv::Mat big;

@@ -47,31 +47,6 @@ const char* ToString(CellLabel label) {
   return "?";
 }
 
-GridSpec GridSpec::Thesis(const Eigen::Vector3d& origin_W) {
-  GridSpec s;
-  s.origin_W = origin_W;
-  return s;
-}
-
-Eigen::Vector3i GridSpec::Coords(std::uint32_t index) const {
-  const int i = static_cast<int>(index % static_cast<std::uint32_t>(nx));
-  const int rest = static_cast<int>(index / static_cast<std::uint32_t>(nx));
-  return {i, rest % ny, rest / ny};
-}
-
-Eigen::Vector3d GridSpec::CellCenter(std::uint32_t index) const {
-  return origin_W + cell_m * (Coords(index).cast<double>() + Eigen::Vector3d::Constant(0.5));
-}
-
-std::optional<std::uint32_t> GridSpec::IndexOf(const Eigen::Vector3d& p_W) const {
-  const Eigen::Vector3d q = (p_W - origin_W) / cell_m;
-  const int i = static_cast<int>(std::floor(q.x()));
-  const int j = static_cast<int>(std::floor(q.y()));
-  const int k = static_cast<int>(std::floor(q.z()));
-  if (i < 0 || j < 0 || k < 0 || i >= nx || j >= ny || k >= nz) return std::nullopt;
-  return Index(i, j, k);
-}
-
 struct SemanticGrid::CameraState {
   struct Entry {
     std::uint32_t cell;
@@ -102,18 +77,18 @@ struct SemanticGrid::CameraState {
   const cv::Mat* bgr = nullptr;
 };
 
-SemanticGrid::SemanticGrid(GridSpec spec, GridParams params)
+SemanticGrid::SemanticGrid(grid::WorkspaceGrid spec, GridParams params)
     : spec_(spec),
       params_(params),
-      occ_(spec.num_cells(), kPrior),
-      know_(spec.num_cells(), 0.0f),
-      labels_(spec.num_cells(), L(CellLabel::kUnknown)),
-      next_labels_(spec.num_cells(), L(CellLabel::kUnknown)),
-      obs_(spec.num_cells(), 0),
-      flags_(spec.num_cells(), 0),
-      hit_z_(spec.num_cells(), kInf),
-      colour_(spec.num_cells()),
-      visit_stamp_(spec.num_cells(), 0),
+      occ_(spec.Cells(), kPrior),
+      know_(spec.Cells(), 0.0f),
+      labels_(spec.Cells(), L(CellLabel::kUnknown)),
+      next_labels_(spec.Cells(), L(CellLabel::kUnknown)),
+      obs_(spec.Cells(), 0),
+      flags_(spec.Cells(), 0),
+      hit_z_(spec.Cells(), kInf),
+      colour_(spec.Cells()),
+      visit_stamp_(spec.Cells(), 0),
       detector_(params.legs),
       tracker_(params.tracker) {}
 
@@ -126,9 +101,9 @@ int SemanticGrid::AddCamera(const PinholeCamera& camera) {
   const double r = static_cast<double>(params_.footprint_radius_factor) * a;
   const double h = static_cast<double>(params_.hit_half_depth_factor) * a;
   cam->shards.resize(kShards);
-  const std::size_t n = spec_.num_cells();
+  const std::size_t n = spec_.Cells();
   for (std::uint32_t c = 0; c < n; ++c) {
-    const Eigen::Vector3d p_C = X_CW * spec_.CellCenter(c);
+    const Eigen::Vector3d p_C = X_CW * spec_.Center(c);
     const double z = p_C.z();
     if (z < static_cast<double>(params_.min_depth_m) || p_C.norm() > camera.max_range_m + h)
       continue;
@@ -143,7 +118,7 @@ int SemanticGrid::AddCamera(const PinholeCamera& camera) {
     const int v_lo = clampi(v - dv, camera.height), v_hi = clampi(v + dv, camera.height);
     const MinMaxPyramid::WindowRef w = cam->pyramid.WindowFor(u_lo, u_hi, v_lo, v_hi);
     cam->used_levels |= 1u << w.level;
-    const int shard = spec_.Coords(c).y() * kShards / spec_.ny;
+    const int shard = spec_.Unflat(c)[1] * kShards / spec_.dims[1];
     cam->shards[static_cast<std::size_t>(shard)].entries.push_back(
         {c, static_cast<std::uint32_t>(cam->pyramid.Offset(w)),
          static_cast<std::uint32_t>(static_cast<int>(std::floor(v)) * camera.width +
@@ -173,7 +148,7 @@ absl::Status SemanticGrid::SetBackground(const std::vector<std::uint32_t>& cells
     return absl::FailedPreconditionError("background is set once, before the first update");
   }
   for (std::uint32_t c : cells) {
-    if (c >= spec_.num_cells()) {
+    if (c >= spec_.Cells()) {
       return absl::InvalidArgumentError(absl::StrCat("background cell ", c, " out of range"));
     }
   }
@@ -296,8 +271,9 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
 void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m) {
   const double a = spec_.cell_m;
   const Eigen::Vector3d o = lidar.X_WL.translation();
-  const Eigen::Vector3d lo = spec_.origin_W;
-  const Eigen::Vector3d hi = spec_.origin_W + a * Eigen::Vector3d(spec_.nx, spec_.ny, spec_.nz);
+  const Eigen::Vector3d lo = spec_.origin_0;
+  const Eigen::Vector3d hi =
+      spec_.origin_0 + a * Eigen::Vector3d(spec_.dims[0], spec_.dims[1], spec_.dims[2]);
   for (std::size_t b = 0; b < ranges_m.size(); ++b) {
     const double r = ranges_m[b];
     if (!(r > 0.0) || r > lidar.max_range_m) continue;
@@ -326,12 +302,12 @@ void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ra
     const Eigen::Vector3d q0 = (o - lo) / a, dq = d / a;
     for (double t = t0; t < t_end; t += step) {
       const Eigen::Vector3d q = q0 + t * dq;
-      const int i = std::clamp(static_cast<int>(q.x()), 0, spec_.nx - 1);
-      const int j = std::clamp(static_cast<int>(q.y()), 0, spec_.ny - 1);
-      const int k = std::clamp(static_cast<int>(q.z()), 0, spec_.nz - 1);
-      obs_[spec_.Index(i, j, k)] |= kLidarMiss;
+      const int i = std::clamp(static_cast<int>(q.x()), 0, spec_.dims[0] - 1);
+      const int j = std::clamp(static_cast<int>(q.y()), 0, spec_.dims[1] - 1);
+      const int k = std::clamp(static_cast<int>(q.z()), 0, spec_.dims[2] - 1);
+      obs_[spec_.Flat(i, j, k)] |= kLidarMiss;
     }
-    if (auto c = spec_.IndexOf(o + r * d)) obs_[*c] |= kHit;
+    if (auto c = spec_.CellOf(o + r * d)) obs_[*c] |= kHit;
   }
 }
 
@@ -343,21 +319,21 @@ void SemanticGrid::MarkRobot(const std::vector<Capsule>& robot_W) {
     const double rr = cap.radius_m + params_.robot_margin_m;
     const Eigen::Vector3d lo_W = cap.a_W.cwiseMin(cap.b_W) - Eigen::Vector3d::Constant(rr);
     const Eigen::Vector3d hi_W = cap.a_W.cwiseMax(cap.b_W) + Eigen::Vector3d::Constant(rr);
-    const Eigen::Vector3d lo = (lo_W - spec_.origin_W) / a, hi = (hi_W - spec_.origin_W) / a;
+    const Eigen::Vector3d lo = (lo_W - spec_.origin_0) / a, hi = (hi_W - spec_.origin_0) / a;
     const int i0 = std::max(0, static_cast<int>(std::floor(lo.x())));
     const int j0 = std::max(0, static_cast<int>(std::floor(lo.y())));
     const int k0 = std::max(0, static_cast<int>(std::floor(lo.z())));
-    const int i1 = std::min(spec_.nx - 1, static_cast<int>(std::floor(hi.x())));
-    const int j1 = std::min(spec_.ny - 1, static_cast<int>(std::floor(hi.y())));
-    const int k1 = std::min(spec_.nz - 1, static_cast<int>(std::floor(hi.z())));
+    const int i1 = std::min(spec_.dims[0] - 1, static_cast<int>(std::floor(hi.x())));
+    const int j1 = std::min(spec_.dims[1] - 1, static_cast<int>(std::floor(hi.y())));
+    const int k1 = std::min(spec_.dims[2] - 1, static_cast<int>(std::floor(hi.z())));
     const Eigen::Vector3d ab = cap.b_W - cap.a_W;
     const double l2 = ab.squaredNorm();
     for (int k = k0; k <= k1; ++k) {
       for (int j = j0; j <= j1; ++j) {
         for (int i = i0; i <= i1; ++i) {
-          const std::uint32_t c = spec_.Index(i, j, k);
+          const std::uint32_t c = spec_.Flat(i, j, k);
           if (flags_[c] & kRobotFlag) continue;
-          const Eigen::Vector3d p = spec_.origin_W + a * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
+          const Eigen::Vector3d p = spec_.origin_0 + a * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
           const double s = l2 > 1e-18 ? std::clamp((p - cap.a_W).dot(ab) / l2, 0.0, 1.0) : 0.0;
           if ((p - cap.a_W - s * ab).squaredNorm() <= rr * rr) {
             flags_[c] |= kRobotFlag;
@@ -391,25 +367,26 @@ void SemanticGrid::LabelHumans() {
     const double z_top = params_.floor_z_m + params_.person_height_m;
     const double z_support = params_.floor_z_m + params_.person_support_min_height_m;
     auto in_reach = [&](int i, int j, int k) {
-      const double x = spec_.origin_W.x() + (i + 0.5) * a - c.x();
-      const double y = spec_.origin_W.y() + (j + 0.5) * a - c.y();
-      return x * x + y * y <= reach2 && spec_.origin_W.z() + (k + 0.5) * a <= z_top;
+      const double x = spec_.origin_0.x() + (i + 0.5) * a - c.x();
+      const double y = spec_.origin_0.y() + (j + 0.5) * a - c.y();
+      return x * x + y * y <= reach2 && spec_.origin_0.z() + (k + 0.5) * a <= z_top;
     };
     // Seed disc candidates: obstacle cells within person_seed_radius_m of the track.
     seeds.clear();
     const int r_cells = static_cast<int>(std::ceil(params_.person_seed_radius_m / a));
-    const int ci = static_cast<int>(std::floor((c.x() - spec_.origin_W.x()) / a));
-    const int cj = static_cast<int>(std::floor((c.y() - spec_.origin_W.y()) / a));
-    for (int k = 0; k < spec_.nz; ++k) {
-      if (spec_.origin_W.z() + (k + 0.5) * a > z_top) break;
-      for (int j = std::max(0, cj - r_cells); j <= std::min(spec_.ny - 1, cj + r_cells); ++j) {
-        for (int i = std::max(0, ci - r_cells); i <= std::min(spec_.nx - 1, ci + r_cells); ++i) {
-          const double x = spec_.origin_W.x() + (i + 0.5) * a - c.x();
-          const double y = spec_.origin_W.y() + (j + 0.5) * a - c.y();
+    const int ci = static_cast<int>(std::floor((c.x() - spec_.origin_0.x()) / a));
+    const int cj = static_cast<int>(std::floor((c.y() - spec_.origin_0.y()) / a));
+    for (int k = 0; k < spec_.dims[2]; ++k) {
+      if (spec_.origin_0.z() + (k + 0.5) * a > z_top) break;
+      for (int j = std::max(0, cj - r_cells); j <= std::min(spec_.dims[1] - 1, cj + r_cells); ++j) {
+        for (int i = std::max(0, ci - r_cells); i <= std::min(spec_.dims[0] - 1, ci + r_cells);
+             ++i) {
+          const double x = spec_.origin_0.x() + (i + 0.5) * a - c.x();
+          const double y = spec_.origin_0.y() + (j + 0.5) * a - c.y();
           if (x * x + y * y > seed2) continue;
-          const std::uint32_t idx = spec_.Index(i, j, k);
+          const std::uint32_t idx = spec_.Flat(i, j, k);
           if (next_labels_[idx] == L(CellLabel::kObstacle)) {
-            seeds.push_back({idx, x, y, spec_.origin_W.z() + (k + 0.5) * a >= z_support});
+            seeds.push_back({idx, x, y, spec_.origin_0.z() + (k + 0.5) * a >= z_support});
           }
         }
       }
@@ -429,17 +406,17 @@ void SemanticGrid::LabelHumans() {
       const std::uint32_t idx = queue[q];
       next_labels_[idx] = L(CellLabel::kHuman);
       human_owner_.emplace_back(idx, person.id);
-      const Eigen::Vector3i ijk = spec_.Coords(idx);
+      const std::array<int, 3> ijk = spec_.Unflat(idx);
       for (int dk = -1; dk <= 1; ++dk) {
-        const int k = ijk.z() + dk;
-        if (k < 0 || k >= spec_.nz) continue;
+        const int k = ijk[2] + dk;
+        if (k < 0 || k >= spec_.dims[2]) continue;
         for (int dj = -1; dj <= 1; ++dj) {
-          const int j = ijk.y() + dj;
-          if (j < 0 || j >= spec_.ny) continue;
+          const int j = ijk[1] + dj;
+          if (j < 0 || j >= spec_.dims[1]) continue;
           for (int di = -1; di <= 1; ++di) {
-            const int i = ijk.x() + di;
-            if (i < 0 || i >= spec_.nx) continue;
-            const std::uint32_t n = spec_.Index(i, j, k);
+            const int i = ijk[0] + di;
+            if (i < 0 || i >= spec_.dims[0]) continue;
+            const std::uint32_t n = spec_.Flat(i, j, k);
             if (visit_stamp_[n] == stamp_counter_ || next_labels_[n] != L(CellLabel::kObstacle) ||
                 (flags_[n] & kPriorObstacleFlag) || !in_reach(i, j, k)) {
               continue;
@@ -466,10 +443,10 @@ void SemanticGrid::LabelNewObstaclesHuman(std::int64_t stamp_ns) {
   const float now_s = static_cast<float>(static_cast<double>(stamp_ns - first_stamp_ns_) * 1e-9);
   const bool warming_up = now_s < static_cast<float>(params_.new_obstacle_warmup_s);
   const float window_s = static_cast<float>(NewObstacleWindowS());
-  if (appeared_s_.empty()) appeared_s_.assign(spec_.num_cells(), -kInf);
+  if (appeared_s_.empty()) appeared_s_.assign(spec_.Cells(), -kInf);
   std::uint8_t* next = next_labels_.data();
   util::ParallelFor(kShards, params_.threads, [&](std::int64_t shard) {
-    const std::size_t n = spec_.num_cells();
+    const std::size_t n = spec_.Cells();
     const std::size_t end = n * static_cast<std::size_t>(shard + 1) / kShards;
     for (std::size_t i = n * static_cast<std::size_t>(shard) / kShards; i < end; ++i) {
       if (next[i] != L(CellLabel::kObstacle)) continue;
@@ -551,18 +528,18 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
     // column up to kLegColumnM above the scan plane: table legs and machine feet, also when
     // the scan plane lies below the grid (a grid that starts above the floor).
     auto reject = [this](const Eigen::Vector3d& p_W) {
-      if (const auto c = spec_.IndexOf(p_W);
-          c && (flags_[*c] & (kBackgroundFlag | kRobotFlag)) != 0)
+      if (const auto c = spec_.CellOf(p_W); c && (flags_[*c] & (kBackgroundFlag | kRobotFlag)) != 0)
         return true;
       constexpr double kLegColumnM = 0.8;
       const double a = spec_.cell_m;
-      const Eigen::Vector3d q = (p_W - spec_.origin_W) / a;
+      const Eigen::Vector3d q = (p_W - spec_.origin_0) / a;
       const int i = static_cast<int>(std::floor(q.x())), j = static_cast<int>(std::floor(q.y()));
-      if (i < 0 || j < 0 || i >= spec_.nx || j >= spec_.ny) return false;
+      if (i < 0 || j < 0 || i >= spec_.dims[0] || j >= spec_.dims[1]) return false;
       const int k0 = std::max(0, static_cast<int>(std::floor(q.z())));
-      const int k1 = std::min(spec_.nz - 1, static_cast<int>(std::floor(q.z() + kLegColumnM / a)));
+      const int k1 =
+          std::min(spec_.dims[2] - 1, static_cast<int>(std::floor(q.z() + kLegColumnM / a)));
       for (int k = k0; k <= k1; ++k) {
-        if (flags_[spec_.Index(i, j, k)] & kBackgroundFlag) return true;
+        if (flags_[spec_.Flat(i, j, k)] & kBackgroundFlag) return true;
       }
       return false;
     };
@@ -576,24 +553,24 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   const float kthr = params_.knowledge_threshold;
   const float partial_loss = params_.partial_knowledge_loss;
   const float othr = params_.occupied_threshold, fthr = params_.free_threshold;
-  const std::size_t n = spec_.num_cells();
+  const std::size_t n = spec_.Cells();
   const std::uint8_t* obs = obs_.data();
   const std::uint8_t* flags = flags_.data();
   float* occ_p = occ_.data();
   float* know_p = know_.data();
   std::uint8_t* next = next_labels_.data();
   // Columns within some person's reach (people of the previous update).
-  const std::size_t n_col = static_cast<std::size_t>(spec_.nx) * spec_.ny;
+  const std::size_t n_col = static_cast<std::size_t>(spec_.dims[0]) * spec_.dims[1];
   reach_col_.assign(n_col, 0);
   const double reach2 = params_.person_reach_radius_m * params_.person_reach_radius_m;
   for (const TrackedPerson& p : people_) {
-    for (int j = 0; j < spec_.ny; ++j) {
+    for (int j = 0; j < spec_.dims[1]; ++j) {
       // Same arithmetic as CellCenter.
-      const double y = spec_.origin_W.y() + spec_.cell_m * (static_cast<double>(j) + 0.5);
+      const double y = spec_.origin_0.y() + spec_.cell_m * (static_cast<double>(j) + 0.5);
       const double dy = y - p.position_W.y();
-      std::uint8_t* row = reach_col_.data() + static_cast<std::size_t>(j) * spec_.nx;
-      for (int i = 0; i < spec_.nx; ++i) {
-        const double x = spec_.origin_W.x() + spec_.cell_m * (static_cast<double>(i) + 0.5);
+      std::uint8_t* row = reach_col_.data() + static_cast<std::size_t>(j) * spec_.dims[0];
+      for (int i = 0; i < spec_.dims[0]; ++i) {
+        const double x = spec_.origin_0.x() + spec_.cell_m * (static_cast<double>(i) + 0.5);
         const double dx = x - p.position_W.x();
         if (dx * dx + dy * dy <= reach2) row[i] = 1;
       }

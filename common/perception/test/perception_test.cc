@@ -31,7 +31,7 @@ Eigen::Isometry3d At(double x, double y, double z) {
 
 /// A small cell: floor and back wall (background), one camera above, one LiDAR at 21 cm.
 struct Rig {
-  GridSpec spec = GridSpec::Thesis({0.0, -1.0125, 0.0});
+  grid::WorkspaceGrid spec = grid::WorkspaceGrid::Thesis({0.0, -1.0125, 0.0});
   sim::Scene base;
   std::vector<sim::DepthCamera> cams;
   std::vector<sim::Lidar> lidars;
@@ -78,8 +78,8 @@ struct Rig {
   // to two cells toward the camera (see semantic_grid.h).
   void LoadBackground(const sim::Scene& scene) {
     std::vector<std::uint32_t> cells;
-    for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
-      if (scene.FindContaining(spec.CellCenter(c), Label::kBackground, 2.6 * spec.cell_m) >= 0) {
+    for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
+      if (scene.FindContaining(spec.Center(c), Label::kBackground, 2.6 * spec.cell_m) >= 0) {
         cells.push_back(c);
       }
     }
@@ -108,9 +108,7 @@ struct Rig {
     return up.ok() ? *up : GridUpdate{};
   }
 
-  CellLabel At3(double x, double y, double z) const {
-    return grid->label(*spec.IndexOf({x, y, z}));
-  }
+  CellLabel At3(double x, double y, double z) const { return grid->label(*spec.CellOf({x, y, z})); }
 };
 
 TEST(MinMaxPyramid, WindowCoversFootprintAndIsExact) {
@@ -185,10 +183,10 @@ TEST(SemanticGrid, BoxObstacleFreeAirAndHiddenSpace) {
   EXPECT_EQ(rig.At3(1.5, 0.0, 0.01), CellLabel::kBackground);  // floor
   // Every obstacle cell is on or next to the box.
   std::size_t obstacles = 0, near_box = 0;
-  for (std::uint32_t c = 0; c < rig.spec.num_cells(); ++c) {
+  for (std::uint32_t c = 0; c < rig.spec.Cells(); ++c) {
     if (rig.grid->label(c) != CellLabel::kObstacle) continue;
     ++obstacles;
-    if (scene.FindContaining(rig.spec.CellCenter(c), Label::kObstacle, 0.06) >= 0) ++near_box;
+    if (scene.FindContaining(rig.spec.Center(c), Label::kObstacle, 0.06) >= 0) ++near_box;
   }
   EXPECT_GT(obstacles, 300u);
   EXPECT_GE(static_cast<double>(near_box), 0.98 * static_cast<double>(obstacles));
@@ -206,7 +204,7 @@ TEST(SemanticGrid, OccludedSpaceReturnsToUnknownAfterAging) {
   EXPECT_EQ(rig.At3(hidden.x(), hidden.y(), hidden.z()), CellLabel::kFree);
   for (int f = 0; f < 5; ++f) rig.Step(scene);  // > 0.5 s: knowledge below threshold
   EXPECT_EQ(rig.At3(hidden.x(), hidden.y(), hidden.z()), CellLabel::kUnknown);
-  EXPECT_LT(rig.grid->knowledge(*rig.spec.IndexOf(hidden)), 0.5f);
+  EXPECT_LT(rig.grid->knowledge(*rig.spec.CellOf(hidden)), 0.5f);
   // Removing the box makes it free again at once.
   rig.Step(rig.base);
   EXPECT_EQ(rig.At3(hidden.x(), hidden.y(), hidden.z()), CellLabel::kFree);
@@ -221,8 +219,8 @@ TEST(SemanticGrid, RobotCapsulesAreRobotNeverObstacle) {
   for (const auto& c : robot) scene.AddCapsule(c.a_W, c.b_W, c.radius_m, Label::kRobot, {});
   for (int f = 0; f < 3; ++f) rig.Step(scene, 0.1, robot);
   std::size_t robot_cells = 0;
-  for (std::uint32_t c = 0; c < rig.spec.num_cells(); ++c) {
-    const Eigen::Vector3d p = rig.spec.CellCenter(c);
+  for (std::uint32_t c = 0; c < rig.spec.Cells(); ++c) {
+    const Eigen::Vector3d p = rig.spec.Center(c);
     if (rig.grid->label(c) == CellLabel::kBackground) continue;  // floor wins
     const bool inside = scene.FindContaining(p, Label::kRobot, 0.0) >= 0;
     const bool near = scene.FindContaining(p, Label::kRobot, 0.04) >= 0;
@@ -247,7 +245,7 @@ TEST(SemanticGrid, RobotCapsulesAreRobotNeverObstacle) {
 TEST(SemanticGrid, BackgroundIsLoadedOnceAndNeverCleared) {
   Rig rig;
   // A fake background block in mid-air: every camera ray passes through it.
-  const std::uint32_t fake = *rig.spec.IndexOf({1.2, 0.0, 0.6});
+  const std::uint32_t fake = *rig.spec.CellOf({1.2, 0.0, 0.6});
   ASSERT_TRUE(rig.grid->SetBackground({fake}).ok());
   EXPECT_EQ(rig.grid->SetBackground({fake}).code(), absl::StatusCode::kFailedPrecondition);
   for (int f = 0; f < 5; ++f) rig.Step(rig.base);
@@ -293,7 +291,7 @@ TEST(SemanticGrid, AnyThreadCountGivesTheSameGrid) {
       ASSERT_EQ(a.changes[i].label, b.changes[i].label);
     }
     changes += a.changes.size();
-    for (std::uint32_t c = 0; c < one.spec.num_cells(); ++c) {
+    for (std::uint32_t c = 0; c < one.spec.Cells(); ++c) {
       ASSERT_EQ(one.grid->occupancy(c), three.grid->occupancy(c)) << "cell " << c;
       ASSERT_EQ(one.grid->knowledge(c), three.grid->knowledge(c)) << "cell " << c;
     }
@@ -321,11 +319,11 @@ TEST(SemanticGrid, WalkingPersonGetsHumanCellsWithStableId) {
     ++frames_with_person;
     // Human cells: many, all on (or inside) the body, up to 3 cells of thickening and trail.
     std::size_t human = 0, on_body = 0;
-    for (std::uint32_t c = 0; c < rig.spec.num_cells(); ++c) {
+    for (std::uint32_t c = 0; c < rig.spec.Cells(); ++c) {
       if (rig.grid->label(c) != CellLabel::kHuman) continue;
       ++human;
       EXPECT_EQ(rig.grid->person_of(c), *id);
-      on_body += scene.FindContaining(rig.spec.CellCenter(c), Label::kHuman, 0.075) >= 0;
+      on_body += scene.FindContaining(rig.spec.Center(c), Label::kHuman, 0.075) >= 0;
     }
     EXPECT_GT(human, 400u) << "frame " << f;
     EXPECT_GE(static_cast<double>(on_body), 0.90 * static_cast<double>(human)) << "frame " << f;
@@ -345,7 +343,7 @@ TEST(SemanticGrid, WalkingPersonGetsHumanCellsWithStableId) {
           const double z = truth.at(u, v);
           const Eigen::Vector3d p_W =
               cam.config().X_WC * Eigen::Vector3d((u - K.cu) / K.fx * z, (v - K.cv) / K.fy * z, z);
-          const auto cell = rig.spec.IndexOf(p_W);
+          const auto cell = rig.spec.CellOf(p_W);
           if (!cell || rig.grid->label(*cell) == CellLabel::kBackground) continue;  // feet
           ++seen;
           seen_free += rig.grid->label(*cell) == CellLabel::kFree;
@@ -364,7 +362,7 @@ TEST(SemanticGrid, WalkingPersonGetsHumanCellsWithStableId) {
 // Cells where a noise-free camera ray ends on a person: (seen, free, human).
 std::array<std::size_t, 3> SeenHumanCells(const Rig& rig, const sim::Scene& scene) {
   std::array<std::size_t, 3> out{0, 0, 0};
-  std::vector<std::uint8_t> done(rig.spec.num_cells(), 0);
+  std::vector<std::uint8_t> done(rig.spec.Cells(), 0);
   for (const auto& cam : rig.cams) {
     sim::DepthImage truth;
     std::vector<int> prim;
@@ -375,7 +373,7 @@ std::array<std::size_t, 3> SeenHumanCells(const Rig& rig, const sim::Scene& scen
         const int pi = prim[static_cast<std::size_t>(v) * K.width + u];
         if (pi < 0 || scene.primitives()[pi].label != Label::kHuman) continue;
         const double z = truth.at(u, v);
-        const auto cell = rig.spec.IndexOf(
+        const auto cell = rig.spec.CellOf(
             cam.config().X_WC * Eigen::Vector3d((u - K.cu) / K.fx * z, (v - K.cv) / K.fy * z, z));
         if (!cell || done[*cell] || rig.grid->label(*cell) == CellLabel::kBackground) continue;
         done[*cell] = 1;
@@ -449,7 +447,7 @@ TEST(SemanticGrid, BackgroundTableLegsAreNoPersonEvenBelowTheGrid) {
   // A grid that starts 0.3 m above the floor (like the robot-centred Baxter grid), the LiDAR at
   // 0.21 m below it, and a background table whose two legs, 0.3 m apart, look like a person's.
   Rig rig(/*two_cameras=*/true);
-  rig.spec.origin_W.z() = 0.3;
+  rig.spec.origin_0.z() = 0.3;
   rig.MakeGrid();
   rig.base.AddBox(At(1.5, 0.0, 0.72), {0.3, 0.4, 0.02}, Label::kBackground, {150, 100, 60});
   for (double y : {-0.15, 0.15}) {
@@ -523,10 +521,10 @@ TEST(SemanticGrid, RegionGrowingDoesNotSpillIntoPriorObstacle) {
       sim::Scene scene = with_box;
       sim::AddHuman(&scene, seq.PoseAt(0.1 * f), 0, {40, 90, 200});
       rig.Step(scene);
-      for (std::uint32_t c = 0; c < rig.spec.num_cells(); ++c) {
+      for (std::uint32_t c = 0; c < rig.spec.Cells(); ++c) {
         if (rig.grid->label(c) != CellLabel::kHuman) continue;
         ++human;
-        const Eigen::Vector3d p = rig.spec.CellCenter(c);
+        const Eigen::Vector3d p = rig.spec.Center(c);
         spilled += scene.FindContaining(p, Label::kHuman, 0.075) < 0 &&
                    scene.FindContaining(p, Label::kObstacle, 0.03) >= 0;
       }
@@ -624,7 +622,7 @@ TEST(SemanticGrid, RejectsMalformedFramesWithoutTouchingTheGrid) {
   in.depth.clear();
   in.robot_W.push_back({{NAN, 0, 0}, {0, 0, 0}, 0.1});
   EXPECT_EQ(rig.grid->Update(in).status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(rig.grid->Count(CellLabel::kUnknown), rig.spec.num_cells());
+  EXPECT_EQ(rig.grid->Count(CellLabel::kUnknown), rig.spec.Cells());
   in.robot_W.clear();
   ASSERT_TRUE(rig.grid->Update(in).ok());
   in.stamp_ns = 4;
@@ -644,8 +642,8 @@ TEST(GridExport, WritesColorOcTreeAndPngs) {
   const cv::Mat top = RenderTopView(*rig.grid, 3);
   EXPECT_EQ(top.cols, 81 * 3);
   // The box's top is red-ish in the top view (x = 1.0, y = 0.3).
-  const int col = static_cast<int>((1.0 - rig.spec.origin_W.x()) / 0.025) * 3 + 1;
-  const int row = (80 - static_cast<int>((0.3 - rig.spec.origin_W.y()) / 0.025)) * 3 + 1;
+  const int col = static_cast<int>((1.0 - rig.spec.origin_0.x()) / 0.025) * 3 + 1;
+  const int row = (80 - static_cast<int>((0.3 - rig.spec.origin_0.y()) / 0.025)) * 3 + 1;
   const cv::Vec3b px = top.at<cv::Vec3b>(row, col);
   EXPECT_GT(px[2], 2 * px[0]);
   ASSERT_TRUE(WritePng(top, dir + "/perception_test_top.png").ok());

@@ -150,11 +150,12 @@ absl::StatusOr<Eigen::Isometry3d> ReadPose(const YamlReader& rd, const YAML::Nod
   return X;
 }
 
-absl::StatusOr<Shape> ReadShape(const YamlReader& rd, const YAML::Node& n,
-                                const std::string& field) {
+absl::StatusOr<Shape> ReadShape(const YamlReader& rd, const YAML::Node& n, const std::string& field,
+                                const std::set<std::string>& extra_keys) {
   if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
-  ILOT_RETURN_IF_ERROR(
-      rd.Keys(n, field, {"type", "center", "radius", "a", "b", "half", "rpy_deg"}));
+  std::set<std::string> keys = {"type", "center", "radius", "a", "b", "half", "rpy_deg"};
+  keys.insert(extra_keys.begin(), extra_keys.end());
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, field, keys));
   std::string type;
   ILOT_ASSIGN_OR_RETURN(type, rd.String(n, "type", field, std::nullopt));
   auto radius = [&]() -> absl::StatusOr<double> {
@@ -347,8 +348,8 @@ absl::StatusOr<std::optional<grid::WorkspaceGrid>> ReadReferenceGrid(const YamlR
 absl::StatusOr<grid::WorkspaceGrid> ReadWorkspaceGrid(const YamlReader& rd, const YAML::Node& g,
                                                       const std::string& field) {
   grid::WorkspaceGrid wg;
-  ILOT_ASSIGN_OR_RETURN(wg.origin, rd.Vec3(g, "origin", field, std::nullopt));
-  ILOT_ASSIGN_OR_RETURN(wg.cell, rd.Positive(g, "cell", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(wg.origin_0, rd.Vec3(g, "origin", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(wg.cell_m, rd.Positive(g, "cell", field, std::nullopt));
   const YAML::Node d = YamlReader::Child(g, "dims");
   if (!d.IsSequence() || d.size() != 3) {
     return rd.Error(d.IsDefined() ? d : g, field + ".dims", "expected 3 integers");

@@ -6,16 +6,6 @@
 
 namespace ilot::scenario {
 
-perception::GridSpec GridSpecOf(const Scenario& sc) {
-  perception::GridSpec spec;
-  spec.origin_W = sc.grid.origin_0;  // the grid's frame is the robot base frame 0
-  spec.cell_m = sc.grid.cell_m;
-  spec.nx = sc.grid.nx;
-  spec.ny = sc.grid.ny;
-  spec.nz = sc.grid.nz;
-  return spec;
-}
-
 std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& shapes) {
   std::vector<perception::Capsule> out;
   out.reserve(shapes.size());
@@ -42,15 +32,15 @@ std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& 
   return out;
 }
 
-std::vector<std::uint32_t> BackgroundCells(const Scenario& sc, const perception::GridSpec& spec,
+std::vector<std::uint32_t> BackgroundCells(const Scenario& sc, const grid::WorkspaceGrid& spec,
                                            double inflate_cells) {
   sim::Scene bg;
   for (const Solid& s : sc.background) bg.Add({s.shape, sim::Label::kBackground, s.colour, -1});
   std::vector<std::uint32_t> cells;
   const double inflate = inflate_cells * spec.cell_m;
   const Eigen::Isometry3d X_W0 = sc.X_W0();
-  for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
-    if (bg.FindContaining(X_W0 * spec.CellCenter(c), sim::Label::kBackground, inflate) >= 0) {
+  for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
+    if (bg.FindContaining(X_W0 * spec.Center(c), sim::Label::kBackground, inflate) >= 0) {
       cells.push_back(c);
     }
   }
@@ -72,7 +62,7 @@ PerceptionRig::PerceptionRig(const Scenario& scenario, perception::GridParams pa
     : scenario_(scenario),
       X_W0_(scenario.X_W0()),
       X_0W_(X_W0_.inverse()),
-      grid_(std::make_unique<perception::SemanticGrid>(GridSpecOf(scenario), params)) {}
+      grid_(std::make_unique<perception::SemanticGrid>(scenario.grid, params)) {}
 
 absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
     const Scenario& scenario, perception::GridParams params) {

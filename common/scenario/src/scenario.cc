@@ -5,14 +5,15 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <numbers>
 #include <set>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "ilot/robot/robot_yaml.h"
+#include "ilot/scenario/scenario_yaml.h"
+#include "ilot/util/text_file.h"
 #include "ilot/util/yaml_reader.h"
 
 namespace ilot::scenario {
@@ -20,24 +21,20 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-// The shared YAML field reader plus the scenario's colours.
-class Reader : public util::YamlReader {
- public:
-  using util::YamlReader::YamlReader;
+using Reader = util::YamlReader;
 
-  absl::StatusOr<sim::Rgb> Colour(const YAML::Node& parent, const std::string& field,
-                                  sim::Rgb fallback) const {
-    if (!parent["colour"].IsDefined()) return fallback;
-    std::vector<double> v;
-    ILOT_ASSIGN_OR_RETURN(v, List(parent, "colour", field, 3));
-    for (double c : v) {
-      if (c < 0 || c > 255)
-        return Error(parent["colour"], field + ".colour", "components in 0..255");
-    }
-    return sim::Rgb{static_cast<std::uint8_t>(v[0]), static_cast<std::uint8_t>(v[1]),
-                    static_cast<std::uint8_t>(v[2])};
+absl::StatusOr<sim::Rgb> ReadColour(const Reader& rd, const YAML::Node& parent,
+                                    const std::string& field, sim::Rgb fallback) {
+  if (!parent["colour"].IsDefined()) return fallback;
+  std::vector<double> v;
+  ILOT_ASSIGN_OR_RETURN(v, rd.List(parent, "colour", field, 3));
+  for (double c : v) {
+    if (c < 0 || c > 255)
+      return rd.Error(parent["colour"], field + ".colour", "components in 0..255");
   }
-};
+  return sim::Rgb{static_cast<std::uint8_t>(v[0]), static_cast<std::uint8_t>(v[1]),
+                  static_cast<std::uint8_t>(v[2])};
+}
 
 Eigen::Matrix3d RpyDeg(const Eigen::Vector3d& rpy_deg) {
   return (Eigen::AngleAxisd(rpy_deg.z() * kDeg, Eigen::Vector3d::UnitZ()) *
@@ -85,7 +82,7 @@ absl::StatusOr<Solid> ReadSolid(const Reader& rd, const YAML::Node& n, const std
   std::string type;
   ILOT_ASSIGN_OR_RETURN(s.name, rd.String(n, "name", field, ""));
   ILOT_ASSIGN_OR_RETURN(type, rd.String(n, "type", field, std::nullopt));
-  ILOT_ASSIGN_OR_RETURN(s.colour, rd.Colour(n, field, default_colour));
+  ILOT_ASSIGN_OR_RETURN(s.colour, ReadColour(rd, n, field, default_colour));
   if (type == "box") {
     sim::Box b;
     ILOT_ASSIGN_OR_RETURN(b.X_WB, ReadPose(rd, n, field, "center"));
@@ -145,7 +142,8 @@ absl::StatusOr<std::vector<double>> ReadJointMap(const Reader& rd, const YAML::N
   if (!n.IsMap()) return rd.Error(n, field, "expected a map {joint: value}");
   const auto& joints = robot.joints();
   for (const auto& kv : n) {
-    const std::string name = kv.first.as<std::string>();
+    std::string name;
+    ILOT_ASSIGN_OR_RETURN(name, rd.Name(kv.first, field));
     const auto it = std::find_if(joints.begin(), joints.end(),
                                  [&](const robot::Joint& j) { return j.name == name; });
     if (it == joints.end()) {
@@ -170,6 +168,104 @@ absl::StatusOr<std::vector<double>> ReadJointMap(const Reader& rd, const YAML::N
   return base;
 }
 
+absl::Status ReadIntrinsics(const Reader& rd, const YAML::Node& n, const std::string& field,
+                            sim::PinholeIntrinsics* K) {
+  ILOT_ASSIGN_OR_RETURN(K->width, rd.Int(n, "width", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(K->height, rd.Int(n, "height", field, std::nullopt));
+  if (K->width <= 0 || K->width > 4096)
+    return rd.Error(n["width"], field + ".width", "must be in 1..4096");
+  if (K->height <= 0 || K->height > 4096)
+    return rd.Error(n["height"], field + ".height", "must be in 1..4096");
+  ILOT_ASSIGN_OR_RETURN(K->fx, rd.Positive(n, "fx", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(K->fy, rd.Positive(n, "fy", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(K->cu, rd.Number(n, "cu", field, 0.5 * (K->width - 1)));
+  ILOT_ASSIGN_OR_RETURN(K->cv, rd.Number(n, "cv", field, 0.5 * (K->height - 1)));
+  return absl::OkStatus();
+}
+
+absl::Status ReadTof(const Reader& rd, const YAML::Node& n, const std::string& field,
+                     std::uint64_t seed, sim::DepthCameraConfig* tof) {
+  ILOT_RETURN_IF_ERROR(
+      rd.Keys(n, field,
+              {"name", "type", "rate_hz", "phase_s", "width", "height", "fx", "fy", "cu", "cv",
+               "xyz", "rpy_deg", "look_at", "noise_m", "dropout", "max_range_m"}));
+  ILOT_RETURN_IF_ERROR(ReadIntrinsics(rd, n, field, &tof->K));
+  ILOT_ASSIGN_OR_RETURN(tof->X_WC, ReadCameraPose(rd, n, field));
+  ILOT_ASSIGN_OR_RETURN(tof->noise_stddev_m, rd.Number(n, "noise_m", field, 0.005));
+  if (tof->noise_stddev_m < 0) return rd.Error(n["noise_m"], field + ".noise_m", "must be >= 0");
+  ILOT_ASSIGN_OR_RETURN(tof->dropout_probability, rd.Fraction(n, "dropout", field, 0.0));
+  ILOT_ASSIGN_OR_RETURN(tof->max_range_m, rd.Positive(n, "max_range_m", field, 6.0));
+  tof->seed = seed;
+  return absl::OkStatus();
+}
+
+/// An RGB camera, with its own intrinsics and pose or registered to an earlier ToF camera.
+absl::Status ReadRgb(const Reader& rd, const YAML::Node& n, const std::string& field,
+                     const std::vector<SensorSpec>& earlier, SensorSpec* s) {
+  ILOT_RETURN_IF_ERROR(
+      rd.Keys(n, field,
+              {"name", "type", "rate_hz", "phase_s", "width", "height", "fx", "fy", "cu", "cv",
+               "xyz", "rpy_deg", "look_at", "registered_to", "max_range_m"}));
+  if (n["registered_to"].IsDefined()) {
+    std::string to;
+    ILOT_ASSIGN_OR_RETURN(to, rd.String(n, "registered_to", field, std::nullopt));
+    for (std::size_t i = 0; i < earlier.size(); ++i) {
+      if (earlier[i].name == to && earlier[i].kind == SensorKind::kTof)
+        s->registered_to = static_cast<int>(i);
+    }
+    if (s->registered_to < 0) {
+      return rd.Error(n["registered_to"], field + ".registered_to",
+                      absl::StrCat("no ToF sensor named '", to, "' listed before this one"));
+    }
+    const auto& tof = earlier[static_cast<std::size_t>(s->registered_to)];
+    if (tof.rate_hz != s->rate_hz || tof.phase_s != s->phase_s) {
+      return rd.Error(n["rate_hz"], field + ".rate_hz",
+                      "a registered RGB camera must share its ToF camera's rate and phase");
+    }
+    s->rgb.K = tof.tof.K;
+    s->rgb.X_WC = tof.tof.X_WC;
+  } else {
+    ILOT_RETURN_IF_ERROR(ReadIntrinsics(rd, n, field, &s->rgb.K));
+    ILOT_ASSIGN_OR_RETURN(s->rgb.X_WC, ReadCameraPose(rd, n, field));
+  }
+  ILOT_ASSIGN_OR_RETURN(s->rgb.max_range_m, rd.Positive(n, "max_range_m", field, 10.0));
+  return absl::OkStatus();
+}
+
+absl::Status ReadLidar(const Reader& rd, const YAML::Node& n, const std::string& field,
+                       std::uint64_t seed, sim::LidarConfig* lidar) {
+  ILOT_RETURN_IF_ERROR(
+      rd.Keys(n, field,
+              {"name", "type", "rate_hz", "phase_s", "xy", "height", "yaw_deg", "angle_min_deg",
+               "angle_max_deg", "increment_deg", "max_range_m", "noise_m", "dropout"}));
+  Eigen::Vector2d xy;
+  double height = 0, yaw = 0, amin = 0, amax = 0, inc = 0;
+  ILOT_ASSIGN_OR_RETURN(xy, rd.Vec2(n, "xy", field));
+  ILOT_ASSIGN_OR_RETURN(height, rd.Positive(n, "height", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(yaw, rd.Number(n, "yaw_deg", field, 0.0));
+  ILOT_ASSIGN_OR_RETURN(amin, rd.Number(n, "angle_min_deg", field, -135.0));
+  ILOT_ASSIGN_OR_RETURN(amax, rd.Number(n, "angle_max_deg", field, 135.0));
+  ILOT_ASSIGN_OR_RETURN(inc, rd.Positive(n, "increment_deg", field, 0.25));
+  if (amax <= amin || amax - amin > 360.0) {
+    return rd.Error(n["angle_max_deg"], field + ".angle_max_deg",
+                    "need angle_min_deg < angle_max_deg within one turn");
+  }
+  if ((amax - amin) / inc > 20000)
+    return rd.Error(n["increment_deg"], field + ".increment_deg", "too many beams (> 20000)");
+  lidar->X_WL = Eigen::Isometry3d::Identity();
+  lidar->X_WL.translation() = Eigen::Vector3d(xy.x(), xy.y(), height);
+  lidar->X_WL.linear() = Eigen::AngleAxisd(yaw * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  lidar->angle_min_rad = amin * kDeg;
+  lidar->angle_max_rad = amax * kDeg;
+  lidar->angle_increment_rad = inc * kDeg;
+  ILOT_ASSIGN_OR_RETURN(lidar->max_range_m, rd.Positive(n, "max_range_m", field, 8.0));
+  ILOT_ASSIGN_OR_RETURN(lidar->noise_stddev_m, rd.Number(n, "noise_m", field, 0.01));
+  if (lidar->noise_stddev_m < 0) return rd.Error(n["noise_m"], field + ".noise_m", "must be >= 0");
+  ILOT_ASSIGN_OR_RETURN(lidar->dropout_probability, rd.Fraction(n, "dropout", field, 0.0));
+  lidar->seed = seed;
+  return absl::OkStatus();
+}
+
 absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
                                       const std::string& field,
                                       const std::vector<SensorSpec>& earlier, std::uint64_t seed) {
@@ -184,94 +280,15 @@ absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
   ILOT_ASSIGN_OR_RETURN(s.rate_hz, rd.Positive(n, "rate_hz", field, std::nullopt));
   ILOT_ASSIGN_OR_RETURN(s.phase_s, rd.Number(n, "phase_s", field, 0.0));
   if (s.phase_s < 0) return rd.Error(n["phase_s"], field + ".phase_s", "must be >= 0");
-  auto intrinsics = [&](sim::PinholeIntrinsics* K) -> absl::Status {
-    ILOT_ASSIGN_OR_RETURN(K->width, rd.Int(n, "width", field, std::nullopt));
-    ILOT_ASSIGN_OR_RETURN(K->height, rd.Int(n, "height", field, std::nullopt));
-    if (K->width <= 0 || K->width > 4096)
-      return rd.Error(n["width"], field + ".width", "must be in 1..4096");
-    if (K->height <= 0 || K->height > 4096)
-      return rd.Error(n["height"], field + ".height", "must be in 1..4096");
-    ILOT_ASSIGN_OR_RETURN(K->fx, rd.Positive(n, "fx", field, std::nullopt));
-    ILOT_ASSIGN_OR_RETURN(K->fy, rd.Positive(n, "fy", field, std::nullopt));
-    ILOT_ASSIGN_OR_RETURN(K->cu, rd.Number(n, "cu", field, 0.5 * (K->width - 1)));
-    ILOT_ASSIGN_OR_RETURN(K->cv, rd.Number(n, "cv", field, 0.5 * (K->height - 1)));
-    return absl::OkStatus();
-  };
   if (type == "tof") {
     s.kind = SensorKind::kTof;
-    ILOT_RETURN_IF_ERROR(
-        rd.Keys(n, field,
-                {"name", "type", "rate_hz", "phase_s", "width", "height", "fx", "fy", "cu", "cv",
-                 "xyz", "rpy_deg", "look_at", "noise_m", "dropout", "max_range_m"}));
-    ILOT_RETURN_IF_ERROR(intrinsics(&s.tof.K));
-    ILOT_ASSIGN_OR_RETURN(s.tof.X_WC, ReadCameraPose(rd, n, field));
-    ILOT_ASSIGN_OR_RETURN(s.tof.noise_stddev_m, rd.Number(n, "noise_m", field, 0.005));
-    if (s.tof.noise_stddev_m < 0) return rd.Error(n["noise_m"], field + ".noise_m", "must be >= 0");
-    ILOT_ASSIGN_OR_RETURN(s.tof.dropout_probability, rd.Fraction(n, "dropout", field, 0.0));
-    ILOT_ASSIGN_OR_RETURN(s.tof.max_range_m, rd.Positive(n, "max_range_m", field, 6.0));
-    s.tof.seed = seed;
+    ILOT_RETURN_IF_ERROR(ReadTof(rd, n, field, seed, &s.tof));
   } else if (type == "rgb") {
     s.kind = SensorKind::kRgb;
-    ILOT_RETURN_IF_ERROR(
-        rd.Keys(n, field,
-                {"name", "type", "rate_hz", "phase_s", "width", "height", "fx", "fy", "cu", "cv",
-                 "xyz", "rpy_deg", "look_at", "registered_to", "max_range_m"}));
-    if (n["registered_to"].IsDefined()) {
-      std::string to;
-      ILOT_ASSIGN_OR_RETURN(to, rd.String(n, "registered_to", field, std::nullopt));
-      for (std::size_t i = 0; i < earlier.size(); ++i) {
-        if (earlier[i].name == to && earlier[i].kind == SensorKind::kTof)
-          s.registered_to = static_cast<int>(i);
-      }
-      if (s.registered_to < 0) {
-        return rd.Error(n["registered_to"], field + ".registered_to",
-                        absl::StrCat("no ToF sensor named '", to, "' listed before this one"));
-      }
-      const auto& tof = earlier[static_cast<std::size_t>(s.registered_to)];
-      if (tof.rate_hz != s.rate_hz || tof.phase_s != s.phase_s) {
-        return rd.Error(n["rate_hz"], field + ".rate_hz",
-                        "a registered RGB camera must share its ToF camera's rate and phase");
-      }
-      s.rgb.K = tof.tof.K;
-      s.rgb.X_WC = tof.tof.X_WC;
-    } else {
-      ILOT_RETURN_IF_ERROR(intrinsics(&s.rgb.K));
-      ILOT_ASSIGN_OR_RETURN(s.rgb.X_WC, ReadCameraPose(rd, n, field));
-    }
-    ILOT_ASSIGN_OR_RETURN(s.rgb.max_range_m, rd.Positive(n, "max_range_m", field, 10.0));
+    ILOT_RETURN_IF_ERROR(ReadRgb(rd, n, field, earlier, &s));
   } else if (type == "lidar") {
     s.kind = SensorKind::kLidar;
-    ILOT_RETURN_IF_ERROR(
-        rd.Keys(n, field,
-                {"name", "type", "rate_hz", "phase_s", "xy", "height", "yaw_deg", "angle_min_deg",
-                 "angle_max_deg", "increment_deg", "max_range_m", "noise_m", "dropout"}));
-    Eigen::Vector2d xy;
-    double height = 0, yaw = 0, amin = 0, amax = 0, inc = 0;
-    ILOT_ASSIGN_OR_RETURN(xy, rd.Vec2(n, "xy", field));
-    ILOT_ASSIGN_OR_RETURN(height, rd.Positive(n, "height", field, std::nullopt));
-    ILOT_ASSIGN_OR_RETURN(yaw, rd.Number(n, "yaw_deg", field, 0.0));
-    ILOT_ASSIGN_OR_RETURN(amin, rd.Number(n, "angle_min_deg", field, -135.0));
-    ILOT_ASSIGN_OR_RETURN(amax, rd.Number(n, "angle_max_deg", field, 135.0));
-    ILOT_ASSIGN_OR_RETURN(inc, rd.Positive(n, "increment_deg", field, 0.25));
-    if (amax <= amin || amax - amin > 360.0) {
-      return rd.Error(n["angle_max_deg"], field + ".angle_max_deg",
-                      "need angle_min_deg < angle_max_deg within one turn");
-    }
-    if ((amax - amin) / inc > 20000)
-      return rd.Error(n["increment_deg"], field + ".increment_deg", "too many beams (> 20000)");
-    s.lidar.X_WL = Eigen::Isometry3d::Identity();
-    s.lidar.X_WL.translation() = Eigen::Vector3d(xy.x(), xy.y(), height);
-    s.lidar.X_WL.linear() =
-        Eigen::AngleAxisd(yaw * kDeg, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    s.lidar.angle_min_rad = amin * kDeg;
-    s.lidar.angle_max_rad = amax * kDeg;
-    s.lidar.angle_increment_rad = inc * kDeg;
-    ILOT_ASSIGN_OR_RETURN(s.lidar.max_range_m, rd.Positive(n, "max_range_m", field, 8.0));
-    ILOT_ASSIGN_OR_RETURN(s.lidar.noise_stddev_m, rd.Number(n, "noise_m", field, 0.01));
-    if (s.lidar.noise_stddev_m < 0)
-      return rd.Error(n["noise_m"], field + ".noise_m", "must be >= 0");
-    ILOT_ASSIGN_OR_RETURN(s.lidar.dropout_probability, rd.Fraction(n, "dropout", field, 0.0));
-    s.lidar.seed = seed;
+    ILOT_RETURN_IF_ERROR(ReadLidar(rd, n, field, seed, &s.lidar));
   } else {
     return rd.Error(n["type"], field + ".type",
                     absl::StrCat("unknown sensor type '", type, "' (tof, rgb, lidar)"));
@@ -491,277 +508,272 @@ int Scenario::FindZone(const std::string& zone) const {
   return -1;
 }
 
-absl::StatusOr<Scenario> Scenario::Load(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open scenario file"));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return Parse(ss.str(), path);
-}
+namespace yaml {
 
-absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std::string& source,
-                                         std::optional<std::string> robot_text) {
-  const Reader rd(source);
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::ParserException& e) {
-    return absl::InvalidArgumentError(absl::StrFormat("%s:%d:%d: YAML syntax: %s", source,
-                                                      e.mark.line + 1, e.mark.column + 1, e.msg));
-  }
-  if (!root.IsMap()) return rd.Error(root, "(top)", "expected a map");
-  ILOT_RETURN_IF_ERROR(
-      rd.Keys(root, "(top)",
-              {"name", "description", "seed", "robot", "grid", "background", "obstacles",
-               "movables", "zones", "stations", "sensors", "people"}));
-  Scenario sc;
-  sc.source = source;
-  sc.yaml_text = yaml_text;
-  ILOT_ASSIGN_OR_RETURN(sc.name, rd.String(root, "name", "(top)", std::nullopt));
-  int seed = 1;
-  ILOT_ASSIGN_OR_RETURN(seed, rd.Int(root, "seed", "(top)", 1));
-  if (seed < 0) return rd.Error(root["seed"], "seed", "must be >= 0");
-  sc.seed = static_cast<std::uint64_t>(seed);
-
-  // Robot.
+absl::Status ReadRobot(const Reader& rd, const YAML::Node& root,
+                       std::optional<std::string> robot_text, Scenario* sc) {
   const YAML::Node rn = root["robot"];
   if (!rn.IsDefined()) return rd.Error(root, "robot", "required field is missing");
   ILOT_RETURN_IF_ERROR(rd.Keys(rn, "robot", {"model", "base", "initial", "cycle"}));
   std::string model;
   ILOT_ASSIGN_OR_RETURN(model, rd.String(rn, "model", "robot", std::nullopt));
   std::filesystem::path mp(model);
-  if (mp.is_relative()) mp = std::filesystem::path(source).parent_path() / mp;
-  sc.robot_path = mp.lexically_normal().string();
+  if (mp.is_relative()) mp = std::filesystem::path(rd.source()).parent_path() / mp;
+  sc->robot_path = mp.lexically_normal().string();
   if (robot_text) {
-    sc.robot_text = *robot_text;
+    sc->robot_text = *robot_text;
   } else {
-    std::ifstream in(sc.robot_path);
-    if (!in)
-      return rd.Error(rn["model"], "robot.model", absl::StrCat("cannot open ", sc.robot_path));
-    std::stringstream ss;
-    ss << in.rdbuf();
-    sc.robot_text = ss.str();
-  }
-  {
-    auto robot = robot::RobotModel::Parse(sc.robot_text, sc.robot_path);
-    if (!robot.ok()) {
-      return rd.Error(rn["model"], "robot.model", std::string(robot.status().message()));
+    absl::StatusOr<std::string> text = util::ReadTextFile(sc->robot_path);
+    if (!text.ok()) {
+      return rd.Error(rn["model"], "robot.model",
+                      absl::StrCat("cannot open ", text.status().message()));
     }
-    sc.robot = *std::move(robot);
+    sc->robot_text = *std::move(text);
   }
+  absl::StatusOr<robot::RobotModel> robot =
+      robot::RobotModel::Parse(sc->robot_text, sc->robot_path);
+  if (!robot.ok())
+    return rd.Error(rn["model"], "robot.model", std::string(robot.status().message()));
+  sc->robot = *std::move(robot);
   if (rn["base"].IsDefined()) {
     ILOT_RETURN_IF_ERROR(rd.Keys(rn["base"], "robot.base", {"xyz", "rpy_deg"}));
-    ILOT_ASSIGN_OR_RETURN(sc.X_W_R, ReadPose(rd, rn["base"], "robot.base", "xyz"));
+    ILOT_ASSIGN_OR_RETURN(sc->X_W_R, ReadPose(rd, rn["base"], "robot.base", "xyz"));
   }
-  sc.q_initial.assign(sc.robot.joints().size(), 0.0);
-  for (std::size_t j = 0; j < sc.q_initial.size(); ++j) {
-    const auto& jt = sc.robot.joints()[j];
-    sc.q_initial[j] = std::clamp(0.0, jt.min, jt.max);
+  sc->q_initial.assign(sc->robot.joints().size(), 0.0);
+  for (std::size_t j = 0; j < sc->q_initial.size(); ++j) {
+    const auto& jt = sc->robot.joints()[j];
+    sc->q_initial[j] = std::clamp(0.0, jt.min, jt.max);
   }
   if (rn["initial"].IsDefined()) {
-    ILOT_ASSIGN_OR_RETURN(sc.q_initial,
-                          ReadJointMap(rd, rn["initial"], "robot.initial", sc.robot, sc.q_initial));
+    ILOT_ASSIGN_OR_RETURN(
+        sc->q_initial, ReadJointMap(rd, rn["initial"], "robot.initial", sc->robot, sc->q_initial));
   }
+  return absl::OkStatus();
+}
 
-  // Grid.
-  // Grid: in the robot base frame 0 (`frame: base`), or, for files written before the grid was
-  // robot-centred, with its origin in the cell frame W (`frame: cell`, the default when a grid
-  // is given; needs a base that is not rotated, so the grid stays axis-aligned in both frames).
-  const Eigen::Isometry3d X_W0 = sc.X_W0();
-  if (const YAML::Node g = root["grid"]; g.IsDefined()) {
-    ILOT_RETURN_IF_ERROR(rd.Keys(g, "grid", {"origin", "cell", "dims", "frame"}));
-    std::string frame;
-    ILOT_ASSIGN_OR_RETURN(frame, rd.String(g, "frame", "grid", "cell"));
-    if (frame != "base" && frame != "cell") {
-      return rd.Error(g["frame"], "grid.frame",
-                      absl::StrCat("unknown frame '", frame, "' (base, cell)"));
-    }
-    Eigen::Vector3d origin;
-    ILOT_ASSIGN_OR_RETURN(origin, rd.Vec3(g, "origin", "grid", std::nullopt));
-    ILOT_ASSIGN_OR_RETURN(sc.grid.cell_m, rd.Positive(g, "cell", "grid", std::nullopt));
-    std::vector<double> dims;
-    ILOT_ASSIGN_OR_RETURN(dims, rd.List(g, "dims", "grid", 3));
-    for (double d : dims) {
-      if (d < 1 || d > 1024 || d != std::floor(d))
-        return rd.Error(g["dims"], "grid.dims", "integers in 1..1024");
-    }
-    if (dims[0] * dims[1] * dims[2] > 64e6)
-      return rd.Error(g["dims"], "grid.dims", "more than 64M cells");
-    sc.grid.nx = static_cast<int>(dims[0]);
-    sc.grid.ny = static_cast<int>(dims[1]);
-    sc.grid.nz = static_cast<int>(dims[2]);
-    if (frame == "base") {
-      sc.grid.origin_0 = origin;
-    } else {
-      if (!X_W0.linear().isIdentity(1e-9)) {
-        return rd.Error(
-            g, "grid",
-            "the grid is axis-aligned in the robot base frame and this base is rotated: "
-            "give `frame: base` and the origin in the base frame (or omit the grid for "
-            "the robot's reference_grid)");
-      }
-      sc.grid.origin_0 = origin - X_W0.translation();
-    }
-  } else if (const auto& ref = sc.robot.reference_grid(); ref.has_value()) {
-    sc.grid.origin_0 = ref->origin;
-    sc.grid.cell_m = ref->cell;
-    sc.grid.nx = ref->dims[0];
-    sc.grid.ny = ref->dims[1];
-    sc.grid.nz = ref->dims[2];
-  } else {  // the thesis grid about the base, from the floor up (base z axis vertical)
-    sc.grid.origin_0 = Eigen::Vector3d(-1.0125, -1.0125, -X_W0.translation().z());
+absl::StatusOr<grid::WorkspaceGrid> ReadGrid(const Reader& rd, const YAML::Node& root,
+                                             const robot::RobotModel& robot,
+                                             const Eigen::Isometry3d& X_W0) {
+  const YAML::Node g = root["grid"];
+  if (!g.IsDefined()) {
+    if (robot.reference_grid().has_value()) return *robot.reference_grid();
+    // The thesis grid about the base, from the floor up (base z axis vertical).
+    return grid::WorkspaceGrid::Thesis(Eigen::Vector3d(-1.0125, -1.0125, -X_W0.translation().z()));
   }
+  ILOT_RETURN_IF_ERROR(rd.Keys(g, "grid", {"origin", "cell", "dims", "frame"}));
+  std::string frame;
+  ILOT_ASSIGN_OR_RETURN(frame, rd.String(g, "frame", "grid", "cell"));
+  if (frame != "base" && frame != "cell") {
+    return rd.Error(g["frame"], "grid.frame",
+                    absl::StrCat("unknown frame '", frame, "' (base, cell)"));
+  }
+  grid::WorkspaceGrid wg;
+  ILOT_ASSIGN_OR_RETURN(wg, robot::yaml::ReadWorkspaceGrid(rd, g, "grid"));
+  if (frame == "cell") {
+    if (!X_W0.linear().isIdentity(1e-9)) {
+      return rd.Error(g, "grid",
+                      "the grid is axis-aligned in the robot base frame and this base is rotated: "
+                      "give `frame: base` and the origin in the base frame (or omit the grid for "
+                      "the robot's reference_grid)");
+    }
+    wg.origin_0 -= X_W0.translation();
+  }
+  return wg;
+}
 
-  // Static solids.
-  ILOT_ASSIGN_OR_RETURN(sc.background, ReadSolids(rd, root, "background", "", {130, 130, 130}));
-  ILOT_ASSIGN_OR_RETURN(sc.obstacles, ReadSolids(rd, root, "obstacles", "", {200, 60, 40}));
+absl::StatusOr<Movable> ReadMovable(const Reader& rd, const YAML::Node& n, const std::string& f) {
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "solids", "schedule"}));
+  Movable m;
+  ILOT_ASSIGN_OR_RETURN(m.name, rd.String(n, "name", f, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(m.solids, ReadSolids(rd, n, "solids", f, {60, 140, 200}));
+  if (m.solids.empty()) return rd.Error(n, f + ".solids", "at least one solid is required");
+  const YAML::Node sch = n["schedule"];
+  if (!sch.IsSequence() || sch.size() == 0) {
+    return rd.Error(sch.IsDefined() ? sch : n, f + ".schedule",
+                    "expected a non-empty list of keys");
+  }
+  for (std::size_t k = 0; k < sch.size(); ++k) {
+    const std::string fk = absl::StrCat(f, ".schedule[", k, "]");
+    ILOT_RETURN_IF_ERROR(rd.Keys(sch[k], fk, {"t_s", "xy", "yaw_deg", "present"}));
+    MovableKey key;
+    double yaw = 0;
+    ILOT_ASSIGN_OR_RETURN(key.t_s, rd.Number(sch[k], "t_s", fk, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(key.xy_W, rd.Vec2(sch[k], "xy", fk));
+    ILOT_ASSIGN_OR_RETURN(yaw, rd.Number(sch[k], "yaw_deg", fk, 0.0));
+    key.yaw_rad = yaw * kDeg;
+    ILOT_ASSIGN_OR_RETURN(key.present, rd.Bool(sch[k], "present", fk, true));
+    if (!m.schedule.empty() && key.t_s <= m.schedule.back().t_s) {
+      return rd.Error(sch[k]["t_s"], fk + ".t_s", "schedule times must increase");
+    }
+    m.schedule.push_back(key);
+  }
+  return m;
+}
 
-  // Movables.
-  if (const YAML::Node mv = root["movables"]; mv.IsDefined()) {
-    if (!mv.IsSequence()) return rd.Error(mv, "movables", "expected a list");
-    for (std::size_t i = 0; i < mv.size(); ++i) {
-      const std::string f = absl::StrCat("movables[", i, "]");
-      const YAML::Node n = mv[i];
-      ILOT_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "solids", "schedule"}));
-      Movable m;
-      ILOT_ASSIGN_OR_RETURN(m.name, rd.String(n, "name", f, std::nullopt));
-      ILOT_ASSIGN_OR_RETURN(m.solids, ReadSolids(rd, n, "solids", f, {60, 140, 200}));
-      if (m.solids.empty()) return rd.Error(n, f + ".solids", "at least one solid is required");
-      const YAML::Node sch = n["schedule"];
-      if (!sch.IsSequence() || sch.size() == 0) {
-        return rd.Error(sch.IsDefined() ? sch : n, f + ".schedule",
-                        "expected a non-empty list of keys");
-      }
-      for (std::size_t k = 0; k < sch.size(); ++k) {
-        const std::string fk = absl::StrCat(f, ".schedule[", k, "]");
-        ILOT_RETURN_IF_ERROR(rd.Keys(sch[k], fk, {"t_s", "xy", "yaw_deg", "present"}));
-        MovableKey key;
-        double yaw = 0;
-        ILOT_ASSIGN_OR_RETURN(key.t_s, rd.Number(sch[k], "t_s", fk, std::nullopt));
-        ILOT_ASSIGN_OR_RETURN(key.xy_W, rd.Vec2(sch[k], "xy", fk));
-        ILOT_ASSIGN_OR_RETURN(yaw, rd.Number(sch[k], "yaw_deg", fk, 0.0));
-        key.yaw_rad = yaw * kDeg;
-        ILOT_ASSIGN_OR_RETURN(key.present, rd.Bool(sch[k], "present", fk, true));
-        if (!m.schedule.empty() && key.t_s <= m.schedule.back().t_s) {
-          return rd.Error(sch[k]["t_s"], fk + ".t_s", "schedule times must increase");
-        }
-        m.schedule.push_back(key);
-      }
-      sc.movables.push_back(std::move(m));
-    }
+absl::StatusOr<Zone> ReadZone(const Reader& rd, const YAML::Node& n, const std::string& f) {
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "kind", "polygon", "z"}));
+  Zone z;
+  std::string kind;
+  ILOT_ASSIGN_OR_RETURN(z.name, rd.String(n, "name", f, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(kind, rd.String(n, "kind", f, std::nullopt));
+  if (kind == "robot_only") {
+    z.kind = ZoneKind::kRobotOnly;
+  } else if (kind == "collaborative") {
+    z.kind = ZoneKind::kCollaborative;
+  } else if (kind == "human_only") {
+    z.kind = ZoneKind::kHumanOnly;
+  } else {
+    return rd.Error(
+        n["kind"], f + ".kind",
+        absl::StrCat("unknown zone kind '", kind, "' (robot_only, collaborative, human_only)"));
   }
+  ILOT_ASSIGN_OR_RETURN(z.polygon_W, rd.Polyline(n, "polygon", f, 3));
+  if (n["z"].IsDefined()) {
+    std::vector<double> zr;
+    ILOT_ASSIGN_OR_RETURN(zr, rd.List(n, "z", f, 2));
+    if (zr[1] <= zr[0]) return rd.Error(n["z"], f + ".z", "need [z_min, z_max] with z_min < z_max");
+    z.z_min_m = zr[0];
+    z.z_max_m = zr[1];
+  }
+  return z;
+}
 
-  // Zones.
-  if (const YAML::Node zn = root["zones"]; zn.IsDefined()) {
-    if (!zn.IsSequence()) return rd.Error(zn, "zones", "expected a list");
-    for (std::size_t i = 0; i < zn.size(); ++i) {
-      const std::string f = absl::StrCat("zones[", i, "]");
-      ILOT_RETURN_IF_ERROR(rd.Keys(zn[i], f, {"name", "kind", "polygon", "z"}));
-      Zone z;
-      std::string kind;
-      ILOT_ASSIGN_OR_RETURN(z.name, rd.String(zn[i], "name", f, std::nullopt));
-      if (sc.FindZone(z.name) >= 0)
-        return rd.Error(zn[i]["name"], f + ".name", "duplicate zone name");
-      ILOT_ASSIGN_OR_RETURN(kind, rd.String(zn[i], "kind", f, std::nullopt));
-      if (kind == "robot_only") {
-        z.kind = ZoneKind::kRobotOnly;
-      } else if (kind == "collaborative") {
-        z.kind = ZoneKind::kCollaborative;
-      } else if (kind == "human_only") {
-        z.kind = ZoneKind::kHumanOnly;
-      } else {
-        return rd.Error(
-            zn[i]["kind"], f + ".kind",
-            absl::StrCat("unknown zone kind '", kind, "' (robot_only, collaborative, human_only)"));
-      }
-      ILOT_ASSIGN_OR_RETURN(z.polygon_W, rd.Polyline(zn[i], "polygon", f, 3));
-      if (zn[i]["z"].IsDefined()) {
-        std::vector<double> zr;
-        ILOT_ASSIGN_OR_RETURN(zr, rd.List(zn[i], "z", f, 2));
-        if (zr[1] <= zr[0])
-          return rd.Error(zn[i]["z"], f + ".z", "need [z_min, z_max] with z_min < z_max");
-        z.z_min_m = zr[0];
-        z.z_max_m = zr[1];
-      }
-      sc.zones.push_back(std::move(z));
-    }
-  }
+absl::StatusOr<Station> ReadStation(const Reader& rd, const YAML::Node& n, const std::string& f,
+                                    const Scenario& sc) {
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "joints"}));
+  Station s;
+  ILOT_ASSIGN_OR_RETURN(s.name, rd.String(n, "name", f, std::nullopt));
+  if (sc.FindStation(s.name) >= 0)
+    return rd.Error(n["name"], f + ".name", "duplicate station name");
+  if (!n["joints"].IsDefined()) return rd.Error(n, f + ".joints", "required field is missing");
+  ILOT_ASSIGN_OR_RETURN(s.q, ReadJointMap(rd, n["joints"], f + ".joints", sc.robot, sc.q_initial));
+  return s;
+}
 
-  // Stations.
-  if (const YAML::Node st = root["stations"]; st.IsDefined()) {
-    if (!st.IsSequence()) return rd.Error(st, "stations", "expected a list");
-    for (std::size_t i = 0; i < st.size(); ++i) {
-      const std::string f = absl::StrCat("stations[", i, "]");
-      ILOT_RETURN_IF_ERROR(rd.Keys(st[i], f, {"name", "joints"}));
-      Station s;
-      ILOT_ASSIGN_OR_RETURN(s.name, rd.String(st[i], "name", f, std::nullopt));
-      if (sc.FindStation(s.name) >= 0)
-        return rd.Error(st[i]["name"], f + ".name", "duplicate station name");
-      if (!st[i]["joints"].IsDefined())
-        return rd.Error(st[i], f + ".joints", "required field is missing");
-      ILOT_ASSIGN_OR_RETURN(
-          s.q, ReadJointMap(rd, st[i]["joints"], f + ".joints", sc.robot, sc.q_initial));
-      sc.stations.push_back(std::move(s));
-    }
+absl::StatusOr<std::optional<RobotCycle>> ReadCycle(const Reader& rd, const YAML::Node& root,
+                                                    const Scenario& sc) {
+  const YAML::Node cy = Reader::Child(root["robot"], "cycle");
+  if (!cy.IsDefined()) return std::nullopt;
+  ILOT_RETURN_IF_ERROR(rd.Keys(cy, "robot.cycle", {"stations", "move_s", "dwell_s"}));
+  RobotCycle c;
+  const YAML::Node names = cy["stations"];
+  if (!names.IsSequence() || names.size() < 2) {
+    return rd.Error(names.IsDefined() ? names : cy, "robot.cycle.stations",
+                    "expected a list of >= 2 station names");
   }
-  if (const YAML::Node cy = rn["cycle"]; cy.IsDefined()) {
-    ILOT_RETURN_IF_ERROR(rd.Keys(cy, "robot.cycle", {"stations", "move_s", "dwell_s"}));
-    RobotCycle c;
-    const YAML::Node names = cy["stations"];
-    if (!names.IsSequence() || names.size() < 2) {
-      return rd.Error(names.IsDefined() ? names : cy, "robot.cycle.stations",
-                      "expected a list of >= 2 station names");
-    }
-    for (std::size_t i = 0; i < names.size(); ++i) {
-      const std::string name = names[i].as<std::string>();
-      const int k = sc.FindStation(name);
-      if (k < 0)
-        return rd.Error(names[i], absl::StrCat("robot.cycle.stations[", i, "]"),
-                        absl::StrCat("no station named '", name, "'"));
-      c.stations.push_back(k);
-    }
-    ILOT_ASSIGN_OR_RETURN(c.move_s, rd.Positive(cy, "move_s", "robot.cycle", 2.0));
-    ILOT_ASSIGN_OR_RETURN(c.dwell_s, rd.Number(cy, "dwell_s", "robot.cycle", 1.0));
-    if (c.dwell_s < 0) return rd.Error(cy["dwell_s"], "robot.cycle.dwell_s", "must be >= 0");
-    sc.cycle = c;
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    const std::string f = absl::StrCat("robot.cycle.stations[", i, "]");
+    std::string name;
+    ILOT_ASSIGN_OR_RETURN(name, rd.Name(names[i], f));
+    const int k = sc.FindStation(name);
+    if (k < 0) return rd.Error(names[i], f, absl::StrCat("no station named '", name, "'"));
+    c.stations.push_back(k);
   }
+  ILOT_ASSIGN_OR_RETURN(c.move_s, rd.Positive(cy, "move_s", "robot.cycle", 2.0));
+  ILOT_ASSIGN_OR_RETURN(c.dwell_s, rd.Number(cy, "dwell_s", "robot.cycle", 1.0));
+  if (c.dwell_s < 0) return rd.Error(cy["dwell_s"], "robot.cycle.dwell_s", "must be >= 0");
+  return c;
+}
 
-  // Sensors: each gets its own noise seed derived from the scenario seed and its index.
-  if (const YAML::Node sn = root["sensors"]; sn.IsDefined()) {
-    if (!sn.IsSequence()) return rd.Error(sn, "sensors", "expected a list");
-    for (std::size_t i = 0; i < sn.size(); ++i) {
-      SensorSpec s;
-      ILOT_ASSIGN_OR_RETURN(s, ReadSensor(rd, sn[i], absl::StrCat("sensors[", i, "]"), sc.sensors,
-                                          sc.seed * 7919u + 17u * (i + 1)));
-      sc.sensors.push_back(std::move(s));
-    }
+absl::StatusOr<Person> ReadPerson(const Reader& rd, const YAML::Node& n, const std::string& f,
+                                  const Scenario& sc, std::uint64_t seed) {
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "colour", "body", "script"}));
+  Person p;
+  ILOT_ASSIGN_OR_RETURN(p.name, rd.String(n, "name", f, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(p.colour, ReadColour(rd, n, f, {60, 90, 200}));
+  ILOT_ASSIGN_OR_RETURN(p.body, ReadBody(rd, n["body"], f + ".body"));
+  const YAML::Node script = n["script"];
+  if (!script.IsSequence() || script.size() == 0) {
+    return rd.Error(script.IsDefined() ? script : n, f + ".script",
+                    "expected a non-empty list of steps");
   }
+  for (std::size_t k = 0; k < script.size(); ++k) {
+    BehaviourStep step;
+    ILOT_ASSIGN_OR_RETURN(step,
+                          ReadStep(rd, script[k], absl::StrCat(f, ".script[", k, "]"), sc, seed));
+    p.script.push_back(std::move(step));
+  }
+  return p;
+}
 
-  // People.
-  if (const YAML::Node pn = root["people"]; pn.IsDefined()) {
-    if (!pn.IsSequence()) return rd.Error(pn, "people", "expected a list");
-    for (std::size_t i = 0; i < pn.size(); ++i) {
-      const std::string f = absl::StrCat("people[", i, "]");
-      ILOT_RETURN_IF_ERROR(rd.Keys(pn[i], f, {"name", "colour", "body", "script"}));
-      Person p;
-      ILOT_ASSIGN_OR_RETURN(p.name, rd.String(pn[i], "name", f, std::nullopt));
-      ILOT_ASSIGN_OR_RETURN(p.colour, rd.Colour(pn[i], f, {60, 90, 200}));
-      ILOT_ASSIGN_OR_RETURN(p.body, ReadBody(rd, pn[i]["body"], f + ".body"));
-      const YAML::Node script = pn[i]["script"];
-      if (!script.IsSequence() || script.size() == 0) {
-        return rd.Error(script.IsDefined() ? script : pn[i], f + ".script",
-                        "expected a non-empty list of steps");
-      }
-      for (std::size_t k = 0; k < script.size(); ++k) {
-        BehaviourStep step;
-        ILOT_ASSIGN_OR_RETURN(step, ReadStep(rd, script[k], absl::StrCat(f, ".script[", k, "]"), sc,
-                                             sc.seed + 101u * (i + 1)));
-        p.script.push_back(std::move(step));
-      }
-      sc.people.push_back(std::move(p));
-    }
+}  // namespace yaml
+
+namespace {
+
+/// Reads the list root[key] item by item with read(node, "key[i]", i), appending to *out.
+template <class T, class ReadItem>
+absl::Status ReadList(const Reader& rd, const YAML::Node& root, const std::string& key,
+                      std::vector<T>* out, ReadItem&& read) {
+  const YAML::Node list = root[key];
+  if (!list.IsDefined()) return absl::OkStatus();
+  if (!list.IsSequence()) return rd.Error(list, key, "expected a list");
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    T item;
+    ILOT_ASSIGN_OR_RETURN(item, read(list[i], absl::StrCat(key, "[", i, "]"), i));
+    out->push_back(std::move(item));
   }
-  return sc;
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<Scenario> Scenario::Load(const std::string& path) {
+  std::string text;
+  ILOT_ASSIGN_OR_RETURN(text, util::ReadTextFile(path));
+  return Parse(text, path);
+}
+
+absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std::string& source,
+                                         std::optional<std::string> robot_text) {
+  return util::ReadYaml<Scenario>(
+      yaml_text, source, [&](const Reader& rd, const YAML::Node& root) -> absl::StatusOr<Scenario> {
+        ILOT_RETURN_IF_ERROR(
+            rd.Keys(root, "(top)",
+                    {"name", "description", "seed", "robot", "grid", "background", "obstacles",
+                     "movables", "zones", "stations", "sensors", "people"}));
+        Scenario sc;
+        sc.source = source;
+        sc.yaml_text = yaml_text;
+        ILOT_ASSIGN_OR_RETURN(sc.name, rd.String(root, "name", "(top)", std::nullopt));
+        int seed = 1;
+        ILOT_ASSIGN_OR_RETURN(seed, rd.Int(root, "seed", "(top)", 1));
+        if (seed < 0) return rd.Error(root["seed"], "seed", "must be >= 0");
+        sc.seed = static_cast<std::uint64_t>(seed);
+        ILOT_RETURN_IF_ERROR(yaml::ReadRobot(rd, root, robot_text, &sc));
+        ILOT_ASSIGN_OR_RETURN(sc.grid, yaml::ReadGrid(rd, root, sc.robot, sc.X_W0()));
+        ILOT_ASSIGN_OR_RETURN(sc.background,
+                              ReadSolids(rd, root, "background", "", {130, 130, 130}));
+        ILOT_ASSIGN_OR_RETURN(sc.obstacles, ReadSolids(rd, root, "obstacles", "", {200, 60, 40}));
+        ILOT_RETURN_IF_ERROR(ReadList(rd, root, "movables", &sc.movables,
+                                      [&](const YAML::Node& n, const std::string& f, std::size_t) {
+                                        return yaml::ReadMovable(rd, n, f);
+                                      }));
+        ILOT_RETURN_IF_ERROR(ReadList(
+            rd, root, "zones", &sc.zones,
+            [&](const YAML::Node& n, const std::string& f, std::size_t) -> absl::StatusOr<Zone> {
+              ILOT_ASSIGN_OR_RETURN(Zone z, yaml::ReadZone(rd, n, f));
+              if (sc.FindZone(z.name) >= 0)
+                return rd.Error(n["name"], f + ".name", "duplicate zone name");
+              return z;
+            }));
+        ILOT_RETURN_IF_ERROR(ReadList(rd, root, "stations", &sc.stations,
+                                      [&](const YAML::Node& n, const std::string& f, std::size_t) {
+                                        return yaml::ReadStation(rd, n, f, sc);
+                                      }));
+        ILOT_ASSIGN_OR_RETURN(sc.cycle, yaml::ReadCycle(rd, root, sc));
+        // Each sensor gets its own noise seed derived from the scenario seed and its index.
+        ILOT_RETURN_IF_ERROR(
+            ReadList(rd, root, "sensors", &sc.sensors,
+                     [&](const YAML::Node& n, const std::string& f, std::size_t i) {
+                       return ReadSensor(rd, n, f, sc.sensors, sc.seed * 7919u + 17u * (i + 1));
+                     }));
+        ILOT_RETURN_IF_ERROR(
+            ReadList(rd, root, "people", &sc.people,
+                     [&](const YAML::Node& n, const std::string& f, std::size_t i) {
+                       return yaml::ReadPerson(rd, n, f, sc, sc.seed + 101u * (i + 1));
+                     }));
+        return sc;
+      });
 }
 
 }  // namespace ilot::scenario

@@ -76,11 +76,11 @@ TEST(Scenario, ShippedScenariosLoad) {
     EXPECT_FALSE(sc->background.empty());
     EXPECT_TRUE(sc->cycle.has_value());
     // The robot's initial configuration and every station lie inside the perception grid.
-    const auto spec = GridSpecOf(*sc);
+    const grid::WorkspaceGrid& spec = sc->grid;
     for (const auto& st : sc->stations) {
       const Eigen::Vector3d p =
           (sc->X_W0().inverse() * sc->X_W_R * sc->robot.Flange(st.q)).translation();
-      EXPECT_TRUE(spec.IndexOf(p).has_value())
+      EXPECT_TRUE(spec.CellOf(p).has_value())
           << name << " station " << st.name << " at " << p.transpose();
     }
   }
@@ -96,11 +96,11 @@ TEST(Scenario, GridIsRobotCentred) {
   absl::StatusOr<Scenario> bx = Scenario::Load("scenarios/baxter-table.yaml");
   ASSERT_TRUE(bx.ok()) << bx.status();
   const auto& ref = *bx->robot.reference_grid();
-  EXPECT_EQ(bx->grid.origin_0, ref.origin);
-  EXPECT_EQ(bx->grid.cell_m, ref.cell);
-  EXPECT_EQ(bx->grid.nx, ref.dims[0]);
-  EXPECT_EQ(bx->grid.ny, ref.dims[1]);
-  EXPECT_EQ(bx->grid.nz, ref.dims[2]);
+  EXPECT_EQ(bx->grid.origin_0, ref.origin_0);
+  EXPECT_EQ(bx->grid.cell_m, ref.cell_m);
+  EXPECT_EQ(bx->grid.dims[0], ref.dims[0]);
+  EXPECT_EQ(bx->grid.dims[1], ref.dims[1]);
+  EXPECT_EQ(bx->grid.dims[2], ref.dims[2]);
   EXPECT_TRUE(bx->X_W0().translation().isApprox(Eigen::Vector3d(0.06, -0.26, 0.93), 1e-12));
   // Legacy grids (origin in the cell frame) of an unrotated base are moved into frame 0 ...
   const Scenario small = Small();
@@ -142,7 +142,7 @@ TEST(Scenario, GridIsRobotCentred) {
   const Eigen::Isometry3d X_0W = yawed->X_W0().inverse();
   for (const std::uint32_t c : BackgroundCells(*yawed, spec)) {
     // Every background cell centre is near a background solid in W.
-    EXPECT_GE(yawed->StaticScene().FindContaining((*rig)->X_W0() * spec.CellCenter(c),
+    EXPECT_GE(yawed->StaticScene().FindContaining((*rig)->X_W0() * spec.Center(c),
                                                   sim::Label::kBackground, 2.61 * spec.cell_m),
               0);
   }
@@ -160,11 +160,11 @@ TEST(Scenario, GridIsRobotCentred) {
   ASSERT_FALSE(shapes0.empty());
   EXPECT_TRUE((X_0W * shapesW[0].a).isApprox(shapes0[0].a, 1e-9));
   std::size_t robot_hits = 0, robot_cells = 0;
-  for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+  for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
     if ((*rig)->grid().label(c) != perception::CellLabel::kRobot) continue;
     ++robot_cells;
     for (const auto& cap : RobotCapsules(shapes0)) {
-      const Eigen::Vector3d p = spec.CellCenter(c), ab = cap.b_W - cap.a_W;
+      const Eigen::Vector3d p = spec.Center(c), ab = cap.b_W - cap.a_W;
       const double t = ab.squaredNorm() > 0
                            ? std::clamp((p - cap.a_W).dot(ab) / ab.squaredNorm(), 0.0, 1.0)
                            : 0.0;
@@ -183,11 +183,11 @@ TEST(Scenario, GridIsRobotCentred) {
   ASSERT_FALSE(truth.people.empty());
   EXPECT_TRUE((X_0W * truth.people[0].capsules_W[0].a_W).isApprox(humans0[0].a_W, 1e-12));
   std::size_t occupied = 0, near_person = 0;
-  for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+  for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
     const auto l = (*rig)->grid().label(c);
     if (l != perception::CellLabel::kObstacle && l != perception::CellLabel::kHuman) continue;
     ++occupied;
-    const Eigen::Vector3d p = spec.CellCenter(c);
+    const Eigen::Vector3d p = spec.Center(c);
     for (const auto& cap : humans0) {
       const Eigen::Vector3d ab = cap.b_W - cap.a_W;
       const double t = ab.squaredNorm() > 0

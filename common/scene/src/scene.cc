@@ -4,73 +4,20 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <numbers>
 #include <random>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "ilot/robot/robot_yaml.h"
+#include "ilot/util/status_macros.h"
+#include "ilot/util/text_file.h"
+#include "ilot/util/yaml_reader.h"
 
 namespace ilot::scene {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-
-class Reader {
- public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
-  absl::Status Error(const YAML::Node& n, const std::string& field, const std::string& msg) const {
-    const YAML::Mark m = n.Mark();
-    if (m.line >= 0) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(source_, ":", m.line + 1, ":", m.column + 1, ": ", field, ": ", msg));
-    }
-    return absl::InvalidArgumentError(absl::StrCat(source_, ": ", field, ": ", msg));
-  }
-  absl::StatusOr<double> Number(const YAML::Node& parent, const std::string& key,
-                                const std::string& field) const {
-    const YAML::Node n = parent[key];
-    if (!n.IsDefined()) return Error(parent, field, absl::StrCat("missing '", key, "'"));
-    try {
-      const double v = n.as<double>();
-      if (!std::isfinite(v)) return Error(n, field + "." + key, "not a finite number");
-      return v;
-    } catch (const YAML::Exception&) {
-      return Error(n, field + "." + key, "expected a number");
-    }
-  }
-  absl::StatusOr<Eigen::Vector3d> Vec3(const YAML::Node& parent, const std::string& key,
-                                       const std::string& field, bool required) const {
-    const YAML::Node n = parent[key];
-    if (!n.IsDefined()) {
-      if (!required) return Eigen::Vector3d::Zero();
-      return Error(parent, field, absl::StrCat("missing '", key, "'"));
-    }
-    if (!n.IsSequence() || n.size() != 3) return Error(n, field + "." + key, "expected [x, y, z]");
-    Eigen::Vector3d v;
-    for (size_t i = 0; i < 3; ++i) {
-      try {
-        v[static_cast<int>(i)] = n[i].as<double>();
-      } catch (const YAML::Exception&) {
-        return Error(n[i], field + "." + key, "expected a number");
-      }
-      if (!std::isfinite(v[static_cast<int>(i)]))
-        return Error(n[i], field + "." + key, "not finite");
-    }
-    return v;
-  }
-
- private:
-  std::string source_;
-};
-
-#define ILOT_SCENE_ASSIGN(lhs, expr)  \
-  do {                                \
-    auto _v = (expr);                 \
-    if (!_v.ok()) return _v.status(); \
-    lhs = *std::move(_v);             \
-  } while (false)
 
 Eigen::Matrix3d RpyDeg(const Eigen::Vector3d& rpy) {
   return (Eigen::AngleAxisd(rpy.z() * kDeg, Eigen::Vector3d::UnitZ()) *
@@ -79,53 +26,13 @@ Eigen::Matrix3d RpyDeg(const Eigen::Vector3d& rpy) {
       .toRotationMatrix();
 }
 
-absl::StatusOr<SceneObject> ReadObject(const Reader& rd, const YAML::Node& n,
+absl::StatusOr<SceneObject> ReadObject(const util::YamlReader& rd, const YAML::Node& n,
                                        const std::string& field) {
   if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
   SceneObject o;
-  o.name = n["name"].IsDefined() ? n["name"].as<std::string>() : field;
-  if (n["human"].IsDefined()) {
-    try {
-      o.human = n["human"].as<bool>();
-    } catch (const YAML::Exception&) {
-      return rd.Error(n["human"], field + ".human", "expected true or false");
-    }
-  }
-  if (!n["type"].IsDefined()) return rd.Error(n, field, "missing 'type'");
-  const std::string type = n["type"].as<std::string>();
-  auto positive = [&](double v, const char* key) -> absl::Status {
-    if (v > 0) return absl::OkStatus();
-    return rd.Error(n[key], absl::StrCat(field, ".", key), absl::StrCat("must be > 0, got ", v));
-  };
-  if (type == "sphere") {
-    Eigen::Vector3d c;
-    double r = 0;
-    ILOT_SCENE_ASSIGN(c, rd.Vec3(n, "center", field, true));
-    ILOT_SCENE_ASSIGN(r, rd.Number(n, "radius", field));
-    if (auto st = positive(r, "radius"); !st.ok()) return st;
-    o.shape = robot::Shape::Sphere(c, r);
-  } else if (type == "capsule" || type == "cylinder") {
-    Eigen::Vector3d a, b;
-    double r = 0;
-    ILOT_SCENE_ASSIGN(a, rd.Vec3(n, "a", field, true));
-    ILOT_SCENE_ASSIGN(b, rd.Vec3(n, "b", field, true));
-    ILOT_SCENE_ASSIGN(r, rd.Number(n, "radius", field));
-    if (auto st = positive(r, "radius"); !st.ok()) return st;
-    if (type == "cylinder" && (a - b).norm() <= 0)
-      return rd.Error(n, field, "cylinder axis ends a and b coincide");
-    o.shape = type == "capsule" ? robot::Shape::Capsule(a, b, r) : robot::Shape::Cylinder(a, b, r);
-  } else if (type == "box") {
-    Eigen::Vector3d c, half, rpy;
-    ILOT_SCENE_ASSIGN(c, rd.Vec3(n, "center", field, true));
-    ILOT_SCENE_ASSIGN(half, rd.Vec3(n, "half", field, true));
-    ILOT_SCENE_ASSIGN(rpy, rd.Vec3(n, "rpy_deg", field, false));
-    if (half.minCoeff() <= 0)
-      return rd.Error(n["half"], field + ".half", "half extents must be > 0");
-    o.shape = robot::Shape::Box(c, half, RpyDeg(rpy));
-  } else {
-    return rd.Error(n["type"], field + ".type",
-                    absl::StrCat("unknown shape '", type, "' (box, cylinder, capsule, sphere)"));
-  }
+  ILOT_ASSIGN_OR_RETURN(o.name, rd.String(n, "name", field, field));
+  ILOT_ASSIGN_OR_RETURN(o.human, rd.Bool(n, "human", field, false));
+  ILOT_ASSIGN_OR_RETURN(o.shape, robot::yaml::ReadShape(rd, n, field, {"name", "human"}));
   return o;
 }
 
@@ -136,38 +43,35 @@ std::string V3(const Eigen::Vector3d& v) {
 }  // namespace
 
 absl::StatusOr<Scene> Scene::Load(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open scene file"));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return Parse(ss.str(), path);
+  std::string text;
+  ILOT_ASSIGN_OR_RETURN(text, util::ReadTextFile(path));
+  return Parse(text, path);
 }
 
 absl::StatusOr<Scene> Scene::Parse(const std::string& yaml_text, const std::string& source) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::ParserException& e) {
-    return absl::InvalidArgumentError(absl::StrCat(source, ":", e.mark.line + 1, ":",
-                                                   e.mark.column + 1, ": YAML syntax: ", e.msg));
-  }
-  const Reader rd(source);
-  if (!root.IsMap()) return rd.Error(root, "(root)", "expected a map with 'objects'");
-  Scene s;
-  s.name = root["name"].IsDefined() ? root["name"].as<std::string>() : source;
-  if (root["frame"].IsDefined() && root["frame"].as<std::string>() != "base") {
-    return rd.Error(root["frame"], "frame", "only 'base' (the robot base frame) is supported");
-  }
-  const YAML::Node list = root["objects"];
-  if (!list.IsDefined())
-    return rd.Error(root, "objects", "missing (use 'objects: []' for an empty scene)");
-  if (!list.IsSequence()) return rd.Error(list, "objects", "expected a list");
-  for (size_t i = 0; i < list.size(); ++i) {
-    SceneObject o;
-    ILOT_SCENE_ASSIGN(o, ReadObject(rd, list[i], absl::StrCat("objects[", i, "]")));
-    s.objects.push_back(std::move(o));
-  }
-  return s;
+  return util::ReadYaml<Scene>(
+      yaml_text, source,
+      [&](const util::YamlReader& rd, const YAML::Node& root) -> absl::StatusOr<Scene> {
+        ILOT_RETURN_IF_ERROR(rd.Keys(root, "scene", {"name", "frame", "objects"}));
+        Scene s;
+        std::string frame;
+        ILOT_ASSIGN_OR_RETURN(s.name, rd.String(root, "name", "scene", source));
+        ILOT_ASSIGN_OR_RETURN(frame, rd.String(root, "frame", "scene", "base"));
+        if (frame != "base") {
+          return rd.Error(root["frame"], "frame",
+                          "only 'base' (the robot base frame) is supported");
+        }
+        const YAML::Node list = root["objects"];
+        if (!list.IsDefined())
+          return rd.Error(root, "objects", "missing (use 'objects: []' for an empty scene)");
+        if (!list.IsSequence()) return rd.Error(list, "objects", "expected a list");
+        for (size_t i = 0; i < list.size(); ++i) {
+          SceneObject o;
+          ILOT_ASSIGN_OR_RETURN(o, ReadObject(rd, list[i], absl::StrCat("objects[", i, "]")));
+          s.objects.push_back(std::move(o));
+        }
+        return s;
+      });
 }
 
 std::string Scene::ToYaml() const {
@@ -201,15 +105,16 @@ std::string Scene::ToYaml() const {
 
 std::vector<uint8_t> Voxelize(const Scene& scene, const grid::WorkspaceGrid& grid) {
   std::vector<uint8_t> labels(static_cast<size_t>(grid.Cells()), 0);
-  const double margin = grid.cell / 2;
+  const double margin = grid.cell_m / 2;
   for (const SceneObject& o : scene.objects) {
     const Eigen::Vector3d c = o.shape.BoundingCenter();
     const double r = o.shape.BoundingRadius() + margin;
     std::array<int, 3> lo{}, hi{};
     for (int a = 0; a < 3; ++a) {
-      lo[a] = std::max(0, static_cast<int>(std::floor((c[a] - r - grid.origin[a]) / grid.cell)));
+      lo[a] =
+          std::max(0, static_cast<int>(std::floor((c[a] - r - grid.origin_0[a]) / grid.cell_m)));
       hi[a] = std::min(grid.dims[a] - 1,
-                       static_cast<int>(std::floor((c[a] + r - grid.origin[a]) / grid.cell)));
+                       static_cast<int>(std::floor((c[a] + r - grid.origin_0[a]) / grid.cell_m)));
     }
     const uint8_t label =
         static_cast<uint8_t>(o.human ? cspace::Label::kHuman : cspace::Label::kObstacle);

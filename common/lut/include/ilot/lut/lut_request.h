@@ -27,9 +27,6 @@ absl::StatusOr<LutInputs> ResolveInputs(const std::string& robot_path,
 /// Same, from --robot, --tool (repeatable), --bodies, --grid flags.
 absl::StatusOr<LutInputs> InputsFromArgs(const cli::Args& args);
 
-/// Parses "ox,oy,oz,cell,nx,ny,nz".
-absl::StatusOr<grid::WorkspaceGrid> ParseGrid(const std::string& spec);
-std::string FormatGrid(const grid::WorkspaceGrid& g);
 /// Parses "i/N" (i may be the word "env": $JOB_COMPLETION_INDEX, as in a Kubernetes Indexed Job).
 absl::StatusOr<std::pair<int, int>> ParseShard(const std::string& spec);
 

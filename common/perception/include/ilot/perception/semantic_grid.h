@@ -1,5 +1,5 @@
 // The semantic 3-D occupancy grid of digest §2, updated by cell-centric projection.
-//   SemanticGrid grid(GridSpec::Thesis(origin_W));
+//   SemanticGrid grid(grid::WorkspaceGrid::Thesis(origin_0));
 //   int cam = grid.AddCamera(camera);           // precomputes every cell's footprint
 //   grid.SetBackground(cells);                  // once; background is never cleared
 //   absl::StatusOr<GridUpdate> up = grid.Update(frame);  // label changes + people
@@ -29,30 +29,12 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "ilot/grid/workspace_grid.h"
 #include "ilot/perception/depth_pyramid.h"
 #include "ilot/perception/people.h"
 #include "ilot/perception/types.h"
 
 namespace ilot::perception {
-
-/// Axis-aligned grid: cell (i, j, k) spans origin_W + a * [i, i+1) x [j, j+1) x [k, k+1);
-/// index = i + nx * (j + ny * k).
-struct GridSpec {
-  Eigen::Vector3d origin_W = Eigen::Vector3d::Zero();
-  double cell_m = 0.025;
-  int nx = 81, ny = 81, nz = 61;
-
-  /// The thesis Baxter grid: 81 x 81 x 61 cells of 2.5 cm with its min corner at origin_W.
-  static GridSpec Thesis(const Eigen::Vector3d& origin_W);
-  std::size_t num_cells() const { return static_cast<std::size_t>(nx) * ny * nz; }
-  std::uint32_t Index(int i, int j, int k) const {
-    return static_cast<std::uint32_t>(i + nx * (j + ny * k));
-  }
-  Eigen::Vector3i Coords(std::uint32_t index) const;
-  Eigen::Vector3d CellCenter(std::uint32_t index) const;
-  /// Cell containing p_W, if inside the grid.
-  std::optional<std::uint32_t> IndexOf(const Eigen::Vector3d& p_W) const;
-};
 
 struct GridParams {
   float footprint_radius_factor = 0.5f;  ///< r = factor * a; 0.5 inscribed .. 0.866
@@ -99,8 +81,9 @@ struct Rgb8 {
 
 class SemanticGrid {
  public:
-  explicit SemanticGrid(GridSpec spec = GridSpec::Thesis(Eigen::Vector3d::Zero()),
-                        GridParams params = {});
+  explicit SemanticGrid(
+      grid::WorkspaceGrid spec = grid::WorkspaceGrid::Thesis(Eigen::Vector3d::Zero()),
+      GridParams params = {});
   ~SemanticGrid();
   SemanticGrid(const SemanticGrid&) = delete;
   SemanticGrid& operator=(const SemanticGrid&) = delete;
@@ -118,7 +101,7 @@ class SemanticGrid {
   /// timestamp older than the previous update.
   absl::StatusOr<GridUpdate> Update(const FrameInput& frame);
 
-  const GridSpec& spec() const { return spec_; }
+  const grid::WorkspaceGrid& spec() const { return spec_; }
   const GridParams& params() const { return params_; }
   CellLabel label(std::uint32_t cell) const { return static_cast<CellLabel>(labels_[cell]); }
   float occupancy(std::uint32_t cell) const { return occ_[cell]; }
@@ -143,7 +126,7 @@ class SemanticGrid {
   void LabelNewObstaclesHuman(std::int64_t stamp_ns);
   double NewObstacleWindowS() const;
 
-  GridSpec spec_;
+  grid::WorkspaceGrid spec_;
   GridParams params_;
   std::vector<float> occ_, know_;
   std::vector<std::uint8_t> labels_, next_labels_;

@@ -9,6 +9,7 @@
 
 #include <Eigen/Geometry>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -23,9 +24,11 @@ namespace ilot::robot::yaml {
 /// parent[key] = {xyz, rpy_deg} (identity when the key is absent).
 absl::StatusOr<Eigen::Isometry3d> ReadPose(const util::YamlReader& rd, const YAML::Node& parent,
                                            const std::string& key, const std::string& field);
-/// One shape {type: sphere|capsule|cylinder|box, ...}.
+/// One shape {type: sphere|capsule|cylinder|box, ...}; `extra_keys` are keys the caller reads
+/// from the same map (a scene object's name).
 absl::StatusOr<Shape> ReadShape(const util::YamlReader& rd, const YAML::Node& n,
-                                const std::string& field);
+                                const std::string& field,
+                                const std::set<std::string>& extra_keys = {});
 /// parent["shapes"]: a non-empty list of shapes.
 absl::StatusOr<std::vector<Shape>> ReadShapes(const util::YamlReader& rd, const YAML::Node& parent,
                                               const std::string& field);

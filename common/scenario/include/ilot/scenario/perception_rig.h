@@ -5,9 +5,9 @@
 // Frame: the grid is robot-centred, axis-aligned in the robot base frame 0 (the LUT's frame;
 // X_W0 = Scenario::X_W0()). Everything the grid sees is expressed in frame 0: the sensor poses
 // (X_0C = X_W0^-1 X_WC), the background, the robot volumes; the grid's "_W" quantities
-// (GridSpec::origin_W, people's position_W, last_legs_W) are in frame 0. The base must stand
-// upright (rotated about the vertical only); GridParams::floor_z_m is set to the floor's height
-// in frame 0 (minus the base height), so person heights stay heights above the floor.
+// (grid::WorkspaceGrid::origin_W, people's position_W, last_legs_W) are in frame 0. The base must
+// stand upright (rotated about the vertical only); GridParams::floor_z_m is set to the floor's
+// height in frame 0 (minus the base height), so person heights stay heights above the floor.
 //   auto rig = PerceptionRig::Create(scenario);
 //   for (const SensorBundle& b : sim->Step(0.05)) {
 //     absl::StatusOr<std::optional<perception::GridUpdate>> up = (*rig)->Feed(b);
@@ -25,9 +25,6 @@
 
 namespace ilot::scenario {
 
-/// Grid spec of the scenario (its `grid` section, robot base frame 0).
-perception::GridSpec GridSpecOf(const Scenario& scenario);
-
 /// Robot collision shapes as perception bounding capsules (cylinders become capsules, boxes a
 /// capsule along their longest axis enclosing them; conservative), in the shapes' frame.
 std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& shapes);
@@ -39,7 +36,7 @@ std::vector<perception::Capsule> HumanCapsules0(const Scenario& scenario, const 
 /// cells of a background solid (default 2.6: surfaces seen at grazing angles thicken by about two
 /// cells, see semantic_grid.h).
 std::vector<std::uint32_t> BackgroundCells(const Scenario& scenario,
-                                           const perception::GridSpec& spec,
+                                           const grid::WorkspaceGrid& spec,
                                            double inflate_cells = 2.6);
 
 class PerceptionRig {

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "ilot/grid/workspace_grid.h"
 #include "ilot/robot/robot_model.h"
 #include "ilot/sim/human.h"
 #include "ilot/sim/scene.h"
@@ -111,15 +112,6 @@ struct Person {
   std::unique_ptr<sim::Behaviour> MakeBehaviour() const;
 };
 
-/// The perception grid of the scenario: cubic cells, axis-aligned in the ROBOT BASE frame 0
-/// (robot-centred, like the LUT's workspace grid), min corner origin_0 in frame 0. Defaults to
-/// the robot file's `reference_grid`, so perception's grid deltas feed that robot's LUT.
-struct GridSpecYaml {
-  Eigen::Vector3d origin_0 = Eigen::Vector3d::Zero();
-  double cell_m = 0.025;
-  int nx = 81, ny = 81, nz = 61;
-};
-
 /// Repeating pick-and-place cycle between stations, the robot's default program.
 struct RobotCycle {
   std::vector<int> stations;  ///< indices into Scenario::stations
@@ -147,7 +139,10 @@ struct Scenario {
   std::vector<Station> stations;
   std::vector<SensorSpec> sensors;
   std::vector<Person> people;
-  GridSpecYaml grid;  ///< in the robot base frame 0
+  /// The perception grid: axis-aligned in the ROBOT BASE frame 0 (robot-centred, like the LUT's
+  /// workspace grid). Defaults to the robot file's `reference_grid`, so perception's grid deltas
+  /// feed that robot's LUT.
+  grid::WorkspaceGrid grid;
 
   /// Pose of the robot base frame 0 (the LUT's and the perception grid's frame) in the cell W.
   Eigen::Isometry3d X_W0() const { return X_W_R * robot.X_W0(); }

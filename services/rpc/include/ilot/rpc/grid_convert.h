@@ -7,10 +7,10 @@
 namespace ilot::rpc {
 
 inline void ToProto(const grid::WorkspaceGrid& g, v1::WorkspaceGrid* p) {
-  p->mutable_origin_m()->set_x(g.origin.x());
-  p->mutable_origin_m()->set_y(g.origin.y());
-  p->mutable_origin_m()->set_z(g.origin.z());
-  p->set_cell_m(g.cell);
+  p->mutable_origin_m()->set_x(g.origin_0.x());
+  p->mutable_origin_m()->set_y(g.origin_0.y());
+  p->mutable_origin_m()->set_z(g.origin_0.z());
+  p->set_cell_m(g.cell_m);
   p->set_nx(static_cast<uint32_t>(g.dims[0]));
   p->set_ny(static_cast<uint32_t>(g.dims[1]));
   p->set_nz(static_cast<uint32_t>(g.dims[2]));
