@@ -39,9 +39,14 @@ double Seconds(Clock::time_point a) {
 
 int RunLutBench(const cli::Args& args) {
   const bool quick = cli::HasFlag(args, "--quick");
-  const int threads = std::stoi(cli::FlagOr(
-      args, "--threads", std::to_string(std::max(1u, std::thread::hardware_concurrency()))));
-  const int samples = std::stoi(cli::FlagOr(args, "--samples", quick ? "6" : "24"));
+  const absl::StatusOr<int> threads_flag =
+      cli::FlagInt(args, "--threads",
+                   static_cast<int>(std::max(1u, std::thread::hardware_concurrency())), 1, 1024);
+  if (!threads_flag.ok()) return cli::UsageError("lut bench", threads_flag.status());
+  const absl::StatusOr<int> samples_flag = cli::FlagInt(args, "--samples", quick ? 6 : 24, 1);
+  if (!samples_flag.ok()) return cli::UsageError("lut bench", samples_flag.status());
+  const int threads = *threads_flag;
+  const int samples = *samples_flag;
   std::vector<Case> cases = {{"abb-irb910sc-2d", {}},
                              {"abb-irb910sc-3d", {"robots/tools/suction-gripper.yaml"}},
                              {"ur5e", {"robots/tools/suction-gripper.yaml"}},
@@ -62,7 +67,7 @@ int RunLutBench(const cli::Args& args) {
       return 1;
     }
     if (quick) {  // half the resolution in each direction: 1/8 of the cells
-      in->grid.cell *= 2;
+      in->grid.cell_m *= 2;
       for (auto& d : in->grid.dims) d = (d + 1) / 2;
     }
     const std::string path = (dir / (c.name + ".lut")).string();

@@ -101,7 +101,7 @@ struct Result {
 };
 
 int RunScenario(const std::string& name, bool quick, const std::string& out_dir) {
-  const grid::WorkspaceGrid spec = grid::WorkspaceGrid::Thesis({0.0, -1.0125, 0.0});
+  const WorkspaceGrid spec = WorkspaceGrid::Thesis({0.0, -1.0125, 0.0});
   // The grid under test (GridParams' default threads) and a one-thread twin fed the same
   // frames: the thread speedup measured in the same run.
   SemanticGrid grid(spec);

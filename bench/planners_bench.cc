@@ -17,7 +17,6 @@
 #include <string>
 #include <vector>
 
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
 #include "ilot/planning/grid_planners.h"
 #include "ilot/scene/pipeline.h"
@@ -176,12 +175,9 @@ int RunPlannersBench(const ilot::cli::Args& args) {
   const bool quick = ilot::cli::HasFlag(args, "--quick");
   const std::string png = ilot::cli::FlagOr(
       args, "--out", quick ? "out/bench/planners-quick.png" : "out/bench/planners.png");
-  int envs = quick ? 4 : 12;
-  if (auto v = ilot::cli::Flag(args, "--envs");
-      v && (!absl::SimpleAtoi(*v, &envs) || envs < 1 || envs > 99)) {
-    std::fprintf(stderr, "planners bench: --envs takes 1..99\n");
-    return 2;
-  }
+  const absl::StatusOr<int> envs_flag = ilot::cli::FlagInt(args, "--envs", quick ? 4 : 12, 1, 99);
+  if (!envs_flag.ok()) return ilot::cli::UsageError("planners bench", envs_flag.status());
+  const int envs = *envs_flag;
   // --env-png DIR: one C-space picture per (env, planner), a_to_b: obstacles, skeleton, path.
   const std::string env_png = ilot::cli::FlagOr(args, "--env-png", "");
   auto robot = ilot::robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");

@@ -17,7 +17,6 @@
 #include <string>
 #include <vector>
 
-#include "absl/strings/numbers.h"
 #include "ilot/cspace/cspace_projection.h"
 #include "ilot/lut/lut_file.h"
 #include "ilot/lut/lut_request.h"
@@ -72,12 +71,9 @@ class Walk {
 int RunReplanBench(const ilot::cli::Args& args) {
   const bool quick = ilot::cli::HasFlag(args, "--quick");
   const bool per_frame = ilot::cli::HasFlag(args, "--per-frame");
-  int frames = quick ? 90 : 300;
-  if (auto f = ilot::cli::Flag(args, "--frames");
-      f && (!absl::SimpleAtoi(*f, &frames) || frames < 2)) {
-    std::fprintf(stderr, "replan bench: --frames takes an integer >= 2\n");
-    return 2;
-  }
+  const absl::StatusOr<int> frames_flag = ilot::cli::FlagInt(args, "--frames", quick ? 90 : 300, 2);
+  if (!frames_flag.ok()) return ilot::cli::UsageError("replan bench", frames_flag.status());
+  const int frames = *frames_flag;
   auto robot = ilot::robot::RobotModel::Load("robots/baxter-right.yaml");
   auto scene = ilot::scene::Scene::Load("scenes/baxter-table.yaml");
   if (!robot.ok() || !scene.ok()) {

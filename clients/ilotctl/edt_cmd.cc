@@ -6,7 +6,6 @@
 #include <cstdio>
 #include <string>
 
-#include "absl/strings/numbers.h"
 #include "ilot/edt/edt_npy.h"
 #include "ilot/util/cli.h"
 
@@ -29,11 +28,9 @@ int RunEdt(const ilot::cli::Args& args) {
     std::fprintf(stderr, "ilotctl edt: --in and --out are required (see ilotctl edt --help)\n");
     return 2;
   }
-  const std::string threads = ilot::cli::FlagOr(args, "--threads", "0");
-  if (!absl::SimpleAtoi(threads, &req.options.threads)) {
-    std::fprintf(stderr, "ilotctl edt: --threads '%s' is not an integer\n", threads.c_str());
-    return 2;
-  }
+  const absl::StatusOr<int> threads = ilot::cli::FlagInt(args, "--threads", 0);
+  if (!threads.ok()) return ilot::cli::UsageError("ilotctl edt", threads.status());
+  req.options.threads = *threads;
   const absl::Status st = ilot::edt::DistanceNpyFile(req);
   if (!st.ok()) {
     std::fprintf(stderr, "ilotctl edt: %s\n", std::string(st.message()).c_str());

@@ -5,8 +5,6 @@
 //   ilotctl lut cobs --lut b.lut --cell 40,40,30 --out cobs.npy
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <thread>
 
 #include "absl/strings/str_format.h"
@@ -18,6 +16,7 @@
 #include "ilot/rpc/grid_convert.h"
 #include "ilot/util/cli.h"
 #include "ilot/util/progress.h"
+#include "ilot/util/text_file.h"
 #include "ilot/v1/lut.grpc.pb.h"
 
 namespace ilot {
@@ -28,31 +27,19 @@ int Fail(const absl::Status& st) {
   return st.code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
 }
 
-std::string ReadText(const std::string& path, absl::Status& st) {
-  std::ifstream in(path);
-  if (!in) {
-    st = absl::NotFoundError(path + ": cannot open");
-    return {};
-  }
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 std::string InfoJson(const lut::LutFile& f) {
   const auto& h = f.header();
   std::string dims;
   for (uint32_t i = 0; i < h.c_rank; ++i)
     dims += absl::StrFormat("%s%d", i ? "," : "", h.c_dims[i]);
-  double build_s = -1;
+  double build_s = -1;  // -1, 0: no side file (or an unreadable one, reported)
   int threads = 0;
-  {
-    std::ifstream side(f.path() + ".json");
-    std::string s((std::istreambuf_iterator<char>(side)), {});
-    if (auto p = s.find("\"build_seconds\":"); p != std::string::npos)
-      build_s = std::atof(s.c_str() + p + 16);
-    if (auto p = s.find("\"threads\":"); p != std::string::npos)
-      threads = std::atoi(s.c_str() + p + 10);
+  if (const absl::StatusOr<lut::SideFile> side = lut::ReadSideFile(f.path()); side.ok()) {
+    build_s = side->build_seconds;
+    threads = side->threads;
+  } else if (side.status().code() != absl::StatusCode::kNotFound) {
+    std::fprintf(stderr, "ilotctl lut: warning: %s\n",
+                 std::string(side.status().message()).c_str());
   }
   return absl::StrFormat(
       "{\"robot\":\"%s\",\"content_hash\":\"%s\",\"format_version\":%d,\"builder\":\"%s\","
@@ -74,8 +61,11 @@ int BuildLocal(const cli::Args& args) {
   lut::BuildOptions o;
   o.grid = in->grid;
   o.bodies = in->bodies;
-  o.threads = std::stoi(cli::FlagOr(
-      args, "--threads", std::to_string(std::max(1u, std::thread::hardware_concurrency()))));
+  const absl::StatusOr<int> threads =
+      cli::FlagInt(args, "--threads",
+                   static_cast<int>(std::max(1u, std::thread::hardware_concurrency())), 1, 1024);
+  if (!threads.ok()) return Fail(threads.status());
+  o.threads = *threads;
   if (auto s = cli::Flag(args, "--shard")) {
     auto sh = lut::ParseShard(*s);
     if (!sh.ok()) return Fail(sh.status());
@@ -130,13 +120,15 @@ std::string ProgressJson(const v1::JobProgress& p) {
 int BuildRemote(const cli::Args& args, const std::string& server) {
   const auto robot = cli::Flag(args, "--robot");
   if (!robot) return Fail(absl::InvalidArgumentError("--robot FILE is required"));
-  absl::Status st;
   v1::SubmitBuildRequest req;
-  req.set_robot_yaml(ReadText(*robot, st));
-  if (!st.ok()) return Fail(st);
+  absl::StatusOr<std::string> text = util::ReadTextFile(*robot);
+  if (!text.ok()) return Fail(text.status());
+  req.set_robot_yaml(*std::move(text));
   for (size_t i = 0; i + 1 < args.size(); ++i) {
-    if (args[i] == "--tool") req.add_part_yaml(ReadText(args[i + 1], st));
-    if (!st.ok()) return Fail(st);
+    if (args[i] != "--tool") continue;
+    text = util::ReadTextFile(args[i + 1]);
+    if (!text.ok()) return Fail(text.status());
+    req.add_part_yaml(*std::move(text));
   }
   if (auto g = cli::Flag(args, "--grid")) {
     auto grid = grid::ParseGrid(*g);
@@ -147,7 +139,9 @@ int BuildRemote(const cli::Args& args, const std::string& server) {
   req.set_bodies(bodies == "robot"   ? v1::SubmitBuildRequest::BODIES_ROBOT
                  : bodies == "parts" ? v1::SubmitBuildRequest::BODIES_PARTS
                                      : v1::SubmitBuildRequest::BODIES_ROBOT_AND_PARTS);
-  req.set_shards(static_cast<uint32_t>(std::stoi(cli::FlagOr(args, "--shards", "2"))));
+  const absl::StatusOr<int> shards = cli::FlagInt(args, "--shards", 2, 1, 1024);
+  if (!shards.ok()) return Fail(shards.status());
+  req.set_shards(static_cast<uint32_t>(*shards));
   auto stub = Stub(server);
   v1::SubmitBuildResponse resp;
   {
@@ -231,7 +225,11 @@ int Cobs(const cli::Args& args) {
   const std::vector<std::string> ijk = absl::StrSplit(*cell, ',');
   const auto g = f->grid();
   int v[3] = {-1, -1, -1};
-  for (size_t i = 0; i < ijk.size() && i < 3; ++i) v[i] = std::atoi(ijk[i].c_str());
+  for (size_t i = 0; i < ijk.size() && i < 3; ++i) {
+    const absl::StatusOr<int64_t> n = cli::ParseInt(ijk[i], "--cell", 0, 1 << 20);
+    if (!n.ok()) return Fail(n.status());
+    v[i] = static_cast<int>(*n);
+  }
   if (ijk.size() != 3 || v[0] < 0 || v[1] < 0 || v[2] < 0 || v[0] >= g.dims[0] ||
       v[1] >= g.dims[1] || v[2] >= g.dims[2]) {
     return Fail(absl::InvalidArgumentError(

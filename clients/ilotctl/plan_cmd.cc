@@ -9,7 +9,6 @@
 #include <string>
 #include <vector>
 
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_split.h"
 #include "ilot/lut/lut_request.h"
 #include "ilot/scene/pipeline.h"
@@ -40,10 +39,11 @@ bool Values(const ilot::cli::Args& args, const std::string& flag, std::vector<do
       continue;
     }
     for (const std::string& t : tokens) {
-      for (absl::string_view v : absl::StrSplit(t, ',', absl::SkipEmpty())) {
-        double d = 0;
-        if (!absl::SimpleAtod(v, &d)) return false;
-        out.push_back(d);
+      const std::vector<std::string> parts = absl::StrSplit(t, ',', absl::SkipEmpty());
+      for (const std::string& v : parts) {
+        const absl::StatusOr<double> d = ilot::cli::ParseDouble(v, flag);
+        if (!d.ok()) return false;
+        out.push_back(*d);
       }
     }
     return !out.empty();
@@ -75,16 +75,16 @@ int RunPlan(const ilot::cli::Args& args) {
   }
   ilot::scene::PlanOptions opt;
   opt.planner = FlagOr(args, "--planner", "skeleton");
-  double k_h = 1.5;
-  int seed = 1;
-  if (!absl::SimpleAtod(FlagOr(args, "--delta", "2"), &opt.delta) ||
-      !absl::SimpleAtod(FlagOr(args, "--kh", "1.5"), &k_h) ||
-      !absl::SimpleAtod(FlagOr(args, "--time", "1"), &opt.sampling_time_s) ||
-      !absl::SimpleAtoi(FlagOr(args, "--seed", "1"), &seed) || seed < 0) {
-    std::fprintf(stderr, "ilotctl plan: --delta, --kh, --time and --seed take numbers\n");
-    return 2;
+  const absl::StatusOr<double> delta = ilot::cli::FlagDouble(args, "--delta", 2.0);
+  const absl::StatusOr<double> k_h = ilot::cli::FlagDouble(args, "--kh", 1.5);
+  const absl::StatusOr<double> time_s = ilot::cli::FlagDouble(args, "--time", 1.0);
+  const absl::StatusOr<int> seed = ilot::cli::FlagInt(args, "--seed", 1, 0);
+  for (const absl::Status& st : {delta.status(), k_h.status(), time_s.status(), seed.status()}) {
+    if (!st.ok()) return ilot::cli::UsageError("ilotctl plan", st);
   }
-  opt.seed = static_cast<uint32_t>(seed);
+  opt.delta = *delta;
+  opt.sampling_time_s = *time_s;
+  opt.seed = static_cast<uint32_t>(*seed);
   opt.taut = !ilot::cli::HasFlag(args, "--raw-skeleton");
   auto robot = ilot::robot::RobotModel::Load(robot_path);
   if (!robot.ok()) return Fail(robot.status());
@@ -103,7 +103,7 @@ int RunPlan(const ilot::cli::Args& args) {
   auto pipeline =
       ilot::scene::OfflinePipeline::Create(*std::move(robot), grid, FlagOr(args, "--lut", ""));
   if (!pipeline.ok()) return Fail(pipeline.status());
-  if (auto st = pipeline->SetScene(*std::move(scene), k_h); !st.ok()) return Fail(st);
+  if (auto st = pipeline->SetScene(*std::move(scene), *k_h); !st.ok()) return Fail(st);
   auto report = pipeline->Plan(*start, *goal, opt);
   if (!report.ok()) return Fail(report.status());
   const auto& t = pipeline->timing();

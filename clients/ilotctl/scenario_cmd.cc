@@ -14,7 +14,6 @@
 #include <opencv2/imgproc.hpp>
 #include <string>
 
-#include "absl/strings/numbers.h"
 #include "ilot/perception/grid_export.h"
 #include "ilot/scenario/cell_simulator.h"
 #include "ilot/scenario/perception_rig.h"
@@ -81,10 +80,10 @@ absl::Status WriteOutputs(const ilot::scenario::Scenario& sc,
   for (double z : heights) {
     // Heights above the cell floor; the grid is in the robot base frame (never tilted).
     const double z0 = (rig.X_0W() * Eigen::Vector3d(0, 0, z)).z();
-    const int k = static_cast<int>(std::floor((z0 - spec.origin_W.z()) / spec.cell_m));
-    if (k >= 0 && k < spec.nz && std::find(ks.begin(), ks.end(), k) == ks.end()) ks.push_back(k);
+    const int k = static_cast<int>(std::floor((z0 - spec.origin_0.z()) / spec.cell_m));
+    if (k >= 0 && k < spec.dims[2] && std::find(ks.begin(), ks.end(), k) == ks.end()) ks.push_back(k);
   }
-  const int scale = spec.nx > 90 ? 3 : 4;
+  const int scale = spec.dims[0] > 90 ? 3 : 4;
   if (auto st = ilot::perception::WritePng(ilot::perception::RenderTopView(grid, scale),
                                            stem + "_top.png");
       !st.ok())
@@ -122,7 +121,7 @@ absl::Status WriteOutputs(const ilot::scenario::Scenario& sc,
       "\"min_human_robot_distance_m\":%.3f,\"contact\":%s,\"human_in_robot_only_zone\":%s,"
       "\"out\":\"%s\"}\n",
       sc.name.c_str(), seconds, s.bundles, s.updates, s.updates ? s.update_ms / s.updates : 0.0,
-      s.changes, spec.num_cells(), grid.Count(CellLabel::kUnknown), grid.Count(CellLabel::kFree),
+      s.changes, spec.Cells(), grid.Count(CellLabel::kUnknown), grid.Count(CellLabel::kFree),
       grid.Count(CellLabel::kRobot), grid.Count(CellLabel::kBackground),
       grid.Count(CellLabel::kHuman), grid.Count(CellLabel::kObstacle), grid.people().size(),
       std::isfinite(s.min_distance_m) ? s.min_distance_m : -1.0, s.contact ? "true" : "false",
@@ -137,9 +136,11 @@ int Render(const ilot::cli::Args& args) {
     std::fprintf(stderr, "ilotctl scenario render: --scenario and --out are required\n");
     return 2;
   }
-  double seconds = 4.0;
-  if (!absl::SimpleAtod(ilot::cli::FlagOr(args, "--seconds", "4"), &seconds) || !(seconds > 0) ||
-      seconds > 3600) {
+  const absl::StatusOr<double> seconds_flag = ilot::cli::FlagDouble(args, "--seconds", 4.0);
+  if (!seconds_flag.ok())
+    return ilot::cli::UsageError("ilotctl scenario render", seconds_flag.status());
+  const double seconds = *seconds_flag;
+  if (!(seconds > 0) || seconds > 3600) {
     std::fprintf(stderr, "ilotctl scenario render: --seconds must be a number in (0, 3600]\n");
     return 2;
   }

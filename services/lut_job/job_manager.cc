@@ -17,6 +17,7 @@
 #include "absl/strings/str_format.h"
 #include "ilot/lut/lut_request.h"
 #include "ilot/util/atomic_file.h"
+#include "ilot/util/text_file.h"
 
 namespace ilot::lutjob {
 namespace fs = std::filesystem;
@@ -36,10 +37,7 @@ absl::Status WriteText(const std::string& path, const std::string& text) {
 }
 
 std::string Tail(const std::string& path, size_t n) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  std::string s = ss.str();
+  std::string s = util::ReadTextFile(path).value_or("");
   while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
   return s.size() > n ? s.substr(s.size() - n) : s;
 }
@@ -288,10 +286,9 @@ absl::StatusOr<LutSummary> JobManager::Summarise(const std::string& path) const 
   s.cspace_dims = f->cspace_dims();
   s.runs = f->header().total_runs;
   s.file_bytes = f->file_bytes();
-  std::ifstream side(path + ".json");
-  const std::string text((std::istreambuf_iterator<char>(side)), {});
-  if (auto p = text.find("\"build_seconds\":"); p != std::string::npos) {
-    s.build_seconds = std::atof(text.c_str() + p + 16);
+  // Statistics only: a LUT without (or with a damaged) side file is still served.
+  if (const absl::StatusOr<lut::SideFile> side = lut::ReadSideFile(path); side.ok()) {
+    s.build_seconds = side->build_seconds;
   }
   if (!f->complete()) return absl::DataLossError(path + ": not a complete LUT");
   return s;

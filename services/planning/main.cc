@@ -18,11 +18,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "planning: %s\n", std::string(st.message()).c_str());
     return 1;
   };
+  const absl::StatusOr<double> delta = ilot::cli::FlagDouble(args, "--delta", 2.0);
+  if (!delta.ok()) return ilot::cli::UsageError("planning", delta.status());
+  const absl::StatusOr<double> k_h = ilot::cli::FlagDouble(args, "--kh", 1.5);
+  if (!k_h.ok()) return ilot::cli::UsageError("planning", k_h.status());
   auto robot = ilot::robot::RobotModel::Load(*robot_path);
   if (!robot.ok()) return fail(robot.status());
   ilot::replan::ReplanOptions options;
-  options.delta = std::stod(ilot::cli::FlagOr(args, "--delta", "2"));
-  options.k_h = std::stof(ilot::cli::FlagOr(args, "--kh", "1.5"));
+  options.delta = *delta;
+  options.k_h = static_cast<float>(*k_h);
   auto replanner = ilot::replan::Replanner::Create(*robot, options);
   if (!replanner.ok()) return fail(replanner.status());
   auto registry = std::make_shared<prometheus::Registry>();

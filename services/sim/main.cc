@@ -5,52 +5,55 @@
 // pass per wall-clock second (default 1).
 #include <yaml-cpp/yaml.h>
 
-#include <cmath>
-#include <fstream>
-#include <sstream>
+#include <cstdint>
+#include <optional>
 
 #include "ilot/rpc/server.h"
+#include "ilot/util/text_file.h"
+#include "ilot/util/yaml_reader.h"
 #include "sim_service.h"
 
 int main(int argc, char** argv) {
   ilot::rpc::BlockTerminationSignals();
   const ilot::cli::Args args(argv + 1, argv + argc);
   const auto path = ilot::cli::Flag(args, "--scenario");
-  const auto seed = ilot::cli::Flag(args, "--seed");
-  char* end = nullptr;
-  const std::string rtf = ilot::cli::FlagOr(args, "--realtime-factor", "1");
-  const double factor = std::strtod(rtf.c_str(), &end);
-  if (!path || *end != '\0' || !std::isfinite(factor) || factor <= 0 ||
-      (seed && seed->find_first_not_of("0123456789") != std::string::npos)) {
+  if (!path) {
     std::fprintf(
         stderr,
         "usage: ilot-sim --scenario FILE [--seed N>=0] [--realtime-factor F>0] [--listen ADDR]\n");
     return 2;
   }
+  const absl::StatusOr<double> factor = ilot::cli::FlagDouble(args, "--realtime-factor", 1.0);
+  if (!factor.ok()) return ilot::cli::UsageError("ilot-sim", factor.status());
+  if (!(*factor > 0)) {
+    return ilot::cli::UsageError("ilot-sim",
+                                 absl::InvalidArgumentError("--realtime-factor: must be > 0"));
+  }
+  std::optional<int64_t> seed;
+  if (const auto s = ilot::cli::Flag(args, "--seed")) {
+    const absl::StatusOr<int64_t> n = ilot::cli::ParseInt(*s, "--seed", 0, INT32_MAX);
+    if (!n.ok()) return ilot::cli::UsageError("ilot-sim", n.status());
+    seed = *n;
+  }
   auto fail = [](const absl::Status& st) {
     std::fprintf(stderr, "ilot-sim: %s\n", std::string(st.message()).c_str());
     return 1;
   };
-  std::ifstream in(*path);
-  std::stringstream text;
-  text << in.rdbuf();
-  if (!in) return fail(absl::NotFoundError("cannot read scenario " + *path));
-  std::string yaml = text.str();
+  absl::StatusOr<std::string> text = ilot::util::ReadTextFile(*path);
+  if (!text.ok()) return fail(text.status());
+  std::string yaml = *std::move(text);
   if (seed) {  // the seed feeds every derived seed at parse time, so re-parse with it
-    try {
-      YAML::Node root = YAML::Load(yaml);
-      root["seed"] = std::stoull(*seed);
-      yaml = YAML::Dump(root);
-    } catch (const std::exception& e) {
-      return fail(absl::InvalidArgumentError(std::string("scenario ") + *path + ": " + e.what()));
-    }
+    absl::StatusOr<YAML::Node> root = ilot::util::ParseYamlMap(yaml, *path);
+    if (!root.ok()) return fail(root.status());
+    (*root)["seed"] = *seed;
+    yaml = YAML::Dump(*root);
   }
   auto scenario = ilot::scenario::Scenario::Parse(yaml, *path);
   if (!scenario.ok()) return fail(scenario.status());
   auto sim = ilot::scenario::CellSimulator::Create(*scenario);
   if (!sim.ok()) return fail(sim.status());
   auto registry = std::make_shared<prometheus::Registry>();
-  ilot::simsvc::SimServiceImpl service(*std::move(sim), factor, *registry);
+  ilot::simsvc::SimServiceImpl service(*std::move(sim), *factor, *registry);
   auto server = ilot::rpc::Server::Start(
       ilot::rpc::ServerOptions::FromArgs("ilot-sim", args, "127.0.0.1:50064"), {&service},
       registry);

@@ -2,9 +2,11 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <condition_variable>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <thread>
@@ -13,6 +15,9 @@
 #include "absl/strings/str_format.h"
 #include "ilot/util/atomic_file.h"
 #include "ilot/util/hash.h"
+#include "ilot/util/status_macros.h"
+#include "ilot/util/text_file.h"
+#include "ilot/util/yaml_reader.h"
 
 namespace ilot::lut {
 namespace {
@@ -272,20 +277,117 @@ absl::Status MergeLutShards(const std::vector<std::string>& shard_paths, const s
   return size.ok() ? absl::OkStatus() : size.status();
 }
 
+namespace {
+
+std::string JsonEscape(const std::string& s) {
+  std::string out;
+  for (const char ch : s) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c < 0x20) {
+      absl::StrAppendFormat(&out, "\\u%04x", c);
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string SideFileJson(const SideFile& side) {
+  std::string dims;
+  for (size_t i = 0; i < side.cspace_dims.size(); ++i)
+    absl::StrAppend(&dims, i ? "," : "", side.cspace_dims[i]);
+  return absl::StrFormat(
+      "{\"robot\":\"%s\",\"content_hash\":\"%s\",\"grid_dims\":[%d,%d,%d],\"cell_m\":%.6g,"
+      "\"cspace_dims\":[%s],\"runs\":%d,\"bytes\":%d,\"build_seconds\":%.3f,\"threads\":%d}\n",
+      JsonEscape(side.robot), side.content_hash, side.grid_dims[0], side.grid_dims[1],
+      side.grid_dims[2], side.cell_m, dims, side.runs, side.bytes, side.build_seconds,
+      side.threads);
+}
+
+absl::StatusOr<SideFile> ParseSideFile(const std::string& text, const std::string& source) {
+  // JSON is YAML flow syntax: the project's one YAML reader checks every field's type.
+  return util::ReadYaml<SideFile>(
+      text, source,
+      [](const util::YamlReader& rd, const YAML::Node& root) -> absl::StatusOr<SideFile> {
+        ILOT_RETURN_IF_ERROR(rd.Keys(root, "side file",
+                                     {"robot", "content_hash", "grid_dims", "cell_m", "cspace_dims",
+                                      "runs", "bytes", "build_seconds", "threads"}));
+        SideFile s;
+        ILOT_ASSIGN_OR_RETURN(s.robot, rd.String(root, "robot", "side file", std::nullopt));
+        ILOT_ASSIGN_OR_RETURN(s.content_hash,
+                              rd.String(root, "content_hash", "side file", std::nullopt));
+        auto count = [&](const YAML::Node& n, const std::string& f) -> absl::StatusOr<double> {
+          double v = 0;
+          ILOT_ASSIGN_OR_RETURN(v, rd.NumberAt(n, f));
+          if (v < 0 || v != std::floor(v) || v > 9.007199254740992e15) {
+            return rd.Error(n, f, "expected a count (an integer >= 0)");
+          }
+          return v;
+        };
+        std::vector<double> g, c;
+        ILOT_ASSIGN_OR_RETURN(g, rd.List(root, "grid_dims", "side file", 3));
+        ILOT_ASSIGN_OR_RETURN(c, rd.List(root, "cspace_dims", "side file", 0));
+        for (size_t i = 0; i < g.size() + c.size(); ++i) {
+          const bool grid_dim = i < g.size();
+          const size_t k = grid_dim ? i : i - g.size();
+          const std::string f =
+              absl::StrCat("side file.", grid_dim ? "grid_dims[" : "cspace_dims[", k, "]");
+          double v = 0;
+          ILOT_ASSIGN_OR_RETURN(v, count(root[grid_dim ? "grid_dims" : "cspace_dims"][k], f));
+          if (v > std::numeric_limits<int>::max()) return rd.Error(root, f, "too large");
+          if (grid_dim) {
+            s.grid_dims[k] = static_cast<int>(v);
+          } else {
+            s.cspace_dims.push_back(static_cast<int>(v));
+          }
+        }
+        ILOT_ASSIGN_OR_RETURN(s.cell_m, rd.Positive(root, "cell_m", "side file", std::nullopt));
+        double runs = 0, bytes = 0, threads = 0;
+        ILOT_ASSIGN_OR_RETURN(runs, count(root["runs"], "side file.runs"));
+        ILOT_ASSIGN_OR_RETURN(bytes, count(root["bytes"], "side file.bytes"));
+        ILOT_ASSIGN_OR_RETURN(threads, count(root["threads"], "side file.threads"));
+        s.runs = static_cast<uint64_t>(runs);
+        s.bytes = static_cast<uint64_t>(bytes);
+        s.threads = static_cast<int>(std::min(threads, 1e6));
+        ILOT_ASSIGN_OR_RETURN(s.build_seconds,
+                              rd.Number(root, "build_seconds", "side file", std::nullopt));
+        if (s.build_seconds < 0) {
+          return rd.Error(root["build_seconds"], "side file.build_seconds", "must be >= 0");
+        }
+        return s;
+      });
+}
+
 absl::Status WriteSideFile(const std::string& lut_path, const BuildStats& stats) {
   auto lut = LutFile::Open(lut_path, std::nullopt, /*verify_body=*/false);
   if (!lut.ok()) return lut.status();
   const FileHeader& h = lut->header();
-  std::string dims;
-  for (uint32_t i = 0; i < h.c_rank; ++i) absl::StrAppend(&dims, i ? "," : "", h.c_dims[i]);
-  const std::string json = absl::StrFormat(
-      "{\"robot\":\"%s\",\"content_hash\":\"%s\",\"grid_dims\":[%d,%d,%d],\"cell_m\":%.6g,"
-      "\"cspace_dims\":[%s],\"runs\":%d,\"bytes\":%d,\"build_seconds\":%.3f,\"threads\":%d}\n",
-      h.robot, lut->content_hash_hex(), h.grid_dims[0], h.grid_dims[1], h.grid_dims[2], h.grid_cell,
-      dims, h.total_runs, lut->file_bytes(), stats.seconds, stats.threads);
+  SideFile side;
+  side.robot = h.robot;
+  side.content_hash = lut->content_hash_hex();
+  for (int i = 0; i < 3; ++i) side.grid_dims[i] = static_cast<int>(h.grid_dims[i]);
+  side.cell_m = h.grid_cell;
+  for (uint32_t i = 0; i < h.c_rank; ++i) side.cspace_dims.push_back(static_cast<int>(h.c_dims[i]));
+  side.runs = h.total_runs;
+  side.bytes = lut->file_bytes();
+  side.build_seconds = stats.seconds;
+  side.threads = stats.threads;
+  const std::string json = SideFileJson(side);
   util::AtomicFileWriter w(lut_path + ".json");
   w.Write(json.data(), json.size());
   return w.Commit();
+}
+
+absl::StatusOr<SideFile> ReadSideFile(const std::string& lut_path) {
+  const std::string path = lut_path + ".json";
+  std::string text;
+  ILOT_ASSIGN_OR_RETURN(text, util::ReadTextFile(path));
+  return ParseSideFile(text, path);
 }
 
 absl::StatusOr<LutFile> LutFile::Open(const std::string& path,

@@ -2,7 +2,6 @@
 
 #include <cstdlib>
 
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
@@ -11,7 +10,6 @@ namespace ilot::lut {
 
 absl::StatusOr<std::pair<int, int>> ParseShard(const std::string& spec) {
   const std::vector<std::string> f = absl::StrSplit(spec, '/');
-  int i = 0, n = 0;
   std::string first = f.empty() ? "" : f[0];
   if (first == "env") {
     const char* e = std::getenv("JOB_COMPLETION_INDEX");
@@ -19,12 +17,16 @@ absl::StatusOr<std::pair<int, int>> ParseShard(const std::string& spec) {
       return absl::InvalidArgumentError("--shard env/N: JOB_COMPLETION_INDEX is not set");
     first = e;
   }
-  if (f.size() != 2 || !absl::SimpleAtoi(first, &i) || !absl::SimpleAtoi(f[1], &n) || n < 1 ||
-      i < 0 || i >= n) {
+  const auto bad = [&] {
     return absl::InvalidArgumentError(
         absl::StrCat("--shard '", spec, "': expected i/N with 0 <= i < N"));
-  }
-  return std::pair{i, n};
+  };
+  if (f.size() != 2) return bad();
+  const absl::StatusOr<int64_t> n = cli::ParseInt(f[1], "--shard", 1, 1 << 20);
+  if (!n.ok()) return bad();
+  const absl::StatusOr<int64_t> i = cli::ParseInt(first, "--shard", 0, *n - 1);
+  if (!i.ok()) return bad();
+  return std::pair{static_cast<int>(*i), static_cast<int>(*n)};
 }
 
 absl::StatusOr<LutInputs> ResolveInputs(const std::string& robot_path,

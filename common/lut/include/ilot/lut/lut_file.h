@@ -96,8 +96,31 @@ absl::StatusOr<BuildStats> BuildLut(const robot::RobotModel& robot, const BuildO
 /// Joins shard files (any order) into one complete LUT, byte-identical to a single build.
 absl::Status MergeLutShards(const std::vector<std::string>& shard_paths, const std::string& path);
 
-/// Writes the "<path>.json" side file with build statistics and metadata.
+/// The "<lut>.json" side file: build statistics and metadata beside a LUT, one JSON object
+///   {"robot":"ur5e","content_hash":"ab12..","grid_dims":[72,72,68],"cell_m":0.025,
+///    "cspace_dims":[36,36,36],"runs":123,"bytes":4567,"build_seconds":1.234,"threads":2}
+/// written by WriteSideFile and read back by ReadSideFile (ilotctl lut info, the lut-job cache).
+struct SideFile {
+  std::string robot;
+  std::string content_hash;  ///< hex
+  std::array<int, 3> grid_dims{0, 0, 0};
+  double cell_m = 0;
+  std::vector<int> cspace_dims;
+  uint64_t runs = 0;
+  uint64_t bytes = 0;
+  double build_seconds = 0;
+  int threads = 0;
+};
+
+/// The side file's text (one line of JSON) for `side`.
+std::string SideFileJson(const SideFile& side);
+/// Parses a side file's text; `source` names it in errors (file:line:column, the field).
+/// InvalidArgument for malformed JSON, a missing or unknown field, or a value of the wrong type.
+absl::StatusOr<SideFile> ParseSideFile(const std::string& text, const std::string& source);
+/// Writes the "<path>.json" side file with build statistics and metadata of the LUT at path.
 absl::Status WriteSideFile(const std::string& lut_path, const BuildStats& stats);
+/// Reads "<lut_path>.json": NotFound when there is none, else as ParseSideFile.
+absl::StatusOr<SideFile> ReadSideFile(const std::string& lut_path);
 
 class LutFile {
  public:
