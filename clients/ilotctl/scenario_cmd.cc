@@ -81,7 +81,8 @@ absl::Status WriteOutputs(const ilot::scenario::Scenario& sc,
     // Heights above the cell floor; the grid is in the robot base frame (never tilted).
     const double z0 = (rig.X_0W() * Eigen::Vector3d(0, 0, z)).z();
     const int k = static_cast<int>(std::floor((z0 - spec.origin_0.z()) / spec.cell_m));
-    if (k >= 0 && k < spec.dims[2] && std::find(ks.begin(), ks.end(), k) == ks.end()) ks.push_back(k);
+    if (k >= 0 && k < spec.dims[2] && std::find(ks.begin(), ks.end(), k) == ks.end())
+      ks.push_back(k);
   }
   const int scale = spec.dims[0] > 90 ? 3 : 4;
   if (auto st = ilot::perception::WritePng(ilot::perception::RenderTopView(grid, scale),

@@ -139,5 +139,62 @@ TEST(LutFile, ContentHashCoversToolGridAndBodies) {
   EXPECT_EQ(h, ContentHashHex(Scara(), SmallGrid(), {}));
 }
 
+TEST(SideFile, WriteThenReadRoundTrips) {
+  const std::string path = Build("side.lut", 2);
+  BuildStats stats;
+  stats.seconds = 1.25;
+  stats.threads = 3;
+  ASSERT_TRUE(WriteSideFile(path, stats).ok());
+  const absl::StatusOr<SideFile> dut = ReadSideFile(path);
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  auto lut = LutFile::Open(path);
+  ASSERT_TRUE(lut.ok()) << lut.status();
+  EXPECT_EQ(dut->robot, lut->header().robot);
+  EXPECT_EQ(dut->content_hash, lut->content_hash_hex());
+  EXPECT_EQ(dut->grid_dims, SmallGrid().dims);
+  EXPECT_EQ(dut->cell_m, 0.05);
+  EXPECT_EQ(dut->cspace_dims, lut->cspace_dims());
+  EXPECT_EQ(dut->runs, lut->header().total_runs);
+  EXPECT_EQ(dut->bytes, lut->file_bytes());
+  EXPECT_EQ(dut->build_seconds, 1.25);
+  EXPECT_EQ(dut->threads, 3);
+  // The text form round-trips too, including a name that needs escaping.
+  SideFile odd = *dut;
+  odd.robot = "a \"quoted\" \\ name";
+  const absl::StatusOr<SideFile> again = ParseSideFile(SideFileJson(odd), "odd.json");
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->robot, odd.robot);
+  EXPECT_EQ(ReadSideFile(Dir() + "/no-such.lut").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST(SideFile, MalformedFilesAreRejectedWithTheField) {
+  const std::string good =
+      "{\"robot\":\"r\",\"content_hash\":\"ab\",\"grid_dims\":[2,3,4],\"cell_m\":0.05,"
+      "\"cspace_dims\":[36,36],\"runs\":7,\"bytes\":99,\"build_seconds\":0.5,\"threads\":2}";
+  ASSERT_TRUE(ParseSideFile(good, "s.json").ok()) << ParseSideFile(good, "s.json").status();
+  struct Case {
+    std::string from, to, expect;
+  };
+  const std::vector<Case> cases = {
+      {"\"runs\":7", "\"runs\":\"many\"", "s.json:1:"},
+      {"\"runs\":7", "\"runs\":-1", "side file.runs: expected a count"},
+      {"\"grid_dims\":[2,3,4]", "\"grid_dims\":[2,3]", "side file.grid_dims: expected a list of 3"},
+      {"\"cspace_dims\":[36,36]", "\"cspace_dims\":[36,{}]", "side file.cspace_dims[1]"},
+      {"\"build_seconds\":0.5", "\"build_secs\":0.5", "unknown field"},
+      {"\"threads\":2}", "\"threads\":2", "YAML syntax error"},
+      {"\"cell_m\":0.05", "\"cell_m\":[0.05]", "side file.cell_m: expected a number"},
+  };
+  for (const Case& c : cases) {
+    std::string text = good;
+    ASSERT_NE(text.find(c.from), std::string::npos) << c.from;
+    text.replace(text.find(c.from), c.from.size(), c.to);
+    const absl::StatusOr<SideFile> dut = ParseSideFile(text, "s.json");
+    ASSERT_FALSE(dut.ok()) << text;
+    EXPECT_EQ(dut.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(dut.status().message().find(c.expect), std::string::npos)
+        << "got: " << dut.status().message() << "\nwant: " << c.expect;
+  }
+}
+
 }  // namespace
 }  // namespace ilot::lut

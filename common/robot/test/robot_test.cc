@@ -3,9 +3,11 @@
 #include <mrpt/poses/CPose3D.h>
 
 #include <filesystem>
+#include <numbers>
 #include <random>
 
 #include "ilot/robot/robot_model.h"
+#include "ilot/robot/robot_yaml.h"
 
 namespace ilot::robot {
 namespace {
@@ -200,6 +202,88 @@ TEST(RobotModel, BadFilesGiveClearErrors) {
   }
   EXPECT_EQ(RobotModel::Load("robots/does-not-exist.yaml").status().code(),
             absl::StatusCode::kNotFound);
+}
+
+TEST(RobotModel, TypeErrorsAndUnknownKeysNameFileLineColumn) {
+  const std::string joints =
+      "joints: [{name: a, type: revolute, r: 0.3, min_deg: -90, max_deg: 90}]\n";
+  const std::string cspace = "cspace: {joints: [a], step: [10]}\n";
+  const std::string body =
+      "bodies: [{name: l, frame: 1, shapes: [{type: sphere, center: [0, 0, 0], radius: 0.05}]}]\n";
+  const std::vector<BadCase> cases = {
+      {"typo at the top", "name: r\n" + joints + cspace + body + "refrence_grid: {}\n",
+       "bad.yaml:5:1: robot.refrence_grid: unknown field"},
+      {"typo in a joint",
+       "name: r\njoints: [{name: a, min_dg: -90, max_deg: 90}]\n" + cspace + body,
+       "bad.yaml:2:20: joints[0].min_dg: unknown field"},
+      {"list as a C-space joint name",
+       "name: r\n" + joints + "cspace: {joints: [[a]], step: [10]}\n" + body,
+       "bad.yaml:3:19: cspace.joints[0]: expected a name"},
+      {"string as an envelope flag",
+       "name: r\n" + joints + cspace +
+           "bodies: [{name: l, frame: 1, envelope: maybe, shapes: [{type: sphere, center: [0, 0, "
+           "0], radius: 0.05}]}]\n",
+       "bad.yaml:4:40: bodies[0].envelope: expected true or false"},
+      {"list as a wrist value",
+       "name: r\njoints: [{name: a, min_deg: -90, max_deg: 90}, {name: b, min_deg: -90, max_deg: "
+       "90}]\n" +
+           cspace + "wrist: {mode: fixed, fixed: {b: [1]}}\n" + body,
+       "bad.yaml:4:33: wrist.fixed.b: expected a number"},
+      {"sequence as a map key",
+       "name: r\njoints: [{name: a, min_deg: -90, max_deg: 90}, {name: b, min_deg: -90, max_deg: "
+       "90}]\n" +
+           cspace + "wrist: {mode: fixed, fixed: {[b]: 1}}\n" + body,
+       "bad.yaml:4:30: wrist.fixed: expected a name"},
+      {"fractional grid dims",
+       "name: r\n" + joints + cspace + body +
+           "reference_grid: {origin: [0, 0, 0], cell: 0.05, dims: [4, 4.5, 4]}\n",
+       "reference_grid.dims[1]: expected an integer"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.what);
+    auto dut = RobotModel::Parse(c.yaml, "bad.yaml");
+    ASSERT_FALSE(dut.ok());
+    EXPECT_EQ(dut.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(dut.status().message().find(c.expect), std::string::npos) << dut.status().message();
+  }
+}
+
+TEST(RobotYaml, SectionsReadOnTheirOwn) {
+  const std::string text =
+      "joints: [{name: a, min_deg: -180, max_deg: 180}, {name: s, type: prismatic, min: 0, "
+      "max: 0.2}]\n"
+      "cspace: {joints: [a], step: [10], periodic: [a]}\n";
+  auto read = [&](auto section) {
+    using T = typename std::decay_t<decltype(section(
+        std::declval<const util::YamlReader&>(), std::declval<const YAML::Node&>()))>::value_type;
+    return util::ReadYaml<T>(text, "s.yaml", section);
+  };
+  auto joints = read([](const util::YamlReader& rd, const YAML::Node& root) {
+    return yaml::ReadJoints(rd, root);
+  });
+  ASSERT_TRUE(joints.ok()) << joints.status();
+  ASSERT_EQ(joints->size(), 2u);
+  EXPECT_EQ((*joints)[1].type, JointType::kPrismatic);
+  EXPECT_DOUBLE_EQ((*joints)[0].min, -std::numbers::pi);
+  auto axes = read([&](const util::YamlReader& rd, const YAML::Node& root) {
+    return yaml::ReadCSpace(rd, root, *joints);
+  });
+  ASSERT_TRUE(axes.ok()) << axes.status();
+  ASSERT_EQ(axes->size(), 1u);
+  EXPECT_TRUE((*axes)[0].periodic);
+  EXPECT_EQ((*axes)[0].cells, 36);
+  auto wrist = read([&](const util::YamlReader& rd, const YAML::Node& root) {
+    return yaml::ReadWrist(rd, root, *joints, 1);
+  });
+  ASSERT_TRUE(wrist.ok()) << wrist.status();
+  EXPECT_EQ(wrist->mode, WristMode::kEnvelope);
+  EXPECT_EQ(wrist->center_frame, 1);
+  EXPECT_EQ(wrist->rest, (std::vector<double>{0.0, 0.0}));
+  auto none = read([](const util::YamlReader& rd, const YAML::Node& root) {
+    return yaml::ReadReferenceGrid(rd, root);
+  });
+  ASSERT_TRUE(none.ok());
+  EXPECT_FALSE(none->has_value());
 }
 
 TEST(Shapes, PointDistances) {

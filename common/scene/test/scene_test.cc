@@ -75,6 +75,24 @@ TEST(Scene, ErrorsNameTheFieldAndLine) {
   EXPECT_NE(neg.status().message().find("objects[0].radius"), std::string::npos) << neg.status();
   EXPECT_FALSE(Scene::Parse("name: a\n", "z.yaml").ok());
   EXPECT_FALSE(Scene::Parse("objects: []\nframe: world\n", "w.yaml").ok());
+  // Unknown keys and wrong types are errors naming file:line:column, not exceptions.
+  auto typo =
+      Scene::Parse("objects:\n  - {type: sphere, centre: [0, 0, 0], radius: 1}\n", "t.yaml");
+  ASSERT_FALSE(typo.ok());
+  EXPECT_NE(typo.status().message().find("t.yaml:2:20: objects[0].centre: unknown field"),
+            std::string::npos)
+      << typo.status();
+  auto listed = Scene::Parse("name: [a]\nobjects: []\n", "l.yaml");
+  ASSERT_FALSE(listed.ok());
+  EXPECT_NE(listed.status().message().find("l.yaml:1:7: scene.name: expected a string"),
+            std::string::npos)
+      << listed.status();
+  auto human = Scene::Parse(
+      "objects:\n  - {type: sphere, center: [0, 0, 0], radius: 1, human: [yes]}\n", "h.yaml");
+  ASSERT_FALSE(human.ok());
+  EXPECT_NE(human.status().message().find("h.yaml:2:57: objects[0].human: expected true or false"),
+            std::string::npos)
+      << human.status();
   EXPECT_FALSE(Scene::Load("/nonexistent/scene.yaml").ok());
 }
 
