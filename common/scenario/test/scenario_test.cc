@@ -11,6 +11,7 @@
 #include "ilot/scenario/cell_simulator.h"
 #include "ilot/scenario/perception_rig.h"
 #include "ilot/scenario/rawlog.h"
+#include "ilot/scenario/scenario_yaml.h"
 
 namespace ilot::scenario {
 namespace {
@@ -293,6 +294,76 @@ TEST(Scenario, ErrorsNameFileLineAndField) {
       std::string(sc.status().message()).find("people[0].script[0].zone: no zone named 'nowhere'"),
       std::string::npos)
       << sc.status().message();
+}
+
+TEST(ScenarioYaml, SectionsReadOnTheirOwn) {
+  auto zone = util::ReadYaml<Zone>(
+      "{name: bench, kind: collaborative, polygon: [[0, 0], [1, 0], [1, 1]], z: [0.5, 1.5]}",
+      "z.yaml", [](const util::YamlReader& rd, const YAML::Node& root) {
+        return yaml::ReadZone(rd, root, "zone");
+      });
+  ASSERT_TRUE(zone.ok()) << zone.status();
+  EXPECT_EQ(zone->kind, ZoneKind::kCollaborative);
+  EXPECT_EQ(zone->polygon_W.size(), 3u);
+  EXPECT_EQ(zone->z_max_m, 1.5);
+  auto bad_zone =
+      util::ReadYaml<Zone>("{name: bench, kind: collaborative, polygon: [[0, 0], [1, x], [1, 1]]}",
+                           "z.yaml", [](const util::YamlReader& rd, const YAML::Node& root) {
+                             return yaml::ReadZone(rd, root, "zone");
+                           });
+  ASSERT_FALSE(bad_zone.ok());
+  EXPECT_NE(bad_zone.status().message().find("z.yaml:1:58: zone.polygon[1]: expected a number"),
+            std::string::npos)
+      << bad_zone.status();
+  // The grid section: base frame as given, cell frame moved into frame 0 by the base offset.
+  const Scenario sc = Small();
+  auto grid_of = [&](const std::string& text) {
+    return util::ReadYaml<grid::WorkspaceGrid>(
+        text, "g.yaml", [&](const util::YamlReader& rd, const YAML::Node& root) {
+          return yaml::ReadGrid(rd, root, sc.robot, sc.X_W0());
+        });
+  };
+  auto base = grid_of("grid: {frame: base, origin: [-1, -1, -1], cell: 0.1, dims: [20, 20, 10]}");
+  ASSERT_TRUE(base.ok()) << base.status();
+  EXPECT_EQ(base->origin_0, Eigen::Vector3d(-1, -1, -1));
+  EXPECT_EQ(base->dims, (std::array<int, 3>{20, 20, 10}));
+  auto cell = grid_of("grid: {origin: [-1, -1, 0], cell: 0.1, dims: [20, 20, 10]}");
+  ASSERT_TRUE(cell.ok()) << cell.status();
+  EXPECT_TRUE(cell->origin_0.isApprox(Eigen::Vector3d(-1, -1, 0) - sc.X_W0().translation()));
+  auto huge = grid_of("grid: {frame: base, origin: [0, 0, 0], cell: 0.1, dims: [1000, 1000, 100]}");
+  ASSERT_FALSE(huge.ok());
+  EXPECT_NE(huge.status().message().find("grid.dims: more than"), std::string::npos)
+      << huge.status();
+  auto listed = grid_of("grid: {frame: [base], origin: [0, 0, 0], cell: 0.1, dims: [1, 1, 1]}");
+  ASSERT_FALSE(listed.ok());
+  EXPECT_NE(listed.status().message().find("g.yaml:1:15: grid.frame: expected a string"),
+            std::string::npos)
+      << listed.status();
+}
+
+TEST(Scenario, TypeErrorsAreStatusesNotExceptions) {
+  struct Case {
+    std::string from, to, expect;
+  };
+  const std::vector<Case> cases = {
+      // A list used as a map key, a list where a name belongs, a string where a number belongs.
+      {"initial: {q1: 0,", "initial: {[q1]: 0,", "robot.initial: expected a name"},
+      {"{name: a, joints:", "{name: [a], joints:", "stations[0].name: expected a string"},
+      {"speed: 1.0, final", "speed: fast, final", "people[0].script[0].speed: expected a number"},
+      {"seed: 5", "seed: [5]", "(top).seed: expected an integer"},
+  };
+  for (const Case& c : cases) {
+    std::string text = SmallYaml();
+    ASSERT_NE(text.find(c.from), std::string::npos) << c.from;
+    text.replace(text.find(c.from), c.from.size(), c.to);
+    const absl::StatusOr<Scenario> sc = Scenario::Parse(text, kFakeSource);
+    ASSERT_FALSE(sc.ok()) << c.to;
+    EXPECT_EQ(sc.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(std::string(sc.status().message()).find(c.expect), std::string::npos)
+        << "got: " << sc.status().message() << "\nwant: " << c.expect;
+    EXPECT_EQ(std::string(sc.status().message()).rfind(std::string(kFakeSource) + ":", 0), 0u)
+        << sc.status().message();
+  }
 }
 
 TEST(CellSimulator, SensorRatesAndJointStates) {
