@@ -191,26 +191,7 @@ TEST(RobotModel, BadFilesGiveClearErrors) {
        "cspace: {joints: [b], step: [10]}\n" +
            body,
        "C-space joints must be the first joints"},
-  };
-  for (const auto& c : cases) {
-    SCOPED_TRACE(c.what);
-    auto dut = RobotModel::Parse(c.yaml, "bad.yaml");
-    ASSERT_FALSE(dut.ok());
-    EXPECT_EQ(dut.status().code(), absl::StatusCode::kInvalidArgument);
-    EXPECT_NE(dut.status().message().find(c.expect), std::string::npos) << dut.status().message();
-    EXPECT_NE(dut.status().message().find("bad.yaml"), std::string::npos);
-  }
-  EXPECT_EQ(RobotModel::Load("robots/does-not-exist.yaml").status().code(),
-            absl::StatusCode::kNotFound);
-}
-
-TEST(RobotModel, TypeErrorsAndUnknownKeysNameFileLineColumn) {
-  const std::string joints =
-      "joints: [{name: a, type: revolute, r: 0.3, min_deg: -90, max_deg: 90}]\n";
-  const std::string cspace = "cspace: {joints: [a], step: [10]}\n";
-  const std::string body =
-      "bodies: [{name: l, frame: 1, shapes: [{type: sphere, center: [0, 0, 0], radius: 0.05}]}]\n";
-  const std::vector<BadCase> cases = {
+      // Unknown keys and values of the wrong kind: file:line:column, never an exception.
       {"typo at the top", "name: r\n" + joints + cspace + body + "refrence_grid: {}\n",
        "bad.yaml:5:1: robot.refrence_grid: unknown field"},
       {"typo in a joint",
@@ -245,7 +226,10 @@ TEST(RobotModel, TypeErrorsAndUnknownKeysNameFileLineColumn) {
     ASSERT_FALSE(dut.ok());
     EXPECT_EQ(dut.status().code(), absl::StatusCode::kInvalidArgument);
     EXPECT_NE(dut.status().message().find(c.expect), std::string::npos) << dut.status().message();
+    EXPECT_NE(dut.status().message().find("bad.yaml"), std::string::npos);
   }
+  EXPECT_EQ(RobotModel::Load("robots/does-not-exist.yaml").status().code(),
+            absl::StatusCode::kNotFound);
 }
 
 TEST(RobotYaml, SectionsReadOnTheirOwn) {
