@@ -5,11 +5,11 @@
 #include <limits>
 
 #include "absl/strings/ascii.h"
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "ilot/npy/npy.h"
+#include "ilot/util/cli.h"
 
 namespace ilot::edt {
 
@@ -17,9 +17,10 @@ absl::StatusOr<std::vector<float>> ParseWeights(const std::string& csv) {
   std::vector<float> out;
   if (csv.empty()) return out;
   for (absl::string_view part : absl::StrSplit(csv, ',')) {
-    float w = 0.0F;
-    if (!absl::SimpleAtof(absl::StripAsciiWhitespace(part), &w) || !(w > 0.0F) ||
-        !std::isfinite(w)) {
+    const absl::StatusOr<double> v =
+        cli::ParseDouble(std::string(absl::StripAsciiWhitespace(part)), "--weights");
+    const float w = v.ok() ? static_cast<float>(*v) : 0.0F;
+    if (!(w > 0.0F) || !std::isfinite(w)) {
       return absl::InvalidArgumentError(
           absl::StrCat("--weights: '", part, "' is not a positive number (in '", csv, "')"));
     }

@@ -4,8 +4,9 @@
 // path for both, so a replay drives perception exactly like the live run.
 // Frame: the grid is robot-centred, axis-aligned in the robot base frame 0 (the LUT's frame;
 // X_W0 = Scenario::X_W0()). Everything the grid sees is expressed in frame 0: the sensor poses
-// (X_0C = X_W0^-1 X_WC), the background, the robot volumes; the grid's "_W" quantities
-// (grid::WorkspaceGrid::origin_W, people's position_W, last_legs_W) are in frame 0. The base must
+// (X_0C = X_W0^-1 X_WC), the background, the robot volumes. The grid is Scenario::grid, whose
+// origin_0 is in frame 0; the perception library calls its one frame W, so what the grid reports
+// with a "_W" suffix (people's position_W, last_legs_W) is in frame 0 too. The base must
 // stand upright (rotated about the vertical only); GridParams::floor_z_m is set to the floor's
 // height in frame 0 (minus the base height), so person heights stay heights above the floor.
 //   auto rig = PerceptionRig::Create(scenario);
