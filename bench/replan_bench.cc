@@ -17,7 +17,6 @@
 #include <string>
 #include <vector>
 
-#include "absl/strings/numbers.h"
 #include "ilot/cspace/cspace_projection.h"
 #include "ilot/lut/lut_file.h"
 #include "ilot/lut/lut_request.h"
@@ -72,12 +71,9 @@ class Walk {
 int RunReplanBench(const ilot::cli::Args& args) {
   const bool quick = ilot::cli::HasFlag(args, "--quick");
   const bool per_frame = ilot::cli::HasFlag(args, "--per-frame");
-  int frames = quick ? 90 : 300;
-  if (auto f = ilot::cli::Flag(args, "--frames");
-      f && (!absl::SimpleAtoi(*f, &frames) || frames < 2)) {
-    std::fprintf(stderr, "replan bench: --frames takes an integer >= 2\n");
-    return 2;
-  }
+  const absl::StatusOr<int> frames_flag = ilot::cli::FlagInt(args, "--frames", quick ? 90 : 300, 2);
+  if (!frames_flag.ok()) return ilot::cli::UsageError("replan bench", frames_flag.status());
+  const int frames = *frames_flag;
   auto robot = ilot::robot::RobotModel::Load("robots/baxter-right.yaml");
   auto scene = ilot::scene::Scene::Load("scenes/baxter-table.yaml");
   if (!robot.ok() || !scene.ok()) {
@@ -95,7 +91,7 @@ int RunReplanBench(const ilot::cli::Args& args) {
   auto src = ilot::cspace::RunSource::Open(lut_path, hash);
   if (!src.ok()) {
     std::fprintf(stderr, "replan bench: building %s (%s)\n", lut_path.c_str(),
-                 ilot::lut::FormatGrid(grid).c_str());
+                 ilot::grid::FormatGrid(grid).c_str());
     std::error_code ec;
     std::filesystem::create_directories(std::filesystem::path(lut_path).parent_path(), ec);
     ilot::lut::BuildOptions o;
@@ -230,7 +226,7 @@ int RunReplanBench(const ilot::cli::Args& args) {
       "\"maps_p99_ms\":%.3f,\"plan_p50_ms\":%.3f,\"plan_p99_ms\":%.3f,\"fuse_p50_ms\":%.3f,"
       "\"voxelize_p50_ms\":%.3f,\"mean_changed_wcells\":%.1f,\"mean_changed_ccells\":%.1f,"
       "\"replans_ok\":%d,\"legs_done\":%d,\"threads\":2,\"lut_build_s\":%.1f}\n",
-      scene->name.c_str(), ilot::lut::FormatGrid(grid).c_str(),
+      scene->name.c_str(), ilot::grid::FormatGrid(grid).c_str(),
       static_cast<long long>(grid.Cells()), static_cast<long long>(g.topology.Cells()), frames,
       Pct(total, 0.5), Pct(total, 0.99), Pct(total, 1.0), Pct(update, 0.5), Pct(update, 0.99),
       Pct(maps_ms, 0.5), Pct(maps_ms, 0.99), Pct(plan, 0.5), Pct(plan, 0.99), Pct(fuse, 0.5),

@@ -104,7 +104,7 @@ struct ScenarioRun {
   Eigen::Vector3d box_lo, box_hi;  // the grid box, frame 0
 
   const ilot::perception::SemanticGrid& grid() const { return rig->grid(); }
-  const ilot::perception::GridSpec& spec() const { return rig->grid().spec(); }
+  const ilot::grid::WorkspaceGrid& spec() const { return rig->grid().spec(); }
   /// (x, y) in frame 0 inside the grid's footprint.
   bool InFootprint(double x, double y) const {
     return x >= box_lo.x() && y >= box_lo.y() && x < box_hi.x() && y < box_hi.y();
@@ -155,9 +155,10 @@ absl::StatusOr<std::unique_ptr<ScenarioRun>> LoadRun(const std::string& name) {
     run->n_rgb += spec_s.kind == SensorKind::kRgb;
     run->n_lidar += spec_s.kind == SensorKind::kLidar;
   }
-  const ilot::perception::GridSpec& spec = run->spec();
-  run->box_lo = spec.origin_W;
-  run->box_hi = run->box_lo + spec.cell_m * Eigen::Vector3d(spec.nx, spec.ny, spec.nz);
+  const ilot::grid::WorkspaceGrid& spec = run->spec();
+  run->box_lo = spec.origin_0;
+  run->box_hi =
+      run->box_lo + spec.cell_m * Eigen::Vector3d(spec.dims[0], spec.dims[1], spec.dims[2]);
   return run;
 }
 
@@ -219,7 +220,7 @@ double OctomapInsert(const ScenarioRun& run,
 // before it (up to 2 cells short) are free; 0xff marks unseen cells.
 void RenderSeenTruth(const ScenarioRun& run, const ilot::sim::Scene& scene,
                      std::vector<std::uint8_t>& truth) {
-  const ilot::perception::GridSpec& spec = run.spec();
+  const ilot::grid::WorkspaceGrid& spec = run.spec();
   std::fill(truth.begin(), truth.end(), 0xff);
   for (const auto& cam : run.truth_cams) {
     ilot::sim::DepthImage depth;
@@ -235,7 +236,7 @@ void RenderSeenTruth(const ScenarioRun& run, const ilot::sim::Scene& scene,
         const Eigen::Vector3d o0 = run.X_0W * cfg.X_WC.translation();
         const Eigen::Vector3d end0 = run.X_0W * (cfg.X_WC * (z * ray));
         const CellLabel l = FromSim(scene.primitives()[static_cast<std::size_t>(pi)].label);
-        if (auto c = spec.IndexOf(end0)) {
+        if (auto c = spec.CellOf(end0)) {
           if (truth[*c] == 0xff || Rank(l) > Rank(static_cast<CellLabel>(truth[*c]))) {
             truth[*c] = static_cast<std::uint8_t>(l);
           }
@@ -243,7 +244,7 @@ void RenderSeenTruth(const ScenarioRun& run, const ilot::sim::Scene& scene,
         if (u % 4 != 0 || v % 4 != 0) continue;  // free space: every 4th ray
         const double len = (end0 - o0).norm(), stop = len - 2.0 * spec.cell_m;
         for (double t = 0.2; t < stop; t += 0.5 * spec.cell_m) {
-          if (auto c = spec.IndexOf(o0 + (end0 - o0) * (t / len)); c && truth[*c] == 0xff) {
+          if (auto c = spec.CellOf(o0 + (end0 - o0) * (t / len)); c && truth[*c] == 0xff) {
             truth[*c] = static_cast<std::uint8_t>(CellLabel::kFree);
           }
         }
@@ -257,11 +258,11 @@ void RenderSeenTruth(const ScenarioRun& run, const ilot::sim::Scene& scene,
 // seen human cells predicted free. Returns the seen cells that are truly human.
 std::vector<std::uint32_t> ScoreSeenCells(const ScenarioRun& run, const ilot::sim::Scene& scene,
                                           const std::vector<std::uint8_t>& truth, Scores& scores) {
-  const ilot::perception::GridSpec& spec = run.spec();
+  const ilot::grid::WorkspaceGrid& spec = run.spec();
   const ilot::perception::GridParams& params = run.grid().params();
   std::vector<std::uint32_t> seen_human;
   int seen_free = 0;
-  for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+  for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
     if (truth[c] == 0xff) continue;
     const int pred = static_cast<int>(run.grid().label(c));
     scores.confusion[truth[c]][static_cast<std::size_t>(pred)] += 1.0;
@@ -275,7 +276,7 @@ std::vector<std::uint32_t> ScoreSeenCells(const ScenarioRun& run, const ilot::si
           : pred == static_cast<int>(CellLabel::kBackground) ? ilot::sim::Label::kBackground
           : pred == static_cast<int>(CellLabel::kHuman)      ? ilot::sim::Label::kHuman
                                                              : ilot::sim::Label::kObstacle;
-      if (scene.FindContaining(run.X_W0 * spec.CellCenter(c), sl, tol) >= 0)
+      if (scene.FindContaining(run.X_W0 * spec.Center(c), sl, tol) >= 0)
         scores.near_ok[static_cast<std::size_t>(pred)] += 1.0;
     }
     if (truth[c] == static_cast<std::uint8_t>(CellLabel::kHuman)) {
@@ -290,12 +291,12 @@ std::vector<std::uint32_t> ScoreSeenCells(const ScenarioRun& run, const ilot::si
 // Human precision against the bodies: the share of all human-labelled cells within 2 cells of a
 // true body.
 void ScoreHumanPrecision(const ScenarioRun& run, const ilot::sim::Scene& scene, Scores& scores) {
-  const ilot::perception::GridSpec& spec = run.spec();
+  const ilot::grid::WorkspaceGrid& spec = run.spec();
   std::size_t labelled = 0, on_body = 0;
-  for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+  for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
     if (run.grid().label(c) != CellLabel::kHuman) continue;
     ++labelled;
-    on_body += scene.FindContaining(run.X_W0 * spec.CellCenter(c), ilot::sim::Label::kHuman,
+    on_body += scene.FindContaining(run.X_W0 * spec.Center(c), ilot::sim::Label::kHuman,
                                     2 * spec.cell_m) >= 0;
   }
   if (labelled > 0) {
@@ -308,10 +309,10 @@ void ScoreHumanPrecision(const ScenarioRun& run, const ilot::sim::Scene& scene, 
 // cell of a capsule) and how many of them are labelled human.
 void ScoreLabelling(const ScenarioRun& run, const ilot::scenario::PersonTruth& p,
                     const std::vector<std::uint32_t>& seen_human, PersonTrack& track) {
-  const ilot::perception::GridSpec& spec = run.spec();
+  const ilot::grid::WorkspaceGrid& spec = run.spec();
   std::size_t mine = 0, mine_human = 0;
   for (std::uint32_t c : seen_human) {
-    const Eigen::Vector3d q = run.X_W0 * spec.CellCenter(c);
+    const Eigen::Vector3d q = run.X_W0 * spec.Center(c);
     bool on = false;
     for (const auto& cap : p.capsules_W) {
       const Eigen::Vector3d ab = cap.b_W - cap.a_W;
@@ -441,8 +442,8 @@ void PrintReport(const ScenarioRun& run, const Scores& scores, double sim_s) {
       "\"labels\":%s,\"human_recall\":%s,\"human_precision\":%s,\"seen_human_cells_free_max\":%d,"
       "\"detection\":{\"precision\":%s,\"recall\":%s,\"matched\":%zu},\"id_switches\":%d,"
       "\"people\":%zu,\"time_to_label_ms\":%s}\n",
-      run.name, run.spec().num_cells(), run.n_tof, run.n_rgb, run.n_lidar, sim_s,
-      scores.feed_ms.size(), Percentile(scores.feed_ms, 0.5), Percentile(scores.feed_ms, 0.9),
+      run.name, run.spec().Cells(), run.n_tof, run.n_rgb, run.n_lidar, sim_s, scores.feed_ms.size(),
+      Percentile(scores.feed_ms, 0.5), Percentile(scores.feed_ms, 0.9),
       scores.octomap_ms.empty() ? "null"
                                 : absl::StrFormat("%.1f", Percentile(scores.octomap_ms, 0.5)),
       LabelsJson(scores),
@@ -466,12 +467,12 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
     std::fprintf(stderr, "scenarios bench: %s\n", run.status().ToString().c_str());
     return 1;
   }
-  const ilot::perception::GridSpec& spec = (*run)->spec();
+  const ilot::grid::WorkspaceGrid& spec = (*run)->spec();
   const double sim_s = quick ? 4.0 : 12.0, dt = 1.0 / (*run)->max_rate;
   const int eval_every = quick ? 3 : 2;
   octomap::OcTree octree(spec.cell_m);
   Scores scores;
-  std::vector<std::uint8_t> truth(spec.num_cells());
+  std::vector<std::uint8_t> truth(spec.Cells());
   const int steps = static_cast<int>(sim_s / dt + 0.5);
   for (int step = 0; step < steps; ++step) {
     FedStep fed;

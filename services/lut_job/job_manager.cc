@@ -16,6 +16,7 @@
 #include "absl/strings/str_format.h"
 #include "ilot/lut/lut_request.h"
 #include "ilot/util/atomic_file.h"
+#include "ilot/util/text_file.h"
 
 namespace ilot::lutjob {
 namespace fs = std::filesystem;
@@ -38,10 +39,7 @@ absl::Status WriteText(const std::string& path, const std::string& text) {
 }
 
 std::string Tail(const std::string& path, size_t n) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  std::string s = ss.str();
+  std::string s = util::ReadTextFile(path).value_or("");
   while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
   return s.size() > n ? s.substr(s.size() - n) : s;
 }
@@ -149,7 +147,7 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
   } else {
     return absl::InvalidArgumentError("no grid given and the robot file has no reference_grid");
   }
-  if (g.Cells() <= 0 || !(g.cell > 0)) return absl::InvalidArgumentError("grid is empty");
+  if (g.Cells() <= 0 || !(g.cell_m > 0)) return absl::InvalidArgumentError("grid is empty");
   if (req.shards < 1 || req.shards > 64) return absl::InvalidArgumentError("shards must be 1..64");
   const std::string hash = lut::ContentHashHex(*robot, g, req.bodies);
 
@@ -196,7 +194,7 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
   if (ec) return fail(absl::InternalError(absl::StrCat("cannot create ", dir, ": ", ec.message())));
   std::vector<std::string> args = options_.worker;
   args.insert(args.end(), {"lut", "build", "--robot", dir + "/robot.yaml", "--grid",
-                           lut::FormatGrid(g), "--threads", "1", "--progress-lines"});
+                           grid::FormatGrid(g), "--threads", "1", "--progress-lines"});
   if (auto st = WriteText(dir + "/robot.yaml", req.robot_yaml); !st.ok()) return fail(st);
   for (size_t i = 0; i < req.part_yaml.size(); ++i) {
     const std::string p = absl::StrCat(dir, "/part", i, ".yaml");
@@ -424,10 +422,9 @@ absl::StatusOr<LutSummary> JobManager::Summarise(const std::string& path) const 
   s.cspace_dims = f->cspace_dims();
   s.runs = f->header().total_runs;
   s.file_bytes = f->file_bytes();
-  std::ifstream side(path + ".json");
-  const std::string text((std::istreambuf_iterator<char>(side)), {});
-  if (auto p = text.find("\"build_seconds\":"); p != std::string::npos) {
-    s.build_seconds = std::atof(text.c_str() + p + 16);
+  // Statistics only: a LUT without (or with a damaged) side file is still served.
+  if (const absl::StatusOr<lut::SideFile> side = lut::ReadSideFile(path); side.ok()) {
+    s.build_seconds = side->build_seconds;
   }
   if (!f->complete()) return absl::DataLossError(path + ": not a complete LUT");
   return s;

@@ -11,6 +11,7 @@
 #include "ilot/scenario/cell_simulator.h"
 #include "ilot/scenario/perception_rig.h"
 #include "ilot/scenario/rawlog.h"
+#include "ilot/scenario/scenario_yaml.h"
 
 namespace ilot::scenario {
 namespace {
@@ -76,11 +77,11 @@ TEST(Scenario, ShippedScenariosLoad) {
     EXPECT_FALSE(sc->background.empty());
     EXPECT_TRUE(sc->cycle.has_value());
     // The robot's initial configuration and every station lie inside the perception grid.
-    const auto spec = GridSpecOf(*sc);
+    const grid::WorkspaceGrid& spec = sc->grid;
     for (const auto& st : sc->stations) {
       const Eigen::Vector3d p =
           (sc->X_W0().inverse() * sc->X_W_R * sc->robot.Flange(st.q)).translation();
-      EXPECT_TRUE(spec.IndexOf(p).has_value())
+      EXPECT_TRUE(spec.CellOf(p).has_value())
           << name << " station " << st.name << " at " << p.transpose();
     }
   }
@@ -96,11 +97,11 @@ TEST(Scenario, GridIsRobotCentred) {
   absl::StatusOr<Scenario> bx = Scenario::Load("scenarios/baxter-table.yaml");
   ASSERT_TRUE(bx.ok()) << bx.status();
   const auto& ref = *bx->robot.reference_grid();
-  EXPECT_EQ(bx->grid.origin_0, ref.origin);
-  EXPECT_EQ(bx->grid.cell_m, ref.cell);
-  EXPECT_EQ(bx->grid.nx, ref.dims[0]);
-  EXPECT_EQ(bx->grid.ny, ref.dims[1]);
-  EXPECT_EQ(bx->grid.nz, ref.dims[2]);
+  EXPECT_EQ(bx->grid.origin_0, ref.origin_0);
+  EXPECT_EQ(bx->grid.cell_m, ref.cell_m);
+  EXPECT_EQ(bx->grid.dims[0], ref.dims[0]);
+  EXPECT_EQ(bx->grid.dims[1], ref.dims[1]);
+  EXPECT_EQ(bx->grid.dims[2], ref.dims[2]);
   EXPECT_TRUE(bx->X_W0().translation().isApprox(Eigen::Vector3d(0.06, -0.26, 0.93), 1e-12));
   // Legacy grids (origin in the cell frame) of an unrotated base are moved into frame 0 ...
   const Scenario small = Small();
@@ -142,7 +143,7 @@ TEST(Scenario, GridIsRobotCentred) {
   const Eigen::Isometry3d X_0W = yawed->X_W0().inverse();
   for (const std::uint32_t c : BackgroundCells(*yawed, spec)) {
     // Every background cell centre is near a background solid in W.
-    EXPECT_GE(yawed->StaticScene().FindContaining((*rig)->X_W0() * spec.CellCenter(c),
+    EXPECT_GE(yawed->StaticScene().FindContaining((*rig)->X_W0() * spec.Center(c),
                                                   sim::Label::kBackground, 2.61 * spec.cell_m),
               0);
   }
@@ -160,11 +161,11 @@ TEST(Scenario, GridIsRobotCentred) {
   ASSERT_FALSE(shapes0.empty());
   EXPECT_TRUE((X_0W * shapesW[0].a).isApprox(shapes0[0].a, 1e-9));
   std::size_t robot_hits = 0, robot_cells = 0;
-  for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+  for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
     if ((*rig)->grid().label(c) != perception::CellLabel::kRobot) continue;
     ++robot_cells;
     for (const auto& cap : RobotCapsules(shapes0)) {
-      const Eigen::Vector3d p = spec.CellCenter(c), ab = cap.b_W - cap.a_W;
+      const Eigen::Vector3d p = spec.Center(c), ab = cap.b_W - cap.a_W;
       const double t = ab.squaredNorm() > 0
                            ? std::clamp((p - cap.a_W).dot(ab) / ab.squaredNorm(), 0.0, 1.0)
                            : 0.0;
@@ -183,11 +184,11 @@ TEST(Scenario, GridIsRobotCentred) {
   ASSERT_FALSE(truth.people.empty());
   EXPECT_TRUE((X_0W * truth.people[0].capsules_W[0].a_W).isApprox(humans0[0].a_W, 1e-12));
   std::size_t occupied = 0, near_person = 0;
-  for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
+  for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
     const auto l = (*rig)->grid().label(c);
     if (l != perception::CellLabel::kObstacle && l != perception::CellLabel::kHuman) continue;
     ++occupied;
-    const Eigen::Vector3d p = spec.CellCenter(c);
+    const Eigen::Vector3d p = spec.Center(c);
     for (const auto& cap : humans0) {
       const Eigen::Vector3d ab = cap.b_W - cap.a_W;
       const double t = ab.squaredNorm() > 0
@@ -293,6 +294,76 @@ TEST(Scenario, ErrorsNameFileLineAndField) {
       std::string(sc.status().message()).find("people[0].script[0].zone: no zone named 'nowhere'"),
       std::string::npos)
       << sc.status().message();
+}
+
+TEST(ScenarioYaml, SectionsReadOnTheirOwn) {
+  auto zone = util::ReadYaml<Zone>(
+      "{name: bench, kind: collaborative, polygon: [[0, 0], [1, 0], [1, 1]], z: [0.5, 1.5]}",
+      "z.yaml", [](const util::YamlReader& rd, const YAML::Node& root) {
+        return yaml::ReadZone(rd, root, "zone");
+      });
+  ASSERT_TRUE(zone.ok()) << zone.status();
+  EXPECT_EQ(zone->kind, ZoneKind::kCollaborative);
+  EXPECT_EQ(zone->polygon_W.size(), 3u);
+  EXPECT_EQ(zone->z_max_m, 1.5);
+  auto bad_zone =
+      util::ReadYaml<Zone>("{name: bench, kind: collaborative, polygon: [[0, 0], [1, x], [1, 1]]}",
+                           "z.yaml", [](const util::YamlReader& rd, const YAML::Node& root) {
+                             return yaml::ReadZone(rd, root, "zone");
+                           });
+  ASSERT_FALSE(bad_zone.ok());
+  EXPECT_NE(bad_zone.status().message().find("z.yaml:1:58: zone.polygon[1]: expected a number"),
+            std::string::npos)
+      << bad_zone.status();
+  // The grid section: base frame as given, cell frame moved into frame 0 by the base offset.
+  const Scenario sc = Small();
+  auto grid_of = [&](const std::string& text) {
+    return util::ReadYaml<grid::WorkspaceGrid>(
+        text, "g.yaml", [&](const util::YamlReader& rd, const YAML::Node& root) {
+          return yaml::ReadGrid(rd, root, sc.robot, sc.X_W0());
+        });
+  };
+  auto base = grid_of("grid: {frame: base, origin: [-1, -1, -1], cell: 0.1, dims: [20, 20, 10]}");
+  ASSERT_TRUE(base.ok()) << base.status();
+  EXPECT_EQ(base->origin_0, Eigen::Vector3d(-1, -1, -1));
+  EXPECT_EQ(base->dims, (std::array<int, 3>{20, 20, 10}));
+  auto cell = grid_of("grid: {origin: [-1, -1, 0], cell: 0.1, dims: [20, 20, 10]}");
+  ASSERT_TRUE(cell.ok()) << cell.status();
+  EXPECT_TRUE(cell->origin_0.isApprox(Eigen::Vector3d(-1, -1, 0) - sc.X_W0().translation()));
+  auto huge = grid_of("grid: {frame: base, origin: [0, 0, 0], cell: 0.1, dims: [1000, 1000, 100]}");
+  ASSERT_FALSE(huge.ok());
+  EXPECT_NE(huge.status().message().find("grid.dims: more than"), std::string::npos)
+      << huge.status();
+  auto listed = grid_of("grid: {frame: [base], origin: [0, 0, 0], cell: 0.1, dims: [1, 1, 1]}");
+  ASSERT_FALSE(listed.ok());
+  EXPECT_NE(listed.status().message().find("g.yaml:1:15: grid.frame: expected a string"),
+            std::string::npos)
+      << listed.status();
+}
+
+TEST(Scenario, TypeErrorsAreStatusesNotExceptions) {
+  struct Case {
+    std::string from, to, expect;
+  };
+  const std::vector<Case> cases = {
+      // A list used as a map key, a list where a name belongs, a string where a number belongs.
+      {"initial: {q1: 0,", "initial: {[q1]: 0,", "robot.initial: expected a name"},
+      {"{name: a, joints:", "{name: [a], joints:", "stations[0].name: expected a string"},
+      {"speed: 1.0, final", "speed: fast, final", "people[0].script[0].speed: expected a number"},
+      {"seed: 5", "seed: [5]", "(top).seed: expected an integer"},
+  };
+  for (const Case& c : cases) {
+    std::string text = SmallYaml();
+    ASSERT_NE(text.find(c.from), std::string::npos) << c.from;
+    text.replace(text.find(c.from), c.from.size(), c.to);
+    const absl::StatusOr<Scenario> sc = Scenario::Parse(text, kFakeSource);
+    ASSERT_FALSE(sc.ok()) << c.to;
+    EXPECT_EQ(sc.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(std::string(sc.status().message()).find(c.expect), std::string::npos)
+        << "got: " << sc.status().message() << "\nwant: " << c.expect;
+    EXPECT_EQ(std::string(sc.status().message()).rfind(std::string(kFakeSource) + ":", 0), 0u)
+        << sc.status().message();
+  }
 }
 
 TEST(CellSimulator, SensorRatesAndJointStates) {

@@ -58,8 +58,8 @@ BuildRequest ScaraRequest(double x0 = -0.6, int shards = 2) {
   std::ifstream robot("robots/abb-irb910sc-2d.yaml");
   r.robot_yaml.assign(std::istreambuf_iterator<char>(robot), {});
   grid::WorkspaceGrid g;
-  g.origin = Eigen::Vector3d(x0, -0.6, -0.2);
-  g.cell = 0.1;
+  g.origin_0 = Eigen::Vector3d(x0, -0.6, -0.2);
+  g.cell_m = 0.1;
   g.dims = {12, 12, 4};
   r.grid = g;
   r.shards = shards;

@@ -4,10 +4,11 @@
 // path for both, so a replay drives perception exactly like the live run.
 // Frame: the grid is robot-centred, axis-aligned in the robot base frame 0 (the LUT's frame;
 // X_W0 = Scenario::X_W0()). Everything the grid sees is expressed in frame 0: the sensor poses
-// (X_0C = X_W0^-1 X_WC), the background, the robot volumes; the grid's "_W" quantities
-// (GridSpec::origin_W, people's position_W, last_legs_W) are in frame 0. The base must stand
-// upright (rotated about the vertical only); GridParams::floor_z_m is set to the floor's height
-// in frame 0 (minus the base height), so person heights stay heights above the floor.
+// (X_0C = X_W0^-1 X_WC), the background, the robot volumes. The grid is Scenario::grid, whose
+// origin_0 is in frame 0; the perception library calls its one frame W, so what the grid reports
+// with a "_W" suffix (people's position_W, last_legs_W) is in frame 0 too. The base must
+// stand upright (rotated about the vertical only); GridParams::floor_z_m is set to the floor's
+// height in frame 0 (minus the base height), so person heights stay heights above the floor.
 //   auto rig = PerceptionRig::Create(scenario);
 //   for (const sensors::SensorBundle& b : sim->Step(0.05)) {
 //     absl::StatusOr<std::optional<perception::GridUpdate>> up = (*rig)->Feed(b);
@@ -27,9 +28,6 @@ namespace ilot::scenario {
 
 struct GroundTruth;  // cell_simulator.h: the rig takes sensor frames, not the simulator
 
-/// Grid spec of the scenario (its `grid` section, robot base frame 0).
-perception::GridSpec GridSpecOf(const Scenario& scenario);
-
 /// Robot collision shapes as perception bounding capsules (cylinders become capsules, boxes a
 /// capsule along their longest axis enclosing them; conservative), in the shapes' frame.
 std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& shapes);
@@ -41,7 +39,7 @@ std::vector<perception::Capsule> HumanCapsules0(const Scenario& scenario, const 
 /// cells of a background solid (default 2.6: surfaces seen at grazing angles thicken by about two
 /// cells, see semantic_grid.h).
 std::vector<std::uint32_t> BackgroundCells(const Scenario& scenario,
-                                           const perception::GridSpec& spec,
+                                           const grid::WorkspaceGrid& spec,
                                            double inflate_cells = 2.6);
 
 class PerceptionRig {
