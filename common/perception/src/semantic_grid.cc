@@ -7,19 +7,22 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/perception/cell_update.h"
 #include "ilot/util/parallel.h"
 
 namespace ilot::perception {
 namespace {
 
-// Per-frame observation bits of a cell: a camera ray passes it clearly (miss), a ray ends in
-// it (hit), it is partly hidden (partial), only the central ray passes it clearly (weak
-// miss), a LiDAR beam passes it (lidar miss; a line, not a footprint).
-constexpr std::uint8_t kMiss = 1, kHit = 2, kPartial = 4, kWeakMiss = 8, kLidarMiss = 16,
-                       kStrongHit = 32;
+using cell::kHit;
+using cell::kLidarMiss;
+using cell::kMiss;
+using cell::kNearHit;
+using cell::kPartial;
+using cell::kPrior;
+using cell::kStrongHit;
+using cell::kWeakMiss;
 constexpr std::uint8_t kBackgroundFlag = 1, kRobotFlag = 2, kPriorObstacleFlag = 4;
 constexpr float kInf = std::numeric_limits<float>::infinity();
-constexpr float kPrior = 0.5f;
 // Cell shards of the camera pass (bands of grid rows), claimed by ParallelFor's threads.
 constexpr int kShards = 8;
 
@@ -168,7 +171,8 @@ int SemanticGrid::AddLidar(const PlanarLidar& lidar) {
   return static_cast<int>(lidars_.size()) - 1;
 }
 
-absl::Status SemanticGrid::SetBackground(const std::vector<std::uint32_t>& cells) {
+absl::Status SemanticGrid::SetBackground(const std::vector<std::uint32_t>& cells,
+                                         const std::vector<std::uint32_t>& margin) {
   if (background_set_ || updated_) {
     return absl::FailedPreconditionError("background is set once, before the first update");
   }
@@ -177,6 +181,15 @@ absl::Status SemanticGrid::SetBackground(const std::vector<std::uint32_t>& cells
       return absl::InvalidArgumentError(absl::StrCat("background cell ", c, " out of range"));
     }
   }
+  std::vector<std::uint8_t> is_bg(spec_.num_cells(), 0);
+  for (std::uint32_t c : cells) is_bg[c] = 1;
+  for (std::uint32_t c : margin) {
+    if (c >= spec_.num_cells() || !is_bg[c]) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("background margin cell ", c, " is not a background cell"));
+    }
+  }
+  background_margin_ = margin;
   for (std::uint32_t c : cells) {
     flags_[c] |= kBackgroundFlag;
     labels_[c] = L(CellLabel::kBackground);
@@ -259,6 +272,9 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
   const int width = cam.model.width, height = cam.model.height;
   const float fr_u = static_cast<float>(cam.model.fx) * cam.footprint_r_m;
   const float fr_v = static_cast<float>(cam.model.fy) * cam.footprint_r_m;
+  // Circumscribed footprint (radius sqrt(3) a / 2) relative to the hit footprint's.
+  const float kCircumscribed =
+      0.8660254f * static_cast<float>(spec_.cell_m) / std::max(cam.footprint_r_m, 1e-6f);
   std::uint8_t* obs = obs_.data();
   const std::uint8_t* flags = flags_.data();
   for (std::size_t q = 0; q < sh.n_pending; ++q) {
@@ -280,7 +296,15 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
     const int u0 = std::max(0, u - du), u1 = std::min(width - 1, u + du);
     const int v0 = std::max(0, v - dv), v1 = std::min(height - 1, v + dv);
     if (!cam.pyramid.AnyInRange(cam.depth, u0, u1, v0, v1, z - h, z + h)) {
-      obs[p.cell] = static_cast<std::uint8_t>(o | kPartial);
+      // No ray provably in the cell; one ending near it (circumscribed footprint, hit depth plus
+      // the free margin) may still be a surface in it: such a cell is never cleared this frame.
+      const int wu = static_cast<int>(fr_u * kCircumscribed / z);
+      const int wv = static_cast<int>(fr_v * kCircumscribed / z);
+      const bool near =
+          cam.pyramid.AnyInRange(cam.depth, std::max(0, u - wu), std::min(width - 1, u + wu),
+                                 std::max(0, v - wv), std::min(height - 1, v + wv),
+                                 z - h - params_.free_margin_m, z + h + params_.free_margin_m);
+      obs[p.cell] = static_cast<std::uint8_t>(o | kPartial | (near ? kNearHit : 0));
       continue;
     }
     if (colour_may_change) {
@@ -457,6 +481,65 @@ void SemanticGrid::LabelHumans() {
   std::sort(human_owner_.begin(), human_owner_.end());
 }
 
+void SemanticGrid::ClaimForPeople() {
+  if (people_.empty() && NewObstacleWindowS() <= 0.0) return;
+  std::vector<std::uint32_t> todo;
+  for (std::uint32_t c : robot_cells_) {
+    if ((obs_[c] & kHit) && next_labels_[c] != L(CellLabel::kHuman)) todo.push_back(c);
+  }
+  // The background margin only for tracked people (seen by the LiDAR, bounded by their reach):
+  // what merely appeared (new_obstacles_human_s) would spread over a table's surface.
+  if (!people_.empty()) {
+    for (std::uint32_t c : background_margin_) {
+      if (obs_[c] & kHit) todo.push_back(c);
+    }
+  }
+  if (todo.empty()) return;
+  std::vector<std::pair<std::uint32_t, int>> claimed;  // (cell, owner) of this round
+  const int rounds = static_cast<int>(std::ceil(params_.robot_margin_m / spec_.cell_m)) + 1;
+  for (int round = 0; round < rounds && !todo.empty(); ++round) {
+    claimed.clear();
+    std::size_t kept = 0;
+    for (std::uint32_t c : todo) {
+      const Eigen::Vector3i ijk = spec_.Coords(c);
+      std::optional<std::uint32_t> from;
+      for (int dk = -1; dk <= 1 && !from; ++dk) {
+        const int k = ijk.z() + dk;
+        if (k < 0 || k >= spec_.nz) continue;
+        for (int dj = -1; dj <= 1 && !from; ++dj) {
+          const int j = ijk.y() + dj;
+          if (j < 0 || j >= spec_.ny) continue;
+          for (int di = -1; di <= 1; ++di) {
+            const int i = ijk.x() + di;
+            if (i < 0 || i >= spec_.nx) continue;
+            const std::uint32_t n = spec_.Index(i, j, k);
+            if (next_labels_[n] == L(CellLabel::kHuman)) {
+              from = n;
+              break;
+            }
+          }
+        }
+      }
+      const int owner = from ? person_of(*from) : -1;
+      if (from && (owner >= 0 || next_labels_[c] == L(CellLabel::kRobot))) {
+        claimed.emplace_back(c, owner);
+      } else {
+        todo[kept++] = c;
+      }
+    }
+    todo.resize(kept);
+    if (claimed.empty()) break;  // claims only spread from the cells claimed last round
+    // Labels change after the round: the result does not depend on the order of the cells.
+    for (const auto& [c, owner] : claimed) {
+      next_labels_[c] = L(CellLabel::kHuman);
+      if (owner < 0) continue;
+      human_owner_.emplace_back(c, owner);
+      for (TrackedPerson& p : people_) p.human_cells += p.id == owner ? 1 : 0;
+    }
+    std::sort(human_owner_.begin(), human_owner_.end());
+  }
+}
+
 double SemanticGrid::NewObstacleWindowS() const {
   if (params_.new_obstacles_human_s >= 0.0) return params_.new_obstacles_human_s;
   return lidars_.empty() ? 5.0 : 0.0;
@@ -481,8 +564,7 @@ void SemanticGrid::LabelNewObstaclesHuman(std::int64_t stamp_ns) {
   });
 }
 
-absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
-  // Validate everything before touching the grid.
+absl::Status SemanticGrid::Validate(const FrameInput& frame) const {
   if (updated_ && frame.stamp_ns < last_stamp_ns_) {
     return absl::InvalidArgumentError(
         absl::StrCat("frame at ", frame.stamp_ns, " ns is older than ", last_stamp_ns_));
@@ -521,17 +603,12 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
       return absl::InvalidArgumentError("non-finite robot volume");
     }
   }
-  const float dt_s =
-      updated_ ? static_cast<float>(static_cast<double>(frame.stamp_ns - last_stamp_ns_) * 1e-9)
-               : 0.0f;
-  if (!updated_) first_stamp_ns_ = frame.stamp_ns;
-  last_stamp_ns_ = frame.stamp_ns;
-  updated_ = true;
+  return absl::OkStatus();
+}
 
-  std::memset(obs_.data(), 0, obs_.size());
-  MarkRobot(frame.robot_W);
-  // Cameras: pyramids, then shards of disjoint cells (each fuses every camera in frame order,
-  // then resolves its partly hidden cells): the same result as one thread, bit for bit.
+void SemanticGrid::FuseCameras(const FrameInput& frame) {
+  // Pyramids, then shards of disjoint cells (each fuses every camera in frame order, then
+  // resolves its partly hidden cells): the same result as one thread, bit for bit.
   const int threads = params_.threads;
   util::ParallelFor(static_cast<std::int64_t>(frame.depth.size()), threads, [&](std::int64_t k) {
     const DepthFrame& d = frame.depth[static_cast<std::size_t>(k)];
@@ -543,46 +620,37 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
     for (const DepthFrame& d : frame.depth)
       ResolvePartial(*cameras_[d.camera], static_cast<std::size_t>(shard));
   });
+}
+
+bool SemanticGrid::VetoesLeg(const Eigen::Vector3d& p_W) const {
+  if (const auto c = spec_.IndexOf(p_W); c && (flags_[*c] & (kBackgroundFlag | kRobotFlag)) != 0)
+    return true;
+  constexpr double kLegColumnM = 0.8;
+  const double a = spec_.cell_m;
+  const Eigen::Vector3d q = (p_W - spec_.origin_W) / a;
+  const int i = static_cast<int>(std::floor(q.x())), j = static_cast<int>(std::floor(q.y()));
+  if (i < 0 || j < 0 || i >= spec_.nx || j >= spec_.ny) return false;
+  const int k0 = std::max(0, static_cast<int>(std::floor(q.z())));
+  const int k1 = std::min(spec_.nz - 1, static_cast<int>(std::floor(q.z() + kLegColumnM / a)));
+  for (int k = k0; k <= k1; ++k) {
+    if (flags_[spec_.Index(i, j, k)] & kBackgroundFlag) return true;
+  }
+  return false;
+}
+
+std::vector<LegDetection> SemanticGrid::FuseLidarsAndDetectLegs(const FrameInput& frame) {
   std::vector<LegDetection> detections;
   for (const LidarFrame& l : frame.lidar) {
     const PlanarLidar& lidar = lidars_[l.lidar];
     FuseLidar(lidar, l.ranges_m);
-    // A leg candidate is vetoed on robot cells at its point, and on background anywhere in its
-    // column up to kLegColumnM above the scan plane: table legs and machine feet, also when
-    // the scan plane lies below the grid (a grid that starts above the floor).
-    auto reject = [this](const Eigen::Vector3d& p_W) {
-      if (const auto c = spec_.IndexOf(p_W);
-          c && (flags_[*c] & (kBackgroundFlag | kRobotFlag)) != 0)
-        return true;
-      constexpr double kLegColumnM = 0.8;
-      const double a = spec_.cell_m;
-      const Eigen::Vector3d q = (p_W - spec_.origin_W) / a;
-      const int i = static_cast<int>(std::floor(q.x())), j = static_cast<int>(std::floor(q.y()));
-      if (i < 0 || j < 0 || i >= spec_.nx || j >= spec_.ny) return false;
-      const int k0 = std::max(0, static_cast<int>(std::floor(q.z())));
-      const int k1 = std::min(spec_.nz - 1, static_cast<int>(std::floor(q.z() + kLegColumnM / a)));
-      for (int k = k0; k <= k1; ++k) {
-        if (flags_[spec_.Index(i, j, k)] & kBackgroundFlag) return true;
-      }
-      return false;
-    };
-    std::vector<LegDetection> d = detector_.Detect(lidar, l.ranges_m, reject);
+    std::vector<LegDetection> d = detector_.Detect(
+        lidar, l.ranges_m, [this](const Eigen::Vector3d& p_W) { return VetoesLeg(p_W); });
     detections.insert(detections.end(), d.begin(), d.end());
   }
+  return detections;
+}
 
-  // One pass over the cells: occupancy, knowledge, base label.
-  const float inc = params_.hit_increment, dec = params_.miss_decrement;
-  const float loss = params_.knowledge_loss_per_s * dt_s;
-  const float kthr = params_.knowledge_threshold;
-  const float partial_loss = params_.partial_knowledge_loss;
-  const float othr = params_.occupied_threshold, fthr = params_.free_threshold;
-  const std::size_t n = spec_.num_cells();
-  const std::uint8_t* obs = obs_.data();
-  const std::uint8_t* flags = flags_.data();
-  float* occ_p = occ_.data();
-  float* know_p = know_.data();
-  std::uint8_t* next = next_labels_.data();
-  // Columns within some person's reach (people of the previous update).
+void SemanticGrid::MarkReachColumns() {
   const std::size_t n_col = static_cast<std::size_t>(spec_.nx) * spec_.ny;
   reach_col_.assign(n_col, 0);
   const double reach2 = params_.person_reach_radius_m * params_.person_reach_radius_m;
@@ -599,10 +667,27 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
       }
     }
   }
+}
+
+void SemanticGrid::UpdateCells(float dt_s) {
+  const cell::Rule rule{.hit_increment = params_.hit_increment,
+                        .miss_decrement = params_.miss_decrement,
+                        .loss = params_.knowledge_loss_per_s * dt_s,
+                        .partial_loss = params_.partial_knowledge_loss,
+                        .knowledge_threshold = params_.knowledge_threshold,
+                        .occupied_threshold = params_.occupied_threshold,
+                        .free_threshold = params_.free_threshold};
+  const std::size_t n = spec_.num_cells();
+  const std::size_t n_col = static_cast<std::size_t>(spec_.nx) * spec_.ny;
+  const std::uint8_t* obs = obs_.data();
+  std::uint8_t* flags = flags_.data();
+  float* occ_p = occ_.data();
+  float* know_p = know_.data();
+  std::uint8_t* next = next_labels_.data();
+  const std::uint8_t* reach = reach_col_.data();
   const bool mark_prior = params_.grow_only_into_new_obstacles;
-  std::uint8_t* flags_w = flags_.data();
   // Cells are independent here: kShards index ranges in parallel.
-  util::ParallelFor(kShards, threads, [&](std::int64_t shard) {
+  util::ParallelFor(kShards, params_.threads, [&](std::int64_t shard) {
     const std::size_t begin = n * static_cast<std::size_t>(shard) / kShards;
     const std::size_t end = n * static_cast<std::size_t>(shard + 1) / kShards;
     std::size_t col = begin % n_col;
@@ -612,71 +697,76 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
         next[i] = L(CellLabel::kBackground);
         continue;
       }
-      const std::uint8_t o = obs[i];
-      float occ = occ_p[i], know = know_p[i];
-      // A hit in any sensor wins. An occupied cell is cleared only by a clear camera miss, or
-      // by a LiDAR beam when no camera sees it partly; weak misses only refresh unoccupied cells.
-      const bool occupied = occ >= othr;
-      const bool clear =
-          (o & kMiss) || (o & kWeakMiss) || ((o & kLidarMiss) && !(occupied && (o & kPartial)));
-      if ((o & kHit) && !(o & kStrongHit) && (o & kMiss)) {
-        // Only the nearest surface of a (coarse) window lies in the cell while another camera
-        // sees clearly through it: an occupied cell stays so, a free one turns unknown.
-        occ = std::max(occ, kPrior);
-        know = 1.0f;
-      } else if (o & kHit) {
-        occ = std::min(1.0f, occ + inc);
-        know = 1.0f;
-      } else if (clear) {
-        occ = std::max(0.0f, occ - dec);
-        know = 1.0f;
-      } else if ((o & kPartial)) {
-        know = std::max(0.0f, know - std::max(loss, partial_loss));
-      } else {
-        know = std::max(0.0f, know - loss);
-      }
-      std::uint8_t lab;
-      if (fl & kRobotFlag) {
-        occ = kPrior;
-        know = 1.0f;
-        lab = L(CellLabel::kRobot);
-      } else if (know < kthr) {
-        lab = L(CellLabel::kUnknown);
-      } else if (occ >= othr) {
-        lab = L(CellLabel::kObstacle);
-      } else if (occ <= fthr) {
-        lab = L(CellLabel::kFree);
-      } else {
-        lab = L(CellLabel::kUnknown);
-      }
-      occ_p[i] = occ;
-      know_p[i] = know;
+      cell::State st{occ_p[i], know_p[i]};
+      const std::uint8_t lab = L(cell::Step(obs[i], (fl & kRobotFlag) != 0, rule, st));
+      occ_p[i] = st.occupancy;
+      know_p[i] = st.knowledge;
       next[i] = lab;
       if (mark_prior) {
         if (lab != L(CellLabel::kObstacle)) {
-          flags_w[i] = static_cast<std::uint8_t>(fl & ~kPriorObstacleFlag);
-        } else if (!reach_col_[col]) {
-          flags_w[i] = static_cast<std::uint8_t>(fl | kPriorObstacleFlag);
+          flags[i] = static_cast<std::uint8_t>(fl & ~kPriorObstacleFlag);
+        } else if (!reach[col]) {
+          flags[i] = static_cast<std::uint8_t>(fl | kPriorObstacleFlag);
         }
       }
     }
   });
+}
+
+absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
+  // Validate everything before touching the grid.
+  if (absl::Status st = Validate(frame); !st.ok()) return st;
+  const float dt_s =
+      updated_ ? static_cast<float>(static_cast<double>(frame.stamp_ns - last_stamp_ns_) * 1e-9)
+               : 0.0f;
+  if (!updated_) first_stamp_ns_ = frame.stamp_ns;
+  last_stamp_ns_ = frame.stamp_ns;
+  updated_ = true;
+
+  std::memset(obs_.data(), 0, obs_.size());
+  MarkRobot(frame.robot_W);
+  FuseCameras(frame);
+  const std::vector<LegDetection> detections = FuseLidarsAndDetectLegs(frame);
+  MarkReachColumns();
+  UpdateCells(dt_s);
 
   tracker_.Update(static_cast<double>(frame.stamp_ns) * 1e-9, detections);
   people_ = tracker_.people();
   LabelHumans();
   if (NewObstacleWindowS() > 0.0) LabelNewObstaclesHuman(frame.stamp_ns);
+  ClaimForPeople();
 
   GridUpdate out;
   out.stamp_ns = frame.stamp_ns;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (next[i] != labels_[i]) {
-      out.changes.push_back({static_cast<std::uint32_t>(i), static_cast<CellLabel>(next[i])});
-    }
-  }
+  cell::AppendChanges(labels_, next_labels_, &out.changes);
   labels_.swap(next_labels_);
   out.people = people_;
   return out;
 }
+
+namespace cell {
+
+void AppendChanges(std::span<const std::uint8_t> before, std::span<const std::uint8_t> after,
+                   std::vector<CellChange>* out) {
+  const std::size_t n = std::min(before.size(), after.size());
+  std::size_t i = 0;
+  // Eight cells at a time: most of the grid does not change.
+  for (; i + 8 <= n; i += 8) {
+    std::uint64_t x, y;
+    std::memcpy(&x, before.data() + i, 8);
+    std::memcpy(&y, after.data() + i, 8);
+    if (x == y) continue;
+    for (std::size_t k = i; k < i + 8; ++k) {
+      if (before[k] != after[k])
+        out->push_back({static_cast<std::uint32_t>(k), static_cast<CellLabel>(after[k])});
+    }
+  }
+  for (; i < n; ++i) {
+    if (before[i] != after[i])
+      out->push_back({static_cast<std::uint32_t>(i), static_cast<CellLabel>(after[i])});
+  }
+}
+
+}  // namespace cell
 
 }  // namespace ilot::perception

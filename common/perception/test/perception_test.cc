@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <random>
 
+#include "ilot/perception/cell_update.h"
 #include "ilot/perception/depth_pyramid.h"
 #include "ilot/perception/grid_export.h"
 #include "ilot/perception/people.h"
@@ -212,6 +213,143 @@ TEST(SemanticGrid, OccludedSpaceReturnsToUnknownAfterAging) {
   EXPECT_EQ(rig.At3(hidden.x(), hidden.y(), hidden.z()), CellLabel::kFree);
 }
 
+TEST(CellStep, HitWinsRobotIsRobotMissesClear) {
+  const cell::Rule rule;
+  cell::State s{0.0f, 1.0f};
+  EXPECT_EQ(cell::Step(cell::kHit | cell::kStrongHit | cell::kMiss, false, rule, s),
+            CellLabel::kObstacle);
+  EXPECT_EQ(cell::Step(cell::kHit, true, rule, s), CellLabel::kRobot);
+  EXPECT_FLOAT_EQ(s.occupancy, cell::kPrior);
+  s = {1.0f, 1.0f};
+  EXPECT_EQ(cell::Step(cell::kMiss, false, rule, s), CellLabel::kUnknown);  // 0.5
+  EXPECT_EQ(cell::Step(cell::kMiss, false, rule, s), CellLabel::kFree);
+  // A LiDAR beam does not clear an occupied cell a camera sees partly.
+  s = {1.0f, 1.0f};
+  EXPECT_NE(cell::Step(cell::kLidarMiss | cell::kPartial, false, rule, s), CellLabel::kFree);
+  EXPECT_FLOAT_EQ(s.occupancy, 1.0f);
+}
+
+// The baxter-table-wander case (ilot-bench perception, seen_human_cells_free_max 1): a person
+// walks into free cells at the edge of one camera's view; that camera sees a cell partly hidden
+// with the ray that ends on the person near it, the other camera sees through the rest of it.
+// Before: cleared (free). Now: held unknown while it may hold a surface.
+TEST(CellStep, PartlyHiddenCellWithARayNearItIsNeverCleared) {
+  const cell::Rule rule;
+  for (const std::uint8_t clear : {cell::kMiss, cell::kWeakMiss, cell::kLidarMiss}) {
+    cell::State s{0.0f, 1.0f};
+    EXPECT_EQ(cell::Step(clear | cell::kPartial | cell::kNearHit, false, rule, s),
+              CellLabel::kUnknown)
+        << int{clear};
+    s = {1.0f, 1.0f};
+    EXPECT_NE(cell::Step(clear | cell::kPartial | cell::kNearHit, false, rule, s), CellLabel::kFree)
+        << int{clear};
+    // Partly hidden with no ray near it: what the other sensor sees through is free.
+    s = {0.0f, 1.0f};
+    EXPECT_EQ(cell::Step(clear | cell::kPartial, false, rule, s), CellLabel::kFree) << int{clear};
+  }
+}
+
+TEST(CellStep, AppendChangesEqualsTheNaiveDiff) {
+  std::mt19937 rng(5);
+  for (const std::size_t n : {0u, 7u, 8u, 1001u}) {
+    std::vector<std::uint8_t> a(n), b(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      a[i] = static_cast<std::uint8_t>(rng() % 6);
+      b[i] = rng() % 10 == 0 ? static_cast<std::uint8_t>(rng() % 6) : a[i];
+    }
+    std::vector<CellChange> want, got;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (a[i] != b[i]) want.push_back({static_cast<std::uint32_t>(i), CellLabel(b[i])});
+    }
+    cell::AppendChanges(a, b, &got);
+    EXPECT_EQ(got, want) << n;
+  }
+}
+
+TEST(SemanticGrid, ValidateAndLegVetoAreTheirOwnSteps) {
+  Rig rig;
+  rig.base.AddBox(At(1.5, 0.5, 0.35), {0.03, 0.03, 0.35}, Label::kBackground, {90, 90, 90});
+  rig.LoadBackground(rig.base);
+  FrameInput bad;
+  bad.depth.push_back({3, {}, nullptr});
+  EXPECT_EQ(rig.grid->Validate(bad).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(rig.grid->Validate(FrameInput{}).ok());
+  EXPECT_TRUE(rig.grid->VetoesLeg({1.5, 0.5, 0.21})) << "a background leg";
+  EXPECT_FALSE(rig.grid->VetoesLeg({1.5, -0.5, 0.21}));
+}
+
+// Cells where a noise-free camera ray ends on a person, by grid label.
+std::array<std::size_t, 6> SeenHumanLabels(const Rig& rig, const sim::Scene& scene) {
+  std::array<std::size_t, 6> out{};
+  std::vector<std::uint8_t> done(rig.spec.num_cells(), 0);
+  for (const auto& cam : rig.cams) {
+    sim::DepthImage truth;
+    std::vector<int> prim;
+    cam.RenderTruth(scene, &truth, &prim);
+    const auto& K = cam.config().K;
+    for (int v = 0; v < K.height; ++v) {
+      for (int u = 0; u < K.width; ++u) {
+        const int pi = prim[static_cast<std::size_t>(v) * K.width + u];
+        if (pi < 0 || scene.primitives()[pi].label != Label::kHuman) continue;
+        const double z = truth.at(u, v);
+        const auto cell = rig.spec.IndexOf(
+            cam.config().X_WC * Eigen::Vector3d((u - K.cu) / K.fx * z, (v - K.cv) / K.fy * z, z));
+        if (!cell || done[*cell]) continue;
+        done[*cell] = 1;
+        ++out[static_cast<std::size_t>(rig.grid->label(*cell))];
+      }
+    }
+  }
+  return out;
+}
+
+// A person stands with an arm in the robot's margin and beside a background block: the cells
+// the cameras see on them are human, not robot or background (before: robot and background);
+// the robot's own cells away from the person stay robot.
+TEST(SemanticGrid, APersonNextToTheRobotOrTheBackgroundIsHuman) {
+  Rig rig(/*two_cameras=*/true);
+  rig.base.AddBox(At(1.6, -0.42, 0.5), {0.1, 0.1, 0.5}, Label::kBackground, {90, 90, 90});
+  std::vector<std::uint32_t> bg, margin;
+  for (std::uint32_t c = 0; c < rig.spec.num_cells(); ++c) {
+    const Eigen::Vector3d p = rig.spec.CellCenter(c);
+    if (rig.base.FindContaining(p, Label::kBackground, 2.6 * rig.spec.cell_m) < 0) continue;
+    bg.push_back(c);
+    if (rig.base.FindContaining(p, Label::kBackground, 0.87 * rig.spec.cell_m) < 0)
+      margin.push_back(c);
+  }
+  ASSERT_TRUE(rig.grid->SetBackground(bg, margin).ok());
+  const std::vector<Capsule> robot{{{1.6, 0.33, 0.6}, {1.6, 0.33, 1.6}, 0.06}};
+  sim::Scene scene = rig.base;
+  for (const auto& c : robot) scene.AddCapsule(c.a_W, c.b_W, c.radius_m, Label::kRobot, {});
+  sim::AddHuman(&scene, {.position_W = {1.6, -0.1}, .heading_rad = M_PI}, 0, {40, 90, 200});
+  std::array<std::size_t, 6> seen{};
+  std::vector<std::uint8_t> in_margin(rig.spec.num_cells(), 0);
+  for (std::uint32_t c : margin) in_margin[c] = 1;
+  for (int f = 0; f < 6; ++f) {
+    const GridUpdate up = rig.Step(scene, 0.1, robot);
+    if (up.people.empty()) continue;
+    seen = SeenHumanLabels(rig, scene);
+    // The scene exercises both: seen body cells inside the robot's volume with its margin (all
+    // robot before) and in the background margin (all background before).
+    std::size_t in_robot = 0, in_bg_margin = 0;
+    for (std::uint32_t c = 0; c < rig.spec.num_cells(); ++c) {
+      if (rig.grid->label(c) != CellLabel::kHuman) continue;
+      const Eigen::Vector3d p = rig.spec.CellCenter(c);
+      in_robot += scene.FindContaining(p, Label::kRobot, rig.grid->params().robot_margin_m) >= 0;
+      in_bg_margin += in_margin[c];
+    }
+    EXPECT_GT(in_robot, 20u) << "frame " << f;
+    EXPECT_GT(in_bg_margin, 100u) << "frame " << f;
+    EXPECT_EQ(seen[static_cast<std::size_t>(CellLabel::kRobot)], 0u) << "frame " << f;
+    EXPECT_EQ(seen[static_cast<std::size_t>(CellLabel::kFree)], 0u) << "frame " << f;
+  }
+  EXPECT_GT(seen[static_cast<std::size_t>(CellLabel::kHuman)], 500u);
+  // Measured 70 of 1400 (5 %): body cells touching the block (within half a cell diagonal).
+  EXPECT_LE(seen[static_cast<std::size_t>(CellLabel::kBackground)],
+            seen[static_cast<std::size_t>(CellLabel::kHuman)] / 15);
+  EXPECT_EQ(rig.At3(1.6, 0.33, 1.5), CellLabel::kRobot) << "the robot's top, away from the arm";
+}
+
 TEST(SemanticGrid, RobotCapsulesAreRobotNeverObstacle) {
   Rig rig;
   sim::Scene scene = rig.base;
@@ -416,8 +554,7 @@ TEST(SemanticGrid, SeenHumanCellsAreNeverFree) {
     EXPECT_GE(static_cast<double>(seen_human), 0.94 * static_cast<double>(seen)) << "frame " << f;
   }
   EXPECT_GE(tracked_frames, 10);
-  // Known residual: one free seen cell in one untracked frame (measured), not more.
-  EXPECT_LE(free_total, 1u);
+  EXPECT_EQ(free_total, 0u) << "also in the untracked frames";
 }
 
 // A person walks up to a box that was there before and reaches into it: the box does not

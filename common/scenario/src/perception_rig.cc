@@ -1,6 +1,8 @@
 #include "ilot/scenario/perception_rig.h"
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 
 #include "absl/strings/str_format.h"
 
@@ -107,10 +109,13 @@ absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
       }
     }
   }
-  if (absl::Status st = rig->grid_->SetBackground(BackgroundCells(scenario, rig->grid_->spec()));
-      !st.ok()) {
-    return st;
-  }
+  // The cells touching a solid (centre within half a cell diagonal) are background proper; the
+  // rest of the inflation is margin, which a person's cells may take.
+  const std::vector<std::uint32_t> bg = BackgroundCells(scenario, rig->grid_->spec());
+  const std::vector<std::uint32_t> core = BackgroundCells(scenario, rig->grid_->spec(), 0.87);
+  std::vector<std::uint32_t> margin;
+  std::set_difference(bg.begin(), bg.end(), core.begin(), core.end(), std::back_inserter(margin));
+  if (absl::Status st = rig->grid_->SetBackground(bg, margin); !st.ok()) return st;
   return rig;
 }
 

@@ -10,15 +10,20 @@
 //   z - h <= c <= z + h  or  z - h <= min <= z + h  -> a ray ends in the cell: hit
 //   else min > z + h + margin  or  c > z + h + margin -> rays pass the cell: miss
 //   else min < z - h <= max -> partly hidden, cannot tell: knowledge drops by
-//                              partial_knowledge_loss (so it turns unknown, never stays free)
+//                              partial_knowledge_loss (so it turns unknown, never stays free);
+//                              when a ray of the circumscribed footprint ends near the cell
+//                              (z +- (h + margin)), another sensor's miss does not clear it
+//                              either (it turns unknown: a surface may lie in it)
 //   otherwise                                       -> hidden: not observed (knowledge ages)
-// Hits win over misses across sensors. The window is up to 2x the footprint, so surfaces
-// seen at grazing angles thicken by about a cell toward the camera (conservative: a silhouette
-// rim is never cleared); background near-surface cells should be part of the background.
-// with h = hit_half_depth_factor * a. LiDAR beams mark cells before the return free and the
-// return cell occupied. Robot volumes (inflated) are labelled robot, never obstacle. People
-// from leg detection seed a region growing through contiguous obstacle cells inside each
-// person's reach cylinder. Not thread-safe: one Update at a time (which itself runs the camera
+// Hits win over misses across sensors (cell_update.h: the per-cell state machine). The window is up
+// to 2x the footprint, so surfaces seen at grazing angles thicken by about a cell toward the camera
+// (conservative: a silhouette rim is never cleared); background near-surface cells should be part
+// of the background. with h = hit_half_depth_factor * a. LiDAR beams mark cells before the return
+// free and the return cell occupied. Robot volumes (inflated by robot_margin_m) are labelled robot,
+// never obstacle. People from leg detection seed a region growing through contiguous obstacle cells
+// inside each person's reach cylinder; then hit cells of the robot volumes (any person) and of
+// the background margin (tracked people) next to a person's cells become theirs: a cell both
+// robot and human is human. Not thread-safe: one Update at a time (which itself runs the camera
 // and cell passes on GridParams::threads threads).
 #pragma once
 #include <Eigen/Core>
@@ -66,7 +71,10 @@ struct GridParams {
   float knowledge_threshold = 0.5f;
   float knowledge_loss_per_s = 1.0f;    ///< unobserved cells lose this much knowledge per second
   float partial_knowledge_loss = 0.6f;  ///< per frame, for partly hidden, ambiguous cells
-  double robot_margin_m = 0.08;         ///< >= 2 cells: grazing surfaces thicken by ~2 cells
+  /// Cells whose centre lies within the robot's volumes inflated by this are robot (never
+  /// obstacle: C-space treats them as free), unless a ray ends in them next to a person's cells
+  /// (then they are human, see ClaimForPeople). >= 2 cells: grazing surfaces thicken by ~2 cells.
+  double robot_margin_m = 0.08;
   double person_seed_radius_m = 0.3;
   /// A tracked person with at least this many fresh (not prior-obstacle) cells in the seed disc
   /// at least person_support_min_height_m above the floor (a torso, a head: not a cart) is
@@ -111,7 +119,11 @@ class SemanticGrid {
 
   /// Marks cells as immutable background. @pre called at most once, before Update;
   /// returns FailedPrecondition otherwise, InvalidArgument for an out-of-range index.
-  absl::Status SetBackground(const std::vector<std::uint32_t>& cells);
+  /// `margin` (optional, a subset of `cells`): the background cells that only pad a solid (the
+  /// inflation for surfaces that thicken at grazing angles); a person's cells extend into them
+  /// where a ray ends there (a hand on a table is human, not background).
+  absl::Status SetBackground(const std::vector<std::uint32_t>& cells,
+                             const std::vector<std::uint32_t>& margin = {});
 
   /// Fuses one set of frames. Returns InvalidArgument (grid untouched) for an unknown
   /// sensor id, a camera given twice, a wrong image/scan size, non-finite robot volumes, or a
@@ -132,15 +144,36 @@ class SemanticGrid {
   const std::vector<TrackedPerson>& people() const { return people_; }
   const std::vector<Eigen::Vector2d>& last_legs_W() const { return detector_.last_legs(); }
 
+  /// The checks of Update: OK when `frame` would be accepted (see Update), without touching the
+  /// grid.
+  absl::Status Validate(const FrameInput& frame) const;
+  /// The leg veto of the people detector: true when a leg candidate at p_W lies on a robot cell
+  /// of the last update, or on background anywhere in its column up to 0.8 m above it (table
+  /// legs and machine feet, also when the scan plane lies below the grid).
+  bool VetoesLeg(const Eigen::Vector3d& p_W) const;
+
  private:
   struct CameraState;
   void PrepareCamera(CameraState& cam, const DepthFrame& frame);
   void FuseCamera(CameraState& cam, std::size_t shard);
   void ResolvePartial(CameraState& cam, std::size_t shard);
+  /// Every camera of the frame into obs_ (pyramids, then shards of disjoint cells).
+  void FuseCameras(const FrameInput& frame);
   void FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m);
+  /// Every LiDAR of the frame into obs_; returns the leg detections (VetoesLeg applied).
+  std::vector<LegDetection> FuseLidarsAndDetectLegs(const FrameInput& frame);
   void MarkRobot(const std::vector<Capsule>& robot_W);
+  /// reach_col_: the (i, j) columns within some person's reach (people of the last update).
+  void MarkReachColumns();
+  /// The per-cell state machine (cell::Step) over every cell: occ_, know_, next_labels_ (base
+  /// labels) and the prior-obstacle flags.
+  void UpdateCells(float dt_s);
   void LabelHumans();
   void LabelNewObstaclesHuman(std::int64_t stamp_ns);
+  /// Cells a ray ends in this frame, inside the robot volumes or the background margin, next to
+  /// a person's cells (up to robot_margin_m deep) become that person's: a cell both robot and
+  /// human is human, a hand on a table is human.
+  void ClaimForPeople();
   double NewObstacleWindowS() const;
 
   GridSpec spec_;
@@ -154,6 +187,7 @@ class SemanticGrid {
   std::vector<Rgb8> colour_;
   std::vector<std::uint8_t> reach_col_;  // per (i, j) column: within a person's reach
   std::vector<std::uint32_t> robot_cells_;
+  std::vector<std::uint32_t> background_margin_;
   std::vector<std::uint32_t> visit_stamp_;
   std::uint32_t stamp_counter_ = 0;
   std::vector<std::pair<std::uint32_t, int>> human_owner_;  // sorted (cell, person id)
