@@ -1,10 +1,11 @@
-// ilot-bench perception [--quick] [--out DIR]: the thesis Baxter cell (table in front of the
-// robot, a person walking in, facing the robot and reaching over the table; LiDAR at 21 cm,
-// two 640x480 ToF cameras above and behind the robot), simulated by ilot::sim and fused by
-// ilot::perception::SemanticGrid (81x81x61 cells of 2.5 cm). Per scenario one JSON line:
-// update time (median, p90) vs OctoMap insertPointCloud on the same depth frames (same 2.5 cm,
-// points bounded to the grid), human cell recall/precision vs simulator ground truth, frames
-// until an entering person is labelled, id switches. Writes PNG/.ot renders of the last grid.
+// ilot-bench perception [--quick] [--out DIR] [--scenario NAME] [--no-octomap]: the thesis Baxter
+// cell (table in front of the robot, a person walking in, facing the robot and reaching over the
+// table; LiDAR at 21 cm, two 640x480 ToF cameras above and behind the robot), simulated by
+// ilot::sim and fused by ilot::perception::SemanticGrid (81x81x61 cells of 2.5 cm). Per scenario
+// one JSON line: update time (median, p90) vs OctoMap insertPointCloud on the same depth frames
+// (same 2.5 cm, points bounded to the grid), human cell recall/precision vs simulator ground truth,
+// frames until an entering person is labelled, id switches. Writes PNG/.ot renders of the last
+// grid.
 #include <octomap/OcTree.h>
 
 #include <algorithm>
@@ -100,7 +101,7 @@ struct Result {
   double seen_share_sum[6] = {0, 0, 0, 0, 0, 0};
 };
 
-int RunScenario(const std::string& name, bool quick, const std::string& out_dir) {
+int RunScenario(const std::string& name, bool quick, bool octomap, const std::string& out_dir) {
   const GridSpec spec = GridSpec::Thesis({0.0, -1.0125, 0.0});
   // The grid under test (GridParams' default threads) and a one-thread twin fed the same
   // frames: the thread speedup measured in the same run.
@@ -133,13 +134,16 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
   }
 
   // Background: cells of background primitives grown by 2.6 cells (grazing thickening).
-  std::vector<std::uint32_t> bg;
+  // Beyond half a cell diagonal of a solid the background is margin (a person's cells may take it).
+  std::vector<std::uint32_t> bg, margin;
   for (std::uint32_t c = 0; c < spec.num_cells(); ++c) {
     if (base.FindContaining(spec.CellCenter(c), Label::kBackground, 2.6 * spec.cell_m) >= 0) {
       bg.push_back(c);
+      if (base.FindContaining(spec.CellCenter(c), Label::kBackground, 0.87 * spec.cell_m) < 0)
+        margin.push_back(c);
     }
   }
-  if (!grid.SetBackground(bg).ok() || !single.SetBackground(bg).ok()) return 1;
+  if (!grid.SetBackground(bg, margin).ok() || !single.SetBackground(bg, margin).ok()) return 1;
 
   // The person.
   std::unique_ptr<ilot::sim::Behaviour> person;
@@ -203,7 +207,7 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
     res.changes_sum += up->changes.size();
 
     // OctoMap on the same frames.
-    if (f % octomap_every == octomap_every - 1) {
+    if (octomap && f % octomap_every == octomap_every - 1) {
       double ms = 0;
       for (std::size_t i = 0; i < cams.size(); ++i) {
         const auto& cfg = cams[i].config();
@@ -347,8 +351,12 @@ int RunScenario(const std::string& name, bool quick, const std::string& out_dir)
 int RunPerceptionBench(const ilot::cli::Args& args) {
   const bool quick = ilot::cli::HasFlag(args, "--quick");
   const std::string out = ilot::cli::FlagOr(args, "--out", "/tmp/ilot-perception");
+  const bool octomap = !ilot::cli::HasFlag(args, "--no-octomap");
+  const std::string only = ilot::cli::FlagOr(args, "--scenario", "");
   int rc = 0;
-  for (const char* s : {"baxter-table", "baxter-table-wander"}) rc |= RunScenario(s, quick, out);
+  for (const char* s : {"baxter-table", "baxter-table-wander"}) {
+    if (only.empty() || only == s) rc |= RunScenario(s, quick, octomap, out);
+  }
   return rc;
 }
 

@@ -1,14 +1,15 @@
-// `ilot-bench scenarios [--quick] [--out DIR]`: perception quality and speed on every shipped
-// scenario (scenarios/*.yaml), the whole chain as it runs in the product: CellSimulator renders
-// the scenario's sensors when due, PerceptionRig fuses them (robot-centred grid of the
-// scenario), and the result is compared with the simulator's ground truth. One JSON line per
-// scenario:
+// `ilot-bench scenarios [--quick] [--out DIR] [--scenario NAME]`: perception quality and speed on
+// every shipped scenario (scenarios/*.yaml), the whole chain as it runs in the product:
+// CellSimulator renders the scenario's sensors when due, PerceptionRig fuses them (robot-centred
+// grid of the scenario), and the result is compared with the simulator's ground truth. One JSON
+// line per scenario:
 //   ms_per_frame / ms_p90   PerceptionRig::Feed of the bundles that carry depth or scans
 //   labels.L.{precision,recall}  per-label cell scores on the cells the cameras see: the
 //       noise-free end cell of a ray has the label of the primitive it hits (human, robot,
 //       obstacle, background), the cells a ray crosses before it (up to 2 cells short) are
 //       free; precision is over the seen cells predicted L, recall over the seen cells truly L
-//   human_recall            = labels.human.recall; seen_human_cells_free_max: worst frame
+//   human_recall            = labels.human.recall; seen_human_cells_free_max: worst frame;
+//       seen_human_as_{robot,free,background}_share: the seen human cells labelled so
 //   human_precision         human-labelled cells within 2 cells of a true body (all cells)
 //   detection.{precision,recall}  tracked people vs true people inside the grid footprint,
 //       matched within 0.5 m; id_switches: a true person's matched track id changing
@@ -366,6 +367,11 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
     for (int k = 0; k < kLabels; ++k) s += confusion[4][static_cast<std::size_t>(k)];
     return s;
   }();
+  auto share_of_human = [&](CellLabel l) {
+    return human_truly > 0
+               ? absl::StrFormat("%.4f", confusion[4][static_cast<std::size_t>(l)] / human_truly)
+               : std::string("null");
+  };
   std::filesystem::create_directories(out_dir);
   (void)ilot::perception::WritePng(ilot::perception::RenderTopView(grid, 4),
                                    out_dir + "/" + name + "_top.png");
@@ -375,6 +381,8 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
       "\"sim_s\":%.1f,\"frames\":%zu,\"ms_per_frame\":%.3f,\"ms_p90\":%.3f,\"octomap_ms_per_"
       "frame\":%s,"
       "\"labels\":%s,\"human_recall\":%s,\"human_precision\":%s,\"seen_human_cells_free_max\":%d,"
+      "\"seen_human_as_robot_share\":%s,\"seen_human_as_free_share\":%s,"
+      "\"seen_human_as_background_share\":%s,"
       "\"detection\":{\"precision\":%s,\"recall\":%s,\"matched\":%zu},\"id_switches\":%d,"
       "\"people\":%zu,\"time_to_label_ms\":%s}\n",
       name, spec.num_cells(), n_tof, n_rgb, n_lidar, sim_s, feed_ms.size(),
@@ -382,7 +390,8 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
       octomap_ms.empty() ? "null" : absl::StrFormat("%.1f", Percentile(octomap_ms, 0.5)), labels,
       human_truly > 0 ? absl::StrFormat("%.3f", confusion[4][4] / human_truly) : "null",
       human_prec_frames ? absl::StrFormat("%.3f", human_prec_sum / human_prec_frames) : "null",
-      seen_free_max,
+      seen_free_max, share_of_human(CellLabel::kRobot), share_of_human(CellLabel::kFree),
+      share_of_human(CellLabel::kBackground),
       tp + fp ? absl::StrFormat("%.3f", static_cast<double>(tp) / static_cast<double>(tp + fp))
               : "null",
       tp + fn ? absl::StrFormat("%.3f", static_cast<double>(tp) / static_cast<double>(tp + fn))
@@ -396,9 +405,11 @@ int RunOne(const std::string& name, bool quick, const std::string& out_dir) {
 int RunScenariosBench(const ilot::cli::Args& args) {
   const bool quick = ilot::cli::HasFlag(args, "--quick");
   const std::string out = ilot::cli::FlagOr(args, "--out", "out/bench/scenarios");
+  const std::string only = ilot::cli::FlagOr(args, "--scenario", "");
   int rc = 0;
-  for (const char* s : {"scara-table", "baxter-table", "cooking-island"})
-    rc |= RunOne(s, quick, out);
+  for (const char* s : {"scara-table", "baxter-table", "cooking-island"}) {
+    if (only.empty() || only == s) rc |= RunOne(s, quick, out);
+  }
   return rc;
 }
 
