@@ -16,7 +16,6 @@ namespace {
 using cell::kHit;
 using cell::kLidarMiss;
 using cell::kMiss;
-using cell::kNearHit;
 using cell::kPartial;
 using cell::kPrior;
 using cell::kStrongHit;
@@ -272,9 +271,6 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
   const int width = cam.model.width, height = cam.model.height;
   const float fr_u = static_cast<float>(cam.model.fx) * cam.footprint_r_m;
   const float fr_v = static_cast<float>(cam.model.fy) * cam.footprint_r_m;
-  // Circumscribed footprint (radius sqrt(3) a / 2) relative to the hit footprint's.
-  const float kCircumscribed =
-      0.8660254f * static_cast<float>(spec_.cell_m) / std::max(cam.footprint_r_m, 1e-6f);
   std::uint8_t* obs = obs_.data();
   const std::uint8_t* flags = flags_.data();
   for (std::size_t q = 0; q < sh.n_pending; ++q) {
@@ -296,15 +292,7 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
     const int u0 = std::max(0, u - du), u1 = std::min(width - 1, u + du);
     const int v0 = std::max(0, v - dv), v1 = std::min(height - 1, v + dv);
     if (!cam.pyramid.AnyInRange(cam.depth, u0, u1, v0, v1, z - h, z + h)) {
-      // No ray provably in the cell; one ending near it (circumscribed footprint, hit depth plus
-      // the free margin) may still be a surface in it: such a cell is never cleared this frame.
-      const int wu = static_cast<int>(fr_u * kCircumscribed / z);
-      const int wv = static_cast<int>(fr_v * kCircumscribed / z);
-      const bool near =
-          cam.pyramid.AnyInRange(cam.depth, std::max(0, u - wu), std::min(width - 1, u + wu),
-                                 std::max(0, v - wv), std::min(height - 1, v + wv),
-                                 z - h - params_.free_margin_m, z + h + params_.free_margin_m);
-      obs[p.cell] = static_cast<std::uint8_t>(o | kPartial | (near ? kNearHit : 0));
+      obs[p.cell] = static_cast<std::uint8_t>(o | kPartial);
       continue;
     }
     if (colour_may_change) {

@@ -20,9 +20,6 @@ namespace ilot::perception::cell {
 /// miss), a LiDAR beam passes it (lidar miss; a line, not a footprint).
 inline constexpr std::uint8_t kMiss = 1, kHit = 2, kPartial = 4, kWeakMiss = 8, kLidarMiss = 16,
                               kStrongHit = 32;
-/// With kPartial: a ray of the partly hidden cell's circumscribed footprint ends near it (within
-/// the hit depth plus the free margin) but none provably inside: it may hold a surface.
-inline constexpr std::uint8_t kNearHit = 64;
 
 /// Occupancy of a cell never observed (and the value robot cells are held at).
 inline constexpr float kPrior = 0.5f;
@@ -45,10 +42,9 @@ struct State {
 
 /// One frame of a non-background cell: updates `s` from the frame's observation bits and
 /// returns its base label (robot, unknown, obstacle or free; people are labelled afterwards).
-/// A hit in any sensor wins. A cell is cleared by a camera or LiDAR miss, unless a camera sees it
-/// partly hidden with a ray ending near it (kNearHit: then it is held, a free cell unknown), and
-/// an occupied one only by a camera miss when it is partly hidden. Robot cells are robot,
-/// occupancy held at the prior.
+/// A hit in any sensor wins. A miss (camera or LiDAR) lowers occupancy, except that a free cell a
+/// camera sees partly hidden turns unknown, and a LiDAR beam alone does not clear an occupied
+/// cell a camera sees partly. Robot cells are robot, occupancy held at the prior.
 inline CellLabel Step(std::uint8_t obs, bool robot, const Rule& rule, State& s) {
   float occ = s.occupancy, know = s.knowledge;
   const bool occupied = occ >= rule.occupied_threshold;
@@ -62,10 +58,11 @@ inline CellLabel Step(std::uint8_t obs, bool robot, const Rule& rule, State& s) 
   } else if (obs & kHit) {
     occ = std::min(1.0f, occ + rule.hit_increment);
     know = 1.0f;
-  } else if (clear && (obs & kNearHit)) {
-    // Another sensor sees through part of the cell while a camera sees it partly hidden with a
-    // ray ending near it (a silhouette rim, a limb seen by one camera only): not proven free. A
-    // free cell turns unknown, an occupied one stays so.
+  } else if (clear && (obs & kPartial) && !occupied) {
+    // Another sensor sees through part of the cell while a camera sees it partly hidden and
+    // cannot tell whether a ray ends in it (a silhouette rim, a limb seen by one camera only):
+    // not proven free, a free cell turns unknown. (An occupied one is cleared as before: a
+    // person walking away leaves no trail.)
     occ = std::max(occ, kPrior);
     know = 1.0f;
   } else if (clear) {

@@ -11,9 +11,8 @@
 //   else min > z + h + margin  or  c > z + h + margin -> rays pass the cell: miss
 //   else min < z - h <= max -> partly hidden, cannot tell: knowledge drops by
 //                              partial_knowledge_loss (so it turns unknown, never stays free);
-//                              when a ray of the circumscribed footprint ends near the cell
-//                              (z +- (h + margin)), another sensor's miss does not clear it
-//                              either (it turns unknown: a surface may lie in it)
+//                              another sensor's miss does not keep it free either (it turns
+//                              unknown: a surface may lie in its hidden part)
 //   otherwise                                       -> hidden: not observed (knowledge ages)
 // Hits win over misses across sensors (cell_update.h: the per-cell state machine). The window is up
 // to 2x the footprint, so surfaces seen at grazing angles thicken by about a cell toward the camera
