@@ -2,13 +2,18 @@
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/impl/server_builder_option.h>
+#include <grpcpp/impl/server_builder_plugin.h>
+#include <grpcpp/impl/server_initializer.h>
 #include <grpcpp/support/server_interceptor.h>
+#include <openssl/crypto.h>
 #include <prometheus/counter.h>
 #include <prometheus/exposer.h>
 
 #include <csignal>
 #include <cstdio>
 #include <ctime>
+#include <fstream>
 #include <mutex>
 
 #include "absl/strings/str_cat.h"
@@ -22,7 +27,7 @@ class MetricsInterceptor final : public grpc::experimental::Interceptor {
  public:
   MetricsInterceptor(grpc::experimental::ServerRpcInfo* info,
                      prometheus::Family<prometheus::Counter>* family, std::string service)
-      : method_(info->method()), family_(family), service_(std::move(service)) {}
+      : method_(MethodLabel(info->method())), family_(family), service_(std::move(service)) {}
 
   void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
     if (methods->QueryInterceptionHookPoint(
@@ -58,6 +63,32 @@ class MetricsInterceptorFactory final
   std::string service_;
 };
 
+// Records the full names of the services a builder registers ("ilot.v1.CSpaceService"), so that
+// health checking answers for each of them, not only for the server as a whole ("").
+class ServiceNamesPlugin final : public grpc::ServerBuilderPlugin {
+ public:
+  explicit ServiceNamesPlugin(std::vector<std::string>* names) : names_(names) {}
+  std::string name() override { return "ilot_service_names"; }
+  void InitServer(grpc::ServerInitializer* si) override { *names_ = *si->GetServiceList(); }
+  void Finish(grpc::ServerInitializer*) override {}
+  void ChangeArguments(const std::string&, void*) override {}
+
+ private:
+  std::vector<std::string>* names_;
+};
+
+class ServiceNamesOption final : public grpc::ServerBuilderOption {
+ public:
+  explicit ServiceNamesOption(std::vector<std::string>* names) : names_(names) {}
+  void UpdateArguments(grpc::ChannelArguments*) override {}
+  void UpdatePlugins(std::vector<std::unique_ptr<grpc::ServerBuilderPlugin>>* plugins) override {
+    plugins->push_back(std::make_unique<ServiceNamesPlugin>(names_));
+  }
+
+ private:
+  std::vector<std::string>* names_;
+};
+
 }  // namespace
 
 ServerOptions ServerOptions::FromArgs(std::string name, const cli::Args& args,
@@ -66,12 +97,45 @@ ServerOptions ServerOptions::FromArgs(std::string name, const cli::Args& args,
   o.name = std::move(name);
   o.listen = cli::FlagOr(args, "--listen", default_listen);
   o.metrics_listen = cli::FlagOr(args, "--metrics-listen", "127.0.0.1:0");
+  auto security = Security::FromArgs(args, o.name);
+  if (!security.ok()) {
+    o.status = security.status();
+    return o;
+  }
+  if (security->insecure && !IsLoopbackAddress(o.listen)) {
+    o.status = absl::InvalidArgumentError(
+        absl::StrCat("--insecure serves plaintext on loopback only, not on --listen ", o.listen));
+    return o;
+  }
+  if (!security->insecure && security->cert_path.empty()) {
+    o.status = absl::InvalidArgumentError(
+        absl::StrCat(o.name, ": a server needs its certificate (--tls-cert and --tls-key)"));
+    return o;
+  }
+  auto creds = Credentials::Load(*security);
+  if (!creds.ok()) {
+    o.status = creds.status();
+    return o;
+  }
+  o.credentials = *std::move(creds);
+  if (const auto auth = cli::Flag(args, "--metrics-auth")) {
+    std::ifstream in(*auth);
+    std::getline(in, o.metrics_basic_auth);
+    if (!in || o.metrics_basic_auth.find(':') == std::string::npos) {
+      o.status = absl::InvalidArgumentError(
+          absl::StrCat("--metrics-auth ", *auth, ": expected one line `user:password`"));
+    }
+  }
   return o;
 }
 
 absl::StatusOr<std::unique_ptr<Server>> Server::Start(
     const ServerOptions& options, const std::vector<grpc::Service*>& services,
     std::shared_ptr<prometheus::Registry> registry) {
+  if (!options.status.ok()) return options.status;
+  if (!options.credentials) {
+    return absl::InvalidArgumentError(absl::StrCat(options.name, ": no credentials"));
+  }
   std::unique_ptr<Server> s(new Server());
   s->options_ = options;
   s->registry_ = registry ? std::move(registry) : std::make_shared<prometheus::Registry>();
@@ -80,25 +144,60 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
                      .Help("Finished RPCs by service, method and gRPC status code")
                      .Register(*s->registry_);
 
+  auto& auth = prometheus::BuildCounter()
+                   .Name("ilot_rpc_auth_total")
+                   .Help(
+                       "Authentication and access decisions by service, method and result "
+                       "(ok, open, unauthenticated, permission_denied)")
+                   .Register(*s->registry_);
+  if (options.credentials->insecure()) {
+    Log(options.name, "WARN",
+        "--insecure: plaintext gRPC on loopback, callers identified by bearer tokens only");
+  }
+
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(options.listen, grpc::InsecureServerCredentials(), &s->port_);
-  builder.SetMaxReceiveMessageSize(64 << 20);
+  const std::string service = options.name;
+  builder.AddListeningPort(
+      options.listen,
+      options.credentials->ServerCredentials(
+          [&auth, service](const std::string& method, const char* result) {
+            auth.Add({{"service", service}, {"method", method}, {"result", result}}).Increment();
+          }),
+      &s->port_);
+  builder.SetMaxReceiveMessageSize(options.max_receive_message_bytes);
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, options.max_concurrent_streams);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 20000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10000);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, 2);
   for (grpc::Service* svc : services) builder.RegisterService(svc);
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> factories;
   factories.push_back(std::make_unique<MetricsInterceptorFactory>(&family, options.name));
   builder.experimental().SetInterceptorCreators(std::move(factories));
+  builder.SetOption(std::make_unique<ServiceNamesOption>(&s->service_names_));
   s->server_ = builder.BuildAndStart();
   if (!s->server_ || s->port_ == 0) {
     return absl::UnavailableError(
         absl::StrCat(options.name, ": cannot listen on ", options.listen));
   }
-  s->server_->GetHealthCheckService()->SetServingStatus(true);
+  s->SetServing(true);
   if (!options.metrics_listen.empty()) {
     try {
       s->exposer_ = std::make_unique<prometheus::Exposer>(options.metrics_listen);
       s->exposer_->RegisterCollectable(s->registry_);
+      if (!options.metrics_basic_auth.empty()) {
+        const std::string expected = options.metrics_basic_auth;
+        s->exposer_->RegisterAuth(
+            [expected](const std::string& user, const std::string& password) {
+              const std::string given = user + ":" + password;
+              return given.size() == expected.size() &&
+                     CRYPTO_memcmp(given.data(), expected.data(), given.size()) == 0;
+            },
+            "ilot");
+      }
       const auto ports = s->exposer_->GetListeningPorts();
       s->metrics_port_ = ports.empty() ? 0 : ports.front();
     } catch (const std::exception& e) {
@@ -112,6 +211,12 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
   return s;
 }
 
+void Server::SetServing(bool serving) {
+  auto* health = server_->GetHealthCheckService();
+  health->SetServingStatus(serving);
+  for (const std::string& name : service_names_) health->SetServingStatus(name, serving);
+}
+
 std::string Server::address() const {
   const auto colon = options_.listen.rfind(':');
   return absl::StrCat(options_.listen.substr(0, colon), ":", port_);
@@ -120,7 +225,7 @@ std::string Server::address() const {
 void Server::Shutdown(std::chrono::milliseconds grace) {
   if (shut_down_) return;
   shut_down_ = true;
-  server_->GetHealthCheckService()->SetServingStatus(false);
+  SetServing(false);
   server_->Shutdown(std::chrono::system_clock::now() + grace);
   server_->Wait();
   Log(options_.name, "INFO", "shut down");

@@ -1,5 +1,6 @@
-// One way to open every client channel: address, message-size limits, keepalive; and deadlines.
-//   auto channel = ilot::rpc::MakeChannel("127.0.0.1:50051");
+// One way to open every client channel: address, the process's credentials (security.h: mutual
+// TLS or loopback plaintext, bearer token), message-size limits, keepalive; and deadlines.
+//   auto channel = ilot::rpc::MakeChannel("127.0.0.1:50051", *credentials);
 //   grpc::ClientContext ctx; ilot::rpc::SetDeadline(ctx, std::chrono::seconds(5));
 #pragma once
 #include <grpcpp/grpcpp.h>
@@ -9,10 +10,14 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "ilot/rpc/security.h"
 
 namespace ilot::rpc {
 
-std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address);
+inline std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address,
+                                                  const Credentials& credentials) {
+  return credentials.Channel(address);
+}
 
 inline void SetDeadline(grpc::ClientContext& ctx, std::chrono::milliseconds timeout) {
   ctx.set_deadline(std::chrono::system_clock::now() + timeout);

@@ -1,8 +1,11 @@
-// One way to run every ilot gRPC server: listen address, gRPC health checking, server
-// reflection, Prometheus /metrics (per-method RPC counters from an interceptor), graceful
-// shutdown on SIGTERM/SIGINT.
+// One way to run every ilot gRPC server: listen address, transport security and caller roles
+// (security.h: mutual TLS, bearer tokens, the per-method role table), limits (message size,
+// concurrent streams, keepalive), gRPC health checking, server reflection, Prometheus /metrics
+// (per-method RPC and authentication counters, optional basic auth), graceful shutdown on
+// SIGTERM/SIGINT.
 //
-//   ilot::rpc::ServerOptions opts = ilot::rpc::ServerOptions::FromArgs("lut-job", args);
+//   ilot::rpc::ServerOptions opts = ilot::rpc::ServerOptions::FromArgs("lut-job", args, addr);
+//   if (!opts.status.ok()) ...;           // bad flags or unreadable certificates
 //   auto server = ilot::rpc::Server::Start(opts, {&service});
 //   ilot::rpc::WaitForTerminationSignal();   // blocks
 //   (*server)->Shutdown();
@@ -16,6 +19,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "ilot/rpc/security.h"
 #include "ilot/util/cli.h"
 
 namespace prometheus {
@@ -28,7 +32,19 @@ struct ServerOptions {
   std::string name;                            ///< service name, in logs and metric labels
   std::string listen = "127.0.0.1:0";          ///< gRPC address; port 0 picks a free port
   std::string metrics_listen = "127.0.0.1:0";  ///< Prometheus address; empty disables
-  /// Reads --listen and --metrics-listen from a command line.
+  /// `user:password` that /metrics requires (HTTP basic auth); empty: none.
+  std::string metrics_basic_auth;
+  /// Largest request message accepted (RESOURCE_EXHAUSTED beyond); size it to the largest real
+  /// message of the service.
+  int max_receive_message_bytes = 4 << 20;
+  /// Concurrent streams per client connection.
+  int max_concurrent_streams = 64;
+  /// This process's identity (TLS files, tokens); also makes its client channels.
+  std::shared_ptr<const Credentials> credentials;
+  /// FromArgs's verdict on the flags and credential files; Start fails with it.
+  absl::Status status;
+  /// Reads --listen, --metrics-listen, --metrics-auth FILE (one line `user:password`) and the
+  /// security flags (Security::FromArgs, with `name` as the identity in --tls-dir).
   static ServerOptions FromArgs(std::string name, const cli::Args& args,
                                 const std::string& default_listen);
 };
@@ -44,6 +60,10 @@ class Server {
   [[nodiscard]] int metrics_port() const { return metrics_port_; }
   [[nodiscard]] std::string address() const;
   [[nodiscard]] prometheus::Registry& registry() { return *registry_; }
+  /// Health status of the server ("") and of each of its services ("ilot.v1.CSpaceService").
+  void SetServing(bool serving);
+  /// Full names of the services served.
+  [[nodiscard]] const std::vector<std::string>& service_names() const { return service_names_; }
   /// Stops accepting calls, lets running calls finish until `grace`, then cancels them.
   void Shutdown(std::chrono::milliseconds grace = std::chrono::milliseconds(2000));
 
@@ -53,6 +73,7 @@ class Server {
   std::unique_ptr<grpc::Server> server_;
   std::shared_ptr<prometheus::Registry> registry_;
   std::unique_ptr<prometheus::Exposer> exposer_;
+  std::vector<std::string> service_names_;
   int port_ = 0;
   int metrics_port_ = 0;
   bool shut_down_ = false;
