@@ -10,11 +10,14 @@
 #include <prometheus/counter.h>
 #include <prometheus/exposer.h>
 
+#include <condition_variable>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <fstream>
 #include <mutex>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -233,22 +236,50 @@ void Server::Shutdown(std::chrono::milliseconds grace) {
 
 Server::~Server() { Shutdown(std::chrono::milliseconds(0)); }
 
-void BlockTerminationSignals() {
+namespace {
+
+std::mutex g_signal_mu;
+std::condition_variable g_signal_cv;
+int g_signal = 0;             // the termination signal received, 0 before
+bool g_serving_wait = false;  // WaitForTerminationSignal has been called
+
+sigset_t TerminationSignals() {
   sigset_t set;
   sigemptyset(&set);
   sigaddset(&set, SIGTERM);
   sigaddset(&set, SIGINT);
+  return set;
+}
+
+}  // namespace
+
+void BlockTerminationSignals() {
+  const sigset_t set = TerminationSignals();
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  // One thread takes the signals from now on: during start-up (a blocking open, a long load)
+  // a signal ends the process at once; once serving, the first one starts a graceful shutdown
+  // and a second one ends the process.
+  std::thread([set] {
+    for (int received = 0;; ++received) {
+      int sig = 0;
+      if (sigwait(&set, &sig) != 0) continue;
+      std::unique_lock<std::mutex> lock(g_signal_mu);
+      if (!g_serving_wait || received > 0) {
+        std::fprintf(stderr, "terminated by signal %d %s\n", sig,
+                     g_serving_wait ? "during shutdown" : "during start-up");
+        std::_Exit(128 + sig);
+      }
+      g_signal = sig;
+      g_signal_cv.notify_all();
+    }
+  }).detach();
 }
 
 int WaitForTerminationSignal() {
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGTERM);
-  sigaddset(&set, SIGINT);
-  int sig = 0;
-  sigwait(&set, &sig);
-  return sig;
+  std::unique_lock<std::mutex> lock(g_signal_mu);
+  g_serving_wait = true;
+  g_signal_cv.wait(lock, [] { return g_signal != 0; });
+  return g_signal;
 }
 
 void Log(const std::string& service, const char* level, const std::string& message) {

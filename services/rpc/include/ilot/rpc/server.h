@@ -79,8 +79,10 @@ class Server {
   bool shut_down_ = false;
 };
 
-/// Blocks SIGTERM/SIGINT in the calling thread (call first in main, before any thread starts),
-/// so that WaitForTerminationSignal() can receive them.
+/// Takes SIGTERM/SIGINT from here on (call first in main, before any thread starts): until
+/// WaitForTerminationSignal() is called, a signal ends the process at once (exit 128 + signal),
+/// so a start-up that blocks can be stopped; after, the first signal returns from it and a
+/// second ends the process.
 void BlockTerminationSignals();
 /// Waits for SIGTERM or SIGINT; returns the signal number.
 int WaitForTerminationSignal();
