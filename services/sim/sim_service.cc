@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "ilot/rpc/client.h"
+#include "ilot/rpc/security.h"
 #include "ilot/rpc/server.h"
 #include "sim_convert.h"
 
@@ -173,9 +174,15 @@ grpc::Status SimServiceImpl::Controller::SetSpeedOverride(grpc::ServerContext*,
   return grpc::Status::OK;
 }
 
-grpc::Status SimServiceImpl::Controller::ProtectiveStop(grpc::ServerContext*,
+grpc::Status SimServiceImpl::Controller::ProtectiveStop(grpc::ServerContext* ctx,
                                                         const v1::ProtectiveStopRequest* req,
                                                         v1::ControllerState* resp) {
+  // Anyone allowed here may stop the robot; only an operator may let it move again.
+  if (!req->engaged() && rpc::CallerRole(*ctx) != v1::ROLE_OPS) {
+    return {grpc::StatusCode::PERMISSION_DENIED,
+            "only role ops may release a protective stop (caller: " +
+                rpc::RoleName(rpc::CallerRole(*ctx)) + ")"};
+  }
   std::lock_guard<std::mutex> lock(sim_.sim_mu_);
   sim_.sim_->SetProtectiveStop(req->engaged());
   rpc::Log("ilot-sim", "INFO",
