@@ -3,8 +3,16 @@ file(GLOB _itests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_itest.cc)
 foreach(src IN LISTS _itests)
   get_filename_component(_name ${src} NAME_WE)
   ilot_test(NAME ${_name} SOURCES ${src} DEPS ilot::proto ilot::grpc_client_proto ilot::rpc_client ilot::util ilot::lut ilot::cspace_runs LABELS integration)
-  target_compile_definitions(${_name} PRIVATE ILOT_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+  target_compile_definitions(${_name} PRIVATE ILOT_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+                                              ILOT_TEST_TLS_DIR="${CMAKE_BINARY_DIR}/test-certs")
+  set_tests_properties(${_name} PROPERTIES FIXTURES_REQUIRED tls)
 endforeach()
+
+# The development CA and certificates every integration test's services and clients use
+# (mutual TLS, as in production): made once per build tree by scripts/dev_certs.sh.
+add_test(NAME dev_certs COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/dev_certs.sh
+         ${CMAKE_BINARY_DIR}/test-certs)
+set_tests_properties(dev_certs PROPERTIES FIXTURES_SETUP tls LABELS script TIMEOUT 120)
 
 # Command-line end-to-end checks (bash + Debian's python3-numpy).
 add_test(NAME lut_cli_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lut_cli_test.sh ${CMAKE_BINARY_DIR}/bin)

@@ -75,7 +75,7 @@ TEST(CSpace, ProjectsSubscribesRejectsAndSwitchesParts) {
   testing::ServiceProcess svc(ILOT_BIN_DIR "/cspace",
                               {"--lut", luts.robot, "--part", "preform=" + luts.tool});
   ASSERT_TRUE(svc.Start()) << svc.log();
-  auto channel = rpc::MakeChannel(svc.address());
+  auto channel = testing::Channel(svc.address());
   auto stub = v1::CSpaceService::NewStub(channel);
 
   grpc::ClientContext sub_ctx;

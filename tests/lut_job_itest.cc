@@ -78,7 +78,7 @@ TEST(LutJob, BuildsCachesSharesAndSurvivesRestart) {
   const std::string cache = CacheDir("main");
   ServiceProcess svc(ILOT_BIN_DIR "/lut-job", {"--cache", cache});
   ASSERT_TRUE(svc.Start()) << svc.log();
-  auto stub = v1::LutJobService::NewStub(rpc::MakeChannel(svc.address()));
+  auto stub = v1::LutJobService::NewStub(testing::Channel(svc.address()));
 
   // Two identical concurrent requests share one build.
   const auto req = ScaraRequest();
@@ -119,7 +119,7 @@ TEST(LutJob, BuildsCachesSharesAndSurvivesRestart) {
   }
 
   // Health, reflection and metrics.
-  auto channel = rpc::MakeChannel(svc.address());
+  auto channel = testing::Channel(svc.address());
   {
     grpc::ClientContext ctx;
     rpc::SetDeadline(ctx, std::chrono::seconds(30));
@@ -162,7 +162,7 @@ TEST(LutJob, BuildsCachesSharesAndSurvivesRestart) {
   EXPECT_EQ(svc.Stop(SIGTERM), 0);
   ServiceProcess again_svc(ILOT_BIN_DIR "/lut-job", {"--cache", cache});
   ASSERT_TRUE(again_svc.Start()) << again_svc.log();
-  auto stub2 = v1::LutJobService::NewStub(rpc::MakeChannel(again_svc.address()));
+  auto stub2 = v1::LutJobService::NewStub(testing::Channel(again_svc.address()));
   grpc::ClientContext lctx;
   rpc::SetDeadline(lctx, std::chrono::seconds(30));
   v1::ListLutsResponse list;
@@ -186,7 +186,7 @@ TEST(LutJob, CrashMidBuildLeavesNothingThatPassesForComplete) {
   {
     ServiceProcess svc(ILOT_BIN_DIR "/lut-job", {"--cache", cache});
     ASSERT_TRUE(svc.Start()) << svc.log();
-    auto stub = v1::LutJobService::NewStub(rpc::MakeChannel(svc.address()));
+    auto stub = v1::LutJobService::NewStub(testing::Channel(svc.address()));
     const auto r = Submit(*stub, req);
     hash = r.content_hash();
     std::this_thread::sleep_for(std::chrono::milliseconds(700));
@@ -198,7 +198,7 @@ TEST(LutJob, CrashMidBuildLeavesNothingThatPassesForComplete) {
   ASSERT_TRUE(svc.Start()) << svc.log();
   // Leftover shards were swept away at start-up.
   EXPECT_TRUE(fs::is_empty(cache + "/jobs"));
-  auto stub = v1::LutJobService::NewStub(rpc::MakeChannel(svc.address()));
+  auto stub = v1::LutJobService::NewStub(testing::Channel(svc.address()));
   grpc::ClientContext lctx;
   rpc::SetDeadline(lctx, std::chrono::seconds(30));
   v1::ListLutsResponse list;

@@ -244,9 +244,9 @@ class Pipeline {
     ASSERT_TRUE(cspace.Start()) << cspace.log();
     ASSERT_TRUE(perception.Start()) << perception.log();
     ASSERT_TRUE(sim.Start()) << sim.log();
-    pstub = v1::PerceptionService::NewStub(rpc::MakeChannel(perception.address()));
-    sstub = v1::SimService::NewStub(rpc::MakeChannel(sim.address()));
-    cstub = v1::CSpaceService::NewStub(rpc::MakeChannel(cspace.address()));
+    pstub = v1::PerceptionService::NewStub(testing::Channel(perception.address()));
+    sstub = v1::SimService::NewStub(testing::Channel(sim.address()));
+    cstub = v1::CSpaceService::NewStub(testing::Channel(cspace.address()));
   }
 
   void SubscribeToPerception() {
@@ -617,8 +617,8 @@ TEST_P(EveryScenario, SimulatedFramesAreAllAccepted) {
   ASSERT_TRUE(perception.Start()) << perception.log();
   testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim", {"--scenario", scenario});
   ASSERT_TRUE(sim.Start()) << sim.log();
-  auto pstub = v1::PerceptionService::NewStub(rpc::MakeChannel(perception.address()));
-  auto sstub = v1::SimService::NewStub(rpc::MakeChannel(sim.address()));
+  auto pstub = v1::PerceptionService::NewStub(testing::Channel(perception.address()));
+  auto sstub = v1::SimService::NewStub(testing::Channel(sim.address()));
   grpc::ClientContext sensors_ctx, ingest_ctx;
   rpc::SetDeadline(sensors_ctx, seconds(3));  // about 3 s of the cell, then the stream ends
   rpc::SetDeadline(ingest_ctx, seconds(60));
@@ -653,7 +653,7 @@ TEST(Sim, ControllerStopsOverridesAndFollowsTrajectories) {
                               {"--scenario", kScenario, "--realtime-factor", "2"});
   ASSERT_TRUE(sim.Start()) << sim.log();
   // ilot-sim serves the controller API beside the simulator's own.
-  auto channel = rpc::MakeChannel(sim.address());
+  auto channel = testing::Channel(sim.address());
   auto stub = v1::SimService::NewStub(channel);
   auto controller = v1::ControllerService::NewStub(channel);
   auto call = [&](auto method, const auto& req, auto* resp) {

@@ -74,7 +74,7 @@ TEST(Planning, ReplansAroundNewObstaclesFromTheCSpaceStream) {
       fs::temp_directory_path() / ("ilot_planning_itest_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   auto robot = robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
-  ASSERT_TRUE(robot.ok());
+  ASSERT_TRUE(robot.ok()) << robot.status();
   const grid::WorkspaceGrid g{{-0.6, -0.6, -0.2}, 0.05, {24, 24, 8}};
   lut::BuildOptions o;
   o.grid = g;
@@ -87,8 +87,9 @@ TEST(Planning, ReplansAroundNewObstaclesFromTheCSpaceStream) {
       ILOT_BIN_DIR "/planning",
       {"--robot", "robots/abb-irb910sc-2d.yaml", "--cspace", cspace.address()});
   ASSERT_TRUE(planning.Start()) << planning.log();
-  auto pstub = v1::PlanningService::NewStub(rpc::MakeChannel(planning.address()));
-  auto cstub = v1::CSpaceService::NewStub(rpc::MakeChannel(cspace.address()));
+  // As a service (SetRobotState is for ilot's own services: the controller side).
+  auto pstub = v1::PlanningService::NewStub(testing::Channel(planning.address(), "mission"));
+  auto cstub = v1::CSpaceService::NewStub(testing::Channel(cspace.address()));
 
   grpc::ClientContext tctx;
   rpc::SetDeadline(tctx, kStreamTimeout);
@@ -190,16 +191,20 @@ TEST(Planning, ReplansAroundNewObstaclesFromTheCSpaceStream) {
     EXPECT_LT((robot::ToolPoint(*robot, q) - target_0).norm(), 1e-3)
         << "tool point " << robot::ToolPoint(*robot, q).transpose();
   }
-  grpc::ClientContext sctx;
-  rpc::SetDeadline(sctx, kCallTimeout);
+  // last_status is the status of the latest trajectory (the IK goal's). Replans run on their
+  // own thread, so a newer trajectory may follow the status read: read both until they agree.
   v1::PlanningStatus status;
-  ASSERT_TRUE(pstub->GetStatus(&sctx, {}, &status).ok());
+  v1::Trajectory latest;
+  for (int attempt = 0; attempt < 50; ++attempt) {
+    grpc::ClientContext sctx;
+    rpc::SetDeadline(sctx, kCallTimeout);
+    ASSERT_TRUE(pstub->GetStatus(&sctx, {}, &status).ok());
+    while (latest.header().sequence() < status.trajectories() && trajectories->Read(&latest)) {
+    }
+    if (latest.header().sequence() == status.trajectories()) break;
+  }
   EXPECT_TRUE(status.cspace_connected());
   EXPECT_GE(status.trajectories(), 2u);
-  // last_status is the status of the latest trajectory (the IK goal's).
-  v1::Trajectory latest;
-  while (latest.header().sequence() < status.trajectories() && trajectories->Read(&latest)) {
-  }
   ASSERT_EQ(latest.header().sequence(), status.trajectories());
   EXPECT_EQ(status.last_status(), latest.status());
   EXPECT_NE(status.last_status(), v1::PLAN_STATUS_UNSPECIFIED);

@@ -24,7 +24,7 @@ TEST(Ports, ASecondServerOnATakenPortExitsNonZeroNamingTheAddress) {
   o.err_path = err;
   auto second = util::Subprocess::Spawn(
       {ILOT_BIN_DIR "/lut-job", "--cache", testing::FreshTempDir("ports_second_cache"), "--listen",
-       first.address(), "--metrics-listen", "127.0.0.1:0"},
+       first.address(), "--metrics-listen", "127.0.0.1:0", "--tls-dir", testing::TlsDir()},
       o);
   ASSERT_TRUE(second.ok()) << second.status();
   const util::ExitStatus st = second->Wait();
@@ -35,7 +35,7 @@ TEST(Ports, ASecondServerOnATakenPortExitsNonZeroNamingTheAddress) {
   EXPECT_NE(log.find("lut-job: cannot listen on " + first.address()), std::string::npos) << log;
 
   // Every call still reaches the first server.
-  auto health = ::grpc::health::v1::Health::NewStub(rpc::MakeChannel(first.address()));
+  auto health = ::grpc::health::v1::Health::NewStub(testing::Channel(first.address()));
   for (int i = 0; i < 10; ++i) {
     grpc::ClientContext ctx;
     rpc::SetDeadline(ctx, std::chrono::seconds(5));

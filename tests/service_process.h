@@ -2,7 +2,10 @@
 // picks two free loopback ports (bind to port 0), passes them as --listen / --metrics-listen and
 // waits until the service answers grpc.health.v1 Check with SERVING.
 //   ServiceProcess svc("build/bin/lut-job", {"--cache", dir});
-//   ASSERT_TRUE(svc.Start()); auto ch = ilot::rpc::MakeChannel(svc.address());
+//   ASSERT_TRUE(svc.Start()); auto ch = ilot::testing::Channel(svc.address());   // as ops
+// Every service runs with mutual TLS from the test run's development certificates (CTest
+// fixture `dev_certs`: scripts/dev_certs.sh into <build>/test-certs) unless its arguments say
+// --insecure; Channel() connects as a given identity ("ops", "planning", "mes", ...).
 #pragma once
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -10,6 +13,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -24,6 +28,33 @@
 #include "ilot/util/subprocess.h"
 
 namespace ilot::testing {
+
+/// The test run's development CA and certificates.
+inline std::string TlsDir() { return ILOT_TEST_TLS_DIR; }
+
+/// Credentials of `identity` from TlsDir() (or plaintext loopback with `insecure`).
+inline std::shared_ptr<const rpc::Credentials> Credentials(const std::string& identity = "ops",
+                                                           bool insecure = false) {
+  rpc::Security s;
+  s.insecure = insecure;
+  if (!insecure) {
+    s.ca_path = TlsDir() + "/ca.pem";
+    s.cert_path = TlsDir() + "/" + identity + ".pem";
+    s.key_path = TlsDir() + "/" + identity + ".key";
+  }
+  auto c = rpc::Credentials::Load(s);
+  if (!c.ok()) {
+    std::fprintf(stderr, "testing::Credentials: %s\n", std::string(c.status().message()).c_str());
+    std::abort();
+  }
+  return *c;
+}
+
+/// A channel to `address` as `identity` (mutual TLS).
+inline std::shared_ptr<grpc::Channel> Channel(const std::string& address,
+                                              const std::string& identity = "ops") {
+  return rpc::MakeChannel(address, *Credentials(identity));
+}
 
 /// A fresh empty directory <tmp>/ilot_<name>_<pid> (whatever was there is removed).
 inline std::string FreshTempDir(const std::string& name) {
@@ -70,6 +101,8 @@ class ServiceProcess {
       std::vector<std::string> argv = {binary_, "--listen", address(), "--metrics-listen",
                                        "127.0.0.1:" + std::to_string(metrics_port_)};
       argv.insert(argv.end(), args_.begin(), args_.end());
+      insecure_ = std::find(args_.begin(), args_.end(), "--insecure") != args_.end();
+      if (!insecure_) argv.insert(argv.end(), {"--tls-dir", TlsDir()});
       util::SpawnOptions o;
       o.err = util::Stream::kFile;
       o.err_path = log_;
@@ -111,7 +144,8 @@ class ServiceProcess {
       if (proc_.TryWait() || std::chrono::steady_clock::now() >= end) return false;
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
-    auto health = ::grpc::health::v1::Health::NewStub(rpc::MakeChannel(address()));
+    auto health = ::grpc::health::v1::Health::NewStub(
+        rpc::MakeChannel(address(), *Credentials("ops", insecure_)));
     while (std::chrono::steady_clock::now() < end) {
       if (proc_.TryWait()) return false;
       grpc::ClientContext ctx;
@@ -142,6 +176,7 @@ class ServiceProcess {
   std::string log_;
   util::Subprocess proc_;
   int port_ = 0, metrics_port_ = 0;
+  bool insecure_ = false;
   static inline int counter_ = 0;
 };
 

@@ -104,8 +104,15 @@ int BuildLocal(const cli::Args& args) {
   return 0;
 }
 
-std::unique_ptr<v1::LutJobService::Stub> Stub(const std::string& server) {
-  return v1::LutJobService::NewStub(rpc::MakeChannel(server));
+// The lut-job stub with the caller's credentials (default identity ops); nullptr, with the
+// reason printed, when they cannot be loaded.
+std::unique_ptr<v1::LutJobService::Stub> Stub(const cli::Args& args, const std::string& server) {
+  auto channel = rpc::ChannelFromArgs(args, server, "ops");
+  if (!channel.ok()) {
+    std::fprintf(stderr, "ilotctl lut: %s\n", std::string(channel.status().message()).c_str());
+    return nullptr;
+  }
+  return v1::LutJobService::NewStub(*channel);
 }
 
 std::string ProgressJson(const v1::JobProgress& p) {
@@ -143,7 +150,8 @@ int BuildRemote(const cli::Args& args, const std::string& server) {
   const absl::StatusOr<int> shards = cli::FlagInt(args, "--shards", 2, 1, 1024);
   if (!shards.ok()) return Fail(shards.status());
   req.set_shards(static_cast<uint32_t>(*shards));
-  auto stub = Stub(server);
+  auto stub = Stub(args, server);
+  if (!stub) return 2;
   v1::SubmitBuildResponse resp;
   {
     grpc::ClientContext ctx;
@@ -188,17 +196,21 @@ int Status(const cli::Args& args, const std::string& server) {
   v1::GetJobRequest req;
   req.set_job_id(*job);
   v1::JobProgress p;
-  const auto s = Stub(server)->GetJob(&ctx, req, &p);
+  auto stub = Stub(args, server);
+  if (!stub) return 2;
+  const auto s = stub->GetJob(&ctx, req, &p);
   if (!s.ok()) return Fail(rpc::ToAbsl(s));
   std::printf("%s\n", ProgressJson(p).c_str());
   return 0;
 }
 
-int List(const std::string& server) {
+int List(const cli::Args& args, const std::string& server) {
   grpc::ClientContext ctx;
   rpc::SetDeadline(ctx, std::chrono::seconds(10));
   v1::ListLutsResponse resp;
-  const auto s = Stub(server)->ListLuts(&ctx, {}, &resp);
+  auto stub = Stub(args, server);
+  if (!stub) return 2;
+  const auto s = stub->ListLuts(&ctx, {}, &resp);
   if (!s.ok()) return Fail(rpc::ToAbsl(s));
   std::printf("[");
   for (int i = 0; i < resp.luts_size(); ++i) {
@@ -266,7 +278,7 @@ int RunLut(const cli::Args& args) {
       server ? rpc::ports::ResolveAddress(*server) : rpc::ports::kLutJob.listen();
   if (sub == "build") return server ? BuildRemote(args, lut_job) : BuildLocal(args);
   if (sub == "status") return Status(args, lut_job);
-  if (sub == "list") return List(lut_job);
+  if (sub == "list") return List(args, lut_job);
   if (sub == "info" && pos.size() == 2) {
     auto f = lut::LutFile::Open(pos[1]);
     if (!f.ok()) return Fail(f.status());
@@ -296,8 +308,9 @@ int RunLut(const cli::Args& args) {
                "       ilotctl lut info FILE\n"
                "       ilotctl lut merge --out FILE SHARD...\n"
                "       ilotctl lut cobs --lut FILE --cell i,j,k --out FILE.npy\n"
-               "ADDR is host:port or a service name (lut-job = %s)\n",
-               rpc::ports::kLutJob.listen().c_str());
+               "ADDR is host:port or a service name (lut-job = %s)\n"
+               "with --server, credentials: %s [--identity NAME] (default identity ops)\n",
+               rpc::ports::kLutJob.listen().c_str(), rpc::Security::Usage());
   return 2;
 }
 

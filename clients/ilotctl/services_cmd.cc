@@ -23,7 +23,12 @@ int RunServices(const cli::Args& args) {
     return 2;
   }
   const auto server = std::optional<std::string>(rpc::ports::ResolveAddress(*flag));
-  auto channel = rpc::MakeChannel(*server);
+  auto made = rpc::ChannelFromArgs(args, *server, "ops");
+  if (!made.ok()) {
+    std::fprintf(stderr, "ilotctl services: %s\n", std::string(made.status().message()).c_str());
+    return 2;
+  }
+  auto channel = *std::move(made);
   grpc::ClientContext hctx;
   rpc::SetDeadline(hctx, std::chrono::seconds(5));
   ::grpc::health::v1::HealthCheckResponse health;

@@ -11,7 +11,9 @@ int main(int argc, char** argv) {
   if (!robot_path || !cspace) {
     std::fprintf(
         stderr,
-        "usage: planning --robot FILE --cspace ADDR [--delta CELLS] [--kh K] [--listen ADDR]\n");
+        "usage: planning --robot FILE --cspace ADDR [--delta CELLS] [--kh K] [--listen ADDR]\n"
+        "                %s\n",
+        ilot::rpc::Security::Usage());
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -29,11 +31,12 @@ int main(int argc, char** argv) {
   options.k_h = static_cast<float>(*k_h);
   auto replanner = ilot::replan::Replanner::Create(*robot, options);
   if (!replanner.ok()) return fail(replanner.status());
+  const auto options_rpc = ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kPlanning, args);
+  if (!options_rpc.status.ok()) return fail(options_rpc.status);
   auto registry = std::make_shared<prometheus::Registry>();
   ilot::planningsvc::PlanningServiceImpl service(*std::move(robot), *std::move(replanner), *cspace,
-                                                 *registry);
-  auto server = ilot::rpc::Server::Start(
-      ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kPlanning, args), {&service}, registry);
+                                                 options_rpc.credentials, *registry);
+  auto server = ilot::rpc::Server::Start(options_rpc, {&service}, registry);
   if (!server.ok()) return fail(server.status());
   ilot::rpc::WaitForTerminationSignal();
   service.Close();

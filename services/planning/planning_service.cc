@@ -49,10 +49,12 @@ v1::PlanStatus ToProto(planning::PlanStatus status) {
 }
 
 PlanningServiceImpl::PlanningServiceImpl(robot::RobotModel robot, replan::Replanner replanner,
-                                         std::string cspace_address, prometheus::Registry& registry,
-                                         const util::Clock& clock)
+                                         std::string cspace_address,
+                                         std::shared_ptr<const rpc::Credentials> credentials,
+                                         prometheus::Registry& registry, const util::Clock& clock)
     : robot_(std::move(robot)),
       cspace_address_(std::move(cspace_address)),
+      credentials_(std::move(credentials)),
       clock_(clock),
       replanner_(std::move(replanner)),
       replan_ms_(
@@ -120,7 +122,7 @@ void PlanningServiceImpl::RequestReplanLocked() {
 }
 
 void PlanningServiceImpl::SubscribeLoop() {
-  auto stub = v1::CSpaceService::NewStub(rpc::MakeChannel(cspace_address_));
+  auto stub = v1::CSpaceService::NewStub(rpc::MakeChannel(cspace_address_, *credentials_));
   const size_t cells = static_cast<size_t>(robot_.CSpaceCells());
   std::vector<uint8_t> obstacle(cells), human(cells);
   while (!closed_.load()) {

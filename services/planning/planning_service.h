@@ -23,6 +23,7 @@
 
 #include "ilot/replan/replanner.h"
 #include "ilot/rpc/latest_stream.h"
+#include "ilot/rpc/security.h"
 #include "ilot/util/clock.h"
 #include "ilot/v1/cspace.grpc.pb.h"
 #include "ilot/v1/planning.grpc.pb.h"
@@ -34,8 +35,11 @@ v1::PlanStatus ToProto(planning::PlanStatus status);
 
 class PlanningServiceImpl final : public v1::PlanningService::Service {
  public:
+  /// `credentials` open the channel to the cspace service at `cspace_address`.
   PlanningServiceImpl(robot::RobotModel robot, replan::Replanner replanner,
-                      std::string cspace_address, prometheus::Registry& registry,
+                      std::string cspace_address,
+                      std::shared_ptr<const rpc::Credentials> credentials,
+                      prometheus::Registry& registry,
                       const util::Clock& clock = util::RealClock::Instance());
   ~PlanningServiceImpl() override;  ///< stops the C-space subscription and the replan thread
 
@@ -68,6 +72,7 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
 
   robot::RobotModel robot_;
   std::string cspace_address_;
+  std::shared_ptr<const rpc::Credentials> credentials_;
   const util::Clock& clock_;
   std::mutex mu_;
   std::condition_variable cv_;       ///< reconnect wait of the subscription thread

@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "ilot/rpc/client.h"
+#include "ilot/rpc/security.h"
 #include "ilot/rpc/server.h"
 #include "sim_convert.h"
 
@@ -186,9 +187,15 @@ grpc::Status SimServiceImpl::Controller::SetSpeedOverride(grpc::ServerContext*,
   return grpc::Status::OK;
 }
 
-grpc::Status SimServiceImpl::Controller::ProtectiveStop(grpc::ServerContext*,
+grpc::Status SimServiceImpl::Controller::ProtectiveStop(grpc::ServerContext* ctx,
                                                         const v1::ProtectiveStopRequest* req,
                                                         v1::ControllerState* resp) {
+  // Anyone allowed here may stop the robot; only an operator may let it move again.
+  const v1::Role caller = ctx != nullptr ? rpc::CallerRole(*ctx) : v1::ROLE_UNSPECIFIED;
+  if (!req->engaged() && caller != v1::ROLE_OPS) {
+    return {grpc::StatusCode::PERMISSION_DENIED,
+            "only role ops may release a protective stop (caller: " + rpc::RoleName(caller) + ")"};
+  }
   std::lock_guard<std::mutex> lock(sim_.sim_mu_);
   sim_.sim_->SetProtectiveStop(req->engaged());
   rpc::Log("ilot-sim", "INFO",

@@ -38,7 +38,11 @@ TEST(PlanningService, AnswersDuringAReplanAndANewerUpdateStopsIt) {
   const size_t cells = static_cast<size_t>(robot->CSpaceCells());
   prometheus::Registry registry;
   // No cspace service listens there: the subscription keeps retrying, the test offers states.
-  PlanningServiceImpl dut(*robot, *std::move(replanner), "127.0.0.1:1", registry);
+  rpc::Security insecure;
+  insecure.insecure = true;
+  auto credentials = rpc::Credentials::Load(insecure);
+  ASSERT_TRUE(credentials.ok()) << credentials.status();
+  PlanningServiceImpl dut(*robot, *std::move(replanner), "127.0.0.1:1", *credentials, registry);
 
   std::promise<void> entered, release;
   std::shared_future<void> released = release.get_future().share();

@@ -2,11 +2,13 @@
 
 namespace ilot::rpc {
 
-std::shared_ptr<grpc::Channel> MakeChannel(const std::string& address) {
-  grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(64 << 20);
-  args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, 30000);
-  return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+absl::StatusOr<std::shared_ptr<grpc::Channel>> ChannelFromArgs(
+    const cli::Args& args, const std::string& address, const std::string& default_identity) {
+  auto security = Security::FromArgs(args, cli::FlagOr(args, "--identity", default_identity));
+  if (!security.ok()) return security.status();
+  auto creds = Credentials::Load(*security);
+  if (!creds.ok()) return creds.status();
+  return (*creds)->Channel(address);
 }
 
 absl::Status ToAbsl(const grpc::Status& s) {
