@@ -2,7 +2,7 @@ find_package(ompl REQUIRED)
 find_package(Boost REQUIRED COMPONENTS serialization filesystem system)
 ilot_library(NAME planning
   SOURCES src/cspace_grid.cc src/planner.cc src/grid_planners.cc src/ompl_planners.cc
-  DEPS ilot::skeleton Eigen3::Eigen absl::status absl::statusor absl::strings ${OMPL_LIBRARIES})
+  DEPS ilot::skeleton ilot::util Eigen3::Eigen absl::status absl::statusor absl::strings ${OMPL_LIBRARIES})
 # OMPL and Boost headers are third-party: include them as system headers (no -Werror noise).
 target_include_directories(ilot_planning SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS} ${Boost_INCLUDE_DIRS})
 ilot_test(NAME planning_test SOURCES test/planning_test.cc DEPS ilot::planning)

@@ -120,10 +120,9 @@ std::vector<int64_t> Neighbours(const GridTopology& topology, int64_t cell,
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double Seconds(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
+// Seconds of the request's clock since `t0_ns` (its MonotonicNs()).
+double Seconds(const PlanRequest& request, int64_t t0_ns) {
+  return request.clock->MsSince(t0_ns) * 1e-3;
 }
 
 /// Marks `r` kStopped and drops its path (the diagnostics counters stay).
@@ -186,16 +185,16 @@ SkeletonAStar::SkeletonAStar(GridPlannerOptions options)
 SkeletonAStar::~SkeletonAStar() = default;
 
 PlanResult SkeletonAStar::Plan(const CSpaceGrid& grid, const PlanRequest& request) {
-  const auto t0 = Clock::now();
+  const int64_t t0 = request.clock->MonotonicNs();
   PlanResult r;
   r.status = CheckRequest(grid, request, &r.detail);
   if (r.status != PlanStatus::kSuccess) {
-    r.plan_time_s = Seconds(t0);
+    r.plan_time_s = Seconds(request, t0);
     return r;
   }
   if (request.stop()) {
     Stop(r, "before planning");
-    r.plan_time_s = Seconds(t0);
+    r.plan_time_s = Seconds(request, t0);
     return r;
   }
   last_update_ = {};
@@ -248,7 +247,7 @@ PlanResult SkeletonAStar::Plan(const CSpaceGrid& grid, const PlanRequest& reques
       FinishGridPath(grid, r);
     }
   }
-  r.plan_time_s = Seconds(t0);
+  r.plan_time_s = Seconds(request, t0);
   return r;
 }
 
@@ -257,16 +256,16 @@ InflatedAStar::InflatedAStar(GridPlannerOptions options)
 InflatedAStar::~InflatedAStar() = default;
 
 PlanResult InflatedAStar::Plan(const CSpaceGrid& grid, const PlanRequest& request) {
-  const auto t0 = Clock::now();
+  const int64_t t0 = request.clock->MonotonicNs();
   PlanResult r;
   r.status = CheckRequest(grid, request, &r.detail);
   if (r.status != PlanStatus::kSuccess) {
-    r.plan_time_s = Seconds(t0);
+    r.plan_time_s = Seconds(request, t0);
     return r;
   }
   if (request.stop()) {
     Stop(r, "before planning");
-    r.plan_time_s = Seconds(t0);
+    r.plan_time_s = Seconds(request, t0);
     return r;
   }
   const float delta = static_cast<float>(options_.skeleton.delta);
@@ -276,7 +275,7 @@ PlanResult InflatedAStar::Plan(const CSpaceGrid& grid, const PlanRequest& reques
     r.detail += absl::StrCat(" (obstacles inflated by ", options_.skeleton.delta, ")");
   }
   if (r.status == PlanStatus::kSuccess) FinishGridPath(grid, r);
-  r.plan_time_s = Seconds(t0);
+  r.plan_time_s = Seconds(request, t0);
   return r;
 }
 

@@ -27,7 +27,6 @@ namespace {
 
 namespace ob = ompl::base;
 namespace og = ompl::geometric;
-using Clock = std::chrono::steady_clock;
 constexpr double kPi = std::numbers::pi;
 
 // Conversion between OMPL states and cell coordinates for either space layout.
@@ -192,10 +191,10 @@ std::string_view OmplPlanner::Name() const {
 }
 
 PlanResult OmplPlanner::Plan(const CSpaceGrid& grid, const PlanRequest& request) {
-  const auto t0 = Clock::now();
+  const int64_t t0 = request.clock->MonotonicNs();
   PlanResult r;
   auto finish = [&](PlanResult& res) {
-    res.plan_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    res.plan_time_s = request.clock->MsSince(t0) * 1e-3;
     return res;
   };
   r.status = CheckRequest(grid, request, &r.detail);

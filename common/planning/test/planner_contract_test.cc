@@ -151,9 +151,11 @@ TEST_P(PlannerContract, HonoursAStopConditionThatIsAlreadyTrue) {
   EXPECT_GE(polls.load(), 1);
   // A deadline already passed stops as well.
   const PlanResult late = dut->Plan(
-      g, {.start = t.Index({4, 4}),
-          .goal = t.Index({26, 36}),
-          .stop = StopCondition::Deadline(StopCondition::Clock::now() - std::chrono::seconds(1))});
+      g,
+      {.start = t.Index({4, 4}),
+       .goal = t.Index({26, 36}),
+       .stop = StopCondition::Deadline(util::RealClock::Instance(),
+                                       util::RealClock::Instance().MonotonicNs() - 1'000'000'000)});
   EXPECT_EQ(late.status, PlanStatus::kStopped) << late.detail;
   // The same planner then plans normally again (no state left behind by the stop).
   EXPECT_EQ(dut->Plan(g, {.start = t.Index({4, 4}), .goal = t.Index({26, 36})}).status,
@@ -199,6 +201,21 @@ INSTANTIATE_TEST_SUITE_P(
                     },
                     false}),
     [](const ::testing::TestParamInfo<PlannerCase>& p) { return p.param.name; });
+
+// A deadline follows the injected clock: time that does not move never stops a plan.
+TEST(StopCondition, DeadlineFollowsTheInjectedClock) {
+  util::SimulatedClock clock;
+  const StopCondition dut = StopCondition::Deadline(clock, clock.MonotonicNs() + 100);
+  EXPECT_TRUE(dut.Active());
+  EXPECT_FALSE(dut());
+  clock.AdvanceNs(99);
+  EXPECT_FALSE(dut());
+  clock.AdvanceNs(1);
+  EXPECT_TRUE(dut());
+  EXPECT_TRUE(StopCondition().Or(dut)());
+  EXPECT_FALSE(StopCondition()());
+  EXPECT_FALSE(StopCondition().Active());
+}
 
 }  // namespace
 }  // namespace ilot::planning

@@ -13,14 +13,14 @@
 #include "ilot/planning/grid_planners.h"
 #include "ilot/planning/ompl_planners.h"
 #include "ilot/skeleton/delta_medial_axis.h"
+#include "ilot/util/clock.h"
 
 namespace ilot::scene {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+// The offline pipeline times its stages on the real clock (it serves ilotctl and benchmarks).
+int64_t Now() { return util::RealClock::Instance().MonotonicNs(); }
+double MsSince(int64_t t0) { return util::RealClock::Instance().MsSince(t0); }
 
 std::string Num(double v) {
   if (!std::isfinite(v)) return "null";
@@ -132,14 +132,14 @@ absl::StatusOr<OfflinePipeline> OfflinePipeline::Create(robot::RobotModel robot,
 
 absl::Status OfflinePipeline::SetScene(Scene scene, double k_h) {
   scene_ = std::move(scene);
-  auto t0 = Clock::now();
+  auto t0 = Now();
   labels_ = Voxelize(scene_, grid());
   timing_.voxelize_ms = MsSince(t0);
-  t0 = Clock::now();
+  t0 = Now();
   if (auto st = projection_->Rebuild(OccupiedCells(labels_)); !st.ok()) return st;
   projection_->Publish();
   timing_.project_ms = MsSince(t0);
-  t0 = Clock::now();
+  t0 = Now();
   if (auto st = maps::UpdateMaps(projection_->obstacle(), projection_->human(),
                                  static_cast<float>(k_h), maps_);
       !st.ok()) {

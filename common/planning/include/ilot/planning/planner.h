@@ -24,6 +24,7 @@
 
 #include "Eigen/Core"
 #include "ilot/planning/cspace_grid.h"
+#include "ilot/util/clock.h"
 
 namespace ilot::planning {
 
@@ -46,23 +47,28 @@ std::string_view PlanStatusName(PlanStatus status);
 ///   const uint64_t mine = maps_seq.load();
 ///   PlanRequest req{.start = s, .goal = g,
 ///                   .stop = StopCondition([&, mine] { return maps_seq.load() != mine; })
-///                               .Or(StopCondition::Deadline(Clock::now() + 50ms))};
+///                               .Or(StopCondition::Deadline(clock, clock.MonotonicNs() +
+///                               50'000'000))};
 class StopCondition {
  public:
-  using Clock = std::chrono::steady_clock;
   StopCondition() = default;
   /// Stops once `predicate` returns true (thread-safe, non-blocking, cheap).
   explicit StopCondition(std::function<bool()> predicate) : predicate_(std::move(predicate)) {}
-  /// Stops at or after `deadline`.
-  static StopCondition Deadline(Clock::time_point deadline) {
+  /// Stops once `clock` (not owned; it must outlive the condition) reaches `deadline_ns` of its
+  /// monotonic time.
+  static StopCondition Deadline(const util::Clock& clock, int64_t deadline_ns) {
     StopCondition s;
-    s.deadline_ = deadline;
+    s.deadline_ns_ = deadline_ns;
+    s.clock_ = &clock;
     return s;
   }
   /// Stops when this or `other` does.
   [[nodiscard]] StopCondition Or(StopCondition other) const {
     StopCondition s = other;
-    if (deadline_ && (!s.deadline_ || *deadline_ < *s.deadline_)) s.deadline_ = deadline_;
+    if (deadline_ns_ && (!s.deadline_ns_ || *deadline_ns_ < *s.deadline_ns_)) {
+      s.deadline_ns_ = deadline_ns_;
+      s.clock_ = clock_;
+    }
     if (predicate_) {
       s.predicate_ =
           other.predicate_
@@ -73,20 +79,23 @@ class StopCondition {
   }
   /// True once the plan should stop.
   [[nodiscard]] bool operator()() const {
-    return (deadline_ && Clock::now() >= *deadline_) || (predicate_ && predicate_());
+    return (deadline_ns_ && clock_->MonotonicNs() >= *deadline_ns_) || (predicate_ && predicate_());
   }
   /// True if it can ever stop.
-  [[nodiscard]] bool Active() const { return deadline_.has_value() || predicate_ != nullptr; }
+  [[nodiscard]] bool Active() const { return deadline_ns_.has_value() || predicate_ != nullptr; }
 
  private:
   std::function<bool()> predicate_{};
-  std::optional<Clock::time_point> deadline_{};
+  std::optional<int64_t> deadline_ns_{};
+  const util::Clock* clock_ = nullptr;
 };
 
 struct PlanRequest {
   int64_t start = -1;  ///< flat cell index
   int64_t goal = -1;
   StopCondition stop{};  ///< ends the plan early with kStopped; default: never
+  /// Times the plan (PlanResult::plan_time_s); not owned. OMPL's own time limits use its clock.
+  const util::Clock* clock = &util::RealClock::Instance();
 };
 
 struct PlanResult {
