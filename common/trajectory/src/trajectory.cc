@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/util/check.h"
 
 namespace ilot::trajectory {
 Eigen::VectorXd Diff(const Eigen::VectorXd& a, const Eigen::VectorXd& b,
@@ -97,6 +98,12 @@ absl::Status CheckInputs(const Path& path, const JointLimits& limits, const Spee
 
 KeptPoints KeepPoints(const Path& path, const DistanceFn& distance, const JointLimits& limits,
                       const SpeedParams& speed, const std::vector<double>& period) {
+  // The part of CheckInputs whose violation would read out of bounds here (the rest only makes
+  // the timing meaningless); Parametrize runs the whole check once before.
+  ILOT_CHECK(!path.empty() && limits.max_velocity.size() == path.front().size() &&
+                 limits.max_acceleration.size() == path.front().size() &&
+                 (period.empty() || period.size() == static_cast<size_t>(path.front().size())),
+             "trajectory::parametrize::KeepPoints: inputs that CheckInputs refuses");
   KeptPoints out;
   const int nj = static_cast<int>(path.front().size());
   for (size_t k = 0; k < path.size(); ++k) {

@@ -228,6 +228,12 @@ TEST(SmoothingTest, FallsBackToTheRawPathWhenTheSplineCutsIntoDSecu) {
   for (size_t k = 0; k < raw.size(); ++k) EXPECT_TRUE(dut.path[k].isApprox(raw[k]));
 }
 
+// KeepPoints checks the part of its precondition that would read out of bounds.
+TEST(ParametrizeSteps, KeepPointsAbortsOnAnEmptyPath) {
+  const ilot::trajectory::DistanceFn far = [](const Eigen::VectorXd&) { return 10.0; };
+  EXPECT_DEATH(ilot::trajectory::parametrize::KeepPoints({}, far, {}, {}, {}), "KeepPoints");
+}
+
 }  // namespace
 }  // namespace ilot::trajectory
 

@@ -99,7 +99,8 @@ struct KeptPoints {
   bool stopped_early = false;          ///< as TimedTrajectory::stopped_early
 };
 /// The points Parametrize times: consecutive duplicates dropped; the path is cut before its
-/// first point (after q_0) with D < d_secu (q_0 alone if D(q_0) < d_secu). @pre CheckInputs ok.
+/// first point (after q_0) with D < d_secu (q_0 alone if D(q_0) < d_secu). Expects inputs
+/// CheckInputs accepts; aborts (ILOT_CHECK) on an empty path or mismatched sizes.
 KeptPoints KeepPoints(const Path& path, const DistanceFn& distance, const JointLimits& limits,
                       const SpeedParams& speed, const std::vector<double>& period);
 /// Upper bounds of the segment rates r_j = 1 / dt_j: the speed caps of both end points, start
