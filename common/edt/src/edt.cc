@@ -29,6 +29,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "ilot/util/clock.h"
 #include "ilot/util/parallel.h"
 
 namespace ilot::edt {
@@ -795,9 +796,7 @@ void SlabPasses(const Plan& plan, const MapRef& map, int64_t slab_begin, int64_t
 bool MachineBusy() {
   static std::atomic<int64_t> next_check_ns{0};
   static std::atomic<bool> busy{false};
-  const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                          std::chrono::steady_clock::now().time_since_epoch())
-                          .count();
+  const int64_t now = util::RealClock::Instance().MonotonicNs();  // a sampling interval only
   if (now >= next_check_ns.load(std::memory_order_relaxed)) {
     next_check_ns.store(now + 250'000'000, std::memory_order_relaxed);
     double load[1] = {0.0};
