@@ -448,24 +448,24 @@ void SemanticGrid::LabelHumans() {
 
 void SemanticGrid::ClaimForPeople() {
   if (people_.empty() && NewObstacleWindowS() <= 0.0) return;
-  std::vector<std::uint32_t> todo;
+  std::vector<std::uint32_t> pending;
   for (std::uint32_t c : robot_cells_) {
-    if ((obs_[c] & kHit) && next_labels_[c] != L(CellLabel::kHuman)) todo.push_back(c);
+    if ((obs_[c] & kHit) && next_labels_[c] != L(CellLabel::kHuman)) pending.push_back(c);
   }
   // The background margin only for tracked people (seen by the LiDAR, bounded by their reach):
   // what merely appeared (new_obstacles_human_s) would spread over a table's surface.
   if (!people_.empty()) {
     for (std::uint32_t c : background_margin_) {
-      if (obs_[c] & kHit) todo.push_back(c);
+      if (obs_[c] & kHit) pending.push_back(c);
     }
   }
-  if (todo.empty()) return;
+  if (pending.empty()) return;
   std::vector<std::pair<std::uint32_t, int>> claimed;  // (cell, owner) of this round
   const int rounds = static_cast<int>(std::ceil(params_.robot_margin_m / spec_.cell_m)) + 1;
-  for (int round = 0; round < rounds && !todo.empty(); ++round) {
+  for (int round = 0; round < rounds && !pending.empty(); ++round) {
     claimed.clear();
     std::size_t kept = 0;
-    for (std::uint32_t c : todo) {
+    for (std::uint32_t c : pending) {
       const std::array<int, 3> u = spec_.Unflat(c);
       const Eigen::Vector3i ijk(u[0], u[1], u[2]);
       std::optional<std::uint32_t> from;
@@ -490,10 +490,10 @@ void SemanticGrid::ClaimForPeople() {
       if (from && (owner >= 0 || next_labels_[c] == L(CellLabel::kRobot))) {
         claimed.emplace_back(c, owner);
       } else {
-        todo[kept++] = c;
+        pending[kept++] = c;
       }
     }
-    todo.resize(kept);
+    pending.resize(kept);
     if (claimed.empty()) break;  // claims only spread from the cells claimed last round
     // Labels change after the round: the result does not depend on the order of the cells.
     for (const auto& [c, owner] : claimed) {

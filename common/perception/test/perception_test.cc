@@ -492,31 +492,16 @@ TEST(SemanticGrid, WalkingPersonGetsHumanCellsWithStableId) {
   EXPECT_GT(rig.grid->Count(CellLabel::kHuman), 0u);
 }
 
-// Cells where a noise-free camera ray ends on a person: (seen, free, human).
+// Cells where a noise-free camera ray ends on a person and the grid does not call background:
+// (seen, free, human).
 std::array<std::size_t, 3> SeenHumanCells(const Rig& rig, const sim::Scene& scene) {
-  std::array<std::size_t, 3> out{0, 0, 0};
-  std::vector<std::uint8_t> done(rig.spec.Cells(), 0);
-  for (const auto& cam : rig.cams) {
-    sim::DepthImage truth;
-    std::vector<int> prim;
-    cam.RenderTruth(scene, &truth, &prim);
-    const auto& K = cam.config().K;
-    for (int v = 0; v < K.height; ++v) {
-      for (int u = 0; u < K.width; ++u) {
-        const int pi = prim[static_cast<std::size_t>(v) * K.width + u];
-        if (pi < 0 || scene.primitives()[pi].label != Label::kHuman) continue;
-        const double z = truth.at(u, v);
-        const auto cell = rig.spec.CellOf(
-            cam.config().X_WC * Eigen::Vector3d((u - K.cu) / K.fx * z, (v - K.cv) / K.fy * z, z));
-        if (!cell || done[*cell] || rig.grid->label(*cell) == CellLabel::kBackground) continue;
-        done[*cell] = 1;
-        ++out[0];
-        out[1] += rig.grid->label(*cell) == CellLabel::kFree;
-        out[2] += rig.grid->label(*cell) == CellLabel::kHuman;
-      }
-    }
+  const auto by_label = SeenHumanLabels(rig, scene);
+  std::size_t seen = 0;
+  for (std::size_t l = 0; l < by_label.size(); ++l) {
+    if (l != static_cast<std::size_t>(CellLabel::kBackground)) seen += by_label[l];
   }
-  return out;
+  return {seen, by_label[static_cast<std::size_t>(CellLabel::kFree)],
+          by_label[static_cast<std::size_t>(CellLabel::kHuman)]};
 }
 
 // A person walks in and reaches with both arms (thin limbs in front of the body, rays passing

@@ -22,6 +22,7 @@
 namespace ilot::planning {
 namespace {
 
+using skeleton::testing::FillBox;
 using skeleton::testing::SeparableEdt;
 
 struct PlannerCase {
@@ -36,20 +37,6 @@ GridTopology Topo(std::vector<int> dims, std::vector<bool> periodic = {}) {
   auto t = GridTopology::Create(std::move(dims), std::move(periodic));
   EXPECT_TRUE(t.ok()) << t.status();
   return *t;
-}
-
-void FillBox(const GridTopology& t, std::vector<uint8_t>& occ, Coord lo, Coord hi, uint8_t v = 1) {
-  Coord c = lo;
-  while (true) {
-    occ[t.Index(c)] = v;
-    int a = t.Rank() - 1;
-    while (a >= 0 && c[a] == hi[a]) {
-      c[a] = lo[a];
-      --a;
-    }
-    if (a < 0) break;
-    ++c[a];
-  }
 }
 
 CSpaceGrid MakeGrid(const GridTopology& t, std::vector<uint8_t> occ) {

@@ -18,6 +18,7 @@ namespace {
 
 using skeleton::DeltaMedialAxis;
 using skeleton::testing::AddRandomBoxes;
+using skeleton::testing::FillBox;
 using skeleton::testing::SeparableEdt;
 
 GridTopology Topo(std::vector<int> dims, std::vector<bool> periodic = {}) {
@@ -31,20 +32,6 @@ CSpaceGrid MakeGrid(const GridTopology& t, std::vector<uint8_t> occ) {
   CSpaceGrid g{
       .topology = t, .occupancy = std::move(occ), .distance = m.distance, .nearest = m.nearest};
   return g;
-}
-
-void FillBox(const GridTopology& t, std::vector<uint8_t>& occ, Coord lo, Coord hi, uint8_t v = 1) {
-  Coord c = lo;
-  while (true) {
-    occ[t.Index(c)] = v;
-    int a = t.Rank() - 1;
-    while (a >= 0 && c[a] == hi[a]) {
-      c[a] = lo[a];
-      --a;
-    }
-    if (a < 0) break;
-    ++c[a];
-  }
 }
 
 // A room with a solid block in the middle: two ways round (corridors of width 9).

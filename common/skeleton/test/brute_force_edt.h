@@ -62,6 +62,23 @@ inline Maps BruteForceEdt(const GridTopology& t, const std::vector<uint8_t>& occ
 
 namespace ilot::skeleton::testing {
 
+/// Calls f(c) for every coordinate c of the closed box [lo, hi] of a rank-`rank` grid (last axis
+/// fastest); c may lie outside the grid.
+template <typename F>
+void ForEachInBox(int rank, const Coord& lo, const Coord& hi, F&& f) {
+  Coord c = lo;
+  while (true) {
+    f(c);
+    int a = rank - 1;
+    while (a >= 0 && c[a] == hi[a]) {
+      c[a] = lo[a];
+      --a;
+    }
+    if (a < 0) return;
+    ++c[a];
+  }
+}
+
 /// Marks `count` random axis-aligned boxes (half-size 0..max_half per axis) as obstacles.
 template <typename Rng>
 void AddRandomBoxes(const GridTopology& t, int count, int max_half, Rng& rng,
@@ -74,19 +91,16 @@ void AddRandomBoxes(const GridTopology& t, int count, int max_half, Rng& rng,
       lo[a] = c - h;
       hi[a] = c + h;
     }
-    Coord c = lo;
-    while (true) {
-      Coord w = c;
+    ForEachInBox(t.Rank(), lo, hi, [&](Coord w) {
       if (t.Normalize(w)) occ[t.Index(w)] = 1;
-      int a = t.Rank() - 1;
-      while (a >= 0 && c[a] == hi[a]) {
-        c[a] = lo[a];
-        --a;
-      }
-      if (a < 0) break;
-      ++c[a];
-    }
+    });
   }
+}
+
+/// Sets the cells of the closed box [lo, hi] (in the grid, no wrapping) to `v`.
+inline void FillBox(const GridTopology& t, std::vector<uint8_t>& occ, Coord lo, Coord hi,
+                    uint8_t v = 1) {
+  ForEachInBox(t.Rank(), lo, hi, [&](const Coord& c) { occ[t.Index(c)] = v; });
 }
 
 }  // namespace ilot::skeleton::testing
