@@ -144,8 +144,8 @@ class Pipeline {
       : lut_path(BuildCoarseBaxterLut()),
         cspace(ILOT_BIN_DIR "/cspace", {"--lut", lut_path}),
         perception(ILOT_BIN_DIR "/perception", {"--scenario", kScenario, "--grid", kCoarseGrid}),
-        sim(ILOT_BIN_DIR "/ilot-sim",
-            {"--scenario", kScenario, "--seed", "7", "--realtime-factor", "1"}) {}
+        sim(ILOT_BIN_DIR "/ilot-sim", {"--scenario", kScenario, "--seed", "7", "--realtime-factor",
+                                       "1", "--supervisor-deadline-ms", "0"}) {}
 
   /// Starts everything, pipes until the person is seen, waits for the subscribers to catch up.
   /// Sets `ready` when all of it worked (failures are reported where they happen).
@@ -615,7 +615,8 @@ TEST_P(EveryScenario, SimulatedFramesAreAllAccepted) {
   const std::string scenario = "scenarios/" + GetParam() + ".yaml";
   testing::ServiceProcess perception(ILOT_BIN_DIR "/perception", {"--scenario", scenario});
   ASSERT_TRUE(perception.Start()) << perception.log();
-  testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim", {"--scenario", scenario});
+  testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim",
+                              {"--scenario", scenario, "--supervisor-deadline-ms", "0"});
   ASSERT_TRUE(sim.Start()) << sim.log();
   auto pstub = v1::PerceptionService::NewStub(testing::Channel(perception.address()));
   auto sstub = v1::SimService::NewStub(testing::Channel(sim.address()));
@@ -649,8 +650,9 @@ INSTANTIATE_TEST_SUITE_P(Shipped, EveryScenario,
                          ::testing::Values("scara-table", "cooking-island"));
 
 TEST(Sim, ControllerStopsOverridesAndFollowsTrajectories) {
-  testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim",
-                              {"--scenario", kScenario, "--realtime-factor", "2"});
+  testing::ServiceProcess sim(
+      ILOT_BIN_DIR "/ilot-sim",
+      {"--scenario", kScenario, "--realtime-factor", "2", "--supervisor-deadline-ms", "0"});
   ASSERT_TRUE(sim.Start()) << sim.log();
   // ilot-sim serves the controller API beside the simulator's own.
   auto channel = testing::Channel(sim.address());

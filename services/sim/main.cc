@@ -1,8 +1,11 @@
 // ilot-sim: the kinematic cell simulator as sensor drivers and robot controller.
-//   ilot-sim --scenario FILE [--seed N] [--realtime-factor F] [--listen 127.0.0.1:50064]
-//            [--metrics-listen ADDR]
+//   ilot-sim --scenario FILE [--seed N] [--realtime-factor F] [--supervisor-deadline-ms N]
+//            [--listen 127.0.0.1:50064] [--metrics-listen ADDR]
 // --seed replaces the scenario's seed (sensor noise, wandering people); F simulated seconds
-// pass per wall-clock second (default 1).
+// pass per wall-clock second (default 1). The robot is held until its supervisor's first
+// controller command and whenever none came for --supervisor-deadline-ms wall-clock ms (default
+// 100; proto/ilot/v1/controller.proto); 0 disables supervision: for standalone demos and tests
+// only, never beside people.
 #include <yaml-cpp/yaml.h>
 
 #include <cstdint>
@@ -20,7 +23,9 @@ int main(int argc, char** argv) {
   if (!path) {
     std::fprintf(
         stderr,
-        "usage: ilot-sim --scenario FILE [--seed N>=0] [--realtime-factor F>0] [--listen ADDR]\n");
+        "usage: ilot-sim --scenario FILE [--seed N>=0] [--realtime-factor F>0]\n"
+        "                [--supervisor-deadline-ms N (0 = unsupervised, or 1..60000; default "
+        "100)] [--listen ADDR]\n");
     return 2;
   }
   const absl::StatusOr<double> factor = ilot::cli::FlagDouble(args, "--realtime-factor", 1.0);
@@ -28,6 +33,15 @@ int main(int argc, char** argv) {
   if (!(*factor > 0)) {
     return ilot::cli::UsageError("ilot-sim",
                                  absl::InvalidArgumentError("--realtime-factor: must be > 0"));
+  }
+  ilot::simsvc::SimServiceOptions options;
+  options.realtime_factor = *factor;
+  if (const auto d = ilot::cli::Flag(args, "--supervisor-deadline-ms")) {
+    const absl::StatusOr<int64_t> ms =
+        ilot::cli::ParseInt(*d, "--supervisor-deadline-ms", 0,
+                            ilot::simsvc::SimServiceOptions::kMaxSupervisorDeadlineNs / 1'000'000);
+    if (!ms.ok()) return ilot::cli::UsageError("ilot-sim", ms.status());
+    options.supervisor_deadline_ns = *ms * 1'000'000;
   }
   std::optional<int64_t> seed;
   if (const auto s = ilot::cli::Flag(args, "--seed")) {
@@ -53,8 +67,13 @@ int main(int argc, char** argv) {
   auto sim = ilot::scenario::CellSimulator::Create(*scenario);
   if (!sim.ok()) return fail(sim.status());
   auto registry = std::make_shared<prometheus::Registry>();
-  auto service = ilot::simsvc::SimServiceImpl::Create(*std::move(sim), *factor, *registry);
+  auto service = ilot::simsvc::SimServiceImpl::Create(*std::move(sim), options, *registry);
   if (!service.ok()) return fail(service.status());
+  if (options.supervisor_deadline_ns == 0) {
+    ilot::rpc::Log("ilot-sim", "WARN",
+                   "--supervisor-deadline-ms 0: the robot moves with no supervisor (standalone "
+                   "demos and tests only)");
+  }
   auto server =
       ilot::rpc::Server::Start(ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kSim, args),
                                {service->get(), &(*service)->controller()}, registry);

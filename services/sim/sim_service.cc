@@ -1,32 +1,48 @@
 #include "sim_service.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/security.h"
 #include "ilot/rpc/server.h"
 #include "sim_convert.h"
 
 namespace ilot::simsvc {
+namespace {
+
+constexpr char kNoCommandYet[] = "no command from the supervisor yet";
+
+}  // namespace
 
 absl::StatusOr<std::unique_ptr<SimServiceImpl>> SimServiceImpl::Create(
-    std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
+    std::unique_ptr<scenario::CellSimulator> sim, SimServiceOptions options,
     prometheus::Registry& registry, const util::Clock& clock) {
   if (sim == nullptr) return absl::InvalidArgumentError("sim service: no simulator");
-  if (!std::isfinite(realtime_factor) || realtime_factor <= 0) {
+  if (!std::isfinite(options.realtime_factor) || options.realtime_factor <= 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "sim service: realtime_factor must be finite and > 0, got ", options.realtime_factor));
+  }
+  const std::int64_t d = options.supervisor_deadline_ns;
+  if (d != 0 && (d < 1'000'000 || d > SimServiceOptions::kMaxSupervisorDeadlineNs)) {
     return absl::InvalidArgumentError(
-        absl::StrCat("sim service: realtime_factor must be finite and > 0, got ", realtime_factor));
+        absl::StrCat("sim service: supervisor_deadline_ns must be 0 (no supervision) or in [1e6, ",
+                     SimServiceOptions::kMaxSupervisorDeadlineNs, "], got ", d));
   }
   return std::unique_ptr<SimServiceImpl>(
-      new SimServiceImpl(std::move(sim), realtime_factor, registry, clock));
+      new SimServiceImpl(std::move(sim), options, registry, clock));
 }
 
-SimServiceImpl::SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, double realtime_factor,
-                               prometheus::Registry& registry, const util::Clock& clock)
+SimServiceImpl::SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim,
+                               SimServiceOptions options, prometheus::Registry& registry,
+                               const util::Clock& clock)
     : sim_(std::move(sim)),
-      realtime_factor_(realtime_factor),
+      realtime_factor_(options.realtime_factor),
+      supervisor_deadline_ns_(options.supervisor_deadline_ns),
       clock_(clock),
       published_(prometheus::BuildCounter()
                      .Name("ilot_sim_published_total")
@@ -42,12 +58,38 @@ SimServiceImpl::SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, dou
                     .Help("Times the simulation fell more than a second behind the wall clock "
                           "and gave up catching up")
                     .Register(registry)
-                    .Add({})) {}
+                    .Add({})),
+      supervisor_timeouts_(prometheus::BuildCounter()
+                               .Name("ilot_controller_supervisor_timeouts_total")
+                               .Help("Times no command from the supervisor arrived within its "
+                                     "deadline and the controller held the robot")
+                               .Register(registry)
+                               .Add({})),
+      command_latency_(prometheus::BuildHistogram()
+                           .Name("ilot_controller_command_latency_seconds")
+                           .Help("Sensor source time to the controller receiving the command "
+                                 "derived from it (trajectories and speed overrides with a "
+                                 "known source time)")
+                           .Register(registry)
+                           .Add({}, prometheus::Histogram::BucketBoundaries{
+                                        0.001, 0.0025, 0.005, 0.01, 0.015, 0.02, 0.025, 0.033, 0.05,
+                                        0.075, 0.1, 0.25, 0.5, 1.0, 2.5})) {
+  if (supervisor_deadline_ns_ > 0) {
+    sim_->SetSupervisorStop(true);  // held until the supervisor's first command
+    supervisor_reason_ = kNoCommandYet;
+  }
+}
 
 SimServiceImpl::~SimServiceImpl() { Close(); }
 
 void SimServiceImpl::Start() {
-  epoch_unix_ns_ = clock_.UnixNs() - sim_->now_ns();
+  {
+    std::lock_guard<std::mutex> lock(sim_mu_);
+    epoch_unix_ns_ = clock_.UnixNs() - sim_->now_ns();
+    pace_wall0_ = clock_.MonotonicNs();
+    pace_sim0_ = sim_->now_ns();
+    started_ = true;
+  }
   thread_ = std::thread([this] { Run(); });
 }
 
@@ -64,8 +106,12 @@ void SimServiceImpl::Close() {
 void SimServiceImpl::Run() {
   constexpr std::int64_t kMaxLagNs = 1'000'000'000;
   const std::stop_token stop = stop_source_.get_token();
-  std::int64_t wall0 = clock_.MonotonicNs();
-  std::int64_t sim0 = sim_->now_ns();
+  std::int64_t wall0 = 0, sim0 = 0;
+  {
+    std::lock_guard<std::mutex> lock(sim_mu_);
+    wall0 = pace_wall0_;
+    sim0 = pace_sim0_;
+  }
   std::int64_t sim_ns = sim0;
   while (true) {
     const std::int64_t next = sim_ns + kStepNs;
@@ -78,10 +124,14 @@ void SimServiceImpl::Run() {
       rpc::Log("ilot-sim", "WARN", "more than 1 s behind the clock; not catching up");
       wall0 = now;
       sim0 = sim_ns;
+      std::lock_guard<std::mutex> lock(sim_mu_);
+      pace_wall0_ = wall0;
+      pace_sim0_ = sim0;
     }
     std::vector<sensors::SensorBundle> bundles;
     {
       std::lock_guard<std::mutex> lock(sim_mu_);
+      CheckSupervisorLocked();  // before the step: a silent supervisor holds this step already
       bundles = sim_->Step(static_cast<double>(kStepNs) * 1e-9);
       sim_ns = sim_->now_ns();
     }
@@ -161,7 +211,70 @@ v1::ControllerState SimServiceImpl::StateLocked() const {
   s.set_speed_override(sim_->speed_override());
   s.set_protective_stop(sim_->protective_stop());
   s.set_trajectory_done(sim_->trajectory_done());
+  s.set_supervisor_timeout(sim_->supervisor_stop());
+  s.set_supervisor_timeout_reason(supervisor_reason_);
+  s.set_supervisor_deadline_ns(supervisor_deadline_ns_);
+  s.set_last_command_age_ns(have_command_ ? clock_.MonotonicNs() - last_command_mono_ns_ : -1);
+  s.set_last_command_source_time_unix_ns(last_source_ns_);
+  s.set_last_command_receive_time_unix_ns(last_receive_ns_);
   return s;
+}
+
+std::int64_t SimServiceImpl::SourceNowLocked() const {
+  const std::int64_t sim_now = epoch_unix_ns_ + sim_->now_ns();
+  if (!started_) return sim_now;
+  const double since = static_cast<double>(clock_.MonotonicNs() - pace_wall0_) * realtime_factor_;
+  return std::max(sim_now, epoch_unix_ns_ + pace_sim0_ + static_cast<std::int64_t>(since));
+}
+
+void SimServiceImpl::CheckSupervisorLocked() {
+  if (supervisor_deadline_ns_ <= 0 || !have_command_ || sim_->supervisor_stop()) return;
+  const std::int64_t age = clock_.MonotonicNs() - last_command_mono_ns_;
+  if (age <= supervisor_deadline_ns_) return;
+  sim_->SetSupervisorStop(true);
+  supervisor_reason_ =
+      absl::StrFormat("no command for %.1f ms (deadline %.1f ms)", static_cast<double>(age) * 1e-6,
+                      static_cast<double>(supervisor_deadline_ns_) * 1e-6);
+  supervisor_timeouts_.Increment();
+  rpc::Log("ilot-sim", "WARN", "supervisor stop: " + supervisor_reason_);
+}
+
+void SimServiceImpl::CommandLocked(const char* what) {
+  CheckSupervisorLocked();  // a command after the deadline still counts the timeout it ends
+  have_command_ = true;
+  last_command_mono_ns_ = clock_.MonotonicNs();
+  if (supervisor_deadline_ns_ > 0 && sim_->supervisor_stop()) {
+    rpc::Log("ilot-sim", "INFO",
+             absl::StrCat("supervisor stop (", supervisor_reason_, ") cleared by ", what));
+    sim_->SetSupervisorStop(false);
+    supervisor_reason_.clear();
+  }
+}
+
+absl::Status SimServiceImpl::CheckSourceTimeLocked(std::int64_t source_ns,
+                                                   std::int64_t* receive_ns) const {
+  *receive_ns = SourceNowLocked();
+  if (source_ns < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("source_time_unix_ns: ", source_ns, " is negative (0 = unknown)"));
+  }
+  if (source_ns > *receive_ns + kMaxSourceAheadNs) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "source_time_unix_ns: %d is %.3f s ahead of the controller's time base (%d); at most "
+        "%.0f s allowed",
+        source_ns, static_cast<double>(source_ns - *receive_ns) * 1e-9, *receive_ns,
+        static_cast<double>(kMaxSourceAheadNs) * 1e-9));
+  }
+  return absl::OkStatus();
+}
+
+void SimServiceImpl::RecordLatencyLocked(std::int64_t source_ns, std::int64_t receive_ns) {
+  last_source_ns_ = source_ns;
+  last_receive_ns_ = receive_ns;
+  if (source_ns > 0) {
+    command_latency_.Observe(
+        static_cast<double>(std::max<std::int64_t>(0, receive_ns - source_ns)) * 1e-9);
+  }
 }
 
 grpc::Status SimServiceImpl::Controller::SetTrajectory(grpc::ServerContext*,
@@ -170,7 +283,14 @@ grpc::Status SimServiceImpl::Controller::SetTrajectory(grpc::ServerContext*,
   absl::StatusOr<scenario::JointTrajectory> t = FromProto(*req);
   if (!t.ok()) return rpc::ToGrpc(t.status());
   std::lock_guard<std::mutex> lock(sim_.sim_mu_);
+  std::int64_t receive_ns = 0;
+  if (absl::Status st = sim_.CheckSourceTimeLocked(req->source_time_unix_ns(), &receive_ns);
+      !st.ok()) {
+    return rpc::ToGrpc(st);
+  }
   if (absl::Status st = sim_.sim_->SetTrajectory(*std::move(t)); !st.ok()) return rpc::ToGrpc(st);
+  sim_.CommandLocked("SetTrajectory");
+  sim_.RecordLatencyLocked(req->source_time_unix_ns(), receive_ns);
   *resp->mutable_state() = sim_.StateLocked();
   return grpc::Status::OK;
 }
@@ -182,7 +302,14 @@ grpc::Status SimServiceImpl::Controller::SetSpeedOverride(grpc::ServerContext*,
     return {grpc::StatusCode::INVALID_ARGUMENT, "speed override must be finite"};
   }
   std::lock_guard<std::mutex> lock(sim_.sim_mu_);
+  std::int64_t receive_ns = 0;
+  if (absl::Status st = sim_.CheckSourceTimeLocked(req->source_time_unix_ns(), &receive_ns);
+      !st.ok()) {
+    return rpc::ToGrpc(st);
+  }
   sim_.sim_->SetSpeedOverride(req->factor());
+  sim_.CommandLocked("SetSpeedOverride");
+  sim_.RecordLatencyLocked(req->source_time_unix_ns(), receive_ns);
   *resp = sim_.StateLocked();
   return grpc::Status::OK;
 }
@@ -198,8 +325,18 @@ grpc::Status SimServiceImpl::Controller::ProtectiveStop(grpc::ServerContext* ctx
   }
   std::lock_guard<std::mutex> lock(sim_.sim_mu_);
   sim_.sim_->SetProtectiveStop(req->engaged());
+  sim_.CommandLocked("ProtectiveStop");
   rpc::Log("ilot-sim", "INFO",
            req->engaged() ? "protective stop engaged" : "protective stop released");
+  *resp = sim_.StateLocked();
+  return grpc::Status::OK;
+}
+
+grpc::Status SimServiceImpl::Controller::Heartbeat(grpc::ServerContext*,
+                                                   const v1::HeartbeatRequest* req,
+                                                   v1::ControllerState* resp) {
+  std::lock_guard<std::mutex> lock(sim_.sim_mu_);
+  sim_.CommandLocked(absl::StrCat("Heartbeat #", req != nullptr ? req->sequence() : 0).c_str());
   *resp = sim_.StateLocked();
   return grpc::Status::OK;
 }
@@ -208,6 +345,7 @@ grpc::Status SimServiceImpl::Controller::GetState(grpc::ServerContext*,
                                                   const v1::GetControllerStateRequest*,
                                                   v1::ControllerState* resp) {
   std::lock_guard<std::mutex> lock(sim_.sim_mu_);
+  sim_.CheckSupervisorLocked();
   *resp = sim_.StateLocked();
   return grpc::Status::OK;
 }
@@ -215,8 +353,38 @@ grpc::Status SimServiceImpl::Controller::GetState(grpc::ServerContext*,
 grpc::Status SimServiceImpl::GetTruth(grpc::ServerContext*, const v1::GetTruthRequest*,
                                       v1::TruthSnapshot* resp) {
   std::lock_guard<std::mutex> lock(sim_mu_);
+  CheckSupervisorLocked();
   *resp = ToProto(sim_->Truth(), sim_->scenario(), epoch_unix_ns_);
   *resp->mutable_controller() = StateLocked();
+  return grpc::Status::OK;
+}
+
+grpc::Status SimServiceImpl::InjectFault(grpc::ServerContext*, const v1::InjectFaultRequest* req,
+                                         v1::InjectFaultResponse* resp) {
+  const double s = req->silent_for_s();
+  if (!std::isfinite(s) || s < 0 || s > kMaxSilenceS) {
+    return {grpc::StatusCode::INVALID_ARGUMENT,
+            absl::StrFormat("silent_for_s: %g must be finite and in [0, %g] s", s, kMaxSilenceS)};
+  }
+  std::lock_guard<std::mutex> lock(sim_mu_);
+  const auto& sensors = sim_->scenario().sensors;
+  const auto it = std::find_if(sensors.begin(), sensors.end(),
+                               [&](const auto& spec) { return spec.name == req->sensor(); });
+  if (it == sensors.end()) {
+    std::vector<std::string> names;
+    for (const auto& spec : sensors) names.push_back(spec.name);
+    return {grpc::StatusCode::INVALID_ARGUMENT,
+            absl::StrCat("sensor: no sensor '", req->sensor(),
+                         "' in the scenario (sensors: ", absl::StrJoin(names, ", "), ")")};
+  }
+  const std::int64_t until = sim_->now_ns() + static_cast<std::int64_t>(std::llround(s * 1e9));
+  if (absl::Status st = sim_->SilenceSensor(static_cast<int>(it - sensors.begin()), until);
+      !st.ok()) {
+    return rpc::ToGrpc(st);
+  }
+  resp->set_silent_until_unix_ns(epoch_unix_ns_ + until);
+  rpc::Log("ilot-sim", "INFO",
+           absl::StrFormat("fault injected: sensor '%s' silent for %g s", req->sensor(), s));
   return grpc::Status::OK;
 }
 

@@ -112,6 +112,7 @@ CellSimulator::CellSimulator(const Scenario& scenario, SimOptions options)
         break;
     }
     sensor_count_.push_back(0);  // event counters
+    silent_until_.push_back(0);
   }
   q_ = scenario_.q_initial;
   qdot_.assign(q_.size(), 0.0);
@@ -199,6 +200,20 @@ void CellSimulator::SetProtectiveStop(bool engaged) {
   stopped_ = engaged;
 }
 
+void CellSimulator::SetSupervisorStop(bool engaged) {
+  AdvanceRobot(now_ns_);
+  supervisor_stopped_ = engaged;
+}
+
+absl::Status CellSimulator::SilenceSensor(int sensor, std::int64_t until_ns) {
+  if (sensor < 0 || static_cast<std::size_t>(sensor) >= scenario_.sensors.size()) {
+    return absl::InvalidArgumentError(absl::StrFormat("sensor %d: the scenario has %d sensors",
+                                                      sensor, scenario_.sensors.size()));
+  }
+  silent_until_[static_cast<std::size_t>(sensor)] = until_ns;
+  return absl::OkStatus();
+}
+
 bool CellSimulator::trajectory_done() const {
   return !trajectory_ || (!trajectory_->loop && tau_s_ >= trajectory_->points.back().t_s);
 }
@@ -227,7 +242,7 @@ void CellSimulator::AdvanceRobot(std::int64_t to_ns) {
   if (to_ns <= robot_ns_) return;
   const double dt = static_cast<double>(to_ns - robot_ns_) * 1e-9;
   robot_ns_ = to_ns;
-  if (!trajectory_ || stopped_ || override_ <= 0.0) {
+  if (!trajectory_ || stopped_ || supervisor_stopped_ || override_ <= 0.0) {
     std::fill(qdot_.begin(), qdot_.end(), 0.0);
     return;
   }
@@ -284,6 +299,7 @@ std::vector<sensors::SensorBundle> CellSimulator::Step(double dt_s) {
       const SensorSpec& spec = scenario_.sensors[s];
       if (DueNs(spec.phase_s, spec.rate_hz, sensor_count_[s]) != next) continue;
       ++sensor_count_[s];
+      if (next < silent_until_[s]) continue;  // silenced: the event passes without a frame
       if (!scene) scene = SceneAt(static_cast<double>(next) * 1e-9);
       sensors::SensorFrame f;
       f.sensor = static_cast<int>(s);
@@ -303,7 +319,7 @@ std::vector<sensors::SensorBundle> CellSimulator::Step(double dt_s) {
       }
       b.frames.push_back(std::move(f));
     }
-    out.push_back(std::move(b));
+    if (b.joints || !b.frames.empty()) out.push_back(std::move(b));  // none when all silenced
   }
   joint_count_ = joint_count;
   AdvanceRobot(target);

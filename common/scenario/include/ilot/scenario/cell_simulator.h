@@ -75,6 +75,13 @@ class CellSimulator {
   void SetSpeedOverride(double factor);
   /// While engaged the robot holds still, whatever the override; releasing resumes.
   void SetProtectiveStop(bool engaged);
+  /// A second hold, independent of the protective stop (the controller's supervisor watchdog):
+  /// the robot moves only while neither is engaged; releasing resumes the trajectory.
+  void SetSupervisorStop(bool engaged);
+  /// Sensor `sensor` (index in the scenario) emits no frame stamped before `until_ns` (simulated
+  /// time; its schedule runs on, so it resumes on its own grid of times). A later call replaces
+  /// the earlier one; until_ns <= now ends the silence. InvalidArgument for an unknown index.
+  absl::Status SilenceSensor(int sensor, std::int64_t until_ns);
 
   std::int64_t now_ns() const { return now_ns_; }
   double now_s() const { return static_cast<double>(now_ns_) * 1e-9; }
@@ -83,6 +90,7 @@ class CellSimulator {
   const std::vector<double>& joint_velocities() const { return qdot_; }
   double speed_override() const { return override_; }
   bool protective_stop() const { return stopped_; }
+  bool supervisor_stop() const { return supervisor_stopped_; }
   /// True when the current trajectory has finished (always false for a loop).
   bool trajectory_done() const;
 
@@ -110,6 +118,7 @@ class CellSimulator {
   std::vector<sim::Lidar> lidars_;
   std::vector<int> device_of_sensor_;       // index into tofs_/rgbs_/lidars_
   std::vector<std::int64_t> sensor_count_;  // events emitted per sensor
+  std::vector<std::int64_t> silent_until_;  // per sensor: no frame stamped before this
   std::int64_t joint_count_ = 0;            // joint states emitted
   std::int64_t now_ns_ = 0;
   std::int64_t robot_ns_ = 0;  // time up to which the robot has been integrated
@@ -118,6 +127,7 @@ class CellSimulator {
   double tau_s_ = 0.0;  // trajectory time
   double override_ = 1.0;
   bool stopped_ = false;
+  bool supervisor_stopped_ = false;
   std::vector<double> q_, qdot_;
 };
 
