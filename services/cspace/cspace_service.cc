@@ -100,21 +100,34 @@ absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ApplyDelta(const v1::GridDel
   return MakeUpdate(&delta.header(), changed, ms);
 }
 
+absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ProjectAndPublish(const v1::GridDelta& delta) {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto r = ApplyDelta(delta);
+  if (r.ok()) updates_.Publish(*r);
+  return r;
+}
+
 grpc::Status CSpaceServiceImpl::Project(
     grpc::ServerContext* ctx, grpc::ServerReaderWriter<v1::CSpaceUpdate, v1::GridDelta>* stream) {
   v1::GridDelta delta;
   while (!ctx->IsCancelled() && stream->Read(&delta)) {
-    v1::CSpaceUpdate u;
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      auto r = ApplyDelta(delta);
-      if (!r.ok()) return rpc::ToGrpc(r.status());  // nothing applied: the state is unchanged
-      u = *std::move(r);
-      updates_.Publish(u);
-    }
-    if (!stream->Write(u)) break;
+    auto u = ProjectAndPublish(delta);
+    if (!u.ok()) return rpc::ToGrpc(u.status());  // nothing applied: the state is unchanged
+    if (!stream->Write(*u)) break;
   }
   return grpc::Status::OK;
+}
+
+void CSpaceServiceImpl::FollowGrid(std::shared_ptr<grpc::Channel> channel,
+                                   const std::string& address) {
+  std::shared_ptr<v1::PerceptionService::Stub> stub =
+      v1::PerceptionService::NewStub(std::move(channel));
+  follower_ = std::make_unique<rpc::StreamFollower<v1::GridDelta>>(
+      "cspace", "perception GridUpdates at " + address,
+      [stub](grpc::ClientContext* ctx) { return stub->GridUpdates(ctx, v1::SubscribeRequest()); },
+      [this](const v1::GridDelta& delta) {
+        (void)ProjectAndPublish(delta);  // a refused delta is counted and logged; go on
+      });
 }
 
 grpc::Status CSpaceServiceImpl::Subscribe(grpc::ServerContext* ctx,
@@ -163,6 +176,9 @@ grpc::Status CSpaceServiceImpl::GetInfo(grpc::ServerContext*, const v1::GetCSpac
   return grpc::Status::OK;
 }
 
-void CSpaceServiceImpl::Close() { updates_.Close(); }
+void CSpaceServiceImpl::Close() {
+  if (follower_) follower_->Close();  // no more input, before the subscribers end
+  updates_.Close();
+}
 
 }  // namespace ilot::cspacesvc

@@ -1,6 +1,9 @@
 // gRPC adapter of the cspace service: GridDelta -> CSpaceProjection -> run-length CSpaceUpdate,
 // answered on the Project stream and fanned out to every Subscribe stream (latest wins: each
-// update carries the whole state). No algorithm here.
+// update carries the whole state). No algorithm here. FollowGrid (cspace --perception ADDR)
+// subscribes to a PerceptionService GridUpdates stream itself and projects every delta through
+// the same path as Project, reconnecting with a backoff (rpc::StreamFollower); a delta it
+// refuses is counted and logged as on Project, and the stream goes on.
 #pragma once
 #include <prometheus/counter.h>
 #include <prometheus/histogram.h>
@@ -11,8 +14,10 @@
 
 #include "ilot/cspace/cspace_projection.h"
 #include "ilot/rpc/latest_stream.h"
+#include "ilot/rpc/stream_follower.h"
 #include "ilot/util/clock.h"
 #include "ilot/v1/cspace.grpc.pb.h"
+#include "ilot/v1/perception.grpc.pb.h"
 
 namespace ilot::cspacesvc {
 
@@ -33,10 +38,18 @@ class CSpaceServiceImpl final : public v1::CSpaceService::Service {
   grpc::Status GetInfo(grpc::ServerContext* ctx, const v1::GetCSpaceInfoRequest* req,
                        v1::CSpaceInfo* resp) override;
 
-  /// Stops the Subscribe streams (shutdown).
+  /// Follows the GridUpdates stream of the PerceptionService on `channel` (`address` for the
+  /// logs) until Close. Call at most once.
+  void FollowGrid(std::shared_ptr<grpc::Channel> channel, const std::string& address);
+  /// True while the followed GridUpdates stream delivers (false without FollowGrid).
+  bool following() const { return follower_ != nullptr && follower_->connected(); }
+
+  /// Stops following and ends the Subscribe streams (shutdown).
   void Close();
 
  private:
+  /// Applies one delta and publishes the update (mu_ taken here), or an InvalidArgument status.
+  absl::StatusOr<v1::CSpaceUpdate> ProjectAndPublish(const v1::GridDelta& delta);
   /// Applies one delta; returns the update to publish, or an InvalidArgument status.
   absl::StatusOr<v1::CSpaceUpdate> ApplyDelta(const v1::GridDelta& delta);
   /// The current state as an update (run-length C-grids, ilot/cspace/cspace_runs.h).
@@ -54,6 +67,7 @@ class CSpaceServiceImpl final : public v1::CSpaceService::Service {
   prometheus::Family<prometheus::Counter>& rejected_;
   prometheus::Counter& gaps_;
   prometheus::Histogram& project_ms_;
+  std::unique_ptr<rpc::StreamFollower<v1::GridDelta>> follower_;
 };
 
 }  // namespace ilot::cspacesvc

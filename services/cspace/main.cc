@@ -1,7 +1,12 @@
 // cspace: memory-maps a LUT (plus optional part LUTs) and projects workspace deltas into C-space.
-//   cspace --lut FILE [--part NAME=FILE[:on]]... [--listen 127.0.0.1:50062] [--metrics-listen ADDR]
+// --perception ADDR makes it subscribe to that perception service's GridUpdates stream itself
+// (as its own identity, over the same transport security as its server) and project every delta
+// like Project does, reconnecting with a backoff; Project stays open beside it.
+//   cspace --lut FILE [--part NAME=FILE[:on]]... [--perception ADDR] [--listen 127.0.0.1:50062]
+//          [--metrics-listen ADDR]
 #include "absl/strings/str_split.h"
 #include "cspace_service.h"
+#include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
 
 int main(int argc, char** argv) {
@@ -9,7 +14,9 @@ int main(int argc, char** argv) {
   const ilot::cli::Args args(argv + 1, argv + argc);
   const auto lut_path = ilot::cli::Flag(args, "--lut");
   if (!lut_path) {
-    std::fprintf(stderr, "usage: cspace --lut FILE [--part NAME=FILE[:on]]... [--listen ADDR]\n");
+    std::fprintf(stderr,
+                 "usage: cspace --lut FILE [--part NAME=FILE[:on]]... [--perception ADDR] "
+                 "[--listen ADDR]\n");
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -38,11 +45,20 @@ int main(int argc, char** argv) {
     if (!id.ok()) return fail(id.status());
     parts[kv[0]] = *id;
   }
+  const std::optional<std::string> perception = ilot::cli::Flag(args, "--perception");
+  if (perception && perception->empty()) {
+    return ilot::cli::UsageError(
+        "cspace", absl::InvalidArgumentError("--perception: expects an address HOST:PORT"));
+  }
+  const auto options = ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kCSpace, args);
+  if (!options.status.ok()) return fail(options.status);
   auto registry = std::make_shared<prometheus::Registry>();
   ilot::cspacesvc::CSpaceServiceImpl service(*std::move(projection), robot, hash, parts, *registry);
-  auto server = ilot::rpc::Server::Start(
-      ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kCSpace, args), {&service}, registry);
+  auto server = ilot::rpc::Server::Start(options, {&service}, registry);
   if (!server.ok()) return fail(server.status());
+  if (perception) {
+    service.FollowGrid(ilot::rpc::MakeChannel(*perception, *options.credentials), *perception);
+  }
   ilot::rpc::WaitForTerminationSignal();
   service.Close();
   (*server)->Shutdown();

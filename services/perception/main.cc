@@ -1,9 +1,13 @@
 // perception: the semantic occupancy grid of a cell as a service. The scenario gives the grid,
 // the sensors' intrinsics and extrinsics and the background; frames arrive over gRPC (Ingest).
 // The grid is axis-aligned in the robot base frame (the LUT's frame); --grid overrides the
-// scenario's (origin in the base frame, e.g. a LUT's coarser grid).
-//   perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--listen 127.0.0.1:50065]
-//              [--metrics-listen ADDR]
+// scenario's (origin in the base frame, e.g. a LUT's coarser grid). --sim ADDR makes perception
+// subscribe to that ilot-sim's Sensors stream itself (as its own identity, over the same
+// transport security as its server) and ingest it like an Ingest stream, reconnecting with a
+// backoff while the simulator is down or restarts; Ingest stays open beside it.
+//   perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--sim ADDR]
+//              [--listen 127.0.0.1:50065] [--metrics-listen ADDR]
+#include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
 #include "ilot/scenario/perception_rig.h"
 #include "perception_service.h"
@@ -13,10 +17,9 @@ int main(int argc, char** argv) {
   const ilot::cli::Args args(argv + 1, argv + argc);
   const auto path = ilot::cli::Flag(args, "--scenario");
   if (!path) {
-    std::fprintf(
-        stderr,
-        "usage: perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--listen ADDR] "
-        "[--metrics-listen ADDR]\n");
+    std::fprintf(stderr,
+                 "usage: perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--sim ADDR] "
+                 "[--listen ADDR] [--metrics-listen ADDR]\n");
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -32,13 +35,19 @@ int main(int argc, char** argv) {
   }
   auto rig = ilot::scenario::PerceptionRig::Create(*scenario);
   if (!rig.ok()) return fail(rig.status());
+  const std::optional<std::string> sim = ilot::cli::Flag(args, "--sim");
+  if (sim && sim->empty()) {
+    return ilot::cli::UsageError("perception",
+                                 absl::InvalidArgumentError("--sim: expects an address HOST:PORT"));
+  }
+  const auto options = ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kPerception, args);
+  if (!options.status.ok()) return fail(options.status);
   auto registry = std::make_shared<prometheus::Registry>();
   ilot::perceptionsvc::PerceptionServiceImpl service(*std::move(scenario), *std::move(rig),
                                                      *registry);
-  auto server = ilot::rpc::Server::Start(
-      ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kPerception, args), {&service},
-      registry);
+  auto server = ilot::rpc::Server::Start(options, {&service}, registry);
   if (!server.ok()) return fail(server.status());
+  if (sim) service.FollowSensors(ilot::rpc::MakeChannel(*sim, *options.credentials), *sim);
   const int sig = ilot::rpc::WaitForTerminationSignal();
   ilot::rpc::Log("perception", "INFO", "signal " + std::to_string(sig) + ": shutting down");
   service.Close();

@@ -293,7 +293,30 @@ grpc::Status PerceptionServiceImpl::GetStats(grpc::ServerContext*, const v1::Get
   return grpc::Status::OK;
 }
 
+void PerceptionServiceImpl::FollowSensors(std::shared_ptr<grpc::Channel> channel,
+                                          const std::string& address) {
+  std::shared_ptr<v1::SimService::Stub> stub = v1::SimService::NewStub(std::move(channel));
+  follower_ = std::make_unique<rpc::StreamFollower<v1::SensorInput>>(
+      "perception", "ilot-sim Sensors at " + address,
+      [stub](grpc::ClientContext* ctx) { return stub->Sensors(ctx, v1::SubscribeRequest()); },
+      [this](const v1::SensorInput& in) {
+        std::lock_guard<std::mutex> lock(mu_);
+        Accept(in, &follow_summary_);
+      },
+      [this](const grpc::Status&) {
+        std::lock_guard<std::mutex> lock(mu_);
+        Flush(&follow_summary_);  // the stream's last instant, as at the end of an Ingest
+        rpc::Log("perception", "INFO",
+                 absl::StrCat("followed Sensors stream ended: ", follow_summary_.accepted_frames(),
+                              " frames, ", follow_summary_.accepted_joint_states(),
+                              " joint states accepted, ", follow_summary_.rejected(), " rejected, ",
+                              follow_summary_.grid_updates(), " grid updates"));
+        follow_summary_.Clear();
+      });
+}
+
 void PerceptionServiceImpl::Close() {
+  if (follower_) follower_->Close();  // no more input, before the subscribers end
   people_.Close();
   std::lock_guard<std::mutex> lock(mu_);
   closed_ = true;

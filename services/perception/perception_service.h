@@ -8,6 +8,11 @@
 // stamped alike are gathered into one bundle and fused together when an input with a later
 // stamp arrives or an Ingest stream ends. Threading: one mutex guards the rig and all state;
 // any number of Ingest streams and subscribers may run at once.
+//
+// FollowSensors (perception --sim ADDR) subscribes to a SimService Sensors stream itself and
+// feeds every message through the same path as Ingest (validation, ordering, bundling; the end
+// of each stream flushes like the end of an Ingest stream), reconnecting with a backoff when
+// the stream ends (rpc::StreamFollower).
 #pragma once
 #include <prometheus/counter.h>
 #include <prometheus/histogram.h>
@@ -23,9 +28,11 @@
 
 #include "frame_convert.h"
 #include "ilot/rpc/latest_stream.h"
+#include "ilot/rpc/stream_follower.h"
 #include "ilot/scenario/perception_rig.h"
 #include "ilot/util/clock.h"
 #include "ilot/v1/perception.grpc.pb.h"
+#include "ilot/v1/sim.grpc.pb.h"
 
 namespace ilot::perceptionsvc {
 
@@ -46,7 +53,13 @@ class PerceptionServiceImpl final : public v1::PerceptionService::Service {
   grpc::Status GetStats(grpc::ServerContext* ctx, const v1::GetStatsRequest* req,
                         v1::PerceptionStats* resp) override;
 
-  /// Ends the subscriber streams (shutdown).
+  /// Follows the Sensors stream of the SimService on `channel` (`address` for the logs) until
+  /// Close. Call at most once.
+  void FollowSensors(std::shared_ptr<grpc::Channel> channel, const std::string& address);
+  /// True while the followed Sensors stream delivers (false without FollowSensors).
+  bool following() const { return follower_ != nullptr && follower_->connected(); }
+
+  /// Stops following and ends the subscriber streams (shutdown).
   void Close();
 
   /// Deltas a subscriber may have queued before it is resynchronised with a snapshot.
@@ -87,6 +100,8 @@ class PerceptionServiceImpl final : public v1::PerceptionService::Service {
   std::list<GridSubscriber*> grid_subs_;
   rpc::LatestStream<v1::PeopleUpdate> people_;  // Publish under mu_
   bool closed_ = false;
+  v1::IngestSummary follow_summary_;  // of the followed stream that runs (mu_)
+  std::unique_ptr<rpc::StreamFollower<v1::SensorInput>> follower_;
 
   prometheus::Family<prometheus::Counter>& rejected_family_;
   prometheus::Family<prometheus::Counter>& accepted_family_;
