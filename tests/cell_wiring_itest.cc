@@ -50,11 +50,27 @@ std::string BuildCoarseScaraLut() {
   return st.ok() ? path : "";
 }
 
-// Source times of the depth frames and scans the simulator published (RGB fuses into nothing).
-struct FrameLog {
-  std::mutex mu;
-  std::set<int64_t> source_times;
-  uint64_t messages = 0;
+// Source times of the depth frames and scans the simulator published (RGB fuses into nothing),
+// read by an observer subscribed to its Sensors stream beside perception (the simulator fans out
+// to every subscriber, so it sees what perception sees) until the stream ends.
+class FrameLog {
+ public:
+  explicit FrameLog(const std::string& sim_address)
+      : stub_(v1::SimService::NewStub(testing::Channel(sim_address))),
+        reader_(stub_->Sensors(&ctx_, {})),
+        thread_([this] {
+          v1::SensorInput in;
+          while (reader_->Read(&in)) {
+            if (!in.has_frame() || in.frame().has_rgb()) continue;
+            std::lock_guard<std::mutex> lock(mu);
+            source_times.insert(in.frame().header().source_time_unix_ns());
+          }
+        }) {}
+  ~FrameLog() {
+    ctx_.TryCancel();
+    thread_.join();
+  }
+
   /// Whether the observer saw a frame stamped `t`; waits a little for it (the observer reads
   /// the same fan-out as perception, concurrently).
   bool Has(int64_t t) {
@@ -67,6 +83,17 @@ struct FrameLog {
     }
     return false;
   }
+  /// The source time of the first frame observed (waits for it; 0 if none comes).
+  int64_t First() {
+    for (int i = 0; i < 500; ++i) {
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        if (!source_times.empty()) return *source_times.begin();
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return 0;
+  }
   std::string Near(int64_t t) {
     std::lock_guard<std::mutex> lock(mu);
     auto it = source_times.lower_bound(t);
@@ -75,7 +102,51 @@ struct FrameLog {
     if (it != source_times.end()) out += std::to_string(*it);
     return out + " (" + std::to_string(source_times.size()) + " frames)";
   }
+
+  std::mutex mu;
+  std::set<int64_t> source_times;
+
+ private:
+  std::unique_ptr<v1::SimService::Stub> stub_;
+  grpc::ClientContext ctx_;
+  std::unique_ptr<grpc::ClientReader<v1::SensorInput>> reader_;
+  std::thread thread_;
 };
+
+// The next `n` trajectories planned on C-space updates from sensor frames (source time after
+// `after_ns`); fewer if the stream ends.
+std::vector<v1::Trajectory> NextFromFrames(grpc::ClientReader<v1::Trajectory>& reader, int n,
+                                           int64_t after_ns) {
+  std::vector<v1::Trajectory> got;
+  v1::Trajectory t;
+  while (static_cast<int>(got.size()) < n && reader.Read(&t)) {
+    if (t.header().source_time_unix_ns() > after_ns) got.push_back(t);
+  }
+  return got;
+}
+
+// Each trajectory's source time is a frame of `frames`, in order, later ones from later frames.
+void ExpectFromFrames(const std::vector<v1::Trajectory>& got, FrameLog& frames,
+                      const std::string& metrics) {
+  int64_t previous = 0;
+  for (const v1::Trajectory& tr : got) {
+    const int64_t source = tr.header().source_time_unix_ns();
+    EXPECT_TRUE(frames.Has(source))
+        << "trajectory " << tr.header().sequence() << ": source time " << source
+        << " is no frame of the simulator's; nearest: " << frames.Near(source) << "\n"
+        << metrics;
+    EXPECT_GE(source, previous);
+    previous = source;
+    EXPECT_GT(tr.cspace_sequence(), 0U);
+    EXPECT_NE(tr.status(), v1::PLAN_STATUS_UNSPECIFIED);
+    std::printf("trajectory %llu: %s, %d waypoints, source -> published %.1f ms\n",
+                static_cast<unsigned long long>(tr.header().sequence()),
+                v1::PlanStatus_Name(tr.status()).c_str(), tr.waypoints_size(),
+                static_cast<double>(tr.header().publish_time_unix_ns() - source) * 1e-6);
+  }
+  ASSERT_FALSE(got.empty());
+  EXPECT_GT(got.back().header().source_time_unix_ns(), got.front().header().source_time_unix_ns());
+}
 
 TEST(CellWiring, TrajectoriesComeFromSimulatorFramesWithNoForwarder) {
   const std::string lut_path = BuildCoarseScaraLut();
@@ -84,29 +155,7 @@ TEST(CellWiring, TrajectoriesComeFromSimulatorFramesWithNoForwarder) {
                               {"--scenario", kScenario, "--supervisor-deadline-ms", "0"});
   ASSERT_TRUE(sim.Start()) << sim.log();
 
-  // The observer: the simulator fans out to every subscriber, so it sees what perception sees.
-  FrameLog frames;
-  grpc::ClientContext sensors_ctx;
-  auto sstub = v1::SimService::NewStub(testing::Channel(sim.address()));
-  auto sensors = sstub->Sensors(&sensors_ctx, {});
-  std::thread observer([&] {
-    v1::SensorInput in;
-    while (sensors->Read(&in)) {
-      std::lock_guard<std::mutex> lock(frames.mu);
-      ++frames.messages;
-      if (in.has_frame() && !in.frame().has_rgb()) {
-        frames.source_times.insert(in.frame().header().source_time_unix_ns());
-      }
-    }
-  });
-  struct StopObserver {
-    grpc::ClientContext& ctx;
-    std::thread& t;
-    ~StopObserver() {
-      ctx.TryCancel();
-      if (t.joinable()) t.join();
-    }
-  } stop_observer{sensors_ctx, observer};
+  auto frames = std::make_unique<FrameLog>(sim.address());
 
   testing::ServiceProcess perception(
       ILOT_BIN_DIR "/perception",
@@ -144,35 +193,28 @@ TEST(CellWiring, TrajectoriesComeFromSimulatorFramesWithNoForwarder) {
     ASSERT_TRUE(pstub->SetGoal(&ctx, req, &r).ok());
   }
 
-  // Trajectories planned on C-space updates from sensor frames: each one's source time is a
-  // frame the simulator published, later ones from later frames.
+  // Trajectories planned on C-space updates from sensor frames (not on the initial C-space).
   constexpr int kWanted = 5;
-  std::vector<v1::Trajectory> got;
-  v1::Trajectory t;
-  while (static_cast<int>(got.size()) < kWanted && trajectories->Read(&t)) {
-    if (t.header().source_time_unix_ns() == 0) continue;  // planned on the initial C-space
-    got.push_back(t);
-  }
+  const std::vector<v1::Trajectory> got = NextFromFrames(*trajectories, kWanted, 0);
   ASSERT_EQ(static_cast<int>(got.size()), kWanted) << "perception:\n"
                                                    << perception.log() << "\ncspace:\n"
                                                    << cspace.log() << "\nplanning:\n"
                                                    << planning.log();
+  ExpectFromFrames(got, *frames, testing::HttpGet(sim.metrics_port(), "/metrics"));
+
+  // The simulator restarts on its address: perception reconnects by itself, and trajectories
+  // come from the new simulator's frames (those the new observer saw: it subscribes after
+  // perception may have).
+  frames.reset();
+  const int64_t before_restart = got.back().header().source_time_unix_ns();
+  ASSERT_TRUE(sim.Restart()) << sim.log();
+  frames = std::make_unique<FrameLog>(sim.address());
+  const int64_t first_observed = frames->First();
+  ASSERT_GT(first_observed, before_restart);
+  const std::vector<v1::Trajectory> after = NextFromFrames(*trajectories, 3, first_observed - 1);
+  ASSERT_EQ(after.size(), 3U) << perception.log();
+  ExpectFromFrames(after, *frames, testing::HttpGet(sim.metrics_port(), "/metrics"));
   tctx.TryCancel();
-  int64_t previous = 0;
-  for (const v1::Trajectory& tr : got) {
-    const int64_t source = tr.header().source_time_unix_ns();
-    EXPECT_TRUE(frames.Has(source)) << "trajectory " << tr.header().sequence() << ": source time "
-                                    << source << " is no frame of the simulator's";
-    EXPECT_GE(source, previous);
-    previous = source;
-    EXPECT_GT(tr.cspace_sequence(), 0U);
-    EXPECT_NE(tr.status(), v1::PLAN_STATUS_UNSPECIFIED);
-    std::printf("trajectory %llu: %s, %d waypoints, source -> published %.1f ms\n",
-                static_cast<unsigned long long>(tr.header().sequence()),
-                v1::PlanStatus_Name(tr.status()).c_str(), tr.waypoints_size(),
-                static_cast<double>(tr.header().publish_time_unix_ns() - source) * 1e-6);
-  }
-  EXPECT_GT(got.back().header().source_time_unix_ns(), got.front().header().source_time_unix_ns());
 
   // Every stage took its input from the stream it follows.
   {
@@ -192,7 +234,7 @@ TEST(CellWiring, TrajectoriesComeFromSimulatorFramesWithNoForwarder) {
     rpc::SetDeadline(ctx, seconds(10));
     v1::CSpaceInfo info;
     ASSERT_TRUE(stub->GetInfo(&ctx, {}, &info).ok());
-    EXPECT_GE(info.updates(), static_cast<uint64_t>(kWanted));
+    EXPECT_GE(info.updates(), static_cast<uint64_t>(kWanted + 3));
   }
   EXPECT_NE(perception.log().find("ilot-sim Sensors at " + sim.address() + ": connected"),
             std::string::npos)

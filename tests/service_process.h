@@ -98,23 +98,20 @@ class ServiceProcess {
       log_ = "/tmp/ilot_itest_" + std::to_string(::getpid()) + "_" + std::to_string(counter_++) +
              ".log";
       if (!FreePorts(&port_, &metrics_port_)) return false;
-      std::vector<std::string> argv = {binary_, "--listen", address(), "--metrics-listen",
-                                       "127.0.0.1:" + std::to_string(metrics_port_)};
-      argv.insert(argv.end(), args_.begin(), args_.end());
-      insecure_ = std::find(args_.begin(), args_.end(), "--insecure") != args_.end();
-      if (!insecure_) argv.insert(argv.end(), {"--tls-dir", TlsDir()});
-      util::SpawnOptions o;
-      o.err = util::Stream::kFile;
-      o.err_path = log_;
-      auto proc = util::Subprocess::Spawn(argv, o);
-      if (!proc.ok()) {
-        std::fprintf(stderr, "ServiceProcess: %s\n", std::string(proc.status().message()).c_str());
-        return false;
-      }
-      proc_ = std::move(*proc);
+      if (!Spawn()) return false;
       if (WaitServing(timeout)) return true;
       if (!proc_.reaped() || log().find("cannot listen on") == std::string::npos) break;
     }
+    Stop(SIGKILL);
+    return false;
+  }
+
+  /// Stops the process (SIGTERM) and starts it again on the same ports, so that its clients
+  /// reconnect to the address they have; waits until it is SERVING as Start does.
+  bool Restart(std::chrono::seconds timeout = std::chrono::seconds(60)) {
+    Stop(SIGTERM);
+    if (!Spawn()) return false;
+    if (WaitServing(timeout)) return true;
     Stop(SIGKILL);
     return false;
   }
@@ -136,6 +133,25 @@ class ServiceProcess {
   }
 
  private:
+  // Spawns the binary on port_ / metrics_port_, its stderr into log_ (a restart replaces it).
+  bool Spawn() {
+    std::vector<std::string> argv = {binary_, "--listen", address(), "--metrics-listen",
+                                     "127.0.0.1:" + std::to_string(metrics_port_)};
+    argv.insert(argv.end(), args_.begin(), args_.end());
+    insecure_ = std::find(args_.begin(), args_.end(), "--insecure") != args_.end();
+    if (!insecure_) argv.insert(argv.end(), {"--tls-dir", TlsDir()});
+    util::SpawnOptions o;
+    o.err = util::Stream::kFile;
+    o.err_path = log_;
+    auto proc = util::Subprocess::Spawn(argv, o);
+    if (!proc.ok()) {
+      std::fprintf(stderr, "ServiceProcess: %s\n", std::string(proc.status().message()).c_str());
+      return false;
+    }
+    proc_ = std::move(*proc);
+    return true;
+  }
+
   // Waits until the port accepts connections, then asks grpc.health.v1 Check until SERVING;
   // false when the process ends or time runs out.
   bool WaitServing(std::chrono::seconds timeout) {
