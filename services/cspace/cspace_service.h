@@ -41,8 +41,6 @@ class CSpaceServiceImpl final : public v1::CSpaceService::Service {
   /// Follows the GridUpdates stream of the PerceptionService on `channel` (`address` for the
   /// logs) until Close. Call at most once.
   void FollowGrid(std::shared_ptr<grpc::Channel> channel, const std::string& address);
-  /// True while the followed GridUpdates stream delivers (false without FollowGrid).
-  bool following() const { return follower_ != nullptr && follower_->connected(); }
 
   /// Stops following and ends the Subscribe streams (shutdown).
   void Close();

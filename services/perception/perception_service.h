@@ -56,8 +56,6 @@ class PerceptionServiceImpl final : public v1::PerceptionService::Service {
   /// Follows the Sensors stream of the SimService on `channel` (`address` for the logs) until
   /// Close. Call at most once.
   void FollowSensors(std::shared_ptr<grpc::Channel> channel, const std::string& address);
-  /// True while the followed Sensors stream delivers (false without FollowSensors).
-  bool following() const { return follower_ != nullptr && follower_->connected(); }
 
   /// Stops following and ends the subscriber streams (shutdown).
   void Close();

@@ -69,8 +69,6 @@ class StreamFollower {
 
   /// True while a stream is open and has delivered at least one message.
   [[nodiscard]] bool connected() const { return connected_.load(); }
-  /// Streams opened so far (the first one included).
-  [[nodiscard]] std::uint64_t attempts() const { return attempts_.load(); }
 
  private:
   void Loop() {
@@ -82,7 +80,6 @@ class StreamFollower {
         if (closed_) return;
         ctx_ = std::make_unique<grpc::ClientContext>();
       }
-      ++attempts_;
       std::unique_ptr<grpc::ClientReaderInterface<T>> reader = open_(ctx_.get());
       T msg;
       bool any = false;
@@ -123,7 +120,6 @@ class StreamFollower {
   std::unique_ptr<grpc::ClientContext> ctx_;
   bool closed_ = false;
   std::atomic<bool> connected_{false};
-  std::atomic<std::uint64_t> attempts_{0};
   std::thread thread_;
 };
 
