@@ -32,3 +32,12 @@ bodies:
   - name: quill
     frame: 3
     shapes: [{type: cylinder, a: [0, 0, -0.02], b: [0, 0, 0.15], radius: 0.02}]
+# Safety monitor (common/risk): control points (elbow as the shoulder point 0.15 m, the quill top
+# as the wrist, the tool at the quill's end 0.08 m) and the protective-stop data.
+safety:
+  control_points:
+    - {name: shoulder, frame: 1, xyz: [0, 0, 0], radius: 0.15}
+    - {name: wrist, frame: 2, xyz: [0, 0, 0], radius: 0.08}
+    - {name: effector, frame: 3, xyz: [0, 0, 0], radius: 0.08}
+  stopping: {deceleration_mps2: 3.0}
+  moving_mass_kg: 8

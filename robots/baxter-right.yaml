@@ -51,3 +51,12 @@ bodies:
   - name: wrist_hand
     frame: 6
     shapes: [{type: capsule, a: [0, 0, 0], b: [0, 0, 0.2295], radius: 0.05}]
+# Safety monitor (common/risk): control points of THESIS-DIGEST.md §7 (shoulder 0.15 m, wrist and
+# effector 0.08 m) and the protective-stop data of the arm.
+safety:
+  control_points:
+    - {name: shoulder, frame: 2, xyz: [0, 0, 0], radius: 0.15}
+    - {name: wrist, frame: 4, xyz: [0, 0, 0.3743], radius: 0.08}
+    - {name: effector, frame: 7, xyz: [0, 0, 0], radius: 0.08}
+  stopping: {deceleration_mps2: 2.5}
+  moving_mass_kg: 12

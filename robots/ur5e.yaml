@@ -47,3 +47,12 @@ bodies:
   - name: flange
     frame: 6
     shapes: [{type: capsule, a: [0, 0, -0.02], b: [0, 0, 0], radius: 0.04}]
+# Safety monitor (common/risk): control points (shoulder 0.15 m, wrist and effector 0.08 m) and
+# the protective-stop data (UR5e, stop category 1, about 2.5 m/s^2 at the tool).
+safety:
+  control_points:
+    - {name: shoulder, frame: 1, xyz: [0, 0, 0], radius: 0.15}
+    - {name: wrist, frame: 4, xyz: [0, 0, 0], radius: 0.08}
+    - {name: effector, frame: 6, xyz: [0, 0, 0], radius: 0.08}
+  stopping: {deceleration_mps2: 2.5}
+  moving_mass_kg: 20

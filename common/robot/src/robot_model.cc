@@ -367,6 +367,73 @@ absl::StatusOr<grid::WorkspaceGrid> ReadWorkspaceGrid(const YamlReader& rd, cons
   return wg;
 }
 
+absl::StatusOr<SafetyData> ReadSafety(const YamlReader& rd, const YAML::Node& root, int n_joints) {
+  SafetyData out;
+  const YAML::Node s = root["safety"];
+  if (!s.IsDefined()) return out;
+  ILOT_RETURN_IF_ERROR(rd.Keys(s, "safety", {"control_points", "stopping", "moving_mass_kg"}));
+  const YAML::Node cl = YamlReader::Child(s, "control_points");
+  if (!cl.IsSequence() || cl.size() == 0) {
+    return rd.Error(cl.IsDefined() ? cl : s, "safety.control_points",
+                    "expected a non-empty list of control points");
+  }
+  for (size_t i = 0; i < cl.size(); ++i) {
+    const std::string f = absl::StrCat("safety.control_points[", i, "]");
+    ILOT_RETURN_IF_ERROR(rd.Keys(cl[i], f, {"name", "frame", "xyz", "radius"}));
+    ControlPoint c;
+    ILOT_ASSIGN_OR_RETURN(c.name, rd.String(cl[i], "name", f, std::nullopt));
+    for (const ControlPoint& o : out.control_points) {
+      if (o.name == c.name) return rd.Error(cl[i]["name"], f + ".name", "duplicate name");
+    }
+    double frame = 0;
+    ILOT_ASSIGN_OR_RETURN(frame, rd.Number(cl[i], "frame", f, std::nullopt));
+    c.frame = static_cast<int>(frame);
+    if (c.frame < 0 || c.frame > n_joints || c.frame != frame) {
+      return rd.Error(cl[i]["frame"], f + ".frame",
+                      absl::StrFormat("frame must be an integer in 0..%d", n_joints));
+    }
+    ILOT_ASSIGN_OR_RETURN(c.p, rd.Vec3(cl[i], "xyz", f, Eigen::Vector3d::Zero()));
+    ILOT_ASSIGN_OR_RETURN(c.radius_m, rd.Number(cl[i], "radius", f, std::nullopt));
+    if (c.radius_m < 0 || c.radius_m > 1) {
+      return rd.Error(cl[i]["radius"], f + ".radius", "must be in [0, 1] m");
+    }
+    out.control_points.push_back(std::move(c));
+  }
+  const YAML::Node st = YamlReader::Child(s, "stopping");
+  if (!st.IsDefined()) return rd.Error(s, "safety.stopping", "required field is missing");
+  ILOT_RETURN_IF_ERROR(rd.Keys(st, "safety.stopping", {"deceleration_mps2", "table"}));
+  ILOT_ASSIGN_OR_RETURN(out.deceleration_mps2,
+                        rd.Positive(st, "deceleration_mps2", "safety.stopping", std::nullopt));
+  if (out.deceleration_mps2 > 100) {
+    return rd.Error(st["deceleration_mps2"], "safety.stopping.deceleration_mps2",
+                    "must be at most 100 m/s^2");
+  }
+  const YAML::Node tb = YamlReader::Child(st, "table");
+  if (tb.IsDefined()) {
+    if (!tb.IsSequence()) return rd.Error(tb, "safety.stopping.table", "expected a list");
+    for (size_t i = 0; i < tb.size(); ++i) {
+      const std::string f = absl::StrCat("safety.stopping.table[", i, "]");
+      ILOT_RETURN_IF_ERROR(rd.Keys(tb[i], f, {"speed_mps", "distance_m", "time_s"}));
+      StopSample smp;
+      ILOT_ASSIGN_OR_RETURN(smp.speed_mps, rd.Positive(tb[i], "speed_mps", f, std::nullopt));
+      ILOT_ASSIGN_OR_RETURN(smp.distance_m, rd.Positive(tb[i], "distance_m", f, std::nullopt));
+      ILOT_ASSIGN_OR_RETURN(smp.time_s, rd.Positive(tb[i], "time_s", f, std::nullopt));
+      if (!out.stopping_table.empty()) {
+        const StopSample& prev = out.stopping_table.back();
+        if (smp.speed_mps <= prev.speed_mps || smp.distance_m < prev.distance_m ||
+            smp.time_s < prev.time_s) {
+          return rd.Error(tb[i], f,
+                          "samples must have increasing speeds and non-decreasing distances and "
+                          "times");
+        }
+      }
+      out.stopping_table.push_back(smp);
+    }
+  }
+  ILOT_ASSIGN_OR_RETURN(out.moving_mass_kg, rd.Positive(s, "moving_mass_kg", "safety", 10.0));
+  return out;
+}
+
 absl::StatusOr<std::vector<Body>> ReadBodies(const YamlReader& rd, const YAML::Node& root,
                                              int n_joints, int n_plan) {
   const YAML::Node bl = root["bodies"];
@@ -440,9 +507,9 @@ absl::StatusOr<RobotModel> RobotModel::Parse(const std::string& yaml_text,
   return util::ReadYaml<RobotModel>(
       yaml_text, source,
       [](const YamlReader& rd, const YAML::Node& root) -> absl::StatusOr<RobotModel> {
-        ILOT_RETURN_IF_ERROR(rd.Keys(
-            root, "robot",
-            {"name", "base", "flange", "joints", "cspace", "wrist", "reference_grid", "bodies"}));
+        ILOT_RETURN_IF_ERROR(rd.Keys(root, "robot",
+                                     {"name", "base", "flange", "joints", "cspace", "wrist",
+                                      "reference_grid", "bodies", "safety"}));
         RobotModel m;
         ILOT_ASSIGN_OR_RETURN(m.name_, rd.String(root, "name", "robot", std::nullopt));
         ILOT_ASSIGN_OR_RETURN(m.X_W0_, yaml::ReadPose(rd, root, "base", "robot"));
@@ -459,6 +526,7 @@ absl::StatusOr<RobotModel> RobotModel::Parse(const std::string& yaml_text,
         m.wrist_center_ = wrist.center;
         ILOT_ASSIGN_OR_RETURN(m.reference_grid_, yaml::ReadReferenceGrid(rd, root));
         ILOT_ASSIGN_OR_RETURN(m.bodies_, yaml::ReadBodies(rd, root, n_joints, n_plan));
+        ILOT_ASSIGN_OR_RETURN(m.safety_, yaml::ReadSafety(rd, root, n_joints));
         return m;
       });
 }

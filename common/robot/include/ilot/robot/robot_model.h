@@ -57,6 +57,31 @@ struct Body {
 
 enum class WristMode { kEnvelope, kFixed };
 
+/// A point of the robot the safety monitor watches (THESIS-DIGEST.md §7: shoulder, wrist,
+/// effector), with the radius of the robot body around it.
+struct ControlPoint {
+  std::string name;
+  int frame = 0;  ///< 0 = base, k = after joint k (the flange: the last frame with its offset)
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();  ///< in that frame, m
+  double radius_m = 0;                          ///< body radius (D_corpsR), m
+};
+
+/// One sample of the robot maker's stopping data (ISO 10218-1 annex B): from `speed_mps` at a
+/// point, a protective stop takes `distance_m` and `time_s`.
+struct StopSample {
+  double speed_mps = 0, distance_m = 0, time_s = 0;
+};
+
+/// The robot file's `safety:` block (robots/README.md).
+struct SafetyData {
+  std::vector<ControlPoint> control_points;
+  /// Deceleration of a protective stop at a control point, m/s^2 (> 0).
+  double deceleration_mps2 = 0;
+  /// Optional maker's data, increasing speeds; a stop is taken as the longer of the two.
+  std::vector<StopSample> stopping_table;
+  double moving_mass_kg = 0;  ///< effective moving mass (Fischer's severity), kg
+};
+
 /// A tool or grasped object: shapes in the flange frame.
 struct Part {
   std::string name;
@@ -81,6 +106,8 @@ class RobotModel {
   [[nodiscard]] const std::optional<grid::WorkspaceGrid>& reference_grid() const {
     return reference_grid_;
   }
+  /// Control points and stopping data (empty control_points when the file has no `safety:`).
+  [[nodiscard]] const SafetyData& safety() const { return safety_; }
   [[nodiscard]] int planning_dofs() const { return static_cast<int>(axes_.size()); }
   /// The wrist centre (envelope mode): a point of planning frame wrist_center_frame().
   [[nodiscard]] int wrist_center_frame() const { return wrist_center_frame_; }
@@ -126,6 +153,7 @@ class RobotModel {
   Eigen::Vector3d wrist_center_ = Eigen::Vector3d::Zero();
   std::vector<std::string> parts_;
   std::optional<grid::WorkspaceGrid> reference_grid_;
+  SafetyData safety_;
 };
 
 }  // namespace ilot::robot

@@ -56,6 +56,9 @@ absl::StatusOr<grid::WorkspaceGrid> ReadWorkspaceGrid(const util::YamlReader& rd
 absl::StatusOr<std::optional<grid::WorkspaceGrid>> ReadReferenceGrid(const util::YamlReader& rd,
                                                                      const YAML::Node& root);
 /// root["bodies"]: a non-empty list of bodies on frames 0..n_joints.
+/// The optional `safety:` block (control points, stopping data); empty without it.
+absl::StatusOr<SafetyData> ReadSafety(const util::YamlReader& rd, const YAML::Node& root,
+                                      int n_joints);
 absl::StatusOr<std::vector<Body>> ReadBodies(const util::YamlReader& rd, const YAML::Node& root,
                                              int n_joints, int n_plan);
 
