@@ -225,7 +225,9 @@ std::vector<Eigen::Vector3d> SafetyMonitor::PlannedVelocities() {
 }
 
 std::string SafetyMonitor::LatchCause(int64_t now) {
-  if (const std::optional<int> s = watchdogs_.FirstStale(now)) {
+  // Trajectories matter while the robot follows one: an idle planner (no goal) sends none.
+  const bool plan_running = plan_ && plan_index_ + 1 < plan_->q.size();
+  if (const std::optional<int> s = watchdogs_.FirstStale(now, plan_running ? -1 : plan_in_)) {
     return "stale:" + watchdogs_.name(*s);
   }
   for (const MonitorZone& z : config_.zones) {

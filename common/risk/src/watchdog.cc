@@ -39,11 +39,11 @@ bool Watchdogs::Stale(int i, int64_t now_ns) const {
   return Age(i, now_ns) > inputs_[static_cast<std::size_t>(i)].deadline_ns;
 }
 
-std::optional<int> Watchdogs::FirstStale(int64_t now_ns) const {
+std::optional<int> Watchdogs::FirstStale(int64_t now_ns, int skip) const {
   std::optional<int> first;
   int64_t most_overdue = 0;
   for (int i = 0; i < size(); ++i) {
-    if (!Stale(i, now_ns)) continue;
+    if (i == skip || !Stale(i, now_ns)) continue;
     const int64_t age = Age(i, now_ns);
     const int64_t overdue = age == std::numeric_limits<int64_t>::max()
                                 ? age

@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "ilot/risk/monitor_config.h"
+
 namespace ilot::risk {
 namespace {
 
@@ -318,6 +320,65 @@ TEST(InPolygon, EvenOddWithBoundary) {
   const std::vector<Eigen::Vector2d> l{{0, 0}, {2, 0}, {2, 1}, {1, 1}, {1, 2}, {0, 2}};
   EXPECT_FALSE(InPolygon(l, {1.5, 1.5}));
   EXPECT_TRUE(InPolygon(l, {0.5, 1.5}));
+}
+
+}  // namespace
+}  // namespace ilot::risk
+
+namespace ilot::risk {
+namespace {
+
+TEST_F(SafetyMonitorTest, NoTrajectoriesNeededOnceThePlanIsDone) {
+  Make();
+  FeedAll();
+  PlannedMotion done;  // one waypoint: where the robot is
+  done.q = {q_};
+  done.t_s = {0};
+  ASSERT_TRUE(m_->OnPlan(Now(), done).ok());
+  const int plan = m_->input("trajectory");
+  for (int i = 0; i < 50; ++i) {
+    clock_.AdvanceNs(10 * kMs);
+    for (int k = 0; k < m_->watchdogs().size(); ++k) {
+      if (k != plan && k != m_->input("joints")) {
+        ASSERT_TRUE(m_->OnInput(k, Now()).ok());
+      }
+    }
+    ASSERT_TRUE(m_->OnJoints(Now(), q_, {}).ok());
+    const Decision d = m_->Tick();
+    EXPECT_FALSE(d.stop) << d.reason;
+  }
+  EXPECT_TRUE(m_->watchdogs().Stale(plan, Now()));
+}
+
+TEST(MonitorSection, ReadsEveryConstantAndNamesBadOnes) {
+  auto read = [](const std::string& text) {
+    return util::ReadYaml<MonitorSection>(
+        text, "cell.yaml",
+        [](const util::YamlReader& rd, const YAML::Node& root) -> absl::StatusOr<MonitorSection> {
+          return ReadMonitorSection(rd, root["safety"], "safety");
+        });
+  };
+  auto ok = read(
+      "safety:\n  ssm: {reaction_time_s: 0.05, human_speed_mps: 2.0, directional: true}\n"
+      "  fischer: {e: 3}\n  reset_required: true\n  deadline_periods: 4\n");
+  ASSERT_TRUE(ok.ok()) << ok.status();
+  EXPECT_EQ(ok->config.ssm.reaction_time_s, 0.05);
+  EXPECT_EQ(ok->config.ssm.default_human_speed_mps, 2.0);
+  EXPECT_TRUE(ok->config.ssm.directional);
+  EXPECT_EQ(ok->config.fischer.e, 3.0);
+  EXPECT_TRUE(ok->config.reset_required);
+  EXPECT_EQ(ok->rates.deadline_periods, 4.0);
+  EXPECT_EQ(ok->rates.control_rate_hz, 100.0);
+  auto typo = read("safety:\n  ssm: {reaction_tme_s: 0.05}\n");
+  EXPECT_NE(typo.status().message().find("cell.yaml:2:9: safety.ssm.reaction_tme_s"),
+            std::string::npos)
+      << typo.status();
+  auto neg = read("safety:\n  ssm: {intrusion_m: -1}\n");
+  EXPECT_NE(neg.status().message().find("safety.ssm.intrusion_m"), std::string::npos);
+  auto nan = read("safety:\n  person_radius_m: .nan\n");
+  EXPECT_FALSE(nan.ok());
+  EXPECT_FALSE(read("safety:\n  control_rate_hz: 5\n").ok());
+  EXPECT_TRUE(read("name: x\n").ok());
 }
 
 }  // namespace

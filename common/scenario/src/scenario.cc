@@ -720,7 +720,7 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
         ILOT_RETURN_IF_ERROR(
             rd.Keys(root, "(top)",
                     {"name", "description", "seed", "robot", "grid", "background", "obstacles",
-                     "movables", "zones", "stations", "sensors", "people"}));
+                     "movables", "zones", "stations", "sensors", "people", "safety"}));
         Scenario sc;
         sc.source = source;
         sc.yaml_text = yaml_text;
@@ -762,6 +762,7 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
                      [&](const YAML::Node& n, const std::string& f, std::size_t i) {
                        return yaml::ReadPerson(rd, n, f, sc, sc.seed + 101u * (i + 1));
                      }));
+        ILOT_ASSIGN_OR_RETURN(sc.safety, risk::ReadMonitorSection(rd, root["safety"], "safety"));
         return sc;
       });
 }

@@ -8,7 +8,9 @@
 //   Decision d = m->Tick();           // -> controller: d.stop ? ProtectiveStop : override
 //
 // Policy, in order (the first that applies gives the reason):
-//  1. stale:<input>   an input older than its deadline (Watchdogs). Latched.
+//  1. stale:<input>   an input older than its deadline (Watchdogs). Latched. "trajectory" counts
+//                     only while the robot follows a plan that has not reached its end (an
+//                     idle planner sends nothing).
 //  2. zone:<zone>     a tracked person's floor position, or a human cell below leg height, inside
 //                     a robot_only zone. Latched.
 //  3. separation:<cp> ISO/TS 15066 SSM: at a control point the separation margin D' (ssm.h) is

@@ -17,6 +17,7 @@
 
 #include "absl/status/statusor.h"
 #include "ilot/grid/workspace_grid.h"
+#include "ilot/risk/monitor_config.h"
 #include "ilot/robot/robot_model.h"
 #include "ilot/sensors/sensor_frame.h"
 #include "ilot/sim/human.h"
@@ -141,6 +142,8 @@ struct Scenario {
   /// workspace grid). Defaults to the robot file's `reference_grid`, so perception's grid deltas
   /// feed that robot's LUT.
   grid::WorkspaceGrid grid;
+  /// The safety monitor's constants for this cell (`safety:`, risk/monitor_config.h).
+  risk::MonitorSection safety;
 
   /// Pose of the robot base frame 0 (the LUT's and the perception grid's frame) in the cell W.
   Eigen::Isometry3d X_W0() const { return X_W_R * robot.X_W0(); }
