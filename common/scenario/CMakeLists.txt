@@ -4,4 +4,5 @@ ilot_library(NAME scenario
           src/safety_setup.cc
   DEPS ilot::sensors ilot::sim ilot::robot ilot::risk ilot::perception ilot::util yaml-cpp Eigen3::Eigen
        absl::status absl::statusor absl::strings absl::str_format)
-ilot_test(NAME scenario_test SOURCES test/scenario_test.cc DEPS ilot::scenario)
+ilot_test(NAME scenario_test SOURCES test/scenario_test.cc test/safety_setup_test.cc
+  DEPS ilot::scenario)

@@ -161,8 +161,23 @@ absl::Status CSpaceProjection::ApplyLabels(std::span<const uint8_t> labels) {
   return absl::OkStatus();
 }
 
+absl::Status CSpaceProjection::SetKeepOut(std::span<const uint32_t> cells) {
+  for (size_t i = 0; i < cells.size(); ++i) {
+    if (cells[i] >= labels_.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("keep-out cell ", cells[i], " outside the grid of ", labels_.size()));
+    }
+  }
+  keep_out_.assign(labels_.size(), 0);
+  for (uint32_t c : cells) keep_out_[c] = 1;
+  for (uint32_t c : cells) SetLabel(c, static_cast<Label>(labels_[c]));
+  if (cells.empty()) keep_out_.clear();
+  return absl::OkStatus();
+}
+
 void CSpaceProjection::SetLabel(int64_t cell, Label label) {
   const auto c = static_cast<size_t>(cell);
+  if (label == Label::kFree && KeepOut(cell)) label = Label::kObstacle;
   const auto old = static_cast<Label>(labels_[c]);
   if (old == label) return;
   ++stats_.cells_changed;

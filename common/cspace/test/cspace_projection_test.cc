@@ -314,3 +314,43 @@ TEST(CSpaceProjection, OutOfRangeCellsAreRefusedNotRead) {
 
 }  // namespace
 }  // namespace ilot::cspace
+
+namespace ilot::cspace {
+namespace {
+
+// A keep-out zone (human_only) is an obstacle whatever the updates say: the counters equal a
+// recount in which its free cells are obstacles and its human cells stay human.
+TEST(CSpaceProjection, KeepOutCellsCountAsObstaclesUnlessHuman) {
+  auto src = Open(BuiltLuts().robot);
+  auto dut = CSpaceProjection::Create(src);
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  const grid::WorkspaceGrid g = SmallGrid();
+  std::vector<uint32_t> keep_out;
+  for (int k = 0; k < g.dims[2]; ++k) {
+    for (int j = 0; j < 4; ++j) {
+      for (int i = 0; i < 4; ++i)
+        keep_out.push_back(static_cast<uint32_t>(g.Flat(18 + i, 18 + j, k)));
+    }
+  }
+  ASSERT_TRUE(dut->SetKeepOut(keep_out).ok());
+  std::mt19937 rng(11);
+  for (int round = 0; round < 4; ++round) {
+    ASSERT_TRUE(dut->Apply(RandomCells(rng, g.Cells(), 300)).ok());
+    // Free some keep-out cells and put a human in one: the first stay obstacles.
+    std::vector<LabelledCell> d{{keep_out[0], Label::kFree}, {keep_out[1], Label::kHuman}};
+    ASSERT_TRUE(dut->Apply(d).ok());
+    dut->Publish();
+    std::vector<uint8_t> expected(dut->labels().begin(), dut->labels().end());
+    for (uint32_t c : keep_out) {
+      ASSERT_NE(expected[c], static_cast<uint8_t>(Label::kFree)) << c;
+    }
+    EXPECT_EQ(expected[keep_out[0]], static_cast<uint8_t>(Label::kObstacle));
+    EXPECT_EQ(expected[keep_out[1]], static_cast<uint8_t>(Label::kHuman));
+    ExpectMatches(*dut, Recount(expected, {src}, dut->CSpaceCells()));
+  }
+  const uint32_t outside[] = {static_cast<uint32_t>(g.Cells())};
+  EXPECT_FALSE(dut->SetKeepOut(outside).ok());
+}
+
+}  // namespace
+}  // namespace ilot::cspace

@@ -24,6 +24,21 @@ risk::ZoneKind Kind(ZoneKind k) {
 
 }  // namespace
 
+std::vector<std::uint32_t> KeepOutCells(const Scenario& sc, const grid::WorkspaceGrid& grid) {
+  std::vector<std::uint32_t> out;
+  const Eigen::Isometry3d X_W0 = sc.X_W0();
+  for (int64_t c = 0; c < grid.Cells(); ++c) {
+    const Eigen::Vector3d p_W = X_W0 * grid.Center(c);
+    for (const Zone& z : sc.zones) {
+      if (z.kind == ZoneKind::kHumanOnly && z.Contains(p_W)) {
+        out.push_back(static_cast<std::uint32_t>(c));
+        break;
+      }
+    }
+  }
+  return out;
+}
+
 MonitorSetup SafetySetup(const Scenario& sc, double joint_rate_hz) {
   MonitorSetup out;
   out.config = sc.safety.config;

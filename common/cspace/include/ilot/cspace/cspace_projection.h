@@ -66,6 +66,16 @@ class CSpaceProjection {
   /// difference to the current labels. @returns InvalidArgument on a size mismatch or bad label.
   absl::Status ApplyLabels(std::span<const uint8_t> labels);
 
+  /// Keep-out cells (a scenario's human_only zones, voxelised): they count as obstacles whatever
+  /// the updates say, except that a human seen there stays human (D_human). Labels set to free
+  /// there become obstacle, so every planner avoids the zone with no special case. Replaces the
+  /// previous set; a cell that leaves it keeps its label until an update names it.
+  /// @returns InvalidArgument (nothing changed) on a cell outside the grid.
+  absl::Status SetKeepOut(std::span<const uint32_t> cells);
+  [[nodiscard]] bool KeepOut(int64_t cell) const {
+    return !keep_out_.empty() && keep_out_[static_cast<size_t>(cell)] != 0;
+  }
+
   /// Brings obstacle() and human() up to date and returns the C-cells (sorted) whose obstacle or
   /// human bit differs from the previous Publish() (from all-free before the first one). The span
   /// is valid until the next call of a non-const method.
@@ -118,6 +128,7 @@ class CSpaceProjection {
   std::vector<Source> sources_;
   uint64_t ccells_ = 0;
   std::vector<uint8_t> labels_;
+  std::vector<uint8_t> keep_out_;  ///< 1 = keep-out cell; empty = none
   std::array<int64_t, 3> occupied_{0, 0, 0};
   Counters obstacle_, human_;
   std::vector<uint8_t> obstacle_out_, human_out_;

@@ -7,6 +7,7 @@
 //   MonitorSetup s = SafetySetup(scenario, /*joint_rate_hz=*/100);
 //   auto m = risk::SafetyMonitor::Create(scenario.robot, scenario.grid, s.config, s.inputs, clock);
 #pragma once
+#include <cstdint>
 #include <vector>
 
 #include "ilot/risk/safety_monitor.h"
@@ -19,6 +20,12 @@ struct MonitorSetup {
   std::vector<risk::InputSpec> inputs;
   double control_rate_hz = 100.0;
 };
+
+/// The cells of `grid` (axis-aligned in frame 0) whose centre lies in a human_only zone of the
+/// scenario (its polygon and z range, in W): the keep-out volume the robot never enters
+/// (cspace::CSpaceProjection::SetKeepOut). Cells straddling the boundary count when their centre
+/// is inside; the robot's own clearance adds the rest.
+std::vector<std::uint32_t> KeepOutCells(const Scenario& scenario, const grid::WorkspaceGrid& grid);
 
 /// @pre joint_rate_hz > 0 (the caller's own constant or a validated flag).
 MonitorSetup SafetySetup(const Scenario& scenario, double joint_rate_hz);

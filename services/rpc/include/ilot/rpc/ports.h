@@ -28,7 +28,8 @@ inline constexpr ServicePorts kCSpace{"cspace", 50062, 9462};
 inline constexpr ServicePorts kPlanning{"planning", 50063, 9463};
 inline constexpr ServicePorts kSim{"ilot-sim", 50064, 9464};
 inline constexpr ServicePorts kPerception{"perception", 50065, 9465};
-inline constexpr std::array kAll{kLutJob, kCSpace, kPlanning, kSim, kPerception};
+inline constexpr ServicePorts kSafetyMonitor{"safety-monitor", 50066, 9466};
+inline constexpr std::array kAll{kLutJob, kCSpace, kPlanning, kSim, kPerception, kSafetyMonitor};
 
 /// True when no two entries share a name or a port (gRPC or metrics).
 constexpr bool AllDistinct() {
