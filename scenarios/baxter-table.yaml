@@ -50,3 +50,8 @@ people:
     script:
       - {type: walk, waypoints: [[3.3, 0.3], [2.6, 0.0], [1.47, -0.25]], speed: 1.0, final_heading_deg: 180}
       - {type: reach, position: [1.47, -0.25], heading_deg: 180, period_s: 2.5, reach_s: 1.5}
+# The safety monitor's constants (scenarios/README.md); the rest are the defaults. ilot-sim renders
+# the sensors between its joint samples, so on a loaded 2-core machine a joint state can be
+# 50-80 ms old: its deadline is 150 ms here (a real controller's encoders: 3 control periods).
+safety:
+  joint_deadline_ms: 150

@@ -92,3 +92,8 @@ people:
       - {type: walk, waypoints: [[-2.85, -0.2], [-2.15, -0.2]], speed: 0.233, final_heading_deg: 0,
          duration_s: 8}   # pushes the cart in, stays while it is loaded
       - {type: wander, zone: operator_aisle, speed: 0.9, seed: 2}
+# The safety monitor's constants (scenarios/README.md); the rest are the defaults. ilot-sim renders
+# the sensors between its joint samples, so on a loaded 2-core machine a joint state can be
+# 50-80 ms old: its deadline is 150 ms here (a real controller's encoders: 3 control periods).
+safety:
+  joint_deadline_ms: 150

@@ -38,3 +38,8 @@ people:
       - {type: walk, waypoints: [[1.6, 1.4], [0.35, 0.72]], speed: 1.0, final_heading_deg: -90}
       - {type: reach, position: [0.35, 0.72], heading_deg: -90, period_s: 3.0, reach_s: 2.0,
          reach_max: 0.55, both_arms: true}
+# The safety monitor's constants (scenarios/README.md); the rest are the defaults. ilot-sim renders
+# the sensors between its joint samples, so on a loaded 2-core machine a joint state can be
+# 50-80 ms old: its deadline is 150 ms here (a real controller's encoders: 3 control periods).
+safety:
+  joint_deadline_ms: 150

@@ -19,11 +19,12 @@ if [ ! -f ca.pem ]; then
     2>/dev/null
 fi
 
-# identity role: every service presents a server+client certificate of role "service"; people
+# identity role: every service presents a server+client certificate of role "service" (the
+# safety monitor: "supervisor", the only one that may command the robot controller); people
 # and external systems get client certificates of their role.
 identities=(
   "lut-job service" "cspace service" "perception service" "planning service"
-  "ilot-sim service" "safety-monitor service" "mission service" "plc-gateway service"
+  "ilot-sim service" "safety-monitor supervisor" "mission service" "plc-gateway service"
   "ops ops" "mes mes" "plc plc"
 )
 for entry in "${identities[@]}"; do

@@ -1,5 +1,6 @@
-// Transport security and roles on real service processes: TLS is required, only ops may release
-// a protective stop, a caller without credentials is refused, a blocked start-up stops on SIGTERM.
+// Transport security and roles on real service processes: TLS is required, only the safety
+// monitor (role supervisor) and ops command the robot controller, a caller without credentials is
+// refused, a blocked start-up stops on SIGTERM.
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -34,7 +35,7 @@ TEST(Security, AServiceWithoutTlsOrInsecureRefusesToStart) {
   EXPECT_NE(Slurp(err).find("TLS is required"), std::string::npos) << Slurp(err);
 }
 
-TEST(Security, OnlyOpsReleasesAProtectiveStop) {
+TEST(Security, OnlyTheSupervisorAndOpsCommandTheController) {
   testing::ServiceProcess sim(ILOT_BIN_DIR "/ilot-sim",
                               {"--scenario", "scenarios/scara-table.yaml"});
   ASSERT_TRUE(sim.Start()) << sim.log();
@@ -47,11 +48,13 @@ TEST(Security, OnlyOpsReleasesAProtectiveStop) {
     v1::ControllerState state;
     return stub->ProtectiveStop(&ctx, req, &state);
   };
-  // Any service may stop the robot; neither a service nor the MES may let it move again.
+  // Only the supervisor (the safety monitor) and ops command the controller: another service or
+  // the MES may neither stop nor release the robot.
   EXPECT_TRUE(call("safety-monitor", true).ok());
-  const grpc::Status by_service = call("safety-monitor", false);
-  EXPECT_EQ(by_service.error_code(), grpc::StatusCode::PERMISSION_DENIED);
-  EXPECT_NE(by_service.error_message().find("only role ops"), std::string::npos);
+  EXPECT_TRUE(call("safety-monitor", false).ok());
+  EXPECT_TRUE(call("safety-monitor", true).ok());
+  EXPECT_EQ(call("planning", false).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(call("planning", true).error_code(), grpc::StatusCode::PERMISSION_DENIED);
   EXPECT_EQ(call("mes", true).error_code(), grpc::StatusCode::PERMISSION_DENIED);
   EXPECT_EQ(call("mes", false).error_code(), grpc::StatusCode::PERMISSION_DENIED);
   EXPECT_TRUE(call("ops", false).ok());

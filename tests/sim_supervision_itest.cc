@@ -101,7 +101,7 @@ TEST(SimSupervision, InjectFaultSilencesASensorForOpsOnly) {
   req.set_silent_for_s(0.5);
   v1::InjectFaultResponse resp;
   {
-    auto as_service = v1::SimService::NewStub(testing::Channel(sim.address(), "safety-monitor"));
+    auto as_service = v1::SimService::NewStub(testing::Channel(sim.address(), "planning"));
     grpc::ClientContext ctx;
     rpc::SetDeadline(ctx, seconds(10));
     EXPECT_EQ(as_service->InjectFault(&ctx, req, &resp).error_code(),

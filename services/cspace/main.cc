@@ -2,12 +2,16 @@
 // --perception ADDR makes it subscribe to that perception service's GridUpdates stream itself
 // (as its own identity, over the same transport security as its server) and project every delta
 // like Project does, reconnecting with a backoff; Project stays open beside it.
-//   cspace --lut FILE [--part NAME=FILE[:on]]... [--perception ADDR] [--listen 127.0.0.1:50062]
-//          [--metrics-listen ADDR]
+// --scenario FILE takes the cell's human_only zones as keep-out cells: C-obstacles whatever
+// perception sees there (scenario::KeepOutCells, CSpaceProjection::SetKeepOut); the scenario's
+// robot base frame is taken as the LUT's.
+//   cspace --lut FILE [--part NAME=FILE[:on]]... [--scenario FILE] [--perception ADDR]
+//          [--listen 127.0.0.1:50062] [--metrics-listen ADDR]
 #include "absl/strings/str_split.h"
 #include "cspace_service.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
+#include "ilot/scenario/safety_setup.h"
 
 int main(int argc, char** argv) {
   ilot::rpc::BlockTerminationSignals();
@@ -15,8 +19,8 @@ int main(int argc, char** argv) {
   const auto lut_path = ilot::cli::Flag(args, "--lut");
   if (!lut_path) {
     std::fprintf(stderr,
-                 "usage: cspace --lut FILE [--part NAME=FILE[:on]]... [--perception ADDR] "
-                 "[--listen ADDR]\n");
+                 "usage: cspace --lut FILE [--part NAME=FILE[:on]]... [--scenario FILE] "
+                 "[--perception ADDR] [--listen ADDR]\n");
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -31,6 +35,15 @@ int main(int argc, char** argv) {
   auto projection = ilot::cspace::CSpaceProjection::Create(
       std::make_shared<ilot::cspace::RunSource>(*std::move(source)));
   if (!projection.ok()) return fail(projection.status());
+  if (const auto scenario_path = ilot::cli::Flag(args, "--scenario")) {
+    auto scenario = ilot::scenario::Scenario::Load(*scenario_path);
+    if (!scenario.ok()) return fail(scenario.status());
+    const std::vector<uint32_t> keep_out =
+        ilot::scenario::KeepOutCells(*scenario, projection->grid());
+    if (auto st = projection->SetKeepOut(keep_out); !st.ok()) return fail(st);
+    ilot::rpc::Log("cspace", "INFO",
+                   "keep-out: " + std::to_string(keep_out.size()) + " cells of human_only zones");
+  }
   std::map<std::string, int> parts;
   for (size_t i = 0; i + 1 < args.size(); ++i) {
     if (args[i] != "--part") continue;

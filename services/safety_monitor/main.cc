@@ -1,7 +1,10 @@
 // safety-monitor: the last authority before the robot. The scenario gives the robot (control
 // points, stopping data), the grid, the zones, the sensors to watch and the `safety:` constants.
-//   safety-monitor --scenario FILE [--perception ADDR] [--cspace ADDR] [--planning ADDR]
-//                  [--controller ADDR] [--listen 127.0.0.1:50066] [--metrics-listen ADDR]
+//   safety-monitor --scenario FILE [--robot FILE] [--grid ox,oy,oz,cell,nx,ny,nz]
+//                  [--perception ADDR] [--cspace ADDR] [--planning ADDR] [--controller ADDR]
+//                  [--listen 127.0.0.1:50066] [--metrics-listen ADDR]
+// --robot: the planning service's robot file (default: the scenario's); --grid: perception's
+// grid when it was started with one.
 // The other services default to their addresses in the port table (ilot-sim is the controller).
 // Source timestamps are compared with this machine's clock: run ilot-sim at --realtime-factor 1.
 #include "ilot/rpc/client.h"
@@ -15,8 +18,9 @@ int main(int argc, char** argv) {
   const auto path = ilot::cli::Flag(args, "--scenario");
   if (!path) {
     std::fprintf(stderr,
-                 "usage: safety-monitor --scenario FILE [--perception ADDR] [--cspace ADDR] "
-                 "[--planning ADDR] [--controller ADDR] [--listen ADDR] [--metrics-listen ADDR]\n");
+                 "usage: safety-monitor --scenario FILE [--robot FILE] [--grid G] [--perception "
+                 "ADDR] [--cspace ADDR] [--planning ADDR] [--controller ADDR] [--listen ADDR] "
+                 "[--metrics-listen ADDR]\n");
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -25,6 +29,17 @@ int main(int argc, char** argv) {
   };
   auto scenario = ilot::scenario::Scenario::Load(*path);
   if (!scenario.ok()) return fail(scenario.status());
+  if (const auto grid = ilot::cli::Flag(args, "--grid")) {
+    auto g = ilot::grid::ParseGrid(*grid);
+    if (!g.ok()) return ilot::cli::UsageError("safety-monitor", g.status());
+    scenario->grid = *g;
+  }
+  auto planning_robot = scenario->robot;
+  if (const auto robot_path = ilot::cli::Flag(args, "--robot")) {
+    auto r = ilot::robot::RobotModel::Load(*robot_path);
+    if (!r.ok()) return fail(r.status());
+    planning_robot = *std::move(r);
+  }
   ilot::safetysvc::Endpoints endpoints{
       .perception = ilot::cli::Flag(args, "--perception").value_or(ports::kPerception.listen()),
       .cspace = ilot::cli::Flag(args, "--cspace").value_or(ports::kCSpace.listen()),
@@ -34,7 +49,8 @@ int main(int argc, char** argv) {
   if (!options.status.ok()) return fail(options.status);
   auto registry = std::make_shared<prometheus::Registry>();
   auto service = ilot::safetysvc::SafetyServiceImpl::Create(
-      *std::move(scenario), std::move(endpoints), options.credentials, *registry);
+      *std::move(scenario), std::move(planning_robot), std::move(endpoints), options.credentials,
+      *registry);
   if (!service.ok()) return fail(service.status());
   auto server = ilot::rpc::Server::Start(options, {service->get()}, registry);
   if (!server.ok()) return fail(server.status());

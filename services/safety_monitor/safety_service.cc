@@ -14,7 +14,6 @@ namespace ilot::safetysvc {
 namespace {
 
 constexpr std::chrono::milliseconds kCallTimeout{50};
-constexpr int64_t kReconnectNs = 500'000'000;
 constexpr int64_t kLivenessPeriodNs = 20'000'000;
 constexpr int kStateForwardTicks = 5;  // joint state to planning every 5 control ticks
 
@@ -39,6 +38,8 @@ void ToProto(const risk::ControlPointRisk& r, v1::ControlPointRisk* p) {
   p->set_k(r.ksp.k);
   p->set_s(r.ksp.s);
   p->set_p(r.ksp.p);
+  if (!r.human_source.empty()) SetVec(r.human_0, p->mutable_nearest_human_m());
+  p->set_human_source(r.human_source);
 }
 
 // The part of a stop reason before ':' (stale, zone, separation): the metric's label, so the
@@ -48,13 +49,23 @@ std::string ReasonKind(const std::string& reason) { return reason.substr(0, reas
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<SafetyServiceImpl>> SafetyServiceImpl::Create(
-    scenario::Scenario scenario, Endpoints endpoints,
+    scenario::Scenario scenario, robot::RobotModel planning_robot, Endpoints endpoints,
     std::shared_ptr<const rpc::Credentials> credentials, prometheus::Registry& registry,
     const util::Clock& clock) {
+  const std::vector<robot::Joint>& a = scenario.robot.joints();
+  const std::vector<robot::Joint>& b = planning_robot.joints();
+  bool same = a.size() == b.size();
+  for (std::size_t i = 0; same && i < a.size(); ++i) same = a[i].name == b[i].name;
+  if (!same) {
+    return absl::InvalidArgumentError(absl::StrCat("--robot ", planning_robot.name(),
+                                                   ": its joints are not those of the scenario's ",
+                                                   scenario.robot.name()));
+  }
   scenario::MonitorSetup setup =
       scenario::SafetySetup(scenario, scenario.safety.rates.control_rate_hz);
-  std::unique_ptr<SafetyServiceImpl> s(new SafetyServiceImpl(
-      std::move(scenario), setup, std::move(endpoints), std::move(credentials), registry, clock));
+  std::unique_ptr<SafetyServiceImpl> s(
+      new SafetyServiceImpl(std::move(scenario), std::move(planning_robot), setup,
+                            std::move(endpoints), std::move(credentials), registry, clock));
   auto monitor = risk::SafetyMonitor::Create(s->scenario_.robot, s->scenario_.grid, setup.config,
                                              setup.inputs, clock);
   if (!monitor.ok()) return monitor.status();
@@ -62,11 +73,12 @@ absl::StatusOr<std::unique_ptr<SafetyServiceImpl>> SafetyServiceImpl::Create(
   return s;
 }
 
-SafetyServiceImpl::SafetyServiceImpl(scenario::Scenario scenario, scenario::MonitorSetup setup,
-                                     Endpoints endpoints,
+SafetyServiceImpl::SafetyServiceImpl(scenario::Scenario scenario, robot::RobotModel planning_robot,
+                                     scenario::MonitorSetup setup, Endpoints endpoints,
                                      std::shared_ptr<const rpc::Credentials> credentials,
                                      prometheus::Registry& registry, const util::Clock& clock)
     : scenario_(std::move(scenario)),
+      planning_robot_(std::move(planning_robot)),
       setup_(std::move(setup)),
       endpoints_(std::move(endpoints)),
       credentials_(std::move(credentials)),
@@ -118,38 +130,36 @@ SafetyServiceImpl::SafetyServiceImpl(scenario::Scenario scenario, scenario::Moni
 SafetyServiceImpl::~SafetyServiceImpl() { Close(); }
 
 void SafetyServiceImpl::Start() {
-  std::shared_ptr<v1::PerceptionService::Stub> pstub =
+  const char* log = "safety-monitor";
+  std::shared_ptr<v1::PerceptionService::Stub> perception =
       v1::PerceptionService::NewStub(rpc::MakeChannel(endpoints_.perception, *credentials_));
-  std::shared_ptr<v1::CSpaceService::Stub> cstub =
+  std::shared_ptr<v1::CSpaceService::Stub> cspace =
       v1::CSpaceService::NewStub(rpc::MakeChannel(endpoints_.cspace, *credentials_));
-  threads_.emplace_back([this, pstub] {
-    Follow<v1::GridDelta>(
-        "perception GridUpdates", [&](grpc::ClientContext* c) { return pstub->GridUpdates(c, {}); },
-        [this](const v1::GridDelta& d) { OnGrid(d); });
-  });
-  threads_.emplace_back([this, pstub] {
-    Follow<v1::PeopleUpdate>(
-        "perception People", [&](grpc::ClientContext* c) { return pstub->People(c, {}); },
-        [this](const v1::PeopleUpdate& u) { OnPeople(u); });
-  });
-  threads_.emplace_back([this, cstub] {
-    const int in = monitor_->input("cspace");
-    Follow<v1::CSpaceUpdate>(
-        "cspace Subscribe", [&](grpc::ClientContext* c) { return cstub->Subscribe(c, {}); },
-        [this, in](const v1::CSpaceUpdate& u) {
-          std::lock_guard<std::mutex> lock(mu_);
-          if (in < 0) return;
-          if (absl::Status st = monitor_->OnInput(in, u.source().source_time_unix_ns()); !st.ok())
-            RejectLocked("cspace", st);
-        });
-  });
-  threads_.emplace_back([this] {
-    Follow<v1::Trajectory>(
-        "planning Trajectories",
-        [&](grpc::ClientContext* c) { return planning_->Trajectories(c, {}); },
-        [this](const v1::Trajectory& t) { OnTrajectory(t); });
-  });
-  threads_.emplace_back([this, pstub] { SensorLivenessLoop(*pstub); });
+  grid_follower_ = std::make_unique<rpc::StreamFollower<v1::GridDelta>>(
+      log, "perception GridUpdates at " + endpoints_.perception,
+      [perception](grpc::ClientContext* c) { return perception->GridUpdates(c, {}); },
+      [this](const v1::GridDelta& d) { OnGrid(d); });
+  people_follower_ = std::make_unique<rpc::StreamFollower<v1::PeopleUpdate>>(
+      log, "perception People at " + endpoints_.perception,
+      [perception](grpc::ClientContext* c) { return perception->People(c, {}); },
+      [this](const v1::PeopleUpdate& u) { OnPeople(u); });
+  const int cspace_in = monitor_->input("cspace");
+  cspace_follower_ = std::make_unique<rpc::StreamFollower<v1::CSpaceUpdate>>(
+      log, "cspace Subscribe at " + endpoints_.cspace,
+      [cspace](grpc::ClientContext* c) { return cspace->Subscribe(c, {}); },
+      [this, cspace_in](const v1::CSpaceUpdate& u) {
+        std::lock_guard<std::mutex> lock(mu_);
+        if (cspace_in < 0) return;
+        if (absl::Status st = monitor_->OnInput(cspace_in, u.source().source_time_unix_ns());
+            !st.ok()) {
+          RejectLocked("cspace", st);
+        }
+      });
+  trajectory_follower_ = std::make_unique<rpc::StreamFollower<v1::Trajectory>>(
+      log, "planning Trajectories at " + endpoints_.planning,
+      [this](grpc::ClientContext* c) { return planning_->Trajectories(c, {}); },
+      [this](const v1::Trajectory& t) { OnTrajectory(t); });
+  threads_.emplace_back([this, perception] { SensorLivenessLoop(*perception); });
   threads_.emplace_back([this] { ControlLoop(); });
 }
 
@@ -158,40 +168,16 @@ void SafetyServiceImpl::Close() {
     std::lock_guard<std::mutex> lock(mu_);
     if (closed_) return;
     closed_ = true;
-    for (grpc::ClientContext* c : open_calls_) c->TryCancel();
   }
   stop_.request_stop();
   decisions_cv_.notify_all();
   risk_.Close();
+  if (grid_follower_) grid_follower_->Close();
+  if (people_follower_) people_follower_->Close();
+  if (cspace_follower_) cspace_follower_->Close();
+  if (trajectory_follower_) trajectory_follower_->Close();
   for (std::thread& t : threads_) t.join();
   threads_.clear();
-}
-
-template <class Msg>
-void SafetyServiceImpl::Follow(
-    const char* what,
-    const std::function<std::unique_ptr<grpc::ClientReader<Msg>>(grpc::ClientContext*)>& open,
-    const std::function<void(const Msg&)>& on) {
-  while (!stop_.stop_requested()) {
-    grpc::ClientContext ctx;
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      if (closed_) return;
-      open_calls_.push_back(&ctx);
-    }
-    std::unique_ptr<grpc::ClientReader<Msg>> reader = open(&ctx);
-    Msg m;
-    while (reader->Read(&m)) on(m);
-    const grpc::Status st = reader->Finish();
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      open_calls_.remove(&ctx);
-    }
-    if (stop_.stop_requested()) return;
-    rpc::Log("safety-monitor", "WARN",
-             absl::StrCat(what, " ended (", st.error_message(), "): reconnecting"));
-    clock_.SleepFor(kReconnectNs, stop_.get_token());
-  }
 }
 
 void SafetyServiceImpl::RejectLocked(const char* input, const absl::Status& st) {
@@ -213,7 +199,11 @@ void SafetyServiceImpl::OnGrid(const v1::GridDelta& d) {
       d.header().source_time_unix_ns(),
       std::span<const uint32_t>(d.cells().data(), static_cast<std::size_t>(d.cells_size())),
       std::span<const uint8_t>(labels, d.labels().size()), d.snapshot());
-  if (!st.ok()) RejectLocked("grid", st);
+  if (!st.ok()) {
+    RejectLocked("grid", st);
+    return;
+  }
+  WakeControlLocked();
 }
 
 void SafetyServiceImpl::OnPeople(const v1::PeopleUpdate& u) {
@@ -232,7 +222,7 @@ void SafetyServiceImpl::OnPeople(const v1::PeopleUpdate& u) {
 }
 
 void SafetyServiceImpl::OnTrajectory(const v1::Trajectory& t) {
-  const robot::RobotModel& robot = scenario_.robot;
+  const robot::RobotModel& robot = planning_robot_;
   const auto n_plan = static_cast<std::size_t>(robot.planning_dofs());
   const std::size_t n = robot.joints().size();
   risk::PlannedMotion plan;
@@ -262,6 +252,7 @@ void SafetyServiceImpl::OnTrajectory(const v1::Trajectory& t) {
   if (plan.q.empty()) return;
   grpc::ClientContext ctx;
   rpc::SetDeadline(ctx, kCallTimeout);
+  jt.set_source_time_unix_ns(std::max<int64_t>(0, t.header().source_time_unix_ns()));
   v1::SetTrajectoryResponse resp;
   const grpc::Status st = controller_->SetTrajectory(&ctx, jt, &resp);
   std::lock_guard<std::mutex> lock(mu_);
@@ -302,7 +293,7 @@ void SafetyServiceImpl::SensorLivenessLoop(v1::PerceptionService::Stub& percepti
 
 void SafetyServiceImpl::ControlLoop() {
   const auto period = static_cast<int64_t>(1e9 / setup_.control_rate_hz);
-  const robot::RobotModel& robot = scenario_.robot;
+  const robot::RobotModel& robot = planning_robot_;
   int64_t next = clock_.MonotonicNs();
   for (uint64_t tick = 0; !stop_.stop_requested(); ++tick) {
     v1::ControllerState cs;
@@ -353,7 +344,33 @@ void SafetyServiceImpl::ControlLoop() {
     next += period;
     const int64_t now = clock_.MonotonicNs();
     if (now > next + period) next = now;  // overran: no burst of catch-up ticks
-    if (!clock_.SleepUntil(next, stop_.get_token())) break;
+    // Sleep until the next tick, or until new human data arrives (WakeControl): the decision on
+    // a fresh grid then costs no wait for the tick.
+    std::stop_source wake;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (wake_pending_) {
+        wake_pending_ = false;
+        continue;
+      }
+      wake_ = &wake;
+    }
+    std::stop_callback on_close(stop_.get_token(), [&wake] { wake.request_stop(); });
+    clock_.SleepUntil(next, wake.get_token());
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      wake_ = nullptr;
+      wake_pending_ = false;
+    }
+    if (stop_.stop_requested()) break;
+  }
+}
+
+void SafetyServiceImpl::WakeControlLocked() {
+  if (wake_ != nullptr) {
+    wake_->request_stop();
+  } else {
+    wake_pending_ = true;
   }
 }
 
@@ -380,6 +397,7 @@ void SafetyServiceImpl::Command(const risk::Decision& d) {
   rpc::SetDeadline(ctx, kCallTimeout);
   v1::SpeedOverrideRequest req;
   req.set_factor(d.speed_override);
+  req.set_source_time_unix_ns(std::max<int64_t>(0, d.source_ns));
   v1::ControllerState resp;
   ok = controller_->SetSpeedOverride(&ctx, req, &resp).ok() && ok;
   if (ok && d.source_ns > 0) {

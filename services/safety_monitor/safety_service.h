@@ -1,13 +1,13 @@
 // gRPC adapter of the safety monitor (policy: common/risk/.../safety_monitor.h). It follows
 // perception's GridUpdates and People, cspace's Subscribe and planning's Trajectories streams
-// (each on its own thread, reconnecting), polls perception's per-sensor liveness, and runs the
-// control loop on the injected clock at the scenario's control rate: read the controller's joint
-// state, Tick, command the controller (the speed override at every tick — the controller's
-// heartbeat — and the protective stop on its edges), publish the Risk sample, and forward the
-// joint state to planning. Trajectories are forwarded to the controller as they arrive, in full
-// joint vectors. It is the only component that commands the controller.
-// Threading: one mutex guards the monitor and the decision log; gRPC calls are never made under
-// it.
+// (rpc::StreamFollower: each on its own thread, reconnecting), polls perception's per-sensor
+// liveness, and runs the control loop on the injected clock at the scenario's control rate (and at
+// once on every grid update, so fresh human data waits for no tick): read
+// the controller's joint state, Tick, command the controller (the speed override at every tick —
+// the controller's heartbeat — and the protective stop on its edges), publish the Risk sample, and
+// forward the joint state to planning. Trajectories are forwarded to the controller as they arrive,
+// in full joint vectors. It is the only component that commands the controller. Threading: one
+// mutex guards the monitor and the decision log; gRPC calls are never made under it.
 #pragma once
 #include <prometheus/counter.h>
 #include <prometheus/gauge.h>
@@ -18,7 +18,6 @@
 #include <condition_variable>
 #include <deque>
 #include <functional>
-#include <list>
 #include <memory>
 #include <mutex>
 #include <stop_token>
@@ -29,6 +28,7 @@
 #include "ilot/risk/safety_monitor.h"
 #include "ilot/rpc/latest_stream.h"
 #include "ilot/rpc/security.h"
+#include "ilot/rpc/stream_follower.h"
 #include "ilot/scenario/safety_setup.h"
 #include "ilot/scenario/scenario.h"
 #include "ilot/util/clock.h"
@@ -51,9 +51,12 @@ class SafetyServiceImpl final : public v1::SafetyMonitorService::Service {
   /// Decisions a new Decisions subscriber receives first.
   static constexpr std::size_t kDecisionReplay = 100;
 
-  /// `clock` paces the control loop and times the decisions (not owned; it must outlive this).
+  /// `planning_robot`: the planning service's robot file, whose C-space joints its trajectories
+  /// hold (the scenario's robot when it is the same file); InvalidArgument unless its joints are
+  /// the scenario robot's. `clock` paces the control loop and times the decisions (not owned; it
+  /// must outlive this).
   static absl::StatusOr<std::unique_ptr<SafetyServiceImpl>> Create(
-      scenario::Scenario scenario, Endpoints endpoints,
+      scenario::Scenario scenario, robot::RobotModel planning_robot, Endpoints endpoints,
       std::shared_ptr<const rpc::Credentials> credentials, prometheus::Registry& registry,
       const util::Clock& clock = util::RealClock::Instance());
   ~SafetyServiceImpl() override;
@@ -73,16 +76,13 @@ class SafetyServiceImpl final : public v1::SafetyMonitorService::Service {
                      v1::SafetyState* resp) override;
 
  private:
-  SafetyServiceImpl(scenario::Scenario scenario, scenario::MonitorSetup setup, Endpoints endpoints,
+  SafetyServiceImpl(scenario::Scenario scenario, robot::RobotModel planning_robot,
+                    scenario::MonitorSetup setup, Endpoints endpoints,
                     std::shared_ptr<const rpc::Credentials> credentials,
                     prometheus::Registry& registry, const util::Clock& clock);
-  /// Reads a server stream until it ends, then reconnects after a pause, until Close.
-  template <class Msg>
-  void Follow(
-      const char* what,
-      const std::function<std::unique_ptr<grpc::ClientReader<Msg>>(grpc::ClientContext*)>& open,
-      const std::function<void(const Msg&)>& on);
   void ControlLoop();
+  /// Makes the control loop tick now (new human data); mu_ held.
+  void WakeControlLocked();
   /// Sensor liveness from perception's per-sensor source times, every 20 ms.
   void SensorLivenessLoop(v1::PerceptionService::Stub& perception);
   void OnGrid(const v1::GridDelta& d);
@@ -97,6 +97,7 @@ class SafetyServiceImpl final : public v1::SafetyMonitorService::Service {
   void UpdateMetrics(const risk::Decision& d);
 
   scenario::Scenario scenario_;
+  robot::RobotModel planning_robot_;
   scenario::MonitorSetup setup_;
   Endpoints endpoints_;
   std::shared_ptr<const rpc::Credentials> credentials_;
@@ -112,9 +113,14 @@ class SafetyServiceImpl final : public v1::SafetyMonitorService::Service {
   uint64_t rejected_ = 0, forwarded_ = 0, ticks_ = 0;  // mu_
   uint64_t logged_ = 0;                                // mu_: decisions logged since start
   bool controller_connected_ = false;                  // mu_
-  bool stopped_ = false;  // the protective stop as last commanded (control thread only)
-  bool closed_ = false;   // mu_
-  std::list<grpc::ClientContext*> open_calls_;  // mu_: subscriptions to cancel at Close
+  bool stopped_ = false;              // the protective stop as last commanded (control thread only)
+  bool closed_ = false;               // mu_
+  std::stop_source* wake_ = nullptr;  // mu_: the control loop's current sleep, if sleeping
+  bool wake_pending_ = false;         // mu_: a wake that came while it was not sleeping
+  std::unique_ptr<rpc::StreamFollower<v1::GridDelta>> grid_follower_;
+  std::unique_ptr<rpc::StreamFollower<v1::PeopleUpdate>> people_follower_;
+  std::unique_ptr<rpc::StreamFollower<v1::CSpaceUpdate>> cspace_follower_;
+  std::unique_ptr<rpc::StreamFollower<v1::Trajectory>> trajectory_follower_;
   rpc::LatestStream<v1::RiskSample> risk_;
 
   std::stop_source stop_;

@@ -317,11 +317,13 @@ grpc::Status SimServiceImpl::Controller::SetSpeedOverride(grpc::ServerContext*,
 grpc::Status SimServiceImpl::Controller::ProtectiveStop(grpc::ServerContext* ctx,
                                                         const v1::ProtectiveStopRequest* req,
                                                         v1::ControllerState* resp) {
-  // Anyone allowed here may stop the robot; only an operator may let it move again.
+  // Only the roles allowed here (supervisor, ops) reach this; the check keeps the rule local to
+  // the controller should the proto's list ever widen.
   const v1::Role caller = ctx != nullptr ? rpc::CallerRole(*ctx) : v1::ROLE_UNSPECIFIED;
-  if (!req->engaged() && caller != v1::ROLE_OPS) {
+  if (!req->engaged() && caller != v1::ROLE_OPS && caller != v1::ROLE_SUPERVISOR) {
     return {grpc::StatusCode::PERMISSION_DENIED,
-            "only role ops may release a protective stop (caller: " + rpc::RoleName(caller) + ")"};
+            "only roles ops and supervisor may release a protective stop (caller: " +
+                rpc::RoleName(caller) + ")"};
   }
   std::lock_guard<std::mutex> lock(sim_.sim_mu_);
   sim_.sim_->SetProtectiveStop(req->engaged());

@@ -25,7 +25,8 @@ absl::StatusOr<MonitorSection> ReadMonitorSection(const YamlReader& rd, const YA
   if (!node.IsDefined()) return out;
   ILOT_RETURN_IF_ERROR(rd.Keys(node, field,
                                {"ssm", "fischer", "person_radius_m", "reset_required",
-                                "release_hold_s", "deadline_periods", "control_rate_hz"}));
+                                "release_hold_s", "deadline_periods", "control_rate_hz",
+                                "joint_deadline_ms"}));
   MonitorConfig& c = out.config;
   if (const YAML::Node s = YamlReader::Child(node, "ssm"); s.IsDefined()) {
     const std::string f = field + ".ssm";
@@ -78,6 +79,12 @@ absl::StatusOr<MonitorSection> ReadMonitorSection(const YamlReader& rd, const YA
                         rd.Number(node, "control_rate_hz", field, r.control_rate_hz));
   if (r.control_rate_hz < 10 || r.control_rate_hz > 1000) {
     return rd.Error(node["control_rate_hz"], field + ".control_rate_hz", "must be in [10, 1000]");
+  }
+  ILOT_ASSIGN_OR_RETURN(r.joint_deadline_ms,
+                        NonNegative(rd, node, "joint_deadline_ms", field, r.joint_deadline_ms));
+  if (r.joint_deadline_ms > 10'000) {
+    return rd.Error(node["joint_deadline_ms"], field + ".joint_deadline_ms",
+                    "must be at most 10000");
   }
   ILOT_RETURN_IF_ERROR(c.Validate());
   return out;

@@ -23,6 +23,8 @@ absl::Status Finite(std::span<const double> v, const char* field) {
 // Lookahead of the planned speed: covers the reaction time and a stop from a brisk speed.
 constexpr double kMinLookaheadS = 0.3;
 constexpr std::size_t kMaxLookaheadPoints = 64;
+// Below this override the measured speed says little about the commanded one.
+constexpr double kMinInferOverride = 0.05;
 
 }  // namespace
 
@@ -271,6 +273,7 @@ Decision SafetyMonitor::Tick() {
       double dist = nearest.distance_m;  // to the human, before the robot's body radius
       Eigen::Vector3d u = Eigen::Vector3d::Zero();
       Eigen::Vector3d human_at = nearest.human_0;
+      pr.human_source = nearest.any ? "cells" : "";
       if (nearest.any && (nearest.human_0 - cp.p_0).norm() > 1e-9) {
         u = (nearest.human_0 - cp.p_0).normalized();
       }
@@ -284,6 +287,7 @@ Decision SafetyMonitor::Tick() {
         if (d3 < dist) {
           dist = d3;
           human_at = Eigen::Vector3d(p.position_0.x(), p.position_0.y(), cp.p_0.z());
+          pr.human_source = "track:" + std::to_string(p.id);
           u = to.norm() > 1e-9 ? Eigen::Vector3d(to.x(), to.y(), 0).normalized()
                                : Eigen::Vector3d::Zero();
         }
@@ -303,8 +307,13 @@ Decision SafetyMonitor::Tick() {
       }
       const double v_h_measured = ssm.directional ? std::max(0.0, -v_human.dot(u)) : v_human.norm();
       pr.human_speed_mps = std::max(ssm.default_human_speed_mps, v_h_measured);
-      pr.planned_speed_mps = ssm.directional ? std::max(0.0, planned[c].dot(u)) : planned[c].norm();
+      // The robot's own speed, scaled back by the override it moves under, bounds the planned
+      // one from below: a trajectory the monitor was not shown is limited too.
+      const Eigen::Vector3d measured = cp.v_0 / std::max(last_.speed_override, kMinInferOverride);
+      const Eigen::Vector3d& v_plan = measured.norm() > planned[c].norm() ? measured : planned[c];
+      pr.planned_speed_mps = ssm.directional ? std::max(0.0, v_plan.dot(u)) : v_plan.norm();
       pr.separation_m = anyone ? std::max(0.0, dist - r) : kInf;
+      pr.human_0 = human_at;
       pr.allowed_speed_mps = AllowedSpeed(ssm, stopping_, pr.separation_m, pr.human_speed_mps);
       pr.margin_m =
           anyone ? SeparationMargin(ssm, stopping_, pr.separation_m, pr.human_speed_mps) : kInf;

@@ -40,20 +40,10 @@ bool Watchdogs::Stale(int i, int64_t now_ns) const {
 }
 
 std::optional<int> Watchdogs::FirstStale(int64_t now_ns, int skip) const {
-  std::optional<int> first;
-  int64_t most_overdue = 0;
   for (int i = 0; i < size(); ++i) {
-    if (i == skip || !Stale(i, now_ns)) continue;
-    const int64_t age = Age(i, now_ns);
-    const int64_t overdue = age == std::numeric_limits<int64_t>::max()
-                                ? age
-                                : age - inputs_[static_cast<std::size_t>(i)].deadline_ns;
-    if (!first || overdue > most_overdue) {
-      first = i;
-      most_overdue = overdue;
-    }
+    if (i != skip && Stale(i, now_ns)) return i;
   }
-  return first;
+  return std::nullopt;
 }
 
 int Watchdogs::Find(std::string_view name) const {

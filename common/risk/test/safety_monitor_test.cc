@@ -383,3 +383,25 @@ TEST(MonitorSection, ReadsEveryConstantAndNamesBadOnes) {
 
 }  // namespace
 }  // namespace ilot::risk
+
+namespace ilot::risk {
+namespace {
+
+// A robot moving on a trajectory the monitor was not shown is limited by its measured speed.
+TEST_F(SafetyMonitorTest, MotionWithoutAPlanIsLimitedByItsMeasuredSpeed) {
+  Make();
+  FeedAll(false);
+  std::vector<double> qdot(q_.size(), 0.0);
+  qdot[1] = 1.0;
+  ASSERT_TRUE(m_->OnJoints(Now(), q_, qdot).ok());
+  const Eigen::Vector3d e = Effector();
+  people_ = {{1, e.head<2>() + Eigen::Vector2d(1.0, 0), {0, 0}}};
+  ASSERT_TRUE(m_->OnPeople(Now(), people_).ok());
+  const Decision d = m_->Tick();
+  EXPECT_GT(d.points.back().planned_speed_mps, 0.5);
+  EXPECT_LT(d.speed_override, 1.0);
+  EXPECT_FALSE(d.stop) << d.reason;
+}
+
+}  // namespace
+}  // namespace ilot::risk

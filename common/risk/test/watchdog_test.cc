@@ -20,9 +20,11 @@ TEST(Watchdogs, StaleExactlyAfterTheDeadline) {
   EXPECT_FALSE(w.Stale(b, 1100));
   EXPECT_EQ(w.FirstStale(1100), std::nullopt);
   EXPECT_EQ(w.FirstStale(1101), b);
-  EXPECT_EQ(w.FirstStale(1250), b);  // 150 overdue vs 50
+  EXPECT_EQ(w.FirstStale(1250), a);  // both stale: the one added first (upstream)
+  EXPECT_EQ(w.FirstStale(1250, a), b);
   ASSERT_TRUE(w.Feed(b, 1240, 1250).ok());
   EXPECT_EQ(w.FirstStale(1250), a);
+  EXPECT_EQ(w.FirstStale(1250, a), std::nullopt);
   // Older data does not make an input older.
   ASSERT_TRUE(w.Feed(b, 900, 1250).ok());
   EXPECT_EQ(w.Age(b, 1250), 10);

@@ -66,7 +66,9 @@ MonitorSetup SafetySetup(const Scenario& sc, double joint_rate_hz) {
       out.inputs.push_back({name, Deadline(periods, slowest_fused_hz)});
     }
   }
-  out.inputs.push_back({"joints", Deadline(periods, joint_rate_hz)});
+  const double joint_ms = sc.safety.rates.joint_deadline_ms;
+  out.inputs.push_back({"joints", joint_ms > 0 ? static_cast<int64_t>(joint_ms * 1e6)
+                                               : Deadline(periods, joint_rate_hz)});
   return out;
 }
 

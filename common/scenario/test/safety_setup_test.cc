@@ -16,7 +16,11 @@ TEST(SafetySetup, InputsAtThreePeriodsOfTheirSource) {
                         [&](const risk::InputSpec& i) { return i.name == name; });
   };
   ASSERT_NE(find("joints"), s.inputs.end());
-  EXPECT_EQ(find("joints")->deadline_ns, 30'000'000);
+  EXPECT_EQ(find("joints")->deadline_ns, 150'000'000);  // its safety.joint_deadline_ms
+  sc->safety.rates.joint_deadline_ms = 0;
+  const MonitorSetup periods = SafetySetup(*sc, 100.0);
+  EXPECT_EQ(periods.inputs.back().name, "joints");
+  EXPECT_EQ(periods.inputs.back().deadline_ns, 30'000'000);  // 3 periods at 100 Hz
   double slowest = 1e9;
   for (const SensorSpec& spec : sc->sensors) {
     auto it = find("sensor:" + spec.name);

@@ -232,6 +232,7 @@ std::optional<v1::Role> RoleFromName(absl::string_view name) {
   if (name == "plc") return v1::ROLE_PLC;
   if (name == "ops") return v1::ROLE_OPS;
   if (name == "service") return v1::ROLE_SERVICE;
+  if (name == "supervisor") return v1::ROLE_SUPERVISOR;
   return std::nullopt;
 }
 
@@ -245,6 +246,8 @@ std::string RoleName(v1::Role role) {
       return "ops";
     case v1::ROLE_SERVICE:
       return "service";
+    case v1::ROLE_SUPERVISOR:
+      return "supervisor";
     default:
       return "none";
   }

@@ -11,6 +11,8 @@
 //     release_hold_s: 0.2
 //     deadline_periods: 3      # watchdog deadline of every input, in periods of its source
 //     control_rate_hz: 100     # decisions per second
+//     joint_deadline_ms: 0     # > 0: the joint states' deadline instead of deadline_periods
+//                              # control periods (a simulator renders between joint samples)
 #pragma once
 #include <string>
 
@@ -24,6 +26,7 @@ namespace ilot::risk {
 struct MonitorRates {
   double deadline_periods = 3.0;   ///< > 1
   double control_rate_hz = 100.0;  ///< 10..1000
+  double joint_deadline_ms = 0.0;  ///< > 0: replaces deadline_periods for the joint states
 };
 
 struct MonitorSection {

@@ -25,7 +25,8 @@
 // point's body radius. v_h: the default speed, or a tracked person's measured one when it is
 // larger (SsmParams). The planned speed at a control point: the largest Cartesian speed along
 // the planned trajectory from the waypoint nearest the current joint state over the next
-// T_r + T_s of trajectory time, by forward kinematics.
+// T_r + T_s of trajectory time, by forward kinematics, and at least the measured speed divided
+// by the override in force (so motion the monitor was not shown a plan for is limited too).
 // Every decision that changes something (stop, release, reason, an override step of at least
 // `log_override_step`) is appended to a bounded log with the ages of its inputs.
 // Time: Tick's now is clock.UnixNs(); the source times fed in are in the same base. Not
@@ -106,6 +107,8 @@ struct InputAge {
 struct ControlPointRisk {
   std::string name;
   Eigen::Vector3d p_0 = Eigen::Vector3d::Zero();
+  Eigen::Vector3d human_0 = Eigen::Vector3d::Zero();  ///< the nearest human point (if any)
+  std::string human_source;    ///< "cells", "track:<id>", or "" without people
   double separation_m = 0;     ///< +inf without people
   double human_speed_mps = 0;  ///< v_h used
   double planned_speed_mps = 0;

@@ -32,8 +32,9 @@ class Watchdogs {
   /// Age of input i's newest data at now (INT64_MAX when none arrived).
   [[nodiscard]] int64_t Age(int i, int64_t now_ns) const;
   [[nodiscard]] bool Stale(int i, int64_t now_ns) const;
-  /// The stale input whose deadline passed first (the most overdue), nullopt if none; input
-  /// `skip` is not considered.
+  /// The first stale input in the order they were added, nullopt if none; input `skip` is not
+  /// considered. Add inputs upstream first (sensors before the grid built from them), so a
+  /// silent sensor is named rather than what it starves.
   [[nodiscard]] std::optional<int> FirstStale(int64_t now_ns, int skip = -1) const;
   [[nodiscard]] int size() const { return static_cast<int>(inputs_.size()); }
   [[nodiscard]] const std::string& name(int i) const {

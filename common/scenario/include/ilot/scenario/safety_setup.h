@@ -3,7 +3,7 @@
 // `deadline_periods` periods of that source:
 //   sensor:<name>  each scenario sensor, its rate
 //   grid, people, cspace, trajectory   one per fused update: the slowest depth / scan sensor
-//   joints         the joint-state source, `joint_rate_hz`
+//   joints         the joint-state source, `joint_rate_hz` (or safety.joint_deadline_ms)
 //   MonitorSetup s = SafetySetup(scenario, /*joint_rate_hz=*/100);
 //   auto m = risk::SafetyMonitor::Create(scenario.robot, scenario.grid, s.config, s.inputs, clock);
 #pragma once
