@@ -96,7 +96,7 @@ struct Result {
   double recall_after_2 = -1.0;
   int id_switches = 0, frames_tracked = 0, frames_visible = 0;
   std::size_t changes_sum = 0;
-  int seen_free_max = 0;
+  int seen_free_max = 0, seen_robot_max = 0;
   // Per label, the share of seen human cells (averaged over frames with the person in view).
   double seen_share_sum[6] = {0, 0, 0, 0, 0, 0};
 };
@@ -282,6 +282,8 @@ int RunScenario(const std::string& name, bool quick, bool octomap, const std::st
       res.recall_sum += recall;
       ++res.recall_frames;
       res.seen_free_max = std::max(res.seen_free_max, static_cast<int>(free_visible));
+      res.seen_robot_max = std::max(
+          res.seen_robot_max, static_cast<int>(by_label[static_cast<int>(CellLabel::kRobot)]));
       for (int l = 0; l < 6; ++l) {
         res.seen_share_sum[l] += static_cast<double>(by_label[l]) / static_cast<double>(n_visible);
       }
@@ -326,6 +328,7 @@ int RunScenario(const std::string& name, bool quick, bool octomap, const std::st
       "\"octomap_frames\":%zu,\"speedup_vs_octomap\":%.1f,\"sim_ms_per_frame\":%.2f,"
       "\"human_recall\":%.3f,\"human_recall_after_2_frames\":%.3f,"
       "\"human_recall_volume\":%.3f,\"human_precision\":%.3f,\"seen_human_cells_free_max\":%d,"
+      "\"seen_human_cells_robot_max\":%d,"
       "\"frames_to_label\":%d,\"id_switches\":%d,\"frames_tracked\":%d,\"frames_visible\":%d,"
       "\"changes_per_frame\":%.0f,\"seen_human_share\":{\"unknown\":%.3f,\"free\":%.4f,"
       "\"robot\":%.3f,\"obstacle\":%.3f}}\n",
@@ -337,6 +340,7 @@ int RunScenario(const std::string& name, bool quick, bool octomap, const std::st
       Percentile(res.sim_ms, 0.5), res.recall_frames ? res.recall_sum / res.recall_frames : 0.0,
       res.recall_after_2, res.recall_volume_sum / volume_frames,
       res.precision_frames ? res.precision_sum / res.precision_frames : 0.0, res.seen_free_max,
+      res.seen_robot_max,
       (res.entry_frame >= 0 && res.labelled_frame >= 0) ? res.labelled_frame - res.entry_frame + 1
                                                         : -1,
       res.id_switches, res.frames_tracked, res.frames_visible,

@@ -8,7 +8,7 @@
 //       noise-free end cell of a ray has the label of the primitive it hits (human, robot,
 //       obstacle, background), the cells a ray crosses before it (up to 2 cells short) are
 //       free; precision is over the seen cells predicted L, recall over the seen cells truly L
-//   human_recall            = labels.human.recall; seen_human_cells_free_max: worst frame;
+//   human_recall            = labels.human.recall; seen_human_cells_{free,robot}_max: worst frame;
 //       seen_human_as_{robot,free,background}_share: the seen human cells labelled so
 //   human_precision         human-labelled cells within 2 cells of a true body (all cells)
 //   detection.{precision,recall}  tracked people vs true people inside the grid footprint,
@@ -118,7 +118,7 @@ struct Scores {
   std::array<std::array<double, kLabels>, kLabels> confusion{};  // [truth][predicted]
   std::array<double, kLabels> near_ok{};  // predicted L, truth not L, a true L within tolerance
   double human_prec_sum = 0.0;
-  int human_prec_frames = 0, seen_free_max = 0, updates = 0;
+  int human_prec_frames = 0, seen_free_max = 0, seen_robot_max = 0, updates = 0;
   std::size_t tp = 0, fp = 0, fn = 0;
   std::map<int, PersonTrack> persons;
 };
@@ -262,7 +262,7 @@ std::vector<std::uint32_t> ScoreSeenCells(const ScenarioRun& run, const ilot::si
   const ilot::grid::WorkspaceGrid& spec = run.spec();
   const ilot::perception::GridParams& params = run.grid().params();
   std::vector<std::uint32_t> seen_human;
-  int seen_free = 0;
+  int seen_free = 0, seen_robot = 0;
   for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
     if (truth[c] == 0xff) continue;
     const int pred = static_cast<int>(run.grid().label(c));
@@ -283,9 +283,11 @@ std::vector<std::uint32_t> ScoreSeenCells(const ScenarioRun& run, const ilot::si
     if (truth[c] == static_cast<std::uint8_t>(CellLabel::kHuman)) {
       seen_human.push_back(c);
       seen_free += pred == static_cast<int>(CellLabel::kFree);
+      seen_robot += pred == static_cast<int>(CellLabel::kRobot);
     }
   }
   scores.seen_free_max = std::max(scores.seen_free_max, seen_free);
+  scores.seen_robot_max = std::max(scores.seen_robot_max, seen_robot);
   return seen_human;
 }
 
@@ -446,6 +448,7 @@ void PrintReport(const ScenarioRun& run, const Scores& scores, double sim_s) {
       "\"sim_s\":%.1f,\"frames\":%zu,\"ms_per_frame\":%.3f,\"ms_p90\":%.3f,\"octomap_ms_per_"
       "frame\":%s,"
       "\"labels\":%s,\"human_recall\":%s,\"human_precision\":%s,\"seen_human_cells_free_max\":%d,"
+      "\"seen_human_cells_robot_max\":%d,"
       "\"seen_human_as_robot_share\":%s,\"seen_human_as_free_share\":%s,"
       "\"seen_human_as_background_share\":%s,"
       "\"detection\":{\"precision\":%s,\"recall\":%s,\"matched\":%zu},\"id_switches\":%d,"
@@ -459,8 +462,8 @@ void PrintReport(const ScenarioRun& run, const Scores& scores, double sim_s) {
       scores.human_prec_frames
           ? absl::StrFormat("%.3f", scores.human_prec_sum / scores.human_prec_frames)
           : "null",
-      scores.seen_free_max, share_of_human(CellLabel::kRobot), share_of_human(CellLabel::kFree),
-      share_of_human(CellLabel::kBackground),
+      scores.seen_free_max, scores.seen_robot_max, share_of_human(CellLabel::kRobot),
+      share_of_human(CellLabel::kFree), share_of_human(CellLabel::kBackground),
       tp + fp ? absl::StrFormat("%.3f", static_cast<double>(tp) / static_cast<double>(tp + fp))
               : "null",
       tp + fn ? absl::StrFormat("%.3f", static_cast<double>(tp) / static_cast<double>(tp + fn))

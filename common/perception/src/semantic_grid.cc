@@ -24,6 +24,15 @@ constexpr std::uint8_t kBackgroundFlag = 1, kRobotFlag = 2, kPriorObstacleFlag =
 constexpr float kInf = std::numeric_limits<float>::infinity();
 // Cell shards of the camera pass (bands of grid rows), claimed by ParallelFor's threads.
 constexpr int kShards = 8;
+// Half the cell's diagonal over its edge: the circumscribed radius of a cell is kRim * a.
+constexpr double kRim = 0.8660254037844386;
+
+// Half-width in pixels of the box that holds the image of a cell (circumscribed sphere of radius
+// rc at depth z, its nearest part at z - h) around its centre pixel; the same arithmetic in
+// AddCamera (the window) and ResolvePartial (the exact scan).
+int RimHalfWidth(float f_px, float rc_m, float z_m, float h_m) {
+  return static_cast<int>(std::ceil(f_px * rc_m / std::max(z_m - h_m, 0.5f * z_m)));
+}
 
 std::uint8_t L(CellLabel l) { return static_cast<std::uint8_t>(l); }
 
@@ -52,7 +61,8 @@ const char* ToString(CellLabel label) {
 struct SemanticGrid::CameraState {
   struct Entry {
     std::uint32_t cell;
-    std::uint32_t window;  // offset into the pyramid's window array
+    std::uint32_t window;  // offset into the pyramid's window array: the inscribed footprint
+    std::uint32_t rim;     // the same for the box holding the whole image of the cell
     std::uint32_t pixel;   // centre pixel (for colour)
     float z_m;
   };
@@ -61,11 +71,16 @@ struct SemanticGrid::CameraState {
   MinMaxPyramid pyramid;
   std::uint32_t used_levels = 0;
   float footprint_r_m = 0.0f;
+  float rim_r_m = 0.0f;  // circumscribed radius of a cell
   // Partly hidden cells of this frame, resolved once every sensor is fused.
   struct Pending {
     std::uint32_t cell;
     std::uint32_t pixel;
     float z_m;
+    // 0: partly hidden (scan the inscribed footprint). Else the footprint's rays pass the cell
+    // but a ray of its rim may end in it: scan the rim, and when none does these bits (kMiss or
+    // kWeakMiss: the footprint's outcome).
+    std::uint8_t rim_fallback;
   };
   // The camera's cells split into shards of disjoint cells (bands of grid rows j), fused in
   // parallel; each shard's entries are sorted by pixel so the depth image is read in order.
@@ -120,14 +135,25 @@ int SemanticGrid::AddCamera(const PinholeCamera& camera) {
     const int v_lo = clampi(v - dv, camera.height), v_hi = clampi(v + dv, camera.height);
     const MinMaxPyramid::WindowRef w = cam->pyramid.WindowFor(u_lo, u_hi, v_lo, v_hi);
     cam->used_levels |= 1u << w.level;
+    // The rim: the box around the centre pixel that holds the image of the whole cell.
+    const int pu = static_cast<int>(std::floor(u)), pv = static_cast<int>(std::floor(v));
+    const float zf = static_cast<float>(z), hf = static_cast<float>(h);
+    const int ru =
+        RimHalfWidth(static_cast<float>(camera.fx), static_cast<float>(kRim * a), zf, hf);
+    const int rv =
+        RimHalfWidth(static_cast<float>(camera.fy), static_cast<float>(kRim * a), zf, hf);
+    const MinMaxPyramid::WindowRef wr =
+        cam->pyramid.WindowFor(std::max(0, pu - ru), std::min(camera.width - 1, pu + ru),
+                               std::max(0, pv - rv), std::min(camera.height - 1, pv + rv));
+    cam->used_levels |= 1u << wr.level;
     const int shard = spec_.Unflat(c)[1] * kShards / spec_.dims[1];
     cam->shards[static_cast<std::size_t>(shard)].entries.push_back(
         {c, static_cast<std::uint32_t>(cam->pyramid.Offset(w)),
-         static_cast<std::uint32_t>(static_cast<int>(std::floor(v)) * camera.width +
-                                    static_cast<int>(std::floor(u))),
-         static_cast<float>(z)});
+         static_cast<std::uint32_t>(cam->pyramid.Offset(wr)),
+         static_cast<std::uint32_t>(pv * camera.width + pu), zf});
   }
   cam->footprint_r_m = static_cast<float>(r);
+  cam->rim_r_m = static_cast<float>(kRim * a);
   // Pixel order: depth and pyramid reads stream through memory, the per-cell bit writes go to
   // a byte array that stays in cache.
   for (CameraState::Shard& sh : cam->shards) {
@@ -219,16 +245,22 @@ void SemanticGrid::FuseCamera(CameraState& cam, std::size_t shard) {
       if (mm.min_m > hi) {
         // Every ray of the footprint passes the cell: clearly (strong miss) or only the
         // central one clearly (weak: never clears an occupied cell).
-        if (mm.min_m > z + miss_beyond) {
-          obs[e.cell] |= kMiss;
-        } else if (c > z + miss_beyond) {
-          obs[e.cell] |= kWeakMiss;
+        const std::uint8_t pass = mm.min_m > z + miss_beyond ? kMiss
+                                  : c > z + miss_beyond      ? kWeakMiss
+                                                             : 0;
+        if (pass == 0) continue;
+        // A ray outside the inscribed footprint may still end in a corner of the cell (a limb
+        // cutting it): a miss only when the rim's rays pass it too, else ResolvePartial scans.
+        if (win[e.rim].min_m <= hi) {
+          sh.pending[sh.n_pending++] = {e.cell, e.pixel, z, pass};
+        } else {
+          obs[e.cell] |= pass;
         }
         continue;
       }
       if (mm.max_m < lo) continue;  // hidden behind nearer surfaces
       // Partly hidden by something nearer, some rays reach or pass it: ResolvePartial.
-      sh.pending[sh.n_pending++] = {e.cell, e.pixel, z};
+      sh.pending[sh.n_pending++] = {e.cell, e.pixel, z, 0};
       continue;
     }
     if (bgr != nullptr && (!(obs[e.cell] & kHit) || z < hit_z_[e.cell])) {
@@ -246,28 +278,53 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
   const int width = cam.model.width, height = cam.model.height;
   const float fr_u = static_cast<float>(cam.model.fx) * cam.footprint_r_m;
   const float fr_v = static_cast<float>(cam.model.fy) * cam.footprint_r_m;
+  const float fx = static_cast<float>(cam.model.fx), fy = static_cast<float>(cam.model.fy);
   std::uint8_t* obs = obs_.data();
   const std::uint8_t* flags = flags_.data();
   for (std::size_t q = 0; q < sh.n_pending; ++q) {
     const CameraState::Pending& p = sh.pending[q];
     const std::uint8_t o = obs[p.cell];
     const float z = p.z_m;
-    // The scan cannot change the outcome when the cell's label is fixed (background, robot),
-    // a ray already ends in it, or some ray ends near it and no camera sees clearly through
-    // it; nor its colour when a nearer hit already coloured it.
+    const int u = static_cast<int>(p.pixel % static_cast<std::uint32_t>(width));
+    const int v = static_cast<int>(p.pixel / static_cast<std::uint32_t>(width));
+    if (p.rim_fallback != 0) {
+      // Does a ray of the rim end in the cell? Then it is not seen through: a (weak) hit, which
+      // a clear view of another camera turns unknown rather than occupied. The scan cannot
+      // change the outcome of a background or strongly hit cell. (Robot cells are scanned: a
+      // hit robot cell next to a person's cells is theirs, ClaimForPeople.)
+      if ((flags[p.cell] & kBackgroundFlag) || (o & kStrongHit)) {
+        obs[p.cell] = static_cast<std::uint8_t>(o | p.rim_fallback);
+        continue;
+      }
+      const int du = RimHalfWidth(fx, cam.rim_r_m, z, h), dv = RimHalfWidth(fy, cam.rim_r_m, z, h);
+      const bool rim_hit =
+          cam.pyramid.AnyInRange(cam.depth, std::max(0, u - du), std::min(width - 1, u + du),
+                                 std::max(0, v - dv), std::min(height - 1, v + dv), z - h, z + h);
+      obs[p.cell] = static_cast<std::uint8_t>(o | (rim_hit ? kHit : p.rim_fallback));
+      continue;
+    }
+    // The scan cannot change the outcome when the cell's label is fixed (background; not
+    // robot: a hit robot cell next to a person's cells is theirs), a ray already ends in it, or
+    // some ray ends near it and no camera sees clearly through it; nor its colour when a nearer
+    // hit already coloured it.
     const bool colour_may_change = cam.bgr != nullptr && (!(o & kHit) || z < hit_z_[p.cell]);
-    const bool outcome_fixed = (flags[p.cell] & (kBackgroundFlag | kRobotFlag)) ||
-                               (o & kStrongHit) || ((o & kHit) && !(o & kMiss));
+    const bool outcome_fixed =
+        (flags[p.cell] & kBackgroundFlag) || (o & kStrongHit) || ((o & kHit) && !(o & kMiss));
     if (outcome_fixed && !colour_may_change) continue;
     // Exact footprint scan: does a ray of the footprint end inside the cell? Keeps limbs in
     // front of a body, and silhouette rims, hit.
-    const int u = static_cast<int>(p.pixel % static_cast<std::uint32_t>(width));
-    const int v = static_cast<int>(p.pixel / static_cast<std::uint32_t>(width));
     const int du = static_cast<int>(fr_u / z), dv = static_cast<int>(fr_v / z);
     const int u0 = std::max(0, u - du), u1 = std::min(width - 1, u + du);
     const int v0 = std::max(0, v - dv), v1 = std::min(height - 1, v + dv);
     if (!cam.pyramid.AnyInRange(cam.depth, u0, u1, v0, v1, z - h, z + h)) {
-      obs[p.cell] = static_cast<std::uint8_t>(o | kPartial);
+      // A robot cell's label does not depend on the bits, only its claim by a person does
+      // (ClaimForPeople: hit cells), for which a ray of its rim ending in it is enough.
+      const int ru = RimHalfWidth(fx, cam.rim_r_m, z, h), rv = RimHalfWidth(fy, cam.rim_r_m, z, h);
+      const bool robot_rim_hit =
+          (flags[p.cell] & kRobotFlag) &&
+          cam.pyramid.AnyInRange(cam.depth, std::max(0, u - ru), std::min(width - 1, u + ru),
+                                 std::max(0, v - rv), std::min(height - 1, v + rv), z - h, z + h);
+      obs[p.cell] = static_cast<std::uint8_t>(o | kPartial | (robot_rim_hit ? kHit : 0));
       continue;
     }
     if (colour_may_change) {
@@ -461,7 +518,7 @@ void SemanticGrid::ClaimForPeople() {
   }
   if (pending.empty()) return;
   std::vector<std::pair<std::uint32_t, int>> claimed;  // (cell, owner) of this round
-  const int rounds = static_cast<int>(std::ceil(params_.robot_margin_m / spec_.cell_m)) + 1;
+  const int rounds = static_cast<int>(std::ceil(params_.robot_margin_m / spec_.cell_m)) + 2;
   for (int round = 0; round < rounds && !pending.empty(); ++round) {
     claimed.clear();
     std::size_t kept = 0;

@@ -343,6 +343,48 @@ TEST(SemanticGrid, APersonNextToTheRobotOrTheBackgroundIsHuman) {
   EXPECT_EQ(rig.At3(1.6, 0.33, 1.5), CellLabel::kRobot) << "the robot's top, away from the arm";
 }
 
+// The scara-table case (ilot-bench scenarios, 1.45 % of the seen human cells robot): without a
+// LiDAR, an operator's forearm reaches over the arm of the robot, the hand inside the robot's
+// volume inflated by robot_margin_m. Seen robot cells partly hidden by the hand were never
+// scanned (their label is fixed), so no ray was known to end in them and ClaimForPeople, which
+// takes hit robot cells next to a person's cells, left them robot. A cell both robot and human is
+// human: none of the cells a ray ends in on the person is robot, while the arm away from the hand
+// stays robot.
+TEST(SemanticGrid, AHandOverTheRobotIsHumanNotRobot) {
+  GridParams params;
+  Rig rig(/*two_cameras=*/true);
+  rig.MakeGrid(params, /*lidar=*/false);
+  rig.LoadBackground(rig.base);
+  const std::vector<Capsule> robot{{{1.0, 0.3, 0.0}, {1.0, 0.3, 0.8}, 0.08},
+                                   {{1.0, 0.3, 0.8}, {1.6, 0.3, 0.8}, 0.05}};
+  sim::Scene scene = rig.base;
+  for (const auto& c : robot) scene.AddCapsule(c.a_W, c.b_W, c.radius_m, Label::kRobot, {});
+  for (int f = 0; f < 15; ++f) rig.Step(scene, 0.1, robot);  // 1.5 s: past the warm-up
+  std::size_t seen_human = 0, seen_robot = 0, human_in_margin = 0;
+  for (int f = 0; f < 8; ++f) {
+    sim::Scene with_arm = scene;
+    const double reach = 0.01 * f;  // the hand moves over the arm
+    with_arm.AddCapsule({1.95, -0.25, 0.97}, {1.42 - reach, 0.22, 0.92}, 0.035, Label::kHuman, {});
+    with_arm.AddSphere({1.4 - reach, 0.28, 0.9}, 0.045, Label::kHuman, {});
+    rig.Step(with_arm, 0.1, robot);
+    const auto by_label = SeenHumanLabels(rig, with_arm);
+    EXPECT_EQ(by_label[static_cast<std::size_t>(CellLabel::kRobot)], 0u) << "frame " << f;
+    EXPECT_EQ(by_label[static_cast<std::size_t>(CellLabel::kFree)], 0u) << "frame " << f;
+    seen_human += by_label[static_cast<std::size_t>(CellLabel::kHuman)];
+    seen_robot += by_label[static_cast<std::size_t>(CellLabel::kRobot)];
+    for (std::uint32_t c = 0; c < rig.spec.Cells(); ++c) {
+      human_in_margin +=
+          rig.grid->label(c) == CellLabel::kHuman &&
+          with_arm.FindContaining(rig.spec.Center(c), Label::kRobot, params.robot_margin_m) >= 0;
+    }
+  }
+  EXPECT_EQ(seen_robot, 0u);
+  EXPECT_GT(seen_human, 400u);
+  EXPECT_GT(human_in_margin, 80u) << "the hand reaches into the robot's margin";
+  EXPECT_EQ(rig.At3(1.05, 0.3, 0.8), CellLabel::kRobot) << "the arm, away from the hand";
+  EXPECT_EQ(rig.At3(1.0, 0.3, 0.4), CellLabel::kRobot) << "the column";
+}
+
 TEST(SemanticGrid, RobotCapsulesAreRobotNeverObstacle) {
   Rig rig;
   sim::Scene scene = rig.base;
@@ -536,6 +578,29 @@ TEST(SemanticGrid, SeenHumanCellsAreNeverFree) {
   // was occupied, partly hidden from one camera, cleared by the other (holding occupied cells
   // leaves trails behind a walking person, see WalkingPersonGetsHumanCellsWithStableId).
   EXPECT_LE(free_total, 1u);
+}
+
+// The cooking-island case (ilot-bench scenarios, seen_human_cells_free_max 1): a limb's surface
+// cuts the corner of a cell, outside the inscribed footprint the cell's miss test reads, so every
+// footprint ray passes the cell while a ray beside them ends in it. A thin limb sweeps over
+// sub-cell offsets in front of both cameras: no cell a noise-free ray ends in is ever free.
+TEST(SemanticGrid, ACellARayEndsInIsNeverFreeWhereverTheSurfaceCutsIt) {
+  Rig rig(/*two_cameras=*/true);
+  rig.LoadBackground(rig.base);
+  for (int f = 0; f < 3; ++f) rig.Step(rig.base);  // the air around the limb is free
+  std::size_t seen = 0, seen_free = 0;
+  for (int f = 0; f < 40; ++f) {
+    sim::Scene scene = rig.base;
+    const double x = 1.2 + 0.0037 * f, y = -0.2 + 0.0061 * f;
+    scene.AddCapsule({x, y, 0.25}, {x + 0.05, y - 0.02, 0.9}, 0.035, Label::kHuman, {40, 90, 200});
+    rig.Step(scene);
+    const auto by_label = SeenHumanLabels(rig, scene);
+    for (std::size_t n : by_label) seen += n;
+    seen_free += by_label[static_cast<std::size_t>(CellLabel::kFree)];
+    EXPECT_EQ(by_label[static_cast<std::size_t>(CellLabel::kFree)], 0u) << "frame " << f;
+  }
+  EXPECT_GT(seen, 2000u);
+  EXPECT_EQ(seen_free, 0u);
 }
 
 // A person walks up to a box that was there before and reaches into it: the box does not

@@ -22,12 +22,24 @@ std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& 
         out.push_back({s.a, s.b, s.radius});
         break;
       case robot::ShapeType::kBox: {
-        int k = 0;
-        s.half.maxCoeff(&k);
-        const Eigen::Vector3d axis = s.rotation.col(k) * s.half[k];
-        double r2 = 0;
-        for (int i = 0; i < 3; ++i) r2 += i == k ? 0.0 : s.half[i] * s.half[i];
-        out.push_back({s.a - axis, s.a + axis, std::sqrt(r2)});
+        // Capsules along the longest axis (half-length l), side by side along the middle one
+        // (half-width m), each as thick as the shortest (half-height n): k = ceil(m / n) of
+        // radius sqrt(n^2 + (m / k)^2) enclose the box and stick out by at most that radius at
+        // its ends (one capsule of radius sqrt(m^2 + n^2) would for a 0.14 x 0.10 link section:
+        // 8.6 cm instead of 6.1 cm).
+        int l = 0;
+        s.half.maxCoeff(&l);
+        const int i1 = (l + 1) % 3, i2 = (l + 2) % 3;
+        const int mid = s.half[i1] >= s.half[i2] ? i1 : i2, low = mid == i1 ? i2 : i1;
+        const double m = s.half[mid], n = s.half[low];
+        const int k = n > 0.0 ? std::clamp(static_cast<int>(std::ceil(m / n - 1e-9)), 1, 4) : 1;
+        const double step = m / k;
+        const double radius = std::sqrt(n * n + step * step);
+        const Eigen::Vector3d axis = s.rotation.col(l) * s.half[l];
+        for (int q = 0; q < k; ++q) {
+          const Eigen::Vector3d c = s.a + s.rotation.col(mid) * (-m + (2 * q + 1) * step);
+          out.push_back({c - axis, c + axis, radius});
+        }
         break;
       }
     }

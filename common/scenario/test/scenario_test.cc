@@ -210,6 +210,44 @@ TEST(Scenario, GridIsRobotCentred) {
   EXPECT_EQ(PerceptionRig::Create(*tilted).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
+// The perception capsules of a box enclose it and are tight: for the SCARA's link 1 (0.40 x 0.14 x
+// 0.10 m) two capsules of radius 6.1 cm instead of one of 8.6 cm; rotated boxes too.
+TEST(RobotCapsules, EncloseBoxesTightly) {
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  for (const robot::Shape& box : {robot::Shape::Box({0.1, 0.2, 0.3}, {0.20, 0.07, 0.05}),
+                                  robot::Shape::Box({0.0, 0.0, 0.0}, {0.05, 0.3, 0.05}, R),
+                                  robot::Shape::Box({0.0, 0.0, 0.0}, {0.02, 0.09, 0.2}, R)}) {
+    const std::vector<perception::Capsule> caps = RobotCapsules({box});
+    ASSERT_FALSE(caps.empty());
+    double radius = 0.0;
+    for (const auto& c : caps) radius = std::max(radius, c.radius_m);
+    std::vector<double> h{box.half.x(), box.half.y(), box.half.z()};
+    std::sort(h.begin(), h.end());
+    EXPECT_LE(radius, std::hypot(h[0], h[1]) + 1e-12);
+    // Points on the box's surface and corners lie in some capsule.
+    for (int ix = -2; ix <= 2; ++ix) {
+      for (int iy = -2; iy <= 2; ++iy) {
+        for (int iz = -2; iz <= 2; ++iz) {
+          const Eigen::Vector3d p =
+              box.a + box.rotation * Eigen::Vector3d(ix * box.half.x() / 2, iy * box.half.y() / 2,
+                                                     iz * box.half.z() / 2);
+          double d = 1e9;
+          for (const auto& c : caps) {
+            const Eigen::Vector3d ab = c.b_W - c.a_W;
+            const double t = std::clamp((p - c.a_W).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+            d = std::min(d, (p - c.a_W - t * ab).norm() - c.radius_m);
+          }
+          EXPECT_LE(d, 1e-9) << p.transpose();
+        }
+      }
+    }
+  }
+  const auto link1 = RobotCapsules({robot::Shape::Box({0, 0, 0}, {0.20, 0.07, 0.05})});
+  ASSERT_EQ(link1.size(), 2u);
+  EXPECT_NEAR(link1[0].radius_m, 0.061, 5e-4);
+}
+
 TEST(Scenario, ParsesFieldsAndUnits) {
   const Scenario sc = Small();
   ASSERT_EQ(sc.stations.size(), 2u);

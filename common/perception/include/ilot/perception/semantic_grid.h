@@ -8,7 +8,10 @@
 // camera reads the 2x2 window covering its footprint (delta = f r / z) once, plus the depth c
 // of its centre pixel:
 //   z - h <= c <= z + h  or  z - h <= min <= z + h  -> a ray ends in the cell: hit
-//   else min > z + h + margin  or  c > z + h + margin -> rays pass the cell: miss
+//   else min > z + h + margin  or  c > z + h + margin -> rays pass the cell: miss, unless a ray
+//                              of the rim (the box holding the image of the whole cell, its
+//                              circumscribed sphere) ends in [z - h, z + h]: a surface cutting a
+//                              corner of the cell. Then it is a (weak) hit, never free.
 //   else min < z - h <= max -> partly hidden, cannot tell: knowledge drops by
 //                              partial_knowledge_loss (so it turns unknown, never stays free);
 //                              another sensor's miss does not keep it free either (it turns
@@ -54,7 +57,13 @@ struct GridParams {
   float partial_knowledge_loss = 0.6f;  ///< per frame, for partly hidden, ambiguous cells
   /// Cells whose centre lies within the robot's volumes inflated by this are robot (never
   /// obstacle: C-space treats them as free), unless a ray ends in them next to a person's cells
-  /// (then they are human, see ClaimForPeople). >= 2 cells: grazing surfaces thicken by ~2 cells.
+  /// (then they are human, see ClaimForPeople: a cell both robot and human is human). The margin
+  /// covers the robot's own surface as the cameras see it: its cells thicken by about two cells
+  /// toward a camera at grazing angles (2.5 cm cells: 5-7.5 cm), and depth noise; measured on
+  /// scara-table (ilot-bench scenarios), 0.05 m labels 30 % of the seen robot cells obstacle or
+  /// human instead of robot (robot recall 0.91 -> 0.70), 0.035 m 72 %. Tight, because the
+  /// volumes themselves are (scenario::RobotCapsules: the collision shapes, boxes as 1-4 capsules
+  /// that stick out by at most their radius).
   double robot_margin_m = 0.08;
   double person_seed_radius_m = 0.3;
   /// A tracked person with at least this many fresh (not prior-obstacle) cells in the seed disc
@@ -153,8 +162,9 @@ class SemanticGrid {
   void LabelHumans();
   void LabelNewObstaclesHuman(std::int64_t stamp_ns);
   /// Cells a ray ends in this frame, inside the robot volumes or the background margin, next to
-  /// a person's cells (up to robot_margin_m deep) become that person's: a cell both robot and
-  /// human is human, a hand on a table is human.
+  /// a person's cells (up to robot_margin_m + 2 cells deep) become that person's: a cell both
+  /// robot and human is human, a hand on a table is human. Robot cells partly hidden (by a hand)
+  /// are scanned over their rim for such a ray, so a hand on the robot is all human.
   void ClaimForPeople();
   double NewObstacleWindowS() const;
 

@@ -28,8 +28,11 @@ namespace ilot::scenario {
 
 struct GroundTruth;  // cell_simulator.h: the rig takes sensor frames, not the simulator
 
-/// Robot collision shapes as perception bounding capsules (cylinders become capsules, boxes a
-/// capsule along their longest axis enclosing them; conservative), in the shapes' frame.
+/// Robot collision shapes as perception bounding capsules, in the shapes' frame: spheres and
+/// capsules as they are, a cylinder as the capsule of its axis, a box as 1-4 capsules along its
+/// longest axis side by side along the middle one (k = ceil(middle / shortest half-extent), of
+/// radius hypot(shortest, middle / k)): they enclose the box and stick out by at most their
+/// radius at its ends. The grid adds GridParams::robot_margin_m (robots/README.md).
 std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& shapes);
 
 /// Ground-truth human capsules in the grid's frame (robot base frame 0), to compare with it.
