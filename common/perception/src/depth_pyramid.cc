@@ -94,11 +94,13 @@ bool MinMaxPyramid::AnyInRange(const float* depth_m, int u_lo, int u_hi, int v_l
       if (whole && ((m.min_m >= lo_m && m.min_m <= hi_m) || (m.max_m >= lo_m && m.max_m <= hi_m))) {
         return true;
       }
+      // At most 4 pixels a row: test them all, branch once a row (the outcome of one pixel is
+      // as good as random, a branch per pixel mispredicts).
       for (int y = y0; y <= y1; ++y) {
         const float* row = depth_m + static_cast<std::size_t>(y) * width_;
-        for (int x = x0; x <= x1; ++x) {
-          if (row[x] >= lo_m && row[x] <= hi_m) return true;
-        }
+        bool any = false;
+        for (int x = x0; x <= x1; ++x) any |= (row[x] >= lo_m) & (row[x] <= hi_m);
+        if (any) return true;
       }
     }
   }

@@ -21,9 +21,13 @@ using cell::kPrior;
 using cell::kStrongHit;
 using cell::kWeakMiss;
 constexpr std::uint8_t kBackgroundFlag = 1, kRobotFlag = 2, kPriorObstacleFlag = 4;
+// A robot cell some person's cells may claim this frame (ClaimForPeople): only these are scanned
+// for the rays that end in them, the others' label and claim do not depend on it.
+constexpr std::uint8_t kClaimableFlag = 8;
+
 constexpr float kInf = std::numeric_limits<float>::infinity();
 // Cell shards of the camera pass (bands of grid rows), claimed by ParallelFor's threads.
-constexpr int kShards = 8;
+constexpr int kShards = 32;
 // Half the cell's diagonal over its edge: the circumscribed radius of a cell is kRim * a.
 constexpr double kRim = 0.8660254037844386;
 
@@ -292,7 +296,9 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
       // a clear view of another camera turns unknown rather than occupied. The scan cannot
       // change the outcome of a background or strongly hit cell. (Robot cells are scanned: a
       // hit robot cell next to a person's cells is theirs, ClaimForPeople.)
-      if ((flags[p.cell] & kBackgroundFlag) || (o & kStrongHit)) {
+      const std::uint8_t fl = flags[p.cell];
+      if ((fl & kBackgroundFlag) || ((fl & kRobotFlag) && !(fl & kClaimableFlag)) ||
+          (o & kStrongHit)) {
         obs[p.cell] = static_cast<std::uint8_t>(o | p.rim_fallback);
         continue;
       }
@@ -308,8 +314,10 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
     // some ray ends near it and no camera sees clearly through it; nor its colour when a nearer
     // hit already coloured it.
     const bool colour_may_change = cam.bgr != nullptr && (!(o & kHit) || z < hit_z_[p.cell]);
-    const bool outcome_fixed =
-        (flags[p.cell] & kBackgroundFlag) || (o & kStrongHit) || ((o & kHit) && !(o & kMiss));
+    const std::uint8_t fl = flags[p.cell];
+    const bool outcome_fixed = (fl & kBackgroundFlag) ||
+                               ((fl & kRobotFlag) && !(fl & kClaimableFlag)) || (o & kStrongHit) ||
+                               ((o & kHit) && !(o & kMiss));
     if (outcome_fixed && !colour_may_change) continue;
     // Exact footprint scan: does a ray of the footprint end inside the cell? Keeps limbs in
     // front of a body, and silhouette rims, hit.
@@ -321,7 +329,7 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
       // (ClaimForPeople: hit cells), for which a ray of its rim ending in it is enough.
       const int ru = RimHalfWidth(fx, cam.rim_r_m, z, h), rv = RimHalfWidth(fy, cam.rim_r_m, z, h);
       const bool robot_rim_hit =
-          (flags[p.cell] & kRobotFlag) &&
+          (fl & kClaimableFlag) &&
           cam.pyramid.AnyInRange(cam.depth, std::max(0, u - ru), std::min(width - 1, u + ru),
                                  std::max(0, v - rv), std::min(height - 1, v + rv), z - h, z + h);
       obs[p.cell] = static_cast<std::uint8_t>(o | kPartial | (robot_rim_hit ? kHit : 0));
@@ -381,7 +389,8 @@ void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ra
 }
 
 void SemanticGrid::MarkRobot(const std::vector<Capsule>& robot_W) {
-  for (std::uint32_t c : robot_cells_) flags_[c] &= static_cast<std::uint8_t>(~kRobotFlag);
+  for (std::uint32_t c : robot_cells_)
+    flags_[c] &= static_cast<std::uint8_t>(~(kRobotFlag | kClaimableFlag));
   robot_cells_.clear();
   const double a = spec_.cell_m;
   for (const Capsule& cap : robot_W) {
@@ -411,6 +420,27 @@ void SemanticGrid::MarkRobot(const std::vector<Capsule>& robot_W) {
         }
       }
     }
+  }
+}
+
+void SemanticGrid::MarkClaimable() {
+  // Claims need a person's cells next to the robot cell: this update's people (LabelHumans grows
+  // them inside their reach, a claim chain leaves it by at most ClaimRounds() steps of one cell,
+  // sqrt(2) a across a column, plus the neighbour it starts from) or, when what appears is human
+  // (LabelNewObstaclesHuman), anything anywhere.
+  const bool anywhere = NewObstacleWindowS() > 0.0;
+  if (!anywhere && people_.empty()) return;
+  const double a = spec_.cell_m;
+  const double reach = params_.person_reach_radius_m + (ClaimRounds() + 1) * 1.5 * a;
+  for (std::uint32_t c : robot_cells_) {
+    bool claimable = anywhere;
+    const std::array<int, 3> ijk = spec_.Unflat(c);
+    const double x = spec_.origin_0.x() + a * (ijk[0] + 0.5);
+    const double y = spec_.origin_0.y() + a * (ijk[1] + 0.5);
+    for (std::size_t p = 0; p < people_.size() && !claimable; ++p) {
+      claimable = (Eigen::Vector2d(x, y) - people_[p].position_W).squaredNorm() <= reach * reach;
+    }
+    if (claimable) flags_[c] |= kClaimableFlag;
   }
 }
 
@@ -518,7 +548,7 @@ void SemanticGrid::ClaimForPeople() {
   }
   if (pending.empty()) return;
   std::vector<std::pair<std::uint32_t, int>> claimed;  // (cell, owner) of this round
-  const int rounds = static_cast<int>(std::ceil(params_.robot_margin_m / spec_.cell_m)) + 2;
+  const int rounds = ClaimRounds();
   for (int round = 0; round < rounds && !pending.empty(); ++round) {
     claimed.clear();
     std::size_t kept = 0;
@@ -553,14 +583,22 @@ void SemanticGrid::ClaimForPeople() {
     pending.resize(kept);
     if (claimed.empty()) break;  // claims only spread from the cells claimed last round
     // Labels change after the round: the result does not depend on the order of the cells.
+    const std::size_t owned = human_owner_.size();
     for (const auto& [c, owner] : claimed) {
       next_labels_[c] = L(CellLabel::kHuman);
       if (owner < 0) continue;
       human_owner_.emplace_back(c, owner);
       for (TrackedPerson& p : people_) p.human_cells += p.id == owner ? 1 : 0;
     }
-    std::sort(human_owner_.begin(), human_owner_.end());
+    // human_owner_ stays sorted: the round's claims (new cells) merged in.
+    const auto mid = human_owner_.begin() + static_cast<std::ptrdiff_t>(owned);
+    std::sort(mid, human_owner_.end());
+    std::inplace_merge(human_owner_.begin(), mid, human_owner_.end());
   }
+}
+
+int SemanticGrid::ClaimRounds() const {
+  return static_cast<int>(std::ceil(params_.robot_margin_m / spec_.cell_m)) + 2;
 }
 
 double SemanticGrid::NewObstacleWindowS() const {
@@ -661,11 +699,14 @@ bool SemanticGrid::VetoesLeg(const Eigen::Vector3d& p_W) const {
   return false;
 }
 
-std::vector<LegDetection> SemanticGrid::FuseLidarsAndDetectLegs(const FrameInput& frame) {
+void SemanticGrid::FuseLidars(const FrameInput& frame) {
+  for (const LidarFrame& l : frame.lidar) FuseLidar(lidars_[l.lidar], l.ranges_m);
+}
+
+std::vector<LegDetection> SemanticGrid::DetectLegs(const FrameInput& frame) const {
   std::vector<LegDetection> detections;
   for (const LidarFrame& l : frame.lidar) {
     const PlanarLidar& lidar = lidars_[l.lidar];
-    FuseLidar(lidar, l.ranges_m);
     std::vector<LegDetection> d = detector_.Detect(
         lidar, l.ranges_m, [this](const Eigen::Vector3d& p_W) { return VetoesLeg(p_W); });
     detections.insert(detections.end(), d.begin(), d.end());
@@ -747,14 +788,16 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   updated_ = true;
 
   std::memset(obs_.data(), 0, obs_.size());
+  MarkReachColumns();  // people of the last update
   MarkRobot(frame.robot_W);
-  FuseCameras(frame);
-  const std::vector<LegDetection> detections = FuseLidarsAndDetectLegs(frame);
-  MarkReachColumns();
-  UpdateCells(dt_s);
-
-  tracker_.Update(static_cast<double>(frame.stamp_ns) * 1e-9, detections);
+  // People first (the legs read only the scans and the robot and background flags): the robot
+  // cells they may claim are the only robot cells the camera pass scans.
+  tracker_.Update(static_cast<double>(frame.stamp_ns) * 1e-9, DetectLegs(frame));
   people_ = tracker_.people();
+  MarkClaimable();
+  FuseCameras(frame);
+  FuseLidars(frame);
+  UpdateCells(dt_s);
   LabelHumans();
   if (NewObstacleWindowS() > 0.0) LabelNewObstaclesHuman(frame.stamp_ns);
   ClaimForPeople();

@@ -151,9 +151,14 @@ class SemanticGrid {
   /// Every camera of the frame into obs_ (pyramids, then shards of disjoint cells).
   void FuseCameras(const FrameInput& frame);
   void FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m);
-  /// Every LiDAR of the frame into obs_; returns the leg detections (VetoesLeg applied).
-  std::vector<LegDetection> FuseLidarsAndDetectLegs(const FrameInput& frame);
+  /// Every LiDAR of the frame into obs_.
+  void FuseLidars(const FrameInput& frame);
+  /// The leg detections of every LiDAR of the frame (VetoesLeg applied).
+  std::vector<LegDetection> DetectLegs(const FrameInput& frame) const;
   void MarkRobot(const std::vector<Capsule>& robot_W);
+  /// Flags the robot cells a person's cells may claim this update (ClaimForPeople): only those
+  /// are scanned for the rays that end in them.
+  void MarkClaimable();
   /// reach_col_: the (i, j) columns within some person's reach (people of the last update).
   void MarkReachColumns();
   /// The per-cell state machine (cell::Step) over every cell: occ_, know_, next_labels_ (base
@@ -167,6 +172,8 @@ class SemanticGrid {
   /// are scanned over their rim for such a ray, so a hand on the robot is all human.
   void ClaimForPeople();
   double NewObstacleWindowS() const;
+  /// How many cells deep claims reach into the robot volumes: robot_margin_m + 2 cells.
+  int ClaimRounds() const;
 
   grid::WorkspaceGrid spec_;
   GridParams params_;
@@ -174,7 +181,8 @@ class SemanticGrid {
   std::vector<std::uint8_t> labels_, next_labels_;
   std::vector<std::uint8_t> obs_;    // per frame: bit 0 miss, bit 1 hit, bit 2 partial
   std::vector<std::uint8_t> flags_;  // bit 0 background, bit 1 robot (this frame), bit 2
-                                     // obstacle since out of every person's reach
+                                     // obstacle since out of every person's reach, bit 3
+                                     // robot cell a person may claim (this frame)
   std::vector<float> hit_z_;         // nearest camera z of this frame's hit (colour)
   std::vector<Rgb8> colour_;
   std::vector<std::uint8_t> reach_col_;  // per (i, j) column: within a person's reach
