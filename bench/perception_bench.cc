@@ -2,7 +2,8 @@
 // cell (table in front of the robot, a person walking in, facing the robot and reaching over the
 // table; LiDAR at 21 cm, two 640x480 ToF cameras above and behind the robot), simulated by
 // ilot::sim and fused by ilot::perception::SemanticGrid (81x81x61 cells of 2.5 cm). Per scenario
-// one JSON line: update time (median, p90) vs OctoMap insertPointCloud on the same depth frames
+// one JSON line: update time (median, p90; cpu_ms_per_frame_1thread: CPU time of the one-thread
+// twin, robust to a loaded machine) vs OctoMap insertPointCloud on the same depth frames
 // (same 2.5 cm, points bounded to the grid), human cell recall/precision vs simulator ground truth,
 // frames until an entering person is labelled, id switches. Writes PNG/.ot renders of the last
 // grid.
@@ -12,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -33,6 +35,14 @@ using ilot::sim::Label;
 using Clock = std::chrono::steady_clock;
 
 double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
+
+// CPU time of the calling thread: the one-thread update's cost without the time it waits for a
+// core (a loaded machine), for comparing builds.
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
 
 Eigen::Isometry3d At(double x, double y, double z) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
@@ -89,7 +99,7 @@ std::vector<ilot::perception::Capsule> Robot(double t_s) {
 struct Result {
   std::string scenario;
   int frames = 0;
-  std::vector<double> update_ms, single_ms, sim_ms, octomap_ms;
+  std::vector<double> update_ms, single_ms, single_cpu_ms, sim_ms, octomap_ms;
   double recall_sum = 0, precision_sum = 0, recall_volume_sum = 0;
   int recall_frames = 0, precision_frames = 0;
   int entry_frame = -1, labelled_frame = -1;
@@ -198,8 +208,10 @@ int RunScenario(const std::string& name, bool quick, bool octomap, const std::st
     auto up = grid.Update(in);
     res.update_ms.push_back(Ms(Clock::now() - t1));
     const auto t_single = Clock::now();
+    const double cpu0 = ThreadCpuMs();
     const bool single_ok = single.Update(in).ok();
     res.single_ms.push_back(Ms(Clock::now() - t_single));
+    res.single_cpu_ms.push_back(ThreadCpuMs() - cpu0);
     if (!single_ok) return 1;
     if (!up.ok()) {
       std::fprintf(stderr, "update failed: %s\n", std::string(up.status().message()).c_str());
@@ -323,7 +335,7 @@ int RunScenario(const std::string& name, bool quick, bool octomap, const std::st
   std::printf(
       "{\"scenario\":\"%s\",\"cells\":%zu,\"sensors\":\"2x ToF 640x480 + 2-D LiDAR %d beams\","
       "\"frames\":%d,\"ms_per_frame\":%.3f,\"ms_p90\":%.3f,\"threads\":%d,\"ms_per_frame_1thread\":"
-      "%.3f,"
+      "%.3f,\"cpu_ms_per_frame_1thread\":%.3f,"
       "\"thread_speedup\":%.2f,\"octomap_ms_per_frame\":%.1f,"
       "\"octomap_frames\":%zu,\"speedup_vs_octomap\":%.1f,\"sim_ms_per_frame\":%.2f,"
       "\"human_recall\":%.3f,\"human_recall_after_2_frames\":%.3f,"
@@ -334,6 +346,7 @@ int RunScenario(const std::string& name, bool quick, bool octomap, const std::st
       "\"robot\":%.3f,\"obstacle\":%.3f}}\n",
       name.c_str(), spec.Cells(), lc.num_beams(), res.frames, Percentile(res.update_ms, 0.5),
       Percentile(res.update_ms, 0.9), grid.params().threads, Percentile(res.single_ms, 0.5),
+      Percentile(res.single_cpu_ms, 0.5),
       Percentile(res.single_ms, 0.5) / std::max(1e-9, Percentile(res.update_ms, 0.5)),
       Percentile(res.octomap_ms, 0.5), res.octomap_ms.size(),
       Percentile(res.octomap_ms, 0.5) / std::max(1e-9, Percentile(res.update_ms, 0.5)),
