@@ -8,7 +8,10 @@
 // camera reads the 2x2 window covering its footprint (delta = f r / z) once, plus the depth c
 // of its centre pixel:
 //   z - h <= c <= z + h  or  z - h <= min <= z + h  -> a ray ends in the cell: hit
-//   else min > z + h + margin  or  c > z + h + margin -> rays pass the cell: miss
+//   else min > z + h + margin  or  c > z + h + margin -> rays pass the cell: miss, unless a ray
+//                              of the rim (the box holding the image of the whole cell, its
+//                              circumscribed sphere) ends in [z - h, z + h]: a surface cutting a
+//                              corner of the cell. Then it is a (weak) hit, never free.
 //   else min < z - h <= max -> partly hidden, cannot tell: knowledge drops by
 //                              partial_knowledge_loss (so it turns unknown, never stays free);
 //                              another sensor's miss does not keep it free either (it turns
@@ -54,7 +57,13 @@ struct GridParams {
   float partial_knowledge_loss = 0.6f;  ///< per frame, for partly hidden, ambiguous cells
   /// Cells whose centre lies within the robot's volumes inflated by this are robot (never
   /// obstacle: C-space treats them as free), unless a ray ends in them next to a person's cells
-  /// (then they are human, see ClaimForPeople). >= 2 cells: grazing surfaces thicken by ~2 cells.
+  /// (then they are human, see ClaimForPeople: a cell both robot and human is human). The margin
+  /// covers the robot's own surface as the cameras see it: its cells thicken by about two cells
+  /// toward a camera at grazing angles (2.5 cm cells: 5-7.5 cm), and depth noise; measured on
+  /// scara-table (ilot-bench scenarios), 0.05 m labels 30 % of the seen robot cells obstacle or
+  /// human instead of robot (robot recall 0.91 -> 0.70), 0.035 m 72 %. Tight, because the
+  /// volumes themselves are (scenario::RobotCapsules: the collision shapes, boxes as 1-4 capsules
+  /// that stick out by at most their radius).
   double robot_margin_m = 0.08;
   double person_seed_radius_m = 0.3;
   /// A tracked person with at least this many fresh (not prior-obstacle) cells in the seed disc
@@ -142,9 +151,14 @@ class SemanticGrid {
   /// Every camera of the frame into obs_ (pyramids, then shards of disjoint cells).
   void FuseCameras(const FrameInput& frame);
   void FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m);
-  /// Every LiDAR of the frame into obs_; returns the leg detections (VetoesLeg applied).
-  std::vector<LegDetection> FuseLidarsAndDetectLegs(const FrameInput& frame);
+  /// Every LiDAR of the frame into obs_.
+  void FuseLidars(const FrameInput& frame);
+  /// The leg detections of every LiDAR of the frame (VetoesLeg applied).
+  std::vector<LegDetection> DetectLegs(const FrameInput& frame) const;
   void MarkRobot(const std::vector<Capsule>& robot_W);
+  /// Flags the robot cells a person's cells may claim this update (ClaimForPeople): only those
+  /// are scanned for the rays that end in them.
+  void MarkClaimable();
   /// reach_col_: the (i, j) columns within some person's reach (people of the last update).
   void MarkReachColumns();
   /// The per-cell state machine (cell::Step) over every cell: occ_, know_, next_labels_ (base
@@ -153,10 +167,13 @@ class SemanticGrid {
   void LabelHumans();
   void LabelNewObstaclesHuman(std::int64_t stamp_ns);
   /// Cells a ray ends in this frame, inside the robot volumes or the background margin, next to
-  /// a person's cells (up to robot_margin_m deep) become that person's: a cell both robot and
-  /// human is human, a hand on a table is human.
+  /// a person's cells (up to robot_margin_m + 2 cells deep) become that person's: a cell both
+  /// robot and human is human, a hand on a table is human. Robot cells partly hidden (by a hand)
+  /// are scanned over their rim for such a ray, so a hand on the robot is all human.
   void ClaimForPeople();
   double NewObstacleWindowS() const;
+  /// How many cells deep claims reach into the robot volumes: robot_margin_m + 2 cells.
+  int ClaimRounds() const;
 
   grid::WorkspaceGrid spec_;
   GridParams params_;
@@ -164,7 +181,8 @@ class SemanticGrid {
   std::vector<std::uint8_t> labels_, next_labels_;
   std::vector<std::uint8_t> obs_;    // per frame: bit 0 miss, bit 1 hit, bit 2 partial
   std::vector<std::uint8_t> flags_;  // bit 0 background, bit 1 robot (this frame), bit 2
-                                     // obstacle since out of every person's reach
+                                     // obstacle since out of every person's reach, bit 3
+                                     // robot cell a person may claim (this frame)
   std::vector<float> hit_z_;         // nearest camera z of this frame's hit (colour)
   std::vector<Rgb8> colour_;
   std::vector<std::uint8_t> reach_col_;  // per (i, j) column: within a person's reach
