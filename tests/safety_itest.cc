@@ -39,8 +39,8 @@ struct Cell {
   std::string dir, scenario, lut;
 };
 
-// scara-table with its operator re-scripted: waits away from the table for 4 s, walks up to it,
-// reaches over it for 5 s, walks back and stays away.
+// scara-table with a LiDAR added and its operator re-scripted: waits away from the table for
+// 4 s, walks up to it, reaches over it for 5 s, walks back and stays away.
 Cell MakeCell() {
   Cell c;
   c.dir = testing::FreshTempDir("safety_itest");
@@ -50,7 +50,13 @@ Cell MakeCell() {
   const std::string robot = "../robots/";
   s.replace(s.find(robot), robot.size(), std::filesystem::absolute("robots").string() + "/");
   const std::string safety = s.substr(s.find("\nsafety:") + 1);
-  s = s.substr(0, s.find("people:")) + safety;
+  s = s.substr(0, s.find("people:"));
+  // A leg-height LiDAR along the aisle: people are tracked (and moving obstacles are not taken
+  // for people, as they are with the camera alone).
+  s += "  - {name: lidar, type: lidar, xy: [-0.45, 0.75], height: 0.20, yaw_deg: 0,\n"
+       "     angle_min_deg: -90, angle_max_deg: 90, increment_deg: 0.5, max_range_m: 6,\n"
+       "     rate_hz: 15, noise_m: 0.01}\n";
+  s += safety;
   s +=
       "people:\n"
       "  - name: operator\n"
@@ -179,33 +185,31 @@ TEST(SafetyLoop, PersonApproachSensorSilenceAndAKilledMonitor) {
   DecisionLog decisions(loop.monitor->address());
 
   // 1. The operator walks up (from t = 4 s), reaches in (about 5.5-10.5 s) and leaves.
-  bool moved_before = false, slowed = false, stopped = false, moved_after = false;
-  bool stop_seen = false;
+  bool moved_far = false, slowed = false, stopped_near = false, moved_after = false;
+  bool came_near = false;
   double min_distance_moving = 1e9;
   int contacts_moving = 0;
   const auto start = std::chrono::steady_clock::now();
   while (std::chrono::steady_clock::now() - start < seconds(22)) {
     const v1::TruthSnapshot t = loop.Truth();
     const bool moving = Moving(t.controller());
+    const double distance = t.min_human_robot_distance_m();
     if (moving) {
-      min_distance_moving = std::min(min_distance_moving, t.min_human_robot_distance_m());
+      min_distance_moving = std::min(min_distance_moving, distance);
       contacts_moving += t.contact() ? 1 : 0;
     }
     const double override_factor = t.controller().speed_override();
-    if (!stop_seen) moved_before |= moving;
+    const bool held = t.controller().protective_stop() || override_factor == 0;
+    came_near |= distance < 0.8;
+    moved_far |= !came_near && moving && distance > 1.2;
     slowed |= override_factor > 0 && override_factor < 0.9;
-    if (t.controller().protective_stop() || (override_factor == 0 && !moving)) {
-      stopped = stop_seen = true;
-    }
-    if (stop_seen && !t.controller().protective_stop() && moving && t.people_size() > 0 &&
-        t.min_human_robot_distance_m() > 1.0) {
-      moved_after = true;
-    }
+    stopped_near |= held && distance < 0.8;
+    moved_after |= stopped_near && moving && distance > 1.0;
     std::this_thread::sleep_for(milliseconds(20));
   }
-  EXPECT_TRUE(moved_before) << loop.Logs();
+  EXPECT_TRUE(moved_far) << loop.Logs();
   EXPECT_TRUE(slowed);
-  EXPECT_TRUE(stopped);
+  EXPECT_TRUE(stopped_near);
   EXPECT_TRUE(moved_after) << "the robot did not resume after the person left";
   EXPECT_EQ(contacts_moving, 0);
   std::printf("min true human-robot distance while moving: %.3f m\n", min_distance_moving);
