@@ -4,7 +4,8 @@ file(GLOB _bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.c
 add_executable(ilot-bench ilot_bench.cc ${_bench_sources})
 ilot_warnings(ilot-bench)
 target_link_libraries(ilot-bench PRIVATE ilot::util)
-foreach(lib robot lut npy edt skeleton planning trajectory cspace perception sim scene scenario)
+foreach(lib robot lut npy edt skeleton planning trajectory cspace perception sim scene scenario
+    risk replan)
   if(TARGET ilot_${lib})
     target_link_libraries(ilot-bench PRIVATE ilot::${lib})
   endif()
@@ -16,7 +17,7 @@ foreach(f IN LISTS _bench_deps)
 endforeach()
 
 # Quick benchmark runs as CTest smoke tests: the real code, reduced sizes, JSON on stdout.
-foreach(b lut edt perception sim scenarios)
+foreach(b lut edt perception sim scenarios safety)
   add_test(NAME bench_${b}_quick COMMAND ilot-bench ${b} --quick WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(bench_${b}_quick PROPERTIES LABELS bench TIMEOUT 600 RUN_SERIAL TRUE)
 endforeach()
