@@ -1,32 +1,50 @@
-// `ilot-bench safety [--quick] [--scenario NAME] [--sim-hours H] [--seed N]`: a soak of the whole
-// closed loop in one process on simulated time (issue 11), deterministic from the seed, on every
-// shipped scenario (scenarios/*.yaml). One JSON line per scenario.
+// `ilot-bench safety [--quick] [--scenario NAME] [--sim-hours H] [--seed N]
+//                    [--command-latency-ms MS] [--verbose]`:
+// a soak of the whole closed loop in one process on simulated time (issue 11), deterministic from
+// the seed, on every shipped scenario (scenarios/*.yaml). One JSON line per scenario. --quick:
+// 15 simulated seconds per scenario (one fault of each kind); default 1 simulated hour. --verbose:
+// decisions, failed replans and the robot program's progress on stderr.
 //
 // The loop, every control tick (10 ms of simulated time):
 //   CellSimulator::Step -> bundles (joint states at 100 Hz, sensor frames when due)
 //   -> PerceptionRig::Feed (the robot-centred semantic grid, tracked people)
-//   -> cspace::CSpaceProjection (the robot's LUT; the first update rebuilds from the whole grid,
-//      then the grid's label changes) -> replan::Replanner::Update + Replan from the current
-//      joint state to the current goal (at most one C-space update and one replan per tick)
+//   -> cspace::CSpaceProjection on the robot's LUT -> replan::Replanner::Update (at most one
+//      C-space update per tick) -> Replan from the current joint state to the current goal when
+//      the running trajectory is done or its remaining path crosses a C-obstacle of the new
+//      C-space (every trajectory starts from rest: replanning at every 30 Hz update would keep
+//      the robot in its first segment)
 //   -> risk::SafetyMonitor (OnJoints, OnGrid, OnPeople, OnPlan, OnInput for "cspace" and each
 //      "sensor:<name>") -> Tick -> Decision
 //   -> after the command latency (default 10 ms): SetSpeedOverride / SetProtectiveStop on the
 //      simulator. New trajectories go to the simulator at once (SetTrajectory: the planning
 //      joints through RobotModel::FullConfig, the other joints held where they are).
+// The C-space the planner gets: the scenario's static solids (background and obstacles, the
+// cells whose centre is inside them: the cell's known map) plus perception's human cells.
+// Unknown cells and perception's inflated background are not C-obstacles here: on the shipped
+// scenarios they cover the whole C-space of every robot (unknown: all the cameras do not see;
+// background: grazing-angle thickening around the arm's mount), so nothing could move; perceived
+// obstacle cells neither: the robot's own surface cells just outside perception's robot margin
+// put the current configuration in collision. Cells whose C-obstacle is the whole C-space (the
+// robot's fixed base and what touches it) count as free. The monitor gets perception's grid and
+// people unchanged: the safety side is the product's.
+// Goals: each cycle station's nearest C-cell clear of the static solids by the skeleton margin
+// + 1 (stations where the tool touches a table are C-obstacles on the conservative LUT); the
+// robot starts at the first. The skeleton margin: the largest of 2 (the thesis), 1.5, 1, 0.5
+// C-cells with which every move of the cycle plans in the static cell (`skeleton_delta`).
 // Perception, projection and planning take no simulated time; the reaction time the SSM uses is
 //   T_r = longest frame period of the fusing sensors (data age) + control tick + command latency.
 // The monitor's clock is a util::SimulatedClock set to the simulator's time. Inputs and
-// deadlines (three periods of their source): "joints" (joint rate), "grid", "people", "cspace",
-// "trajectory" (the fastest fusing sensor's period: one perception update per frame), and one
-// "sensor:<name>" per scenario sensor (its rate). Zones: the scenario's, converted to frame 0.
-// The robot program: the scenario's cycle stations in order; a cycle is one completed
-// station-to-station move (the robot's C-cell is the goal's and the trajectory is done), then
-// the cycle's dwell, then the next station.
+// deadlines (three periods of their source): "joints" (100 Hz), "grid", "people", "cspace",
+// "trajectory" (the fastest fusing sensor's period: one perception update per frame; the current
+// trajectory is re-sent with every C-space update), and one "sensor:<name>" per scenario sensor
+// (its rate). Zones: the scenario's, converted to frame 0 through the rig's X_0W.
+// A cycle is one completed station-to-station move (the robot's C-cell is the goal's and the
+// trajectory is done), then the cycle's dwell, then the next station.
 //
 // People: the scenario's people are replaced by randomised ones (scenario::RandomPeople: 2-3
 // people, walks up to 1.6 m/s, sudden approaches, reaching over the table, standing in the
-// robot's path, wandering, entering the robot-only zone). Faults, from the seed (the first three
-// at fixed times so a quick run has one of each, then one every 30-90 s): a sensor silent for
+// robot's path, wandering, entering the robot-only zone). Faults, from the seed (one of each kind
+// first, then random kinds; one every 30-90 s, 3-4 s in a quick run): a sensor silent for
 // 0.5 s (its frames are dropped before the rig), a frozen C-space for 1 s (no projection, no
 // replan, no "cspace" input), stale joint states for 0.5 s (no OnJoints).
 //
@@ -51,8 +69,13 @@
 //                                   engaged (0 if it already was)
 //   zone_*                          entries, the ones that left before a stop (missed), the worst
 //                                   latency and its target one frame period + 33 ms
-//   faults_*                        per fault the latency from the fault's start; target: the
-//                                   input's deadline + control tick + command latency
+//   faults_*                        per fault the latency from the fault's start (the data
+//                                   stamped after it are dropped) to the simulator's stop;
+//                                   within deadline: <= the input's deadline + control tick +
+//                                   command latency; detected: the monitor gave a stale:* reason
+//   targets                         the issue's: contacts 0, margin held, zone stops within a
+//                                   frame + 33 ms (none missed), faults within their deadline,
+//                                   cycles_per_hour >= 1.5 x the baseline's
 //   baseline_cycles_per_hour        the same people scripts and seed without this product: the
 //                                   scenario's fixed cycle (move_s, dwell_s), a monitored stop
 //                                   while anybody's true floor position is in a collaborative
@@ -545,12 +568,6 @@ int RunOne(const std::string& name, const Options& o) {
         }
         if (auto st = proj.Rebuild(delta); !st.ok()) return fail(st);
         first_update = false;
-        if (o.verbose) {
-          proj.Publish();
-          const auto c0 = static_cast<size_t>(cgrid.CellAtJoints(here()));
-          std::fprintf(stderr, "first update: %zu cells (%zu static), start obstacle %d human %d\n",
-                       delta.size(), statics.size(), proj.obstacle()[c0], proj.human()[c0]);
-        }
       } else {
         for (const auto& c : u.changes) {
           if (!fixed_cells[c.cell] && !static_cells[c.cell])

@@ -50,11 +50,17 @@ TEST(RandomPeople, EveryEpisodeKindOverAnHourAndNoTeleport) {
   sc.people = p.people;
   auto sim = *CellSimulator::Create(sc);
   std::vector<Eigen::Vector2d> last;
-  int in_robot_only = 0;
+  int in_cell = 0;                   // ticks with somebody in a collaborative or robot-only zone
   for (int k = 0; k < 20000; ++k) {  // 200 s
     sim->Step(0.01);
     const GroundTruth gt = sim->Truth();
-    in_robot_only += gt.human_in_robot_only_zone ? 1 : 0;
+    for (const auto& pt : gt.people) {
+      if (pt.zone >= 0 &&
+          sc.zones[static_cast<std::size_t>(pt.zone)].kind != ZoneKind::kHumanOnly) {
+        ++in_cell;
+        break;
+      }
+    }
     for (std::size_t i = 0; i < gt.people.size(); ++i) {
       const Eigen::Vector2d x = gt.people[i].pose.position_W;
       if (last.size() > i) {
@@ -64,7 +70,7 @@ TEST(RandomPeople, EveryEpisodeKindOverAnHourAndNoTeleport) {
     last.clear();
     for (const auto& pt : gt.people) last.push_back(pt.pose.position_W);
   }
-  EXPECT_GT(in_robot_only, 0);
+  EXPECT_GT(in_cell, 1000);  // > 10 s of the 200 s
 }
 
 }  // namespace
