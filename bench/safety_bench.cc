@@ -58,7 +58,9 @@
 //   stops, stops_by_reason          rising edges of the monitor's stop, by reason
 //   unnecessary_stops               stops whose cause is not real by ground truth:
 //                                   separation:* when the true distance d has SSM margin
-//                                   SeparationMargin(d, v_h = 1.6 m/s) > 2 grid cells;
+//                                   SeparationMargin(d, v_h = 1.6 m/s) > 4 grid cells (the
+//                                   conservatism built in: perception's human cells reach up to
+//                                   2 cells past the body, the field's bound about 2 more);
 //                                   zone:* when nobody was in a robot-only zone in the last 1 s;
 //                                   stale:* when no fault was active (or ended within 1 s)
 //   reduced_speed_share             share of in-transit ticks (a goal not reached yet, outside
@@ -443,7 +445,7 @@ int RunOne(const std::string& name, const Options& o) {
   const double margin_m =
       mc.ssm.intrusion_m + mc.ssm.human_uncertainty_m + mc.ssm.robot_uncertainty_m;
   const risk::Stopping stopping = risk::Stopping::FromRobot(robot.safety());
-  const double tol_m = 2 * sc.grid.cell_m;
+  const double tol_m = 4 * sc.grid.cell_m;
   std::vector<int> sensor_input;
   for (const auto& s : sc.sensors) sensor_input.push_back(monitor.input("sensor:" + s.name));
   const int cspace_in = monitor.input("cspace");
