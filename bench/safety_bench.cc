@@ -2,7 +2,7 @@
 //                    [--command-latency-ms MS] [--verbose]`:
 // a soak of the whole closed loop in one process on simulated time (issue 11), deterministic from
 // the seed, on every shipped scenario (scenarios/*.yaml). One JSON line per scenario. --quick:
-// 15 simulated seconds per scenario (one fault of each kind); default 1 simulated hour. --verbose:
+// 12 simulated seconds per scenario (one fault of each kind); default 1 simulated hour. --verbose:
 // decisions, failed replans and the robot program's progress on stderr.
 //
 // The loop, every control tick (10 ms of simulated time):
@@ -44,7 +44,7 @@
 // People: the scenario's people are replaced by randomised ones (scenario::RandomPeople: 2-3
 // people, walks up to 1.6 m/s, sudden approaches, reaching over the table, standing in the
 // robot's path, wandering, entering the robot-only zone). Faults, from the seed (one of each kind
-// first, then random kinds; one every 30-90 s, 3-4 s in a quick run): a sensor silent for
+// first, then random kinds; one every 30-90 s, 2.5-3 s in a quick run): a sensor silent for
 // 0.5 s (its frames are dropped before the rig), a frozen C-space for 1 s (no projection, no
 // replan, no "cspace" input), stale joint states for 0.5 s (no OnJoints).
 //
@@ -83,7 +83,11 @@
 //                                   while anybody's true floor position is in a collaborative
 //                                   or robot-only zone, resumed 1 s after it is clear (truth
 //                                   only, like a safety laser scanner; no sensors rendered)
-//   wall_s                          wall time of the scenario (both runs)
+//   baseline_same_speed_*           the same baseline with the cycle's move_s = free_move_s, the
+//                                   mean over goals of this run's fastest move to each (the
+//                                   replanner's motions are not the programmed move_s): the
+//                                   gain of SSM over zone stops at equal robot speed
+//   wall_s                          wall time of the scenario (all runs)
 // LUTs: out/luts/<robot>.lut when the scenario's grid is the robot's reference grid, else
 // out/luts/<robot>-<scenario>.lut; built (2 threads) and cached when missing or stale.
 #include <algorithm>
@@ -208,7 +212,7 @@ std::vector<Fault> MakeFaults(const Scenario& sc, const Options& o, std::mt19937
   std::vector<Fault> out;
   const bool quick = o.quick;
   double t = quick ? 3.0 : 20.0;
-  std::uniform_real_distribution<double> gap(quick ? 3.0 : 30.0, quick ? 4.0 : 90.0);
+  std::uniform_real_distribution<double> gap(quick ? 2.5 : 30.0, quick ? 3.0 : 90.0);
   std::uniform_int_distribution<int> pick_kind(0, 2);
   std::uniform_int_distribution<int> pick_sensor(
       0, std::max(0, static_cast<int>(sc.sensors.size()) - 1));
@@ -463,6 +467,8 @@ int RunOne(const std::string& name, const Options& o) {
   // Robot program: from the first goal to the next.
   size_t goal_k = 1;
   Eigen::VectorXd goal = goals[goal_k];
+  int64_t move_start_ns = 0;                           // of the current move
+  std::vector<double> move_min_s(goals.size(), kInf);  // fastest move to each goal
   int64_t dwell_until = -1;
   auto full = [&](const Eigen::VectorXd& qp) {
     std::vector<double> v(qp.data(), qp.data() + qp.size());
@@ -714,6 +720,7 @@ int RunOne(const std::string& name, const Options& o) {
         dwell_until = -1;
         goal_k = (goal_k + 1) % goals.size();
         goal = goals[goal_k];
+        move_start_ns = now;
         replanner.Reset();
         current.reset();
       }
@@ -726,6 +733,8 @@ int RunOne(const std::string& name, const Options& o) {
       }
       if (sim.trajectory_done() && cgrid.CellAtJoints(here()) == cgrid.CellAtJoints(goal)) {
         ++r.cycles;
+        move_min_s[goal_k] =
+            std::min(move_min_s[goal_k], static_cast<double>(now - move_start_ns) * 1e-9);
         dwell_until = now + std::llround(cycle.dwell_s * 1e9);
       }
     }
@@ -744,6 +753,23 @@ int RunOne(const std::string& name, const Options& o) {
   }
   auto base = RunBaseline(sc, o);
   if (!base.ok()) return fail(base.status());
+  // The same baseline moving as fast as this run's unobstructed moves: the cycle's move_s set
+  // to the mean over the goals of the fastest move to each (the SSM run's motions are the
+  // replanner's, the baseline's the scenario's programmed ones).
+  double free_move_s = 0;
+  int free_moves = 0;
+  for (double m : move_min_s) {
+    if (std::isfinite(m)) free_move_s += m, ++free_moves;
+  }
+  free_move_s = free_moves ? free_move_s / free_moves : kInf;
+  double same_cph = kInf;
+  if (std::isfinite(free_move_s)) {
+    Scenario fast = sc;
+    fast.cycle->move_s = std::max(0.1, free_move_s);
+    auto same = RunBaseline(fast, o);
+    if (!same.ok()) return fail(same.status());
+    same_cph = same->cycles / (o.sim_s / 3600.0);
+  }
   const double hours = o.sim_s / 3600.0;
   const double cph = r.cycles / hours, base_cph = base->cycles / hours;
   const double zone_target_ms = max_period_s * 1e3 + 33.0;
@@ -757,6 +783,8 @@ int RunOne(const std::string& name, const Options& o) {
       "{\"bench\":\"safety\",\"scenario\":\"%s\",\"robot\":\"%s\",\"seed\":%d,\"sim_hours\":%.4f,"
       "\"people\":%d,\"episodes\":%s,\"cycles\":%d,\"cycles_per_hour\":%.1f,"
       "\"baseline_cycles\":%d,\"baseline_cycles_per_hour\":%.1f,\"ratio_vs_baseline\":%s,"
+      "\"move_s\":%.2f,\"free_move_s\":%s,\"baseline_same_speed_cycles_per_hour\":%s,"
+      "\"ratio_vs_same_speed_baseline\":%s,"
       "\"contacts_while_moving\":%d,\"baseline_contacts_while_moving\":%d,"
       "\"min_separation_m\":%s,\"margin_m\":%.3f,\"margin_held\":%s,"
       "\"stops\":%d,\"stops_by_reason\":%s,\"unnecessary_stops\":%d,"
@@ -771,8 +799,10 @@ int RunOne(const std::string& name, const Options& o) {
       "\"faults_in_deadline\":%s,\"ratio_1_5\":%s},\"wall_s\":%.1f}\n",
       name, robot.name(), static_cast<int>(o.seed), hours, static_cast<int>(sc.people.size()),
       MapJson(episodes), r.cycles, cph, base->cycles, base_cph,
-      base_cph > 0 ? Num(cph / base_cph, 2) : "null", r.contacts, base->contacts, Num(r.min_sep),
-      margin_m, sep_ok ? "true" : "false", r.stops, MapJson(r.stops_by_reason), r.unnecessary,
+      base_cph > 0 ? Num(cph / base_cph, 2) : "null", cycle.move_s, Num(free_move_s, 2),
+      Num(same_cph, 1), same_cph > 0 ? Num(cph / same_cph, 2) : "null", r.contacts, base->contacts,
+      Num(r.min_sep), margin_m, sep_ok ? "true" : "false", r.stops, MapJson(r.stops_by_reason),
+      r.unnecessary,
       r.transit_ticks ? static_cast<double>(r.reduced_ticks) / static_cast<double>(r.transit_ticks)
                       : 0.0,
       r.transit_ticks ? static_cast<double>(r.stopped_ticks) / static_cast<double>(r.transit_ticks)
@@ -791,7 +821,7 @@ int RunSafetyBench(const ilot::cli::Args& args) {
   Options o;
   o.quick = ilot::cli::HasFlag(args, "--quick");
   o.verbose = ilot::cli::HasFlag(args, "--verbose");
-  const auto hours = ilot::cli::FlagDouble(args, "--sim-hours", o.quick ? 15.0 / 3600.0 : 1.0);
+  const auto hours = ilot::cli::FlagDouble(args, "--sim-hours", o.quick ? 12.0 / 3600.0 : 1.0);
   if (!hours.ok()) return ilot::cli::UsageError("safety bench", hours.status());
   if (!(*hours > 0) || *hours > 1000) {
     return ilot::cli::UsageError("safety bench",
