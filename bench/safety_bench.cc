@@ -51,8 +51,11 @@
 // Fields (ground truth = CellSimulator::Truth(), the true bodies; "moving" = not protectively
 // stopped and some joint velocity > 1e-6):
 //   cycles, cycles_per_hour         completed station-to-station moves
-//   contacts_while_moving           control ticks with truth.contact while moving
-//   min_separation_m                smallest true robot-human surface distance while moving
+//   contacts_while_moving           control ticks with a moving robot body (frame > 0) touching
+//                                   a true body while moving (contacts_any_part: any robot
+//                                   body, truth.contact, the fixed base included)
+//   min_separation_m                smallest true distance between the moving bodies and the
+//                                   people while moving (min_separation_any_part_m: any body)
 //   margin_m                        C + Z_d + Z_r, the SSM's constant terms: the separation left
 //                                   when a stop ends; margin_held = min_separation_m >= margin_m
 //   stops, stops_by_reason          rising edges of the monitor's stop, by reason
@@ -154,6 +157,25 @@ struct Options {
   bool verbose = false;  ///< events on stderr
 };
 
+// True surface distance between the robot's moving bodies (frame > 0; the fixed base cannot
+// hit anybody) and the people's capsules, +inf without people.
+double MovingPartsDistance(const Scenario& sc, std::span<const double> q, const GroundTruth& gt) {
+  if (gt.people.empty()) return kInf;
+  const std::vector<Eigen::Isometry3d> X = sc.robot.Forward(q);
+  double d = kInf;
+  for (const ilot::robot::Body& b : sc.robot.bodies()) {
+    if (b.envelope || b.frame == 0) continue;
+    for (const ilot::robot::Shape& shape : b.shapes) {
+      const ilot::robot::Shape s_W = shape.Transformed(sc.X_W_R * X[static_cast<size_t>(b.frame)]);
+      for (const auto& p : gt.people) {
+        for (const auto& c : p.capsules_W)
+          d = std::min(d, ilot::scenario::ShapeCapsuleDistance(s_W, c));
+      }
+    }
+  }
+  return d;
+}
+
 // Workspace cells whose C-obstacle is the whole C-space: the robot touches them in every
 // configuration (its fixed base, or background drawn around the arm's mount, e.g. Baxter's torso
 // and the SCARA's table under its column, inflated by perception's background margin). As
@@ -244,7 +266,8 @@ const char* FaultName(FaultKind k) {
 
 struct Report {
   int cycles = 0, contacts = 0, stops = 0, unnecessary = 0;
-  double min_sep = kInf;
+  double min_sep = kInf, min_sep_any = kInf;  // moving parts / any robot part
+  int contacts_any = 0;
   std::map<std::string, int> stops_by_reason;
   int64_t transit_ticks = 0, reduced_ticks = 0, stopped_ticks = 0;
   std::vector<double> latencies_ms;
@@ -704,8 +727,27 @@ int RunOne(const std::string& name, const Options& o) {
       return std::abs(v) > 1e-6;
     });
     if (moving) {
-      r.contacts += gt.contact ? 1 : 0;
-      r.min_sep = std::min(r.min_sep, gt.min_human_robot_distance_m);
+      const double moving_d = MovingPartsDistance(sc, sim.joint_positions(), gt);
+      r.min_sep_any = std::min(r.min_sep_any, gt.min_human_robot_distance_m);
+      if (o.verbose && moving_d < margin_m) {
+        std::string pts;
+        for (const auto& p : d.points)
+          absl::StrAppendFormat(&pts, " %s:sep=%.2f", p.name, p.separation_m);
+        std::fprintf(stderr,
+                     "%.2f below margin while moving: truth %.3f override %.2f%s; human cells %d,"
+                     " people at",
+                     static_cast<double>(now) * 1e-9, moving_d, sim.speed_override(), pts.c_str(),
+                     monitor.field().human_cells());
+        for (const auto& p : gt.people) {
+          const Eigen::Vector3d x0 =
+              X_0W * Eigen::Vector3d(p.pose.position_W.x(), p.pose.position_W.y(), 0.0);
+          std::fprintf(stderr, " (%.2f %.2f)_0", x0.x(), x0.y());
+        }
+        std::fprintf(stderr, "\n");
+      }
+      r.contacts += moving_d <= 0 ? 1 : 0;
+      r.contacts_any += gt.contact ? 1 : 0;
+      r.min_sep = std::min(r.min_sep, moving_d);
     }
     // The robot program.
     if (o.verbose && now % 1'000'000'000 == 0) {
@@ -787,6 +829,7 @@ int RunOne(const std::string& name, const Options& o) {
       "\"ratio_vs_same_speed_baseline\":%s,"
       "\"contacts_while_moving\":%d,\"baseline_contacts_while_moving\":%d,"
       "\"min_separation_m\":%s,\"margin_m\":%.3f,\"margin_held\":%s,"
+      "\"min_separation_any_part_m\":%s,\"contacts_any_part\":%d,"
       "\"stops\":%d,\"stops_by_reason\":%s,\"unnecessary_stops\":%d,"
       "\"reduced_speed_share\":%.4f,\"stopped_share\":%.4f,"
       "\"stop_latency_p99_ms\":%s,\"stop_latency_max_ms\":%s,"
@@ -801,8 +844,8 @@ int RunOne(const std::string& name, const Options& o) {
       MapJson(episodes), r.cycles, cph, base->cycles, base_cph,
       base_cph > 0 ? Num(cph / base_cph, 2) : "null", cycle.move_s, Num(free_move_s, 2),
       Num(same_cph, 1), same_cph > 0 ? Num(cph / same_cph, 2) : "null", r.contacts, base->contacts,
-      Num(r.min_sep), margin_m, sep_ok ? "true" : "false", r.stops, MapJson(r.stops_by_reason),
-      r.unnecessary,
+      Num(r.min_sep), margin_m, sep_ok ? "true" : "false", Num(r.min_sep_any), r.contacts_any,
+      r.stops, MapJson(r.stops_by_reason), r.unnecessary,
       r.transit_ticks ? static_cast<double>(r.reduced_ticks) / static_cast<double>(r.transit_ticks)
                       : 0.0,
       r.transit_ticks ? static_cast<double>(r.stopped_ticks) / static_cast<double>(r.transit_ticks)
