@@ -843,9 +843,9 @@ int RunOne(const std::string& name, const Options& o) {
       name, robot.name(), static_cast<int>(o.seed), hours, static_cast<int>(sc.people.size()),
       MapJson(episodes), r.cycles, cph, base->cycles, base_cph,
       base_cph > 0 ? Num(cph / base_cph, 2) : "null", cycle.move_s, Num(free_move_s, 2),
-      Num(same_cph, 1), same_cph > 0 ? Num(cph / same_cph, 2) : "null", r.contacts, base->contacts,
-      Num(r.min_sep), margin_m, sep_ok ? "true" : "false", Num(r.min_sep_any), r.contacts_any,
-      r.stops, MapJson(r.stops_by_reason), r.unnecessary,
+      Num(same_cph, 1), std::isfinite(same_cph) && same_cph > 0 ? Num(cph / same_cph, 2) : "null",
+      r.contacts, base->contacts, Num(r.min_sep), margin_m, sep_ok ? "true" : "false",
+      Num(r.min_sep_any), r.contacts_any, r.stops, MapJson(r.stops_by_reason), r.unnecessary,
       r.transit_ticks ? static_cast<double>(r.reduced_ticks) / static_cast<double>(r.transit_ticks)
                       : 0.0,
       r.transit_ticks ? static_cast<double>(r.stopped_ticks) / static_cast<double>(r.transit_ticks)
