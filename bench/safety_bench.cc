@@ -33,11 +33,11 @@
 // C-cells with which every move of the cycle plans in the static cell (`skeleton_delta`).
 // Perception, projection and planning take no simulated time; the reaction time the SSM uses is
 //   T_r = longest frame period of the fusing sensors (data age) + control tick + command latency.
-// The monitor's clock is a util::SimulatedClock set to the simulator's time. Inputs and
-// deadlines (three periods of their source): "joints" (100 Hz), "grid", "people", "cspace",
-// "trajectory" (the fastest fusing sensor's period: one perception update per frame; the current
-// trajectory is re-sent with every C-space update), and one "sensor:<name>" per scenario sensor
-// (its rate). Zones: the scenario's, converted to frame 0 through the rig's X_0W.
+// The monitor's clock is a util::SimulatedClock set to the simulator's time. Inputs, deadlines
+// and zones: scenario::SafetySetup, as the service builds them (sensors at three periods of their
+// rate, grid/people/cspace/trajectory at three of the slowest fusing sensor's, joints at the
+// scenario's safety.joint_deadline_ms; the current trajectory is re-sent with every C-space
+// update).
 // A cycle is one completed station-to-station move (the robot's C-cell is the goal's and the
 // trajectory is done), then the cycle's dwell, then the next station.
 //
@@ -117,6 +117,7 @@
 #include "ilot/scenario/cell_simulator.h"
 #include "ilot/scenario/people_scripts.h"
 #include "ilot/scenario/perception_rig.h"
+#include "ilot/scenario/safety_setup.h"
 #include "ilot/util/cli.h"
 #include "ilot/util/clock.h"
 
@@ -435,36 +436,20 @@ int RunOne(const std::string& name, const Options& o) {
   ilot::scenario::PerceptionRig& rig = **rig_or;
 
   // Rates and the SSM's reaction time.
-  double max_period_s = 0, min_period_s = kInf;
+  double max_period_s = 0;
   for (const auto& s : sc.sensors) {
     if (s.kind == SensorKind::kRgb) continue;
     max_period_s = std::max(max_period_s, 1.0 / s.rate_hz);
-    min_period_s = std::min(min_period_s, 1.0 / s.rate_hz);
   }
   const double tick_s = static_cast<double>(kTickNs) * 1e-9;
   const double latency_s = static_cast<double>(o.latency_ns) * 1e-9;
-  risk::MonitorConfig mc;
+  // The cell's monitor as the service builds it (zones in frame 0, one watchdog per source),
+  // with the reaction time of this loop.
+  ilot::scenario::MonitorSetup setup = ilot::scenario::SafetySetup(sc, 100.0);
+  risk::MonitorConfig& mc = setup.config;
   mc.ssm.reaction_time_s = max_period_s + tick_s + latency_s;
+  const std::vector<risk::InputSpec>& inputs = setup.inputs;
   const Eigen::Isometry3d& X_0W = rig.X_0W();
-  mc.floor_z_m = (X_0W * Eigen::Vector3d::Zero()).z();
-  for (const auto& z : sc.zones) {
-    risk::MonitorZone mz;
-    mz.name = z.name;
-    mz.kind = z.kind == ilot::scenario::ZoneKind::kRobotOnly   ? risk::ZoneKind::kRobotOnly
-              : z.kind == ilot::scenario::ZoneKind::kHumanOnly ? risk::ZoneKind::kHumanOnly
-                                                               : risk::ZoneKind::kCollaborative;
-    for (const auto& v : z.polygon_W)
-      mz.polygon_0.push_back((X_0W * Eigen::Vector3d(v.x(), v.y(), 0)).head<2>());
-    mc.zones.push_back(std::move(mz));
-  }
-  const int64_t update_deadline = std::llround(3e9 * min_period_s);
-  std::vector<risk::InputSpec> inputs{{"joints", 30'000'000},
-                                      {"grid", update_deadline},
-                                      {"people", update_deadline},
-                                      {"cspace", update_deadline},
-                                      {"trajectory", update_deadline}};
-  for (const auto& s : sc.sensors)
-    inputs.push_back({"sensor:" + s.name, std::llround(3e9 / s.rate_hz)});
   ilot::util::SimulatedClock clock(0, 0);
   auto monitor_or = risk::SafetyMonitor::Create(robot, rig.grid().spec(), mc, inputs, clock);
   if (!monitor_or.ok()) return fail(monitor_or.status());
