@@ -7,25 +7,33 @@
 // timestamp to the controller's receipt of the first such command; read by polling the
 // controller's state (last command's source and receive times) every 2 ms, so a command replaced
 // within 2 ms may be missed (then the later one counts: an over-estimate).
-// Fields: p50_ms, p99_ms, max_ms (all commands), trajectory_p50_ms / _p99_ms (the planning
-// path), frames (depth frames and scans perception accepted), dropped (frames the simulator
-// dropped for a slow subscriber plus those perception rejected), commands_seen, duration_s.
-// Target (issue 11): p99 <= 33 ms, 0 dropped.
-//   ilot-bench e2e [--seconds 60] [--quick]   (--quick: 15 s)
+// Fields: p50_ms, p99_ms, max_ms (all commands), perception_published_p50/p99_ms (sensor timestamp
+// -> perception's grid delta sent, the first stage), sim_overruns (simulation steps that ran late:
+// frames then leave late), frames (depth frames and scans perception accepted), dropped (frames the
+// simulator dropped for a slow subscriber plus those perception rejected), commands_seen,
+// duration_s. Target (issue 11): p99 <= 33 ms, 0 dropped.
+//   ilot-bench e2e [--seconds 60] [--quick]   (--quick: 15 s on the 5 cm grid, built if missing;
+//                                               the full run: the 2.5 cm LUT of the README)
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <mutex>
 #include <thread>
 
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "ilot/cspace/run_source.h"
+#include "ilot/grid/workspace_grid.h"
+#include "ilot/lut/lut_file.h"
+#include "ilot/lut/lut_request.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/security.h"
 #include "ilot/scenario/scenario.h"
@@ -45,6 +53,9 @@ using Clock = std::chrono::steady_clock;
 constexpr char kScenario[] = "scenarios/baxter-table.yaml";
 constexpr char kRobot[] = "robots/baxter-right.yaml";
 constexpr char kLut[] = "out/luts/baxter-right.lut";
+// --quick: the 5 cm grid of the same volume (the LUT builds in seconds; replan_bench shares it).
+constexpr char kQuickLut[] = "out/luts/baxter-right-5cm.lut";
+constexpr char kQuickGrid[] = "-1.025,-1.025,-0.675,0.05,41,41,31";
 
 int FreePort() {
   const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -193,9 +204,24 @@ int RunE2eBench(const ilot::cli::Args& args) {
     std::fprintf(stderr, "ilot-bench e2e: %s\n", std::string(st.message()).c_str());
     return 1;
   };
-  if (!fs::exists(kLut)) {
-    return fail(
-        absl::NotFoundError(std::string(kLut) + " missing: build it first (README, \"The LUT\")"));
+  const std::string lut = quick ? kQuickLut : kLut;
+  std::vector<std::string> grid_args;  // perception's and the monitor's grid: the LUT's
+  if (quick) {
+    grid_args = {"--grid", kQuickGrid};
+    auto robot = ilot::robot::RobotModel::Load(kRobot);
+    auto grid = ilot::grid::ParseGrid(kQuickGrid);
+    if (!robot.ok() || !grid.ok()) return fail(robot.ok() ? grid.status() : robot.status());
+    if (!ilot::cspace::RunSource::Open(lut, ilot::lut::ContentHash(*robot, *grid, {})).ok()) {
+      std::fprintf(stderr, "e2e bench: building %s\n", lut.c_str());
+      std::error_code ec;
+      fs::create_directories(fs::path(lut).parent_path(), ec);
+      ilot::lut::BuildOptions o;
+      o.grid = *grid;
+      o.threads = 2;
+      if (auto st = ilot::lut::BuildLut(*robot, o, lut); !st.ok()) return fail(st.status());
+    }
+  } else if (!fs::exists(lut)) {
+    return fail(absl::NotFoundError(lut + " missing: build it first (README, \"The LUT\")"));
   }
   auto scenario = ilot::scenario::Scenario::Load(kScenario);
   if (!scenario.ok()) return fail(scenario.status());
@@ -210,9 +236,9 @@ int RunE2eBench(const ilot::cli::Args& args) {
   auto perception =
       cell.Start("perception", "perception", {"--scenario", kScenario, "--sim", (*sim)->address()});
   if (!perception.ok()) return fail(perception.status());
-  auto cspace = cell.Start(
-      "cspace", "cspace",
-      {"--lut", kLut, "--scenario", kScenario, "--perception", (*perception)->address()});
+  auto cspace =
+      cell.Start("cspace", "cspace",
+                 {"--lut", lut, "--scenario", kScenario, "--perception", (*perception)->address()});
   if (!cspace.ok()) return fail(cspace.status());
   auto planning =
       cell.Start("planning", "planning", {"--robot", kRobot, "--cspace", (*cspace)->address()});
@@ -254,8 +280,26 @@ int RunE2eBench(const ilot::cli::Args& args) {
     ilot::v1::SetGoalResponse resp;
     return planner->SetGoal(&ctx, req, &resp).ok();
   };
+  // Stage: sensor timestamp -> perception's delta published (its header), read beside the monitor.
+  std::mutex stage_mu;
+  std::vector<double> perception_ms;
+  std::atomic<bool> measuring{false};
+  grpc::ClientContext grid_ctx;
+  auto grid_reader = pstats->GridUpdates(&grid_ctx, {});
+  std::thread grid_thread([&] {
+    ilot::v1::GridDelta d;
+    while (grid_reader->Read(&d)) {
+      if (!measuring.load() || d.snapshot()) continue;
+      std::lock_guard<std::mutex> lock(stage_mu);
+      perception_ms.push_back(static_cast<double>(d.header().publish_time_unix_ns() -
+                                                  d.header().source_time_unix_ns()) *
+                              1e-6);
+    }
+  });
   // Let the cell settle (first snapshots, TLS handshakes), then measure.
   std::this_thread::sleep_for(milliseconds(3000));
+  measuring.store(true);
+  const double overruns_before = Metric((*sim)->metrics, "ilot_sim_overruns_total");
   const ilot::v1::PerceptionStats before = stats();
   const double sim_dropped_before = Metric((*sim)->metrics, "ilot_sim_dropped_total");
   std::map<int64_t, int64_t> first_receive;  // source time -> first receive at the controller
@@ -291,6 +335,10 @@ int RunE2eBench(const ilot::cli::Args& args) {
     }
     std::this_thread::sleep_for(milliseconds(2));
   }
+  measuring.store(false);
+  grid_ctx.TryCancel();
+  grid_thread.join();
+  const double overruns = Metric((*sim)->metrics, "ilot_sim_overruns_total") - overruns_before;
   const ilot::v1::PerceptionStats after = stats();
   const double sim_dropped = Metric((*sim)->metrics, "ilot_sim_dropped_total") - sim_dropped_before;
   std::vector<double> latency_ms;
@@ -305,12 +353,15 @@ int RunE2eBench(const ilot::cli::Args& args) {
       "{\"bench\":\"e2e\",\"scenario\":\"%s\",\"transport\":\"mtls\",\"duration_s\":%.1f,"
       "\"p50_ms\":%.2f,\"p99_ms\":%.2f,\"max_ms\":%.2f,\"commands_seen\":%zu,\"frames\":%llu,"
       "\"dropped\":%llu,\"sim_dropped\":%.0f,\"perception_rejected\":%llu,\"goals_sent\":%zu,"
-      "\"polls\":%llu,\"poll_errors\":%llu,\"target_p99_ms\":33,\"meets_target\":%s}\n",
+      "\"polls\":%llu,\"poll_errors\":%llu,\"perception_published_p50_ms\":%.2f,"
+      "\"perception_published_p99_ms\":%.2f,\"sim_overruns\":%.0f,\"target_p99_ms\":33,"
+      "\"meets_target\":%s}\n",
       scenario->name.c_str(), *seconds, Pct(latency_ms, 0.5), p99, Pct(latency_ms, 1.0),
       latency_ms.size(), static_cast<unsigned long long>(frames),
       static_cast<unsigned long long>(dropped), sim_dropped,
       static_cast<unsigned long long>(rejected), goals_sent, static_cast<unsigned long long>(polls),
-      static_cast<unsigned long long>(poll_errors),
+      static_cast<unsigned long long>(poll_errors), Pct(perception_ms, 0.5),
+      Pct(perception_ms, 0.99), overruns,
       p99 <= 33.0 && dropped == 0 && !latency_ms.empty() ? "true" : "false");
   std::error_code ec;
   if (!quick) fs::remove_all(dir, ec);

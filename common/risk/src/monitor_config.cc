@@ -23,10 +23,10 @@ absl::StatusOr<MonitorSection> ReadMonitorSection(const YamlReader& rd, const YA
                                                   const std::string& field) {
   MonitorSection out;
   if (!node.IsDefined()) return out;
-  ILOT_RETURN_IF_ERROR(rd.Keys(node, field,
-                               {"ssm", "fischer", "person_radius_m", "reset_required",
-                                "release_hold_s", "deadline_periods", "control_rate_hz",
-                                "joint_deadline_ms"}));
+  ILOT_RETURN_IF_ERROR(
+      rd.Keys(node, field,
+              {"ssm", "fischer", "person_radius_m", "reset_required", "release_hold_s",
+               "deadline_periods", "control_rate_hz", "joint_deadline_ms"}));
   MonitorConfig& c = out.config;
   if (const YAML::Node s = YamlReader::Child(node, "ssm"); s.IsDefined()) {
     const std::string f = field + ".ssm";
