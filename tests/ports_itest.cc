@@ -47,8 +47,11 @@ TEST(Ports, ASecondServerOnATakenPortExitsNonZeroNamingTheAddress) {
 }
 
 TEST(Ports, TheTableNamesEveryServiceWithItsOwnLoopbackDefaults) {
-  ASSERT_EQ(rpc::ports::kAll.size(), 5u);
+  ASSERT_EQ(rpc::ports::kAll.size(), 6u);
   EXPECT_EQ(rpc::ports::kPerception.listen(), "127.0.0.1:50065");
+  EXPECT_EQ(rpc::ports::kSafetyMonitor.listen(), "127.0.0.1:50066");
+  EXPECT_EQ(rpc::ports::kSafetyMonitor.metrics_listen(), "127.0.0.1:9466");
+  EXPECT_EQ(rpc::ports::ResolveAddress("safety-monitor"), "127.0.0.1:50066");
   EXPECT_NE(rpc::ports::kPerception.grpc, rpc::ports::kPlanning.grpc);
   EXPECT_EQ(rpc::ports::ResolveAddress("lut-job"), "127.0.0.1:50061");
   EXPECT_EQ(rpc::ports::ResolveAddress("10.0.0.5:7000"), "10.0.0.5:7000");
