@@ -40,7 +40,7 @@ struct Cell {
 };
 
 // scara-table with a LiDAR added and its operator re-scripted: waits away from the table for
-// 4 s, walks up to it, reaches over it for 5 s, walks back and stays away.
+// 9 s, walks up to it, reaches over it for 5 s, walks back and stays away.
 Cell MakeCell() {
   Cell c;
   c.dir = testing::FreshTempDir("safety_itest");
@@ -63,7 +63,7 @@ Cell MakeCell() {
       "    colour: [60, 90, 200]\n"
       "    script:\n"
       "      - {type: reach, position: [1.6, 1.4], heading_deg: -90, period_s: 3.0, reach_s: 0.1,\n"
-      "         reach_max: 0.2, duration_s: 4}\n"
+      "         reach_max: 0.2, duration_s: 9}\n"
       "      - {type: walk, waypoints: [[1.6, 1.4], [0.35, 0.62]], speed: 1.0,\n"
       "         final_heading_deg: -90}\n"
       "      - {type: reach, position: [0.35, 0.62], heading_deg: -90, period_s: 2.0, reach_s: "
@@ -184,13 +184,14 @@ TEST(SafetyLoop, PersonApproachSensorSilenceAndAKilledMonitor) {
   ASSERT_TRUE(loop.Start(cell)) << loop.Logs();
   DecisionLog decisions(loop.monitor->address());
 
-  // 1. The operator walks up (from t = 4 s), reaches in (about 5.5-10.5 s) and leaves.
+  // 1. The operator walks up (from t = 9 s: the robot first moves with nobody near, even on a
+  // loaded machine where the cell takes seconds to settle), reaches in (about 10.5-15.5 s), leaves.
   bool moved_far = false, slowed = false, stopped_near = false, moved_after = false;
   bool came_near = false;
   double min_distance_moving = 1e9;
   int contacts_moving = 0;
   const auto start = std::chrono::steady_clock::now();
-  while (std::chrono::steady_clock::now() - start < seconds(22)) {
+  while (std::chrono::steady_clock::now() - start < seconds(27)) {
     const v1::TruthSnapshot t = loop.Truth();
     const bool moving = Moving(t.controller());
     const double distance = t.min_human_robot_distance_m();
