@@ -4,10 +4,16 @@
 #include <bit>
 #include <cmath>
 #include <limits>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace ilot::perception {
 namespace {
 constexpr float kInf = std::numeric_limits<float>::infinity();
+
+inline float Min(float a, float b) { return a < b ? a : b; }
+inline float Max(float a, float b) { return a > b ? a : b; }
 
 inline MinMax Merge(MinMax a, MinMax b) {
   return {a.min_m < b.min_m ? a.min_m : b.min_m, a.max_m > b.max_m ? a.max_m : b.max_m};
@@ -28,7 +34,7 @@ MinMaxPyramid::MinMaxPyramid(int width, int height) : width_(width), height_(hei
   windows_.resize(offset);
 }
 
-void MinMaxPyramid::Build(const float* depth_m, std::uint32_t used_levels) {
+void MinMaxPyramid::Build(const float* depth_m, std::uint32_t used_levels, int cover_levels) {
   auto texel0 = [depth_m](std::size_t i) {
     const float d = depth_m[i];
     return (d > 0.0f && d < kInf) ? MinMax{d, d} : MinMax{kInf, -kInf};
@@ -58,6 +64,7 @@ void MinMaxPyramid::Build(const float* depth_m, std::uint32_t used_levels) {
       }
     }
   }
+  BuildCover(levels_.size() > 1 ? cover_levels : 0);
   for (std::size_t l = 0; l < levels_.size(); ++l) {
     if (used_levels != 0 && !(used_levels & (1u << l))) continue;
     const Level& lv = levels_[l];
@@ -75,10 +82,87 @@ void MinMaxPyramid::Build(const float* depth_m, std::uint32_t used_levels) {
   }
 }
 
+void MinMaxPyramid::BuildCover(int cover_levels) {
+  cover_levels_ = std::max(0, cover_levels);
+  if (cover_levels_ == 0) return;
+  const Level& l1 = levels_[1];
+  const int w = l1.width, h = l1.height;
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  cover_stride_ = n;
+  cover_min_.resize(n * static_cast<std::size_t>(cover_levels_));
+  cover_max_.resize(cover_min_.size());
+  const MinMax* t = mip_.data() + l1.offset;
+  for (std::size_t i = 0; i < n; ++i) {
+    cover_min_[i] = t[i].min_m;
+    cover_max_[i] = t[i].max_m;
+  }
+  // Level k from k - 1: four blocks of 2^(k-1) texels, offsets clamped at the image's edge.
+  for (int k = 1; k < cover_levels_; ++k) {
+    const int s = 1 << (k - 1);
+    const float* pmin = cover_min_.data() + n * static_cast<std::size_t>(k - 1);
+    const float* pmax = cover_max_.data() + n * static_cast<std::size_t>(k - 1);
+    float* qmin = cover_min_.data() + n * static_cast<std::size_t>(k);
+    float* qmax = cover_max_.data() + n * static_cast<std::size_t>(k);
+    for (int y = 0; y < h; ++y) {
+      const std::size_t r0 = static_cast<std::size_t>(y) * w;
+      const std::size_t r1 = static_cast<std::size_t>(std::min(y + s, h - 1)) * w;
+      const int inner = std::max(0, w - s);  // x + s stays inside the row
+      int x = 0;
+#if defined(__SSE2__)
+      // _mm_min_ps(a, b) is a < b ? a : b, as the scalar tail: the same values.
+      for (; x + 4 <= inner; x += 4) {
+        const __m128 a = _mm_min_ps(_mm_loadu_ps(pmin + r0 + x), _mm_loadu_ps(pmin + r0 + x + s));
+        const __m128 b = _mm_min_ps(_mm_loadu_ps(pmin + r1 + x), _mm_loadu_ps(pmin + r1 + x + s));
+        _mm_storeu_ps(qmin + r0 + x, _mm_min_ps(a, b));
+        const __m128 c = _mm_max_ps(_mm_loadu_ps(pmax + r0 + x), _mm_loadu_ps(pmax + r0 + x + s));
+        const __m128 d = _mm_max_ps(_mm_loadu_ps(pmax + r1 + x), _mm_loadu_ps(pmax + r1 + x + s));
+        _mm_storeu_ps(qmax + r0 + x, _mm_max_ps(c, d));
+      }
+#endif
+      for (; x < w; ++x) {
+        const std::size_t x1 = static_cast<std::size_t>(std::min(x + s, w - 1));
+        qmin[r0 + x] = Min(Min(pmin[r0 + x], pmin[r0 + x1]), Min(pmin[r1 + x], pmin[r1 + x1]));
+        qmax[r0 + x] = Max(Max(pmax[r0 + x], pmax[r0 + x1]), Max(pmax[r1 + x], pmax[r1 + x1]));
+      }
+    }
+  }
+}
+
 bool MinMaxPyramid::AnyInRange(const float* depth_m, int u_lo, int u_hi, int v_lo, int v_hi,
                                float lo_m, float hi_m) const {
+  if (const std::optional<MinMax> c = Cover(u_lo, u_hi, v_lo, v_hi);
+      c && (c->min_m > hi_m || c->max_m < lo_m)) {
+    return false;  // every pixel of a superset of the box is nearer, or farther, or no return
+  }
+  // What the cover leaves is mostly a box cut by a depth edge, on both halves of it alike
+  // (halving it and asking the halves' covers was slower).
+  return ScanInRange(depth_m, u_lo, u_hi, v_lo, v_hi, lo_m, hi_m);
+}
+
+bool MinMaxPyramid::ScanInRange(const float* depth_m, int u_lo, int u_hi, int v_lo, int v_hi,
+                                float lo_m, float hi_m) const {
+#if defined(__SSE2__)
+  // Boxes up to 48 pixels wide (all but cells a hand's breadth from the camera): every pixel,
+  // four at a time, one branch a row; cheaper than visiting 4x4 blocks.
+  if (u_hi - u_lo < 48) {
+    const __m128 vlo = _mm_set1_ps(lo_m), vhi = _mm_set1_ps(hi_m);
+    for (int y = v_lo; y <= v_hi; ++y) {
+      const float* row = depth_m + static_cast<std::size_t>(y) * width_;
+      __m128 any = _mm_setzero_ps();
+      int x = u_lo;
+      for (; x + 3 <= u_hi; x += 4) {
+        const __m128 d = _mm_loadu_ps(row + x);
+        any = _mm_or_ps(any, _mm_and_ps(_mm_cmpge_ps(d, vlo), _mm_cmple_ps(d, vhi)));
+      }
+      bool tail = false;
+      for (; x <= u_hi; ++x) tail |= (row[x] >= lo_m) & (row[x] <= hi_m);
+      if (tail || _mm_movemask_ps(any) != 0) return true;
+    }
+    return false;
+  }
+#endif
   // Level-2 blocks (4x4 pixels) whose range misses [lo, hi] are skipped; the others are read
-  // pixel by pixel (level 0 of the mip may not be built). A recursive descent was slower.
+  // pixel by pixel (level 0 of the mip may not be built).
   const int L = std::min(2, static_cast<int>(levels_.size()) - 1);
   const Level& lv = levels_[L];
   const MinMax* t = mip_.data() + lv.offset;

@@ -169,6 +169,85 @@ TEST(MinMaxPyramid, AnyInRangeMatchesBruteForce) {
   EXPECT_GT(found, 100);  // both outcomes exercised
 }
 
+TEST(MinMaxPyramid, CoverHoldsTheBoxWithinOnePixelOfItsLongerSide) {
+  // Smooth depth with steps and holes: most covers decide a range query on their own.
+  const int w = 101, h = 67;
+  std::vector<float> depth(w * h);
+  std::mt19937 rng(9);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const float z = 1.0f + 0.02f * static_cast<float>(v) + (u > 40 && v > 20 ? -0.4f : 0.0f);
+      depth[v * w + u] = (rng() % 25 == 0) ? 0.0f : z;
+    }
+  }
+  MinMaxPyramid dut(w, h);
+  dut.Build(depth.data(), 0, 4);
+  auto minmax = [&](int u0, int u1, int v0, int v1) {
+    MinMax m{INFINITY, -INFINITY};
+    for (int v = std::max(0, v0); v <= std::min(h - 1, v1); ++v) {
+      for (int u = std::max(0, u0); u <= std::min(w - 1, u1); ++u) {
+        const float z = depth[v * w + u];
+        if (z > 0) m.min_m = std::min(m.min_m, z), m.max_m = std::max(m.max_m, z);
+      }
+    }
+    return m;
+  };
+  int answered = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int u0 = static_cast<int>(rng() % w), v0 = static_cast<int>(rng() % h);
+    const int u1 = std::min(w - 1, u0 + static_cast<int>(rng() % 24));
+    const int v1 = std::min(h - 1, v0 + static_cast<int>(rng() % 24));
+    const std::optional<MinMax> c = dut.Cover(u0, u1, v0, v1);
+    // Texels of 2 pixels, squares of 2^k <= 8 texels (4 levels): a longer side of up to 15
+    // texels is answered, one of 16 or more is not.
+    const int side = std::max(u1 / 2 - u0 / 2, v1 / 2 - v0 / 2) + 1;
+    ASSERT_EQ(c.has_value(), side < 16) << trial;
+    if (!c) continue;
+    ++answered;
+    // A superset of the box...
+    const MinMax box = minmax(u0, u1, v0, v1);
+    ASSERT_LE(c->min_m, box.min_m) << trial;
+    ASSERT_GE(c->max_m, box.max_m) << trial;
+    // ... inside the box grown by one pixel and squared up to twice its longer side.
+    const int grow = 2 * std::max(u1 - u0, v1 - v0) + 2;
+    const MinMax outer = minmax(u0 - 1, u0 + grow, v0 - 1, v0 + grow);
+    ASSERT_GE(c->min_m, outer.min_m) << trial;
+    ASSERT_LE(c->max_m, outer.max_m) << trial;
+  }
+  EXPECT_GT(answered, 1000);
+}
+
+TEST(MinMaxPyramid, AnyInRangeMatchesBruteForceOnSmoothDepth) {
+  // Where the box cover decides most queries (a plane with a step and holes).
+  const int w = 97, h = 61;
+  std::vector<float> depth(w * h);
+  std::mt19937 rng(11);
+  for (int v = 0; v < h; ++v) {
+    for (int u = 0; u < w; ++u) {
+      const float z = 2.0f + 0.01f * static_cast<float>(u + v) + (u > 50 ? -0.5f : 0.0f);
+      depth[v * w + u] = (rng() % 20 == 0) ? 0.0f : z;
+    }
+  }
+  MinMaxPyramid dut(w, h);
+  dut.Build(depth.data(), 1u << 3);
+  std::uniform_real_distribution<float> d(1.4f, 3.6f);
+  int found = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    const int u0 = static_cast<int>(rng() % w), v0 = static_cast<int>(rng() % h);
+    const int u1 = std::min(w - 1, u0 + static_cast<int>(rng() % 30));
+    const int v1 = std::min(h - 1, v0 + static_cast<int>(rng() % 30));
+    const float lo = d(rng), hi = lo + 0.03f;
+    bool want = false;
+    for (int v = v0; v <= v1; ++v) {
+      for (int u = u0; u <= u1; ++u) want |= depth[v * w + u] >= lo && depth[v * w + u] <= hi;
+    }
+    ASSERT_EQ(dut.AnyInRange(depth.data(), u0, u1, v0, v1, lo, hi), want) << trial;
+    found += want;
+  }
+  EXPECT_GT(found, 300);
+  EXPECT_LT(found, 2700);
+}
+
 TEST(SemanticGrid, BoxObstacleFreeAirAndHiddenSpace) {
   Rig rig;
   sim::Scene scene = rig.base;

@@ -5,7 +5,9 @@
 //   auto [level, x0, y0] = pyr.WindowFor(u_lo, u_hi, v_lo, v_hi);
 //   MinMax mm = pyr.window(level, x0, y0);   // covers pixels [u_lo, u_hi] x [v_lo, v_hi]
 #pragma once
+#include <algorithm>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 namespace ilot::perception {
@@ -28,8 +30,9 @@ class MinMaxPyramid {
 
   MinMaxPyramid(int width, int height);
   /// Rebuilds from a width*height z-depth image (0 or non-finite = no return). Only levels
-  /// flagged in `used_levels` (bit L) get their windows computed; 0 = all.
-  void Build(const float* depth_m, std::uint32_t used_levels = 0);
+  /// flagged in `used_levels` (bit L) get their windows computed; 0 = all. The box cover (see
+  /// Cover) answers boxes up to 2^(cover_levels) texels of 2x2 pixels a side; 0 = no cover.
+  void Build(const float* depth_m, std::uint32_t used_levels = 0, int cover_levels = 4);
 
   /// Smallest level whose 2x2 window at (x0, y0) covers the pixel box [u_lo, u_hi] x
   /// [v_lo, v_hi] (inclusive, already clamped to the image).
@@ -46,17 +49,50 @@ class MinMaxPyramid {
   MinMax texel(int level, int x, int y) const {
     return mip_[levels_[level].offset + static_cast<std::size_t>(y) * levels_[level].width + x];
   }
+  /// Min/max over a superset of the pixel box [u_lo, u_hi] x [v_lo, v_hi] (inclusive, inside
+  /// the image) in four lookups: the level-1 texels (2x2 pixels) that hold the box, extended on
+  /// its shorter axis to a square of 2^k texels (2^k <= the longer side < 2^(k+1)), clipped to
+  /// the image; so at most one pixel more on each side of the longer axis. A sparse table over
+  /// the level-1 texels (built by Build). nullopt when the box needs k >= cover_levels.
+  std::optional<MinMax> Cover(int u_lo, int u_hi, int v_lo, int v_hi) const {
+    const int tx0 = u_lo >> 1, tx1 = u_hi >> 1, ty0 = v_lo >> 1, ty1 = v_hi >> 1;
+    const unsigned side = static_cast<unsigned>(std::max(tx1 - tx0, ty1 - ty0) + 1);
+    const int k = 31 - __builtin_clz(side);  // 2^k <= side < 2^(k+1)
+    if (k >= cover_levels_) return std::nullopt;
+    const int s = 1 << k;
+    const std::size_t w = static_cast<std::size_t>(levels_[1].width);
+    const float* mn = cover_min_.data() + cover_stride_ * static_cast<std::size_t>(k);
+    const float* mx = cover_max_.data() + cover_stride_ * static_cast<std::size_t>(k);
+    const std::size_t xa = static_cast<std::size_t>(tx0);
+    const std::size_t xb = static_cast<std::size_t>(std::max(tx0, tx1 - s + 1));
+    const std::size_t ya = static_cast<std::size_t>(ty0) * w;
+    const std::size_t yb = static_cast<std::size_t>(std::max(ty0, ty1 - s + 1)) * w;
+    const float mn0 = mn[ya + xa] < mn[ya + xb] ? mn[ya + xa] : mn[ya + xb];
+    const float mn1 = mn[yb + xa] < mn[yb + xb] ? mn[yb + xa] : mn[yb + xb];
+    const float mx0 = mx[ya + xa] > mx[ya + xb] ? mx[ya + xa] : mx[ya + xb];
+    const float mx1 = mx[yb + xa] > mx[yb + xb] ? mx[yb + xa] : mx[yb + xb];
+    return MinMax{mn0 < mn1 ? mn0 : mn1, mx0 > mx1 ? mx0 : mx1};
+  }
   /// Whether some pixel of [u_lo, u_hi] x [v_lo, v_hi] (inclusive, inside the image) has a
-  /// depth in [lo_m, hi_m]; exact, skips 4x4 blocks whose range misses the interval.
+  /// depth in [lo_m, hi_m]; exact. The box's Cover decides most boxes that hold no such pixel;
+  /// a box it leaves is scanned.
   bool AnyInRange(const float* depth_m, int u_lo, int u_hi, int v_lo, int v_hi, float lo_m,
                   float hi_m) const;
   const std::vector<Level>& levels() const { return levels_; }
 
  private:
+  void BuildCover(int cover_levels);
+  bool ScanInRange(const float* depth_m, int u_lo, int u_hi, int v_lo, int v_hi, float lo_m,
+                   float hi_m) const;
   int width_, height_;
   std::vector<Level> levels_;
   std::vector<MinMax> mip_;      // per level texel min/max, same layout as windows_
   std::vector<MinMax> windows_;  // per level 2x2-window min/max
+  // Sparse table over the level-1 texels: level k holds, per texel (x, y), the min (max) over
+  // texels [x, x + 2^k) x [y, y + 2^k) clipped to the image; structure of arrays.
+  int cover_levels_ = 0;
+  std::size_t cover_stride_ = 0;  // texels per level
+  std::vector<float> cover_min_, cover_max_;
 };
 
 }  // namespace ilot::perception
