@@ -44,7 +44,12 @@ void MinMaxPyramid::Build(const float* depth_m, std::uint32_t used_levels, int c
     const std::size_t n = static_cast<std::size_t>(width_) * height_;
     for (std::size_t i = 0; i < n; ++i) mip_[i] = texel0(i);
   }
-  for (std::size_t l = 1; l < levels_.size(); ++l) {
+  std::size_t first = 1;  // first level merged from the one below
+  if (!need_level0) {
+    Level1FromDepth(depth_m);
+    first = 2;
+  }
+  for (std::size_t l = first; l < levels_.size(); ++l) {
     const Level& src = levels_[l - 1];
     const Level& dst = levels_[l];
     const MinMax* s = mip_.data() + src.offset;
@@ -58,9 +63,7 @@ void MinMaxPyramid::Build(const float* depth_m, std::uint32_t used_levels, int c
         const std::size_t i10 = static_cast<std::size_t>(y1) * src.width + x0;
         const std::size_t i11 = static_cast<std::size_t>(y1) * src.width + x1;
         d[static_cast<std::size_t>(y) * dst.width + x] =
-            (l == 1 && !need_level0)
-                ? Merge(Merge(texel0(i00), texel0(i01)), Merge(texel0(i10), texel0(i11)))
-                : Merge(Merge(s[i00], s[i01]), Merge(s[i10], s[i11]));
+            Merge(Merge(s[i00], s[i01]), Merge(s[i10], s[i11]));
       }
     }
   }
@@ -78,6 +81,55 @@ void MinMaxPyramid::Build(const float* depth_m, std::uint32_t used_levels, int c
         const int x1 = std::min(x + 1, lv.width - 1);
         out[x] = Merge(Merge(r0[x], r0[x1]), Merge(r1[x], r1[x1]));
       }
+    }
+  }
+}
+
+void MinMaxPyramid::Level1FromDepth(const float* depth_m) {
+  auto texel0 = [depth_m](std::size_t i) {
+    const float d = depth_m[i];
+    return (d > 0.0f && d < kInf) ? MinMax{d, d} : MinMax{kInf, -kInf};
+  };
+  const Level& dst = levels_[1];
+  MinMax* out = mip_.data() + dst.offset;
+  for (int y = 0; y < dst.height; ++y) {
+    const float* r0 = depth_m + static_cast<std::size_t>(2 * y) * width_;
+    const float* r1 = depth_m + static_cast<std::size_t>(std::min(2 * y + 1, height_ - 1)) * width_;
+    MinMax* o = out + static_cast<std::size_t>(y) * dst.width;
+    int x = 0;
+#if defined(__SSE2__)
+    // Four texels (8 pixels of two rows) at a time; _mm_min_ps(a, b) is a < b ? a : b, as
+    // Merge, so the values are those of the scalar tail.
+    const __m128 zero = _mm_setzero_ps(), inf = _mm_set1_ps(kInf), ninf = _mm_set1_ps(-kInf);
+    auto lo_hi = [&](__m128 d, __m128* lo, __m128* hi) {
+      const __m128 ok = _mm_and_ps(_mm_cmpgt_ps(d, zero), _mm_cmplt_ps(d, inf));
+      *lo = _mm_or_ps(_mm_and_ps(ok, d), _mm_andnot_ps(ok, inf));
+      *hi = _mm_or_ps(_mm_and_ps(ok, d), _mm_andnot_ps(ok, ninf));
+    };
+    for (; 2 * x + 8 <= width_ && x + 4 <= dst.width; x += 4) {
+      __m128 a0l, a0h, a1l, a1h, b0l, b0h, b1l, b1h;
+      lo_hi(_mm_loadu_ps(r0 + 2 * x), &a0l, &a0h);
+      lo_hi(_mm_loadu_ps(r0 + 2 * x + 4), &a1l, &a1h);
+      lo_hi(_mm_loadu_ps(r1 + 2 * x), &b0l, &b0h);
+      lo_hi(_mm_loadu_ps(r1 + 2 * x + 4), &b1l, &b1h);
+      const __m128 m0 = _mm_min_ps(a0l, b0l), m1 = _mm_min_ps(a1l, b1l);  // pixel columns 0-7
+      const __m128 n0 = _mm_max_ps(a0h, b0h), n1 = _mm_max_ps(a1h, b1h);
+      const __m128 tmin = _mm_min_ps(_mm_shuffle_ps(m0, m1, _MM_SHUFFLE(2, 0, 2, 0)),
+                                     _mm_shuffle_ps(m0, m1, _MM_SHUFFLE(3, 1, 3, 1)));
+      const __m128 tmax = _mm_max_ps(_mm_shuffle_ps(n0, n1, _MM_SHUFFLE(2, 0, 2, 0)),
+                                     _mm_shuffle_ps(n0, n1, _MM_SHUFFLE(3, 1, 3, 1)));
+      float* f = reinterpret_cast<float*>(o + x);
+      _mm_storeu_ps(f, _mm_unpacklo_ps(tmin, tmax));
+      _mm_storeu_ps(f + 4, _mm_unpackhi_ps(tmin, tmax));
+    }
+#endif
+    const std::size_t y0 = static_cast<std::size_t>(2 * y) * width_;
+    const std::size_t y1 = static_cast<std::size_t>(std::min(2 * y + 1, height_ - 1)) * width_;
+    for (; x < dst.width; ++x) {
+      const std::size_t x0 = static_cast<std::size_t>(2 * x);
+      const std::size_t x1 = static_cast<std::size_t>(std::min(2 * x + 1, width_ - 1));
+      o[x] =
+          Merge(Merge(texel0(y0 + x0), texel0(y0 + x1)), Merge(texel0(y1 + x0), texel0(y1 + x1)));
     }
   }
 }

@@ -1,5 +1,9 @@
 #include "ilot/perception/semantic_grid.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -754,25 +758,27 @@ void SemanticGrid::UpdateCells(float dt_s) {
   util::ParallelFor(kShards, params_.threads, [&](std::int64_t shard) {
     const std::size_t begin = n * static_cast<std::size_t>(shard) / kShards;
     const std::size_t end = n * static_cast<std::size_t>(shard + 1) / kShards;
-    std::size_t col = begin % n_col;
-    for (std::size_t i = begin; i < end; ++i, col = col + 1 == n_col ? 0 : col + 1) {
-      const std::uint8_t fl = flags[i];
-      if (fl & kBackgroundFlag) {
-        next[i] = L(CellLabel::kBackground);
-        continue;
+    cell::StepCells(end - begin, obs + begin, flags + begin, kBackgroundFlag, kRobotFlag, rule,
+                    occ_p + begin, know_p + begin, next + begin);
+    if (!mark_prior) return;
+    // An obstacle cell out of every person's reach is a prior obstacle, a cell that is no
+    // obstacle is not; background cells keep their flags. Branch-free, one grid layer (a run
+    // of columns) at a time.
+    for (std::size_t i = begin; i < end;) {
+      const std::size_t col = i % n_col, len = std::min(end - i, n_col - col);
+      std::uint8_t* f = flags + i;
+      const std::uint8_t* lab = next + i;
+      const std::uint8_t* r = reach + col;
+      for (std::size_t k = 0; k < len; ++k) {
+        const std::uint8_t keep = static_cast<std::uint8_t>(-((f[k] & kBackgroundFlag) != 0));
+        const std::uint8_t obstacle =
+            static_cast<std::uint8_t>(-(lab[k] == L(CellLabel::kObstacle)));
+        const std::uint8_t prior = static_cast<std::uint8_t>(obstacle & (r[k] == 0 ? 0xff : 0));
+        const std::uint8_t stepped = static_cast<std::uint8_t>(
+            (f[k] & ~(kPriorObstacleFlag & ~obstacle)) | (kPriorObstacleFlag & prior));
+        f[k] = static_cast<std::uint8_t>((keep & f[k]) | (~keep & stepped));
       }
-      cell::State st{occ_p[i], know_p[i]};
-      const std::uint8_t lab = L(cell::Step(obs[i], (fl & kRobotFlag) != 0, rule, st));
-      occ_p[i] = st.occupancy;
-      know_p[i] = st.knowledge;
-      next[i] = lab;
-      if (mark_prior) {
-        if (lab != L(CellLabel::kObstacle)) {
-          flags[i] = static_cast<std::uint8_t>(fl & ~kPriorObstacleFlag);
-        } else if (!reach[col]) {
-          flags[i] = static_cast<std::uint8_t>(fl | kPriorObstacleFlag);
-        }
-      }
+      i += len;
     }
   });
 }
@@ -811,6 +817,90 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
 }
 
 namespace cell {
+
+void StepCells(std::size_t n, const std::uint8_t* obs, const std::uint8_t* flags,
+               std::uint8_t background_bit, std::uint8_t robot_bit, const Rule& rule,
+               float* occupancy, float* knowledge, std::uint8_t* labels) {
+  std::size_t i = 0;
+#if defined(__SSE2__)
+  // Step's branches as masks, four cells a lane each. std::max(a, b) is _mm_max_ps(b, a) and
+  // std::min(a, b) is _mm_min_ps(b, a), bit for bit (signed zeros included).
+  const __m128i zero = _mm_setzero_si128();
+  auto bit = [&](__m128i v, std::uint8_t b) {  // all ones where (v & b) != 0
+    const __m128i m = _mm_set1_epi32(b);
+    return _mm_castsi128_ps(_mm_cmpeq_epi32(_mm_and_si128(v, m), m));
+  };
+  auto select = [](__m128 m, __m128 a, __m128 b) {  // m ? a : b
+    return _mm_or_ps(_mm_and_ps(m, a), _mm_andnot_ps(m, b));
+  };
+  auto lanes = [&](const std::uint8_t* p) {  // four bytes as four int32 lanes
+    std::int32_t w;
+    std::memcpy(&w, p, 4);
+    return _mm_unpacklo_epi16(_mm_unpacklo_epi8(_mm_cvtsi32_si128(w), zero), zero);
+  };
+  const __m128 one = _mm_set1_ps(1.0f), fzero = _mm_setzero_ps(), prior = _mm_set1_ps(kPrior);
+  const __m128 inc = _mm_set1_ps(rule.hit_increment), dec = _mm_set1_ps(rule.miss_decrement);
+  const __m128 loss = _mm_set1_ps(rule.loss);
+  const __m128 ploss = _mm_set1_ps(std::max(rule.loss, rule.partial_loss));
+  const __m128 k_thr = _mm_set1_ps(rule.knowledge_threshold);
+  const __m128 o_thr = _mm_set1_ps(rule.occupied_threshold);
+  const __m128 f_thr = _mm_set1_ps(rule.free_threshold);
+  const __m128 all = _mm_castsi128_ps(_mm_set1_epi32(-1));
+  const __m128i l_unknown = _mm_set1_epi32(static_cast<int>(CellLabel::kUnknown));
+  const __m128i l_free = _mm_set1_epi32(static_cast<int>(CellLabel::kFree));
+  const __m128i l_robot = _mm_set1_epi32(static_cast<int>(CellLabel::kRobot));
+  const __m128i l_bg = _mm_set1_epi32(static_cast<int>(CellLabel::kBackground));
+  const __m128i l_obst = _mm_set1_epi32(static_cast<int>(CellLabel::kObstacle));
+  auto select_i = [](__m128 m, __m128i a, __m128i b) {
+    const __m128i mi = _mm_castps_si128(m);
+    return _mm_or_si128(_mm_and_si128(mi, a), _mm_andnot_si128(mi, b));
+  };
+  for (; i + 4 <= n; i += 4) {
+    const __m128i o = lanes(obs + i), fl = lanes(flags + i);
+    const __m128 occ = _mm_loadu_ps(occupancy + i), know = _mm_loadu_ps(knowledge + i);
+    const __m128 hit = bit(o, kHit), strong = bit(o, kStrongHit), miss = bit(o, kMiss);
+    const __m128 partial = bit(o, kPartial), weak = bit(o, kWeakMiss), lidar = bit(o, kLidarMiss);
+    const __m128 occupied = _mm_cmpge_ps(occ, o_thr);
+    const __m128 clear =
+        _mm_or_ps(_mm_or_ps(miss, weak), _mm_andnot_ps(_mm_and_ps(occupied, partial), lidar));
+    const __m128 c1 = _mm_and_ps(_mm_andnot_ps(strong, hit), miss);  // weak hit, seen through
+    const __m128 c2 = _mm_andnot_ps(c1, hit);                        // hit
+    const __m128 not_hit = _mm_xor_ps(hit, all);
+    const __m128 c3 = _mm_and_ps(_mm_and_ps(not_hit, clear),
+                                 _mm_andnot_ps(occupied, partial));   // partly hidden, not occupied
+    const __m128 c4 = _mm_andnot_ps(c3, _mm_and_ps(not_hit, clear));  // cleared
+    const __m128 seen = _mm_or_ps(hit, clear);
+    __m128 n_occ = select(_mm_or_ps(c1, c3), _mm_max_ps(prior, occ), occ);
+    n_occ = select(c2, _mm_min_ps(_mm_add_ps(occ, inc), one), n_occ);
+    n_occ = select(c4, _mm_max_ps(_mm_sub_ps(occ, dec), fzero), n_occ);
+    __m128 n_know =
+        select(seen, one, _mm_max_ps(_mm_sub_ps(know, select(partial, ploss, loss)), fzero));
+    const __m128 robot = bit(fl, robot_bit), bg = bit(fl, background_bit);
+    n_occ = select(robot, prior, n_occ);
+    n_know = select(robot, one, n_know);
+    __m128i lab = select_i(_mm_cmple_ps(n_occ, f_thr), l_free, l_unknown);
+    lab = select_i(_mm_cmpge_ps(n_occ, o_thr), l_obst, lab);
+    lab = select_i(_mm_cmplt_ps(n_know, k_thr), l_unknown, lab);
+    lab = select_i(robot, l_robot, lab);
+    lab = select_i(bg, l_bg, lab);
+    _mm_storeu_ps(occupancy + i, select(bg, occ, n_occ));
+    _mm_storeu_ps(knowledge + i, select(bg, know, n_know));
+    const std::int32_t packed =
+        _mm_cvtsi128_si32(_mm_packus_epi16(_mm_packs_epi32(lab, zero), zero));
+    std::memcpy(labels + i, &packed, 4);
+  }
+#endif
+  for (; i < n; ++i) {
+    if (flags[i] & background_bit) {
+      labels[i] = static_cast<std::uint8_t>(CellLabel::kBackground);
+      continue;
+    }
+    State st{occupancy[i], knowledge[i]};
+    labels[i] = static_cast<std::uint8_t>(Step(obs[i], (flags[i] & robot_bit) != 0, rule, st));
+    occupancy[i] = st.occupancy;
+    knowledge[i] = st.knowledge;
+  }
+}
 
 void AppendChanges(std::span<const std::uint8_t> before, std::span<const std::uint8_t> after,
                    std::vector<CellChange>* out) {

@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <random>
@@ -112,6 +113,36 @@ struct Rig {
   CellLabel At3(double x, double y, double z) const { return grid->label(*spec.CellOf({x, y, z})); }
 };
 
+TEST(CellStep, StepCellsEqualsStepBitForBit) {
+  // Every observation byte, robot and background flags, states on and around the thresholds.
+  const cell::Rule rule{.loss = 0.07f};
+  std::mt19937 rng(13);
+  const float levels[] = {0.0f, 0.1f, 0.3f, 0.4f, 0.5f, 0.6f, 0.8f, 1.0f};
+  const std::size_t n = 64 * 4 * 8 * 8 + 3;  // a tail that is not a multiple of four
+  std::vector<std::uint8_t> obs(n), flags(n), labels(n);
+  std::vector<float> occ(n), know(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    obs[i] = static_cast<std::uint8_t>(i % 64);
+    flags[i] = static_cast<std::uint8_t>((i / 64) % 4);  // bit 0 background, bit 1 robot
+    occ[i] = levels[(i / 256) % 8] + (rng() % 3 == 0 ? 0.05f : 0.0f);
+    know[i] = levels[(i / 2048 + i) % 8];
+  }
+  std::vector<float> occ_ref = occ, know_ref = know;
+  cell::StepCells(n, obs.data(), flags.data(), 1, 2, rule, occ.data(), know.data(), labels.data());
+  for (std::size_t i = 0; i < n; ++i) {
+    CellLabel want = CellLabel::kBackground;
+    if (!(flags[i] & 1)) {
+      cell::State st{occ_ref[i], know_ref[i]};
+      want = cell::Step(obs[i], (flags[i] & 2) != 0, rule, st);
+      occ_ref[i] = st.occupancy;
+      know_ref[i] = st.knowledge;
+    }
+    ASSERT_EQ(static_cast<CellLabel>(labels[i]), want) << i;
+    ASSERT_EQ(std::memcmp(&occ[i], &occ_ref[i], sizeof(float)), 0) << i;
+    ASSERT_EQ(std::memcmp(&know[i], &know_ref[i], sizeof(float)), 0) << i;
+  }
+}
+
 TEST(MinMaxPyramid, WindowCoversFootprintAndIsExact) {
   const int w = 97, h = 61;
   std::vector<float> depth(w * h);
@@ -142,6 +173,34 @@ TEST(MinMaxPyramid, WindowCoversFootprintAndIsExact) {
     const MinMax mm = dut.window(ref.level, ref.x0, ref.y0);
     ASSERT_EQ(mm.min_m, mn);
     ASSERT_EQ(mm.max_m, mx);
+  }
+}
+
+TEST(MinMaxPyramid, TexelsFromDepthEqualTexelsFromLevelZero) {
+  // The vectorised level-1 pass (level 0 not kept) against the scalar one, odd sizes, holes,
+  // infinities and NaNs.
+  for (const auto& [w, h] : {std::pair{97, 61}, std::pair{640, 480}, std::pair{9, 3}}) {
+    std::vector<float> depth(static_cast<std::size_t>(w) * h);
+    std::mt19937 rng(w);
+    std::uniform_real_distribution<float> d(0.3f, 6.0f);
+    for (float& z : depth) {
+      const unsigned r = rng() % 40;
+      z = r == 0 ? 0.0f : r == 1 ? INFINITY : r == 2 ? NAN : r == 3 ? -1.0f : d(rng);
+    }
+    MinMaxPyramid all(w, h), sparse(w, h);
+    all.Build(depth.data());
+    sparse.Build(depth.data(), 1u << 2);
+    for (std::size_t l = 1; l < all.levels().size(); ++l) {
+      const MinMaxPyramid::Level& lv = all.levels()[l];
+      for (int y = 0; y < lv.height; ++y) {
+        for (int x = 0; x < lv.width; ++x) {
+          const MinMax a = all.texel(static_cast<int>(l), x, y);
+          const MinMax b = sparse.texel(static_cast<int>(l), x, y);
+          ASSERT_EQ(a.min_m, b.min_m) << w << " level " << l << " " << x << "," << y;
+          ASSERT_EQ(a.max_m, b.max_m) << w << " level " << l << " " << x << "," << y;
+        }
+      }
+    }
   }
 }
 

@@ -91,6 +91,13 @@ inline CellLabel Step(std::uint8_t obs, bool robot, const Rule& rule, State& s) 
   return label;
 }
 
+/// Step over cells [0, n) at once (four at a time where SSE2 is there; the same values as
+/// Step): cell i with `flags[i] & background_bit` gets label background and keeps its state;
+/// else its state is stepped with robot = `flags[i] & robot_bit` and its label written.
+void StepCells(std::size_t n, const std::uint8_t* obs, const std::uint8_t* flags,
+               std::uint8_t background_bit, std::uint8_t robot_bit, const Rule& rule,
+               float* occupancy, float* knowledge, std::uint8_t* labels);
+
 /// Appends to `out` the cells whose label differs between `before` and `after` (same size), in
 /// cell order, with their new label.
 void AppendChanges(std::span<const std::uint8_t> before, std::span<const std::uint8_t> after,

@@ -17,6 +17,7 @@ struct MinMax {
   float min_m;
   float max_m;
 };
+static_assert(sizeof(MinMax) == 2 * sizeof(float), "MinMax arrays are read as float pairs");
 
 class MinMaxPyramid {
  public:
@@ -81,6 +82,7 @@ class MinMaxPyramid {
   const std::vector<Level>& levels() const { return levels_; }
 
  private:
+  void Level1FromDepth(const float* depth_m);
   void BuildCover(int cover_levels);
   bool ScanInRange(const float* depth_m, int u_lo, int u_hi, int v_lo, int v_hi, float lo_m,
                    float hi_m) const;
