@@ -1,5 +1,11 @@
 if(TARGET ilot_scenario)
-  add_executable(perception main.cc perception_service.cc frame_convert.cc)
+  # The adapter is a library so that its unit test links the same code as the service.
+  add_library(perception_service STATIC perception_service.cc frame_convert.cc)
+  ilot_warnings(perception_service)
+  target_include_directories(perception_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(perception_service PUBLIC ilot::proto ilot::rpc_server ilot::rpc_client ilot::sensors ilot::scenario)
+  add_executable(perception main.cc)
   ilot_warnings(perception)
-  target_link_libraries(perception PRIVATE ilot::proto ilot::rpc_server ilot::rpc_client ilot::sensors ilot::scenario)
+  target_link_libraries(perception PRIVATE perception_service)
+  ilot_test(NAME perception_service_test SOURCES test/perception_service_test.cc DEPS perception_service)
 endif()

@@ -155,6 +155,13 @@ Checked<sensors::JointState> JointStateFromProto(const v1::JointState& msg,
     if (!std::isfinite(js.q[i])) {
       return Rejection{"non_finite", absl::StrCat("joint state: joint ", i, " is ", js.q[i])};
     }
+    const robot::Joint& j = sc.robot.joints()[i];
+    const double margin = kJointLimitMargin * (j.max - j.min) + 1e-9;
+    if (js.q[i] < j.min - margin || js.q[i] > j.max + margin) {
+      return Rejection{"out_of_range",
+                       absl::StrCat("joint state: joint ", j.name, " = ", js.q[i],
+                                    " is outside its limits [", j.min, ", ", j.max, "]")};
+    }
   }
   return js;
 }

@@ -20,7 +20,8 @@
 namespace ilot::perceptionsvc {
 
 /// Why an input was refused: `reason` is the metric label (unknown_sensor, wrong_kind,
-/// wrong_size, non_finite, no_timestamp, empty), `message` the logged detail.
+/// wrong_size, non_finite, out_of_range, no_timestamp, empty; the service adds clock_skew,
+/// out_of_order, late, fuse_failed), `message` the logged detail.
 struct Rejection {
   std::string reason;
   std::string message;
@@ -37,7 +38,12 @@ int FindSensor(const scenario::Scenario& sc, const std::string& name);
 Checked<sensors::SensorFrame> FrameFromProto(const v1::SensorFrame& msg,
                                              const scenario::Scenario& sc);
 
-/// A wire joint state, validated: one finite value per robot joint, a positive timestamp.
+/// How far past its limits a joint reading may be (a fraction of the joint's range): encoders
+/// overshoot a little; a value beyond is a fault (out_of_range).
+inline constexpr double kJointLimitMargin = 0.05;
+
+/// A wire joint state, validated: one finite value per robot joint within its limits (plus
+/// kJointLimitMargin of the range), a positive timestamp.
 Checked<sensors::JointState> JointStateFromProto(const v1::JointState& msg,
                                                  const scenario::Scenario& sc);
 

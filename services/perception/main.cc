@@ -5,8 +5,10 @@
 // subscribe to that ilot-sim's Sensors stream itself (as its own identity, over the same
 // transport security as its server) and ingest it like an Ingest stream, reconnecting with a
 // backoff while the simulator is down or restarts; Ingest stays open beside it.
+// --max-clock-skew-s S (default 2, at most 3600): inputs whose source time is more than S
+// seconds ahead of or behind this machine's clock are refused (reason clock_skew).
 //   perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--sim ADDR]
-//              [--listen 127.0.0.1:50065] [--metrics-listen ADDR]
+//              [--max-clock-skew-s 2] [--listen 127.0.0.1:50065] [--metrics-listen ADDR]
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
 #include "ilot/scenario/perception_rig.h"
@@ -19,7 +21,7 @@ int main(int argc, char** argv) {
   if (!path) {
     std::fprintf(stderr,
                  "usage: perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--sim ADDR] "
-                 "[--listen ADDR] [--metrics-listen ADDR]\n");
+                 "[--max-clock-skew-s S] [--listen ADDR] [--metrics-listen ADDR]\n");
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -33,6 +35,14 @@ int main(int argc, char** argv) {
     if (!g.ok()) return ilot::cli::UsageError("perception", g.status());
     scenario->grid = *g;
   }
+  const absl::StatusOr<double> skew = ilot::cli::FlagDouble(args, "--max-clock-skew-s", 2.0);
+  if (!skew.ok()) return ilot::cli::UsageError("perception", skew.status());
+  if (!(*skew > 0 && *skew <= 3600)) {
+    return ilot::cli::UsageError(
+        "perception", absl::InvalidArgumentError("--max-clock-skew-s: must be in (0, 3600]"));
+  }
+  ilot::perceptionsvc::PerceptionOptions perception_options;
+  perception_options.max_clock_skew_ns = static_cast<std::int64_t>(*skew * 1e9);
   auto rig = ilot::scenario::PerceptionRig::Create(*scenario);
   if (!rig.ok()) return fail(rig.status());
   const std::optional<std::string> sim = ilot::cli::Flag(args, "--sim");
@@ -44,7 +54,8 @@ int main(int argc, char** argv) {
   if (!options.status.ok()) return fail(options.status);
   auto registry = std::make_shared<prometheus::Registry>();
   ilot::perceptionsvc::PerceptionServiceImpl service(*std::move(scenario), *std::move(rig),
-                                                     *registry);
+                                                     *registry, ilot::util::RealClock::Instance(),
+                                                     perception_options);
   auto server = ilot::rpc::Server::Start(options, {&service}, registry);
   if (!server.ok()) return fail(server.status());
   if (sim) service.FollowSensors(ilot::rpc::MakeChannel(*sim, *options.credentials), *sim);

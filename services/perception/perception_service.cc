@@ -23,8 +23,9 @@ v1::WorkspaceGrid GridProto(const grid::WorkspaceGrid& g) {
 PerceptionServiceImpl::PerceptionServiceImpl(scenario::Scenario scenario,
                                              std::unique_ptr<scenario::PerceptionRig> rig,
                                              prometheus::Registry& registry,
-                                             const util::Clock& clock)
+                                             const util::Clock& clock, PerceptionOptions options)
     : clock_(clock),
+      options_(options),
       scenario_(std::move(scenario)),
       rig_(std::move(rig)),
       grid_proto_(GridProto(rig_->grid().spec())),
@@ -50,8 +51,9 @@ PerceptionServiceImpl::PerceptionServiceImpl(scenario::Scenario scenario,
               .Register(registry)
               .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 5, 10, 20, 50, 100, 200})) {
   // Make every reason visible at 0 from the start, so dashboards and alerts see the series.
-  for (const char* r : {"unknown_sensor", "wrong_kind", "wrong_size", "non_finite", "no_timestamp",
-                        "empty", "out_of_order", "late", "fuse_failed"}) {
+  for (const char* r :
+       {"unknown_sensor", "wrong_kind", "wrong_size", "non_finite", "out_of_range", "no_timestamp",
+        "empty", "clock_skew", "out_of_order", "late", "fuse_failed"}) {
     rejected_family_.Add({{"reason", r}});
   }
 }
@@ -70,6 +72,22 @@ void PerceptionServiceImpl::Reject(const Rejection& r, v1::IngestSummary* summar
   }
 }
 
+std::optional<Rejection> PerceptionServiceImpl::CheckSkew(std::int64_t stamp_ns,
+                                                          const std::string& what) const {
+  const std::int64_t now = clock_.UnixNs();
+  // In int64 without overflow: stamp_ns > 0 (validated) and now > 0.
+  const std::int64_t ahead = stamp_ns >= now ? stamp_ns - now : 0;
+  const std::int64_t behind = stamp_ns < now ? now - stamp_ns : 0;
+  if (ahead <= options_.max_clock_skew_ns && behind <= options_.max_clock_skew_ns) {
+    return std::nullopt;
+  }
+  return Rejection{
+      "clock_skew",
+      absl::StrCat(what, ": source time ", stamp_ns, " is ", ahead > 0 ? ahead : behind, " ns ",
+                   ahead > 0 ? "ahead of" : "behind", " this clock (", now, "); the window is +-",
+                   options_.max_clock_skew_ns, " ns (--max-clock-skew-s)")};
+}
+
 void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary* summary) {
   if (in.has_frame()) {
     Checked<sensors::SensorFrame> c = FrameFromProto(in.frame(), scenario_);
@@ -77,6 +95,9 @@ void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary*
     sensors::SensorFrame& f = std::get<sensors::SensorFrame>(c);
     const auto i = static_cast<std::size_t>(f.sensor);
     const std::string& name = scenario_.sensors[i].name;
+    if (auto r = CheckSkew(f.stamp_ns, absl::StrCat("sensor '", name, "'"))) {
+      return Reject(*r, summary);
+    }
     if (f.stamp_ns <= sensor_last_ns_[i]) {
       return Reject(
           {"out_of_order", absl::StrCat("sensor '", name, "': source time ", f.stamp_ns,
@@ -101,6 +122,7 @@ void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary*
     Checked<sensors::JointState> c = JointStateFromProto(in.joint_state(), scenario_);
     if (const Rejection* r = std::get_if<Rejection>(&c)) return Reject(*r, summary);
     sensors::JointState& js = std::get<sensors::JointState>(c);
+    if (auto r = CheckSkew(js.stamp_ns, "joint state")) return Reject(*r, summary);
     if (js.stamp_ns <= joints_last_ns_) {
       return Reject(
           {"out_of_order", absl::StrCat("joint state: source time ", js.stamp_ns,

@@ -2,6 +2,12 @@
 // PerceptionRig (the semantic grid) -> GridDelta / PeopleUpdate to every subscriber.
 // Validation and bookkeeping only; the grid does the perception.
 //
+// Source times are bounded by this machine's clock (the injected one): an input stamped more
+// than `max_clock_skew_ns` ahead of it or behind it is refused (clock_skew) before any ordering
+// check, so that one frame stamped in the far future cannot move the horizon past every later
+// input (a refused input never moves it). Sources and perception must share a clock (NTP) to
+// within the window; ilot-sim must run at --realtime-factor 1.
+//
 // Ordering. Every accepted input advances the horizon (its source time). An input older than
 // its own sensor's last accepted one is out_of_order; one older than the horizon (another
 // sensor or a joint state came later) is late: the grid cannot fuse into the past. Inputs
@@ -36,13 +42,20 @@
 
 namespace ilot::perceptionsvc {
 
+struct PerceptionOptions {
+  /// Largest difference allowed between an input's source time and the clock's unix time, ns
+  /// (either way). perception --max-clock-skew-s sets it.
+  std::int64_t max_clock_skew_ns = 2'000'000'000;
+};
+
 class PerceptionServiceImpl final : public v1::PerceptionService::Service {
  public:
-  /// `rig` must be built for `scenario`. `clock` stamps publish times and times the fusion; not
-  /// owned, it must outlive this.
+  /// `rig` must be built for `scenario`. `clock` stamps publish times, bounds source times and
+  /// times the fusion; not owned, it must outlive this. @pre options.max_clock_skew_ns > 0.
   PerceptionServiceImpl(scenario::Scenario scenario, std::unique_ptr<scenario::PerceptionRig> rig,
                         prometheus::Registry& registry,
-                        const util::Clock& clock = util::RealClock::Instance());
+                        const util::Clock& clock = util::RealClock::Instance(),
+                        PerceptionOptions options = {});
 
   grpc::Status Ingest(grpc::ServerContext* ctx, grpc::ServerReader<v1::SensorInput>* reader,
                       v1::IngestSummary* summary) override;
@@ -72,6 +85,8 @@ class PerceptionServiceImpl final : public v1::PerceptionService::Service {
   // All below with mu_ held.
   void Accept(const v1::SensorInput& in, v1::IngestSummary* summary);
   void Reject(const Rejection& r, v1::IngestSummary* summary);
+  /// A clock_skew rejection when `stamp_ns` is outside the skew window around the clock's now.
+  std::optional<Rejection> CheckSkew(std::int64_t stamp_ns, const std::string& what) const;
   /// Makes room for an input stamped `stamp_ns`: fuses the pending bundle if it is older.
   void FlushBefore(std::int64_t stamp_ns, v1::IngestSummary* summary);
   void Flush(v1::IngestSummary* summary);
@@ -80,6 +95,7 @@ class PerceptionServiceImpl final : public v1::PerceptionService::Service {
   v1::PeopleUpdate PeopleNow() const;
 
   const util::Clock& clock_;
+  const PerceptionOptions options_;
   std::mutex mu_;
   std::condition_variable cv_;
   scenario::Scenario scenario_;
