@@ -1,5 +1,9 @@
 // planning: replans on every C-space update from the cspace service and streams trajectories.
-//   planning --robot FILE --cspace ADDR [--delta 2] [--kh 1.5] [--listen 127.0.0.1:50063]
+//   planning --robot FILE --cspace ADDR [--lut-hash HEX] [--delta 2] [--kh 1.5]
+//            [--listen 127.0.0.1:50063]
+// The cspace service must serve a LUT of this robot with its C-space dims (and, with --lut-hash,
+// that very LUT); otherwise planning does not use it and its health is NOT_SERVING, the reason
+// in GetStatus (cspace_error).
 #include "ilot/rpc/server.h"
 #include "planning_service.h"
 
@@ -11,7 +15,8 @@ int main(int argc, char** argv) {
   if (!robot_path || !cspace) {
     std::fprintf(
         stderr,
-        "usage: planning --robot FILE --cspace ADDR [--delta CELLS] [--kh K] [--listen ADDR]\n"
+        "usage: planning --robot FILE --cspace ADDR [--lut-hash HEX] [--delta CELLS] [--kh K]\n"
+        "                [--listen ADDR]\n"
         "                %s\n",
         ilot::rpc::Security::Usage());
     return 2;
@@ -24,6 +29,13 @@ int main(int argc, char** argv) {
   if (!delta.ok()) return ilot::cli::UsageError("planning", delta.status());
   const absl::StatusOr<double> k_h = ilot::cli::FlagDouble(args, "--kh", 1.5);
   if (!k_h.ok()) return ilot::cli::UsageError("planning", k_h.status());
+  const std::string lut_hash = ilot::cli::FlagOr(args, "--lut-hash", "");
+  if (!lut_hash.empty() &&
+      (lut_hash.size() != 64 ||
+       lut_hash.find_first_not_of("0123456789abcdefABCDEF") != std::string::npos)) {
+    return ilot::cli::UsageError("planning",
+                                 absl::InvalidArgumentError("--lut-hash: expects 64 hex digits"));
+  }
   auto robot = ilot::robot::RobotModel::Load(*robot_path);
   if (!robot.ok()) return fail(robot.status());
   ilot::replan::ReplanOptions options;
@@ -35,9 +47,11 @@ int main(int argc, char** argv) {
   if (!options_rpc.status.ok()) return fail(options_rpc.status);
   auto registry = std::make_shared<prometheus::Registry>();
   ilot::planningsvc::PlanningServiceImpl service(*std::move(robot), *std::move(replanner), *cspace,
-                                                 options_rpc.credentials, *registry);
+                                                 options_rpc.credentials, *registry,
+                                                 ilot::util::RealClock::Instance(), lut_hash);
   auto server = ilot::rpc::Server::Start(options_rpc, {&service}, registry);
   if (!server.ok()) return fail(server.status());
+  service.SetHealthListener([s = server->get()](bool serving) { s->SetServing(serving); });
   ilot::rpc::WaitForTerminationSignal();
   service.Close();
   (*server)->Shutdown();

@@ -1,10 +1,15 @@
 #include "planning_service.h"
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
+#include <cmath>
 #include <numeric>
 #include <utility>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "ilot/cspace/cspace_runs.h"
 #include "ilot/robot/inverse_kinematics.h"
 #include "ilot/rpc/client.h"
@@ -51,9 +56,11 @@ v1::PlanStatus ToProto(planning::PlanStatus status) {
 PlanningServiceImpl::PlanningServiceImpl(robot::RobotModel robot, replan::Replanner replanner,
                                          std::string cspace_address,
                                          std::shared_ptr<const rpc::Credentials> credentials,
-                                         prometheus::Registry& registry, const util::Clock& clock)
+                                         prometheus::Registry& registry, const util::Clock& clock,
+                                         std::string expected_lut_hash)
     : robot_(std::move(robot)),
       cspace_address_(std::move(cspace_address)),
+      expected_lut_hash_(std::move(expected_lut_hash)),
       credentials_(std::move(credentials)),
       clock_(clock),
       replanner_(std::move(replanner)),
@@ -121,25 +128,110 @@ void PlanningServiceImpl::RequestReplanLocked() {
   work_cv_.notify_one();
 }
 
+std::string PlanningServiceImpl::CheckCSpaceInfo(const robot::RobotModel& robot,
+                                                 const v1::CSpaceInfo& info,
+                                                 const std::string& expected_lut_hash) {
+  if (info.robot() != robot.name()) {
+    return absl::StrCat("the cspace service's LUT is for robot '", info.robot(),
+                        "', planning plans for '", robot.name(), "'");
+  }
+  const std::vector<int> dims = robot.CSpaceDims();
+  const std::vector<uint32_t> theirs(info.dims().begin(), info.dims().end());
+  bool same = theirs.size() == dims.size();
+  for (size_t a = 0; same && a < dims.size(); ++a)
+    same = theirs[a] == static_cast<uint32_t>(dims[a]);
+  if (!same) {
+    return absl::StrCat("the cspace service's C-space dims [", absl::StrJoin(theirs, ","),
+                        "] differ from the robot's [", absl::StrJoin(dims, ","), "]");
+  }
+  const std::string& hash = info.lut_content_hash();
+  const bool hex = hash.size() == 64 && std::all_of(hash.begin(), hash.end(), [](char c) {
+                     return std::isxdigit(static_cast<unsigned char>(c)) != 0;
+                   });
+  if (!hex) {
+    return absl::StrCat("the cspace service's LUT content hash '", hash, "' is not 64 hex digits");
+  }
+  if (!expected_lut_hash.empty() && !absl::EqualsIgnoreCase(hash, expected_lut_hash)) {
+    return absl::StrCat("the cspace service serves LUT ", hash, ", planning expects ",
+                        expected_lut_hash, " (--lut-hash)");
+  }
+  return "";
+}
+
+void PlanningServiceImpl::SetHealthListener(std::function<void(bool serving)> listener) {
+  std::lock_guard<std::mutex> lock(mu_);
+  health_listener_ = std::move(listener);
+  if (health_listener_) health_listener_(cspace_error_.empty());
+}
+
+void PlanningServiceImpl::SetCSpaceErrorLocked(const std::string& error) {
+  if (error == cspace_error_) return;
+  cspace_error_ = error;
+  if (error.empty()) {
+    rpc::Log("planning", "INFO", "the cspace service at " + cspace_address_ + " is usable again");
+  } else {
+    rpc::Log("planning", "ERROR",
+             "not using the cspace service at " + cspace_address_ + ": " + error +
+                 " (health NOT_SERVING)");
+  }
+  if (health_listener_) health_listener_(error.empty());
+}
+
+grpc::ClientContext* PlanningServiceImpl::NewCSpaceContext() {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (closed_.load()) return nullptr;
+  sub_ctx_ = std::make_unique<grpc::ClientContext>();
+  return sub_ctx_.get();
+}
+
 void PlanningServiceImpl::SubscribeLoop() {
   auto stub = v1::CSpaceService::NewStub(rpc::MakeChannel(cspace_address_, *credentials_));
   const size_t cells = static_cast<size_t>(robot_.CSpaceCells());
+  const std::vector<int> dims = robot_.CSpaceDims();
   std::vector<uint8_t> obstacle(cells), human(cells);
+  auto wait = [&](std::chrono::milliseconds d) {
+    std::unique_lock<std::mutex> lock(mu_);
+    cv_.wait_for(lock, d, [&] { return closed_.load(); });
+  };
   while (!closed_.load()) {
+    // Is the cspace service there one planning may use?
+    grpc::ClientContext* info_ctx = NewCSpaceContext();
+    if (info_ctx == nullptr) break;
+    rpc::SetDeadline(*info_ctx, std::chrono::seconds(5));
+    info_ctx->set_wait_for_ready(false);
+    v1::CSpaceInfo info;
+    const grpc::Status info_st = stub->GetInfo(info_ctx, {}, &info);
+    if (closed_.load()) break;
+    if (!info_st.ok()) {
+      rpc::Log("planning", "WARN",
+               "cspace GetInfo failed (" + info_st.error_message() + "): retrying");
+      wait(std::chrono::milliseconds(500));
+      continue;
+    }
+    const std::string error = CheckCSpaceInfo(robot_, info, expected_lut_hash_);
     {
       std::lock_guard<std::mutex> lock(mu_);
-      sub_ctx_ = std::make_unique<grpc::ClientContext>();
+      SetCSpaceErrorLocked(error);
     }
-    auto reader = stub->Subscribe(sub_ctx_.get(), {});
+    if (!error.empty()) {
+      wait(std::chrono::milliseconds(2000));
+      continue;
+    }
+    grpc::ClientContext* ctx = NewCSpaceContext();
+    if (ctx == nullptr) break;
+    auto reader = stub->Subscribe(ctx, {});
     v1::CSpaceUpdate u;
     while (reader->Read(&u)) {
-      connected_.store(true);
-      if (static_cast<size_t>(std::accumulate(u.dims().begin(), u.dims().end(), uint64_t{1},
-                                              std::multiplies<>())) != cells) {
-        rpc::Log("planning", "ERROR",
-                 "C-space dims of the cspace service differ from the robot's: ignoring update");
-        continue;
+      bool same = u.dims_size() == static_cast<int>(dims.size());
+      for (int a = 0; same && a < u.dims_size(); ++a)
+        same = u.dims(a) == static_cast<uint32_t>(dims[static_cast<size_t>(a)]);
+      if (!same) {  // the service changed under us: stop and check it again
+        std::lock_guard<std::mutex> lock(mu_);
+        SetCSpaceErrorLocked("a C-space update's dims differ from the robot's C-space dims");
+        ctx->TryCancel();
+        break;
       }
+      connected_.store(true);
       obstacle.resize(cells);
       human.resize(cells);
       if (auto st = DecodeUpdate(u, obstacle, human); !st.ok()) {
@@ -156,8 +248,7 @@ void PlanningServiceImpl::SubscribeLoop() {
     const auto st = reader->Finish();
     if (closed_.load()) break;
     rpc::Log("planning", "WARN", "C-space stream ended (" + st.error_message() + "): reconnecting");
-    std::unique_lock<std::mutex> lock(mu_);
-    cv_.wait_for(lock, std::chrono::milliseconds(500), [&] { return closed_.load(); });
+    wait(std::chrono::milliseconds(500));
   }
 }
 
@@ -256,6 +347,14 @@ grpc::Status PlanningServiceImpl::SetGoal(grpc::ServerContext*, const v1::SetGoa
     }
   } else if (req->has_position_m()) {
     const auto& p = req->position_m();
+    const double xyz[3] = {p.x(), p.y(), p.z()};
+    for (int a = 0; a < 3; ++a) {
+      if (!std::isfinite(xyz[a]) || std::abs(xyz[a]) > kMaxGoalDistanceM) {
+        return {grpc::StatusCode::INVALID_ARGUMENT,
+                absl::StrCat("goal position_m.", std::string(1, static_cast<char>('x' + a)), " = ",
+                             xyz[a], " is not a finite value within +-", kMaxGoalDistanceM, " m")};
+      }
+    }
     std::vector<double> seed;
     {
       std::lock_guard<std::mutex> lock(mu_);
@@ -284,9 +383,19 @@ grpc::Status PlanningServiceImpl::SetRobotState(grpc::ServerContext*, const v1::
   }
   Eigen::VectorXd q(n);
   for (int i = 0; i < n; ++i) {
-    if (!std::isfinite(req->positions(i)))
-      return {grpc::StatusCode::INVALID_ARGUMENT, "state has a non-finite value"};
-    q[i] = req->positions(i);
+    const double v = req->positions(i);
+    const auto& j = robot_.joints()[static_cast<size_t>(i)];
+    if (!std::isfinite(v)) {
+      return {grpc::StatusCode::INVALID_ARGUMENT,
+              absl::StrCat("state joint ", j.name, " is not finite (", v, ")")};
+    }
+    const double margin = kStateLimitMargin * (j.max - j.min) + 1e-9;
+    if (v < j.min - margin || v > j.max + margin) {
+      return {grpc::StatusCode::INVALID_ARGUMENT,
+              absl::StrCat("state joint ", j.name, " = ", v, " is outside its limits [", j.min,
+                           ", ", j.max, "]")};
+    }
+    q[i] = v;
   }
   std::lock_guard<std::mutex> lock(mu_);
   const bool first = !state_;
@@ -311,6 +420,7 @@ grpc::Status PlanningServiceImpl::GetStatus(grpc::ServerContext*,
   resp->set_has_state(state_.has_value());
   resp->set_cspace_connected(connected_.load());
   resp->set_last_status(last_status_);
+  resp->set_cspace_error(cspace_error_);
   return grpc::Status::OK;
 }
 

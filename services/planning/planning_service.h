@@ -9,6 +9,13 @@
 // bumps work_seq_; a running replan whose inputs are older stops (planning::StopCondition,
 // PlanStatus::kStopped, not published, counted in ilot_planning_outcomes_total) and the replan
 // thread starts over on the newest inputs.
+//
+// The cspace service is checked at every connection (GetInfo) before its stream is used: its
+// robot must be planning's robot (by name), its C-space dims planning's C-space dims (per axis),
+// and its LUT content hash well formed (64 hex digits) and, when `expected_lut_hash` is given,
+// equal to it. A cspace service that differs is not used: GetStatus gives the reason
+// (cspace_error), the health listener is told NOT_SERVING, and the check is repeated every 2 s
+// (the cspace service may be restarted with the right LUT), SERVING again once it passes.
 #pragma once
 #include <prometheus/counter.h>
 #include <prometheus/histogram.h>
@@ -30,17 +37,25 @@
 
 namespace ilot::planningsvc {
 
+/// How far past its limits a measured joint (SetRobotState) may be, as a fraction of the
+/// joint's range (encoders overshoot a little; beyond is a fault: INVALID_ARGUMENT).
+inline constexpr double kStateLimitMargin = 0.05;
+/// Largest |x|, |y|, |z| of a Cartesian goal (m); beyond, or not finite: INVALID_ARGUMENT.
+inline constexpr double kMaxGoalDistanceM = 100;
+
 /// The wire form of a replan outcome (one value per planning::PlanStatus, never UNSPECIFIED).
 v1::PlanStatus ToProto(planning::PlanStatus status);
 
 class PlanningServiceImpl final : public v1::PlanningService::Service {
  public:
-  /// `credentials` open the channel to the cspace service at `cspace_address`.
+  /// `credentials` open the channel to the cspace service at `cspace_address`;
+  /// `expected_lut_hash` (hex, optional: "") is the LUT content hash that service must serve.
   PlanningServiceImpl(robot::RobotModel robot, replan::Replanner replanner,
                       std::string cspace_address,
                       std::shared_ptr<const rpc::Credentials> credentials,
                       prometheus::Registry& registry,
-                      const util::Clock& clock = util::RealClock::Instance());
+                      const util::Clock& clock = util::RealClock::Instance(),
+                      std::string expected_lut_hash = "");
   ~PlanningServiceImpl() override;  ///< stops the C-space subscription and the replan thread
 
   grpc::Status SetGoal(grpc::ServerContext* ctx, const v1::SetGoalRequest* req,
@@ -53,6 +68,15 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
                          v1::PlanningStatus* resp) override;
   void Close();
 
+  /// Calls `listener(serving)` now and whenever the verdict on the cspace service changes
+  /// (false: it serves another robot, C-space or LUT). Called with the service's lock held: the
+  /// listener must not call back into this service (rpc::Server::SetServing is fine).
+  void SetHealthListener(std::function<void(bool serving)> listener);
+
+  /// Why the cspace service's info makes it unusable for `robot` ("" when it is usable).
+  static std::string CheckCSpaceInfo(const robot::RobotModel& robot, const v1::CSpaceInfo& info,
+                                     const std::string& expected_lut_hash);
+
   /// Test hook: called on the replan thread, without mu_, just before each replan starts.
   void SetBeforeReplanHookForTest(std::function<void()> hook);
   /// Feeds a C-space state as the subscription thread does (tests without a cspace service).
@@ -61,6 +85,12 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
 
  private:
   void SubscribeLoop();
+  /// Records the verdict on the cspace service ("" = usable), logs and tells the listener when
+  /// it changes; mu_ held.
+  void SetCSpaceErrorLocked(const std::string& error);
+  /// A fresh context for the next call to the cspace service (Close cancels it), or nullptr
+  /// once closed.
+  grpc::ClientContext* NewCSpaceContext();
   /// The replan thread: waits for work, takes the inputs under mu_, updates the maps and
   /// replans without mu_, publishes.
   void ReplanLoop();
@@ -72,6 +102,7 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
 
   robot::RobotModel robot_;
   std::string cspace_address_;
+  const std::string expected_lut_hash_;
   std::shared_ptr<const rpc::Credentials> credentials_;
   const util::Clock& clock_;
   std::mutex mu_;
@@ -86,6 +117,8 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
   uint64_t pending_cspace_seq_ = 0;
   uint64_t cspace_updates_ = 0, seq_ = 0;
   v1::PlanStatus last_status_ = v1::PLAN_STATUS_UNSPECIFIED;
+  std::string cspace_error_;  ///< why the cspace service is not used ("" when it is)
+  std::function<void(bool)> health_listener_;
   std::function<void()> before_replan_hook_;
   /// Bumped under mu_ by every new piece of work; a replan started at another value stops.
   std::atomic<uint64_t> work_seq_{0};
