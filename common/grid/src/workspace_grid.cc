@@ -11,8 +11,17 @@ namespace ilot::grid {
 
 absl::Status Validate(const WorkspaceGrid& g) {
   if (!g.origin_0.allFinite()) return absl::InvalidArgumentError("grid origin must be finite");
+  if (g.origin_0.cwiseAbs().maxCoeff() > kMaxOriginM) {
+    return absl::InvalidArgumentError(absl::StrCat("grid origin must lie within +-", kMaxOriginM,
+                                                   " m of the base, got [", g.origin_0.x(), ", ",
+                                                   g.origin_0.y(), ", ", g.origin_0.z(), "]"));
+  }
   if (!(g.cell_m > 0) || !std::isfinite(g.cell_m)) {
     return absl::InvalidArgumentError(absl::StrCat("grid cell must be > 0, got ", g.cell_m));
+  }
+  if (g.cell_m < kMinCellM || g.cell_m > kMaxCellM) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("grid cell ", g.cell_m, " m is outside [", kMinCellM, ", ", kMaxCellM, "] m"));
   }
   for (int d : g.dims) {
     if (d < 1 || d > kMaxCellsPerAxis) {

@@ -45,16 +45,22 @@ absl::StatusOr<Joint> ReadJoint(const YamlReader& rd, const YAML::Node& n, const
     return rd.Error(n["type"], f + ".type",
                     absl::StrCat("unknown joint type '", type, "' (revolute, prismatic)"));
   }
-  ILOT_ASSIGN_OR_RETURN(j.d, rd.Number(n, "d", f, 0.0));
-  ILOT_ASSIGN_OR_RETURN(j.r, rd.Number(n, "r", f, 0.0));
+  ILOT_ASSIGN_OR_RETURN(
+      j.d, rd.InRange(n, "d", f, 0.0, -yaml::kMaxCoordinateM, yaml::kMaxCoordinateM, "m"));
+  ILOT_ASSIGN_OR_RETURN(
+      j.r, rd.InRange(n, "r", f, 0.0, -yaml::kMaxCoordinateM, yaml::kMaxCoordinateM, "m"));
   double theta_deg = 0, alpha_deg = 0;
   ILOT_ASSIGN_OR_RETURN(theta_deg, rd.Number(n, "theta_deg", f, 0.0));
   ILOT_ASSIGN_OR_RETURN(alpha_deg, rd.Number(n, "alpha_deg", f, 0.0));
   j.theta = theta_deg * kDeg;
   j.alpha = alpha_deg * kDeg;
   const bool revolute = j.type == JointType::kRevolute;
-  ILOT_ASSIGN_OR_RETURN(j.min, rd.Number(n, revolute ? "min_deg" : "min", f, std::nullopt));
-  ILOT_ASSIGN_OR_RETURN(j.max, rd.Number(n, revolute ? "max_deg" : "max", f, std::nullopt));
+  const double limit = revolute ? yaml::kMaxRevoluteDeg : yaml::kMaxPrismaticM;
+  const char* unit = revolute ? "deg" : "m";
+  ILOT_ASSIGN_OR_RETURN(
+      j.min, rd.InRange(n, revolute ? "min_deg" : "min", f, std::nullopt, -limit, limit, unit));
+  ILOT_ASSIGN_OR_RETURN(
+      j.max, rd.InRange(n, revolute ? "max_deg" : "max", f, std::nullopt, -limit, limit, unit));
   if (revolute) {
     j.min *= kDeg;
     j.max *= kDeg;
@@ -71,6 +77,14 @@ absl::StatusOr<CSpaceAxis> MakeAxis(const YamlReader& rd, const YAML::Node& step
                                     bool periodic, const YAML::Node& periodic_node) {
   if (!(step > 0)) {
     return rd.Error(step_node, f, absl::StrCat("resolution must be > 0, got ", step));
+  }
+  const bool revolute = j.type == JointType::kRevolute;
+  const double lo = revolute ? yaml::kMinStepDeg : yaml::kMinStepM;
+  const double hi = revolute ? yaml::kMaxStepDeg : yaml::kMaxStepM;
+  if (step < lo || step > hi) {
+    return rd.Error(step_node, f,
+                    absl::StrFormat("step %g %s is outside [%g, %g] %s", step,
+                                    revolute ? "deg" : "m", lo, hi, revolute ? "deg" : "m"));
   }
   CSpaceAxis ax;
   ax.joint = index;
@@ -90,7 +104,14 @@ absl::StatusOr<CSpaceAxis> MakeAxis(const YamlReader& rd, const YAML::Node& step
     ax.min = -std::numbers::pi;
   } else {
     ax.min = j.min;
-    ax.cells = std::max(1, static_cast<int>(std::ceil((j.max - j.min) / ax.step - 1e-9)));
+    // In double first: a tiny step must not overflow the cast (and pass as one cell).
+    const double cells = std::ceil((j.max - j.min) / ax.step - 1e-9);
+    if (!(cells <= kMaxAxisCells)) {
+      return rd.Error(
+          step_node, f,
+          absl::StrFormat("%.3g cells on %s: at most %d per axis", cells, j.name, kMaxAxisCells));
+    }
+    ax.cells = std::max(1, static_cast<int>(cells));
   }
   if (ax.cells > kMaxAxisCells) {
     return rd.Error(
@@ -163,20 +184,23 @@ absl::StatusOr<Shape> ReadShape(const YamlReader& rd, const YAML::Node& n, const
     ILOT_ASSIGN_OR_RETURN(r, rd.Number(n, "radius", field, std::nullopt));
     if (r < 0) return rd.Error(n["radius"], field + ".radius", absl::StrCat("negative radius ", r));
     if (r == 0) return rd.Error(n["radius"], field + ".radius", "radius must be > 0");
-    return r;
+    return rd.InRange(n, "radius", field, std::nullopt, kMinSizeM, kMaxSizeM, "m");
+  };
+  auto point = [&](const char* key) {
+    return rd.Vec3InRange(n, key, field, std::nullopt, -kMaxCoordinateM, kMaxCoordinateM, "m");
   };
   if (type == "sphere") {
     Eigen::Vector3d c;
     double r = 0;
-    ILOT_ASSIGN_OR_RETURN(c, rd.Vec3(n, "center", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(c, point("center"));
     ILOT_ASSIGN_OR_RETURN(r, radius());
     return Shape::Sphere(c, r);
   }
   if (type == "capsule" || type == "cylinder") {
     Eigen::Vector3d a, b;
     double r = 0;
-    ILOT_ASSIGN_OR_RETURN(a, rd.Vec3(n, "a", field, std::nullopt));
-    ILOT_ASSIGN_OR_RETURN(b, rd.Vec3(n, "b", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(a, point("a"));
+    ILOT_ASSIGN_OR_RETURN(b, point("b"));
     ILOT_ASSIGN_OR_RETURN(r, radius());
     if (type == "cylinder" && (a - b).norm() <= 0) {
       return rd.Error(n, field, "cylinder axis ends a and b coincide");
@@ -185,15 +209,18 @@ absl::StatusOr<Shape> ReadShape(const YamlReader& rd, const YAML::Node& n, const
   }
   if (type == "box") {
     Eigen::Vector3d c, half, rpy;
-    ILOT_ASSIGN_OR_RETURN(c, rd.Vec3(n, "center", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(c, point("center"));
     ILOT_ASSIGN_OR_RETURN(half, rd.Vec3(n, "half", field, std::nullopt));
-    ILOT_ASSIGN_OR_RETURN(rpy, rd.Vec3(n, "rpy_deg", field, Eigen::Vector3d::Zero()));
     for (int i = 0; i < 3; ++i) {
       if (half[i] <= 0) {
         return rd.Error(n["half"], field + ".half",
                         absl::StrCat("half extents must be > 0, got ", half[i]));
       }
     }
+    ILOT_ASSIGN_OR_RETURN(
+        half, rd.Vec3InRange(n, "half", field, std::nullopt, kMinSizeM, kMaxSizeM, "m"));
+    ILOT_ASSIGN_OR_RETURN(
+        rpy, rd.Vec3InRange(n, "rpy_deg", field, Eigen::Vector3d::Zero(), -720, 720, "deg"));
     return Shape::Box(c, half, RpyDeg(rpy));
   }
   return rd.Error(n["type"], field + ".type",
@@ -348,8 +375,11 @@ absl::StatusOr<std::optional<grid::WorkspaceGrid>> ReadReferenceGrid(const YamlR
 absl::StatusOr<grid::WorkspaceGrid> ReadWorkspaceGrid(const YamlReader& rd, const YAML::Node& g,
                                                       const std::string& field) {
   grid::WorkspaceGrid wg;
-  ILOT_ASSIGN_OR_RETURN(wg.origin_0, rd.Vec3(g, "origin", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(wg.origin_0, rd.Vec3InRange(g, "origin", field, std::nullopt,
+                                                    -grid::kMaxOriginM, grid::kMaxOriginM, "m"));
   ILOT_ASSIGN_OR_RETURN(wg.cell_m, rd.Positive(g, "cell", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(
+      wg.cell_m, rd.InRange(g, "cell", field, std::nullopt, grid::kMinCellM, grid::kMaxCellM, "m"));
   const YAML::Node d = YamlReader::Child(g, "dims");
   if (!d.IsSequence() || d.size() != 3) {
     return rd.Error(d.IsDefined() ? d : g, field + ".dims", "expected 3 integers");

@@ -232,6 +232,71 @@ TEST(RobotModel, BadFilesGiveClearErrors) {
             absl::StatusCode::kNotFound);
 }
 
+// Physical ranges (robots/README.md "Limits"): sizes, coordinates, joint limits and C-space
+// steps beyond them are refused at load. Before, `half: [1e308, ...]` aborted FCL (doSimplex2),
+// limits of +-1e300 deg never finished a LUT and a step of 1e-300 collapsed an axis to 1 cell.
+TEST(RobotModel, PhysicalRangesAreCheckedAtLoad) {
+  const std::string joints =
+      "joints: [{name: a, type: revolute, r: 0.3, min_deg: -90, max_deg: 90}]\n";
+  const std::string cspace = "cspace: {joints: [a], step: [10]}\n";
+  auto body = [](const std::string& shape) {
+    return "bodies: [{name: l, frame: 1, shapes: [" + shape + "]}]\n";
+  };
+  const std::string sphere = body("{type: sphere, center: [0, 0, 0], radius: 0.05}");
+  const std::vector<BadCase> cases = {
+      {"huge box",
+       "name: r\n" + joints + cspace +
+           body("{type: box, center: [0, 0, 0], half: [1e308, 0.1, 0.1]}"),
+       "bodies[0].shapes[0].half[0]: 1e+308 m is outside [0.0001, 100] m"},
+      {"far sphere",
+       "name: r\n" + joints + cspace + body("{type: sphere, center: [0, 0, 1e9], radius: 0.05}"),
+       "bodies[0].shapes[0].center[2]: 1e+09 m is outside [-100, 100] m"},
+      {"huge radius",
+       "name: r\n" + joints + cspace +
+           body("{type: capsule, a: [0, 0, 0], b: [0, 0, 1], radius: 1e200}"),
+       "bodies[0].shapes[0].radius: 1e+200 m is outside"},
+      {"tiny radius",
+       "name: r\n" + joints + cspace + body("{type: sphere, center: [0, 0, 0], radius: 1e-300}"),
+       "bodies[0].shapes[0].radius: 1e-300 m is outside [0.0001, 100] m"},
+      {"huge limits",
+       "name: r\njoints: [{name: a, min_deg: -1e300, max_deg: 1e300}]\n" + cspace + sphere,
+       "joints[0].min_deg: -1e+300 deg is outside [-720, 720] deg"},
+      {"huge prismatic",
+       "name: r\njoints: [{name: a, type: prismatic, min: 0, max: 1e6}]\n"
+       "cspace: {joints: [a], step: [0.01]}\n" +
+           sphere,
+       "joints[0].max: 1e+06 m is outside [-10, 10] m"},
+      {"huge DH length",
+       "name: r\njoints: [{name: a, d: 1e30, min_deg: -90, max_deg: 90}]\n" + cspace + sphere,
+       "joints[0].d: 1e+30 m is outside"},
+      {"tiny step",
+       "name: r\njoints: [{name: a, min_deg: -140, max_deg: 140}]\n"
+       "cspace: {joints: [a], step: [1e-300]}\n" +
+           sphere,
+       "cspace.step[0]: step 1e-300 deg is outside [0.01, 360] deg"},
+      {"step too fine for the axis",
+       "name: r\njoints: [{name: a, min_deg: -140, max_deg: 140}]\n"
+       "cspace: {joints: [a], step: [0.02]}\n" +
+           sphere,
+       "cspace.step[0]: 1.4e+04 cells on a: at most 256 per axis"},
+      {"tiny grid cell",
+       "name: r\n" + joints + cspace + sphere +
+           "reference_grid: {origin: [0, 0, 0], cell: 1e-9, dims: [4, 4, 4]}\n",
+       "reference_grid.cell: 1e-09 m is outside [0.001, 1] m"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.what);
+    auto dut = RobotModel::Parse(c.yaml, "bad.yaml");
+    ASSERT_FALSE(dut.ok());
+    EXPECT_EQ(dut.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(dut.status().message().find(c.expect), std::string::npos) << dut.status().message();
+  }
+  // The grid library's own check (--grid flags, lut-job requests) has the same cell range.
+  EXPECT_FALSE(grid::ParseGrid("0,0,0,1e-9,4,4,4").ok());
+  EXPECT_FALSE(grid::ParseGrid("0,0,1e9,0.05,4,4,4").ok());
+  EXPECT_TRUE(grid::ParseGrid("0,0,0,0.001,4,4,4").ok());
+}
+
 TEST(RobotYaml, SectionsReadOnTheirOwn) {
   const std::string text =
       "joints: [{name: a, min_deg: -180, max_deg: 180}, {name: s, type: prismatic, min: 0, "

@@ -38,6 +38,18 @@ absl::StatusOr<sim::Rgb> ReadColour(const Reader& rd, const YAML::Node& parent,
                   static_cast<std::uint8_t>(v[2])};
 }
 
+// Physical limits (scenarios/README.md "Limits"): beyond them a value is a typo or an attack and
+// would make the renderer, OctoMap or the simulator crash or never finish.
+constexpr double kMaxCoordM = 100;  // |x|, |y|, |z| of any point or pose
+constexpr double kMinSizeM = 1e-4;  // radii, heights, box sizes
+constexpr double kMaxSizeM = 100;
+constexpr double kMinRateHz = 0.1;  // sensor rates
+constexpr double kMaxRateHz = 200;
+constexpr double kMinSpeedMps = 0.01;  // people's speeds
+constexpr double kMaxSpeedMps = 5;
+constexpr double kMinRangeM = 0.01;  // sensor ranges
+constexpr double kMaxRangeM = 100;
+
 Eigen::Matrix3d RpyDeg(const Eigen::Vector3d& rpy_deg) {
   return (Eigen::AngleAxisd(rpy_deg.z() * kDeg, Eigen::Vector3d::UnitZ()) *
           Eigen::AngleAxisd(rpy_deg.y() * kDeg, Eigen::Vector3d::UnitY()) *
@@ -49,8 +61,10 @@ absl::StatusOr<Eigen::Isometry3d> ReadPose(const Reader& rd, const YAML::Node& n
                                            const std::string& field, const std::string& pos_key) {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
   Eigen::Vector3d xyz, rpy;
-  ILOT_ASSIGN_OR_RETURN(xyz, rd.Vec3(n, pos_key, field, std::nullopt));
-  ILOT_ASSIGN_OR_RETURN(rpy, rd.Vec3(n, "rpy_deg", field, Eigen::Vector3d::Zero()));
+  ILOT_ASSIGN_OR_RETURN(
+      xyz, rd.Vec3InRange(n, pos_key, field, std::nullopt, -kMaxCoordM, kMaxCoordM, "m"));
+  ILOT_ASSIGN_OR_RETURN(
+      rpy, rd.Vec3InRange(n, "rpy_deg", field, Eigen::Vector3d::Zero(), -720, 720, "deg"));
   X.translation() = xyz;
   X.linear() = RpyDeg(rpy);
   return X;
@@ -64,8 +78,10 @@ absl::StatusOr<Eigen::Isometry3d> ReadCameraPose(const Reader& rd, const YAML::N
   }
   if (!n["look_at"].IsDefined()) return ReadPose(rd, n, field, "xyz");
   Eigen::Vector3d eye, target;
-  ILOT_ASSIGN_OR_RETURN(eye, rd.Vec3(n, "xyz", field, std::nullopt));
-  ILOT_ASSIGN_OR_RETURN(target, rd.Vec3(n, "look_at", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(
+      eye, rd.Vec3InRange(n, "xyz", field, std::nullopt, -kMaxCoordM, kMaxCoordM, "m"));
+  ILOT_ASSIGN_OR_RETURN(
+      target, rd.Vec3InRange(n, "look_at", field, std::nullopt, -kMaxCoordM, kMaxCoordM, "m"));
   const std::optional<Eigen::Isometry3d> X = sim::CameraLookAt(eye, target);
   if (!X) {
     return rd.Error(n["look_at"], field + ".look_at",
@@ -91,26 +107,39 @@ absl::StatusOr<Solid> ReadSolid(const Reader& rd, const YAML::Node& n, const std
     Eigen::Vector3d size;
     ILOT_ASSIGN_OR_RETURN(size, rd.Vec3(n, "size", field, std::nullopt));
     if ((size.array() <= 0).any()) return rd.Error(n["size"], field + ".size", "sizes must be > 0");
+    ILOT_ASSIGN_OR_RETURN(
+        size, rd.Vec3InRange(n, "size", field, std::nullopt, kMinSizeM, kMaxSizeM, "m"));
     b.half_extents_m = 0.5 * size;
     s.shape = b;
   } else if (type == "cylinder") {
     sim::Cylinder c;
     ILOT_ASSIGN_OR_RETURN(c.X_WB, ReadPose(rd, n, field, "center"));
     ILOT_ASSIGN_OR_RETURN(c.radius_m, rd.Positive(n, "radius", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(c.radius_m,
+                          rd.InRange(n, "radius", field, std::nullopt, kMinSizeM, kMaxSizeM, "m"));
     double h = 0;
     ILOT_ASSIGN_OR_RETURN(h, rd.Positive(n, "height", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(h,
+                          rd.InRange(n, "height", field, std::nullopt, kMinSizeM, kMaxSizeM, "m"));
     c.half_height_m = 0.5 * h;
     s.shape = c;
   } else if (type == "sphere") {
     sim::Sphere sp;
-    ILOT_ASSIGN_OR_RETURN(sp.center_W, rd.Vec3(n, "center", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(sp.center_W, rd.Vec3InRange(n, "center", field, std::nullopt, -kMaxCoordM,
+                                                      kMaxCoordM, "m"));
     ILOT_ASSIGN_OR_RETURN(sp.radius_m, rd.Positive(n, "radius", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(sp.radius_m,
+                          rd.InRange(n, "radius", field, std::nullopt, kMinSizeM, kMaxSizeM, "m"));
     s.shape = sp;
   } else if (type == "capsule") {
     sim::Capsule c;
-    ILOT_ASSIGN_OR_RETURN(c.a_W, rd.Vec3(n, "a", field, std::nullopt));
-    ILOT_ASSIGN_OR_RETURN(c.b_W, rd.Vec3(n, "b", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(
+        c.a_W, rd.Vec3InRange(n, "a", field, std::nullopt, -kMaxCoordM, kMaxCoordM, "m"));
+    ILOT_ASSIGN_OR_RETURN(
+        c.b_W, rd.Vec3InRange(n, "b", field, std::nullopt, -kMaxCoordM, kMaxCoordM, "m"));
     ILOT_ASSIGN_OR_RETURN(c.radius_m, rd.Positive(n, "radius", field, std::nullopt));
+    ILOT_ASSIGN_OR_RETURN(c.radius_m,
+                          rd.InRange(n, "radius", field, std::nullopt, kMinSizeM, kMaxSizeM, "m"));
     s.shape = c;
   } else {
     return rd.Error(n["type"], field + ".type",
@@ -196,7 +225,8 @@ absl::Status ReadTof(const Reader& rd, const YAML::Node& n, const std::string& f
   ILOT_ASSIGN_OR_RETURN(tof->noise_stddev_m, rd.Number(n, "noise_m", field, 0.005));
   if (tof->noise_stddev_m < 0) return rd.Error(n["noise_m"], field + ".noise_m", "must be >= 0");
   ILOT_ASSIGN_OR_RETURN(tof->dropout_probability, rd.Fraction(n, "dropout", field, 0.0));
-  ILOT_ASSIGN_OR_RETURN(tof->max_range_m, rd.Positive(n, "max_range_m", field, 6.0));
+  ILOT_ASSIGN_OR_RETURN(tof->max_range_m,
+                        rd.InRange(n, "max_range_m", field, 6.0, kMinRangeM, kMaxRangeM, "m"));
   tof->seed = seed;
   return absl::OkStatus();
 }
@@ -230,7 +260,8 @@ absl::Status ReadRgb(const Reader& rd, const YAML::Node& n, const std::string& f
     ILOT_RETURN_IF_ERROR(ReadIntrinsics(rd, n, field, &s->rgb.K));
     ILOT_ASSIGN_OR_RETURN(s->rgb.X_WC, ReadCameraPose(rd, n, field));
   }
-  ILOT_ASSIGN_OR_RETURN(s->rgb.max_range_m, rd.Positive(n, "max_range_m", field, 10.0));
+  ILOT_ASSIGN_OR_RETURN(s->rgb.max_range_m,
+                        rd.InRange(n, "max_range_m", field, 10.0, kMinRangeM, kMaxRangeM, "m"));
   return absl::OkStatus();
 }
 
@@ -244,6 +275,8 @@ absl::Status ReadLidar(const Reader& rd, const YAML::Node& n, const std::string&
   double height = 0, yaw = 0, amin = 0, amax = 0, inc = 0;
   ILOT_ASSIGN_OR_RETURN(xy, rd.Vec2(n, "xy", field));
   ILOT_ASSIGN_OR_RETURN(height, rd.Positive(n, "height", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(height,
+                        rd.InRange(n, "height", field, std::nullopt, kMinSizeM, kMaxCoordM, "m"));
   ILOT_ASSIGN_OR_RETURN(yaw, rd.Number(n, "yaw_deg", field, 0.0));
   ILOT_ASSIGN_OR_RETURN(amin, rd.Number(n, "angle_min_deg", field, -135.0));
   ILOT_ASSIGN_OR_RETURN(amax, rd.Number(n, "angle_max_deg", field, 135.0));
@@ -260,7 +293,8 @@ absl::Status ReadLidar(const Reader& rd, const YAML::Node& n, const std::string&
   lidar->angle_min_rad = amin * kDeg;
   lidar->angle_max_rad = amax * kDeg;
   lidar->angle_increment_rad = inc * kDeg;
-  ILOT_ASSIGN_OR_RETURN(lidar->max_range_m, rd.Positive(n, "max_range_m", field, 8.0));
+  ILOT_ASSIGN_OR_RETURN(lidar->max_range_m,
+                        rd.InRange(n, "max_range_m", field, 8.0, kMinRangeM, kMaxRangeM, "m"));
   ILOT_ASSIGN_OR_RETURN(lidar->noise_stddev_m, rd.Number(n, "noise_m", field, 0.01));
   if (lidar->noise_stddev_m < 0) return rd.Error(n["noise_m"], field + ".noise_m", "must be >= 0");
   ILOT_ASSIGN_OR_RETURN(lidar->dropout_probability, rd.Fraction(n, "dropout", field, 0.0));
@@ -280,6 +314,8 @@ absl::StatusOr<SensorSpec> ReadSensor(const Reader& rd, const YAML::Node& n,
   }
   ILOT_ASSIGN_OR_RETURN(type, rd.String(n, "type", field, std::nullopt));
   ILOT_ASSIGN_OR_RETURN(s.rate_hz, rd.Positive(n, "rate_hz", field, std::nullopt));
+  ILOT_ASSIGN_OR_RETURN(
+      s.rate_hz, rd.InRange(n, "rate_hz", field, std::nullopt, kMinRateHz, kMaxRateHz, "Hz"));
   ILOT_ASSIGN_OR_RETURN(s.phase_s, rd.Number(n, "phase_s", field, 0.0));
   if (s.phase_s < 0) return rd.Error(n["phase_s"], field + ".phase_s", "must be >= 0");
   if (type == "tof") {
@@ -312,7 +348,8 @@ absl::StatusOr<BehaviourStep> ReadStep(const Reader& rd, const YAML::Node& n,
     ILOT_RETURN_IF_ERROR(rd.Keys(
         n, field, {"type", "duration_s", "waypoints", "speed", "loop", "final_heading_deg"}));
     ILOT_ASSIGN_OR_RETURN(st.waypoints_W, rd.Polyline(n, "waypoints", field, 1));
-    ILOT_ASSIGN_OR_RETURN(st.speed_mps, rd.Positive(n, "speed", field, 1.0));
+    ILOT_ASSIGN_OR_RETURN(st.speed_mps,
+                          rd.InRange(n, "speed", field, 1.0, kMinSpeedMps, kMaxSpeedMps, "m/s"));
     ILOT_ASSIGN_OR_RETURN(st.loop, rd.Bool(n, "loop", field, false));
     if (n["final_heading_deg"].IsDefined()) {
       double h = 0;
@@ -343,7 +380,8 @@ absl::StatusOr<BehaviourStep> ReadStep(const Reader& rd, const YAML::Node& n,
     if (z < 0)
       return rd.Error(n["zone"], field + ".zone", absl::StrCat("no zone named '", zone, "'"));
     st.polygon_W = sc.zones[static_cast<std::size_t>(z)].polygon_W;
-    ILOT_ASSIGN_OR_RETURN(st.speed_mps, rd.Positive(n, "speed", field, 1.0));
+    ILOT_ASSIGN_OR_RETURN(st.speed_mps,
+                          rd.InRange(n, "speed", field, 1.0, kMinSpeedMps, kMaxSpeedMps, "m/s"));
     int s = 0;
     ILOT_ASSIGN_OR_RETURN(s, rd.Int(n, "seed", field, 0));
     st.seed = seed * 1000003u + static_cast<std::uint64_t>(s);

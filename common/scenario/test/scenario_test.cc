@@ -334,6 +334,41 @@ TEST(Scenario, ErrorsNameFileLineAndField) {
       << sc.status().message();
 }
 
+// Physical ranges (scenarios/README.md "Limits"): a grid cell of 1e-9 m crashed OctoMap, a
+// rate of 1e9 Hz turned a render into minutes; both and their kin are refused at load.
+TEST(Scenario, PhysicalRangesAreCheckedAtLoad) {
+  const std::vector<BadCase> cases = {
+      {"cell: 1e-9", "cell: 0.05", "grid.cell: 1e-09 m is outside [0.001, 1] m"},
+      {"cell: 5", "cell: 0.05", "grid.cell: 5 m is outside [0.001, 1] m"},
+      {"origin: [-0.6, -1e300, 0.0]", "origin: [-0.6, -0.6, 0.0]", "grid.origin[1]: -1e+300 m"},
+      {"rate_hz: 1e9, noise_m", "rate_hz: 15, noise_m", "sensors[0].rate_hz: 1e+09 Hz is outside"},
+      {"rate_hz: 1e9}", "rate_hz: 10}", "sensors[2].rate_hz: 1e+09 Hz is outside [0.1, 200] Hz"},
+      {"speed: 1e6", "speed: 1.0", "people[0].script[0].speed: 1e+06 m/s is outside [0.01, 5]"},
+      {"size: [0.9, 0.7, 1e308]", "size: [0.9, 0.7, 0.04]", "background[1].size[2]: 1e+308 m"},
+      {"center: [0, 1e9, 0.73]", "center: [0, 0, 0.73]", "background[1].center[1]: 1e+09 m"},
+      {"xyz: [-0.5, 0, 2e6]", "xyz: [-0.5, 0, 2.2]", "sensors[0].xyz[2]: 2e+06 m is outside"},
+      {"height: 1e9", "height: 0.2", "sensors[2].height: 1e+09 m is outside"},
+      {"rate_hz: 15, noise_m: 0.005, dropout: 0.01, max_range_m: 1e12",
+       "rate_hz: 15, noise_m: 0.005, dropout: 0.01", "sensors[0].max_range_m: 1e+12 m"},
+  };
+  for (const BadCase& c : cases) {
+    std::string text = SmallYaml();
+    const auto at = text.find(c.from);
+    ASSERT_NE(at, std::string::npos) << c.from;
+    text.replace(at, c.from.size(), c.extra_or_replace);
+    absl::StatusOr<Scenario> sc = Scenario::Parse(text, kFakeSource);
+    ASSERT_FALSE(sc.ok()) << c.expect;
+    EXPECT_EQ(sc.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(std::string(sc.status().message()).find(c.expect), std::string::npos)
+        << "got: " << sc.status().message() << "\nwant: " << c.expect;
+  }
+  // The edges of the ranges pass.
+  std::string edge = SmallYaml();
+  edge.replace(edge.find("rate_hz: 10}"), 12, "rate_hz: 200}");
+  edge.replace(edge.find("speed: 1.0"), 10, "speed: 5");
+  EXPECT_TRUE(Scenario::Parse(edge, kFakeSource).ok());
+}
+
 TEST(ScenarioYaml, SectionsReadOnTheirOwn) {
   auto zone = util::ReadYaml<Zone>(
       "{name: bench, kind: collaborative, polygon: [[0, 0], [1, 0], [1, 1]], z: [0.5, 1.5]}",

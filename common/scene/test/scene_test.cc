@@ -97,6 +97,29 @@ TEST(Scene, ErrorsNameTheFieldAndLine) {
   EXPECT_FALSE(Scene::Load("/nonexistent/scene.yaml").ok());
 }
 
+// A box of half 1e308 m aborted FCL (doSimplex2) in `ilotctl plan`: sizes and positions beyond
+// the documented limits (robots/README.md "Limits", the same shapes) are refused at load.
+TEST(Scene, PhysicalRangesAreCheckedAtLoad) {
+  auto huge = Scene::Parse(
+      "objects:\n  - {type: box, center: [0.5, 0, 0.2], half: [1e308, 1e308, 1e308]}\n", "b.yaml");
+  ASSERT_FALSE(huge.ok());
+  EXPECT_NE(huge.status().message().find("b.yaml:2:"), std::string::npos) << huge.status();
+  EXPECT_NE(huge.status().message().find("objects[0].half[0]: 1e+308 m is outside"),
+            std::string::npos)
+      << huge.status();
+  auto far =
+      Scene::Parse("objects:\n  - {type: sphere, center: [1e300, 0, 0], radius: 0.1}\n", "f.yaml");
+  ASSERT_FALSE(far.ok());
+  EXPECT_NE(far.status().message().find("objects[0].center[0]"), std::string::npos) << far.status();
+  auto tilted = Scene::Parse(
+      "objects:\n  - {type: box, center: [0, 0, 0], half: [1, 1, 1], rpy_deg: [0, 1e300, 0]}\n",
+      "r.yaml");
+  EXPECT_FALSE(tilted.ok());
+  EXPECT_TRUE(
+      Scene::Parse("objects:\n  - {type: box, center: [100, 0, 0], half: [100, 1, 1]}\n", "ok.yaml")
+          .ok());
+}
+
 TEST(Scene, VoxelisationMatchesVolumeAndLabels) {
   const grid::WorkspaceGrid g{{-0.5, -0.5, -0.5}, 0.02, {50, 50, 50}};
   Scene s;

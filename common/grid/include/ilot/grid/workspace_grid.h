@@ -21,6 +21,10 @@ namespace ilot::grid {
 /// Limits every reader of a grid (files, flags, the wire) enforces.
 inline constexpr int kMaxCellsPerAxis = 1024;
 inline constexpr int64_t kMaxCells = 64'000'000;
+/// Cell sizes and origins a grid may have (m): finer cells crash OctoMap and the renderer.
+inline constexpr double kMinCellM = 0.001;
+inline constexpr double kMaxCellM = 1.0;
+inline constexpr double kMaxOriginM = 100;
 
 struct WorkspaceGrid {
   Eigen::Vector3d origin_0 = Eigen::Vector3d::Zero();  ///< min corner of cell (0,0,0), frame 0, m
@@ -62,8 +66,9 @@ struct WorkspaceGrid {
   }
 };
 
-/// OK when the origin is finite, cell_m > 0 and every dim is in 1..kMaxCellsPerAxis with at most
-/// kMaxCells cells; InvalidArgument naming the problem otherwise.
+/// OK when the origin is finite (each |coordinate| <= kMaxOriginM), cell_m is in [kMinCellM,
+/// kMaxCellM] and every dim is in 1..kMaxCellsPerAxis with at most kMaxCells cells;
+/// InvalidArgument naming the problem otherwise.
 absl::Status Validate(const WorkspaceGrid& g);
 /// Parses the command-line form "ox,oy,oz,cell,nx,ny,nz" (metres, cells), validated.
 absl::StatusOr<WorkspaceGrid> ParseGrid(const std::string& spec);

@@ -21,6 +21,18 @@
 
 namespace ilot::robot::yaml {
 
+// Physical limits of what the loaders accept (robots/README.md "Limits"): beyond them a value
+// is a typo or an attack, and would make FCL, OctoMap or the LUT builder fail or never finish.
+inline constexpr double kMaxCoordinateM = 100;  ///< |x|, |y|, |z| of any point or pose
+inline constexpr double kMinSizeM = 1e-4;       ///< radii, half extents
+inline constexpr double kMaxSizeM = 100;
+inline constexpr double kMaxRevoluteDeg = 720;  ///< |limit| of a revolute joint
+inline constexpr double kMaxPrismaticM = 10;    ///< |limit| of a prismatic joint
+inline constexpr double kMinStepDeg = 0.01;     ///< C-space step of a revolute joint
+inline constexpr double kMaxStepDeg = 360;
+inline constexpr double kMinStepM = 1e-4;  ///< C-space step of a prismatic joint
+inline constexpr double kMaxStepM = 10;
+
 /// parent[key] = {xyz, rpy_deg} (identity when the key is absent).
 absl::StatusOr<Eigen::Isometry3d> ReadPose(const util::YamlReader& rd, const YAML::Node& parent,
                                            const std::string& key, const std::string& field);

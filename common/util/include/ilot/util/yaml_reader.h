@@ -117,6 +117,39 @@ class YamlReader {
     return v;
   }
 
+  /// parent[key] (or `fallback` when absent), a finite number in [lo, hi]; the error gives the
+  /// range with `unit` ("m", "Hz", ...): the physical limits of the loaders (robots/README.md,
+  /// scenarios/README.md).
+  absl::StatusOr<double> InRange(const YAML::Node& parent, const std::string& key,
+                                 const std::string& field, std::optional<double> fallback,
+                                 double lo, double hi, const std::string& unit) const {
+    double v = 0;
+    ILOT_ASSIGN_OR_RETURN(v, Number(parent, key, field, fallback));
+    if (v < lo || v > hi) {
+      return Error(Child(parent, key), field + "." + key,
+                   absl::StrFormat("%g %s is outside [%g, %g] %s", v, unit, lo, hi, unit));
+    }
+    return v;
+  }
+
+  /// parent[key] as 3 numbers each in [lo, hi] (`fallback` when absent).
+  absl::StatusOr<Eigen::Vector3d> Vec3InRange(const YAML::Node& parent, const std::string& key,
+                                              const std::string& field,
+                                              std::optional<Eigen::Vector3d> fallback, double lo,
+                                              double hi, const std::string& unit) const {
+    Eigen::Vector3d v;
+    ILOT_ASSIGN_OR_RETURN(v, Vec3(parent, key, field, fallback));
+    for (int i = 0; i < 3; ++i) {
+      if (v[i] < lo || v[i] > hi) {
+        const YAML::Node n = Child(parent, key);
+        return Error(n.IsSequence() ? n[static_cast<std::size_t>(i)] : n,
+                     absl::StrCat(field, ".", key, "[", i, "]"),
+                     absl::StrFormat("%g %s is outside [%g, %g] %s", v[i], unit, lo, hi, unit));
+      }
+    }
+    return v;
+  }
+
   absl::StatusOr<double> Fraction(const YAML::Node& parent, const std::string& key,
                                   const std::string& field, double fallback) const {
     double v = 0;
