@@ -3,11 +3,13 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <limits>
 #include <set>
 
 #include "ilot/cspace/cspace_runs.h"
 #include "ilot/lut/lut_file.h"
 #include "ilot/rpc/client.h"
+#include "ilot/rpc/grid_convert.h"
 #include "ilot/v1/cspace.grpc.pb.h"
 #include "service_process.h"
 
@@ -160,6 +162,65 @@ TEST(CSpace, ProjectsSubscribesRejectsAndSwitchesParts) {
   EXPECT_EQ(info.updates(), 4u);  // initial snapshot, two deltas, one part switch
   EXPECT_EQ(info.robot(), "abb-irb910sc-2d");
   sub_ctx.TryCancel();
+  EXPECT_EQ(svc.Stop(SIGTERM), 0);
+}
+
+// A delta whose grid is not the LUT's grid (origin, cell, dims; NaN included) ends the stream
+// with INVALID_ARGUMENT naming the field and changes nothing; the LUT's own grid is accepted.
+TEST(CSpace, RefusesADeltaOnAnotherGrid) {
+  const Luts luts = BuildLuts();
+  testing::ServiceProcess svc(ILOT_BIN_DIR "/cspace", {"--lut", luts.robot});
+  ASSERT_TRUE(svc.Start()) << svc.log();
+  auto stub = v1::CSpaceService::NewStub(testing::Channel(svc.address()));
+  const uint32_t cell = static_cast<uint32_t>(luts.grid.Flat(15, 12, 4));
+  auto delta = [&](auto edit) {
+    v1::GridDelta d;
+    d.mutable_header()->set_sequence(1);
+    rpc::ToProto(luts.grid, d.mutable_grid());
+    d.add_cells(cell);
+    d.mutable_labels()->push_back(static_cast<char>(v1::CELL_LABEL_OBSTACLE));
+    edit(*d.mutable_grid());
+    return d;
+  };
+  auto project = [&](const v1::GridDelta& d, v1::CSpaceUpdate* u) {
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, std::chrono::seconds(30));
+    auto stream = stub->Project(&ctx);
+    stream->Write(d);
+    stream->WritesDone();
+    bool got = false;
+    while (stream->Read(u)) got = true;
+    const grpc::Status st = stream->Finish();
+    EXPECT_EQ(got, st.ok());
+    return st;
+  };
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<std::pair<std::string, v1::GridDelta>> bad = {
+      {"origin_m.x", delta([](v1::WorkspaceGrid& g) {
+         g.mutable_origin_m()->set_x(99);
+         g.mutable_origin_m()->set_y(99);
+         g.mutable_origin_m()->set_z(99);
+       })},
+      {"origin_m.z", delta([](v1::WorkspaceGrid& g) { g.mutable_origin_m()->set_z(nan); })},
+      {"cell_m", delta([](v1::WorkspaceGrid& g) { g.set_cell_m(nan); })},
+      {"cell_m", delta([](v1::WorkspaceGrid& g) { g.set_cell_m(0.05 + 1e-6); })},
+      {"ny", delta([](v1::WorkspaceGrid& g) { g.set_ny(g.ny() + 1); })},
+  };
+  v1::CSpaceUpdate u;
+  for (const auto& [field, d] : bad) {
+    const grpc::Status st = project(d, &u);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << field;
+    EXPECT_NE(st.error_message().find("grid." + field), std::string::npos) << st.error_message();
+  }
+  grpc::ClientContext ictx;
+  rpc::SetDeadline(ictx, std::chrono::seconds(10));
+  v1::CSpaceInfo info;
+  ASSERT_TRUE(stub->GetInfo(&ictx, {}, &info).ok());
+  EXPECT_EQ(info.updates(), 0u);  // nothing applied
+  // The LUT's own grid passes.
+  const grpc::Status ok = project(delta([](v1::WorkspaceGrid&) {}), &u);
+  ASSERT_TRUE(ok.ok()) << ok.error_message();
+  EXPECT_EQ(Expand(u, u.obstacle_runs()), Union({luts.robot}, {cell}));
   EXPECT_EQ(svc.Stop(SIGTERM), 0);
 }
 

@@ -1,5 +1,7 @@
 #include "cspace_service.h"
 
+#include <cmath>
+
 #include "absl/strings/str_cat.h"
 #include "ilot/cspace/cspace_runs.h"
 #include "ilot/cspace/label_policy.h"
@@ -18,7 +20,32 @@ absl::Status SetRuns(std::span<const uint8_t> grid,
   return absl::OkStatus();
 }
 
+// Both values finite and equal to within 1e-9 m (the grid is written from the same doubles; a
+// text round trip through a --grid flag may leave the last bits).
+bool SameLength(double a, double b) { return std::isfinite(a) && std::abs(a - b) <= 1e-9; }
+
 }  // namespace
+
+absl::Status MatchesLutGrid(const v1::WorkspaceGrid& p, const grid::WorkspaceGrid& lut) {
+  auto differs = [](const char* field, double got, double want) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("delta grid.", field, " = ", got, " differs from the LUT's ", want));
+  };
+  const double origin[3] = {p.origin_m().x(), p.origin_m().y(), p.origin_m().z()};
+  const char* origin_names[3] = {"origin_m.x", "origin_m.y", "origin_m.z"};
+  for (int a = 0; a < 3; ++a) {
+    if (!SameLength(origin[a], lut.origin_0[a]))
+      return differs(origin_names[a], origin[a], lut.origin_0[a]);
+  }
+  if (!SameLength(p.cell_m(), lut.cell_m)) return differs("cell_m", p.cell_m(), lut.cell_m);
+  const uint32_t dims[3] = {p.nx(), p.ny(), p.nz()};
+  const char* dim_names[3] = {"nx", "ny", "nz"};
+  for (int a = 0; a < 3; ++a) {
+    if (dims[a] != static_cast<uint32_t>(lut.dims[a]))
+      return differs(dim_names[a], dims[a], lut.dims[a]);
+  }
+  return absl::OkStatus();
+}
 
 CSpaceServiceImpl::CSpaceServiceImpl(cspace::CSpaceProjection projection, std::string robot,
                                      std::string lut_hash, std::map<std::string, int> parts,
@@ -68,11 +95,10 @@ absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ApplyDelta(const v1::GridDel
     rpc::Log("cspace", "WARN", "rejected delta: " + msg);
     return absl::InvalidArgumentError(msg);
   };
-  if (delta.has_grid() && (delta.grid().nx() != static_cast<uint32_t>(g.dims[0]) ||
-                           delta.grid().ny() != static_cast<uint32_t>(g.dims[1]) ||
-                           delta.grid().nz() != static_cast<uint32_t>(g.dims[2]) ||
-                           std::abs(delta.grid().cell_m() - g.cell_m) > 1e-9)) {
-    return reject("grid", "delta grid differs from the LUT's grid");
+  if (delta.has_grid()) {
+    if (auto st = MatchesLutGrid(delta.grid(), g); !st.ok()) {
+      return reject("grid", std::string(st.message()));
+    }
   }
   if (delta.labels().size() != static_cast<size_t>(delta.cells_size())) {
     return reject("size", absl::StrCat("labels has ", delta.labels().size(), " bytes for ",

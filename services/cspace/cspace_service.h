@@ -3,7 +3,9 @@
 // update carries the whole state). No algorithm here. FollowGrid (cspace --perception ADDR)
 // subscribes to a PerceptionService GridUpdates stream itself and projects every delta through
 // the same path as Project, reconnecting with a backoff (rpc::StreamFollower); a delta it
-// refuses is counted and logged as on Project, and the stream goes on.
+// refuses is counted and logged as on Project, and the stream goes on. A delta that carries a
+// grid must carry the LUT's grid exactly (origin, cell, dims); one without a grid is taken as on
+// the LUT's grid.
 #pragma once
 #include <prometheus/counter.h>
 #include <prometheus/histogram.h>
@@ -20,6 +22,10 @@
 #include "ilot/v1/perception.grpc.pb.h"
 
 namespace ilot::cspacesvc {
+
+/// OK when a delta's grid is the LUT's grid: origin and cell size equal to within 1e-9 m (and
+/// finite), the same dims; else InvalidArgument naming the first field that differs.
+absl::Status MatchesLutGrid(const v1::WorkspaceGrid& delta_grid, const grid::WorkspaceGrid& lut);
 
 class CSpaceServiceImpl final : public v1::CSpaceService::Service {
  public:
