@@ -4,7 +4,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <future>
+#include <limits>
 #include <sstream>
 
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -225,6 +227,72 @@ TEST(LutJob, CrashMidBuildLeavesNothingThatPassesForComplete) {
   EXPECT_FALSE(rebuilt.cached());
   EXPECT_EQ(WaitDone(*stub, rebuilt.job_id()).state(), v1::JobProgress::STATE_DONE);
   EXPECT_TRUE(lut::LutFile::Open(path).ok());
+}
+
+// Requests that cannot be built are INVALID_ARGUMENT naming the field (never a default, never a
+// build that cannot finish); CancelJob (ops only) stops a running build, which then fails with
+// "cancelled".
+TEST(LutJob, RefusesBadRequestsAndCancelsJobs) {
+  const std::string cache = CacheDir("refuse");
+  ServiceProcess svc(ILOT_BIN_DIR "/lut-job", {"--cache", cache});
+  ASSERT_TRUE(svc.Start()) << svc.log();
+  auto stub = v1::LutJobService::NewStub(testing::Channel(svc.address()));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  struct Bad {
+    std::string want;
+    std::function<void(v1::SubmitBuildRequest&)> edit;
+  };
+  const std::vector<Bad> bad = {
+      {"grid.origin_m.x", [&](auto& r) { r.mutable_grid()->mutable_origin_m()->set_x(nan); }},
+      {"grid.origin_m.z", [&](auto& r) { r.mutable_grid()->mutable_origin_m()->set_z(inf); }},
+      {"grid.cell_m", [&](auto& r) { r.mutable_grid()->set_cell_m(nan); }},
+      {"grid.cell_m", [&](auto& r) { r.mutable_grid()->set_cell_m(-0.05); }},
+      {"grid.nx", [&](auto& r) { r.mutable_grid()->set_nx(100000); }},
+      {"grid.nz", [&](auto& r) { r.mutable_grid()->set_nz(0); }},
+      {"bodies: unknown value 99",
+       [&](auto& r) { r.set_bodies(static_cast<v1::SubmitBuildRequest::Bodies>(99)); }},
+      {"shards", [&](auto& r) { r.set_shards(100000); }},
+  };
+  for (const Bad& b : bad) {
+    v1::SubmitBuildRequest req = ScaraRequest();
+    b.edit(req);
+    grpc::Status st;
+    Submit(*stub, req, &st);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << b.want;
+    EXPECT_NE(st.error_message().find(b.want), std::string::npos) << st.error_message();
+  }
+  // CancelJob: a build that runs for a while, cancelled.
+  const auto job = Submit(*stub, ScaraRequest(0.0125));
+  ASSERT_FALSE(job.job_id().empty());
+  auto cancel = [&](v1::LutJobService::Stub& s, const std::string& id, v1::JobProgress* p) {
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, std::chrono::seconds(30));
+    v1::CancelJobRequest req;
+    req.set_job_id(id);
+    return s.CancelJob(&ctx, req, p);
+  };
+  v1::JobProgress p;
+  auto as_service = v1::LutJobService::NewStub(testing::Channel(svc.address(), "planning"));
+  EXPECT_EQ(cancel(*as_service, job.job_id(), &p).error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+  const grpc::Status st = cancel(*stub, job.job_id(), &p);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_EQ(p.job_id(), job.job_id());
+  const v1::JobProgress end = WaitDone(*stub, job.job_id());
+  EXPECT_EQ(end.state(), v1::JobProgress::STATE_FAILED);
+  EXPECT_EQ(end.error(), "cancelled");
+  EXPECT_FALSE(fs::exists(cache + "/" + job.content_hash() + ".lut"));
+  EXPECT_EQ(cancel(*stub, job.job_id(), &p).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_EQ(cancel(*stub, "job-0-0", &p).error_code(), grpc::StatusCode::NOT_FOUND);
+  // ilotctl lut cancel speaks the same RPC.
+  const auto second = Submit(*stub, ScaraRequest(0.0125));
+  ASSERT_FALSE(second.job_id().empty());
+  const std::string cmd = std::string(ILOT_BIN_DIR) + "/ilotctl lut cancel --server " +
+                          svc.address() + " --tls-dir " + testing::TlsDir() + " --job " +
+                          second.job_id() + " > /dev/null";
+  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  EXPECT_EQ(WaitDone(*stub, second.job_id()).error(), "cancelled");
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 // ilotctl lut: build, merge, inspect and query C-space LUTs, locally or through lut-job.
 //   ilotctl lut build --robot robots/baxter-right.yaml [--tool FILE]... [--grid ...] --out b.lut
 //   ilotctl lut build --server 127.0.0.1:50061 --robot robots/baxter-right.yaml
+//   ilotctl lut cancel --job job-3-1          (stops a lut-job build; ops only)
 //   ilotctl lut info b.lut
 //   ilotctl lut cobs --lut b.lut --cell 40,40,30 --out cobs.npy
 #include <cstdio>
@@ -204,6 +205,22 @@ int Status(const cli::Args& args, const std::string& server) {
   return 0;
 }
 
+int Cancel(const cli::Args& args, const std::string& server) {
+  const auto job = cli::Flag(args, "--job");
+  if (!job || job->empty()) return Fail(absl::InvalidArgumentError("--job ID is required"));
+  grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, std::chrono::seconds(10));
+  v1::CancelJobRequest req;
+  req.set_job_id(*job);
+  v1::JobProgress p;
+  auto stub = Stub(args, server);
+  if (!stub) return 2;
+  const auto s = stub->CancelJob(&ctx, req, &p);
+  if (!s.ok()) return Fail(rpc::ToAbsl(s));
+  std::printf("%s\n", ProgressJson(p).c_str());
+  return 0;
+}
+
 int List(const cli::Args& args, const std::string& server) {
   grpc::ClientContext ctx;
   rpc::SetDeadline(ctx, std::chrono::seconds(10));
@@ -278,6 +295,7 @@ int RunLut(const cli::Args& args) {
       server ? rpc::ports::ResolveAddress(*server) : rpc::ports::kLutJob.listen();
   if (sub == "build") return server ? BuildRemote(args, lut_job) : BuildLocal(args);
   if (sub == "status") return Status(args, lut_job);
+  if (sub == "cancel") return Cancel(args, lut_job);
   if (sub == "list") return List(args, lut_job);
   if (sub == "info" && pos.size() == 2) {
     auto f = lut::LutFile::Open(pos[1]);
@@ -304,6 +322,7 @@ int RunLut(const cli::Args& args) {
                "       ilotctl lut build --server ADDR --robot FILE [--tool FILE]... [--grid ...] "
                "[--shards N] [--no-wait]\n"
                "       ilotctl lut status [--server ADDR] --job ID\n"
+               "       ilotctl lut cancel [--server ADDR] --job ID   (ops only)\n"
                "       ilotctl lut list [--server ADDR]\n"
                "       ilotctl lut info FILE\n"
                "       ilotctl lut merge --out FILE SHARD...\n"

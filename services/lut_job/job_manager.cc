@@ -6,12 +6,16 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "absl/strings/ascii.h"
+#include "absl/strings/escaping.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "ilot/lut/lut_request.h"
@@ -89,11 +93,24 @@ absl::StatusOr<std::unique_ptr<JobManager>> JobManager::Create(JobManagerOptions
         absl::StrCat("cannot create cache directory ", options.cache_dir, "/jobs: ", ec.message()));
   }
   if (!options.spawn) options.spawn = &util::Subprocess::Spawn;
-  return std::unique_ptr<JobManager>(new JobManager(std::move(options)));
+  // The epoch: one more than the last start's; without a readable one (a new cache, a damaged
+  // file) the clock's unix seconds, larger than any count of restarts.
+  const std::string epoch_path = options.cache_dir + "/epoch";
+  uint64_t epoch =
+      static_cast<uint64_t>(std::max<int64_t>(1, options.clock->UnixNs() / 1'000'000'000));
+  if (absl::StatusOr<std::string> text = util::ReadTextFile(epoch_path); text.ok()) {
+    uint64_t last = 0;
+    if (absl::SimpleAtoi(absl::StripAsciiWhitespace(*text), &last) && last < (uint64_t{1} << 62))
+      epoch = last + 1;
+  }
+  if (auto st = WriteText(epoch_path, absl::StrCat(epoch, "\n")); !st.ok()) {
+    return absl::InternalError(absl::StrCat("cannot write ", epoch_path, ": ", st.message()));
+  }
+  return std::unique_ptr<JobManager>(new JobManager(std::move(options), epoch));
 }
 
-JobManager::JobManager(JobManagerOptions options)
-    : options_(std::move(options)), cache_dir_(options_.cache_dir) {
+JobManager::JobManager(JobManagerOptions options, uint64_t epoch)
+    : options_(std::move(options)), cache_dir_(options_.cache_dir), epoch_(epoch) {
   util::RemoveStaleTempFiles(cache_dir_);
   // Shards of builds that a crash interrupted are never resumed: remove them.
   std::error_code ec;
@@ -147,7 +164,22 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
   } else {
     return absl::InvalidArgumentError("no grid given and the robot file has no reference_grid");
   }
-  if (g.Cells() <= 0 || !(g.cell_m > 0)) return absl::InvalidArgumentError("grid is empty");
+  if (auto st = grid::Validate(g); !st.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("grid: ", st.message()));
+  }
+  const auto wcells = static_cast<uint64_t>(g.Cells());
+  if (wcells > options_.max_workspace_cells) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("grid: ", g.dims[0], "x", g.dims[1], "x", g.dims[2], " = ", wcells,
+                     " cells, over the budget of ", options_.max_workspace_cells, " cells"));
+  }
+  const double work = static_cast<double>(wcells) * static_cast<double>(robot->CSpaceCells());
+  if (!(work <= options_.max_build_work)) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "grid x C-space: %d workspace cells x %d C-space cells = %.3g, over the build budget "
+        "of %.3g (a coarser grid or C-space step)",
+        wcells, robot->CSpaceCells(), work, options_.max_build_work));
+  }
   if (req.shards < 1 || req.shards > 64) return absl::InvalidArgumentError("shards must be 1..64");
   const std::string hash = lut::ContentHashHex(*robot, g, req.bodies);
 
@@ -160,7 +192,7 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
     if (auto it = running_by_hash_.find(hash); it != running_by_hash_.end()) {
       return SubmitResult{it->second, hash, false, true};
     }
-    job->snap.id = absl::StrCat("job-", next_id_.fetch_add(1));
+    job->snap.id = absl::StrCat("job-", epoch_, "-", next_id_.fetch_add(1));
     job->snap.content_hash = hash;
     job->snap.cells_total = static_cast<uint64_t>(g.Cells());
     jobs_[job->snap.id] = job;
@@ -169,7 +201,9 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
   const std::string& id = job->snap.id;
   std::error_code ec;
   if (fs::exists(LutPath(hash), ec)) {
-    auto summary = Summarise(LutPath(hash));
+    // Every hit is verified (checksums, the hash its name says); a bad file is moved aside.
+    auto summary = Summarise(LutPath(hash), hash, /*verify_body=*/true);
+    if (!summary.ok()) Quarantine(hash, summary.status());
     if (summary.ok()) {
       std::lock_guard<std::mutex> lock(mu_);
       job->snap.state = JobState::kDone;
@@ -181,7 +215,7 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
       cv_.notify_all();
       return SubmitResult{id, hash, true, false};
     }
-    // A cached file that no longer validates is rebuilt (and replaced atomically).
+    // A cached file that failed verification is rebuilt.
   }
   auto fail = [&](const absl::Status& st) {
     fs::remove_all(JobDir(id), ec);
@@ -282,7 +316,7 @@ void JobManager::Run(const std::shared_ptr<Job>& job) {
   stats.threads = job->shards;
   if (auto st = lut::WriteSideFile(out, stats); !st.ok()) return fail(st);
   fs::remove_all(dir, ec);
-  auto summary = Summarise(out);
+  auto summary = Summarise(out, job->snap.content_hash, /*verify_body=*/true);
   if (!summary.ok()) return fail(summary.status());
   std::lock_guard<std::mutex> lock(mu_);
   job->snap.state = JobState::kDone;
@@ -411,8 +445,30 @@ absl::Status JobManager::RunShards(Job& job, const std::vector<std::string>& sha
   return error;
 }
 
-absl::StatusOr<LutSummary> JobManager::Summarise(const std::string& path) const {
-  auto f = lut::LutFile::Open(path, std::nullopt, /*verify_body=*/false);
+void JobManager::Quarantine(const std::string& hash, const absl::Status& why) {
+  std::error_code ec;
+  const std::string dir = cache_dir_ + "/quarantine";
+  fs::create_directories(dir, ec);
+  const std::string to = absl::StrCat(dir, "/", hash, ".lut.", epoch_, "-", next_id_.load());
+  fs::rename(LutPath(hash), to, ec);
+  if (ec) fs::remove(LutPath(hash), ec);  // never serve it again, whatever happens
+  std::error_code side_ec;
+  fs::rename(LutPath(hash) + ".json", to + ".json", side_ec);
+  quarantined_.fetch_add(1);
+  std::fprintf(stderr, "lut-job: cached %s.lut failed verification (%s): moved to %s, rebuilding\n",
+               hash.c_str(), std::string(why.message()).c_str(), to.c_str());
+}
+
+absl::StatusOr<LutSummary> JobManager::Summarise(const std::string& path, const std::string& hash,
+                                                 bool verify_body) const {
+  std::array<uint8_t, 32> expected{};
+  if (hash.size() != 2 * expected.size() ||
+      hash.find_first_not_of("0123456789abcdef") != std::string::npos) {
+    return absl::DataLossError(absl::StrCat(path, ": the name is not a content hash"));
+  }
+  const std::string bytes = absl::HexStringToBytes(hash);
+  std::memcpy(expected.data(), bytes.data(), expected.size());
+  auto f = lut::LutFile::Open(path, expected, verify_body);
   if (!f.ok()) return f.status();
   LutSummary s;
   s.content_hash = f->content_hash_hex();
@@ -452,7 +508,7 @@ std::vector<LutSummary> JobManager::List() const {
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(cache_dir_, ec)) {
     if (e.path().extension() != ".lut") continue;
-    auto s = Summarise(e.path().string());
+    auto s = Summarise(e.path().string(), e.path().stem().string(), /*verify_body=*/false);
     if (s.ok()) out.push_back(*s);
   }
   std::sort(out.begin(), out.end(),
@@ -468,7 +524,7 @@ absl::StatusOr<LutSummary> JobManager::Lookup(const std::string& content_hash) c
   std::error_code ec;
   if (!fs::exists(LutPath(content_hash), ec))
     return absl::NotFoundError("no cached LUT " + content_hash);
-  return Summarise(LutPath(content_hash));
+  return Summarise(LutPath(content_hash), content_hash, /*verify_body=*/false);
 }
 
 int JobManager::running_jobs() const {

@@ -9,6 +9,12 @@
 // A job's worker processes are owned by its runner thread alone (util::Subprocess): a failed
 // shard, a spawn failure, Cancel or destruction stops the other shards (SIGTERM, SIGKILL after
 // `kill_grace`) and reaps every one before the job is reported failed.
+// Budgets: a request whose grid or build work exceeds `max_workspace_cells` or
+// `max_build_work` (workspace cells x C-space cells) is refused before anything runs.
+// Cache hits are verified: the file's header and body checksums and that its content hash is
+// the one its name says; a file that fails is moved to <cache>/quarantine/ and rebuilt.
+// Job ids are "job-<epoch>-<n>": the epoch is counted up in <cache>/epoch at every start (a new
+// cache starts at the clock's unix seconds), so an id never names another job after a restart.
 // Thread-safety: all public methods may be called from any thread.
 #pragma once
 #include <atomic>
@@ -83,6 +89,10 @@ struct JobManagerOptions {
   /// How long stopped shards get between SIGTERM and SIGKILL.
   std::chrono::milliseconds kill_grace{3000};
   SpawnFn spawn;  ///< empty: util::Subprocess::Spawn
+  /// Largest workspace grid a request may ask for (the index alone is 8 bytes a cell).
+  uint64_t max_workspace_cells = 16'000'000;
+  /// Largest build work, workspace cells x C-space cells (the thesis Baxter LUT: 8.7e10).
+  double max_build_work = 2e12;
   /// Times the builds (rate, ETA, build seconds) and the kill grace; not owned, it must outlive
   /// the manager.
   const util::Clock* clock = &util::RealClock::Instance();
@@ -97,8 +107,9 @@ class JobManager {
   JobManager(const JobManager&) = delete;
   JobManager& operator=(const JobManager&) = delete;
 
-  /// InvalidArgument for a bad robot/part/grid (message names the problem); Internal when the
-  /// job's files cannot be written (the job is then failed with that reason).
+  /// InvalidArgument for a bad robot/part/grid or one over the budgets (message names the
+  /// field); Internal when the job's files cannot be written (the job is then failed with that
+  /// reason).
   absl::StatusOr<SubmitResult> Submit(const BuildRequest& req);
   /// Stops a queued or running job: it fails with "cancelled" once every worker is reaped.
   /// NotFound for an unknown id, FailedPrecondition for a job that already ended.
@@ -114,16 +125,25 @@ class JobManager {
   uint64_t cache_hits() const { return cache_hits_.load(); }
   uint64_t builds_done() const { return builds_done_.load(); }
   uint64_t builds_failed() const { return builds_failed_.load(); }
+  /// Cached files that failed verification on a hit and were moved to <cache>/quarantine.
+  uint64_t quarantined() const { return quarantined_.load(); }
+  /// This start's epoch (the middle of every job id).
+  uint64_t epoch() const { return epoch_; }
 
  private:
   struct Job;
-  explicit JobManager(JobManagerOptions options);
+  JobManager(JobManagerOptions options, uint64_t epoch);
   void RunnerLoop();
   void Run(const std::shared_ptr<Job>& job);
   /// Runs the job's shard workers until every one is reaped; OK when all succeeded.
   absl::Status RunShards(Job& job, const std::vector<std::string>& shard_paths);
   void Fail(Job& job, const std::string& why);  // requires mu_
-  absl::StatusOr<LutSummary> Summarise(const std::string& path) const;
+  /// The LUT at `path`; its header's content hash must be `hash`; `verify_body` checks the
+  /// body checksum too (every cache hit).
+  absl::StatusOr<LutSummary> Summarise(const std::string& path, const std::string& hash,
+                                       bool verify_body) const;
+  /// Moves a cached LUT (and its side file) that failed verification to <cache>/quarantine.
+  void Quarantine(const std::string& hash, const absl::Status& why);
   std::string LutPath(const std::string& hash) const { return cache_dir_ + "/" + hash + ".lut"; }
   std::string JobDir(const std::string& id) const { return cache_dir_ + "/jobs/" + id; }
 
@@ -136,8 +156,9 @@ class JobManager {
   std::deque<std::shared_ptr<Job>> queue_;              // submitted, not yet run
   std::vector<std::thread> runners_;                    // options_.max_running_jobs threads
   bool stopping_ = false;                               // guarded by mu_
+  const uint64_t epoch_;
   std::atomic<uint64_t> next_id_{1};
-  std::atomic<uint64_t> cache_hits_{0}, builds_done_{0}, builds_failed_{0};
+  std::atomic<uint64_t> cache_hits_{0}, builds_done_{0}, builds_failed_{0}, quarantined_{0};
 };
 
 }  // namespace ilot::lutjob

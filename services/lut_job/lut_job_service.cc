@@ -1,5 +1,8 @@
 #include "lut_job_service.h"
 
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/grid_convert.h"
 
@@ -45,6 +48,33 @@ void ToProto(const JobSnapshot& s, v1::JobProgress* p) {
   if (s.lut) ToProto(*s.lut, p->mutable_lut());
 }
 
+// The request's grid as a workspace grid, each field checked (finite, within the grid limits of
+// ilot/grid/workspace_grid.h) before any conversion, so that an error names the field.
+absl::StatusOr<grid::WorkspaceGrid> GridFromRequest(const v1::WorkspaceGrid& p) {
+  const double origin[3] = {p.origin_m().x(), p.origin_m().y(), p.origin_m().z()};
+  const char* names[3] = {"x", "y", "z"};
+  for (int a = 0; a < 3; ++a) {
+    if (!std::isfinite(origin[a]) || std::abs(origin[a]) > grid::kMaxOriginM) {
+      return absl::InvalidArgumentError(absl::StrCat("grid.origin_m.", names[a], ": ", origin[a],
+                                                     " is not a finite value within +-",
+                                                     grid::kMaxOriginM, " m"));
+    }
+  }
+  if (!std::isfinite(p.cell_m()) || p.cell_m() < grid::kMinCellM || p.cell_m() > grid::kMaxCellM) {
+    return absl::InvalidArgumentError(absl::StrCat("grid.cell_m: ", p.cell_m(), " is outside [",
+                                                   grid::kMinCellM, ", ", grid::kMaxCellM, "] m"));
+  }
+  const uint32_t dims[3] = {p.nx(), p.ny(), p.nz()};
+  const char* dim_names[3] = {"nx", "ny", "nz"};
+  for (int a = 0; a < 3; ++a) {
+    if (dims[a] < 1 || dims[a] > static_cast<uint32_t>(grid::kMaxCellsPerAxis)) {
+      return absl::InvalidArgumentError(absl::StrCat("grid.", dim_names[a], ": ", dims[a],
+                                                     " is outside 1..", grid::kMaxCellsPerAxis));
+    }
+  }
+  return rpc::FromProto(p);
+}
+
 bool Finished(const JobSnapshot& s) {
   return s.state == JobState::kDone || s.state == JobState::kFailed;
 }
@@ -68,6 +98,11 @@ LutJobServiceImpl::LutJobServiceImpl(JobManager& jobs, prometheus::Registry& reg
                   .Help("Requests that joined an identical running build")
                   .Register(registry)
                   .Add({})),
+      cancelled_(prometheus::BuildCounter()
+                     .Name("ilot_lut_jobs_cancelled_total")
+                     .Help("CancelJob calls that stopped a job")
+                     .Register(registry)
+                     .Add({})),
       running_(prometheus::BuildGauge()
                    .Name("ilot_lut_jobs_running")
                    .Help("Builds in progress")
@@ -80,18 +115,28 @@ grpc::Status LutJobServiceImpl::SubmitBuild(grpc::ServerContext*, const v1::Subm
   r.robot_yaml = req->robot_yaml();
   r.part_yaml.assign(req->part_yaml().begin(), req->part_yaml().end());
   if (req->has_grid()) {
-    const auto& g = req->grid();
-    r.grid = rpc::FromProto(g);
+    auto g = GridFromRequest(req->grid());
+    if (!g.ok()) return rpc::ToGrpc(g.status());
+    r.grid = *g;
   }
   switch (req->bodies()) {
+    case v1::SubmitBuildRequest::BODIES_ROBOT_AND_PARTS:
+      r.bodies = {true, true};
+      break;
     case v1::SubmitBuildRequest::BODIES_ROBOT:
       r.bodies = {true, false};
       break;
     case v1::SubmitBuildRequest::BODIES_PARTS:
       r.bodies = {false, true};
       break;
-    default:
-      r.bodies = {true, true};
+    default:  // an enum value this build does not know (proto3 keeps it): not a default
+      return {grpc::StatusCode::INVALID_ARGUMENT,
+              absl::StrCat("bodies: unknown value ", static_cast<int>(req->bodies()),
+                           " (BODIES_ROBOT_AND_PARTS, BODIES_ROBOT, BODIES_PARTS)")};
+  }
+  if (req->shards() > 64) {
+    return {grpc::StatusCode::INVALID_ARGUMENT,
+            absl::StrCat("shards: ", req->shards(), " is outside 1..64 (0: the default, 2)")};
   }
   r.shards = req->shards() == 0 ? 2 : static_cast<int>(req->shards());
   auto res = jobs_.Submit(r);
@@ -131,6 +176,16 @@ grpc::Status LutJobServiceImpl::GetJob(grpc::ServerContext*, const v1::GetJobReq
                                        v1::JobProgress* resp) {
   auto snap = jobs_.Get(req->job_id());
   if (!snap.ok()) return rpc::ToGrpc(snap.status());
+  ToProto(*snap, resp);
+  return grpc::Status::OK;
+}
+
+grpc::Status LutJobServiceImpl::CancelJob(grpc::ServerContext*, const v1::CancelJobRequest* req,
+                                          v1::JobProgress* resp) {
+  if (auto st = jobs_.Cancel(req->job_id()); !st.ok()) return rpc::ToGrpc(st);
+  auto snap = jobs_.Get(req->job_id());
+  if (!snap.ok()) return rpc::ToGrpc(snap.status());
+  cancelled_.Increment();
   ToProto(*snap, resp);
   return grpc::Status::OK;
 }

@@ -19,6 +19,8 @@ class LutJobServiceImpl final : public v1::LutJobService::Service {
                         grpc::ServerWriter<v1::JobProgress>* writer) override;
   grpc::Status GetJob(grpc::ServerContext* ctx, const v1::GetJobRequest* req,
                       v1::JobProgress* resp) override;
+  grpc::Status CancelJob(grpc::ServerContext* ctx, const v1::CancelJobRequest* req,
+                         v1::JobProgress* resp) override;
   grpc::Status ListLuts(grpc::ServerContext* ctx, const v1::ListLutsRequest* req,
                         v1::ListLutsResponse* resp) override;
   grpc::Status GetLut(grpc::ServerContext* ctx, const v1::GetLutRequest* req,
@@ -29,6 +31,7 @@ class LutJobServiceImpl final : public v1::LutJobService::Service {
   prometheus::Counter& submitted_;
   prometheus::Counter& cache_hits_;
   prometheus::Counter& joined_;
+  prometheus::Counter& cancelled_;
   prometheus::Gauge& running_;
 };
 

@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 namespace ilot::lutjob {
 namespace {
@@ -224,12 +225,13 @@ TEST(JobManager, UncreatableJobDirectoryIsAnErrorNotAnException) {
   auto sub = (*dut)->Submit(ScaraRequest());
   ASSERT_FALSE(sub.ok());
   EXPECT_EQ(sub.status().code(), absl::StatusCode::kInternal);
-  EXPECT_NE(sub.status().message().find("cannot create " + cache + "/jobs/job-1"),
+  const std::string id = "job-" + std::to_string((*dut)->epoch()) + "-1";
+  EXPECT_NE(sub.status().message().find("cannot create " + cache + "/jobs/" + id),
             std::string::npos)
       << sub.status();
   // The reserved job is failed (a concurrent identical request may have joined it) and the
   // hash is free again.
-  EXPECT_EQ((*dut)->Get("job-1")->state, JobState::kFailed);
+  EXPECT_EQ((*dut)->Get(id)->state, JobState::kFailed);
   EXPECT_EQ((*dut)->running_jobs(), 0);
 }
 
@@ -293,6 +295,135 @@ TEST(JobManager, BuildsWithTheRealWorkerAndServesTheCacheAfterwards) {
   EXPECT_EQ((*dut)->builds_done(), 1u);
   EXPECT_EQ((*dut)->cache_hits(), 1u);
   EXPECT_TRUE((*dut)->Lookup(sub->content_hash).ok());
+}
+
+// What cannot be built within the budgets is refused before anything runs, naming the field:
+// a 100000^3 grid, a grid or a build over the budgets, NaN/inf grids, robot files with limits
+// of +-1e300 deg or a step of 1e-300 (which collapsed a 280 deg axis into one cell).
+TEST(JobManager, RequestsOverTheBudgetsOrWithBadNumbersAreRefused) {
+  const std::string cache = CacheDir("budget");
+  JobManagerOptions o = Options(cache, FakeWorker("exit 0"));
+  o.max_build_work = 1e8;
+  auto dut = JobManager::Create(o);
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  auto refused = [&](const BuildRequest& r, const std::string& want) {
+    auto sub = (*dut)->Submit(r);
+    ASSERT_FALSE(sub.ok()) << want;
+    EXPECT_EQ(sub.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(sub.status().message().find(want), std::string::npos) << sub.status();
+  };
+  BuildRequest r = ScaraRequest();
+  r.grid->dims = {100000, 100000, 100000};
+  refused(r, "grid: grid dims must be integers in 1..1024");
+  r = ScaraRequest();
+  r.grid->dims = {256, 256, 256};  // 16.8e6 cells, each dim in range
+  refused(r, "grid: 256x256x256 = 16777216 cells, over the budget of 16000000 cells");
+  r = ScaraRequest();
+  r.grid->dims = {100, 100, 40};  // 4e5 cells x 21000 C-cells = 8.4e9 > 1e8
+  refused(r, "over the build budget");
+  r = ScaraRequest();
+  r.grid->origin_0.y() = std::numeric_limits<double>::quiet_NaN();
+  refused(r, "grid: grid origin must be finite");
+  r = ScaraRequest();
+  r.grid->cell_m = std::numeric_limits<double>::infinity();
+  refused(r, "grid: grid cell must be > 0, got inf");
+  r = ScaraRequest();
+  r.grid->cell_m = -0.1;
+  refused(r, "grid: grid cell must be > 0, got -0.1");
+  r = ScaraRequest();
+  r.grid->cell_m = 1e-9;
+  refused(r, "grid: grid cell 1e-09 m is outside [0.001, 1] m");
+  r = ScaraRequest();
+  const auto at = r.robot_yaml.find("min_deg: -140");
+  ASSERT_NE(at, std::string::npos);
+  r.robot_yaml.replace(at, std::string("min_deg: -140").size(), "min_deg: -1e300");
+  refused(r, "joints[0].min_deg: -1e+300 deg is outside [-720, 720] deg");
+  r = ScaraRequest();
+  const auto step = r.robot_yaml.find("step: [2, 2]");
+  ASSERT_NE(step, std::string::npos);
+  r.robot_yaml.replace(step, std::string("step: [2, 2]").size(), "step: [1e-300, 2]");
+  refused(r, "cspace.step[0]: step 1e-300 deg is outside");
+  // The same request within the budgets is taken.
+  EXPECT_TRUE((*dut)->Submit(ScaraRequest()).ok());
+}
+
+// Job ids carry the manager's epoch, counted up in the cache at every start: after a restart
+// an old id names no job instead of another one.
+TEST(JobManager, JobIdsAreUniqueAcrossRestarts) {
+  const std::string cache = CacheDir("epoch");
+  std::string first;
+  uint64_t epoch = 0;
+  {
+    auto dut = JobManager::Create(Options(cache, FakeWorker("exit 0")));
+    ASSERT_TRUE(dut.ok()) << dut.status();
+    epoch = (*dut)->epoch();
+    EXPECT_GT(epoch, 1'700'000'000u);  // a new cache: the unix seconds
+    auto sub = (*dut)->Submit(ScaraRequest(-0.6));
+    ASSERT_TRUE(sub.ok()) << sub.status();
+    first = sub->job_id;
+    EXPECT_EQ(first, "job-" + std::to_string(epoch) + "-1");
+  }
+  auto dut = JobManager::Create(Options(cache, FakeWorker("exit 0")));
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  EXPECT_EQ((*dut)->epoch(), epoch + 1);
+  auto sub = (*dut)->Submit(ScaraRequest(-0.5));
+  ASSERT_TRUE(sub.ok()) << sub.status();
+  EXPECT_EQ(sub->job_id, "job-" + std::to_string(epoch + 1) + "-1");
+  EXPECT_NE(sub->job_id, first);
+  EXPECT_EQ((*dut)->Get(first).status().code(), absl::StatusCode::kNotFound);
+  // A damaged epoch file falls back to the clock (not to 1, which earlier runs used).
+  std::ofstream(cache + "/epoch") << "garbage";
+  auto again = JobManager::Create(Options(cache, FakeWorker("exit 0")));
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_GT((*again)->epoch(), 1'700'000'000u);
+}
+
+// A cache hit verifies the file: a flipped body byte or a LUT of another request copied under
+// this hash is quarantined (moved to <cache>/quarantine) and rebuilt, never served.
+TEST(JobManager, ACacheHitVerifiesTheFileAndQuarantinesABadOne) {
+  const std::string cache = CacheDir("verify");
+  auto dut = JobManager::Create(Options(cache, {std::string(ILOT_BIN_DIR) + "/ilotctl"}));
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  auto build = [&](const BuildRequest& r) {
+    auto sub = (*dut)->Submit(r);
+    EXPECT_TRUE(sub.ok()) << sub.status();
+    if (!sub.ok()) return SubmitResult{};
+    if (!sub->cached) {
+      EXPECT_EQ(WaitEnded(**dut, sub->job_id).state, JobState::kDone);
+    }
+    return *sub;
+  };
+  const SubmitResult a = build(ScaraRequest(-0.6));
+  const SubmitResult b = build(ScaraRequest(-0.5));
+  ASSERT_FALSE(a.cached);
+  const std::string path_a = cache + "/" + a.content_hash + ".lut";
+  const std::string path_b = cache + "/" + b.content_hash + ".lut";
+  ASSERT_TRUE(build(ScaraRequest(-0.6)).cached);  // a good file is a hit
+  // One bit flipped in the body.
+  {
+    std::fstream f(path_a, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekg(520);
+    const char c = static_cast<char>(f.get());
+    f.seekp(520);
+    f.put(static_cast<char>(c ^ 0x01));
+  }
+  const SubmitResult flipped = build(ScaraRequest(-0.6));
+  EXPECT_FALSE(flipped.cached);
+  EXPECT_EQ((*dut)->quarantined(), 1u);
+  ASSERT_TRUE(build(ScaraRequest(-0.6)).cached);  // rebuilt, and good again
+  // Another request's LUT under this hash.
+  fs::copy_file(path_b, path_a, fs::copy_options::overwrite_existing);
+  const SubmitResult swapped = build(ScaraRequest(-0.6));
+  EXPECT_FALSE(swapped.cached);
+  EXPECT_EQ((*dut)->quarantined(), 2u);
+  int in_quarantine = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(cache + "/quarantine"))
+    in_quarantine += e.path().extension() != ".json" ? 1 : 0;
+  EXPECT_EQ(in_quarantine, 2);
+  auto served = (*dut)->Lookup(a.content_hash);
+  ASSERT_TRUE(served.ok()) << served.status();
+  EXPECT_EQ(served->content_hash, a.content_hash);
+  EXPECT_TRUE(NoChildren());
 }
 
 }  // namespace
