@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # ilotctl lut end to end: a sharded build merges into the bytes of a single build, info prints
 # JSON with the same content hash, cobs writes the C-obstacle as an N-D uint8 NumPy array with
-# exactly the LUT's C-cells, and bad input fails with a message and exit code 2.
+# exactly the LUT's C-cells, and bad input (a cell outside the grid or not a number, a typo in
+# --bodies, a directory as a LUT) fails with a message and exit code 2.
 set -euo pipefail
 BIN="$1"
 cd "$(dirname "$0")/.."
@@ -36,6 +37,20 @@ set +e
 "$BIN/ilotctl" lut cobs --lut "$T/one.lut" --cell 99,0,0 --out "$T/x.npy" 2> "$T/err"; rc=$?
 set -e
 [ "$rc" -eq 2 ] && grep -q "inside the grid" "$T/err"
+# Silent defaults of old: a typo in --bodies, letters as a cell, a directory as a LUT.
+set +e
+"$BIN/ilotctl" lut build --robot robots/abb-irb910sc-2d.yaml --grid $GRID --bodies robto --out "$T/b.lut" 2> "$T/err3"; rc=$?
+set -e
+[ "$rc" -eq 2 ] && grep -q "bodies 'robto': expected all, robot or parts" "$T/err3"
+[ ! -e "$T/b.lut" ]
+set +e
+"$BIN/ilotctl" lut cobs --lut "$T/one.lut" --cell a,b,c --out "$T/y.npy" 2> "$T/err4"; rc=$?
+set -e
+[ "$rc" -eq 2 ] && grep -q "'a' is not an integer" "$T/err4"
+[ ! -e "$T/y.npy" ]
+mkdir "$T/dir.lut"
+if "$BIN/ilotctl" lut info "$T/dir.lut" 2> "$T/err5"; then echo "directory accepted as a LUT"; exit 1; fi
+grep -q "is a directory" "$T/err5"
 head -c 1000 "$T/one.lut" > "$T/trunc.lut"
 if "$BIN/ilotctl" lut info "$T/trunc.lut" 2> "$T/err2"; then echo "truncated LUT accepted"; exit 1; fi
 grep -q "truncated" "$T/err2"

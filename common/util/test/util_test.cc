@@ -1,4 +1,5 @@
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <atomic>
 #include <filesystem>
@@ -85,6 +86,23 @@ TEST(AtomicFileWriter, NothingUnderFinalNameUntilCommit) {
 TEST(MappedFile, MissingFileIsNotFound) {
   auto m = MappedFile::Open("/nonexistent/ilot/file");
   EXPECT_EQ(m.status().code(), absl::StatusCode::kNotFound);
+}
+
+// A directory was "mmap failed: No such device"; a FIFO blocked the open (a FIFO as --lut hung
+// the service's start-up): both are InvalidArgument saying what the path is, at once.
+TEST(MappedFile, DirectoriesAndFifosAreRefusedClearly) {
+  const std::string dir = (TempDir() / "mapped_dir").string();
+  std::filesystem::create_directories(dir);
+  auto d = MappedFile::Open(dir);
+  EXPECT_EQ(d.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(d.status().message().find("is a directory"), std::string::npos) << d.status();
+  const std::string fifo = (TempDir() / "mapped_fifo").string();
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  auto f = MappedFile::Open(fifo);  // returns: no writer needed
+  EXPECT_EQ(f.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(f.status().message().find("not a regular file"), std::string::npos) << f.status();
+  std::filesystem::remove(fifo);
 }
 
 TEST(Cli, FlagsAndPositionals) {
