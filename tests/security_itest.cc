@@ -75,12 +75,13 @@ TEST(Security, OnlyTheSupervisorAndOpsCommandTheController) {
 }
 
 TEST(Security, ABlockedStartUpStopsOnSigterm) {
-  // A FIFO as the LUT: opening it blocks until a writer comes, which never happens.
-  const std::string fifo = testing::FreshTempDir("security_fifo") + "/lut";
+  // A FIFO as the scenario: reading a text file from a pipe is allowed (`--scenario <(...)`), so
+  // opening it blocks until a writer comes, which never happens.
+  const std::string fifo = testing::FreshTempDir("security_fifo") + "/scenario";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   util::SpawnOptions o;
   o.err = util::Stream::kNull;
-  auto p = util::Subprocess::Spawn({ILOT_BIN_DIR "/cspace", "--lut", fifo, "--listen",
+  auto p = util::Subprocess::Spawn({ILOT_BIN_DIR "/perception", "--scenario", fifo, "--listen",
                                     "127.0.0.1:0", "--tls-dir", testing::TlsDir()},
                                    o);
   ASSERT_TRUE(p.ok()) << p.status();
@@ -90,6 +91,27 @@ TEST(Security, ABlockedStartUpStopsOnSigterm) {
   const util::ExitStatus st = p->Wait();
   EXPECT_TRUE(st.exited()) << st.ToString();
   EXPECT_EQ(st.exit_code(), 128 + SIGTERM) << st.ToString();
+}
+
+// A LUT is memory-mapped: a FIFO (or a directory) as --lut is refused at once, saying what it
+// is, instead of blocking the start-up in open().
+TEST(Security, AFifoAsTheLutIsRefusedAtOnce) {
+  const std::string fifo = testing::FreshTempDir("security_lut_fifo") + "/lut";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const std::string log = testing::FreshTempDir("security_lut_fifo_log") + "/err";
+  util::SpawnOptions o;
+  o.err = util::Stream::kFile;
+  o.err_path = log;
+  auto p = util::Subprocess::Spawn({ILOT_BIN_DIR "/cspace", "--lut", fifo, "--listen",
+                                    "127.0.0.1:0", "--tls-dir", testing::TlsDir()},
+                                   o);
+  ASSERT_TRUE(p.ok()) << p.status();
+  const util::ExitStatus st = p->Wait();  // returns: nothing blocks
+  EXPECT_TRUE(st.exited()) << st.ToString();
+  EXPECT_EQ(st.exit_code(), 1) << st.ToString();
+  std::ifstream in(log);
+  const std::string err((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
 }
 
 }  // namespace

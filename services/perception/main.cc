@@ -5,10 +5,14 @@
 // subscribe to that ilot-sim's Sensors stream itself (as its own identity, over the same
 // transport security as its server) and ingest it like an Ingest stream, reconnecting with a
 // backoff while the simulator is down or restarts; Ingest stays open beside it.
-// --max-clock-skew-s S (default 2, at most 3600): inputs whose source time is more than S
-// seconds ahead of or behind this machine's clock are refused (reason clock_skew).
+// Inputs whose source time is more than --max-clock-skew-s (default 2) seconds ahead of this
+// machine's clock, or more than --max-input-age-s (default 60) behind it, are refused (reason
+// clock_skew); both in (0, 3600].
 //   perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--sim ADDR]
-//              [--max-clock-skew-s 2] [--listen 127.0.0.1:50065] [--metrics-listen ADDR]
+//              [--max-clock-skew-s 2] [--max-input-age-s 60]
+//              [--listen 127.0.0.1:50065] [--metrics-listen ADDR]
+#include <tuple>
+
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
 #include "ilot/scenario/perception_rig.h"
@@ -19,9 +23,10 @@ int main(int argc, char** argv) {
   const ilot::cli::Args args(argv + 1, argv + argc);
   const auto path = ilot::cli::Flag(args, "--scenario");
   if (!path) {
-    std::fprintf(stderr,
-                 "usage: perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--sim ADDR] "
-                 "[--max-clock-skew-s S] [--listen ADDR] [--metrics-listen ADDR]\n");
+    std::fprintf(
+        stderr,
+        "usage: perception --scenario FILE [--grid ox,oy,oz,cell,nx,ny,nz] [--sim ADDR] "
+        "[--max-clock-skew-s S] [--max-input-age-s S] [--listen ADDR] [--metrics-listen ADDR]\n");
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -35,14 +40,18 @@ int main(int argc, char** argv) {
     if (!g.ok()) return ilot::cli::UsageError("perception", g.status());
     scenario->grid = *g;
   }
-  const absl::StatusOr<double> skew = ilot::cli::FlagDouble(args, "--max-clock-skew-s", 2.0);
-  if (!skew.ok()) return ilot::cli::UsageError("perception", skew.status());
-  if (!(*skew > 0 && *skew <= 3600)) {
-    return ilot::cli::UsageError(
-        "perception", absl::InvalidArgumentError("--max-clock-skew-s: must be in (0, 3600]"));
-  }
   ilot::perceptionsvc::PerceptionOptions perception_options;
-  perception_options.max_clock_skew_ns = static_cast<std::int64_t>(*skew * 1e9);
+  for (const auto& [flag, fallback, out] :
+       {std::tuple{"--max-clock-skew-s", 2.0, &perception_options.max_clock_skew_ns},
+        std::tuple{"--max-input-age-s", 60.0, &perception_options.max_input_age_ns}}) {
+    const absl::StatusOr<double> s = ilot::cli::FlagDouble(args, flag, fallback);
+    if (!s.ok()) return ilot::cli::UsageError("perception", s.status());
+    if (!(*s > 0 && *s <= 3600)) {
+      return ilot::cli::UsageError(
+          "perception", absl::InvalidArgumentError(std::string(flag) + ": must be in (0, 3600]"));
+    }
+    *out = static_cast<std::int64_t>(*s * 1e9);
+  }
   auto rig = ilot::scenario::PerceptionRig::Create(*scenario);
   if (!rig.ok()) return fail(rig.status());
   const std::optional<std::string> sim = ilot::cli::Flag(args, "--sim");

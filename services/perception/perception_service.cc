@@ -78,14 +78,19 @@ std::optional<Rejection> PerceptionServiceImpl::CheckSkew(std::int64_t stamp_ns,
   // In int64 without overflow: stamp_ns > 0 (validated) and now > 0.
   const std::int64_t ahead = stamp_ns >= now ? stamp_ns - now : 0;
   const std::int64_t behind = stamp_ns < now ? now - stamp_ns : 0;
-  if (ahead <= options_.max_clock_skew_ns && behind <= options_.max_clock_skew_ns) {
+  if (ahead <= options_.max_clock_skew_ns && behind <= options_.max_input_age_ns) {
     return std::nullopt;
+  }
+  if (ahead > 0) {
+    return Rejection{"clock_skew",
+                     absl::StrCat(what, ": source time ", stamp_ns, " is ", ahead,
+                                  " ns ahead of this clock (", now, "); at most ",
+                                  options_.max_clock_skew_ns, " ns allowed (--max-clock-skew-s)")};
   }
   return Rejection{
       "clock_skew",
-      absl::StrCat(what, ": source time ", stamp_ns, " is ", ahead > 0 ? ahead : behind, " ns ",
-                   ahead > 0 ? "ahead of" : "behind", " this clock (", now, "); the window is +-",
-                   options_.max_clock_skew_ns, " ns (--max-clock-skew-s)")};
+      absl::StrCat(what, ": source time ", stamp_ns, " is ", behind, " ns behind this clock (", now,
+                   "); at most ", options_.max_input_age_ns, " ns allowed (--max-input-age-s)")};
 }
 
 void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary* summary) {

@@ -3,10 +3,12 @@
 // Validation and bookkeeping only; the grid does the perception.
 //
 // Source times are bounded by this machine's clock (the injected one): an input stamped more
-// than `max_clock_skew_ns` ahead of it or behind it is refused (clock_skew) before any ordering
-// check, so that one frame stamped in the far future cannot move the horizon past every later
-// input (a refused input never moves it). Sources and perception must share a clock (NTP) to
-// within the window; ilot-sim must run at --realtime-factor 1.
+// than `max_clock_skew_ns` ahead of it, or more than `max_input_age_ns` behind it, is refused
+// (clock_skew) before any ordering check, so that one frame stamped in the far future cannot
+// move the horizon past every later input (a refused input never moves it). Sources and
+// perception must share a clock (NTP) to within the skew window; the age bound is wide because
+// transport and a loaded simulator delay inputs (ilot-sim's stamps fall behind the clock by the
+// debt it drops when overrun).
 //
 // Ordering. Every accepted input advances the horizon (its source time). An input older than
 // its own sensor's last accepted one is out_of_order; one older than the horizon (another
@@ -43,15 +45,17 @@
 namespace ilot::perceptionsvc {
 
 struct PerceptionOptions {
-  /// Largest difference allowed between an input's source time and the clock's unix time, ns
-  /// (either way). perception --max-clock-skew-s sets it.
+  /// How far an input's source time may be ahead of the clock's unix time, ns
+  /// (perception --max-clock-skew-s).
   std::int64_t max_clock_skew_ns = 2'000'000'000;
+  /// How far it may be behind, ns (perception --max-input-age-s).
+  std::int64_t max_input_age_ns = 60'000'000'000;
 };
 
 class PerceptionServiceImpl final : public v1::PerceptionService::Service {
  public:
   /// `rig` must be built for `scenario`. `clock` stamps publish times, bounds source times and
-  /// times the fusion; not owned, it must outlive this. @pre options.max_clock_skew_ns > 0.
+  /// times the fusion; not owned, it must outlive this. @pre both bounds of `options` > 0.
   PerceptionServiceImpl(scenario::Scenario scenario, std::unique_ptr<scenario::PerceptionRig> rig,
                         prometheus::Registry& registry,
                         const util::Clock& clock = util::RealClock::Instance(),
@@ -85,7 +89,7 @@ class PerceptionServiceImpl final : public v1::PerceptionService::Service {
   // All below with mu_ held.
   void Accept(const v1::SensorInput& in, v1::IngestSummary* summary);
   void Reject(const Rejection& r, v1::IngestSummary* summary);
-  /// A clock_skew rejection when `stamp_ns` is outside the skew window around the clock's now.
+  /// A clock_skew rejection when `stamp_ns` is outside the window around the clock's now.
   std::optional<Rejection> CheckSkew(std::int64_t stamp_ns, const std::string& what) const;
   /// Makes room for an input stamped `stamp_ns`: fuses the pending bundle if it is older.
   void FlushBefore(std::int64_t stamp_ns, v1::IngestSummary* summary);

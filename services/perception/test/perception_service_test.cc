@@ -16,6 +16,7 @@ namespace {
 constexpr int64_t kUnix0 = 1'700'000'000'000'000'000;
 constexpr int64_t kMs = 1'000'000;
 constexpr int64_t kSkew = 2'000 * kMs;
+constexpr int64_t kAge = 30'000 * kMs;
 
 double Rejected(prometheus::Registry& registry, const std::string& reason) {
   for (const auto& family : registry.Collect()) {
@@ -39,6 +40,7 @@ class PerceptionIngest : public ::testing::Test {
     ASSERT_TRUE(rig.ok()) << rig.status();
     PerceptionOptions options;
     options.max_clock_skew_ns = kSkew;
+    options.max_input_age_ns = kAge;
     dut_ = std::make_unique<PerceptionServiceImpl>(*std::move(sc), *std::move(rig), registry_,
                                                    clock_, options);
     grpc::ServerBuilder builder;
@@ -108,7 +110,7 @@ TEST_F(PerceptionIngest, AFrameStampedInTheFarFutureIsRefusedAndLaterInputsAreAc
       Tof(kMax),             // poisoned: would move the horizon past everything
       Joints(kMax),          // the same for the joint state stream
       Tof(now + kSkew + 1),  // just outside the window
-      Tof(now - kSkew - 1),  // stale: just outside the window behind
+      Tof(now - kAge - 1),   // stale: just outside the window behind
       Tof(now + 2 * kMs),    // normal inputs from here on
       Joints(now + 3 * kMs), Tof(now + 40 * kMs),
       Joints(now + kSkew),  // at the edge of the window: accepted
@@ -126,13 +128,14 @@ TEST_F(PerceptionIngest, AFrameStampedInTheFarFutureIsRefusedAndLaterInputsAreAc
   EXPECT_EQ(Rejected(registry_, "late"), 0.0);
 
   // The window moves with the clock: 10 s later, inputs stamped then are accepted, and the
-  // poisoned stamp is still refused.
+  // poisoned stamp is still refused; so is one late by more than the age bound.
   clock_.AdvanceNs(10'000 * kMs);
   const int64_t later = kUnix0 + 10'000 * kMs;
-  const v1::IngestSummary s2 = Ingest({Tof(kMax), Tof(later), Joints(later + kMs)});
-  EXPECT_EQ(s2.accepted_frames(), 1u);
+  const v1::IngestSummary s2 =
+      Ingest({Tof(kMax), Tof(later - 5'000 * kMs), Joints(later + kMs), Tof(later - kAge - kMs)});
+  EXPECT_EQ(s2.accepted_frames(), 1u);  // 5 s behind the clock: within the age bound
   EXPECT_EQ(s2.accepted_joint_states(), 1u);
-  EXPECT_EQ(s2.rejected_by_reason().at("clock_skew"), 1u);
+  EXPECT_EQ(s2.rejected_by_reason().at("clock_skew"), 2u);
   EXPECT_EQ(Stats().horizon_unix_ns(), later + kMs);
 }
 
