@@ -11,6 +11,7 @@
 #include <numbers>
 #include <set>
 
+#include "grpc/health/v1/health.grpc.pb.h"
 #include "ilot/lut/lut_file.h"
 #include "ilot/robot/inverse_kinematics.h"
 #include "ilot/rpc/client.h"
@@ -211,6 +212,61 @@ TEST(Planning, ReplansAroundNewObstaclesFromTheCSpaceStream) {
   tctx.TryCancel();
   pctx.TryCancel();
   EXPECT_EQ(planning.Stop(SIGTERM), 0);
+  EXPECT_EQ(cspace.Stop(SIGTERM), 0);
+}
+
+// planning against a cspace service that serves another robot's LUT (the 2-D SCARA's for the
+// 3-D SCARA): its health turns NOT_SERVING and GetStatus says why; it takes no C-space update.
+TEST(Planning, IsNotServingAgainstAnotherRobotsCSpace) {
+  const auto dir =
+      fs::temp_directory_path() / ("ilot_planning_itest_wrong_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  auto robot = robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
+  ASSERT_TRUE(robot.ok()) << robot.status();
+  lut::BuildOptions o;
+  o.grid = {{-0.6, -0.6, -0.2}, 0.1, {12, 12, 4}};
+  const std::string lut_path = (dir / "scara-2d.lut").string();
+  ASSERT_TRUE(lut::BuildLut(*robot, o, lut_path).ok());
+  testing::ServiceProcess cspace(ILOT_BIN_DIR "/cspace", {"--lut", lut_path});
+  ASSERT_TRUE(cspace.Start()) << cspace.log();
+  // Spawned by hand: ServiceProcess::Start waits for SERVING, which this planning leaves.
+  int port = 0, metrics_port = 0;
+  ASSERT_TRUE(testing::FreePorts(&port, &metrics_port));
+  const std::string address = "127.0.0.1:" + std::to_string(port);
+  util::SpawnOptions so;
+  so.err = util::Stream::kNull;
+  auto planning = util::Subprocess::Spawn(
+      {ILOT_BIN_DIR "/planning", "--robot", "robots/abb-irb910sc-3d.yaml", "--cspace",
+       cspace.address(), "--listen", address, "--metrics-listen",
+       "127.0.0.1:" + std::to_string(metrics_port), "--tls-dir", testing::TlsDir()},
+      so);
+  ASSERT_TRUE(planning.ok()) << planning.status();
+  auto health = grpc::health::v1::Health::NewStub(testing::Channel(address));
+  auto pstub = v1::PlanningService::NewStub(testing::Channel(address, "mission"));
+  grpc::health::v1::HealthCheckResponse::ServingStatus seen =
+      grpc::health::v1::HealthCheckResponse::UNKNOWN;
+  v1::PlanningStatus status;
+  for (int i = 0; i < 300; ++i) {  // up to 30 s
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    grpc::ClientContext hctx;
+    rpc::SetDeadline(hctx, std::chrono::seconds(2));
+    grpc::health::v1::HealthCheckRequest req;
+    req.set_service("ilot.v1.PlanningService");
+    grpc::health::v1::HealthCheckResponse resp;
+    if (!health->Check(&hctx, req, &resp).ok()) continue;
+    seen = resp.status();
+    grpc::ClientContext sctx;
+    rpc::SetDeadline(sctx, kCallTimeout);
+    ASSERT_TRUE(pstub->GetStatus(&sctx, {}, &status).ok());
+    if (seen == grpc::health::v1::HealthCheckResponse::NOT_SERVING) break;
+  }
+  EXPECT_EQ(seen, grpc::health::v1::HealthCheckResponse::NOT_SERVING);
+  EXPECT_NE(status.cspace_error().find("robot 'abb-irb910sc-2d'"), std::string::npos)
+      << status.cspace_error();
+  EXPECT_FALSE(status.cspace_connected());
+  EXPECT_EQ(status.cspace_updates(), 0u);
+  ASSERT_TRUE(planning->Kill(SIGTERM));
+  EXPECT_EQ(planning->Wait().exit_code(), 0);
   EXPECT_EQ(cspace.Stop(SIGTERM), 0);
 }
 
