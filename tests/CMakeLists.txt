@@ -21,3 +21,6 @@ set_tests_properties(lut_cli_test PROPERTIES LABELS script TIMEOUT 300)
 # Formatting of every tracked C++ file (.clang-format), as `clang-format --dry-run -Werror`.
 add_test(NAME format COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check_format.sh)
 set_tests_properties(format PROPERTIES LABELS script TIMEOUT 120)
+
+# deploy/: Prometheus rules, Grafana dashboard, Kubernetes manifests, images (tests/deploy).
+add_subdirectory(deploy)
