@@ -5,3 +5,6 @@ set(_py /usr/bin/python3)
 
 add_test(NAME deploy_prometheus COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/prometheus_test.sh)
 set_tests_properties(deploy_prometheus PROPERTIES LABELS deploy TIMEOUT 120 SKIP_RETURN_CODE 77)
+
+add_test(NAME deploy_k8s COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/k8s_test.py)
+set_tests_properties(deploy_k8s PROPERTIES LABELS deploy TIMEOUT 120 SKIP_RETURN_CODE 77)
