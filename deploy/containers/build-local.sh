@@ -9,8 +9,8 @@
 #    the manifests' shell commands use (sh, mkdir, ls, wc, sleep, cat, rm, env: Debian slim has
 #    them) are copied from this machine;
 # 3. each copied file must belong to a package of runtime-packages.txt (the Containerfile's
-#    apt-get list) or be of Priority `required` (those make up the debian:bookworm-slim base):
-#    otherwise the script fails and names the package, so the two images cannot drift apart. --check-only stops here (no podman needed);
+#    apt-get list), and the list must hold nothing more: otherwise the script fails and names
+#    the package, so the two images cannot drift apart. --check-only stops here (no podman needed);
 #    --print-packages prints the packages the executables need, to regenerate the list;
 # 4. /etc/passwd and /etc/group with the non-root user ilot (10001), /tmp, /var/lib/ilot/{luts,
 #    mission} owned by it; tar, `podman import` with the Containerfile's labels, user, workdir,
@@ -94,30 +94,33 @@ for t in "${base_tools[@]}"; do
 done
 for l in $libs; do place "$l"; done
 
-# Owner of every copied file from outside the stage: a package of the runtime list or the base.
-want=$(grep -v -E '^\s*(#|$)' "$here/runtime-packages.txt" | sort -u)
-owners() {  # prints "package path" for each path (dpkg knows /lib/... or /usr/lib/...)
-  local p alt
-  for p in "$@"; do
-    alt=$p
-    case "$p" in /usr/*) alt=${p#/usr} ;; *) alt=/usr$p ;; esac
-    out=$(dpkg-query -S "$p" 2>/dev/null || dpkg-query -S "$alt" 2>/dev/null || true)
-    if [ -z "$out" ]; then
-      # The loader's path (/lib64/ld-linux-x86-64.so.2) is a symlink: ask for its target.
-      out=$(dpkg-query -S "$(realpath "$p")" 2>/dev/null || true)
-    fi
-    if [ -z "$out" ]; then
-      echo "NONE $p"
-    else
-      echo "$(head -1 <<<"$out" | cut -d: -f1 | cut -d, -f1) $p"
-    fi
+# Owner of every copied file from outside the stage (dpkg's file lists, which name either the
+# /lib/... or the /usr/lib/... spelling of a path: both are looked up).
+cands=$(mktemp)
+for p in $libs "${tool_files[@]}"; do
+  for q in "$p" "$(realpath "$p")"; do
+    echo "$q"
+    case "$q" in /usr/*) echo "${q#/usr}" ;; *) echo "/usr$q" ;; esac
   done
+done | sort -u >"$cands"
+declare -A owner=()
+while read -r list path; do  # /var/lib/dpkg/info/<pkg>[:<arch>] <path>
+  pkg=$(basename "$list")
+  owner[$path]=${pkg%%:*}
+done < <(grep -H -x -F -f "$cands" /var/lib/dpkg/info/*.list | sed 's/\.list:/ /')
+rm -f "$cands"
+owner_of() {
+  local p=$1 q
+  for q in "$p" "$(realpath "$p")"; do
+    for r in "$q" "${q#/usr}" "/usr$q"; do
+      [ -n "${owner[$r]:-}" ] && { echo "${owner[$r]}"; return; }
+    done
+  done
+  echo NONE
 }
-owned=$(owners $libs "${tool_files[@]}")
-# Packages of Priority required are in the slim base image; the others must be in the list.
+want=$(grep -v -E '^\s*(#|$)' "$here/runtime-packages.txt" | sort -u || true)
+owned=$(for p in $libs "${tool_files[@]}"; do echo "$(owner_of "$p") $p"; done)
 needed=$(awk '$1 != "NONE" {print $1}' <<<"$owned" | sort -u)
-base=$(dpkg-query -W -f='${Package} ${Priority}\n' $needed | awk '$2 == "required" {print $1}' | sort -u)
-needed=$(comm -23 <(echo "$needed") <(echo "$base"))
 if [ "$print_packages" = 1 ]; then
   echo "$needed"
   exit 0
@@ -127,16 +130,16 @@ while read -r pkg path; do
   if [ "$pkg" = NONE ]; then
     echo "build-local: $path belongs to no Debian package" >&2
     bad=1
-  elif ! grep -qx "$pkg" <<<"$want" && ! grep -qx "$pkg" <<<"$base"; then
+  elif ! grep -qx "$pkg" <<<"$want"; then
     echo "build-local: $path is from package $pkg, which runtime-packages.txt lacks" >&2
     bad=1
   fi
 done <<<"$owned"
 [ "$bad" = 0 ] || exit 1
 nlibs=$(wc -w <<<"$libs")
-echo "build-local: ${#elves[@]} executables, $nlibs libraries from $(wc -l <<<"$needed") packages, all in runtime-packages.txt or the slim base ($(wc -w <<<"$base") of Priority required)"
+echo "build-local: ${#elves[@]} executables, $nlibs libraries from $(wc -l <<<"$needed") packages, all in runtime-packages.txt"
 # The runtime list holds nothing the executables do not need (it would bloat the real image).
-extra=$(comm -13 <(echo "$needed") <(grep -v -E '^\s*(#|$)' "$here/runtime-packages.txt" | sort -u))
+extra=$(comm -13 <(echo "$needed") <(echo "$want"))
 if [ -n "$extra" ]; then
   echo "build-local: runtime-packages.txt lists packages no executable needs: $extra" >&2
   exit 1
@@ -167,6 +170,6 @@ tar -C "$rootfs" --numeric-owner -cf - . | podman import \
   --change "USER 10001:10001" \
   --change "STOPSIGNAL SIGTERM" \
   --change 'CMD ["/usr/local/bin/ilotctl"]' \
-  - "$tag" >/dev/null
+  --quiet - "$tag" >/dev/null
 size=$(podman image inspect --format '{{.Size}}' "$tag")
 echo "build-local: image $tag: $((size / 1024 / 1024)) MiB ($size bytes), rootfs $(du -sm "$rootfs" | cut -f1) MiB, built in $(( $(date +%s) - start )) s"

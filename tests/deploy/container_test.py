@@ -1,0 +1,212 @@
+#!/usr/bin/python3
+"""One cell as containers (CTest label `container`).
+
+Builds the image with deploy/containers/build-local.sh, starts deploy/compose/compose.yaml with
+podman-compose on the host network on free loopback ports (mutual TLS, named volumes), and a real
+Prometheus scraping the containers with deploy/prometheus's jobs and rules. Asserts:
+  - every service answers gRPC health from the host, and the image's own health check
+    (`podman healthcheck run`, ilot-healthcheck -> ilotctl health) passes in every container;
+  - every process runs as the image's non-root user (uid 10001);
+  - through Prometheus's HTTP API: every target up, separation and speed-override series with
+    samples;
+  - a crashed container (kill -9 of its process) is restarted by its restart policy and finds its
+    volume as it left it: cspace's LUT is not rebuilt (same file, same modification time).
+The mission service's parts (compose/mission.yaml; killing it mid-mission) run once
+build/bin/mission exists and are skipped with a message until then.
+  container_test.py BIN_DIR TLS_DIR
+Exit 77 (skipped, with the reason) without podman, podman-compose or prometheus.
+"""
+import json
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import obs  # noqa: E402
+
+BIN = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else obs.ROOT / "build" / "bin").resolve()
+TLS = pathlib.Path(sys.argv[2] if len(sys.argv) > 2 else obs.ROOT / "build" / "test-certs").resolve()
+del sys.argv[1:]
+COMPOSE = obs.ROOT / "deploy" / "compose" / "compose.yaml"
+MISSION_COMPOSE = obs.ROOT / "deploy" / "compose" / "mission.yaml"
+BUILD_LOCAL = obs.ROOT / "deploy" / "containers" / "build-local.sh"
+SERVICES = ["lut-job", "ilot-sim", "perception", "cspace", "planning", "safety-monitor"]
+PORT_VARS = {"lut-job": ("ILOT_LUT_JOB_PORT", "ILOT_LUT_JOB_METRICS"),
+             "ilot-sim": ("ILOT_SIM_PORT", "ILOT_SIM_METRICS"),
+             "perception": ("ILOT_PERCEPTION_PORT", "ILOT_PERCEPTION_METRICS"),
+             "cspace": ("ILOT_CSPACE_PORT", "ILOT_CSPACE_METRICS"),
+             "planning": ("ILOT_PLANNING_PORT", "ILOT_PLANNING_METRICS"),
+             "safety-monitor": ("ILOT_SAFETY_PORT", "ILOT_SAFETY_METRICS"),
+             "mission": ("ILOT_MISSION_PORT", "ILOT_MISSION_METRICS")}
+
+
+def skip(why: str):
+    print(f"SKIP: container tests skipped: {why}")
+    sys.exit(77)
+
+
+for tool, pkg in (("podman", "podman"), ("podman-compose", "podman-compose"),
+                  ("prometheus", "prometheus")):
+    if not shutil.which(tool):
+        skip(f"{tool} is not installed (apt-get install {pkg}; scripts/setup.sh does with "
+             "ILOT_CONTAINERS=1)")
+for b in ("ilotctl", *SERVICES):
+    if not (BIN / b).exists():
+        skip(f"{BIN / b} is not built")
+if not (TLS / "ca.pem").exists():
+    skip(f"no development certificates in {TLS}")
+HAVE_MISSION = (BIN / "mission").exists()
+ENV = obs.env_with_podman_conf()
+
+
+def run(argv, check=True, timeout=600, **kw):
+    p = subprocess.run(argv, capture_output=True, text=True, env=ENV, timeout=timeout, **kw)
+    if check and p.returncode != 0:
+        raise AssertionError(f"{' '.join(map(str, argv))} failed ({p.returncode}):\n"
+                             f"{p.stdout[-3000:]}\n{p.stderr[-3000:]}")
+    return p
+
+
+class ContainerCell(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.t0 = time.monotonic()
+        cls.project = f"ilot-ctest-{os.getpid()}"
+        cls.image = f"localhost/ilot:ctest-{os.getpid()}"
+        cls.dir = pathlib.Path(tempfile.mkdtemp(prefix="ilot-ctest-"))
+        cls.prom = None
+        built = run(["bash", str(BUILD_LOCAL), "--bin", str(BIN), "--tag", cls.image])
+        print(built.stdout.strip())
+        cls.image_bytes = int(run(["podman", "image", "inspect", "--format", "{{.Size}}",
+                                   cls.image]).stdout)
+        cls.build_s = time.monotonic() - cls.t0
+        # The image runs as uid 10001: a copy of the certificates it can read.
+        certs = cls.dir / "certs"
+        shutil.copytree(TLS, certs)
+        for p in [certs, *certs.iterdir()]:
+            os.chown(p, 10001, 10001)
+        names = SERVICES + (["mission"] if HAVE_MISSION else [])
+        ports = obs.free_ports(2 * len(names))
+        cls.grpc, cls.metrics = {}, {}
+        ENV.update({"ILOT_IMAGE": cls.image, "ILOT_TLS_HOST_DIR": str(certs)})
+        for i, n in enumerate(names):
+            g, m = PORT_VARS[n]
+            ENV[g], ENV[m] = str(ports[2 * i]), str(ports[2 * i + 1])
+            cls.grpc[n], cls.metrics[n] = f"127.0.0.1:{ports[2 * i]}", f"127.0.0.1:{ports[2 * i + 1]}"
+        cls.files = ["-f", str(COMPOSE)] + (["-f", str(MISSION_COMPOSE)] if HAVE_MISSION else [])
+        if not HAVE_MISSION:
+            print("note: build/bin/mission is absent: compose/mission.yaml and the mission "
+                  "restart test are skipped")
+        t = time.monotonic()
+        try:
+            run(["podman-compose", "-p", cls.project, *cls.files, "up", "-d"])
+            for n in names:
+                obs.wait_until(lambda: obs.health(str(BIN / "ilotctl"), cls.grpc[n], "ops",
+                                                  str(TLS))[0] == 0, 120, f"{n} SERVING")
+            cls.up_s = time.monotonic() - t
+            cls.prom = obs.Prometheus(dict(cls.metrics))
+        except BaseException:
+            cls.dump_logs()
+            cls.teardown()
+            raise
+        print(f"image built in {cls.build_s:.1f} s ({cls.image_bytes / 2**20:.0f} MiB); "
+              f"cell SERVING {cls.up_s:.1f} s after `podman-compose up`")
+
+    @classmethod
+    def container(cls, service):
+        return f"{cls.project}_{service}_1"
+
+    @classmethod
+    def dump_logs(cls):
+        for n in SERVICES + (["mission"] if HAVE_MISSION else []):
+            p = run(["podman", "logs", "--tail", "30", cls.container(n)], check=False)
+            print(f"--- {n}:\n{p.stdout}{p.stderr}")
+
+    @classmethod
+    def teardown(cls):
+        if cls.prom:
+            cls.prom.stop()
+        run(["podman-compose", "-p", cls.project, *cls.files, "down", "-v", "-t", "5"],
+            check=False)
+        run(["podman", "rmi", "-f", cls.image], check=False)
+        shutil.rmtree(cls.dir, ignore_errors=True)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.teardown()
+        print(f"container_test: {time.monotonic() - cls.t0:.1f} s in all")
+
+    def inspect(self, service):
+        return json.loads(run(["podman", "inspect", self.container(service)]).stdout)[0]
+
+    def test_1_health_from_inside_and_non_root(self):
+        for n in self.grpc:
+            p = run(["podman", "healthcheck", "run", self.container(n)], check=False)
+            self.assertEqual(p.returncode, 0, f"{n}: {p.stdout}{p.stderr}")
+            pid = self.inspect(n)["State"]["Pid"]
+            uid = [l for l in pathlib.Path(f"/proc/{pid}/status").read_text().splitlines()
+                   if l.startswith("Uid:")][0].split()[1:]
+            self.assertEqual(set(uid), {"10001"}, f"{n} runs as {uid}")
+            self.assertEqual(self.inspect(n)["HostConfig"]["NetworkMode"], "host", n)
+
+    def test_2_prometheus_sees_every_target_and_safety_series(self):
+        want = {j: "up" for j in self.metrics}
+        obs.wait_until(lambda: self.prom.targets_up() == want, 60, "every target up")
+
+        def samples(expr):
+            status, j = self.prom.query(expr)
+            return j["data"]["result"] if status == 200 else []
+        sep = obs.wait_until(lambda: samples('ilot_safety_separation_meters{cell="cell-1"}'), 60,
+                             "separation samples")
+        ovr = obs.wait_until(lambda: samples('ilot_safety_speed_override{cell="cell-1"}'), 60,
+                             "override samples")
+        self.assertTrue({r["metric"]["point"] for r in sep})
+        self.assertTrue(0.0 <= float(ovr[0]["value"][1]) <= 1.0)
+        # Samples over time, not a single scrape.
+        obs.wait_until(lambda: samples('count_over_time(ilot_safety_speed_override[1m]) >= 3'),
+                       30, "three override samples")
+
+    def test_3_crash_restart_keeps_the_lut_volume(self):
+        vol = json.loads(run(["podman", "volume", "inspect", f"{self.project}_luts"]).stdout)[0]
+        lut = pathlib.Path(vol["Mountpoint"]) / "scara-table-2d-5cm.lut"
+        self.assertTrue(lut.exists(), "cspace did not build its LUT into the volume")
+        before = (lut.stat().st_mtime_ns, lut.stat().st_size)
+        first = self.inspect("cspace")
+        os.kill(first["State"]["Pid"], 9)
+        t = time.monotonic()
+
+        def restarted():
+            s = self.inspect("cspace")
+            return s["State"]["Running"] and s["State"]["Pid"] != first["State"]["Pid"] and s
+        obs.wait_until(restarted, 60, "cspace restarted by its restart policy")
+        obs.wait_until(lambda: obs.health(str(BIN / "ilotctl"), self.grpc["cspace"], "ops",
+                                          str(TLS))[0] == 0, 60, "cspace SERVING again")
+        print(f"cspace back SERVING {time.monotonic() - t:.1f} s after kill -9")
+        self.assertEqual((lut.stat().st_mtime_ns, lut.stat().st_size), before,
+                         "the LUT was rebuilt: the volume lost it")
+        # The safety monitor follows the restarted cspace: the override is exported again.
+        obs.wait_until(lambda: self.prom.targets_up().get("cspace") == "up", 60, "cspace up")
+
+    @unittest.skipUnless(HAVE_MISSION, "build/bin/mission is absent: the mission service "
+                         "(its own issue) has not landed")
+    def test_4_mission_restart_keeps_its_database(self):
+        vol = json.loads(run(["podman", "volume", "inspect",
+                              f"{self.project}_mission-db"]).stdout)[0]
+        db = pathlib.Path(vol["Mountpoint"]) / "missions.db"
+        obs.wait_until(db.exists, 30, "the mission database on its volume")
+        first = self.inspect("mission")
+        os.kill(first["State"]["Pid"], 9)
+        obs.wait_until(lambda: self.inspect("mission")["State"]["Pid"] not in (0, first["State"]["Pid"]),
+                       60, "mission restarted")
+        obs.wait_until(lambda: obs.health(str(BIN / "ilotctl"), self.grpc["mission"], "ops",
+                                          str(TLS))[0] == 0, 60, "mission SERVING again")
+        self.assertTrue(db.exists())
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
