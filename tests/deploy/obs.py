@@ -79,6 +79,27 @@ def scrape_names(metrics_address: str) -> set:
     return names
 
 
+def declared_in_services() -> set:
+    """Metric names the services register (`.Name("ilot_...")` in services/), histograms with
+    their series suffixes: a labelled family shows nothing in a scrape before its first event."""
+    names = set()
+    for src in (ROOT / "services").rglob("*.cc"):
+        if src.name.endswith("_test.cc"):
+            continue
+        text = src.read_text()
+        for m in re.finditer(r'Build(Counter|Gauge|Histogram|Summary)\(\)\s*\.Name\("([a-z_:0-9]+)"\)',
+                             text):
+            kind, name = m.groups()
+            names |= ({f"{name}_bucket", f"{name}_sum", f"{name}_count"}
+                      if kind == "Histogram" else {name})
+    return names
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def vm_hwm_kib(pid: int) -> int:
     for line in pathlib.Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmHWM:"):

@@ -60,6 +60,7 @@ class Cell:
     def __init__(self):
         self.dir = tempfile.mkdtemp(prefix="ilot-obs-")
         self.procs = {}
+        self.logs = []
         self.grpc = {}
         self.metrics = {}
 
@@ -69,6 +70,7 @@ class Cell:
             "--listen", f"127.0.0.1:{grpc}", "--metrics-listen", f"127.0.0.1:{metrics}",
             "--tls-dir", str(TLS)]
         log = open(pathlib.Path(self.dir) / f"{name}.log", "w")
+        self.logs.append(log)
         self.procs[name] = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
                                             cwd=obs.ROOT)
         self.grpc[name], self.metrics[name] = f"127.0.0.1:{grpc}", f"127.0.0.1:{metrics}"
@@ -91,6 +93,8 @@ class Cell:
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+        for log in self.logs:
+            log.close()
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
@@ -122,13 +126,16 @@ class LiveCell(unittest.TestCase):
                 print(f"--- {n}:\n{c.log(n)}")
             c.stop()
             raise
-        print(f"cell + Prometheus up in {time.monotonic() - cls.t0:.1f} s")
+        cls.started = time.monotonic()
+        print(f"cell + Prometheus up in {cls.started - cls.t0:.1f} s")
 
     @classmethod
     def tearDownClass(cls):
+        wall = time.monotonic() - cls.started
         for name, p in cls.cell.procs.items():
             if p.poll() is None:
-                print(f"peak RSS {name}: {obs.vm_hwm_kib(p.pid) / 1024:.0f} MiB (VmHWM)")
+                print(f"{name}: peak RSS {obs.vm_hwm_kib(p.pid) / 1024:.0f} MiB (VmHWM), CPU "
+                      f"{obs.cpu_seconds(p.pid) / wall:.2f} cores over {wall:.0f} s")
         cls.prom.stop()
         cls.cell.stop()
         print(f"observability_test: {time.monotonic() - cls.t0:.1f} s")
@@ -165,6 +172,10 @@ class LiveCell(unittest.TestCase):
 
     def test_3_metrics_are_exported(self):
         exported = self.exported()
+        declared = obs.declared_in_services()
+        self.assertGreater(len(declared), 20)
+        self.assertLessEqual({n for n in exported if n.startswith("ilot_")}, declared,
+                             "the source scan misses metrics the services export")
         planned = obs.planned_metrics()
         if HAVE_MISSION:
             self.assertLessEqual(planned, exported, "mission service: planned metrics missing; "
@@ -172,6 +183,9 @@ class LiveCell(unittest.TestCase):
         for title, e in obs.dashboard_exprs() + obs.rule_exprs():
             for name in obs.metric_names(e):
                 if name in obs.EXTERNAL or name in exported:
+                    continue
+                if name in declared:  # a labelled family with no event yet (no sample)
+                    print(f"note: {name} ({title}): registered by a service, no sample yet")
                     continue
                 self.assertTrue(not HAVE_MISSION and name in planned,
                                 f"{title}: {name} is exported by no service")

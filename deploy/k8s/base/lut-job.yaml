@@ -38,8 +38,9 @@ spec:
             exec: {command: [/usr/local/bin/ilot-healthcheck]}
             periodSeconds: 5
             timeoutSeconds: 5
+          # Idle: peak RSS 22 MiB (cell-1); a build runs its shard workers in this pod's limit.
           resources:
-            requests: {cpu: 500m, memory: 256Mi}
+            requests: {cpu: 100m, memory: 64Mi}
             limits: {memory: 2Gi}
           securityContext:
             allowPrivilegeEscalation: false

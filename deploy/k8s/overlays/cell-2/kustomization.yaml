@@ -15,6 +15,7 @@ resources:
   - scenario-configmap.yaml
 patches:
   - path: lut-build-shards.yaml
+  - path: resources.yaml
 images:
   - name: ilot
     newName: localhost/ilot
