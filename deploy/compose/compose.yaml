@@ -4,9 +4,12 @@
 # and the mission database on named volumes (a restart or a re-created container loses nothing).
 #   scripts/dev_certs.sh out/certs && chown -R 10001:10001 out/certs   # the image runs as uid 10001
 #   deploy/containers/build-local.sh                                   # or podman build -f deploy/containers/Containerfile
-#   CONTAINERS_CONF=deploy/containers/containers.conf ILOT_TLS_HOST_DIR=$PWD/out/certs \
-#     podman-compose -f deploy/compose/compose.yaml up -d
+#   export CONTAINERS_CONF=$PWD/deploy/containers/containers.conf ILOT_TLS_HOST_DIR=$PWD/out/certs
+#   podman-compose --podman-path deploy/compose/podman-hostnet -f deploy/compose/compose.yaml up -d
 #   ... -f deploy/compose/compose.yaml -f deploy/compose/mission.yaml up -d   # with the mission service
+# (--podman-path: Debian 12's podman-compose 1.0.3 breaks `network_mode: host` without the shim.)
+# Health: `podman healthcheck run ilot_planning_1` (podman schedules health checks with systemd
+# timers only; without systemd they run on demand).
 # Every ${ILOT_*} has the default shown; tests/deploy/container_test.py runs this file on free
 # ports. The cell is the scara-table scenario with planar planning on a 5 cm grid (as the
 # safety integration test): cspace builds its LUT into the volume on first start (seconds).

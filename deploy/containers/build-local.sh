@@ -164,8 +164,6 @@ tar -C "$rootfs" --numeric-owner -cf - . | podman import \
   --change "LABEL org.opencontainers.image.base.name=scratch (build-local.sh: Debian 12 files)" \
   --change "ENV ILOT_TLS_DIR=/etc/ilot/tls" \
   --change "ENV PATH=/usr/local/bin:/usr/bin:/bin" \
-  --change "VOLUME /var/lib/ilot/luts" \
-  --change "VOLUME /var/lib/ilot/mission" \
   --change "WORKDIR /opt/ilot" \
   --change "USER 10001:10001" \
   --change "STOPSIGNAL SIGTERM" \

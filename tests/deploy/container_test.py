@@ -35,6 +35,8 @@ del sys.argv[1:]
 COMPOSE = obs.ROOT / "deploy" / "compose" / "compose.yaml"
 MISSION_COMPOSE = obs.ROOT / "deploy" / "compose" / "mission.yaml"
 BUILD_LOCAL = obs.ROOT / "deploy" / "containers" / "build-local.sh"
+# Debian 12's podman-compose 1.0.3 cannot start `network_mode: host` services by itself.
+PODMAN_SHIM = obs.ROOT / "deploy" / "compose" / "podman-hostnet"
 SERVICES = ["lut-job", "ilot-sim", "perception", "cspace", "planning", "safety-monitor"]
 PORT_VARS = {"lut-job": ("ILOT_LUT_JOB_PORT", "ILOT_LUT_JOB_METRICS"),
              "ilot-sim": ("ILOT_SIM_PORT", "ILOT_SIM_METRICS"),
@@ -98,13 +100,17 @@ class ContainerCell(unittest.TestCase):
             g, m = PORT_VARS[n]
             ENV[g], ENV[m] = str(ports[2 * i]), str(ports[2 * i + 1])
             cls.grpc[n], cls.metrics[n] = f"127.0.0.1:{ports[2 * i]}", f"127.0.0.1:{ports[2 * i + 1]}"
-        cls.files = ["-f", str(COMPOSE)] + (["-f", str(MISSION_COMPOSE)] if HAVE_MISSION else [])
+        cls.files = ["--podman-path", str(PODMAN_SHIM), "-p", cls.project, "-f", str(COMPOSE)] + (["-f", str(MISSION_COMPOSE)] if HAVE_MISSION else [])
         if not HAVE_MISSION:
             print("note: build/bin/mission is absent: compose/mission.yaml and the mission "
                   "restart test are skipped")
         t = time.monotonic()
         try:
-            run(["podman-compose", "-p", cls.project, *cls.files, "up", "-d"])
+            up = run(["podman-compose", *cls.files, "up", "-d"])
+            for n in names:  # podman-compose 1.0.3 exits 0 even when a container failed
+                if run(["podman", "container", "exists", cls.container(n)], check=False).returncode:
+                    raise AssertionError(f"podman-compose up did not create {n}:\n"
+                                         f"{up.stdout[-3000:]}{up.stderr[-3000:]}")
             for n in names:
                 obs.wait_until(lambda: obs.health(str(BIN / "ilotctl"), cls.grpc[n], "ops",
                                                   str(TLS))[0] == 0, 120, f"{n} SERVING")
@@ -131,8 +137,7 @@ class ContainerCell(unittest.TestCase):
     def teardown(cls):
         if cls.prom:
             cls.prom.stop()
-        run(["podman-compose", "-p", cls.project, *cls.files, "down", "-v", "-t", "5"],
-            check=False)
+        run(["podman-compose", *cls.files, "down", "-v", "-t", "5"], check=False)
         run(["podman", "rmi", "-f", cls.image], check=False)
         shutil.rmtree(cls.dir, ignore_errors=True)
 
