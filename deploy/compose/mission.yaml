@@ -18,6 +18,13 @@ services:
       ILOT_SERVICE: mission
       ILOT_HEALTH_ADDR: 127.0.0.1:${ILOT_MISSION_PORT:-50067}
     command: [/usr/local/bin/mission, --db, /var/lib/ilot/mission/missions.db,
+              --scenario, "${ILOT_SCENARIO:-/opt/ilot/scenarios/scara-table.yaml}",
+              --robot, "/opt/ilot/robots/${ILOT_PLANNING_ROBOT:-abb-irb910sc-2d.yaml}",
+              --planning, "127.0.0.1:${ILOT_PLANNING_PORT:-50063}",
+              --controller, "127.0.0.1:${ILOT_SIM_PORT:-50064}",
+              --cspace, "127.0.0.1:${ILOT_CSPACE_PORT:-50062}",
+              --safety, "127.0.0.1:${ILOT_SAFETY_PORT:-50066}",
+              --perception, "127.0.0.1:${ILOT_PERCEPTION_PORT:-50065}",
               --listen, "127.0.0.1:${ILOT_MISSION_PORT:-50067}",
               --metrics-listen, "127.0.0.1:${ILOT_MISSION_METRICS:-9467}"]
     volumes:

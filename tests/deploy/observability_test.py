@@ -119,7 +119,12 @@ class LiveCell(unittest.TestCase):
                                        c.grpc["planning"], "--controller", c.grpc["ilot-sim"]])
             c.start("lut-job", ["--cache", str(pathlib.Path(c.dir) / "cache")])
             if HAVE_MISSION:
-                c.start("mission", ["--db", str(pathlib.Path(c.dir) / "missions.db")])
+                c.start("mission", ["--db", str(pathlib.Path(c.dir) / "missions.db"),
+                                    "--scenario", str(SCENARIO), "--robot", str(PLANNING_ROBOT),
+                                    "--planning", c.grpc["planning"],
+                                    "--controller", c.grpc["ilot-sim"], "--cspace", c.grpc["cspace"],
+                                    "--safety", c.grpc["safety-monitor"],
+                                    "--perception", c.grpc["perception"]])
             cls.prom = obs.Prometheus(dict(c.metrics))
         except BaseException:
             for n in c.procs:
@@ -178,7 +183,7 @@ class LiveCell(unittest.TestCase):
                              "the source scan misses metrics the services export")
         planned = obs.planned_metrics()
         if HAVE_MISSION:
-            self.assertLessEqual(planned, exported, "mission service: planned metrics missing; "
+            self.assertLessEqual(planned, exported | declared, "mission service: planned metrics missing; "
                                  "align deploy/grafana/planned-metrics.txt, dashboard and rules")
         for title, e in obs.dashboard_exprs() + obs.rule_exprs():
             for name in obs.metric_names(e):

@@ -26,6 +26,20 @@ spec:
           args:
             - --db
             - /var/lib/ilot/mission/missions.db
+            - --scenario
+            - /etc/ilot/cell/scenario.yaml
+            - --robot
+            - "/etc/ilot/robots/$(ILOT_PLANNING_ROBOT)"
+            - --planning
+            - "planning:50063"
+            - --controller
+            - "ilot-sim:50064"
+            - --cspace
+            - "cspace:50062"
+            - --safety
+            - "safety-monitor:50066"
+            - --perception
+            - "perception:50065"
             - --listen
             - "0.0.0.0:50067"
             - --metrics-listen
@@ -57,9 +71,15 @@ spec:
             capabilities: {drop: [ALL]}
           volumeMounts:
             - {name: mission-db, mountPath: /var/lib/ilot/mission}
+            - {name: scenario, mountPath: /etc/ilot/cell, readOnly: true}
+            - {name: robots, mountPath: /etc/ilot/robots, readOnly: true}
             - {name: tls, mountPath: /etc/ilot/tls, readOnly: true}
             - {name: tmp, mountPath: /tmp}
       volumes:
+        - name: scenario
+          configMap: {name: ilot-scenario}
+        - name: robots
+          configMap: {name: ilot-robots}
         - name: tls
           secret: {secretName: ilot-tls, defaultMode: 288}   # 0440: group-readable (fsGroup)
         - name: tmp

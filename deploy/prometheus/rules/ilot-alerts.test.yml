@@ -179,9 +179,9 @@ tests:
   # One aborted mission fires; completed ones do not.
   - interval: 1m
     input_series:
-      - series: 'ilot_mission_finished_total{outcome="completed", instance="ms", cell="cell-1"}'
+      - series: 'ilot_mission_events_total{type="COMPLETED", instance="ms", cell="cell-1"}'
         values: '0+3x20'
-      - series: 'ilot_mission_finished_total{outcome="aborted", instance="ms", cell="cell-1"}'
+      - series: 'ilot_mission_events_total{type="ABORTED", instance="ms", cell="cell-1"}'
         values: '0 0 0 1 1 1'
     alert_rule_test:
       - eval_time: 2m

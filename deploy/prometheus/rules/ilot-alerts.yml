@@ -103,7 +103,7 @@ groups:
   - name: ilot-mission
     rules:
       - alert: IlotMissionAborts
-        expr: sum by (cell, instance) (increase(ilot_mission_finished_total{outcome="aborted"}[15m])) > 0
+        expr: sum by (cell, instance) (increase(ilot_mission_events_total{type="ABORTED"}[15m])) > 0
         labels:
           severity: warning
         annotations:
