@@ -14,6 +14,15 @@ if [ -n "$(echo $missing)" ]; then
   $SUDO apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends $missing
 fi
+# Containers (deploy/, CTest label container): podman runs here with runc and no default ulimits
+# (../shared/notes/containers.md). An existing /etc/containers/containers.conf is kept; the tests
+# use deploy/containers/containers.conf through CONTAINERS_CONF either way. ILOT_CONTAINERS=0: skip.
+if [ "${ILOT_CONTAINERS:-1}" != 0 ] && command -v podman >/dev/null &&
+  [ ! -e /etc/containers/containers.conf ]; then
+  echo "== podman: /etc/containers/containers.conf (runc, no default ulimits)"
+  SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  $SUDO install -D -m 0644 deploy/containers/containers.conf /etc/containers/containers.conf
+fi
 echo "== configuring (Release)"
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 echo "== building"

@@ -14,7 +14,8 @@ Prometheus scraping the containers with deploy/prometheus's jobs and rules. Asse
 The mission service's parts (compose/mission.yaml; killing it mid-mission) run once
 build/bin/mission exists and are skipped with a message until then.
   container_test.py BIN_DIR TLS_DIR
-Exit 77 (skipped, with the reason) without podman, podman-compose or prometheus.
+Exit 77 (skipped, with the reason) without podman, podman-compose or prometheus, or with
+ILOT_CONTAINERS=0.
 """
 import json
 import os
@@ -52,11 +53,11 @@ def skip(why: str):
     sys.exit(77)
 
 
-for tool, pkg in (("podman", "podman"), ("podman-compose", "podman-compose"),
-                  ("prometheus", "prometheus")):
+if os.environ.get("ILOT_CONTAINERS") == "0":
+    skip("ILOT_CONTAINERS=0")
+for tool in ("podman", "podman-compose", "prometheus"):
     if not shutil.which(tool):
-        skip(f"{tool} is not installed (apt-get install {pkg}; scripts/setup.sh does with "
-             "ILOT_CONTAINERS=1)")
+        skip(f"{tool} is not installed (apt-get install {tool}: scripts/packages.txt lists it)")
 for b in ("ilotctl", *SERVICES):
     if not (BIN / b).exists():
         skip(f"{BIN / b} is not built")
