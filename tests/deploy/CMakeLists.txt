@@ -26,3 +26,6 @@ add_test(NAME container_cell COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/containe
          ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test-certs)
 set_tests_properties(container_cell PROPERTIES LABELS container TIMEOUT 900 SKIP_RETURN_CODE 77
                      FIXTURES_REQUIRED tls RUN_SERIAL TRUE)
+
+add_test(NAME deploy_static COMMAND ${_py} ${CMAKE_CURRENT_SOURCE_DIR}/static_test.py)
+set_tests_properties(deploy_static PROPERTIES LABELS deploy TIMEOUT 60 SKIP_RETURN_CODE 77)
