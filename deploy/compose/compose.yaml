@@ -21,6 +21,7 @@ x-ilot: &ilot
   restart: unless-stopped
   stop_grace_period: 15s
   user: "10001:10001"
+  read_only: true          # as readOnlyRootFilesystem in deploy/k8s (podman keeps /tmp a tmpfs)
 
 volumes:
   luts: {}

@@ -14,6 +14,7 @@ services:
     restart: unless-stopped
     stop_grace_period: 30s
     user: "10001:10001"
+    read_only: true
     environment:
       ILOT_SERVICE: mission
       ILOT_HEALTH_ADDR: 127.0.0.1:${ILOT_MISSION_PORT:-50067}

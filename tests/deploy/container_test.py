@@ -198,6 +198,49 @@ class ContainerCell(unittest.TestCase):
         # The safety monitor follows the restarted cspace: the override is exported again.
         obs.wait_until(lambda: self.prom.targets_up().get("cspace") == "up", 60, "cspace up")
 
+    def test_5_k8s_lut_build_commands(self):
+        """The Indexed Job and merge Job of deploy/k8s (cell-1, as rendered and $(VAR)-expanded)
+        run in the image, one container per completion index, read-only root: the merged LUT
+        has the bytes of a single local build."""
+        import k8s_test
+        objs = k8s_test.kustomize(obs.ROOT / "deploy" / "k8s" / "overlays" / "cell-1")
+        cms = {o["metadata"]["name"]: o["data"] for o in objs if o["kind"] == "ConfigMap"}
+        jobs = {o["metadata"]["name"]: o for o in objs if o["kind"] == "Job"}
+        luts = self.dir / "k8s-luts"
+        luts.mkdir()
+        os.chown(luts, 10001, 10001)
+        env = cms["ilot-cell"]
+
+        def run_job(job, index=None):
+            c = jobs[job]["spec"]["template"]["spec"]["containers"][0]
+            argv = [k8s_test.expand(a, env, job) for a in c["command"] + c["args"]]
+            extra = ["-e", f"JOB_COMPLETION_INDEX={index}"] if index is not None else []
+            name = f"{self.project}-{job}-{index}"
+            try:
+                return run(["podman", "run", "--rm", "--name", name, "--network", "host",
+                            "--read-only", "-v", f"{luts}:/luts",
+                            "-v", f"{obs.ROOT / 'robots'}:/etc/ilot/robots:ro",
+                            *extra, self.image, *argv], timeout=180)
+            finally:  # a timed-out client leaves its container running
+                run(["podman", "rm", "-f", "-t", "0", name], check=False)
+        t = time.monotonic()
+        shards = jobs["ilot-lut-shards"]["spec"]["completions"]
+        for i in range(shards):
+            run_job("ilot-lut-shards", i)
+        merged = run_job("ilot-lut-merge")  # waits for every shard: a wrong glob hangs here
+        print(f"Indexed Job ({shards} shards) + merge in containers: {time.monotonic() - t:.1f} s")
+        out = luts / env["ILOT_LUT"]
+        self.assertTrue(out.exists(), merged.stdout + merged.stderr)
+        self.assertEqual(list((luts / "shards").iterdir()), [], "the merge leaves no shard")
+        single = self.dir / "single.lut"
+        run([str(BIN / "ilotctl"), "lut", "build", "--robot",
+             str(obs.ROOT / "robots" / env["ILOT_PLANNING_ROBOT"]), f"--grid={env['ILOT_GRID']}",
+             "--out", str(single)])
+        self.assertEqual(out.read_bytes(), single.read_bytes())
+        # A second run keeps the LUT already there (the Jobs are idempotent).
+        again = run_job("ilot-lut-shards", 0)
+        self.assertIn("exists", again.stdout)
+
     @unittest.skipUnless(HAVE_MISSION, "build/bin/mission is absent: the mission service "
                          "(its own issue) has not landed")
     def test_4_mission_restart_keeps_its_database(self):

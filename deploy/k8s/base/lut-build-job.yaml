@@ -32,7 +32,7 @@ spec:
               mkdir -p /luts/shards &&
               exec /usr/local/bin/ilotctl lut build --robot /etc/ilot/robots/$(ILOT_PLANNING_ROBOT)
               --grid=$(ILOT_GRID) --shard env/$(ILOT_LUT_SHARDS) --threads 1 --progress-lines
-              --out /luts/shards/$(ILOT_LUT).shard-${JOB_COMPLETION_INDEX}
+              --out /luts/shards/$(ILOT_LUT).shard-${JOB_COMPLETION_INDEX}.lut
           envFrom:
             - configMapRef: {name: ilot-cell}
           resources:
@@ -72,16 +72,17 @@ spec:
         - name: merge
           image: ilot
           command: [/bin/sh, -c]
-          # Waits for every shard (each appears only once complete: writes are atomic). Kubernetes
+          # Waits for every shard (each appears only once complete: writes are atomic; the glob
+          # leaves out the builder's side files, <shard>.lut.json). Kubernetes
           # expands $(ILOT_*) from the ConfigMap; the shell's own $(...) is left alone (no such variable).
           args:
             - >-
               lut=$(ILOT_LUT); shards=$(ILOT_LUT_SHARDS);
               if [ -s "/luts/$lut" ]; then echo "/luts/$lut exists"; exit 0; fi;
-              until [ "$(ls /luts/shards/$lut.shard-* 2>/dev/null | wc -l)" -eq "$shards" ]; do sleep 5; done &&
-              /usr/local/bin/ilotctl lut merge --out "/luts/$lut" /luts/shards/$lut.shard-* &&
+              until [ "$(ls /luts/shards/$lut.shard-*.lut 2>/dev/null | wc -l)" -eq "$shards" ]; do sleep 5; done &&
+              /usr/local/bin/ilotctl lut merge --out "/luts/$lut" /luts/shards/$lut.shard-*.lut &&
               /usr/local/bin/ilotctl lut info "/luts/$lut" &&
-              rm -f /luts/shards/$lut.shard-*
+              rm -f /luts/shards/$lut.shard-*.lut /luts/shards/$lut.shard-*.lut.json
           envFrom:
             - configMapRef: {name: ilot-cell}
           resources:
