@@ -241,6 +241,25 @@ class ContainerCell(unittest.TestCase):
         again = run_job("ilot-lut-shards", 0)
         self.assertIn("exists", again.stdout)
 
+    def test_6_lut_job_builds_in_its_container(self):
+        """A LUT build through lut-job (as ops, from the host): its shard workers (ilotctl) run in
+        the read-only container and the LUT lands in the cache on the luts volume."""
+        p = run([str(BIN / "ilotctl"), "lut", "build", "--server", self.grpc["lut-job"],
+                 "--tls-dir", str(TLS), "--robot", str(obs.ROOT / "robots" / "abb-irb910sc-2d.yaml"),
+                 "--grid=-0.6,-0.7,-0.25,0.1,16,16,9", "--shards", "2"], check=False, timeout=300)
+        self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+        done = json.loads(p.stdout.strip().splitlines()[-1])
+        path = json.dumps(done)
+        self.assertIn("/var/lib/ilot/luts/cache", path, done)
+        vol = json.loads(run(["podman", "volume", "inspect", f"{self.project}_luts"]).stdout)[0]
+        cached = list((pathlib.Path(vol["Mountpoint"]) / "cache").rglob("*.lut"))
+        self.assertTrue(cached, "no LUT in the cache volume")
+        again = run([str(BIN / "ilotctl"), "lut", "build", "--server", self.grpc["lut-job"],
+                     "--tls-dir", str(TLS), "--robot",
+                     str(obs.ROOT / "robots" / "abb-irb910sc-2d.yaml"),
+                     "--grid=-0.6,-0.7,-0.25,0.1,16,16,9", "--shards", "2"], timeout=120)
+        self.assertIn("already cached", again.stderr)
+
     @unittest.skipUnless(HAVE_MISSION, "build/bin/mission is absent: the mission service "
                          "(its own issue) has not landed")
     def test_4_mission_restart_keeps_its_database(self):
