@@ -1,5 +1,7 @@
 #include "perception_service.h"
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
 #include "ilot/rpc/grid_convert.h"
 #include "ilot/rpc/server.h"
@@ -123,6 +125,8 @@ void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary*
     summary->set_accepted_frames(summary->accepted_frames() + 1);
     accepted_family_.Add({{"kind", sensors::ToString(f.kind)}}).Increment();
     pending_->frames.push_back(std::move(f));
+    // Every frame of this instant is in: fuse now rather than when the next input arrives.
+    if (BundleComplete(pending_->stamp_ns, sensor_last_ns_)) Flush(summary);
   } else if (in.has_joint_state()) {
     Checked<sensors::JointState> c = JointStateFromProto(in.joint_state(), scenario_);
     if (const Rejection* r = std::get_if<Rejection>(&c)) return Reject(*r, summary);
@@ -150,6 +154,10 @@ void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary*
   } else {
     Reject({"empty", "input with neither a frame nor a joint state"}, summary);
   }
+}
+
+bool BundleComplete(std::int64_t stamp_ns, std::span<const std::int64_t> last_ns) {
+  return std::all_of(last_ns.begin(), last_ns.end(), [&](std::int64_t t) { return t == stamp_ns; });
 }
 
 void PerceptionServiceImpl::FlushBefore(std::int64_t stamp_ns, v1::IngestSummary* summary) {

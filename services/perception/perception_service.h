@@ -33,6 +33,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <span>
 
 #include "frame_convert.h"
 #include "ilot/rpc/latest_stream.h"
@@ -51,6 +52,12 @@ struct PerceptionOptions {
   /// How far it may be behind, ns (perception --max-input-age-s).
   std::int64_t max_input_age_ns = 60'000'000'000;
 };
+
+/// Whether every sensor has sent its frame stamped `stamp_ns` (`last_ns[i] == stamp_ns`): then
+/// the bundle of that instant is fused at once, not when a later input arrives. (A sensor due at
+/// another instant, or one whose frame was dropped, leaves the bundle to the next input: fusing
+/// early could fuse one instant twice.)
+bool BundleComplete(std::int64_t stamp_ns, std::span<const std::int64_t> last_ns);
 
 class PerceptionServiceImpl final : public v1::PerceptionService::Service {
  public:

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <limits>
 
 #include "ilot/util/clock.h"
@@ -153,6 +154,39 @@ TEST_F(PerceptionIngest, JointValuesOutsideTheLimitsAreRefused) {
   EXPECT_EQ(s.rejected_by_reason().at("out_of_range"), 3u);
   EXPECT_EQ(Stats().horizon_unix_ns(), kUnix0 + 4 * kMs);
   EXPECT_EQ(Rejected(registry_, "out_of_range"), 3.0);
+}
+
+// The frames of one instant are fused as soon as every sensor has sent its frame.
+TEST(BundleComplete, WhenEverySensorHasSentThisInstantsFrame) {
+  const int64_t t = 10 * 66'666'666;
+  EXPECT_TRUE(BundleComplete(t, std::vector<int64_t>{t, t, t}));
+  EXPECT_FALSE(BundleComplete(t, std::vector<int64_t>{t, t, t - 66'666'666}));
+  EXPECT_FALSE(BundleComplete(t, std::vector<int64_t>{t, 0, t}));  // never seen yet
+}
+
+// Through Ingest: scara-table's one camera, so each frame is fused when it arrives; the frame's
+// update is published (people stream) before the next input is written.
+TEST_F(PerceptionIngest, AnInstantIsFusedWhenItsLastFrameArrives) {
+  grpc::ClientContext people_ctx;  // a deadline: without the fused-on-arrival rule Read waits
+  people_ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  v1::SubscribeRequest req;
+  auto people = stub_->People(&people_ctx, req);
+  v1::PeopleUpdate first;
+  ASSERT_TRUE(people->Read(&first));  // the current people
+  grpc::ClientContext ctx;
+  v1::IngestSummary summary;
+  auto writer = stub_->Ingest(&ctx, &summary);
+  ASSERT_TRUE(writer->Write(Tof(kUnix0 + 1 * kMs)));
+  v1::PeopleUpdate after;
+  ASSERT_TRUE(people->Read(&after));  // no later input was written: fused on arrival
+  EXPECT_EQ(after.header().source_time_unix_ns(), kUnix0 + 1 * kMs);
+  writer->WritesDone();
+  EXPECT_TRUE(writer->Finish().ok());
+  EXPECT_EQ(summary.grid_updates(), 1u);
+  people_ctx.TryCancel();
+  v1::PeopleUpdate rest;
+  while (people->Read(&rest)) {
+  }
 }
 
 }  // namespace
