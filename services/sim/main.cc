@@ -24,6 +24,8 @@ int main(int argc, char** argv) {
     std::fprintf(
         stderr,
         "usage: ilot-sim --scenario FILE [--seed N>=0] [--realtime-factor F>0]\n"
+        "                [--render-threads N (1..16, default 2: the sensors of one instant "
+        "in parallel)]\n"
         "                [--supervisor-deadline-ms N (0 = unsupervised, or 1..60000; default "
         "100)] [--listen ADDR]\n");
     return 2;
@@ -64,7 +66,9 @@ int main(int argc, char** argv) {
   }
   auto scenario = ilot::scenario::Scenario::Parse(yaml, *path);
   if (!scenario.ok()) return fail(scenario.status());
-  auto sim = ilot::scenario::CellSimulator::Create(*scenario);
+  const absl::StatusOr<int> render_threads = ilot::cli::FlagInt(args, "--render-threads", 2, 1, 16);
+  if (!render_threads.ok()) return ilot::cli::UsageError("ilot-sim", render_threads.status());
+  auto sim = ilot::scenario::CellSimulator::Create(*scenario, {.render_threads = *render_threads});
   if (!sim.ok()) return fail(sim.status());
   auto registry = std::make_shared<prometheus::Registry>();
   auto service = ilot::simsvc::SimServiceImpl::Create(*std::move(sim), options, *registry);

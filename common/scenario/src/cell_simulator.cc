@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "ilot/util/parallel.h"
 
 namespace ilot::scenario {
 namespace {
@@ -123,6 +124,10 @@ absl::StatusOr<std::unique_ptr<CellSimulator>> CellSimulator::Create(const Scena
   if (!(options.joint_rate_hz >= 100.0) || options.joint_rate_hz > 10000.0) {
     return absl::InvalidArgumentError(
         absl::StrFormat("joint_rate_hz %g: must be in [100, 10000]", options.joint_rate_hz));
+  }
+  if (options.render_threads < 1 || options.render_threads > 16) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("render_threads %d: must be in [1, 16]", options.render_threads));
   }
   std::unique_ptr<CellSimulator> sim(new CellSimulator(scenario, options));
   if (options.run_cycle) {
@@ -294,30 +299,38 @@ std::vector<sensors::SensorBundle> CellSimulator::Step(double dt_s) {
       b.joints = sensors::JointState{next, q_};
       ++joint_count;
     }
-    std::optional<sim::Scene> scene;
+    std::vector<std::size_t> due;  // sensors with a frame at this instant, in sensor order
     for (std::size_t s = 0; s < scenario_.sensors.size(); ++s) {
       const SensorSpec& spec = scenario_.sensors[s];
       if (DueNs(spec.phase_s, spec.rate_hz, sensor_count_[s]) != next) continue;
       ++sensor_count_[s];
       if (next < silent_until_[s]) continue;  // silenced: the event passes without a frame
-      if (!scene) scene = SceneAt(static_cast<double>(next) * 1e-9);
-      sensors::SensorFrame f;
-      f.sensor = static_cast<int>(s);
-      f.kind = spec.kind;
-      f.stamp_ns = next;
-      const auto dev = static_cast<std::size_t>(device_of_sensor_[s]);
-      switch (spec.kind) {
-        case sensors::SensorKind::kTof:
-          f.depth = tofs_[dev].Render(*scene);
-          break;
-        case sensors::SensorKind::kRgb:
-          f.bgr = rgbs_[dev].Render(*scene);
-          break;
-        case sensors::SensorKind::kLidar:
-          f.scan = lidars_[dev].Render(*scene);
-          break;
-      }
-      b.frames.push_back(std::move(f));
+      due.push_back(s);
+    }
+    if (!due.empty()) {
+      const sim::Scene scene = SceneAt(static_cast<double>(next) * 1e-9);
+      b.frames.resize(due.size());
+      util::ParallelFor(static_cast<std::int64_t>(due.size()), options_.render_threads,
+                        [&](std::int64_t k) {
+                          const std::size_t s = due[static_cast<std::size_t>(k)];
+                          sensors::SensorFrame& f = b.frames[static_cast<std::size_t>(k)];
+                          const SensorSpec& spec = scenario_.sensors[s];
+                          f.sensor = static_cast<int>(s);
+                          f.kind = spec.kind;
+                          f.stamp_ns = next;
+                          const auto dev = static_cast<std::size_t>(device_of_sensor_[s]);
+                          switch (spec.kind) {
+                            case sensors::SensorKind::kTof:
+                              f.depth = tofs_[dev].Render(scene);
+                              break;
+                            case sensors::SensorKind::kRgb:
+                              f.bgr = rgbs_[dev].Render(scene);
+                              break;
+                            case sensors::SensorKind::kLidar:
+                              f.scan = lidars_[dev].Render(scene);
+                              break;
+                          }
+                        });
     }
     if (b.joints || !b.frames.empty()) out.push_back(std::move(b));  // none when all silenced
   }

@@ -475,11 +475,14 @@ TEST(CellSimulator, SensorRatesAndJointStates) {
 }
 
 TEST(CellSimulator, DeterministicUnderSeed) {
-  auto run = [](const Scenario& sc) {
-    auto sim = *CellSimulator::Create(sc);
+  auto run = [](const Scenario& sc, int render_threads = 1) {
+    auto sim = *CellSimulator::Create(sc, {.render_threads = render_threads});
     std::vector<float> all;
     for (int i = 0; i < 6; ++i) {
       for (const auto& b : sim->Step(0.1)) {
+        for (std::size_t k = 1; k < b.frames.size(); ++k) {
+          EXPECT_LT(b.frames[k - 1].sensor, b.frames[k].sensor);  // sensor order
+        }
         for (const auto& f : b.frames) {
           all.insert(all.end(), f.depth.depth_m.begin(), f.depth.depth_m.end());
           all.insert(all.end(), f.scan.ranges_m.begin(), f.scan.ranges_m.end());
@@ -492,6 +495,8 @@ TEST(CellSimulator, DeterministicUnderSeed) {
   const std::vector<float> r1 = run(a), r2 = run(a);
   ASSERT_FALSE(r1.empty());
   EXPECT_EQ(r1, r2);
+  EXPECT_EQ(run(a, 3), r1);  // the sensors of one instant rendered in parallel: the same frames
+  EXPECT_FALSE(CellSimulator::Create(a, {.render_threads = 0}).ok());
   std::string other = SmallYaml();
   other.replace(other.find("seed: 5"), 7, "seed: 6");
   const std::vector<float> r3 = run(*Scenario::Parse(other, kFakeSource));

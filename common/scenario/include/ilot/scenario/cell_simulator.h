@@ -55,6 +55,9 @@ struct SimOptions {
   double joint_rate_hz = 100.0;
   /// Follow the scenario's robot cycle from t = 0 if it has one.
   bool run_cycle = true;
+  /// Sensors due at one instant are rendered on up to this many threads (each has its own
+  /// noise stream: the frames do not depend on it). 1..16.
+  int render_threads = 1;
 };
 
 class CellSimulator {
