@@ -47,7 +47,8 @@ TEST(Ports, ASecondServerOnATakenPortExitsNonZeroNamingTheAddress) {
 }
 
 TEST(Ports, TheTableNamesEveryServiceWithItsOwnLoopbackDefaults) {
-  ASSERT_EQ(rpc::ports::kAll.size(), 6u);
+  ASSERT_EQ(rpc::ports::kAll.size(), 7u);
+  EXPECT_EQ(rpc::ports::ResolveAddress("mission"), "127.0.0.1:50067");
   EXPECT_EQ(rpc::ports::kPerception.listen(), "127.0.0.1:50065");
   EXPECT_EQ(rpc::ports::kSafetyMonitor.listen(), "127.0.0.1:50066");
   EXPECT_EQ(rpc::ports::kSafetyMonitor.metrics_listen(), "127.0.0.1:9466");

@@ -29,7 +29,9 @@ inline constexpr ServicePorts kPlanning{"planning", 50063, 9463};
 inline constexpr ServicePorts kSim{"ilot-sim", 50064, 9464};
 inline constexpr ServicePorts kPerception{"perception", 50065, 9465};
 inline constexpr ServicePorts kSafetyMonitor{"safety-monitor", 50066, 9466};
-inline constexpr std::array kAll{kLutJob, kCSpace, kPlanning, kSim, kPerception, kSafetyMonitor};
+inline constexpr ServicePorts kMission{"mission", 50067, 9467};
+inline constexpr std::array kAll{kLutJob,     kCSpace,        kPlanning, kSim,
+                                 kPerception, kSafetyMonitor, kMission};
 
 /// True when no two entries share a name or a port (gRPC or metrics).
 constexpr bool AllDistinct() {

@@ -1,0 +1,33 @@
+// Validation of a mission request where it enters (the service calls it before the store):
+// every problem is an InvalidArgument whose message starts with the field, e.g.
+// "tasks[2].pick.station: no station named 'oven' (stations: pick, place)".
+//   auto valid = Validate(request, scenario.stations, scenario.robot, clock.UnixNs());
+//   if (!valid.ok()) return valid.status();   // nothing stored
+#pragma once
+#include <cstdint>
+#include <span>
+
+#include "absl/status/statusor.h"
+#include "ilot/mission/mission.h"
+#include "ilot/robot/robot_model.h"
+#include "ilot/scenario/scenario.h"
+
+namespace ilot::mission {
+
+/// Checks `req` and resolves its targets to full joint vectors of `robot`:
+///  - tasks: 1 to kMaxTasks;
+///  - a target is a station of `stations` or a joint pose (exactly one of them), a pose has one
+///    finite value per joint of `robot`, each within its limits;
+///  - priority in [kMinPriority, kMaxPriority];
+///  - deadline_unix_ns: 0 or later than `now_unix_ns`;
+///  - idempotency_key <= kMaxIdempotencyKey printable ASCII characters, description <=
+///    kMaxDescription bytes.
+absl::StatusOr<ValidMission> Validate(const MissionRequest& req,
+                                      std::span<const scenario::Station> stations,
+                                      const robot::RobotModel& robot, int64_t now_unix_ns);
+
+/// A free-text reason (Cancel, Hold): InvalidArgument naming `field` beyond kMaxReason bytes or
+/// with control characters.
+absl::Status ValidateReason(const std::string& reason, const char* field);
+
+}  // namespace ilot::mission

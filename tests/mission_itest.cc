@@ -1,0 +1,434 @@
+// The mission service in the closed loop, every service a process on loopback: ilot-sim ->
+// perception --sim -> cspace (with the grasped part's LUT) -> planning; the safety monitor the
+// only commander of the supervised simulator; mission sends planning its goals, reads the
+// controller's joints, switches the part in cspace and follows the monitor. scara-table with a
+// coarse grid (5 cm) so the LUTs build in seconds, no robot cycle (the robot moves for missions
+// only) and its operator standing away from the table.
+//  - bad requests are refused naming the field and store nothing; roles are enforced;
+//  - a one-task mission completes: the robot reaches the place station, the part is on while
+//    carrying, cycle time reported, telemetry live;
+//  - kill -9 of the mission service mid-mission, restart on the same database: the mission goes
+//    on with its current task from its start (the documented rule), tasks done are not run
+//    again, and an MES-like watcher that reconnects with after_sequence sees every event once.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <thread>
+
+#include "ilot/grid/workspace_grid.h"
+#include "ilot/lut/lut_file.h"
+#include "ilot/robot/robot_model.h"
+#include "ilot/rpc/client.h"
+#include "ilot/util/text_file.h"
+#include "ilot/v1/controller.grpc.pb.h"
+#include "ilot/v1/cspace.grpc.pb.h"
+#include "ilot/v1/mission.grpc.pb.h"
+#include "service_process.h"
+
+namespace ilot {
+namespace {
+
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+constexpr char kCoarseGrid[] = "-0.6,-0.7,-0.25,0.05,32,32,18";
+constexpr char kPlanningRobot[] = "robots/abb-irb910sc-2d.yaml";
+constexpr double kPi = 3.14159265358979323846;
+
+struct Cell {
+  std::string dir, scenario, lut, part_lut;
+};
+
+Cell MakeCell() {
+  Cell c;
+  c.dir = testing::FreshTempDir("mission_itest");
+  auto text = util::ReadTextFile("scenarios/scara-table.yaml");
+  EXPECT_TRUE(text.ok()) << text.status();
+  std::string s = *text;
+  const std::string robot = "../robots/";
+  s.replace(s.find(robot), robot.size(), std::filesystem::absolute("robots").string() + "/");
+  const std::size_t cycle = s.find("  cycle:");
+  s.erase(cycle, s.find('\n', cycle) + 1 - cycle);
+  const std::string safety = s.substr(s.find("\nsafety:") + 1);
+  s = s.substr(0, s.find("people:"));
+  s += "  - {name: lidar, type: lidar, xy: [-0.45, 0.75], height: 0.20, yaw_deg: 0,\n"
+       "     angle_min_deg: -90, angle_max_deg: 90, increment_deg: 0.5, max_range_m: 6,\n"
+       "     rate_hz: 15, noise_m: 0.01}\n";
+  s += safety;
+  s +=
+      "people:\n"
+      "  - name: operator\n"
+      "    colour: [60, 90, 200]\n"
+      "    script:\n"
+      "      - {type: reach, position: [1.6, 1.4], heading_deg: -90, period_s: 3.0, reach_s: 0.1,\n"
+      "         reach_max: 0.2}\n";
+  c.scenario = c.dir + "/cell.yaml";
+  std::ofstream(c.scenario) << s;
+  auto model = robot::RobotModel::Load(kPlanningRobot);
+  auto part = robot::Part::Load("robots/tools/press-part.yaml");
+  auto grid = grid::ParseGrid(kCoarseGrid);
+  EXPECT_TRUE(model.ok() && part.ok() && grid.ok());
+  lut::BuildOptions o;
+  o.grid = *grid;
+  c.lut = c.dir + "/scara-coarse.lut";
+  EXPECT_TRUE(lut::BuildLut(*model, o, c.lut).ok());
+  EXPECT_TRUE(model->Attach(*part).ok());
+  o.bodies = {false, true};
+  c.part_lut = c.dir + "/part-coarse.lut";
+  EXPECT_TRUE(lut::BuildLut(*model, o, c.part_lut).ok());
+  return c;
+}
+
+struct Loop {
+  using Process = testing::ServiceProcess;
+  bool Start(const Cell& c) {
+    sim = std::make_unique<Process>(ILOT_BIN_DIR "/ilot-sim",
+                                    std::vector<std::string>{"--scenario", c.scenario});
+    if (!sim->Start()) return false;
+    perception = std::make_unique<Process>(
+        ILOT_BIN_DIR "/perception", std::vector<std::string>{"--scenario", c.scenario, "--grid",
+                                                             kCoarseGrid, "--sim", sim->address()});
+    if (!perception->Start()) return false;
+    cspace = std::make_unique<Process>(
+        ILOT_BIN_DIR "/cspace",
+        std::vector<std::string>{"--lut", c.lut, "--part", "preform=" + c.part_lut, "--scenario",
+                                 c.scenario, "--perception", perception->address()});
+    if (!cspace->Start()) return false;
+    planning = std::make_unique<Process>(
+        ILOT_BIN_DIR "/planning",
+        std::vector<std::string>{"--robot", kPlanningRobot, "--cspace", cspace->address()});
+    if (!planning->Start()) return false;
+    monitor = std::make_unique<Process>(
+        ILOT_BIN_DIR "/safety-monitor",
+        std::vector<std::string>{"--scenario", c.scenario, "--robot", kPlanningRobot, "--grid",
+                                 kCoarseGrid, "--perception", perception->address(), "--cspace",
+                                 cspace->address(), "--planning", planning->address(),
+                                 "--controller", sim->address()});
+    if (!monitor->Start()) return false;
+    mission = std::make_unique<Process>(ILOT_BIN_DIR "/mission",
+                                        std::vector<std::string>{"--scenario",
+                                                                 c.scenario,
+                                                                 "--robot",
+                                                                 kPlanningRobot,
+                                                                 "--db",
+                                                                 c.dir + "/cell.db",
+                                                                 "--part",
+                                                                 "preform",
+                                                                 "--dwell-s",
+                                                                 "0.3",
+                                                                 "--tolerance",
+                                                                 "0.03",
+                                                                 "--move-timeout-s",
+                                                                 "40",
+                                                                 "--planning",
+                                                                 planning->address(),
+                                                                 "--controller",
+                                                                 sim->address(),
+                                                                 "--cspace",
+                                                                 cspace->address(),
+                                                                 "--safety",
+                                                                 monitor->address(),
+                                                                 "--perception",
+                                                                 perception->address()});
+    return mission->Start();
+  }
+  std::string Logs() {
+    std::string out;
+    for (const auto& [name, p] : {std::pair{"sim", sim.get()},
+                                  {"perception", perception.get()},
+                                  {"cspace", cspace.get()},
+                                  {"planning", planning.get()},
+                                  {"safety-monitor", monitor.get()},
+                                  {"mission", mission.get()}}) {
+      if (p != nullptr) out += std::string(name) + ":\n" + p->log() + "\n";
+    }
+    return out;
+  }
+  std::unique_ptr<Process> sim, perception, cspace, planning, monitor, mission;
+};
+
+// An MES-like event follower: Watch from after_sequence = the last event it got, reconnecting
+// whenever the stream ends (the service restarts).
+class Watcher {
+ public:
+  explicit Watcher(std::string address) : address_(std::move(address)) {
+    thread_ = std::thread([this] { Loop(); });
+  }
+  ~Watcher() {
+    stop_ = true;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (ctx_) ctx_->TryCancel();
+    }
+    thread_.join();
+  }
+  std::vector<v1::MissionEvent> Events() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return events_;
+  }
+  int connections() const { return connections_.load(); }
+
+ private:
+  void Loop() {
+    auto stub = v1::MissionService::NewStub(testing::Channel(address_, "mes"));
+    while (!stop_) {
+      v1::WatchMissionsRequest req;
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        req.set_after_sequence(events_.empty() ? 0 : events_.back().header().sequence());
+        ctx_ = std::make_unique<grpc::ClientContext>();
+      }
+      auto reader = stub->Watch(ctx_.get(), req);
+      v1::MissionEvent e;
+      bool any = false;
+      while (reader->Read(&e)) {
+        if (!any) ++connections_;
+        any = true;
+        std::lock_guard<std::mutex> lock(mu_);
+        events_.push_back(e);
+      }
+      (void)reader->Finish();
+      if (!stop_) std::this_thread::sleep_for(milliseconds(100));
+    }
+  }
+  const std::string address_;
+  std::mutex mu_;
+  std::unique_ptr<grpc::ClientContext> ctx_;
+  std::vector<v1::MissionEvent> events_;
+  std::atomic<bool> stop_{false};
+  std::atomic<int> connections_{0};
+  std::thread thread_;
+};
+
+v1::SubmitMissionRequest Stations(const std::vector<std::pair<std::string, std::string>>& tasks,
+                                  const std::string& key) {
+  v1::SubmitMissionRequest r;
+  for (const auto& [a, b] : tasks) {
+    v1::PickPlaceTask* t = r.add_tasks();
+    t->mutable_pick()->set_station(a);
+    t->mutable_place()->set_station(b);
+  }
+  r.set_idempotency_key(key);
+  return r;
+}
+
+class Client {
+ public:
+  Client(const std::string& address, const std::string& identity)
+      : stub_(v1::MissionService::NewStub(testing::Channel(address, identity))) {}
+  grpc::Status Submit(const v1::SubmitMissionRequest& r, v1::SubmitMissionResponse* resp) {
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, seconds(5));
+    return stub_->Submit(&ctx, r, resp);
+  }
+  v1::Mission Get(uint64_t id) {
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, seconds(5));
+    v1::GetMissionRequest req;
+    req.set_id(id);
+    v1::Mission m;
+    const grpc::Status st = stub_->Get(&ctx, req, &m);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return m;
+  }
+  int Count() {
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, seconds(5));
+    v1::ListMissionsRequest req;
+    req.set_page_size(500);
+    v1::ListMissionsResponse resp;
+    EXPECT_TRUE(stub_->List(&ctx, req, &resp).ok());
+    return resp.missions_size();
+  }
+  // Polls until `pred(mission)` or `timeout`.
+  template <class Pred>
+  bool WaitFor(uint64_t id, Pred pred, seconds timeout, v1::Mission* last) {
+    const auto start = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() - start < timeout) {
+      *last = Get(id);
+      if (pred(*last)) return true;
+      std::this_thread::sleep_for(milliseconds(50));
+    }
+    return false;
+  }
+  v1::MissionService::Stub& stub() { return *stub_; }
+
+ private:
+  std::unique_ptr<v1::MissionService::Stub> stub_;
+};
+
+std::vector<std::string> EnabledParts(const std::string& cspace) {
+  auto stub = v1::CSpaceService::NewStub(testing::Channel(cspace));
+  grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, seconds(5));
+  v1::CSpaceInfo info;
+  EXPECT_TRUE(stub->GetInfo(&ctx, {}, &info).ok());
+  return {info.enabled_parts().begin(), info.enabled_parts().end()};
+}
+
+TEST(MissionLoop, CompletesSurvivesKill9AndWatchHasNoGap) {
+  const Cell cell = MakeCell();
+  Loop loop;
+  ASSERT_TRUE(loop.Start(cell)) << loop.Logs();
+  Client mes(loop.mission->address(), "mes");
+  Watcher watcher(loop.mission->address());
+
+  // Bad requests: INVALID_ARGUMENT naming the field, nothing stored. Roles: a service may read,
+  // not submit.
+  v1::SubmitMissionResponse resp;
+  grpc::Status st = mes.Submit(Stations({{"pick", "oven"}}, ""), &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(st.error_message().rfind("tasks[0].place.station:", 0), 0u) << st.error_message();
+  st = mes.Submit(v1::SubmitMissionRequest{}, &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(st.error_message().rfind("tasks:", 0), 0u) << st.error_message();
+  v1::SubmitMissionRequest far = Stations({{"pick", "place"}}, "");
+  far.mutable_tasks(0)->mutable_pick()->mutable_joints()->add_values(0);  // 1 value of 4
+  st = mes.Submit(far, &resp);
+  EXPECT_EQ(st.error_message().rfind("tasks[0].pick", 0), 0u) << st.error_message();
+  v1::SubmitMissionRequest late = Stations({{"pick", "place"}}, "");
+  late.set_deadline_unix_ns(1'000'000'000);
+  st = mes.Submit(late, &resp);
+  EXPECT_EQ(st.error_message().rfind("deadline_unix_ns:", 0), 0u) << st.error_message();
+  EXPECT_EQ(mes.Count(), 0);
+  Client service(loop.mission->address(), "planning");
+  st = service.Submit(Stations({{"pick", "place"}}, ""), &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(service.Count(), 0) << "but may list";
+
+  // 1. A one-task mission completes.
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(mes.Submit(Stations({{"pick", "place"}}, "mes-order-1"), &resp).ok());
+  EXPECT_TRUE(resp.created());
+  const uint64_t first = resp.mission().id();
+  v1::SubmitMissionResponse again;
+  ASSERT_TRUE(mes.Submit(Stations({{"pick", "place"}}, "mes-order-1"), &again).ok());
+  EXPECT_FALSE(again.created());
+  EXPECT_EQ(again.mission().id(), first);
+  bool part_on_while_carrying = false;
+  {
+    auto tel_stub = v1::MissionService::NewStub(testing::Channel(loop.mission->address(), "mes"));
+    grpc::ClientContext ctx;
+    auto tel = tel_stub->Telemetry(&ctx, {});
+    v1::CellTelemetry t;
+    int samples = 0;
+    bool safety = false, to_place = false;
+    while (tel->Read(&t) && std::chrono::steady_clock::now() - t0 < seconds(60)) {
+      ++samples;
+      EXPECT_EQ(t.joint_positions_size(), 4);
+      safety |= t.safety_connected();
+      if (t.phase() == "to_place" && !to_place) {
+        to_place = true;
+        const std::vector<std::string> parts = EnabledParts(loop.cspace->address());
+        part_on_while_carrying = parts == std::vector<std::string>{"preform"};
+      }
+      if (t.mission_id() == 0 && to_place) break;  // done
+    }
+    ctx.TryCancel();
+    EXPECT_GT(samples, 5);
+    EXPECT_TRUE(safety);
+    EXPECT_TRUE(to_place) << loop.Logs();
+  }
+  v1::Mission m;
+  ASSERT_TRUE(mes.WaitFor(
+      first, [](const v1::Mission& x) { return x.state() >= v1::MISSION_STATE_COMPLETED; },
+      seconds(60), &m))
+      << m.DebugString() << loop.Logs();
+  ASSERT_EQ(m.state(), v1::MISSION_STATE_COMPLETED) << m.DebugString() << loop.Logs();
+  EXPECT_TRUE(part_on_while_carrying);
+  EXPECT_TRUE(EnabledParts(loop.cspace->address()).empty()) << "released at the place";
+  const double cycle = m.tasks(0).cycle_time_s();
+  EXPECT_GT(cycle, 0.6);  // two dwells of 0.3 s and two moves
+  EXPECT_LT(cycle, 60.0);
+  std::printf("task cycle time pick -> place: %.2f s\n", cycle);
+  {
+    auto ctl = v1::ControllerService::NewStub(testing::Channel(loop.sim->address()));
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, seconds(5));
+    v1::ControllerState cs;
+    ASSERT_TRUE(ctl->GetState(&ctx, {}, &cs).ok());
+    EXPECT_NEAR(cs.positions_rad_or_m(0), 70 * kPi / 180, 0.05) << "at the place station";
+    EXPECT_NEAR(cs.positions_rad_or_m(1), -40 * kPi / 180, 0.05);
+  }
+
+  // 2. A three-task mission; kill -9 the service while task 1 runs, restart on the same file.
+  ASSERT_TRUE(
+      mes.Submit(Stations({{"place", "pick"}, {"pick", "place"}, {"place", "pick"}}, "order-2"),
+                 &resp)
+          .ok());
+  const uint64_t second = resp.mission().id();
+  ASSERT_TRUE(mes.WaitFor(
+      second,
+      [](const v1::Mission& x) {
+        return x.current_task() == 1 && x.tasks(1).attempts() == 1 &&
+               x.state() == v1::MISSION_STATE_RUNNING;
+      },
+      seconds(90), &m))
+      << m.DebugString() << loop.Logs();
+  std::this_thread::sleep_for(milliseconds(300));  // in the middle of its move to the pick
+  loop.mission->Stop(SIGKILL);
+  ASSERT_TRUE(loop.mission->Restart()) << loop.Logs();
+  Client mes2(loop.mission->address(), "mes");
+  ASSERT_TRUE(mes2.WaitFor(
+      second, [](const v1::Mission& x) { return x.state() >= v1::MISSION_STATE_COMPLETED; },
+      seconds(120), &m))
+      << m.DebugString() << loop.Logs();
+  EXPECT_EQ(m.state(), v1::MISSION_STATE_COMPLETED) << m.DebugString() << loop.Logs();
+  EXPECT_EQ(m.tasks(0).attempts(), 1u) << "a task done is never run again";
+  EXPECT_EQ(m.tasks(1).attempts(), 2u) << "the task in progress ran again from its start";
+  EXPECT_EQ(m.tasks(2).attempts(), 1u);
+  EXPECT_EQ(mes2.Get(first).state(), v1::MISSION_STATE_COMPLETED) << "nothing lost";
+
+  // 3. The watcher reconnected with after_sequence: every event exactly once, in order, the same
+  // as a fresh replay from 0.
+  std::this_thread::sleep_for(milliseconds(500));
+  const std::vector<v1::MissionEvent> seen = watcher.Events();
+  EXPECT_GE(watcher.connections(), 2);
+  std::vector<v1::MissionEvent> replay;
+  {
+    auto stub = v1::MissionService::NewStub(testing::Channel(loop.mission->address(), "ops"));
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, seconds(3));
+    auto reader = stub->Watch(&ctx, {});
+    v1::MissionEvent e;
+    while (reader->Read(&e)) {
+      replay.push_back(e);
+      if (replay.size() == seen.size()) break;
+    }
+    ctx.TryCancel();
+  }
+  ASSERT_EQ(seen.size(), replay.size());
+  int recovered = 0, done_task0 = 0;
+  for (std::size_t i = 0; i < seen.size(); ++i) {
+    EXPECT_EQ(seen[i].header().sequence(), i + 1) << "no gap, no duplicate";
+    EXPECT_EQ(seen[i].header().sequence(), replay[i].header().sequence());
+    EXPECT_EQ(seen[i].type(), replay[i].type());
+    if (seen[i].mission_id() == second) {
+      recovered += seen[i].type() == v1::MISSION_EVENT_TYPE_RECOVERED;
+      done_task0 += seen[i].type() == v1::MISSION_EVENT_TYPE_TASK_DONE && seen[i].task() == 0;
+    }
+  }
+  EXPECT_EQ(recovered, 1);
+  EXPECT_EQ(done_task0, 1);
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.back().type(), v1::MISSION_EVENT_TYPE_COMPLETED);
+  // after_sequence beyond the newest event: refused.
+  {
+    auto stub = v1::MissionService::NewStub(testing::Channel(loop.mission->address(), "mes"));
+    grpc::ClientContext ctx;
+    rpc::SetDeadline(ctx, seconds(3));
+    v1::WatchMissionsRequest req;
+    req.set_after_sequence(seen.back().header().sequence() + 1000);
+    auto reader = stub->Watch(&ctx, req);
+    v1::MissionEvent e;
+    EXPECT_FALSE(reader->Read(&e));
+    EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::OUT_OF_RANGE);
+  }
+  std::printf("events %zu, watcher connections %d\n", seen.size(), watcher.connections());
+  EXPECT_EQ(loop.mission->Stop(SIGTERM), 0) << loop.mission->log();
+}
+
+}  // namespace
+}  // namespace ilot
