@@ -21,3 +21,11 @@ set_tests_properties(lut_cli_test PROPERTIES LABELS script TIMEOUT 300)
 # Formatting of every tracked C++ file (.clang-format), as `clang-format --dry-run -Werror`.
 add_test(NAME format COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/check_format.sh)
 set_tests_properties(format PROPERTIES LABELS script TIMEOUT 120)
+
+# The mission API from Python (Debian's python3-grpcio; stubs generated from the same protos).
+find_program(ILOT_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+add_test(NAME mission_python_test
+         COMMAND ${ILOT_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/mission_python_test.py
+                 ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test-certs ${CMAKE_SOURCE_DIR})
+set_tests_properties(mission_python_test PROPERTIES LABELS "integration;script" TIMEOUT 120
+                     FIXTURES_REQUIRED tls)
