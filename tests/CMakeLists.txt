@@ -7,6 +7,8 @@ foreach(src IN LISTS _itests)
                                               ILOT_TEST_TLS_DIR="${CMAKE_BINARY_DIR}/test-certs")
   set_tests_properties(${_name} PROPERTIES FIXTURES_REQUIRED tls)
 endforeach()
+# mission_itest serves a stand-in safety monitor of its own.
+target_link_libraries(mission_itest PRIVATE ilot::rpc_server)
 
 # The development CA and certificates every integration test's services and clients use
 # (mutual TLS, as in production): made once per build tree by scripts/dev_certs.sh.

@@ -76,6 +76,28 @@ absl::Status GrpcCell::SetPart(const std::string& part, bool enabled) {
   return absl::OkStatus();
 }
 
+std::string GrpcCell::Diagnosis() {
+  grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, kCallTimeout);
+  v1::PlanningStatus ps;
+  std::string out;
+  if (const grpc::Status st = planning_->GetStatus(&ctx, {}, &ps); st.ok()) {
+    out = absl::StrCat("planning: ", ps.trajectories(), " trajectories on ", ps.cspace_updates(),
+                       " cspace updates, last ", v1::PlanStatus_Name(ps.last_status()),
+                       ps.has_state() ? "" : ", no robot state");
+  } else {
+    out = "planning unreachable: " + st.error_message();
+  }
+  bool connected = false;
+  const v1::ControllerState cs = last_state(&connected);
+  if (connected) {
+    absl::StrAppend(&out, "; controller: override ", cs.speed_override(),
+                    cs.protective_stop() ? ", protective stop" : "",
+                    cs.supervisor_timeout() ? ", supervisor stop" : "");
+  }
+  return out;
+}
+
 v1::ControllerState GrpcCell::last_state(bool* connected) const {
   std::lock_guard<std::mutex> lock(mu_);
   *connected = connected_;

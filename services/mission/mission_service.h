@@ -48,6 +48,7 @@ class GrpcCell final : public mission::Cell {
   absl::Status SetGoal(std::span<const double> q_planning) override;
   absl::StatusOr<std::vector<double>> Joints() override;
   absl::Status SetPart(const std::string& part, bool enabled) override;
+  std::string Diagnosis() override;
   /// The last controller state read (empty before the first), and whether the last read worked.
   v1::ControllerState last_state(bool* connected) const;
 

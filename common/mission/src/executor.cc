@@ -260,10 +260,11 @@ absl::Status Executor::Move(const Mission& m, bool to_pick) {
     }
   }
   if (now - phase_start_ns_ - move_held_ns_ > Ns(config_.move_timeout_s)) {
-    return AbortActive(
-        absl::StrFormat("task %d: the robot did not reach %s within %g s%s", m.current_task,
-                        TargetName(t, to_pick), config_.move_timeout_s,
-                        cell_status.ok() ? "" : absl::StrCat(" (", cell_status.message(), ")")));
+    const std::string why =
+        cell_status.ok() ? cell_.Diagnosis() : std::string(cell_status.message());
+    return AbortActive(absl::StrFormat(
+        "task %d: the robot did not reach %s within %g s%s", m.current_task, TargetName(t, to_pick),
+        config_.move_timeout_s, why.empty() ? "" : absl::StrCat(" (", why, ")")));
   }
   return cell_status;
 }

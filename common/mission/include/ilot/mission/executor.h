@@ -56,6 +56,9 @@ class Cell {
   virtual absl::StatusOr<std::vector<double>> Joints() = 0;
   /// Switches the grasped-part LUT part on or off.
   virtual absl::Status SetPart(const std::string& part, bool enabled) = 0;
+  /// Why the robot may not be moving (planning's last outcome, the controller's stops), for the
+  /// reason of a move that timed out; "" when nothing is known.
+  virtual std::string Diagnosis() { return ""; }
 };
 
 struct ExecutorConfig {
