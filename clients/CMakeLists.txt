@@ -8,3 +8,4 @@ foreach(lib robot lut npy edt skeleton planning trajectory cspace perception sim
     target_link_libraries(ilotctl PRIVATE ilot::${lib})
   endif()
 endforeach()
+add_subdirectory(mes)

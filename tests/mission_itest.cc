@@ -27,6 +27,7 @@
 #include "ilot/robot/robot_model.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
+#include "ilot/util/subprocess.h"
 #include "ilot/util/text_file.h"
 #include "ilot/v1/controller.grpc.pb.h"
 #include "ilot/v1/cspace.grpc.pb.h"
@@ -420,14 +421,16 @@ class Client {
     rpc::SetDeadline(ctx, seconds(5));
     return stub_->Submit(&ctx, r, resp);
   }
-  v1::Mission Get(uint64_t id) {
+  v1::Mission Get(uint64_t id, bool must_exist = true) {
     grpc::ClientContext ctx;
     rpc::SetDeadline(ctx, seconds(5));
     v1::GetMissionRequest req;
     req.set_id(id);
     v1::Mission m;
     const grpc::Status st = stub_->Get(&ctx, req, &m);
-    EXPECT_TRUE(st.ok()) << st.error_message();
+    if (must_exist) {
+      EXPECT_TRUE(st.ok()) << st.error_message();
+    }
     return m;
   }
   int Count() {
@@ -444,8 +447,8 @@ class Client {
   bool WaitFor(uint64_t id, Pred pred, seconds timeout, v1::Mission* last) {
     const auto start = std::chrono::steady_clock::now();
     while (std::chrono::steady_clock::now() - start < timeout) {
-      *last = Get(id);
-      if (pred(*last)) return true;
+      *last = Get(id, false);
+      if (last->id() == id && pred(*last)) return true;
       std::this_thread::sleep_for(milliseconds(50));
     }
     return false;
@@ -639,6 +642,42 @@ TEST(MissionLoop, CompletesSurvivesKill9AndWatchHasNoGap) {
     EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::OUT_OF_RANGE);
   }
   std::printf("events %zu, watcher connections %d\n", seen.size(), watcher.connections());
+
+  // 4. The MES example program: submits, follows its mission's events through a restart of the
+  // service (SIGTERM, same database), prints telemetry, exits 0 once the mission completed.
+  {
+    const std::string out = cell.dir + "/mes-example.out";
+    util::SpawnOptions o;
+    o.out = util::Stream::kFile;
+    o.out_path = out;
+    o.err = util::Stream::kFile;
+    o.err_path = cell.dir + "/mes-example.err";
+    auto example = util::Subprocess::Spawn(
+        {ILOT_BIN_DIR "/ilot-mes-example", "--server", loop.mission->address(), "--tls-dir",
+         testing::TlsDir(), "--cycles", "1", "--key", "example-1"},
+        o);
+    ASSERT_TRUE(example.ok()) << example.status();
+    const uint64_t third = second + 1;
+    Client ops(loop.mission->address(), "ops");
+    ASSERT_TRUE(ops.WaitFor(
+        third, [](const v1::Mission& x) { return x.state() == v1::MISSION_STATE_RUNNING; },
+        seconds(30), &m));
+    const auto restart = std::chrono::steady_clock::now();
+    ASSERT_TRUE(loop.mission->Restart()) << loop.Logs();
+    std::printf("mission service restarted (SIGTERM, same database) in %.2f s\n",
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - restart).count());
+    const util::ExitStatus exit = example->Wait();
+    const std::string text = util::ReadTextFile(out).value_or("");
+    EXPECT_TRUE(exit.exited() && exit.exit_code() == 0)
+        << exit.ToString() << "\n"
+        << text << util::ReadTextFile(o.err_path).value_or("");
+    EXPECT_NE(text.find("mission " + std::to_string(third) + " MISSION_STATE_COMPLETED"),
+              std::string::npos)
+        << text;
+    EXPECT_NE(text.find("telemetry: mission"), std::string::npos) << text;
+    EXPECT_EQ(text.find("event stream reopened 0 times"), std::string::npos) << text;
+    std::printf("ilot-mes-example:\n%s", text.c_str());
+  }
   EXPECT_EQ(loop.mission->Stop(SIGTERM), 0) << loop.mission->log();
 }
 
