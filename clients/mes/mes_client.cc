@@ -124,8 +124,7 @@ absl::StatusOr<uint64_t> MesClient::FollowEvents(
 }
 
 absl::Status MesClient::FollowTelemetry(
-    const std::function<bool(const v1::CellTelemetry&)>& on_sample,
-    const std::atomic<bool>* stop) {
+    const std::function<bool(const v1::CellTelemetry&)>& on_sample, const std::atomic<bool>* stop) {
   bool first = true;
   while (!Stopped(stop)) {
     if (!first) ++telemetry_reconnects_;
@@ -148,8 +147,8 @@ absl::Status MesClient::FollowTelemetry(
     if (!keep) return absl::OkStatus();
     if (!Retryable(st.error_code())) return ToAbsl(st);
     if (options_.on_reconnect) {
-      options_.on_reconnect(absl::StrCat("Telemetry ended (", st.error_code(), " ",
-                                         st.error_message(), ")"));
+      options_.on_reconnect(
+          absl::StrCat("Telemetry ended (", st.error_code(), " ", st.error_message(), ")"));
     }
     SleepUnlessStopped(options_.retry_backoff, stop);
   }

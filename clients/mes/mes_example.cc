@@ -58,7 +58,8 @@ int main(int argc, char** argv) {
           if (std::chrono::steady_clock::now() - last < std::chrono::seconds(1)) return true;
           last = std::chrono::steady_clock::now();
           std::lock_guard<std::mutex> lock(out_mu);
-          std::printf("  telemetry: mission %" PRIu64 " task %u %s, override %.2f%s, people %u, "
+          std::printf("  telemetry: mission %" PRIu64
+                      " task %u %s, override %.2f%s, people %u, "
                       "nearest %.2f m\n",
                       t.mission_id(), t.task(), t.phase().c_str(), t.speed_override(),
                       t.protective_stop() ? (" STOP " + t.stop_reason()).c_str() : "", t.people(),

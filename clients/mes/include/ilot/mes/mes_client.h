@@ -45,9 +45,10 @@ class MesClient {
   /// false to stop. Stops too when `stop` becomes true (checked between messages and retries;
   /// at the latest 1 s later). Returns the last sequence received. FailedPrecondition-like
   /// errors of the service (OUT_OF_RANGE, PERMISSION_DENIED, INVALID_ARGUMENT) end it.
-  absl::StatusOr<uint64_t> FollowEvents(uint64_t after_sequence, uint64_t mission_id,
-                                        const std::function<bool(const v1::MissionEvent&)>& on_event,
-                                        const std::atomic<bool>* stop = nullptr);
+  absl::StatusOr<uint64_t> FollowEvents(
+      uint64_t after_sequence, uint64_t mission_id,
+      const std::function<bool(const v1::MissionEvent&)>& on_event,
+      const std::atomic<bool>* stop = nullptr);
   /// Follows Telemetry (reconnecting) until `on_sample` returns false or `stop`.
   absl::Status FollowTelemetry(const std::function<bool(const v1::CellTelemetry&)>& on_sample,
                                const std::atomic<bool>* stop = nullptr);
