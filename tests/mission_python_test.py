@@ -34,7 +34,7 @@ def main():
                     "ilot/v1/planning.proto", "ilot/v1/safety.proto"], check=True)
     sys.path.insert(0, gen)
     import grpc  # noqa: E402  (Debian's python3-grpcio)
-    from ilot.v1 import mission_pb2 as pb, mission_pb2_grpc as rpc  # noqa: E402
+    from ilot.v1 import common_pb2, mission_pb2 as pb, mission_pb2_grpc as rpc  # noqa: E402
 
     port, metrics = free_port(), free_port()
     db = os.path.join(work, "cell.db")
@@ -106,6 +106,15 @@ def main():
             check(False, "NaN accepted")
         except grpc.RpcError as e:
             check(e.details().startswith("tasks[0].pick.joints[1] (q2):"), e.details())
+        unreachable = pb.SubmitMissionRequest(tasks=[pb.PickPlaceTask(
+            pick=pb.Target(position_m=common_pb2.Vec3(x=5.0, y=0.0, z=0.0)),
+            place=pb.Target(station="place"))])
+        try:
+            mes.Submit(unreachable, timeout=10)
+            check(False, "unreachable position accepted")
+        except grpc.RpcError as e:
+            check(e.code() == grpc.StatusCode.INVALID_ARGUMENT and
+                  e.details().startswith("tasks[0].pick.position_m: unreachable"), e.details())
         try:
             rpc.MissionServiceStub(channel("planning")).Submit(stations(("pick", "place")),
                                                                 timeout=5)

@@ -10,6 +10,8 @@ mission::Target FromProto(const v1::Target& t) {
   mission::Target out;
   if (t.has_joints()) {
     out.joints.assign(t.joints().values().begin(), t.joints().values().end());
+  } else if (t.has_position_m()) {
+    out.position_m = {t.position_m().x(), t.position_m().y(), t.position_m().z()};
   } else {
     out.station = t.station();
   }

@@ -124,17 +124,19 @@ absl::StatusOr<std::unique_ptr<MissionServiceImpl>> MissionServiceImpl::Create(
   }
   auto store = mission::MissionStore::Open(db_path, clock);
   if (!store.ok()) return store.status();
-  return std::unique_ptr<MissionServiceImpl>(
-      new MissionServiceImpl(std::move(scenario), *std::move(store), std::move(endpoints),
-                             std::move(config), std::move(credentials), registry, clock));
+  return std::unique_ptr<MissionServiceImpl>(new MissionServiceImpl(
+      std::move(scenario), planning_robot, *std::move(store), std::move(endpoints),
+      std::move(config), std::move(credentials), registry, clock));
 }
 
 MissionServiceImpl::MissionServiceImpl(scenario::Scenario scenario,
+                                       robot::RobotModel planning_robot,
                                        std::unique_ptr<mission::MissionStore> store,
                                        Endpoints endpoints, mission::ExecutorConfig config,
                                        std::shared_ptr<const rpc::Credentials> credentials,
                                        prometheus::Registry& registry, const util::Clock& clock)
     : scenario_(std::move(scenario)),
+      planning_robot_(std::move(planning_robot)),
       store_(std::move(store)),
       endpoints_(std::move(endpoints)),
       credentials_(std::move(credentials)),
@@ -328,7 +330,8 @@ grpc::Status MissionServiceImpl::Submit(grpc::ServerContext* ctx,
                                         v1::SubmitMissionResponse* resp) {
   mission::MissionRequest r = FromProto(*req);
   r.submitted_by = rpc::CallerName(*ctx);
-  auto valid = mission::Validate(r, scenario_.stations, scenario_.robot, clock_.UnixNs());
+  auto valid =
+      mission::Validate(r, scenario_.stations, scenario_.robot, clock_.UnixNs(), &planning_robot_);
   if (!valid.ok()) {
     submits_.Add({{"result", "invalid"}}).Increment();
     return rpc::ToGrpc(valid.status());

@@ -101,8 +101,9 @@ class MissionServiceImpl final : public v1::MissionService::Service {
                          grpc::ServerWriter<v1::CellTelemetry>* writer) override;
 
  private:
-  MissionServiceImpl(scenario::Scenario scenario, std::unique_ptr<mission::MissionStore> store,
-                     Endpoints endpoints, mission::ExecutorConfig config,
+  MissionServiceImpl(scenario::Scenario scenario, robot::RobotModel planning_robot,
+                     std::unique_ptr<mission::MissionStore> store, Endpoints endpoints,
+                     mission::ExecutorConfig config,
                      std::shared_ptr<const rpc::Credentials> credentials,
                      prometheus::Registry& registry, const util::Clock& clock);
   void ExecutorLoop();
@@ -111,6 +112,7 @@ class MissionServiceImpl final : public v1::MissionService::Service {
   void PublishTelemetry(uint64_t sequence);
 
   scenario::Scenario scenario_;
+  robot::RobotModel planning_robot_;  // resolves positions (inverse kinematics)
   std::unique_ptr<mission::MissionStore> store_;
   Endpoints endpoints_;
   std::shared_ptr<const rpc::Credentials> credentials_;

@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "ilot/robot/inverse_kinematics.h"
 
 namespace ilot::mission {
 namespace {
@@ -17,10 +18,27 @@ absl::Status Invalid(const std::string& field, const std::string& what) {
 // Resolves one target to (station name, full joint vector).
 absl::Status Resolve(const Target& t, const std::string& field,
                      std::span<const scenario::Station> stations, const robot::RobotModel& robot,
-                     std::string* station, std::vector<double>* q) {
+                     const robot::RobotModel* planning_robot, std::string* station,
+                     std::vector<double>* q) {
   const std::vector<robot::Joint>& joints = robot.joints();
-  if (!t.station.empty() && !t.joints.empty()) {
-    return Invalid(field, "give a station or joints, not both");
+  if (static_cast<int>(!t.station.empty()) + static_cast<int>(!t.joints.empty()) +
+          static_cast<int>(!t.position_m.empty()) >
+      1) {
+    return Invalid(field, "give one of station, joints, position_m");
+  }
+  if (!t.position_m.empty()) {
+    const std::string f = field + ".position_m";
+    if (t.position_m.size() != 3) return Invalid(f, "expected x, y, z");
+    for (const double v : t.position_m) {
+      if (!std::isfinite(v)) return Invalid(f, "not a finite number");
+    }
+    if (planning_robot == nullptr) return Invalid(f, "positions need the planning robot");
+    const Eigen::Vector3d p(t.position_m[0], t.position_m[1], t.position_m[2]);
+    absl::StatusOr<std::vector<double>> qp = robot::SolvePositionIk(*planning_robot, p);
+    if (!qp.ok()) return Invalid(f, absl::StrCat("unreachable: ", qp.status().message()));
+    station->clear();
+    *q = planning_robot->FullConfig(*qp);
+    return absl::OkStatus();
   }
   if (!t.station.empty()) {
     for (const scenario::Station& s : stations) {
@@ -36,7 +54,7 @@ absl::Status Resolve(const Target& t, const std::string& field,
                    absl::StrCat("no station named '", t.station.substr(0, 64), "' (stations: ",
                                 names.empty() ? "none" : absl::StrJoin(names, ", "), ")"));
   }
-  if (t.joints.empty()) return Invalid(field, "missing: give a station or joints");
+  if (t.joints.empty()) return Invalid(field, "missing: give a station, joints or position_m");
   if (t.joints.size() != joints.size()) {
     return Invalid(field + ".joints",
                    absl::StrCat(t.joints.size(), " values, the robot ", robot.name(), " has ",
@@ -83,7 +101,8 @@ absl::Status ValidateReason(const std::string& reason, const char* field) {
 
 absl::StatusOr<ValidMission> Validate(const MissionRequest& req,
                                       std::span<const scenario::Station> stations,
-                                      const robot::RobotModel& robot, int64_t now_unix_ns) {
+                                      const robot::RobotModel& robot, int64_t now_unix_ns,
+                                      const robot::RobotModel* planning_robot) {
   if (req.tasks.empty()) return Invalid("tasks", "empty mission: give at least one task");
   if (req.tasks.size() > kMaxTasks) {
     return Invalid("tasks", absl::StrCat(req.tasks.size(), " tasks, at most ", kMaxTasks,
@@ -126,12 +145,12 @@ absl::StatusOr<ValidMission> Validate(const MissionRequest& req,
   for (std::size_t i = 0; i < req.tasks.size(); ++i) {
     const std::string f = absl::StrCat("tasks[", i, "]");
     ResolvedTask t;
-    if (absl::Status st =
-            Resolve(req.tasks[i].pick, f + ".pick", stations, robot, &t.pick_station, &t.pick_q);
+    if (absl::Status st = Resolve(req.tasks[i].pick, f + ".pick", stations, robot, planning_robot,
+                                  &t.pick_station, &t.pick_q);
         !st.ok()) {
       return st;
     }
-    if (absl::Status st = Resolve(req.tasks[i].place, f + ".place", stations, robot,
+    if (absl::Status st = Resolve(req.tasks[i].place, f + ".place", stations, robot, planning_robot,
                                   &t.place_station, &t.place_q);
         !st.ok()) {
       return st;
@@ -139,8 +158,10 @@ absl::StatusOr<ValidMission> Validate(const MissionRequest& req,
     // The fingerprint names what was asked (a station, or the joints), so a renamed station's
     // same joints are still a different request.
     absl::StrAppend(&v.fingerprint, "t", i, ":", t.pick_station, "@");
+    AppendJoints(&v.fingerprint, req.tasks[i].pick.position_m);
     if (t.pick_station.empty()) AppendJoints(&v.fingerprint, t.pick_q);
     absl::StrAppend(&v.fingerprint, ">", t.place_station, "@");
+    AppendJoints(&v.fingerprint, req.tasks[i].place.position_m);
     if (t.place_station.empty()) AppendJoints(&v.fingerprint, t.place_q);
     absl::StrAppend(&v.fingerprint, ";");
     v.tasks.push_back(std::move(t));

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include "ilot/robot/inverse_kinematics.h"
+
 namespace ilot::mission {
 namespace {
 
@@ -18,7 +20,7 @@ class ValidateTest : public ::testing::Test {
   static void TearDownTestSuite() { delete scenario_; }
   static MissionRequest Station(const std::string& a, const std::string& b) {
     MissionRequest r;
-    r.tasks.push_back({{a, {}}, {b, {}}});
+    r.tasks.push_back({{a, {}, {}}, {b, {}, {}}});
     return r;
   }
   absl::StatusOr<ValidMission> Check(const MissionRequest& r) {
@@ -38,7 +40,7 @@ scenario::Scenario* ValidateTest::scenario_ = nullptr;
 
 TEST_F(ValidateTest, ResolvesStationsAndPoses) {
   MissionRequest r = Station("pick", "place");
-  r.tasks.push_back({{"", {0.1, -0.2, -0.05, 0.0}}, {"pick", {}}});
+  r.tasks.push_back({{"", {0.1, -0.2, -0.05, 0.0}, {}}, {"pick", {}, {}}});
   r.priority = 7;
   r.deadline_unix_ns = kNow + 1;
   r.idempotency_key = "order-1";
@@ -58,18 +60,50 @@ TEST_F(ValidateTest, ResolvesStationsAndPoses) {
   EXPECT_NE(Check(r)->fingerprint, v->fingerprint);
 }
 
+TEST_F(ValidateTest, ResolvesAPositionByInverseKinematics) {
+  const robot::RobotModel& robot = scenario_->robot;
+  // The tool point of a known configuration, asked back as a position.
+  const std::vector<double> q0 = {0.4, -0.9, -0.1};
+  const Eigen::Vector3d p = robot::ToolPoint(robot, q0);
+  MissionRequest r = Station("pick", "place");
+  r.tasks[0].place = {"", {}, {p.x(), p.y(), p.z()}};
+  auto v = Validate(r, scenario_->stations, robot, kNow, &robot);
+  ASSERT_TRUE(v.ok()) << v.status();
+  EXPECT_EQ(v->tasks[0].place_station, "");
+  const std::vector<double> qp(v->tasks[0].place_q.begin(),
+                               v->tasks[0].place_q.begin() + robot.planning_dofs());
+  EXPECT_LT((robot::ToolPoint(robot, qp) - p).norm(), 1e-3);
+  // Out of reach, not a 3-vector, not finite, or without the planning robot: refused.
+  MissionRequest far = Station("pick", "place");
+  far.tasks[0].pick = {"", {}, {5.0, 0.0, 0.0}};
+  auto bad = Validate(far, scenario_->stations, robot, kNow, &robot);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().message().rfind("tasks[0].pick.position_m: unreachable", 0), 0u)
+      << bad.status();
+  far.tasks[0].pick = {"", {}, {0.1, 0.2}};
+  EXPECT_EQ(Validate(far, scenario_->stations, robot, kNow, &robot)
+                .status()
+                .message()
+                .rfind("tasks[0].pick.position_m:", 0),
+            0u);
+  far.tasks[0].pick = {"", {}, {0.1, std::nan(""), 0.0}};
+  EXPECT_FALSE(Validate(far, scenario_->stations, robot, kNow, &robot).ok());
+  EXPECT_FALSE(Validate(r, scenario_->stations, robot, kNow).ok());
+}
+
 TEST_F(ValidateTest, RefusesBadRequestsNamingTheField) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
   ExpectRefused(MissionRequest{}, "tasks");
   MissionRequest big;
-  for (std::size_t i = 0; i <= kMaxTasks; ++i) big.tasks.push_back({{"pick", {}}, {"place", {}}});
+  for (std::size_t i = 0; i <= kMaxTasks; ++i)
+    big.tasks.push_back({{"pick", {}, {}}, {"place", {}, {}}});
   ExpectRefused(big, "tasks");
   big.tasks.pop_back();
   EXPECT_TRUE(Check(big).ok()) << "exactly kMaxTasks is fine";
 
   MissionRequest r = Station("pick", "place");
-  r.tasks.push_back({{"pick", {}}, {"oven", {}}});
+  r.tasks.push_back({{"pick", {}, {}}, {"oven", {}, {}}});
   ExpectRefused(r, "tasks[1].place.station");
   EXPECT_NE(Check(r).status().message().find("stations: pick, place"), std::string::npos);
 
@@ -85,7 +119,7 @@ TEST_F(ValidateTest, RefusesBadRequestsNamingTheField) {
            {{0, 0, 0.05, 0}, "tasks[0].pick.joints[2] (q3)"},    // prismatic, max 0
            {{2.5, 0, 0, 0}, "tasks[0].pick.joints[0] (q1)"}}) {  // 143 deg > 140
     MissionRequest j;
-    j.tasks.push_back({{"", q}, {"place", {}}});
+    j.tasks.push_back({{"", q, {}}, {"place", {}, {}}});
     ExpectRefused(j, field);
   }
 

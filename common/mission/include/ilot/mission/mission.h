@@ -56,10 +56,12 @@ inline constexpr std::size_t kMaxIdempotencyKey = 128;
 inline constexpr std::size_t kMaxDescription = 256;
 inline constexpr std::size_t kMaxReason = 256;
 
-/// Where the robot goes, as requested: a station name, or a full joint vector (rad / m).
+/// Where the robot goes, as requested: exactly one of a station name, a full joint vector (rad /
+/// m) or a tool-point position (m, robot base frame 0; resolved by inverse kinematics).
 struct Target {
-  std::string station;         ///< non-empty: a scenario station
-  std::vector<double> joints;  ///< else: one value per joint of the robot model
+  std::string station;             ///< non-empty: a scenario station
+  std::vector<double> joints;      ///< one value per joint of the robot model
+  std::vector<double> position_m;  ///< x, y, z of the tool point in the base frame
 };
 struct TaskRequest {
   Target pick, place;
