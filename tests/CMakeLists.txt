@@ -7,6 +7,8 @@ foreach(src IN LISTS _itests)
                                               ILOT_TEST_TLS_DIR="${CMAKE_BINARY_DIR}/test-certs")
   set_tests_properties(${_name} PROPERTIES FIXTURES_REQUIRED tls)
 endforeach()
+# mission_itest serves a stand-in safety monitor of its own.
+target_link_libraries(mission_itest PRIVATE ilot::rpc_server)
 
 # The development CA and certificates every integration test's services and clients use
 # (mutual TLS, as in production): made once per build tree by scripts/dev_certs.sh.
@@ -24,3 +26,10 @@ set_tests_properties(format PROPERTIES LABELS script TIMEOUT 120)
 
 # deploy/: Prometheus rules, Grafana dashboard, Kubernetes manifests, images (tests/deploy).
 add_subdirectory(deploy)
+# The mission API from Python (Debian's python3-grpcio; stubs generated from the same protos).
+find_program(ILOT_DEBIAN_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+add_test(NAME mission_python_test
+         COMMAND ${ILOT_DEBIAN_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/mission_python_test.py
+                 ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test-certs ${CMAKE_SOURCE_DIR})
+set_tests_properties(mission_python_test PROPERTIES LABELS "integration;script" TIMEOUT 120
+                     FIXTURES_REQUIRED tls)
