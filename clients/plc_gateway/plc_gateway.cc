@@ -32,13 +32,19 @@ void Log(const std::string& message) {
 
 ErrorCode FromGrpc(grpc::StatusCode c) {
   switch (c) {
-    case grpc::StatusCode::OK: return ErrorCode::kNone;
+    case grpc::StatusCode::OK:
+      return ErrorCode::kNone;
     case grpc::StatusCode::UNAVAILABLE:
-    case grpc::StatusCode::DEADLINE_EXCEEDED: return ErrorCode::kUnavailable;
-    case grpc::StatusCode::INVALID_ARGUMENT: return ErrorCode::kInvalid;
-    case grpc::StatusCode::ALREADY_EXISTS: return ErrorCode::kKeyConflict;
-    case grpc::StatusCode::FAILED_PRECONDITION: return ErrorCode::kCommandRefused;
-    default: return ErrorCode::kOther;
+    case grpc::StatusCode::DEADLINE_EXCEEDED:
+      return ErrorCode::kUnavailable;
+    case grpc::StatusCode::INVALID_ARGUMENT:
+      return ErrorCode::kInvalid;
+    case grpc::StatusCode::ALREADY_EXISTS:
+      return ErrorCode::kKeyConflict;
+    case grpc::StatusCode::FAILED_PRECONDITION:
+      return ErrorCode::kCommandRefused;
+    default:
+      return ErrorCode::kOther;
   }
 }
 
@@ -91,8 +97,8 @@ absl::Status PlcGateway::Listen() {
     std::lock_guard<std::mutex> lock(mu_);
     RefreshInputs();
   }
-  Log(absl::StrCat("Modbus TCP on ", options_.host, ":", port_, ", unit ", options_.unit_id,
-                   ", ", options_.stations.size(), " stations"));
+  Log(absl::StrCat("Modbus TCP on ", options_.host, ":", port_, ", unit ", options_.unit_id, ", ",
+                   options_.stations.size(), " stations"));
   return absl::OkStatus();
 }
 
@@ -244,8 +250,8 @@ void PlcGateway::SubmitRequest(const MissionRequest& r) {
   if (!resp.ok()) {
     status_.request_status = RequestStatus::kRefused;
     status_.error = FromAbsl(resp.status());
-    Log(absl::StrCat("request ", r.counter, " refused by the mission service: ",
-                     resp.status().ToString()));
+    Log(absl::StrCat("request ", r.counter,
+                     " refused by the mission service: ", resp.status().ToString()));
     return;
   }
   const v1::Mission& m = resp->mission();
@@ -260,8 +266,8 @@ void PlcGateway::SubmitRequest(const MissionRequest& r) {
     status_.task = it->second.second;
   }
   Log(absl::StrCat("request ", r.counter, ": mission ", m.id(),
-                   resp->created() ? " submitted" : " (already made by this key)", ", ",
-                   r.cycles, " x ", options_.stations[static_cast<size_t>(r.pick)], " -> ",
+                   resp->created() ? " submitted" : " (already made by this key)", ", ", r.cycles,
+                   " x ", options_.stations[static_cast<size_t>(r.pick)], " -> ",
                    options_.stations[static_cast<size_t>(r.place)]));
 }
 
@@ -302,7 +308,8 @@ void PlcGateway::RunCommand(Command c) {
       st = stub_->Cancel(&ctx, req, &m);
       break;
     }
-    case Command::kNone: return;
+    case Command::kNone:
+      return;
   }
   std::lock_guard<std::mutex> lock(mu_);
   status_.error = FromGrpc(st.error_code());

@@ -37,9 +37,9 @@ struct _modbus_mapping_t;
 namespace ilot::plc {
 
 struct GatewayOptions {
-  std::string host = "127.0.0.1";  ///< IPv4 address to listen on
-  int port = 1502;                 ///< 0: any free port (see PlcGateway::port())
-  int unit_id = 1;                 ///< the Modbus unit identifier answered (others: 0x0B)
+  std::string host = "127.0.0.1";          ///< IPv4 address to listen on
+  int port = 1502;                         ///< 0: any free port (see PlcGateway::port())
+  int unit_id = 1;                         ///< the Modbus unit identifier answered (others: 0x0B)
   std::string gateway_id = "plc-gateway";  ///< idempotency key prefix
   std::vector<std::string> stations;       ///< the scenario's stations, in order
   int max_clients = 8;
@@ -82,15 +82,15 @@ class PlcGateway {
 
   std::mutex mu_;
   std::condition_variable cv_;
-  CellStatus status_;                        // guarded by mu_
-  int64_t last_telemetry_ns_ = 0;            // guarded by mu_; 0: never
+  CellStatus status_;                                       // guarded by mu_
+  int64_t last_telemetry_ns_ = 0;                           // guarded by mu_; 0: never
   std::map<uint64_t, std::pair<uint16_t, uint32_t>> seen_;  // mission -> (state, task); mu_
-  std::optional<MissionRequest> pending_request_;            // mu_
-  std::optional<Command> pending_command_;                   // mu_
-  bool busy_ = false;                                        // mu_: a request not yet handled
-  bool stopping_ = false;                                    // mu_
-  std::atomic<bool> follow_stop_{false};  // ends the MesClient followers
-  std::stop_source sleep_stop_;           // ends their retry pauses
+  std::optional<MissionRequest> pending_request_;           // mu_
+  std::optional<Command> pending_command_;                  // mu_
+  bool busy_ = false;                                       // mu_: a request not yet handled
+  bool stopping_ = false;                                   // mu_
+  std::atomic<bool> follow_stop_{false};                    // ends the MesClient followers
+  std::stop_source sleep_stop_;                             // ends their retry pauses
 };
 
 }  // namespace ilot::plc

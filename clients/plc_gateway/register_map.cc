@@ -27,13 +27,20 @@ constexpr uint16_t kMaxWriteRegisters = 123;
 
 const char* HoldingName(uint16_t a) {
   switch (a) {
-    case hr::kPick: return "pick station";
-    case hr::kPlace: return "place station";
-    case hr::kCycles: return "cycles";
-    case hr::kPriority: return "priority";
-    case hr::kCounter: return "request counter";
-    case hr::kCommand: return "command";
-    default: return "?";
+    case hr::kPick:
+      return "pick station";
+    case hr::kPlace:
+      return "place station";
+    case hr::kCycles:
+      return "cycles";
+    case hr::kPriority:
+      return "priority";
+    case hr::kCounter:
+      return "request counter";
+    case hr::kCommand:
+      return "command";
+    default:
+      return "?";
   }
 }
 
@@ -41,11 +48,16 @@ const char* HoldingName(uint16_t a) {
 std::pair<int, int> HoldingRange(uint16_t a, int stations) {
   switch (a) {
     case hr::kPick:
-    case hr::kPlace: return {0, stations};
-    case hr::kCycles: return {1, kMaxCycles};
-    case hr::kPriority: return {0, kMaxPriority};
-    case hr::kCommand: return {0, static_cast<int>(Command::kCancel)};
-    default: return {0, 65535};
+    case hr::kPlace:
+      return {0, stations};
+    case hr::kCycles:
+      return {1, kMaxCycles};
+    case hr::kPriority:
+      return {0, kMaxPriority};
+    case hr::kCommand:
+      return {0, static_cast<int>(Command::kCancel)};
+    default:
+      return {0, 65535};
   }
 }
 
@@ -76,8 +88,8 @@ absl::StatusOr<Pdu> ParsePdu(std::span<const uint8_t> p) {
     case fc::kWriteCoil:
     case fc::kWriteRegister:
       if (p.size() != 5) {
-        return absl::InvalidArgumentError(absl::StrCat("pdu: function ", pdu.function, " has ",
-                                                       p.size(), " bytes, not 5"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("pdu: function ", pdu.function, " has ", p.size(), " bytes, not 5"));
       }
       pdu.address = Be16(p, 1);
       if (pdu.function == fc::kWriteRegister) {
@@ -101,16 +113,16 @@ absl::StatusOr<Pdu> ParsePdu(std::span<const uint8_t> p) {
       const size_t want =
           pdu.function == fc::kWriteRegisters ? 2u * pdu.count : (pdu.count + 7u) / 8u;
       if (bytes != want || p.size() != 6 + bytes) {
-        return absl::InvalidArgumentError(absl::StrCat("pdu: byte count ", bytes, " for ",
-                                                       pdu.count, " values in ", p.size() - 6,
-                                                       " bytes"));
+        return absl::InvalidArgumentError(absl::StrCat(
+            "pdu: byte count ", bytes, " for ", pdu.count, " values in ", p.size() - 6, " bytes"));
       }
       if (pdu.function == fc::kWriteRegisters) {
         for (size_t i = 0; i < pdu.count; ++i) pdu.values.push_back(Be16(p, 6 + 2 * i));
       }
       return pdu;
     }
-    default: return pdu;
+    default:
+      return pdu;
   }
 }
 
@@ -121,24 +133,25 @@ Decision RegisterMap::Check(const Pdu& pdu, std::span<const uint16_t> holding, b
     case fc::kWriteCoil:
     case fc::kWriteCoils:
       return Refuse(Exception::kIllegalDataAddress, "no coils or discrete inputs are mapped");
-    case fc::kReadHolding: return CheckRead(pdu, hr::kCount, "holding registers");
-    case fc::kReadInput: return CheckRead(pdu, ir::kCount, "input registers");
+    case fc::kReadHolding:
+      return CheckRead(pdu, hr::kCount, "holding registers");
+    case fc::kReadInput:
+      return CheckRead(pdu, ir::kCount, "input registers");
     case fc::kWriteRegister:
-    case fc::kWriteRegisters: break;
+    case fc::kWriteRegisters:
+      break;
     default:
       return Refuse(Exception::kIllegalFunction,
                     absl::StrCat("function code ", pdu.function, " not supported"));
   }
   if (pdu.count < 1 || pdu.count > kMaxWriteRegisters || pdu.values.size() != pdu.count) {
     return Refuse(Exception::kIllegalDataValue,
-                  absl::StrCat("write of ", pdu.count, " registers (1..", kMaxWriteRegisters,
-                               ")"));
+                  absl::StrCat("write of ", pdu.count, " registers (1..", kMaxWriteRegisters, ")"));
   }
   if (pdu.address + pdu.count > hr::kCount) {
     return Refuse(Exception::kIllegalDataAddress,
-                  absl::StrCat("holding registers ", pdu.address, "..",
-                               pdu.address + pdu.count - 1, " outside 0..", hr::kCount - 1,
-                               " (input registers are read-only)"));
+                  absl::StrCat("holding registers ", pdu.address, "..", pdu.address + pdu.count - 1,
+                               " outside 0..", hr::kCount - 1, " (input registers are read-only)"));
   }
   if (holding.size() < hr::kCount) {
     return Refuse(Exception::kIllegalDataValue, "internal: holding registers missing");
@@ -150,17 +163,16 @@ Decision RegisterMap::Check(const Pdu& pdu, std::span<const uint16_t> holding, b
     const uint16_t v = pdu.values[i];
     const auto [lo, hi] = HoldingRange(a, station_count_);
     if (v < lo || v > hi) {
-      return Refuse(Exception::kIllegalDataValue,
-                    absl::StrCat(HoldingName(a), " (register ", a, "): ", v, " outside ", lo,
-                                 "..", hi));
+      return Refuse(
+          Exception::kIllegalDataValue,
+          absl::StrCat(HoldingName(a), " (register ", a, "): ", v, " outside ", lo, "..", hi));
     }
     after[a] = v;
     counter_written |= a == hr::kCounter;
     command_written |= a == hr::kCommand;
   }
   Decision d;
-  if (counter_written && after[hr::kCounter] != holding[hr::kCounter] &&
-      after[hr::kCounter] != 0) {
+  if (counter_written && after[hr::kCounter] != holding[hr::kCounter] && after[hr::kCounter] != 0) {
     if (busy) {
       return Refuse(Exception::kServerBusy, "the last request is still being submitted");
     }
@@ -173,8 +185,8 @@ Decision RegisterMap::Check(const Pdu& pdu, std::span<const uint16_t> holding, b
     }
     if (after[hr::kCycles] < 1 || after[hr::kCycles] > kMaxCycles) {
       return Refuse(Exception::kIllegalDataValue,
-                    absl::StrCat("request ", after[hr::kCounter], ": cycles ",
-                                 after[hr::kCycles], " outside 1..", kMaxCycles));
+                    absl::StrCat("request ", after[hr::kCounter], ": cycles ", after[hr::kCycles],
+                                 " outside 1..", kMaxCycles));
     }
     d.submit = MissionRequest{.pick = after[hr::kPick] - 1,
                               .place = after[hr::kPlace] - 1,
@@ -210,14 +222,13 @@ void EncodeInputRegisters(const CellStatus& s, std::span<uint16_t> in) {
   in[ir::kRobotState] = static_cast<uint16_t>(robot);
   in[ir::kSpeedOverride] =
       safe_data ? clamp16(std::clamp(s.speed_override, 0.0, 1.0) * 1000.0) : uint16_t{0};
-  in[ir::kPeople] = s.telemetry_fresh ? static_cast<uint16_t>(std::min<uint32_t>(s.people, 65534))
-                                      : kUnknown16;
+  in[ir::kPeople] =
+      s.telemetry_fresh ? static_cast<uint16_t>(std::min<uint32_t>(s.people, 65534)) : kUnknown16;
   in[ir::kStop] = (!safe_data || s.protective_stop) ? 1 : 0;
-  in[ir::kSeparationMm] =
-      !safe_data ? uint16_t{0}
-      : std::isinf(s.min_separation_m) ? kUnknown16
-                                        : std::min<uint16_t>(clamp16(s.min_separation_m * 1000.0),
-                                                             65534);
+  in[ir::kSeparationMm] = !safe_data ? uint16_t{0}
+                          : std::isinf(s.min_separation_m)
+                              ? kUnknown16
+                              : std::min<uint16_t>(clamp16(s.min_separation_m * 1000.0), 65534);
   in[ir::kError] = static_cast<uint16_t>(s.error);
   in[ir::kLinks] = static_cast<uint16_t>((s.telemetry_fresh ? 1 : 0) |
                                          (s.telemetry_fresh && s.safety_connected ? 2 : 0) |

@@ -118,13 +118,13 @@ TEST(RegisterMap, BadValuesAreIllegalDataValue) {
     const char* what;
   };
   for (const Case& c : std::vector<Case>{
-           {hr::kPick, {3}, "pick"},                 // 2 stations
+           {hr::kPick, {3}, "pick"},  // 2 stations
            {hr::kPlace, {65535}, "place"},
            {hr::kCycles, {0}, "cycles"},
            {hr::kCycles, {kMaxCycles + 1}, "cycles"},
            {hr::kPriority, {101}, "priority"},
            {hr::kCommand, {4}, "command"},
-           {hr::kPick, {1, 2, 1, 0, 7, 9}, "command"},  // the command spoils the whole write
+           {hr::kPick, {1, 2, 1, 0, 7, 9}, "command"},    // the command spoils the whole write
            {hr::kPick, {0, 2, 1, 0, 7}, "pick station"},  // counter with pick "none"
            {hr::kPick, {1, 0, 1, 0, 7}, "place station"},
        }) {
@@ -149,8 +149,7 @@ TEST(RegisterMap, OutsideTheMapIsIllegalDataAddress) {
             Exception::kIllegalDataAddress);
   EXPECT_EQ(dut.Check(Write(hr::kCommand, {1, 1}), holding, false).exception,
             Exception::kIllegalDataAddress);  // runs past the last register
-  EXPECT_EQ(dut.Check(Write(100, {1}), holding, false).exception,
-            Exception::kIllegalDataAddress);
+  EXPECT_EQ(dut.Check(Write(100, {1}), holding, false).exception, Exception::kIllegalDataAddress);
   EXPECT_EQ(dut.Check(Read(fc::kReadHolding, 0, hr::kCount + 1), holding, false).exception,
             Exception::kIllegalDataAddress);
   EXPECT_EQ(dut.Check(Read(fc::kReadInput, ir::kCount - 1, 2), holding, false).exception,

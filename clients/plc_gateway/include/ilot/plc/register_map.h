@@ -31,21 +31,21 @@ inline constexpr uint16_t kCount = 6;
 
 /// Input registers (the PLC reads with FC 4).
 namespace ir {
-inline constexpr uint16_t kHeartbeat = 0;       ///< +1 every 100 ms (wraps)
-inline constexpr uint16_t kAck = 1;             ///< request counter last handled (handshake)
-inline constexpr uint16_t kRequestStatus = 2;   ///< RequestStatus of that request
-inline constexpr uint16_t kMissionIdHigh = 3;   ///< last mission id, bits 31..16
-inline constexpr uint16_t kMissionIdLow = 4;    ///< last mission id, bits 15..0
-inline constexpr uint16_t kMissionState = 5;    ///< ilot.v1.MissionState of the last mission
-inline constexpr uint16_t kTask = 6;            ///< its current task index (0-based)
-inline constexpr uint16_t kTaskCount = 7;       ///< its number of tasks
-inline constexpr uint16_t kRobotState = 8;      ///< RobotState
-inline constexpr uint16_t kSpeedOverride = 9;   ///< safety monitor's override x 1000 (0..1000)
-inline constexpr uint16_t kPeople = 10;         ///< people tracked; 65535 = unknown
-inline constexpr uint16_t kStop = 11;           ///< 1: protective stop (or no safety data)
-inline constexpr uint16_t kSeparationMm = 12;   ///< nearest separation, mm; 65535 = nobody
-inline constexpr uint16_t kError = 13;          ///< ErrorCode of the last request / command
-inline constexpr uint16_t kLinks = 14;          ///< bit 0 telemetry fresh, 1 safety, 2 controller
+inline constexpr uint16_t kHeartbeat = 0;      ///< +1 every 100 ms (wraps)
+inline constexpr uint16_t kAck = 1;            ///< request counter last handled (handshake)
+inline constexpr uint16_t kRequestStatus = 2;  ///< RequestStatus of that request
+inline constexpr uint16_t kMissionIdHigh = 3;  ///< last mission id, bits 31..16
+inline constexpr uint16_t kMissionIdLow = 4;   ///< last mission id, bits 15..0
+inline constexpr uint16_t kMissionState = 5;   ///< ilot.v1.MissionState of the last mission
+inline constexpr uint16_t kTask = 6;           ///< its current task index (0-based)
+inline constexpr uint16_t kTaskCount = 7;      ///< its number of tasks
+inline constexpr uint16_t kRobotState = 8;     ///< RobotState
+inline constexpr uint16_t kSpeedOverride = 9;  ///< safety monitor's override x 1000 (0..1000)
+inline constexpr uint16_t kPeople = 10;        ///< people tracked; 65535 = unknown
+inline constexpr uint16_t kStop = 11;          ///< 1: protective stop (or no safety data)
+inline constexpr uint16_t kSeparationMm = 12;  ///< nearest separation, mm; 65535 = nobody
+inline constexpr uint16_t kError = 13;         ///< ErrorCode of the last request / command
+inline constexpr uint16_t kLinks = 14;         ///< bit 0 telemetry fresh, 1 safety, 2 controller
 inline constexpr uint16_t kCount = 15;
 }  // namespace ir
 
@@ -91,8 +91,8 @@ inline constexpr uint8_t kWriteRegisters = 0x10;
 struct Pdu {
   uint8_t function = 0;
   uint16_t address = 0;
-  uint16_t count = 0;             ///< registers / bits addressed (1 for FC 5 and 6)
-  std::vector<uint16_t> values;   ///< FC 6 / FC 16: the values written
+  uint16_t count = 0;            ///< registers / bits addressed (1 for FC 5 and 6)
+  std::vector<uint16_t> values;  ///< FC 6 / FC 16: the values written
 };
 
 /// Decodes `pdu` (the function code and what follows; no MBAP header). InvalidArgument for a
@@ -127,8 +127,7 @@ class RegisterMap {
   /// or over the Modbus limit, a value out of its register's range, or a new counter whose
   /// request block is incomplete or invalid (ILLEGAL_DATA_VALUE); a new counter while the last
   /// request is still being submitted (`busy`: SERVER_DEVICE_BUSY).
-  [[nodiscard]] Decision Check(const Pdu& pdu, std::span<const uint16_t> holding,
-                               bool busy) const;
+  [[nodiscard]] Decision Check(const Pdu& pdu, std::span<const uint16_t> holding, bool busy) const;
 
   [[nodiscard]] int station_count() const { return station_count_; }
 
