@@ -33,5 +33,6 @@ add_test(NAME mission_python_test
                  ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test-certs ${CMAKE_SOURCE_DIR})
 set_tests_properties(mission_python_test PROPERTIES LABELS "integration;script" TIMEOUT 120
                      FIXTURES_REQUIRED tls)
-# plc_gateway_itest drives the PLC gateway with libmodbus (and Debian's mbpoll).
-target_link_libraries(plc_gateway_itest PRIVATE PkgConfig::MODBUS)
+# plc_gateway_itest drives the PLC gateway with libmodbus (and mbpoll); it serves a stand-in
+# safety monitor of its own.
+target_link_libraries(plc_gateway_itest PRIVATE PkgConfig::MODBUS ilot::rpc_server)

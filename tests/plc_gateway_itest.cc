@@ -10,7 +10,10 @@
 //    answered with the Modbus exception the register map names, change no register, and create
 //    no mission (checked with the mission service's List);
 //  - the command register cancels the last mission; the heartbeat counts; without a safety
-//    monitor the stop flag is 1 and the override 0 (fail-safe).
+//    monitor the stop flag is 1 and the override 0 (fail-safe);
+//  - with a stand-in safety monitor (Risk samples the test sets): the registers carry its speed
+//    override, stop flag and nearest separation, and follow a mission that starts (RUNNING) and
+//    then aborts (no planning: its move times out) through the Watch stream.
 #include <errno.h>
 #include <gtest/gtest.h>
 #include <modbus.h>
@@ -20,8 +23,10 @@
 #include <sstream>
 #include <thread>
 
+#include "ilot/rpc/server.h"
 #include "ilot/util/subprocess.h"
 #include "ilot/v1/mission.grpc.pb.h"
+#include "ilot/v1/safety.grpc.pb.h"
 #include "service_process.h"
 
 namespace ilot {
@@ -34,8 +39,8 @@ constexpr char kScenario[] = "scenarios/scara-table.yaml";  // stations: 1 pick,
 // Input register addresses (clients/plc_gateway/README.md); the test uses the documented
 // numbers, not the gateway's header, so that a change of the map breaks it.
 constexpr int kHeartbeat = 0, kAck = 1, kRequestStatus = 2, kIdHigh = 3, kIdLow = 4,
-              kMissionState = 5, kTaskCount = 7, kOverride = 9, kStop = 11, kError = 13,
-              kInputCount = 15;
+              kMissionState = 5, kTaskCount = 7, kRobotState = 8, kOverride = 9, kStop = 11,
+              kSeparationMm = 12, kError = 13, kLinks = 14, kInputCount = 15;
 
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path);
@@ -51,8 +56,8 @@ struct MbpollRun {
 
 // Runs Debian's mbpoll against the gateway (TCP, unit 1, PDU addressing) once.
 MbpollRun Mbpoll(int port, std::vector<std::string> args, const std::string& dir) {
-  std::vector<std::string> argv = {"/usr/bin/mbpoll", "-m", "tcp", "-a", "1", "-0", "-1",
-                                   "-p", std::to_string(port)};
+  std::vector<std::string> argv = {"/usr/bin/mbpoll",   "-m", "tcp", "-a", "1", "-0", "-1", "-p",
+                                   std::to_string(port)};
   argv.insert(argv.end(), args.begin(), args.end());
   util::SpawnOptions o;
   o.out = util::Stream::kFile;
@@ -82,7 +87,8 @@ std::map<int, int> MbpollValues(const std::string& out) {
 
 class Gateway {
  public:
-  Gateway(std::string mission, std::string dir) : mission_(std::move(mission)), dir_(std::move(dir)) {}
+  Gateway(std::string mission, std::string dir)
+      : mission_(std::move(mission)), dir_(std::move(dir)) {}
   bool Start() {
     int unused = 0;
     if (!testing::FreePorts(&port_, &unused)) return false;
@@ -181,10 +187,9 @@ TEST(PlcGateway, MissionsFromModbusRegisters) {
   const std::string dir = testing::FreshTempDir("plc_gateway_itest");
   int safety_port = 0, unused = 0;
   ASSERT_TRUE(testing::FreePorts(&safety_port, &unused));
-  testing::ServiceProcess mission(
-      ILOT_BIN_DIR "/mission",
-      {"--scenario", kScenario, "--db", dir + "/cell.db", "--safety",
-       "127.0.0.1:" + std::to_string(safety_port)});
+  testing::ServiceProcess mission(ILOT_BIN_DIR "/mission",
+                                  {"--scenario", kScenario, "--db", dir + "/cell.db", "--safety",
+                                   "127.0.0.1:" + std::to_string(safety_port)});
   ASSERT_TRUE(mission.Start()) << mission.log();
   auto stub = v1::MissionService::NewStub(testing::Channel(mission.address(), "ops"));
   Gateway gateway(mission.address(), dir);
@@ -192,8 +197,8 @@ TEST(PlcGateway, MissionsFromModbusRegisters) {
 
   // 1. A request by mbpoll: pick = station 1, place = station 2, 2 cycles, priority 10,
   //    counter 1 (holding registers 0..4).
-  MbpollRun w = Mbpoll(gateway.port(), {"-t", "4", "-r", "0", "127.0.0.1", "1", "2", "2", "10", "1"},
-                 dir);
+  MbpollRun w =
+      Mbpoll(gateway.port(), {"-t", "4", "-r", "0", "127.0.0.1", "1", "2", "2", "10", "1"}, dir);
   ASSERT_EQ(w.exit_code, 0) << w.output << gateway.log();
   Plc plc(gateway.port());
   ASSERT_TRUE(plc.connected());
@@ -320,6 +325,140 @@ TEST(PlcGateway, MissionsFromModbusRegisters) {
   EXPECT_EQ(in[kMissionState], v1::MISSION_STATE_CANCELLED);
   EXPECT_EQ(List(*stub).size(), 2u);
   EXPECT_NE(gateway.log().find("already made by this key"), std::string::npos) << gateway.log();
+  EXPECT_EQ(gateway.Stop(), 0);
+}
+
+// The safety monitor's stand-in: Risk samples at 50 Hz with the override, stop and separation
+// the test sets; Decisions with the stop's reason.
+class FakeSafety final : public v1::SafetyMonitorService::Service {
+ public:
+  FakeSafety() {
+    rpc::ServerOptions o;
+    o.name = "fake-safety";
+    o.credentials = testing::Credentials("safety-monitor");
+    auto server = rpc::Server::Start(o, {this});
+    EXPECT_TRUE(server.ok()) << server.status();
+    server_ = *std::move(server);
+  }
+  ~FakeSafety() override {
+    stop_ = true;
+    server_->Shutdown(milliseconds(200));
+  }
+  std::string address() const { return server_->address(); }
+  void Set(double override_value, bool stop, double separation_m) {
+    override_milli_ = static_cast<int>(override_value * 1000);
+    protective_stop_ = stop;
+    separation_mm_ = static_cast<int>(separation_m * 1000);
+  }
+  grpc::Status Risk(grpc::ServerContext* ctx, const v1::SubscribeRiskRequest*,
+                    grpc::ServerWriter<v1::RiskSample>* w) override {
+    for (uint64_t seq = 1; !stop_ && !ctx->IsCancelled(); ++seq) {
+      v1::RiskSample s;
+      s.mutable_header()->set_sequence(seq);
+      s.set_protective_stop(protective_stop_);
+      s.set_speed_override(override_milli_ / 1000.0);
+      v1::ControlPointRisk* p = s.add_points();
+      p->set_name("effector");
+      p->set_separation_m(separation_mm_ / 1000.0);
+      if (!w->Write(s)) break;
+      std::this_thread::sleep_for(milliseconds(20));
+    }
+    return grpc::Status::OK;
+  }
+  grpc::Status Decisions(grpc::ServerContext* ctx, const v1::SubscribeDecisionsRequest*,
+                         grpc::ServerWriter<v1::SafetyDecision>* w) override {
+    bool last = false;
+    for (uint64_t seq = 1; !stop_ && !ctx->IsCancelled();) {
+      if (protective_stop_ != last) {
+        last = protective_stop_;
+        v1::SafetyDecision d;
+        d.mutable_header()->set_sequence(seq++);
+        d.set_protective_stop(last);
+        d.set_reason(last ? "zone:robot_cell" : "");
+        if (!w->Write(d)) break;
+      }
+      std::this_thread::sleep_for(milliseconds(10));
+    }
+    return grpc::Status::OK;
+  }
+
+ private:
+  std::unique_ptr<rpc::Server> server_;
+  std::atomic<bool> stop_{false}, protective_stop_{false};
+  std::atomic<int> override_milli_{1000}, separation_mm_{2000};
+};
+
+// Polls the input registers until `done` holds for them (at most `timeout`).
+template <typename Pred>
+std::vector<uint16_t> AwaitInputs(Plc& plc, Pred done, seconds timeout = seconds(10)) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  std::vector<uint16_t> in = plc.Inputs();
+  while (!done(in) && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(milliseconds(50));
+    in = plc.Inputs();
+  }
+  return in;
+}
+
+TEST(PlcGateway, CarriesTheSafetyMonitorAndFollowsAMission) {
+  const std::string dir = testing::FreshTempDir("plc_gateway_safety_itest");
+  FakeSafety safety;
+  safety.Set(0.5, false, 0.8);
+  int planning_port = 0, unused = 0;
+  ASSERT_TRUE(testing::FreePorts(&planning_port, &unused));
+  const std::string nobody = "127.0.0.1:" + std::to_string(planning_port);
+  testing::ServiceProcess mission(
+      ILOT_BIN_DIR "/mission",
+      {"--scenario", kScenario, "--db", dir + "/cell.db", "--safety", safety.address(),
+       "--planning", nobody, "--controller", nobody, "--cspace", nobody, "--perception", nobody,
+       "--move-timeout-s", "1"});
+  ASSERT_TRUE(mission.Start()) << mission.log();
+  auto stub = v1::MissionService::NewStub(testing::Channel(mission.address(), "ops"));
+  Gateway gateway(mission.address(), dir);
+  ASSERT_TRUE(gateway.Start()) << gateway.log();
+  Plc plc(gateway.port());
+  ASSERT_TRUE(plc.connected());
+
+  // The safety monitor's values in the registers.
+  auto in = AwaitInputs(plc, [](const auto& v) { return v[kOverride] == 500; });
+  EXPECT_EQ(in[kOverride], 500) << gateway.log() << mission.log();
+  EXPECT_EQ(in[kStop], 0);
+  EXPECT_EQ(in[kSeparationMm], 800);
+  EXPECT_EQ(in[kLinks] & 3, 3);  // telemetry fresh, safety connected
+  safety.Set(0.0, true, 0.3);
+  in = AwaitInputs(plc, [](const auto& v) { return v[kStop] == 1; });
+  EXPECT_EQ(in[kStop], 1);
+  EXPECT_EQ(in[kOverride], 0);
+  EXPECT_EQ(in[kRobotState], 3);  // protective stop
+  EXPECT_EQ(in[kSeparationMm], 300);
+  safety.Set(1.0, false, 2.5);
+  in = AwaitInputs(plc, [](const auto& v) { return v[kStop] == 0 && v[kOverride] == 1000; });
+  EXPECT_EQ(in[kStop], 0);
+  EXPECT_EQ(in[kSeparationMm], 2500);
+
+  // A request: the mission starts (nothing stops it) and, with no planning to move the robot,
+  // aborts once its move times out; the registers follow it.
+  const uint16_t block[5] = {1, 2, 1, 0, 1};
+  ASSERT_EQ(modbus_write_registers(plc.ctx(), 0, 5, block), 5) << modbus_strerror(errno);
+  in = plc.AwaitAck(1);
+  EXPECT_EQ(in[kRequestStatus], 2) << gateway.log();
+  const uint64_t id = (uint64_t{in[kIdHigh]} << 16) | in[kIdLow];
+  in = AwaitInputs(
+      plc, [](const auto& v) { return v[kMissionState] == v1::MISSION_STATE_ABORTED; },
+      seconds(20));
+  EXPECT_EQ(in[kMissionState], v1::MISSION_STATE_ABORTED) << mission.log();
+  grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, seconds(5));
+  v1::GetMissionRequest get;
+  get.set_id(id);
+  v1::Mission m;
+  ASSERT_TRUE(stub->Get(&ctx, get, &m).ok());
+  EXPECT_EQ(m.state(), v1::MISSION_STATE_ABORTED);
+  EXPECT_GE(m.tasks(0).attempts(), 1u);  // it did start
+  // A command on a finished mission: refused by the service, error code 4 in the registers.
+  ASSERT_EQ(modbus_write_register(plc.ctx(), 5, 1), 1) << modbus_strerror(errno);  // hold
+  in = AwaitInputs(plc, [](const auto& v) { return v[kError] == 4; });
+  EXPECT_EQ(in[kError], 4) << gateway.log();
   EXPECT_EQ(gateway.Stop(), 0);
 }
 
