@@ -188,8 +188,8 @@ void PerceptionServiceImpl::Flush(v1::IngestSummary* summary) {
 }
 
 void PerceptionServiceImpl::Publish(const perception::GridUpdate& up) {
-  ++people_seq_;
-  people_.Publish(PeopleNow());
+  // The update's delta first, then its people: a people update says the grid is current to its
+  // source time (the safety monitor's grid watchdog in a still cell).
   if (!up.changes.empty()) {
     auto d = std::make_shared<v1::GridDelta>();
     d->mutable_header()->set_sequence(++seq_);
@@ -214,6 +214,8 @@ void PerceptionServiceImpl::Publish(const perception::GridUpdate& up) {
       s->queue.push_back(d);
     }
   }
+  ++people_seq_;
+  people_.Publish(PeopleNow());
   cv_.notify_all();
 }
 

@@ -215,10 +215,14 @@ void SafetyServiceImpl::OnPeople(const v1::PeopleUpdate& u) {
     people.push_back({p.id(), pos.head<2>(), vel.head<2>()});
   }
   std::lock_guard<std::mutex> lock(mu_);
-  if (absl::Status st = monitor_->OnPeople(u.header().source_time_unix_ns(), std::move(people));
-      !st.ok()) {
+  const int64_t t = u.header().source_time_unix_ns();
+  if (absl::Status st = monitor_->OnPeople(t, std::move(people)); !st.ok()) {
     RejectLocked("people", st);
+    return;
   }
+  // Perception sends a people update after every fused update and grid deltas only for
+  // changes: in a still cell this is what says the grid is current.
+  if (absl::Status st = monitor_->OnGridCurrent(t); !st.ok()) RejectLocked("grid", st);
 }
 
 void SafetyServiceImpl::OnTrajectory(const v1::Trajectory& t) {
@@ -241,10 +245,15 @@ void SafetyServiceImpl::OnTrajectory(const v1::Trajectory& t) {
     for (int j = 0; j < w.qdot_size(); ++j) {
       qdot[static_cast<std::size_t>(robot.axes()[static_cast<std::size_t>(j)].joint)] = w.qdot(j);
     }
-    v1::TrajectoryWaypoint* out = jt.add_waypoints();
-    out->mutable_q()->Assign(q.begin(), q.end());
-    out->mutable_qdot()->Assign(qdot.begin(), qdot.end());
-    out->set_t_s(w.t_s());
+    // The plan's first waypoint (t = 0) is where the robot was when planning began; sent as
+    // such the controller would jump back to it. Left out, the controller approaches the next
+    // waypoint from where the robot is (controller.proto SetTrajectory).
+    if (!(i == 0 && w.t_s() <= 0.0 && t.waypoints_size() > 1)) {
+      v1::TrajectoryWaypoint* out = jt.add_waypoints();
+      out->mutable_q()->Assign(q.begin(), q.end());
+      out->mutable_qdot()->Assign(qdot.begin(), qdot.end());
+      out->set_t_s(w.t_s());
+    }
     plan.q.push_back(std::move(q));
     plan.qdot.push_back(std::move(qdot));
     plan.t_s.push_back(w.t_s());

@@ -251,6 +251,49 @@ TEST_F(SafetyMonitorTest, EveryInputHasAWatchdog) {
   }
 }
 
+// A still cell: perception sends no grid delta, only its people update after every fused frame,
+// which says the grid is current; without it the grid turns stale.
+TEST_F(SafetyMonitorTest, AStillGridStaysFreshWhileItsSourceSaysItIsCurrent) {
+  Make();
+  FeedAll();
+  const int64_t grid_deadline = 300 * kMs;
+  auto feed_all_but_grid = [&](bool current) {
+    for (const InputSpec& in : inputs_) {
+      if (in.name == "joints") {
+        ASSERT_TRUE(m_->OnJoints(Now(), q_, {}).ok());
+      } else if (in.name == "grid") {
+        if (current) {
+          ASSERT_TRUE(m_->OnGridCurrent(Now()).ok());
+        }
+      } else if (in.name == "people") {
+        ASSERT_TRUE(m_->OnPeople(Now(), {}).ok());
+      } else if (in.name == "trajectory") {
+        ASSERT_TRUE(m_->OnPlan(Now(), {}).ok());
+      } else {
+        ASSERT_TRUE(m_->OnInput(m_->input(in.name), Now()).ok());
+      }
+    }
+  };
+  for (int64_t t = 0; t < 4 * grid_deadline; t += 10 * kMs) {  // no delta at all
+    clock_.AdvanceNs(10 * kMs);
+    feed_all_but_grid(/*current=*/true);
+    const Decision d = m_->Tick();
+    ASSERT_FALSE(d.stop) << d.reason;
+  }
+  bool stopped = false;
+  for (int64_t t = 0; t <= grid_deadline + 20 * kMs; t += 10 * kMs) {  // its source is silent
+    clock_.AdvanceNs(10 * kMs);
+    feed_all_but_grid(/*current=*/false);
+    const Decision d = m_->Tick();
+    if (d.stop) {
+      EXPECT_EQ(d.reason, "stale:grid");
+      stopped = true;
+      break;
+    }
+  }
+  EXPECT_TRUE(stopped);
+}
+
 TEST_F(SafetyMonitorTest, StaleAtStartUp) {
   Make();
   const Decision d = m_->Tick();

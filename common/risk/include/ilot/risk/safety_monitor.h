@@ -150,6 +150,10 @@ class SafetyMonitor {
   /// Grid delta (HumanField::Apply). Feeds "grid".
   absl::Status OnGrid(int64_t source_ns, std::span<const uint32_t> cells,
                       std::span<const uint8_t> labels, bool snapshot);
+  /// The grid's source has fused its inputs up to `source_ns` and sent every change up to then,
+  /// none since (perception sends only changes: in a still cell no delta comes; its people
+  /// update follows every fused update). Feeds "grid" like an empty delta.
+  absl::Status OnGridCurrent(int64_t source_ns) { return OnGrid(source_ns, {}, {}, false); }
   /// Current tracked people (replaces the previous set). Feeds "people". InvalidArgument for a
   /// non-finite position or velocity.
   absl::Status OnPeople(int64_t source_ns, std::vector<TrackedHuman> people);
