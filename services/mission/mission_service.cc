@@ -109,15 +109,7 @@ absl::StatusOr<std::unique_ptr<MissionServiceImpl>> MissionServiceImpl::Create(
     const std::string& db_path, Endpoints endpoints, mission::ExecutorConfig config,
     std::shared_ptr<const rpc::Credentials> credentials, prometheus::Registry& registry,
     const util::Clock& clock) {
-  const std::vector<robot::Joint>& a = scenario.robot.joints();
-  const std::vector<robot::Joint>& b = planning_robot.joints();
-  bool same = a.size() == b.size();
-  for (std::size_t i = 0; same && i < a.size(); ++i) same = a[i].name == b[i].name;
-  if (!same) {
-    return absl::InvalidArgumentError(absl::StrCat("--robot ", planning_robot.name(),
-                                                   ": its joints are not those of the scenario's ",
-                                                   scenario.robot.name()));
-  }
+  if (absl::Status st = scenario::CheckPlanningRobot(scenario, planning_robot); !st.ok()) return st;
   config.planning_joints.clear();
   for (const robot::CSpaceAxis& ax : planning_robot.axes()) {
     config.planning_joints.push_back(ax.joint);

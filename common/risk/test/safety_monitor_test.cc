@@ -59,6 +59,23 @@ class SafetyMonitorTest : public ::testing::Test {
       ASSERT_TRUE(m_->OnPlan(Now(), std::move(p)).ok());
     }
   }
+  // Fresh data now on every input but `skip` (no people, an empty plan and grid delta).
+  void FeedAllBut(const std::string& skip) {
+    for (const InputSpec& in : inputs_) {
+      if (in.name == skip) continue;
+      if (in.name == "joints") {
+        ASSERT_TRUE(m_->OnJoints(Now(), q_, {}).ok());
+      } else if (in.name == "grid") {
+        ASSERT_TRUE(m_->OnGrid(Now(), {}, {}, false).ok());
+      } else if (in.name == "people") {
+        ASSERT_TRUE(m_->OnPeople(Now(), {}).ok());
+      } else if (in.name == "trajectory") {
+        ASSERT_TRUE(m_->OnPlan(Now(), {}).ok());
+      } else {
+        ASSERT_TRUE(m_->OnInput(m_->input(in.name), Now()).ok());
+      }
+    }
+  }
   // A person as a column of human cells: radius 0.15 m about (x, y), floor to 1.8 m.
   void PersonCells(const Eigen::Vector2d& xy) {
     std::vector<uint32_t> cells;
@@ -218,20 +235,7 @@ TEST_F(SafetyMonitorTest, EveryInputHasAWatchdog) {
     const int64_t start = Now();
     for (int64_t t = 0; t <= in.deadline_ns; t += kMs) {
       clock_.SetMonotonicNs(clock_.MonotonicNs() + kMs);
-      for (const InputSpec& other : inputs_) {
-        if (other.name == in.name) continue;
-        if (other.name == "joints") {
-          ASSERT_TRUE(m_->OnJoints(Now(), q_, {}).ok());
-        } else if (other.name == "grid") {
-          ASSERT_TRUE(m_->OnGrid(Now(), {}, {}, false).ok());
-        } else if (other.name == "people") {
-          ASSERT_TRUE(m_->OnPeople(Now(), {}).ok());
-        } else if (other.name == "trajectory") {
-          ASSERT_TRUE(m_->OnPlan(Now(), {}).ok());
-        } else {
-          ASSERT_TRUE(m_->OnInput(m_->input(other.name), Now()).ok());
-        }
-      }
+      FeedAllBut(in.name);
       const Decision d = m_->Tick();
       if (Now() - start <= in.deadline_ns) {
         EXPECT_FALSE(d.stop) << in.name << " at " << (Now() - start) << ": " << d.reason;
@@ -257,33 +261,17 @@ TEST_F(SafetyMonitorTest, AStillGridStaysFreshWhileItsSourceSaysItIsCurrent) {
   Make();
   FeedAll();
   const int64_t grid_deadline = 300 * kMs;
-  auto feed_all_but_grid = [&](bool current) {
-    for (const InputSpec& in : inputs_) {
-      if (in.name == "joints") {
-        ASSERT_TRUE(m_->OnJoints(Now(), q_, {}).ok());
-      } else if (in.name == "grid") {
-        if (current) {
-          ASSERT_TRUE(m_->OnGridCurrent(Now()).ok());
-        }
-      } else if (in.name == "people") {
-        ASSERT_TRUE(m_->OnPeople(Now(), {}).ok());
-      } else if (in.name == "trajectory") {
-        ASSERT_TRUE(m_->OnPlan(Now(), {}).ok());
-      } else {
-        ASSERT_TRUE(m_->OnInput(m_->input(in.name), Now()).ok());
-      }
-    }
-  };
   for (int64_t t = 0; t < 4 * grid_deadline; t += 10 * kMs) {  // no delta at all
     clock_.AdvanceNs(10 * kMs);
-    feed_all_but_grid(/*current=*/true);
+    FeedAllBut("grid");
+    ASSERT_TRUE(m_->OnGridCurrent(Now()).ok());
     const Decision d = m_->Tick();
     ASSERT_FALSE(d.stop) << d.reason;
   }
   bool stopped = false;
   for (int64_t t = 0; t <= grid_deadline + 20 * kMs; t += 10 * kMs) {  // its source is silent
     clock_.AdvanceNs(10 * kMs);
-    feed_all_but_grid(/*current=*/false);
+    FeedAllBut("grid");
     const Decision d = m_->Tick();
     if (d.stop) {
       EXPECT_EQ(d.reason, "stale:grid");

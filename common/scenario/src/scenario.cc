@@ -805,4 +805,15 @@ absl::StatusOr<Scenario> Scenario::Parse(const std::string& yaml_text, const std
       });
 }
 
+absl::Status CheckPlanningRobot(const Scenario& scenario, const robot::RobotModel& planning_robot) {
+  const std::vector<robot::Joint>& a = scenario.robot.joints();
+  const std::vector<robot::Joint>& b = planning_robot.joints();
+  bool same = a.size() == b.size();
+  for (std::size_t i = 0; same && i < a.size(); ++i) same = a[i].name == b[i].name;
+  if (same) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrCat("--robot ", planning_robot.name(),
+                                                 ": its joints are not those of the scenario's ",
+                                                 scenario.robot.name()));
+}
+
 }  // namespace ilot::scenario

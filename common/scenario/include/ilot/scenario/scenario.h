@@ -164,4 +164,8 @@ struct Scenario {
   int FindZone(const std::string& name) const;     ///< -1 if absent
 };
 
+/// OK when `planning_robot` (a service's --robot: the model planning uses, e.g. a fixed-wrist
+/// variant) has the scenario robot's joints, by name and in order; else InvalidArgument saying so.
+absl::Status CheckPlanningRobot(const Scenario& scenario, const robot::RobotModel& planning_robot);
+
 }  // namespace ilot::scenario
