@@ -24,3 +24,16 @@ set_tests_properties(format PROPERTIES LABELS script TIMEOUT 120)
 
 # deploy/: Prometheus rules, Grafana dashboard, Kubernetes manifests, images (tests/deploy).
 add_subdirectory(deploy)
+
+# Fuzzing (tests/fuzz/README.md): the libFuzzer targets live in a separate clang tree
+# (scripts/fuzz.sh configures build-fuzz/ with -DILOT_FUZZ=ON); ILOT_FUZZ_SMOKE adds a short run
+# of every target to this suite.
+option(ILOT_FUZZ "build the libFuzzer targets (clang only, scripts/fuzz.sh)" OFF)
+if(ILOT_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+option(ILOT_FUZZ_SMOKE "run every fuzz target briefly as the CTest fuzz_smoke" OFF)
+if(ILOT_FUZZ_SMOKE)
+  add_test(NAME fuzz_smoke COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh --seconds 20)
+  set_tests_properties(fuzz_smoke PROPERTIES LABELS fuzz TIMEOUT 1800 RUN_SERIAL TRUE)
+endif()

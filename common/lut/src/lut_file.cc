@@ -152,8 +152,11 @@ absl::StatusOr<BuildStats> BuildLut(const robot::RobotModel& robot, const BuildO
   }
   const util::Clock& clock = util::RealClock::Instance();  // build seconds: wall time
   const int64_t t0 = clock.MonotonicNs();
-  const auto [begin, end] =
+  // Plain variables, not a structured binding: lambdas below capture them (clang 14, the fuzz
+  // build's compiler, cannot capture structured bindings).
+  const auto range =
       ShardRange(static_cast<uint64_t>(grid.Cells()), options.shard_index, options.shard_count);
+  const uint64_t begin = range.first, end = range.second;
   const CellProjector projector(robot, grid, options.bodies);
   LutWriter writer(path, MakeHeader(robot, grid, options.bodies, begin, end));
   if (options.progress != nullptr) options.progress->SetTotal(end - begin);

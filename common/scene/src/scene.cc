@@ -36,6 +36,24 @@ absl::StatusOr<SceneObject> ReadObject(const util::YamlReader& rd, const YAML::N
   return o;
 }
 
+// A YAML double-quoted scalar: any name (brackets, commas, quotes, control bytes) parses back
+// to the same string inside the flow maps ToYaml writes.
+std::string Quoted(const std::string& text) {
+  std::string out = "\"";
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c < 0x20 || c == 0x7f) {
+      absl::StrAppendFormat(&out, "\\x%02x", c);
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
+
 std::string V3(const Eigen::Vector3d& v) {
   return absl::StrFormat("[%.6g, %.6g, %.6g]", v.x(), v.y(), v.z());
 }
@@ -75,11 +93,11 @@ absl::StatusOr<Scene> Scene::Parse(const std::string& yaml_text, const std::stri
 }
 
 std::string Scene::ToYaml() const {
-  std::string out =
-      absl::StrCat("name: ", name, "\nframe: base\nobjects:", objects.empty() ? " []\n" : "\n");
+  std::string out = absl::StrCat("name: ", Quoted(name),
+                                 "\nframe: base\nobjects:", objects.empty() ? " []\n" : "\n");
   for (const SceneObject& o : objects) {
     const robot::Shape& sh = o.shape;
-    absl::StrAppend(&out, "  - {name: ", o.name,
+    absl::StrAppend(&out, "  - {name: ", Quoted(o.name),
                     ", type: ", std::string(robot::ShapeTypeName(sh.type)));
     switch (sh.type) {
       case robot::ShapeType::kSphere:

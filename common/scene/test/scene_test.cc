@@ -40,6 +40,30 @@ robot::RobotModel Scara() {
 
 Eigen::VectorXd Deg(double a, double b) { return Eigen::Vector2d(a * kDeg, b * kDeg); }
 
+// Fuzzing (tests/fuzz/scene_yaml_fuzz) found that ToYaml wrote names unquoted into flow maps:
+// an object without a name (default "objects[1]") or a name with a comma, quote, brace or
+// control byte gave YAML that did not parse back.
+TEST(Scene, ToYamlQuotesNamesSoAnyNameRoundTrips) {
+  const std::string text =
+      "name: \"cell, {a} \\\"b\\\" \\x1d\"\n"
+      "objects:\n"
+      "  - {name: tray, type: sphere, center: [0, 0, 0], radius: 0.1}\n"
+      "  - {type: sphere, center: [0.2, 0, 0], radius: 0.1}\n"
+      "  - {name: \"a]b,c: d\\t\\x7f#\", type: sphere, center: [0.4, 0, 0], radius: 0.1}\n";
+  auto s = Scene::Parse(text, "names.yaml");
+  ASSERT_TRUE(s.ok()) << s.status();
+  ASSERT_EQ(s->objects.size(), 3u);
+  EXPECT_EQ(s->objects[1].name, "objects[1]");
+  auto again = Scene::Parse(s->ToYaml(), "round-trip");
+  ASSERT_TRUE(again.ok()) << again.status() << "\n" << s->ToYaml();
+  EXPECT_EQ(again->name, s->name);
+  EXPECT_EQ(again->name, "cell, {a} \"b\" \x1d");
+  ASSERT_EQ(again->objects.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(again->objects[i].name, s->objects[i].name);
+  EXPECT_EQ(again->objects[2].name, "a]b,c: d\t\x7f#");
+  EXPECT_EQ(again->ToYaml(), s->ToYaml());
+}
+
 TEST(Scene, ParsesShippedScenesAndRoundTrips) {
   for (const char* f :
        {"scenes/scara-clutter.yaml", "scenes/scara-empty.yaml", "scenes/baxter-table.yaml"}) {
