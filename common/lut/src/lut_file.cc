@@ -34,6 +34,15 @@ void PutVarint(uint32_t v, std::vector<uint8_t>& out) {
   out.push_back(static_cast<uint8_t>(v));
 }
 
+grid::WorkspaceGrid GridOf(const FileHeader& h) {
+  grid::WorkspaceGrid g;
+  g.origin_0 = {h.grid_origin[0], h.grid_origin[1], h.grid_origin[2]};
+  g.cell_m = h.grid_cell;
+  g.dims = {static_cast<int>(h.grid_dims[0]), static_cast<int>(h.grid_dims[1]),
+            static_cast<int>(h.grid_dims[2])};
+  return g;
+}
+
 uint64_t HeaderChecksum(const FileHeader& h) {
   return util::Checksum64(&h, offsetof(FileHeader, header_checksum));
 }
@@ -420,10 +429,32 @@ absl::StatusOr<LutFile> LutFile::Open(const std::string& path,
   }
   if (h->header_checksum != HeaderChecksum(*h))
     return bad("header checksum mismatch (corrupt header)");
-  const uint64_t cells = h->shard_end - h->shard_begin;
+  // The header's own consistency: a file with correct checksums may still be hostile.
+  if (std::memchr(h->robot, '\0', sizeof h->robot) == nullptr ||
+      std::memchr(h->builder, '\0', sizeof h->builder) == nullptr) {
+    return bad("robot or builder name is not NUL-terminated");
+  }
+  if (auto st = grid::Validate(GridOf(*h)); !st.ok())
+    return bad(absl::StrCat("grid: ", st.message()));
+  if (h->wcells != static_cast<uint64_t>(GridOf(*h).Cells()))
+    return bad(absl::StrFormat("wcells %d is not the grid's cell count", h->wcells));
+  constexpr uint32_t kMaxRank = sizeof(FileHeader::c_dims) / sizeof(uint32_t);
+  if (h->c_rank < 1 || h->c_rank > kMaxRank)
+    return bad(absl::StrFormat("C-space rank %d outside 1..%d", h->c_rank, kMaxRank));
+  uint64_t ccells = 1;
+  for (uint32_t i = 0; i < h->c_rank; ++i) {
+    if (h->c_dims[i] == 0 || ccells > (uint64_t{1} << 32) / h->c_dims[i])
+      return bad(absl::StrFormat("C-space dimension %d: %d", i, h->c_dims[i]));
+    ccells *= h->c_dims[i];
+  }
+  if (ccells != h->ccells || ccells >= (uint64_t{1} << 32))
+    return bad(absl::StrFormat("ccells %d is not the product of the C-space dims", h->ccells));
+  if (h->shard_end > h->wcells || h->shard_begin > h->shard_end || h->data_bytes > bytes.size()) {
+    return bad("inconsistent section sizes in the header");
+  }
+  const uint64_t cells = h->shard_end - h->shard_begin;  // <= kMaxCells: no overflow below
   const uint64_t want = sizeof(FileHeader) + h->data_bytes + (cells + 1) * sizeof(uint64_t);
-  if (h->shard_end > h->wcells || h->shard_begin > h->shard_end ||
-      h->index_offset != sizeof(FileHeader) + h->data_bytes ||
+  if (h->index_offset != sizeof(FileHeader) + h->data_bytes ||
       h->index_bytes != (cells + 1) * sizeof(uint64_t)) {
     return bad("inconsistent section sizes in the header");
   }
@@ -443,24 +474,48 @@ absl::StatusOr<LutFile> LutFile::Open(const std::string& path,
   }
   f.header_ = h;
   f.data_ = bytes.data() + sizeof(FileHeader);
-  f.index_ = reinterpret_cast<const uint64_t*>(bytes.data() + h->index_offset);
+  f.index_ = bytes.data() + h->index_offset;
   // Index sanity: monotone and inside the data section (cheap, catches corrupt offsets even when
   // the body checksum is skipped).
-  if (f.index_[0] != 0 || f.index_[cells] != h->data_bytes)
+  if (f.IndexAt(0) != 0 || f.IndexAt(cells) != h->data_bytes)
     return bad("index does not span the data");
+  for (uint64_t c = 0; c < cells; ++c) {
+    if (f.IndexAt(c) > f.IndexAt(c + 1))
+      return bad(absl::StrFormat("index not monotone at cell %d", h->shard_begin + c));
+  }
+  // With the body read anyway (checksum), decode it: every cell is whole (gap, length) varint
+  // pairs of at most 5 bytes and 32 bits, and each run lies inside the C-space, so that
+  // ForEachRun never reads past a cell or yields a C-cell beyond ccells.
+  if (verify_body) {
+    for (uint64_t c = 0; c < cells; ++c) {
+      const uint8_t* p = f.data_ + f.IndexAt(c);
+      const uint8_t* const end = f.data_ + f.IndexAt(c + 1);
+      uint64_t pos = 0;
+      while (p < end) {
+        uint64_t v[2];
+        for (uint64_t& x : v) {
+          x = 0;
+          for (int shift = 0;; shift += 7) {
+            if (p == end || shift > 28)
+              return bad(absl::StrFormat("cell %d: malformed run", h->shard_begin + c));
+            x |= uint64_t{*p & 0x7Fu} << shift;
+            if ((*p++ & 0x80) == 0) break;
+          }
+        }
+        pos += v[0] + v[1] + 1;
+        if (v[0] >= (uint64_t{1} << 32) || v[1] >= (uint64_t{1} << 32) || pos > h->ccells) {
+          return bad(absl::StrFormat("cell %d: run outside the C-space of %d cells",
+                                     h->shard_begin + c, h->ccells));
+        }
+      }
+    }
+  }
   return f;
 }
 
 std::string LutFile::content_hash_hex() const { return util::ToHex({header_->content_hash, 32}); }
 
-grid::WorkspaceGrid LutFile::grid() const {
-  grid::WorkspaceGrid g;
-  g.origin_0 = {header_->grid_origin[0], header_->grid_origin[1], header_->grid_origin[2]};
-  g.cell_m = header_->grid_cell;
-  g.dims = {static_cast<int>(header_->grid_dims[0]), static_cast<int>(header_->grid_dims[1]),
-            static_cast<int>(header_->grid_dims[2])};
-  return g;
-}
+grid::WorkspaceGrid LutFile::grid() const { return GridOf(*header_); }
 
 std::vector<int> LutFile::cspace_dims() const {
   std::vector<int> d;

@@ -3,9 +3,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
+#include <cstddef>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
+#include "absl/strings/str_cat.h"
+#include "ilot/util/hash.h"
 #include "ilot/util/mapped_file.h"
 
 namespace ilot::lut {
@@ -122,6 +127,89 @@ TEST(LutFile, CorruptTruncatedAndMismatchedFilesAreRejected) {
   ASSERT_FALSE(f.ok());
   EXPECT_EQ(f.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_TRUE(LutFile::Open(p, ContentHash(Scara(), SmallGrid(), {})).ok());
+}
+
+// Found by tests/fuzz/lut_file_fuzz (mode 1: checksums made correct): a hostile file with valid
+// checksums passed Open with a header, index or runs that made readers (lut info, cspace) read
+// outside the file or yield C-cells outside the C-space. Each is now a DataLoss naming it.
+TEST(LutFile, HostileFilesWithCorrectChecksumsAreRejected) {
+  const std::string good = ReadAll(Build("hostile.lut", 1));
+  const std::string p = Dir() + "/hostile-bad.lut";
+  auto header = [&](const std::string& bytes) {
+    FileHeader h;
+    std::memcpy(&h, bytes.data(), sizeof h);
+    return h;
+  };
+  // Writes `bytes` with header h, both checksums recomputed, and expects Open to name `what`.
+  auto expect_error = [&](FileHeader h, std::string bytes, const std::string& what) {
+    h.body_checksum = util::Checksum64(bytes.data() + sizeof h, bytes.size() - sizeof h);
+    h.header_checksum = util::Checksum64(&h, offsetof(FileHeader, header_checksum));
+    std::memcpy(bytes.data(), &h, sizeof h);
+    WriteAll(p, bytes);
+    auto f = LutFile::Open(p);
+    ASSERT_FALSE(f.ok()) << what;
+    EXPECT_EQ(f.status().code(), absl::StatusCode::kDataLoss) << f.status();
+    EXPECT_NE(f.status().message().find(what), std::string::npos) << f.status();
+  };
+  const FileHeader h0 = header(good);
+  // Resealing the good file unchanged passes (the helper itself is right).
+  {
+    FileHeader h = h0;
+    std::string bytes = good;
+    h.header_checksum = util::Checksum64(&h, offsetof(FileHeader, header_checksum));
+    std::memcpy(bytes.data(), &h, sizeof h);
+    WriteAll(p, bytes);
+    ASSERT_TRUE(LutFile::Open(p).ok());
+  }
+  FileHeader h = h0;
+  h.c_rank = 200;  // cspace_dims() read 200 entries of a 6-entry array
+  expect_error(h, good, "C-space rank 200");
+  h = h0;
+  h.c_dims[0] = 1;  // runs beyond the C-space (ccells no longer the product)
+  expect_error(h, good, "not the product of the C-space dims");
+  h = h0;
+  h.c_dims[0] = h.c_dims[1] = 1;
+  h.ccells = 1;  // consistent, but the runs are outside it
+  expect_error(h, good, "run outside the C-space of 1 cells");
+  h = h0;
+  std::memset(h.robot, 'r', sizeof h.robot);  // printed with %s by lut info
+  expect_error(h, good, "not NUL-terminated");
+  h = h0;
+  h.grid_cell = std::nan("");
+  expect_error(h, good, "grid: ");
+  h = h0;
+  h.wcells += 1;
+  h.shard_end += 1;
+  expect_error(h, good, "is not the grid's cell count");
+  h = h0;
+  h.shard_end = h.wcells = ~uint64_t{0} >> 3;  // (cells + 1) * 8 wrapped to 0
+  expect_error(h, good, "grid's cell count");
+  // Index entries swapped: not monotone (a cell ending before it starts).
+  {
+    std::string bytes = good;
+    uint64_t c = 1, a = 0, b = 0;
+    for (;; ++c) {  // the first non-empty cell after cell 0
+      std::memcpy(&a, bytes.data() + h0.index_offset + c * 8, 8);
+      std::memcpy(&b, bytes.data() + h0.index_offset + (c + 1) * 8, 8);
+      if (a < b) break;
+    }
+    std::memcpy(bytes.data() + h0.index_offset + c * 8, &b, 8);
+    std::memcpy(bytes.data() + h0.index_offset + (c + 1) * 8, &a, 8);
+    expect_error(h0, bytes, absl::StrCat("index not monotone at cell ", c));
+  }
+  // A cell whose last varint does not end (continuation bit on its last byte).
+  {
+    std::string bytes = good;
+    uint64_t c = 0, begin = 0, end = 0;
+    for (;; ++c) {
+      std::memcpy(&begin, bytes.data() + h0.index_offset + c * 8, 8);
+      std::memcpy(&end, bytes.data() + h0.index_offset + (c + 1) * 8, 8);
+      if (end > begin) break;
+    }
+    bytes[sizeof(FileHeader) + end - 1] =
+        static_cast<char>(bytes[sizeof(FileHeader) + end - 1] | 0x80);
+    expect_error(h0, bytes, absl::StrCat("cell ", c, ": malformed run"));
+  }
 }
 
 TEST(LutFile, ContentHashCoversToolGridAndBodies) {

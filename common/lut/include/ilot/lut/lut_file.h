@@ -15,6 +15,7 @@
 #pragma once
 #include <array>
 #include <cstdint>
+#include <cstring>
 #include <functional>
 #include <optional>
 #include <span>
@@ -143,8 +144,8 @@ class LutFile {
   template <typename Fn>
   void ForEachRun(uint64_t cell, Fn&& fn) const {
     const uint64_t local = cell - header_->shard_begin;
-    const uint8_t* p = data_ + index_[local];
-    const uint8_t* end = data_ + index_[local + 1];
+    const uint8_t* p = data_ + IndexAt(local);
+    const uint8_t* end = data_ + IndexAt(local + 1);
     uint32_t pos = 0;
     while (p < end) {
       const uint32_t gap = ReadVarint(p);
@@ -158,11 +159,11 @@ class LutFile {
   /// The encoded runs of `cell` (inside the shard), as stored.
   [[nodiscard]] std::span<const uint8_t> CellData(uint64_t cell) const {
     const uint64_t local = cell - header_->shard_begin;
-    return {data_ + index_[local], data_ + index_[local + 1]};
+    return {data_ + IndexAt(local), data_ + IndexAt(local + 1)};
   }
   [[nodiscard]] uint64_t CellBytes(uint64_t cell) const {
     const uint64_t local = cell - header_->shard_begin;
-    return index_[local + 1] - index_[local];
+    return IndexAt(local + 1) - IndexAt(local);
   }
   [[nodiscard]] const std::string& path() const { return file_.path(); }
 
@@ -178,10 +179,18 @@ class LutFile {
   }
 
  private:
+  /// Entry i of the index. The index follows the variable-length data, so it is not 8-byte
+  /// aligned: read it bytewise (one unaligned load), never through a uint64_t pointer.
+  [[nodiscard]] uint64_t IndexAt(uint64_t i) const {
+    uint64_t v;
+    std::memcpy(&v, index_ + i * sizeof v, sizeof v);
+    return v;
+  }
+
   util::MappedFile file_;
   const FileHeader* header_ = nullptr;
   const uint8_t* data_ = nullptr;
-  const uint64_t* index_ = nullptr;
+  const uint8_t* index_ = nullptr;  ///< (cells in shard + 1) little-endian uint64 offsets
 };
 
 /// Appends the varint encoding of runs (sorted, non-overlapping) to out.
