@@ -189,6 +189,8 @@ TEST(YamlReader, TypeErrorsNameFileLineColumn) {
       {"radius: 1\nnames: [a, [b]]\n", "t.yaml:2:12: t.names[1]: expected a name"},
       {"radius: 1\n[a, b]: 2\n", "t.yaml:2:1: t: expected a name, not a list or a map"},
       {"radius: 1\nradios: 2\n", "t.yaml:2:1: t.radios: unknown field"},
+      // Found by tests/fuzz/scene_yaml_fuzz: a second `name:` was silently ignored.
+      {"radius: 1\nnames: [a]\nradius: 2\n", "t.yaml:3:1: t.radius: duplicate field"},
       {"- 1\n", "t.yaml: expected a YAML map"},
       {"radius: [1\n", "t.yaml:2:1: YAML syntax error"},
       {"names: [a]\n", "t.radius: required field is missing"},

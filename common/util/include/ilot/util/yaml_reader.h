@@ -49,11 +49,12 @@ class YamlReader {
     return absl::InvalidArgumentError(absl::StrFormat("%s: %s%s", source_, where, msg));
   }
 
-  /// Rejects keys outside `allowed` (catches typos such as `rate_Hz`) and keys that are not
-  /// plain names (a list used as a key).
+  /// Rejects keys outside `allowed` (catches typos such as `rate_Hz`), keys given twice (YAML
+  /// would silently use the first) and keys that are not plain names (a list used as a key).
   absl::Status Keys(const YAML::Node& n, const std::string& field,
                     const std::set<std::string>& allowed) const {
     if (!n.IsMap()) return Error(n, field, "expected a map");
+    std::set<std::string> seen;
     for (const auto& kv : n) {
       std::string key;
       ILOT_ASSIGN_OR_RETURN(key, Name(kv.first, field));
@@ -61,6 +62,7 @@ class YamlReader {
         return Error(kv.first, field + "." + key,
                      absl::StrCat("unknown field (allowed: ", absl::StrJoin(allowed, ", "), ")"));
       }
+      if (!seen.insert(key).second) return Error(kv.first, field + "." + key, "duplicate field");
     }
     return absl::OkStatus();
   }
