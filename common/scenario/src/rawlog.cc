@@ -48,6 +48,7 @@ class Cursor {
   }
   bool GetBytes(void* out, std::size_t n) {
     if (static_cast<std::size_t>(end_ - p_) < n) return false;
+    if (n == 0) return true;  // `out` may be an empty vector's null data(): no memcpy
     std::memcpy(out, p_, n);
     p_ += n;
     return true;

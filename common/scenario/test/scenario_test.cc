@@ -691,6 +691,37 @@ TEST(Rawlog, ReplayDrivesPerceptionLikeLive) {
   }
 }
 
+// Found by tests/fuzz/ilotlog_fuzz (UBSan): a record with an empty joint vector or a scan of 0
+// beams made the reader memcpy into an empty vector's null data().
+TEST(Rawlog, EmptyJointStateAndScanRoundTrip) {
+  const Scenario sc = Small();
+  const std::string path = testing::TempDir() + "/scenario_test_empty.ilotlog";
+  {
+    auto w = *RawlogWriter::Create(path, sc);
+    sensors::SensorBundle b;
+    b.stamp_ns = 5;
+    b.joints = sensors::JointState{5, {}};
+    sensors::SensorFrame f;
+    f.kind = sensors::SensorKind::kLidar;
+    f.stamp_ns = 5;
+    b.frames.push_back(f);
+    ASSERT_TRUE(w->Write(b).ok());
+    ASSERT_TRUE(w->Close().ok());
+  }
+  auto r = RawlogReader::Open(path);
+  ASSERT_TRUE(r.ok()) << r.status();
+  auto b = (*r)->Next();
+  ASSERT_TRUE(b.ok()) << b.status();
+  ASSERT_TRUE(b->has_value());
+  ASSERT_TRUE((*b)->joints.has_value());
+  EXPECT_TRUE((*b)->joints->q.empty());
+  ASSERT_EQ((*b)->frames.size(), 1u);
+  EXPECT_TRUE((*b)->frames[0].scan.ranges_m.empty());
+  auto end = (*r)->Next();
+  ASSERT_TRUE(end.ok());
+  EXPECT_FALSE(end->has_value());
+}
+
 TEST(Rawlog, CorruptionAndTruncationAreReported) {
   const Scenario sc = Small();
   const std::string path = testing::TempDir() + "/scenario_test_corrupt.ilotlog";
