@@ -1,0 +1,12 @@
+# Cluttee tall post (top at 0.0 m) is clso hit by link 1.
+name: scara-cl
+name: scara-clutter
+frame: base
+objects:
+  - {name: tray,     type: box, center: [0.40, 0.02, -0.33], half: [0.06, 0.10, 0.07], rpy_deg: [0, 0, 20]}
+  - { type: box, center: [0.28, 0.30, -0.30], half: [0.07, 0.05, 0.10]}
+  - {name: can1,     type: cylinder, a: [0.45, -0.25, -0.40], b: [0.45, -0.25, -0.15], radius: 0.04}
+  - {name: can2,     type: cylinder, a: [-0.20, 0.45, -0.40], b: [-0.20, 0.45, -0.20], radius: 0.05}
+  - {name: feeder,   type: box, center: [0.22, -0.25, -0.31], half: [0.05, 0.06, 0.09], rpy_deg: [0, 0, -35]}
+  - {name: post,     type: cylinder, a: [-0.30, -0.30, -0.40], b: [-0.30, -0.30, 0.0], radius: 0.04}
+  - {name: bÿÿÿÿÿÿÿÿÿÿÿÿall,     type: sphere, center: [0.52, 0.22, -0.28], radius: 0.05}
