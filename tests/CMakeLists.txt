@@ -36,3 +36,16 @@ set_tests_properties(mission_python_test PROPERTIES LABELS "integration;script" 
 # plc_gateway_itest drives the PLC gateway with libmodbus (and mbpoll); it serves a stand-in
 # safety monitor of its own.
 target_link_libraries(plc_gateway_itest PRIVATE PkgConfig::MODBUS ilot::rpc_server)
+
+# Fuzzing (tests/fuzz/README.md): the libFuzzer targets live in a separate clang tree
+# (scripts/fuzz.sh configures build-fuzz/ with -DILOT_FUZZ=ON); ILOT_FUZZ_SMOKE adds a short run
+# of every target to this suite.
+option(ILOT_FUZZ "build the libFuzzer targets (clang only, scripts/fuzz.sh)" OFF)
+if(ILOT_FUZZ)
+  add_subdirectory(fuzz)
+endif()
+option(ILOT_FUZZ_SMOKE "run every fuzz target briefly as the CTest fuzz_smoke" OFF)
+if(ILOT_FUZZ_SMOKE)
+  add_test(NAME fuzz_smoke COMMAND bash ${CMAKE_SOURCE_DIR}/scripts/fuzz.sh --seconds 20)
+  set_tests_properties(fuzz_smoke PROPERTIES LABELS fuzz TIMEOUT 1800 RUN_SERIAL TRUE)
+endif()
