@@ -9,3 +9,4 @@ foreach(lib robot lut npy edt skeleton planning trajectory cspace perception sim
   endif()
 endforeach()
 add_subdirectory(mes)
+add_subdirectory(launcher)

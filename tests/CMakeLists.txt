@@ -33,3 +33,11 @@ add_test(NAME mission_python_test
                  ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test-certs ${CMAKE_SOURCE_DIR})
 set_tests_properties(mission_python_test PROPERTIES LABELS "integration;script" TIMEOUT 120
                      FIXTURES_REQUIRED tls)
+
+# ilotctl's ops commands (status, mission ...) against a real mission service; ilot up's smoke run.
+add_test(NAME ilotctl_ops_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ilotctl_ops_test.sh
+         ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/test-certs)
+set_tests_properties(ilotctl_ops_test PROPERTIES LABELS script TIMEOUT 300 FIXTURES_REQUIRED tls)
+add_test(NAME ilot_up_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ilot_up_test.sh
+         ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(ilot_up_test PROPERTIES LABELS script TIMEOUT 600 RUN_SERIAL TRUE)
