@@ -5,6 +5,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <csignal>
 #include <fstream>
 #include <sstream>
@@ -100,8 +101,10 @@ bool Cell::WaitServing(Process& p, int timeout_s) {
   return false;
 }
 
-absl::StatusOr<const Process*> Cell::Start(const std::string& name, const std::string& binary,
-                                           std::vector<std::string> args) {
+absl::StatusOr<std::string> Cell::Reserve(const std::string& name) {
+  for (const auto& r : reserved_) {
+    if (r->name == name) return r->address();
+  }
   auto p = std::make_unique<Process>();
   p->name = name;
   const auto entry = rpc::ports::Find(name);
@@ -113,6 +116,17 @@ absl::StatusOr<const Process*> Cell::Start(const std::string& name, const std::s
     p->metrics = entry->metrics;
   }
   if (p->port == 0 || p->metrics == 0) return absl::UnavailableError("no free loopback port");
+  reserved_.push_back(std::move(p));
+  return reserved_.back()->address();
+}
+
+absl::StatusOr<const Process*> Cell::Start(const std::string& name, const std::string& binary,
+                                           std::vector<std::string> args) {
+  if (auto r = Reserve(name); !r.ok()) return r.status();
+  auto it = std::find_if(reserved_.begin(), reserved_.end(),
+                         [&](const auto& r) { return r->name == name; });
+  std::unique_ptr<Process> p = std::move(*it);
+  reserved_.erase(it);
   p->argv = {bin_ + "/" + binary};
   p->argv.insert(p->argv.end(), args.begin(), args.end());
   for (const std::string& a :

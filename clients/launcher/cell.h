@@ -47,6 +47,9 @@ class Cell {
   /// the tail of its stderr).
   absl::StatusOr<const Process*> Start(const std::string& name, const std::string& binary,
                                        std::vector<std::string> args);
+  /// The address `name` will listen on when started: its ports chosen now (the port table's,
+  /// or free ones), so that its peers can be started first.
+  absl::StatusOr<std::string> Reserve(const std::string& name);
   /// A channel to `address` as ops.
   [[nodiscard]] std::shared_ptr<grpc::Channel> Channel(const std::string& address) const;
   /// Starts the supervision thread (restarts).
@@ -67,7 +70,8 @@ class Cell {
   std::shared_ptr<const rpc::Credentials> ops_;
   mutable std::mutex mu_;
   std::vector<std::unique_ptr<Process>> procs_;  // mu_
-  std::vector<std::string> restart_log_;         // mu_
+  std::vector<std::unique_ptr<Process>> reserved_;
+  std::vector<std::string> restart_log_;  // mu_
   std::atomic<bool> stopping_{false};
   std::jthread supervisor_;
 };

@@ -109,7 +109,15 @@ std::string ReportText(const RunRecord& r, const Summary& s, const std::string& 
   for (const auto& [reason, e] : by_reason) {
     o += absl::StrFormat("  stop %-24s x%d, %.1f s\n", reason, e.first, e.second);
   }
-  for (const std::string& h : r.holds) o += "  mission hold: " + h + "\n";
+  if (!r.holds.empty()) {
+    std::map<std::string, int> holds;
+    for (const std::string& h : r.holds) {
+      const std::size_t colon = h.find(": ");
+      ++holds[colon == std::string::npos ? h : h.substr(colon + 2)];
+    }
+    o += absl::StrFormat("mission holds    %zu\n", r.holds.size());
+    for (const auto& [why, n] : holds) o += absl::StrFormat("  hold x%-3d %s\n", n, why);
+  }
   o += absl::StrFormat(
       "latency          p50 %.1f ms, p95 %.1f ms, p99 %.1f ms, max %.1f ms (%zu commands: sensor "
       "source time -> controller receipt)\n",

@@ -11,14 +11,17 @@
 // override, risk over time). Ctrl-C stops everything cleanly (the report is still written).
 //   ilot up [--scenario scenarios/baxter-table.yaml] [--robot FILE] [--cycles 3]
 //           [--duration-s S] [--quick] [--out out] [--free-ports] [--shards 2]
+//           [--safety-deadline-periods N]
 // --robot: planning's robot file (default: the scenario's robot); --duration-s: end after S
 // seconds of mission even if it is not done (default 0: when it ends); --quick: the LUT on a
 // grid of twice the scenario's cell size (builds in seconds; perception and the monitor use the
 // same grid); --free-ports: free loopback ports instead of the port table's (tests; `ilotctl
-// status` then needs --addr). Services' logs: OUT/ilot-up/<service>.{log,err}.
-// Exit code: 0 the run ended as asked (mission completed, or --duration-s reached with the
-// mission still going), 1 the cell failed or the mission was aborted/cancelled, 2 a bad command
-// line, 130 interrupted.
+// status` then needs --addr); --safety-deadline-periods: the monitor's input watchdog in periods
+// of each source (the scenario's, default 3) for a development machine too loaded to render the
+// sensors in time (the cell then stops with stale:sensor:...); never on a real cell. Services'
+// logs: OUT/ilot-up/<service>.{log,err}. Exit code: 0 the run ended as asked (mission completed, or
+// --duration-s reached with the mission still going), 1 the cell failed or the mission was
+// aborted/cancelled, 2 a bad command line, 130 interrupted.
 #include <unistd.h>
 
 #include <atomic>
@@ -64,7 +67,11 @@ void Log(const std::string& line) {
 // The scenario as the cell runs it: the robot file's path made absolute (the copy lives in the
 // run directory) and its `cycle:` (the robot's default program) removed: the robot moves for
 // missions only.
-absl::StatusOr<std::string> CellScenario(const scenario::Scenario& sc, const std::string& dir) {
+// `deadline_periods` > 0 replaces the monitor's input watchdog deadline (`safety:
+// deadline_periods`, in periods of each input's source) for a development machine too slow for
+// the scenario's sensor rates.
+absl::StatusOr<std::string> CellScenario(const scenario::Scenario& sc, const std::string& dir,
+                                         int deadline_periods) {
   auto text = util::ReadTextFile(sc.source);
   if (!text.ok()) return text.status();
   std::string s = *text;
@@ -74,6 +81,21 @@ absl::StatusOr<std::string> CellScenario(const scenario::Scenario& sc, const std
   s.replace(model, eol - model, "model: " + fs::absolute(sc.robot_path).string());
   if (const std::size_t cycle = s.find("\n  cycle:"); cycle != std::string::npos) {
     s.erase(cycle + 1, s.find('\n', cycle + 1) - cycle);
+  }
+  if (deadline_periods > 0) {
+    if (s.find("deadline_periods:") != std::string::npos) {
+      return absl::InvalidArgumentError(sc.source +
+                                        ": sets safety.deadline_periods already; "
+                                        "--safety-deadline-periods cannot replace it");
+    }
+    const std::string line = "  deadline_periods: " + std::to_string(deadline_periods) + "\n";
+    const std::size_t safety = s.find("\nsafety:");
+    if (safety == std::string::npos) {
+      if (!s.empty() && s.back() != '\n') s += '\n';
+      s += "safety:\n" + line;
+    } else {
+      s.insert(s.find('\n', safety + 1) + 1, line);
+    }
   }
   const std::string out = dir + "/scenario.yaml";
   std::ofstream(out) << s;
@@ -172,7 +194,7 @@ int RunUp(const cli::Args& args) {
   if (cli::HasFlag(args, "--help")) {
     std::printf(
         "usage: ilot up [--scenario FILE] [--robot FILE] [--cycles N] [--duration-s S] [--quick]"
-        " [--out DIR] [--free-ports] [--shards N]\n");
+        " [--out DIR] [--free-ports] [--shards N] [--safety-deadline-periods N]\n");
     return 0;
   }
   const std::string scenario_path = cli::FlagOr(args, "--scenario", "scenarios/baxter-table.yaml");
@@ -202,6 +224,8 @@ int RunUp(const cli::Args& args) {
                                          " has fewer than two stations to pick and place between"));
   }
   const std::string robot_path = cli::FlagOr(args, "--robot", sc->robot_path);
+  const auto deadline_periods = cli::FlagInt(args, "--safety-deadline-periods", 0, 0, 100);
+  if (!deadline_periods.ok()) return cli::UsageError(kProgram, deadline_periods.status());
 
   struct sigaction sa {};
   sa.sa_handler = OnSignal;
@@ -233,7 +257,7 @@ int RunUp(const cli::Args& args) {
   }
   RunRecord rec;
   rec.scenario = sc->name;
-  auto cell_scenario = CellScenario(*sc, run_dir);
+  auto cell_scenario = CellScenario(*sc, run_dir, *deadline_periods);
   if (!cell_scenario.ok()) return cli::UsageError(kProgram, cell_scenario.status());
   const grid::WorkspaceGrid grid = quick ? Coarse(sc->grid) : sc->grid;
   std::vector<std::string> grid_args;
@@ -259,9 +283,13 @@ int RunUp(const cli::Args& args) {
   auto lut = LutThroughJob(cell, (*lut_job)->address(), *sc, grid, *shards, rec);
   if (!lut.ok()) return fail(lut.status());
   rec.lut = *lut;
-  auto sim = start("ilot-sim", {"--scenario", *cell_scenario});
-  if (!sim.ok()) return fail(sim.status());
-  std::vector<std::string> pa{"--scenario", *cell_scenario, "--sim", (*sim)->address()};
+  // ilot-sim starts after the services that load the LUT (perception follows it with a
+  // reconnecting backoff): the simulator's clock is the cell's source time, and a simulator
+  // starved of CPU by their start-up falls behind the wall clock for good (every input then
+  // looks stale to the safety monitor).
+  auto sim_address = cell.Reserve("ilot-sim");
+  if (!sim_address.ok()) return fail(sim_address.status());
+  std::vector<std::string> pa{"--scenario", *cell_scenario, "--sim", *sim_address};
   pa.insert(pa.end(), grid_args.begin(), grid_args.end());
   auto perception = start("perception", pa);
   if (!perception.ok()) return fail(perception.status());
@@ -270,6 +298,8 @@ int RunUp(const cli::Args& args) {
   if (!cspace.ok()) return fail(cspace.status());
   auto planning = start("planning", {"--robot", robot_path, "--cspace", (*cspace)->address()});
   if (!planning.ok()) return fail(planning.status());
+  auto sim = start("ilot-sim", {"--scenario", *cell_scenario});
+  if (!sim.ok()) return fail(sim.status());
   std::vector<std::string> ma{
       "--scenario",   *cell_scenario,           "--robot",      robot_path,
       "--perception", (*perception)->address(), "--cspace",     (*cspace)->address(),
@@ -348,7 +378,10 @@ int RunUp(const cli::Args& args) {
         }
         std::lock_guard<std::mutex> l2(live.mu);
         live.state = e.state();
-        if (!e.detail().empty()) live.reason = e.detail();
+        if (e.type() == v1::MISSION_EVENT_TYPE_HELD || e.type() == v1::MISSION_EVENT_TYPE_ABORTED ||
+            e.type() == v1::MISSION_EVENT_TYPE_CANCELLED) {
+          live.reason = e.detail();
+        }
         if (e.state() == v1::MISSION_STATE_COMPLETED || e.state() == v1::MISSION_STATE_ABORTED ||
             e.state() == v1::MISSION_STATE_CANCELLED) {
           live.final = true;
