@@ -46,6 +46,6 @@ for s in r["stops"]:
 png = open(r["plot"], "rb").read()
 assert png[:8] == b"\x89PNG\r\n\x1a\n", png[:8]
 w, h = struct.unpack(">II", png[16:24])
-assert (w, h) == (1200, 840), (w, h)
+assert (w, h) == (1200, 860), (w, h)
 print("ilot up test: ok", r["mission_state"], r["tasks_done"], "tasks,", r["samples"], "samples")
 PY

@@ -154,7 +154,7 @@ std::string ReportJson(const RunRecord& r, const Summary& s, const std::string& 
 }
 
 absl::Status WritePlot(const RunRecord& r, const std::string& path) {
-  constexpr int kW = 1200, kPanelH = 220, kLeft = 90, kRight = 30, kTop = 50, kGap = 40;
+  constexpr int kW = 1200, kPanelH = 220, kLeft = 90, kRight = 30, kTop = 70, kGap = 40;
   const int h = kTop + 3 * kPanelH + 2 * kGap + 50;
   cv::Mat img(h, kW, CV_8UC3, cv::Scalar(255, 255, 255));
   const double t_end = std::max(1.0, r.samples.empty() ? 1.0 : r.samples.back().t_s);
