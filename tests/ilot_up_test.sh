@@ -4,7 +4,8 @@
 # the default scenario, then the report (text and JSON) and the plot must exist and be well-formed:
 # the LUT came through lut-job, the mission was submitted and telemetry samples were recorded,
 # separations and overrides are in range, the PNG has its signature and the plot's size. Also a
-# bad command line (exit 2, nothing started). Usage: ilot_up_test.sh BIN_DIR
+# bad command line (exit 2, nothing started), and a service killed mid-run (restarted, logged,
+# reported). Usage: ilot_up_test.sh BIN_DIR
 set -euo pipefail
 BIN="$1"
 cd "$(dirname "$0")/.."
@@ -14,9 +15,17 @@ set +e
 "$BIN/ilot" up --cycles 0 --out "$T/bad" 2> "$T/err"; rc=$?
 set -e
 [ "$rc" -eq 2 ] && grep -q -- "--cycles" "$T/err" && [ ! -e "$T/bad" ]
-set +e
 timeout 500 "$BIN/ilot" up --quick --cycles 2 --duration-s 60 --free-ports --out "$T/out" \
-  > "$T/report.txt" 2> "$T/up.err"; rc=$?
+  > "$T/report.txt" 2> "$T/up.err" &
+UP=$!
+# A crash: planning (a child of this run, found by its run's certificate directory) gets kill -9
+# once the cell is up; the launcher must log it, restart it and list it in the report.
+for _ in $(seq 300); do grep -q "every service SERVING" "$T/up.err" && break; sleep 1; done
+sleep 3
+PLANNING=$(pgrep -f -- "bin/planning --robot .* --tls-dir $T/out/certs" || true)
+[ -n "$PLANNING" ] && kill -9 "$PLANNING"
+set +e
+wait "$UP"; rc=$?
 set -e
 if [ "$rc" -ne 0 ]; then
   echo "ilot up: exit $rc"; tail -40 "$T/up.err"; cat "$T/report.txt"
@@ -26,6 +35,8 @@ fi
 cat "$T/report.txt"
 grep -q "^== ilot up report: baxter-table" "$T/report.txt"
 grep -q "^min separation" "$T/report.txt"
+grep -q "planning ended (signal 9" "$T/up.err"
+grep -q "^restarts *planning (signal 9)" "$T/report.txt"
 cmp "$T/out/ilot-up-report.txt" "$T/report.txt"
 python3 - "$T/out" <<'PY'
 import json, math, struct, sys
