@@ -230,7 +230,7 @@ int RunMission(const cli::Args& args) {
     v1::ListMissionsRequest req;
     for (v1::MissionState s : states) req.add_states(s);
     req.set_page_size(static_cast<uint32_t>(*page));
-    if (!json) PrintMissionHeader();
+    bool first = true;
     while (true) {
       grpc::ClientContext ctx;
       deadline(ctx);
@@ -240,8 +240,10 @@ int RunMission(const cli::Args& args) {
       if (json) {
         std::printf("%s\n", ctl::Json(resp).c_str());
       } else {
+        if (first) PrintMissionHeader();
         for (const v1::Mission& m : resp.missions()) PrintMissionRow(m);
       }
+      first = false;
       if (!all || resp.next_page_token().empty()) break;
       req.set_page_token(resp.next_page_token());
     }

@@ -12,6 +12,7 @@
 #include <limits>
 #include <optional>
 
+#include "absl/strings/str_format.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/ports.h"
 #include "ilot/util/cli.h"
@@ -65,17 +66,21 @@ std::string Metres(double v) {
 }
 
 // Reads `reader` until --count lines, Ctrl-C or the end; `show(msg)` prints one line.
+// `header` (tables only) is printed before the first line, so a failed stream prints none.
 template <typename Msg, typename Reader, typename Show>
 int Follow(const std::string& what, const WatchFlags& f, grpc::ClientContext& ctx,
-           const ctl::WatchGuard& guard, Reader& reader, Show show) {
+           const ctl::WatchGuard& guard, Reader& reader, const std::string& header, Show show) {
   const util::Clock& clock = util::RealClock::Instance();
   int64_t last_ns = 0;
   int lines = 0;
+  bool shown_header = false;
   Msg m;
   while (reader->Read(&m)) {
     const int64_t now = clock.MonotonicNs();
     if (lines > 0 && now - last_ns < int64_t{f.period_ms} * 1000000) continue;
     last_ns = now;
+    if (!f.json && !shown_header) std::printf("%s\n", header.c_str());
+    shown_header = true;
     show(m);
     std::fflush(stdout);
     if (f.count > 0 && ++lines >= f.count) {
@@ -101,12 +106,11 @@ int RunRisk(const cli::Args& args) {
   grpc::ClientContext ctx;
   ctl::WatchGuard guard(&ctx);
   auto reader = stub->Risk(&ctx, {});
-  if (!f->json) {
-    std::printf("%-8s %8s %-5s %-14s %9s %9s %7s  %s\n", "SEQ", "OVERRIDE", "STOP", "POINT",
-                "SEP_M", "ALLOW_MPS", "K", "NEAREST");
-  }
+  const std::string header =
+      absl::StrFormat("%-8s %8s %-5s %-14s %9s %9s %7s  %s", "SEQ", "OVERRIDE", "STOP", "POINT",
+                      "SEP_M", "ALLOW_MPS", "K", "NEAREST");
   return Follow<v1::RiskSample>(
-      "ilotctl risk watch", *f, ctx, guard, reader, [&](const v1::RiskSample& s) {
+      "ilotctl risk watch", *f, ctx, guard, reader, header, [&](const v1::RiskSample& s) {
         if (f->json) {
           std::printf("%s\n", ctl::Json(s).c_str());
           return;
@@ -137,12 +141,11 @@ int RunTelemetry(const cli::Args& args) {
   grpc::ClientContext ctx;
   ctl::WatchGuard guard(&ctx);
   auto reader = stub->Telemetry(&ctx, {});
-  if (!f->json) {
-    std::printf("%-8s %-7s %-10s %4s %-12s %8s %-5s %6s %9s  %s\n", "SEQ", "MISSION", "STATE",
-                "TASK", "PHASE", "OVERRIDE", "STOP", "PEOPLE", "MIN_SEP_M", "LINKS");
-  }
+  const std::string header =
+      absl::StrFormat("%-8s %-7s %-10s %4s %-12s %8s %-5s %6s %9s  %s", "SEQ", "MISSION", "STATE",
+                      "TASK", "PHASE", "OVERRIDE", "STOP", "PEOPLE", "MIN_SEP_M", "LINKS");
   return Follow<v1::CellTelemetry>(
-      "ilotctl telemetry watch", *f, ctx, guard, reader, [&](const v1::CellTelemetry& t) {
+      "ilotctl telemetry watch", *f, ctx, guard, reader, header, [&](const v1::CellTelemetry& t) {
         if (f->json) {
           std::printf("%s\n", ctl::Json(t).c_str());
           return;

@@ -209,6 +209,14 @@ void Cell::Stop() {
   procs_.clear();
 }
 
+bool Cell::Signal(const std::string& name, int sig) {
+  std::lock_guard<std::mutex> lock(mu_);
+  for (auto& p : procs_) {
+    if (p->name == name && !p->proc.reaped()) return p->proc.Kill(sig);
+  }
+  return false;
+}
+
 std::vector<std::string> Cell::RestartLog() const {
   std::lock_guard<std::mutex> lock(mu_);
   return restart_log_;

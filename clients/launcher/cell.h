@@ -50,6 +50,9 @@ class Cell {
   /// The address `name` will listen on when started: its ports chosen now (the port table's,
   /// or free ones), so that its peers can be started first.
   absl::StatusOr<std::string> Reserve(const std::string& name);
+  /// Sends `sig` to service `name` (the supervisor then restarts it as after a crash). False
+  /// when there is no such running service.
+  bool Signal(const std::string& name, int sig);
   /// A channel to `address` as ops.
   [[nodiscard]] std::shared_ptr<grpc::Channel> Channel(const std::string& address) const;
   /// Starts the supervision thread (restarts).

@@ -434,11 +434,33 @@ int RunUp(const cli::Args& args) {
   std::thread latency([&] {
     auto controller = v1::ControllerService::NewStub(cell.Channel((*sim)->address()));
     int64_t last_src = 0;
+    int64_t behind_since = 0;  // monotonic ns since the simulator is > 1 s behind, 0: not
+    int lag_restarts = 0;
     while (!ending) {
       grpc::ClientContext ctx;
       rpc::SetDeadline(ctx, std::chrono::milliseconds(500));
       v1::ControllerState c;
       if (controller->GetState(&ctx, {}, &c).ok()) {
+        // ilot-sim that fell behind the wall clock stays behind ("not catching up"): its source
+        // times are then older than every watchdog deadline of the safety monitor, which stops
+        // the cell for good. Restarted, it starts again at the wall clock.
+        const double lag_s = static_cast<double>(Clk().UnixNs() - c.source_time_unix_ns()) * 1e-9;
+        if (lag_s > 1.0 && c.source_time_unix_ns() > 0) {
+          if (behind_since == 0) behind_since = Clk().MonotonicNs();
+          if (Clk().MonotonicNs() - behind_since > 3000 * kMs && lag_restarts < 3) {
+            ++lag_restarts;
+            Log(
+                absl::StrFormat("ilot-sim is %.1f s behind the wall clock (the safety monitor "
+                                "sees every input stale): restarting it",
+                                lag_s));
+            cell.Signal("ilot-sim", SIGTERM);
+            behind_since = 0;
+            Clk().SleepFor(5000 * kMs, {});
+            continue;
+          }
+        } else {
+          behind_since = 0;
+        }
         const int64_t src = c.last_command_source_time_unix_ns();
         if (src > 0 && src != last_src) {
           last_src = src;
