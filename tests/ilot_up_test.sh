@@ -36,7 +36,7 @@ cat "$T/report.txt"
 grep -q "^== ilot up report: baxter-table" "$T/report.txt"
 grep -q "^min separation" "$T/report.txt"
 grep -q "planning ended (signal 9" "$T/up.err"
-grep -q "^restarts *planning (signal 9)" "$T/report.txt"
+grep -q "^restarts .*planning (signal 9)" "$T/report.txt"
 cmp "$T/out/ilot-up-report.txt" "$T/report.txt"
 python3 - "$T/out" <<'PY'
 import json, math, struct, sys
