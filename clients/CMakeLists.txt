@@ -10,3 +10,4 @@ foreach(lib robot lut npy edt skeleton planning trajectory cspace perception sim
 endforeach()
 add_subdirectory(mes)
 add_subdirectory(plc_gateway)
+add_subdirectory(launcher)
