@@ -127,6 +127,11 @@ void SimServiceImpl::Run() {
       std::lock_guard<std::mutex> lock(sim_mu_);
       pace_wall0_ = wall0;
       pace_sim0_ = sim0;
+      // The simulated time the debt stood for is skipped on the unix time line (the epoch
+      // moves forward by it): source times keep up with the clock again, as consumers' skew
+      // bounds and watchdogs expect, and stay increasing; the scenario does not jump.
+      epoch_unix_ns_ +=
+          static_cast<std::int64_t>(static_cast<double>(now - due) * realtime_factor_);
     }
     std::vector<sensors::SensorBundle> bundles;
     {

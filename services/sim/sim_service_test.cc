@@ -94,11 +94,13 @@ TEST(SimService, StepsExactlyWhenTheInjectedClockSays) {
   EXPECT_EQ(clock.NextDeadlineNs(), step);
   EXPECT_EQ(TruthTime(dut), kUnix0 + step);
 
-  // Two seconds behind: one step, the debt dropped (counted), pacing restarts from now.
+  // Two seconds behind: one step, the debt dropped (counted), pacing restarts from now, and
+  // the unix time line skips the simulated time the debt stood for (2 s - half a step at 2x).
   EXPECT_EQ(Overruns(registry), 0.0);
   clock.AdvanceNs(2'000'000'000);
   clock.WaitForSleepers(1);
-  EXPECT_EQ(TruthTime(dut), kUnix0 + 2 * step);
+  const int64_t skipped = 2 * (2'000'000'000 - step / 2);
+  EXPECT_EQ(TruthTime(dut), kUnix0 + 2 * step + skipped);
   EXPECT_EQ(Overruns(registry), 1.0);
   // The late step is the new origin, so the next one is due two steps (of the clock) from now.
   EXPECT_EQ(clock.NextDeadlineNs(), clock.MonotonicNs() + 2 * (step / 2));
@@ -106,7 +108,7 @@ TEST(SimService, StepsExactlyWhenTheInjectedClockSays) {
   // The controller answers from the same simulator, on the same time base.
   v1::ControllerState state;
   ASSERT_TRUE(dut.controller().GetState(nullptr, nullptr, &state).ok());
-  EXPECT_EQ(state.source_time_unix_ns(), kUnix0 + 2 * step);
+  EXPECT_EQ(state.source_time_unix_ns(), kUnix0 + 2 * step + skipped);
   EXPECT_FALSE(state.protective_stop());
   v1::ProtectiveStopRequest stop;
   stop.set_engaged(true);
@@ -119,7 +121,7 @@ TEST(SimService, StepsExactlyWhenTheInjectedClockSays) {
 
   dut.Close();  // ends the sleep on the clock: the thread is gone, time never moved for it
   EXPECT_EQ(clock.sleepers(), 0U);
-  EXPECT_EQ(TruthTime(dut), kUnix0 + 2 * step);
+  EXPECT_EQ(TruthTime(dut), kUnix0 + 2 * step + skipped);
 }
 
 TEST(SimService, CreateRefusesABadRealtimeFactor) {
