@@ -449,8 +449,12 @@ absl::StatusOr<LutFile> LutFile::Open(const std::string& path,
   }
   if (ccells != h->ccells || ccells >= (uint64_t{1} << 32))
     return bad(absl::StrFormat("ccells %d is not the product of the C-space dims", h->ccells));
-  if (h->shard_end > h->wcells || h->shard_begin > h->shard_end || h->data_bytes > bytes.size()) {
+  if (h->shard_end > h->wcells || h->shard_begin > h->shard_end) {
     return bad("inconsistent section sizes in the header");
+  }
+  if (h->data_bytes > bytes.size()) {  // also keeps the sizes below from overflowing
+    return bad(absl::StrFormat("truncated: the header names %d data bytes, the file has %d",
+                               h->data_bytes, bytes.size()));
   }
   const uint64_t cells = h->shard_end - h->shard_begin;  // <= kMaxCells: no overflow below
   const uint64_t want = sizeof(FileHeader) + h->data_bytes + (cells + 1) * sizeof(uint64_t);
