@@ -1,7 +1,8 @@
-// `ilot-bench sim [--quick]`: the cell simulator's speed on every shipped scenario, one thread.
-// Steps each scenario at 30 Hz (every sensor renders when due: cooking-island's ToF, RGB and LiDAR
-// all run at 30 Hz, so each step renders all of them) and times Step(), which moves people,
-// carts and the robot and ray-casts the due sensors. One JSON line per scenario:
+// `ilot-bench sim [--quick] [--scenario NAME]`: the cell simulator's speed on every shipped
+// scenario, one thread. Steps each scenario at 30 Hz (every sensor renders when due:
+// cooking-island's ToF, RGB and LiDAR all run at 30 Hz, so each step renders all of them) and times
+// Step(), which moves people, carts and the robot and ray-casts the due sensors. One JSON line per
+// scenario:
 //   scenario, sensors, sim_s, steps, frames, ms_per_step_p50/p90 (steps that rendered),
 //   real_time_factor (wall / simulated time; < 1 keeps up), all_sensors_hz (steps per wall second
 //   when every sensor is due each step). Target (issue 4): cooking-island all sensors at >= 30 Hz.
@@ -21,7 +22,9 @@ using Clock = std::chrono::steady_clock;
 int RunSimBench(const ilot::cli::Args& args) {
   const bool quick = ilot::cli::HasFlag(args, "--quick");
   const double sim_s = quick ? 1.0 : 4.0, dt = 1.0 / 30.0;
+  const std::optional<std::string> only = ilot::cli::Flag(args, "--scenario");
   for (const char* name : {"scara-table", "baxter-table", "cooking-island"}) {
+    if (only && *only != name) continue;
     auto scenario = ilot::scenario::Scenario::Load(std::string("scenarios/") + name + ".yaml");
     if (!scenario.ok()) {
       std::fprintf(stderr, "sim bench: %s\n", scenario.status().ToString().c_str());

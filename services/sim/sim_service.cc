@@ -140,16 +140,16 @@ void SimServiceImpl::Run() {
       bundles = sim_->Step(static_cast<double>(kStepNs) * 1e-9);
       sim_ns = sim_->now_ns();
     }
-    std::vector<std::shared_ptr<const v1::SensorInput>> out;
+    std::vector<std::unique_ptr<v1::SensorInput>> out;
     for (const sensors::SensorBundle& b : bundles) {
       if (b.joints) {
-        auto m = std::make_shared<v1::SensorInput>();
+        auto m = std::make_unique<v1::SensorInput>();
         *m->mutable_joint_state() = ToProto(*b.joints, epoch_unix_ns_);
         published_.Add({{"kind", "joint_state"}}).Increment();
         out.push_back(std::move(m));
       }
       for (const sensors::SensorFrame& f : b.frames) {
-        auto m = std::make_shared<v1::SensorInput>();
+        auto m = std::make_unique<v1::SensorInput>();
         *m->mutable_frame() = ToProto(f, sim_->scenario(), epoch_unix_ns_);
         published_.Add({{"kind", sensors::ToString(f.kind)}}).Increment();
         out.push_back(std::move(m));
@@ -159,17 +159,18 @@ void SimServiceImpl::Run() {
   }
 }
 
-void SimServiceImpl::Fanout(std::vector<std::shared_ptr<const v1::SensorInput>> messages) {
+void SimServiceImpl::Fanout(std::vector<std::unique_ptr<v1::SensorInput>> messages) {
   if (messages.empty()) return;
   {
     std::lock_guard<std::mutex> lock(subs_mu_);
-    for (Subscriber* s : subscribers_) {
-      for (const auto& m : messages) {
-        if (s->queue.size() >= kMaxQueued) {
+    for (auto it = subscribers_.begin(); it != subscribers_.end(); ++it) {
+      const bool last = std::next(it) == subscribers_.end();
+      for (std::unique_ptr<v1::SensorInput>& m : messages) {
+        if ((*it)->queue.size() >= kMaxQueued) {
           dropped_.Increment();
           continue;
         }
-        s->queue.push_back(m);
+        (*it)->queue.push_back(last ? std::move(m) : std::make_unique<v1::SensorInput>(*m));
       }
     }
   }
@@ -185,7 +186,7 @@ grpc::Status SimServiceImpl::Sensors(grpc::ServerContext* ctx, const v1::Subscri
     subscribers_.push_back(&me);
   }
   std::uint64_t seq = 0;
-  v1::SensorInput msg;
+  std::unique_ptr<v1::SensorInput> msg;
   while (true) {
     {
       std::unique_lock<std::mutex> lock(subs_mu_);
@@ -193,14 +194,14 @@ grpc::Status SimServiceImpl::Sensors(grpc::ServerContext* ctx, const v1::Subscri
                         [&] { return stop_ || !me.queue.empty(); });
       if (stop_ || ctx->IsCancelled()) break;
       if (me.queue.empty()) continue;
-      msg = *me.queue.front();  // a copy: the header's sequence is per stream
+      msg = std::move(me.queue.front());
       me.queue.pop_front();
     }
-    v1::StreamHeader* h = msg.has_frame() ? msg.mutable_frame()->mutable_header()
-                                          : msg.mutable_joint_state()->mutable_header();
+    v1::StreamHeader* h = msg->has_frame() ? msg->mutable_frame()->mutable_header()
+                                           : msg->mutable_joint_state()->mutable_header();
     h->set_sequence(++seq);
     h->set_publish_time_unix_ns(clock_.UnixNs());
-    if (!writer->Write(msg)) break;
+    if (!writer->Write(*msg)) break;
   }
   std::lock_guard<std::mutex> lock(subs_mu_);
   subscribers_.remove(&me);

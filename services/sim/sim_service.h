@@ -81,7 +81,7 @@ class SimServiceImpl final : public v1::SimService::Service {
   SimServiceImpl(std::unique_ptr<scenario::CellSimulator> sim, SimServiceOptions options,
                  prometheus::Registry& registry, const util::Clock& clock);
   struct Subscriber {
-    std::deque<std::shared_ptr<const v1::SensorInput>> queue;
+    std::deque<std::unique_ptr<v1::SensorInput>> queue;  // its own copies: headers are per stream
   };
   /// ControllerService on the simulator of its SimServiceImpl.
   class Controller final : public v1::ControllerService::Service {
@@ -103,7 +103,8 @@ class SimServiceImpl final : public v1::SimService::Service {
   };
 
   void Run();
-  void Fanout(std::vector<std::shared_ptr<const v1::SensorInput>> messages);
+  /// Queues the messages for every subscriber: the first takes them, the others get copies.
+  void Fanout(std::vector<std::unique_ptr<v1::SensorInput>> messages);
   // All below with sim_mu_ held.
   v1::ControllerState StateLocked() const;
   /// The controller's time base now (source-time unix ns): the simulated time the clock has

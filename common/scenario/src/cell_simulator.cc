@@ -96,6 +96,7 @@ void AddRobotToScene(const std::vector<robot::Shape>& shapes_W, sim::Scene* scen
 CellSimulator::CellSimulator(const Scenario& scenario, SimOptions options)
     : scenario_(scenario), options_(options) {
   static_scene_ = scenario_.StaticScene();
+  static_scene_.MarkStatic();  // the cameras render it once
   for (const Person& p : scenario_.people) behaviours_.push_back(p.MakeBehaviour());
   for (const SensorSpec& s : scenario_.sensors) {
     switch (s.kind) {

@@ -1,6 +1,7 @@
 #include "ilot/sim/scene.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include "intersect.h"
@@ -152,6 +153,13 @@ int Scene::AddCapsule(const Eigen::Vector3d& a_W, const Eigen::Vector3d& b_W, do
 
 void Scene::Truncate(std::size_t size) {
   if (size < primitives_.size()) primitives_.resize(size);
+  if (size < static_count_) static_count_ = 0, static_id_ = 0;
+}
+
+void Scene::MarkStatic() {
+  static std::atomic<std::uint64_t> next_id{0};
+  static_count_ = primitives_.size();
+  static_id_ = ++next_id;
 }
 
 std::optional<Hit> Scene::Raycast(const Eigen::Vector3d& o_W, const Eigen::Vector3d& d_W,

@@ -177,16 +177,14 @@ void ScreenRect(const std::vector<V3f>& corners, const PinholeIntrinsics& K, Pre
   p->v1 = std::min(K.height - 1, static_cast<int>(std::ceil(vmax)) + 1);
 }
 
-/// Casts every pixel of a pinhole camera: z-depth (inf if none) and primitive per pixel.
-void CastImage(const Scene& scene, const PinholeIntrinsics& K, const Eigen::Isometry3d& X_WC,
-               std::vector<float>* depth, std::vector<int>* prim, std::vector<Prepared>* prep) {
-  const std::size_t n = static_cast<std::size_t>(K.width) * K.height;
-  depth->assign(n, kInfF);
-  prim->assign(n, -1);
-  const Eigen::Isometry3d X_CW = X_WC.inverse();
-  prep->clear();
+/// Transforms primitives [first, last) of `scene` into the camera frame and appends those in
+/// view to `prep`, nearest first.
+void PrepareVisible(const Scene& scene, std::size_t first, std::size_t last,
+                    const PinholeIntrinsics& K, const Eigen::Isometry3d& X_CW,
+                    std::vector<Prepared>* prep) {
+  const std::size_t k0 = prep->size();
   std::vector<V3f> corners;
-  for (std::size_t i = 0; i < scene.size(); ++i) {
+  for (std::size_t i = first; i < last; ++i) {
     Prepared p = Prepare(scene.primitives()[i], X_CW, static_cast<int>(i), &corners);
     ScreenRect(corners, K, &p);
     if (p.u1 < p.u0 || p.v1 < p.v0) continue;
@@ -200,15 +198,19 @@ void CastImage(const Scene& scene, const PinholeIntrinsics& K, const Eigen::Isom
     }
     prep->push_back(p);
   }
-  std::sort(prep->begin(), prep->end(),
+  std::sort(prep->begin() + static_cast<std::ptrdiff_t>(k0), prep->end(),
             [](const Prepared& a, const Prepared& b) { return a.zmin < b.zmin; });
-  std::vector<float> xs(K.width), ys(K.height);
+}
+
+/// Draws prep[k0..] into z-depth and primitive images (index into prep) that hold the nearer
+/// primitives already drawn.
+void Rasterise(const std::vector<Prepared>& prep, std::size_t k0, const PinholeIntrinsics& K,
+               float* dep, int* pr) {
+  std::vector<float> xs(static_cast<std::size_t>(K.width)), ys(static_cast<std::size_t>(K.height));
   for (int u = 0; u < K.width; ++u) xs[u] = static_cast<float>((u - K.cu) / K.fx);
   for (int v = 0; v < K.height; ++v) ys[v] = static_cast<float>((v - K.cv) / K.fy);
-  float* dep = depth->data();
-  int* pr = prim->data();
-  for (std::size_t k = 0; k < prep->size(); ++k) {
-    const Prepared& p = (*prep)[k];
+  for (std::size_t k = k0; k < prep.size(); ++k) {
+    const Prepared& p = prep[k];
     for (int v = p.v0; v <= p.v1; ++v) {
       const std::size_t row = static_cast<std::size_t>(v) * K.width;
       for (int u = p.u0; u <= p.u1; ++u) {
@@ -222,6 +224,64 @@ void CastImage(const Scene& scene, const PinholeIntrinsics& K, const Eigen::Isom
       }
     }
   }
+}
+
+}  // namespace
+
+namespace internal {
+/// The static primitives of the scene `id` as one camera sees them.
+struct CastCache {
+  std::uint64_t id = 0;
+  std::vector<float> depth;
+  std::vector<int> prim;
+  std::vector<Prepared> prep;
+  // A frame's working buffers, kept between frames (no allocation and page faults per frame).
+  std::vector<float> frame_depth;
+  std::vector<int> frame_prim;
+  std::vector<Prepared> frame_prep;
+};
+CastCacheHandle::CastCacheHandle() : cache_(std::make_unique<CastCache>()) {}
+CastCacheHandle::~CastCacheHandle() = default;
+CastCacheHandle::CastCacheHandle(const CastCacheHandle&) : CastCacheHandle() {}
+CastCacheHandle& CastCacheHandle::operator=(const CastCacheHandle&) {
+  cache_ = std::make_unique<CastCache>();
+  return *this;
+}
+CastCacheHandle::CastCacheHandle(CastCacheHandle&&) noexcept = default;
+CastCacheHandle& CastCacheHandle::operator=(CastCacheHandle&&) noexcept = default;
+}  // namespace internal
+
+namespace {
+
+/// Casts every pixel of a pinhole camera: z-depth (inf if none) and the primitive seen per pixel
+/// (an index into prep). The scene's static primitives come from `cache` when it holds them.
+void CastImage(const Scene& scene, const PinholeIntrinsics& K, const Eigen::Isometry3d& X_WC,
+               internal::CastCache* cache, std::vector<float>* depth, std::vector<int>* prim,
+               std::vector<Prepared>* prep) {
+  const std::size_t n = static_cast<std::size_t>(K.width) * K.height;
+  const Eigen::Isometry3d X_CW = X_WC.inverse();
+  const std::size_t first_dynamic =
+      cache != nullptr && scene.static_id() != 0 ? scene.static_count() : 0;
+  if (first_dynamic > 0) {
+    if (cache->id != scene.static_id()) {
+      cache->prep.clear();
+      PrepareVisible(scene, 0, first_dynamic, K, X_CW, &cache->prep);
+      cache->depth.assign(n, kInfF);
+      cache->prim.assign(n, -1);
+      Rasterise(cache->prep, 0, K, cache->depth.data(), cache->prim.data());
+      cache->id = scene.static_id();
+    }
+    *depth = cache->depth;
+    *prim = cache->prim;
+    *prep = cache->prep;
+  } else {
+    depth->assign(n, kInfF);
+    prim->assign(n, -1);
+    prep->clear();
+  }
+  const std::size_t k0 = prep->size();
+  PrepareVisible(scene, first_dynamic, scene.size(), K, X_CW, prep);
+  Rasterise(*prep, k0, K, depth->data(), prim->data());
 }
 
 constexpr int kGaussTable = 4096;
@@ -283,12 +343,19 @@ DepthCamera::DepthCamera(DepthCameraConfig config)
 
 void DepthCamera::RenderTruth(const Scene& scene, DepthImage* depth,
                               std::vector<int>* primitive) const {
+  Cast(scene, nullptr, depth, primitive);
+}
+
+void DepthCamera::Cast(const Scene& scene, internal::CastCache* cache, DepthImage* depth,
+                       std::vector<int>* primitive) const {
   const PinholeIntrinsics& K = config_.K;
-  std::vector<Prepared> prep;
-  std::vector<int> local;
+  std::vector<Prepared> own_prep;
+  std::vector<int> own_local;
+  std::vector<Prepared>& prep = cache != nullptr ? cache->frame_prep : own_prep;
+  std::vector<int>& local = cache != nullptr ? cache->frame_prim : own_local;
   depth->width = K.width;
   depth->height = K.height;
-  CastImage(scene, K, config_.X_WC, &depth->depth_m, &local, &prep);
+  CastImage(scene, K, config_.X_WC, cache, &depth->depth_m, &local, &prep);
   if (primitive) primitive->assign(local.size(), -1);
   const float max_r = static_cast<float>(config_.max_range_m);
   for (int v = 0; v < K.height; ++v) {
@@ -312,7 +379,7 @@ void DepthCamera::RenderTruth(const Scene& scene, DepthImage* depth,
 
 DepthImage DepthCamera::Render(const Scene& scene) {
   DepthImage img;
-  RenderTruth(scene, &img, nullptr);
+  Cast(scene, cache_.get(), &img, nullptr);
   const float sigma = static_cast<float>(config_.noise_stddev_m);
   const float drop = static_cast<float>(config_.dropout_probability);
   for (float& z : img.depth_m) {
@@ -326,12 +393,12 @@ DepthImage DepthCamera::Render(const Scene& scene) {
   return img;
 }
 
-cv::Mat RgbCamera::Render(const Scene& scene) const {
+cv::Mat RgbCamera::Render(const Scene& scene) {
   const PinholeIntrinsics& K = config_.K;
-  std::vector<Prepared> prep;
-  std::vector<float> depth;
-  std::vector<int> local;
-  CastImage(scene, K, config_.X_WC, &depth, &local, &prep);
+  std::vector<Prepared>& prep = cache_.get()->frame_prep;
+  std::vector<float>& depth = cache_.get()->frame_depth;
+  std::vector<int>& local = cache_.get()->frame_prim;
+  CastImage(scene, K, config_.X_WC, cache_.get(), &depth, &local, &prep);
   cv::Mat img(K.height, K.width, CV_8UC3, cv::Scalar(0, 0, 0));
   const float max_r = static_cast<float>(config_.max_range_m);
   for (int v = 0; v < K.height; ++v) {

@@ -131,6 +131,60 @@ TEST(DepthCamera, DeterministicUnderSeedAndNoiseHasRequestedStatistics) {
   EXPECT_NEAR(std::sqrt(sum2 / valid), 0.01, 1e-3);
 }
 
+// A camera renders a scene's static primitives once (Scene::MarkStatic) and then only the moving
+// ones: every frame must equal a full render of the same scene, also after the static part
+// changes (a new MarkStatic) and for a copy of the camera.
+TEST(DepthCamera, StaticCacheRendersExactlyWhatAFullRenderDoes) {
+  NoiseStream rng(11);
+  auto r = [&](double lo, double hi) {
+    return lo + (hi - lo) * static_cast<double>(rng.Uniform());
+  };
+  auto background = [&](int n) {
+    Scene scene;
+    scene.AddBox(Translation(0, 0, 6), {8, 8, 0.1}, Label::kBackground, {});
+    for (int i = 0; i < n; ++i) {
+      scene.AddBox(Translation(r(-2, 2), r(-1.5, 1.5), r(2, 5)), {r(.1, .8), r(.1, .8), r(.1, .5)},
+                   Label::kObstacle, {});
+    }
+    scene.MarkStatic();
+    return scene;
+  };
+  Eigen::Isometry3d X_WC = Eigen::Isometry3d::Identity();
+  X_WC.linear() = Eigen::AngleAxisd(0.15, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const DepthCameraConfig config{.K = SmallK(),
+                                 .X_WC = X_WC,
+                                 .max_range_m = 20,
+                                 .noise_stddev_m = 0.01,
+                                 .dropout_probability = 0.02,
+                                 .seed = 5};
+  DepthCamera cached(config), full(config);
+  RgbCamera rgb_cached({.K = SmallK(), .X_WC = X_WC, .max_range_m = 20});
+  RgbCamera rgb_full = rgb_cached;
+  Scene statics = background(6);
+  for (int frame = 0; frame < 8; ++frame) {
+    if (frame == 4) statics = background(3);  // the static part changes: the cache must follow
+    Scene scene = statics;
+    ASSERT_EQ(scene.static_id(), statics.static_id());
+    for (int i = 0; i < 5; ++i) {  // moving people in front of and between the boxes
+      const Eigen::Vector3d a(r(-1.5, 1.5), r(-1, 1), r(1, 5));
+      scene.AddCapsule(a, a + Eigen::Vector3d(r(-.4, .4), r(-.4, .4), r(-.4, .4)), r(.05, .2),
+                       Label::kHuman, {});
+    }
+    Scene unmarked;  // the same primitives with nothing static: rendered in full
+    for (const Primitive& p : scene.primitives()) unmarked.Add(p);
+    ASSERT_EQ(unmarked.static_id(), 0u);
+    const DepthImage a = cached.Render(scene), b = full.Render(unmarked);
+    ASSERT_EQ(a.depth_m, b.depth_m) << "frame " << frame;
+    const cv::Mat ca = rgb_cached.Render(scene), cb = rgb_full.Render(unmarked);
+    EXPECT_EQ(cv::norm(ca, cb, cv::NORM_INF), 0.0) << "frame " << frame;
+  }
+  // Truncating into the static primitives unmarks them.
+  Scene cut = statics;
+  cut.Truncate(1);
+  EXPECT_EQ(cut.static_id(), 0u);
+  EXPECT_EQ(cut.static_count(), 0u);
+}
+
 TEST(RgbCamera, ColourOfHitPrimitiveShaded) {
   Scene scene;
   scene.AddBox(Translation(0, 0, 2.1), {5, 5, 0.1}, Label::kBackground, {200, 100, 50});

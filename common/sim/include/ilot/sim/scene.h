@@ -80,8 +80,15 @@ class Scene {
                 int object_id = -1);
   int AddCapsule(const Eigen::Vector3d& a_W, const Eigen::Vector3d& b_W, double radius_m,
                  Label label, Rgb colour, int object_id = -1);
-  /// Removes every primitive with index >= size (e.g. last frame's people).
+  /// Removes every primitive with index >= size (e.g. last frame's people). Cutting into the
+  /// static primitives unmarks them.
   void Truncate(std::size_t size);
+  /// Marks every primitive added so far as static: neither it nor its copies change them (Add
+  /// appends after them), so a camera may render them once and reuse that for every scene with
+  /// the same static_id() (a fresh one per call, copied with the scene; 0 when none is marked).
+  void MarkStatic();
+  std::size_t static_count() const { return static_count_; }
+  std::uint64_t static_id() const { return static_id_; }
 
   const std::vector<Primitive>& primitives() const { return primitives_; }
   std::size_t size() const { return primitives_.size(); }
@@ -97,6 +104,8 @@ class Scene {
 
  private:
   std::vector<Primitive> primitives_;
+  std::size_t static_count_ = 0;
+  std::uint64_t static_id_ = 0;
 };
 
 }  // namespace ilot::sim

@@ -5,10 +5,13 @@
 //   ilot::sim::DepthImage depth = cam.Render(scene);   // advances the seeded noise stream
 // Acceleration: every primitive is transformed into the sensor frame once per frame, its
 // conservative screen rectangle is computed from its bounding volume, primitives are drawn
-// near-to-far and a pixel skips a primitive whose nearest depth is behind the current hit.
+// near-to-far and a pixel skips a primitive whose nearest depth is behind the current hit. A
+// camera renders a scene's static primitives (Scene::MarkStatic) once and reuses that picture
+// while they stay the same, so a frame costs only its moving primitives (people, robot, carts).
 #pragma once
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
 #include <vector>
@@ -54,6 +57,25 @@ struct LidarConfig {
   int num_beams() const;
 };
 
+namespace internal {
+struct CastCache;
+/// A camera's cached render of a scene's static primitives; a copy starts empty (one camera's
+/// renders must not run concurrently, different cameras may).
+class CastCacheHandle {
+ public:
+  CastCacheHandle();
+  ~CastCacheHandle();
+  CastCacheHandle(const CastCacheHandle&);
+  CastCacheHandle& operator=(const CastCacheHandle&);
+  CastCacheHandle(CastCacheHandle&&) noexcept;
+  CastCacheHandle& operator=(CastCacheHandle&&) noexcept;
+  CastCache* get() const { return cache_.get(); }
+
+ private:
+  std::unique_ptr<CastCache> cache_;
+};
+}  // namespace internal
+
 /// Fast deterministic generator (splitmix64) with a tabulated standard normal.
 class NoiseStream {
  public:
@@ -70,13 +92,17 @@ class DepthCamera {
   explicit DepthCamera(DepthCameraConfig config);
   /// Noisy depth with dropouts; each call advances the noise stream (deterministic by seed).
   DepthImage Render(const Scene& scene);
-  /// Noise-free depth and the index of the primitive seen by each pixel (-1 if none).
+  /// Noise-free depth and the index of the primitive seen by each pixel (-1 if none); renders
+  /// every primitive (no cache: may run concurrently with Render).
   void RenderTruth(const Scene& scene, DepthImage* depth, std::vector<int>* primitive) const;
   const DepthCameraConfig& config() const { return config_; }
 
  private:
+  void Cast(const Scene& scene, internal::CastCache* cache, DepthImage* depth,
+            std::vector<int>* primitive) const;
   DepthCameraConfig config_;
   NoiseStream noise_;
+  internal::CastCacheHandle cache_;
 };
 
 struct RgbCameraConfig {
@@ -89,11 +115,12 @@ class RgbCamera {
  public:
   explicit RgbCamera(RgbCameraConfig config) : config_(std::move(config)) {}
   /// CV_8UC3 BGR image: primitive colour times a head-light Lambert term; black if no hit.
-  cv::Mat Render(const Scene& scene) const;
+  cv::Mat Render(const Scene& scene);
   const RgbCameraConfig& config() const { return config_; }
 
  private:
   RgbCameraConfig config_;
+  internal::CastCacheHandle cache_;
 };
 
 class Lidar {
