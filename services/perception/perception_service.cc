@@ -20,6 +20,15 @@ v1::WorkspaceGrid GridProto(const grid::WorkspaceGrid& g) {
   return p;
 }
 
+prometheus::Histogram::BucketBoundaries AgeBuckets() {
+  return {0.001, 0.002, 0.005, 0.01, 0.015, 0.02, 0.025, 0.033,
+          0.05,  0.075, 0.1,   0.15, 0.2,   0.5,  1.0};
+}
+
+double AgeS(std::int64_t later_ns, std::int64_t source_ns) {
+  return static_cast<double>(later_ns - source_ns) * 1e-9;
+}
+
 }  // namespace
 
 PerceptionServiceImpl::PerceptionServiceImpl(scenario::Scenario scenario,
@@ -51,7 +60,17 @@ PerceptionServiceImpl::PerceptionServiceImpl(scenario::Scenario scenario,
               .Name("ilot_perception_fuse_ms")
               .Help("Time to fuse one bundle of frames into the grid (ms)")
               .Register(registry)
-              .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 5, 10, 20, 50, 100, 200})) {
+              .Add({}, prometheus::Histogram::BucketBoundaries{1, 2, 5, 10, 20, 50, 100, 200})),
+      age_family_(prometheus::BuildHistogram()
+                      .Name("ilot_perception_input_age_seconds")
+                      .Help("Age of a sensor frame's source time (s) when its sensor sent it "
+                            "(stage=sent, the frame header's publish time), when perception "
+                            "received it (received), and when the grid delta fused from it was "
+                            "published (published)")
+                      .Register(registry)),
+      age_sent_s_(age_family_.Add({{"stage", "sent"}}, AgeBuckets())),
+      age_received_s_(age_family_.Add({{"stage", "received"}}, AgeBuckets())),
+      age_published_s_(age_family_.Add({{"stage", "published"}}, AgeBuckets())) {
   // Make every reason visible at 0 from the start, so dashboards and alerts see the series.
   for (const char* r :
        {"unknown_sensor", "wrong_kind", "wrong_size", "non_finite", "out_of_range", "no_timestamp",
@@ -122,6 +141,10 @@ void PerceptionServiceImpl::Accept(const v1::SensorInput& in, v1::IngestSummary*
     horizon_ns_ = f.stamp_ns;
     ++sensor_accepted_[i];
     ++accepted_frames_;
+    if (const std::int64_t sent = in.frame().header().publish_time_unix_ns(); sent > 0) {
+      age_sent_s_.Observe(AgeS(sent, f.stamp_ns));
+    }
+    age_received_s_.Observe(AgeS(clock_.UnixNs(), f.stamp_ns));
     summary->set_accepted_frames(summary->accepted_frames() + 1);
     accepted_family_.Add({{"kind", sensors::ToString(f.kind)}}).Increment();
     pending_->frames.push_back(std::move(f));
@@ -195,6 +218,7 @@ void PerceptionServiceImpl::Publish(const perception::GridUpdate& up) {
     d->mutable_header()->set_sequence(++seq_);
     d->mutable_header()->set_source_time_unix_ns(up.stamp_ns);
     d->mutable_header()->set_publish_time_unix_ns(clock_.UnixNs());
+    age_published_s_.Observe(AgeS(d->header().publish_time_unix_ns(), up.stamp_ns));
     *d->mutable_grid() = grid_proto_;
     d->mutable_cells()->Reserve(static_cast<int>(up.changes.size()));
     std::string labels(up.changes.size(), '\0');

@@ -132,6 +132,10 @@ class PerceptionServiceImpl final : public v1::PerceptionService::Service {
   prometheus::Family<prometheus::Counter>& accepted_family_;
   prometheus::Counter& resyncs_;
   prometheus::Histogram& fuse_ms_;
+  prometheus::Family<prometheus::Histogram>& age_family_;
+  prometheus::Histogram& age_sent_s_;
+  prometheus::Histogram& age_received_s_;
+  prometheus::Histogram& age_published_s_;
 };
 
 }  // namespace ilot::perceptionsvc
