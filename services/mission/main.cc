@@ -3,8 +3,12 @@
 //   mission --scenario FILE [--robot FILE] [--db FILE] [--part NAME] [--tolerance RAD]
 //           [--dwell-s S] [--move-timeout-s S] [--planning ADDR] [--controller ADDR]
 //           [--cspace ADDR] [--safety ADDR] [--perception ADDR] [--listen 127.0.0.1:50067]
+//           [--submit-rate-per-s R] [--submit-burst N]
 // --db defaults to mission.db in the working directory; --part: the cspace part switched on at
 // each grasp and off at each release (none by default). Peers default to the port table.
+// --submit-rate-per-s / --submit-burst: each caller's Submit token bucket (default 2/s, burst 20).
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "ilot/rpc/server.h"
 #include "mission_service.h"
 
@@ -18,7 +22,8 @@ int main(int argc, char** argv) {
                  "usage: mission --scenario FILE [--robot FILE] [--db FILE] [--part NAME] "
                  "[--tolerance RAD] [--dwell-s S] [--move-timeout-s S] [--planning ADDR] "
                  "[--controller ADDR] [--cspace ADDR] [--safety ADDR] [--perception ADDR] "
-                 "[--listen ADDR] [--metrics-listen ADDR]\n  %s\n",
+                 "[--submit-rate-per-s R] [--submit-burst N] [--listen ADDR] [--metrics-listen "
+                 "ADDR]\n  %s\n",
                  ilot::rpc::Security::Usage());
     return 2;
   }
@@ -39,6 +44,19 @@ int main(int argc, char** argv) {
     *value = *v;
   }
   config.part = ilot::cli::FlagOr(args, "--part", "");
+  ilot::util::RateLimitConfig submit_limit;
+  for (auto [flag, value] : {std::pair{"--submit-rate-per-s", &submit_limit.rate_per_s},
+                             {"--submit-burst", &submit_limit.burst}}) {
+    auto v = ilot::cli::FlagDouble(args, flag, *value);
+    if (!v.ok()) return ilot::cli::UsageError("mission", v.status());
+    *value = *v;
+  }
+  if (auto st = submit_limit.Validate(); !st.ok()) {  // names the field: say which flag
+    const bool rate = absl::StartsWith(st.message(), "rate_per_s");
+    return ilot::cli::UsageError("mission", absl::InvalidArgumentError(absl::StrCat(
+                                                rate ? "--submit-rate-per-s" : "--submit-burst",
+                                                st.message().substr(st.message().find(':')))));
+  }
   auto scenario = ilot::scenario::Scenario::Load(*path);
   if (!scenario.ok()) return fail(scenario.status());
   auto planning_robot = scenario->robot;
@@ -60,6 +78,7 @@ int main(int argc, char** argv) {
       *std::move(scenario), planning_robot, ilot::cli::FlagOr(args, "--db", "mission.db"),
       std::move(endpoints), std::move(config), options.credentials, *registry);
   if (!service.ok()) return fail(service.status());
+  (*service)->SetSubmitRateLimit(submit_limit);
   auto server = ilot::rpc::Server::Start(options, {service->get()}, registry);
   if (!server.ok()) return fail(server.status());
   (*service)->Start();

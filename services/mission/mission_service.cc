@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "ilot/mission/validate.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
@@ -137,7 +138,8 @@ MissionServiceImpl::MissionServiceImpl(scenario::Scenario scenario,
       executor_(*store_, cell_, clock, std::move(config)),
       submits_(prometheus::BuildCounter()
                    .Name("ilot_mission_submits_total")
-                   .Help("Submit calls by result (created, repeat, invalid, conflict, error)")
+                   .Help("Submit calls by result (created, repeat, invalid, conflict, error, "
+                         "rate_limited)")
                    .Register(registry)),
       events_(prometheus::BuildCounter()
                   .Name("ilot_mission_events_total")
@@ -164,15 +166,20 @@ MissionServiceImpl::MissionServiceImpl(scenario::Scenario scenario,
                   .Help("Id of the mission that owns the robot, 0: none")
                   .Register(registry)
                   .Add({})) {
-  for (const char* r : {"created", "repeat", "invalid", "conflict", "error"}) {
+  for (const char* r : {"created", "repeat", "invalid", "conflict", "error", "rate_limited"}) {
     submits_.Add({{"result", r}});
   }
   counted_sequence_ = store_->last_sequence();
+  SetSubmitRateLimit({});
   // Until the safety monitor is heard from, the robot is taken as stopped.
   executor_.SetSafety(true, "safety monitor: not connected yet");
 }
 
 MissionServiceImpl::~MissionServiceImpl() { Close(); }
+
+void MissionServiceImpl::SetSubmitRateLimit(const util::RateLimitConfig& config) {
+  submit_limit_ = std::make_unique<util::KeyedRateLimiter>(config, clock_);
+}
 
 void MissionServiceImpl::Start() {
   std::shared_ptr<v1::SafetyMonitorService::Stub> safety =
@@ -322,6 +329,15 @@ grpc::Status MissionServiceImpl::Submit(grpc::ServerContext* ctx,
                                         v1::SubmitMissionResponse* resp) {
   mission::MissionRequest r = FromProto(*req);
   r.submitted_by = rpc::CallerName(*ctx);
+  if (!submit_limit_->TryAcquire(r.submitted_by)) {
+    submits_.Add({{"result", "rate_limited"}}).Increment();
+    const util::RateLimitConfig& c = submit_limit_->config();
+    return {grpc::StatusCode::RESOURCE_EXHAUSTED,
+            absl::StrFormat("submission rate limit: caller '%s' may submit %g missions a second "
+                            "(burst %g); retry in %.2f s",
+                            r.submitted_by, c.rate_per_s, c.burst,
+                            submit_limit_->RetryAfterS(r.submitted_by))};
+  }
   auto valid =
       mission::Validate(r, scenario_.stations, scenario_.robot, clock_.UnixNs(), &planning_robot_);
   if (!valid.ok()) {

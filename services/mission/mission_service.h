@@ -28,6 +28,7 @@
 #include "ilot/rpc/stream_follower.h"
 #include "ilot/scenario/scenario.h"
 #include "ilot/util/clock.h"
+#include "ilot/util/rate_limit.h"
 #include "ilot/v1/controller.grpc.pb.h"
 #include "ilot/v1/cspace.grpc.pb.h"
 #include "ilot/v1/mission.grpc.pb.h"
@@ -78,6 +79,10 @@ class MissionServiceImpl final : public v1::MissionService::Service {
       const util::Clock& clock = util::RealClock::Instance());
   ~MissionServiceImpl() override;
 
+  /// Submissions a caller (its certificate CN or token name) may make: a token bucket each
+  /// (default RateLimitConfig: 2/s, burst 20); beyond it Submit is RESOURCE_EXHAUSTED, counted
+  /// as ilot_mission_submits_total{result="rate_limited"}. Call before Start.
+  void SetSubmitRateLimit(const util::RateLimitConfig& config);
   /// Starts the subscriptions and the executor.
   void Start();
   /// Stops them and ends the streams (the store stays consistent whenever this happens).
@@ -120,6 +125,7 @@ class MissionServiceImpl final : public v1::MissionService::Service {
   GrpcCell cell_;
   mission::Executor executor_;
   uint64_t counted_sequence_ = 0;  // executor thread: events counted in the metrics
+  std::unique_ptr<util::KeyedRateLimiter> submit_limit_;
 
   mutable std::mutex mu_;
   v1::RiskSample risk_;      // mu_: the latest

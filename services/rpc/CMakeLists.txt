@@ -27,3 +27,5 @@ target_link_libraries(ilot_proto_convert INTERFACE ilot::proto ilot::grid)
 
 ilot_test(NAME rpc_security_test SOURCES test/security_test.cc
           DEPS ilot::rpc_server ilot::rpc_client ilot::proto)
+ilot_test(NAME rpc_limits_test SOURCES test/limits_test.cc
+          DEPS ilot::rpc_server ilot::rpc_client ilot::proto ilot::scenario)

@@ -21,6 +21,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "ilot/rpc/limits.h"
 
 namespace ilot::rpc {
 namespace {
@@ -99,6 +100,13 @@ ServerOptions ServerOptions::FromArgs(const ServicePorts& service, const cli::Ar
   o.name = std::string(service.name);
   o.listen = cli::FlagOr(args, "--listen", service.listen());
   o.metrics_listen = cli::FlagOr(args, "--metrics-listen", service.metrics_listen());
+  auto max_receive = cli::FlagInt(args, "--max-receive-bytes",
+                                  limits::MaxRequestBytes(service.name), 1024, 1 << 30);
+  if (!max_receive.ok()) {
+    o.status = max_receive.status();
+    return o;
+  }
+  o.max_receive_message_bytes = *max_receive;
   auto security = Security::FromArgs(args, o.name);
   if (!security.ok()) {
     o.status = security.status();
