@@ -287,62 +287,40 @@ class GridFeeder {
   std::thread thread_;
 };
 
+// sim (unsupervised), cspace and planning as processes; the test's grid feeder and safety
+// stand-in; the mission service on them.
 struct Loop {
-  using Process = testing::ServiceProcess;
   bool Start(const Cell& c) {
-    sim = std::make_unique<Process>(
-        ILOT_BIN_DIR "/ilot-sim",
-        std::vector<std::string>{"--scenario", c.scenario, "--supervisor-deadline-ms", "0"});
-    if (!sim->Start()) return false;
-    cspace = std::make_unique<Process>(
-        ILOT_BIN_DIR "/cspace",
-        std::vector<std::string>{"--lut", c.lut, "--part", "preform=" + c.part_lut});
-    if (!cspace->Start()) return false;
-    planning = std::make_unique<Process>(
-        ILOT_BIN_DIR "/planning",
-        std::vector<std::string>{"--robot", kPlanningRobot, "--cspace", cspace->address()});
-    if (!planning->Start()) return false;
+    testing::CellConfig config;
+    config.scenario = c.scenario;
+    config.lut = c.lut;
+    config.planning_robot = kPlanningRobot;
+    config.db = c.dir + "/cell.db";
+    config.perception = false;
+    config.safety_monitor = false;
+    config.cspace_args = {"--part", "preform=" + c.part_lut};
+    config.mission_args = {"--part",       "preform",    "--dwell-s",        "0.3",
+                           "--tolerance",  "0.03",       "--move-timeout-s", "120",
+                           "--perception", "127.0.0.1:1"};
+    cell = std::make_unique<testing::CellProcesses>(config);
+    if (!cell->StartServices()) return false;
+    sim = cell->sim.get();
+    cspace = cell->cspace.get();
+    planning = cell->planning.get();
     feeder = std::make_unique<GridFeeder>(cspace->address());
     safety = std::make_unique<FakeSafety>(planning->address(), sim->address());
-    mission = std::make_unique<Process>(ILOT_BIN_DIR "/mission",
-                                        std::vector<std::string>{"--scenario",
-                                                                 c.scenario,
-                                                                 "--robot",
-                                                                 kPlanningRobot,
-                                                                 "--db",
-                                                                 c.dir + "/cell.db",
-                                                                 "--part",
-                                                                 "preform",
-                                                                 "--dwell-s",
-                                                                 "0.3",
-                                                                 "--tolerance",
-                                                                 "0.03",
-                                                                 "--move-timeout-s",
-                                                                 "120",
-                                                                 "--planning",
-                                                                 planning->address(),
-                                                                 "--controller",
-                                                                 sim->address(),
-                                                                 "--cspace",
-                                                                 cspace->address(),
-                                                                 "--safety",
-                                                                 safety->address(),
-                                                                 "--perception",
-                                                                 "127.0.0.1:1"});
-    return mission->Start();
+    const bool up = cell->StartMission(safety->address());
+    mission = cell->mission.get();
+    return up;
   }
   std::string Logs() {
-    std::string out;
-    for (const auto& [name, p] : {std::pair{"sim", sim.get()},
-                                  {"cspace", cspace.get()},
-                                  {"planning", planning.get()},
-                                  {"mission", mission.get()}}) {
-      if (p != nullptr) out += std::string(name) + ":\n" + p->log() + "\n";
-    }
+    std::string out = cell ? cell->Logs() : "";
     if (safety) out += safety->Summary() + "\n";
     return out;
   }
-  std::unique_ptr<Process> sim, cspace, planning, mission;
+  std::unique_ptr<testing::CellProcesses> cell;
+  testing::ServiceProcess *sim = nullptr, *cspace = nullptr, *planning = nullptr,
+                          *mission = nullptr;
   std::unique_ptr<GridFeeder> feeder;
   std::unique_ptr<FakeSafety> safety;
 };

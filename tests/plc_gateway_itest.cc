@@ -187,10 +187,18 @@ TEST(PlcGateway, MissionsFromModbusRegisters) {
   const std::string dir = testing::FreshTempDir("plc_gateway_itest");
   int safety_port = 0, unused = 0;
   ASSERT_TRUE(testing::FreePorts(&safety_port, &unused));
-  testing::ServiceProcess mission(ILOT_BIN_DIR "/mission",
-                                  {"--scenario", kScenario, "--db", dir + "/cell.db", "--safety",
-                                   "127.0.0.1:" + std::to_string(safety_port)});
-  ASSERT_TRUE(mission.Start()) << mission.log();
+  testing::CellConfig config;
+  config.scenario = kScenario;
+  config.db = dir + "/cell.db";
+  config.sim = false;
+  config.perception = false;
+  config.cspace = false;
+  config.planning = false;
+  config.safety_monitor = false;
+  config.safety_address = "127.0.0.1:" + std::to_string(safety_port);
+  testing::CellProcesses cell(config);
+  ASSERT_TRUE(cell.Start()) << cell.Logs();
+  testing::ServiceProcess& mission = *cell.mission;
   auto stub = v1::MissionService::NewStub(testing::Channel(mission.address(), "ops"));
   Gateway gateway(mission.address(), dir);
   ASSERT_TRUE(gateway.Start()) << gateway.log();
@@ -407,12 +415,20 @@ TEST(PlcGateway, CarriesTheSafetyMonitorAndFollowsAMission) {
   int planning_port = 0, unused = 0;
   ASSERT_TRUE(testing::FreePorts(&planning_port, &unused));
   const std::string nobody = "127.0.0.1:" + std::to_string(planning_port);
-  testing::ServiceProcess mission(
-      ILOT_BIN_DIR "/mission",
-      {"--scenario", kScenario, "--db", dir + "/cell.db", "--safety", safety.address(),
-       "--planning", nobody, "--controller", nobody, "--cspace", nobody, "--perception", nobody,
-       "--move-timeout-s", "1"});
-  ASSERT_TRUE(mission.Start()) << mission.log();
+  testing::CellConfig config;
+  config.scenario = kScenario;
+  config.db = dir + "/cell.db";
+  config.sim = false;
+  config.perception = false;
+  config.cspace = false;
+  config.planning = false;
+  config.safety_monitor = false;
+  config.safety_address = safety.address();
+  config.mission_args = {"--planning",   nobody, "--controller",     nobody, "--cspace", nobody,
+                         "--perception", nobody, "--move-timeout-s", "1"};
+  testing::CellProcesses cell(config);
+  ASSERT_TRUE(cell.Start()) << cell.Logs();
+  testing::ServiceProcess& mission = *cell.mission;
   auto stub = v1::MissionService::NewStub(testing::Channel(mission.address(), "ops"));
   Gateway gateway(mission.address(), dir);
   ASSERT_TRUE(gateway.Start()) << gateway.log();

@@ -82,44 +82,23 @@ Cell MakeCell() {
   return c;
 }
 
-// The whole cell: every service as a process, the simulator supervised (its default deadline).
+// The whole cell but the mission service: every service as a process, the simulator
+// supervised (its default deadline).
 struct Loop {
-  using Process = testing::ServiceProcess;
   bool Start(const Cell& c) {
-    sim = std::make_unique<Process>(ILOT_BIN_DIR "/ilot-sim",
-                                    std::vector<std::string>{"--scenario", c.scenario});
-    if (!sim->Start()) return false;
-    perception = std::make_unique<Process>(
-        ILOT_BIN_DIR "/perception", std::vector<std::string>{"--scenario", c.scenario, "--grid",
-                                                             kCoarseGrid, "--sim", sim->address()});
-    if (!perception->Start()) return false;
-    cspace = std::make_unique<Process>(
-        ILOT_BIN_DIR "/cspace", std::vector<std::string>{"--lut", c.lut, "--scenario", c.scenario,
-                                                         "--perception", perception->address()});
-    if (!cspace->Start()) return false;
-    planning = std::make_unique<Process>(
-        ILOT_BIN_DIR "/planning",
-        std::vector<std::string>{"--robot", kPlanningRobot, "--cspace", cspace->address()});
-    if (!planning->Start()) return false;
-    monitor = std::make_unique<Process>(
-        ILOT_BIN_DIR "/safety-monitor",
-        std::vector<std::string>{"--scenario", c.scenario, "--robot", kPlanningRobot, "--grid",
-                                 kCoarseGrid, "--perception", perception->address(), "--cspace",
-                                 cspace->address(), "--planning", planning->address(),
-                                 "--controller", sim->address()});
-    return monitor->Start();
+    testing::CellConfig config;
+    config.scenario = c.scenario;
+    config.lut = c.lut;
+    config.planning_robot = kPlanningRobot;
+    config.grid = kCoarseGrid;
+    config.mission = false;
+    cell = std::make_unique<testing::CellProcesses>(config);
+    const bool up = cell->StartServices();
+    sim = cell->sim.get();
+    monitor = cell->monitor.get();
+    return up;
   }
-  std::string Logs() {
-    std::string out;
-    for (const auto& [name, p] : {std::pair{"sim", sim.get()},
-                                  {"perception", perception.get()},
-                                  {"cspace", cspace.get()},
-                                  {"planning", planning.get()},
-                                  {"safety-monitor", monitor.get()}}) {
-      if (p != nullptr) out += std::string(name) + ":\n" + p->log() + "\n";
-    }
-    return out;
-  }
+  std::string Logs() { return cell ? cell->Logs() : ""; }
   v1::TruthSnapshot Truth() {
     auto stub = v1::SimService::NewStub(testing::Channel(sim->address()));
     grpc::ClientContext ctx;
@@ -137,7 +116,9 @@ struct Loop {
     return s;
   }
 
-  std::unique_ptr<Process> sim, perception, cspace, planning, monitor;
+  std::unique_ptr<testing::CellProcesses> cell;
+  testing::ServiceProcess* sim = nullptr;
+  testing::ServiceProcess* monitor = nullptr;
 };
 
 bool Moving(const v1::ControllerState& c) {

@@ -6,6 +6,7 @@
 // Every service runs with mutual TLS from the test run's development certificates (CTest
 // fixture `dev_certs`: scripts/dev_certs.sh into <build>/test-certs) unless its arguments say
 // --insecure; Channel() connects as a given identity ("ops", "planning", "mes", ...).
+// CellProcesses starts the whole cell (or the part of it a test does not stand in for).
 #pragma once
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -18,9 +19,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "grpc/health/v1/health.grpc.pb.h"
@@ -29,8 +32,25 @@
 
 namespace ilot::testing {
 
-/// The test run's development CA and certificates.
-inline std::string TlsDir() { return ILOT_TEST_TLS_DIR; }
+#ifndef ILOT_TEST_TLS_DIR
+#define ILOT_TEST_TLS_DIR ""
+#endif
+#ifndef ILOT_BIN_DIR
+#define ILOT_BIN_DIR ""
+#endif
+
+/// The development CA and certificates (the test run's; a program outside the tests, such as
+/// `ilot-bench load`, sets its own here before starting anything).
+inline std::string& TlsDirSetting() {
+  static std::string dir = ILOT_TEST_TLS_DIR;
+  return dir;
+}
+inline std::string TlsDir() { return TlsDirSetting(); }
+/// Where the service binaries are (the build's bin/; settable as TlsDirSetting()).
+inline std::string& BinDirSetting() {
+  static std::string dir = ILOT_BIN_DIR;
+  return dir;
+}
 
 /// Credentials of `identity` from TlsDir() (or plaintext loopback with `insecure`).
 inline std::shared_ptr<const rpc::Credentials> Credentials(const std::string& identity = "ops",
@@ -125,6 +145,10 @@ class ServiceProcess {
 
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
   int metrics_port() const { return metrics_port_; }
+  /// The running process's pid, -1 once it has ended.
+  pid_t pid() const { return proc_.pid(); }
+  /// False once the process has ended (it is reaped then).
+  bool running() { return !proc_.reaped() && !proc_.TryWait(); }
   std::string log() const {
     std::ifstream in(log_);
     std::stringstream ss;
@@ -194,6 +218,132 @@ class ServiceProcess {
   int port_ = 0, metrics_port_ = 0;
   bool insecure_ = false;
   static inline int counter_ = 0;
+};
+
+/// The cell's services as processes on loopback with mutual TLS (TlsDir()), started in
+/// dependency order and wired to each other: ilot-sim -> perception --sim -> cspace --perception
+/// -> planning --cspace; safety-monitor follows perception, cspace and planning and commands the
+/// simulator; mission drives planning, the controller and cspace and follows the monitor. Each
+/// piece can be left out (a test standing in for it); a peer that is not started is not named
+/// on the command line unless an address is given for it (mission then uses the port table).
+///   testing::CellConfig c;  c.scenario = s;  c.lut = l;  c.planning_robot = r;  c.db = d;
+///   testing::CellProcesses cell(c);
+///   ASSERT_TRUE(cell.Start()) << cell.Logs();
+///   cell.mission->Stop(SIGKILL); ASSERT_TRUE(cell.mission->Restart());   // same ports
+struct CellConfig {
+  std::string scenario;        ///< every service's --scenario
+  std::string lut;             ///< cspace --lut
+  std::string planning_robot;  ///< planning / safety-monitor / mission --robot
+  std::string grid;            ///< perception / safety-monitor --grid ("": the scenario's)
+  std::string db;              ///< mission --db
+  bool sim = true, perception = true, cspace = true, planning = true, safety_monitor = true,
+       mission = true;
+  /// Addresses for pieces not started (a test's stand-in), when the test has them already.
+  std::string safety_address;
+  /// Extra arguments per service (after the wiring).
+  std::vector<std::string> sim_args, perception_args, cspace_args, planning_args, monitor_args,
+      mission_args;
+};
+
+class CellProcesses {
+ public:
+  explicit CellProcesses(CellConfig config) : c_(std::move(config)) {}
+
+  /// StartServices() and StartMission().
+  bool Start() { return StartServices() && StartMission(); }
+
+  /// Starts every configured service but the mission service, each once SERVING.
+  bool StartServices() {
+    if (c_.sim) {
+      std::vector<std::string> a = {"--scenario", c_.scenario};
+      // Without a safety monitor nobody supervises the simulator.
+      if (!c_.safety_monitor) a.insert(a.end(), {"--supervisor-deadline-ms", "0"});
+      if (!Launch(sim, "ilot-sim", a, c_.sim_args)) return false;
+    }
+    if (c_.perception) {
+      std::vector<std::string> a = {"--scenario", c_.scenario};
+      if (!c_.grid.empty()) a.insert(a.end(), {"--grid", c_.grid});
+      if (sim) a.insert(a.end(), {"--sim", sim->address()});
+      if (!Launch(perception, "perception", a, c_.perception_args)) return false;
+    }
+    if (c_.cspace) {
+      std::vector<std::string> a = {"--lut", c_.lut};
+      if (perception) {
+        a.insert(a.end(), {"--scenario", c_.scenario, "--perception", perception->address()});
+      }
+      if (!Launch(cspace, "cspace", a, c_.cspace_args)) return false;
+    }
+    if (c_.planning) {
+      std::vector<std::string> a = {"--robot", c_.planning_robot};
+      if (cspace) a.insert(a.end(), {"--cspace", cspace->address()});
+      if (!Launch(planning, "planning", a, c_.planning_args)) return false;
+    }
+    if (c_.safety_monitor) {
+      std::vector<std::string> a = {"--scenario", c_.scenario, "--robot", c_.planning_robot};
+      if (!c_.grid.empty()) a.insert(a.end(), {"--grid", c_.grid});
+      for (const auto& [flag, p] : {std::pair{"--perception", perception.get()},
+                                    {"--cspace", cspace.get()},
+                                    {"--planning", planning.get()},
+                                    {"--controller", sim.get()}}) {
+        if (p != nullptr) a.insert(a.end(), {flag, p->address()});
+      }
+      if (!Launch(monitor, "safety-monitor", a, c_.monitor_args)) return false;
+    }
+    return true;
+  }
+
+  /// Starts the mission service on the others (`safety_address`: a stand-in monitor's, which
+  /// replaces the config's).
+  bool StartMission(const std::string& safety_address = "") {
+    if (!c_.mission) return true;
+    if (!safety_address.empty()) c_.safety_address = safety_address;
+    std::vector<std::string> a = {"--scenario", c_.scenario, "--db", c_.db};
+    if (!c_.planning_robot.empty()) a.insert(a.end(), {"--robot", c_.planning_robot});
+    if (monitor) {
+      a.insert(a.end(), {"--safety", monitor->address()});
+    } else if (!c_.safety_address.empty()) {
+      a.insert(a.end(), {"--safety", c_.safety_address});
+    }
+    for (const auto& [flag, p] : {std::pair{"--planning", planning.get()},
+                                  {"--controller", sim.get()},
+                                  {"--cspace", cspace.get()},
+                                  {"--perception", perception.get()}}) {
+      if (p != nullptr) a.insert(a.end(), {flag, p->address()});
+    }
+    return Launch(mission, "mission", a, c_.mission_args);
+  }
+
+  /// Every started service's log, each under its name.
+  std::string Logs() const {
+    std::string out;
+    for (const auto& [name, p] : All()) out += name + ":\n" + p->log() + "\n";
+    return out;
+  }
+  /// The started services by name ("ilot-sim", "perception", ..., "mission").
+  std::vector<std::pair<std::string, ServiceProcess*>> All() const {
+    std::vector<std::pair<std::string, ServiceProcess*>> out;
+    for (const auto& [name, p] : {std::pair{"ilot-sim", sim.get()},
+                                  {"perception", perception.get()},
+                                  {"cspace", cspace.get()},
+                                  {"planning", planning.get()},
+                                  {"safety-monitor", monitor.get()},
+                                  {"mission", mission.get()}}) {
+      if (p != nullptr) out.emplace_back(name, p);
+    }
+    return out;
+  }
+  const CellConfig& config() const { return c_; }
+
+  std::unique_ptr<ServiceProcess> sim, perception, cspace, planning, monitor, mission;
+
+ private:
+  static bool Launch(std::unique_ptr<ServiceProcess>& p, const std::string& binary,
+                     std::vector<std::string> args, const std::vector<std::string>& extra) {
+    args.insert(args.end(), extra.begin(), extra.end());
+    p = std::make_unique<ServiceProcess>(BinDirSetting() + "/" + binary, std::move(args));
+    return p->Start();
+  }
+  CellConfig c_;
 };
 
 /// GET `path` from 127.0.0.1:port over HTTP/1.0 (the Prometheus /metrics); "" on failure.

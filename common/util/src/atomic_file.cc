@@ -44,7 +44,9 @@ void AtomicFileWriter::WriteAt(uint64_t offset, const void* data, size_t size) {
 absl::Status AtomicFileWriter::Commit() {
   if (!status_.ok()) return status_;
   if (std::fflush(f_) != 0 || ::fsync(::fileno(f_)) != 0) {
-    status_ = absl::InternalError(absl::StrCat(tmp_path_, ": flush failed"));
+    const int err = errno;  // a full disk is the caller's to report as such
+    status_ = (err == ENOSPC || err == EDQUOT ? absl::ResourceExhaustedError : absl::InternalError)(
+        absl::StrCat(tmp_path_, ": flush failed: ", std::strerror(err)));
     return status_;
   }
   std::fclose(f_);
