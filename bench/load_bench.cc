@@ -9,7 +9,7 @@
 // the p50/p99/max latency of Submit and Get, the peak RSS (VmHWM) of every service, and the
 // event check: every client's stream must hold every sequence number from 1 to the end, no gap
 // and no duplicate (slow readers: no gap in what they read). Exit 1 when an event is lost or
-// duplicated, a service's peak RSS passes --rss-limit-mb (default 512) or a service died.
+// duplicated, a service's peak RSS passes --rss-limit-mb (default 256) or a service died.
 // Certificates: --tls-dir (made by scripts/dev_certs.sh into a temporary directory when absent).
 // Binaries: --bin-dir (default: the directory of ilot-bench itself).
 #include <unistd.h>
@@ -111,7 +111,7 @@ int Run(const ilot::cli::Args& args) {
   const auto clients = ilot::cli::FlagInt(args, "--clients", 50, 1, 500);
   const auto slow = ilot::cli::FlagInt(args, "--slow-readers", 10, 0, 500);
   const auto interval = ilot::cli::FlagInt(args, "--submit-interval-ms", 1000, 1, 60000);
-  const auto rss_limit = ilot::cli::FlagDouble(args, "--rss-limit-mb", 512);
+  const auto rss_limit = ilot::cli::FlagDouble(args, "--rss-limit-mb", 256);
   for (const absl::Status& st : {duration.status(), clients.status(), slow.status(),
                                  interval.status(), rss_limit.status()}) {
     if (!st.ok()) return UsageError("ilot-bench load", st);

@@ -159,6 +159,15 @@ class Watcher {
   std::thread thread_;
 };
 
+std::vector<v1::Mission> List(const std::string& address) {
+  auto stub = v1::MissionService::NewStub(testing::Channel(address, "ops"));
+  grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, seconds(2));
+  v1::ListMissionsResponse resp;
+  if (!stub->List(&ctx, {}, &resp).ok()) return {};
+  return {resp.missions().begin(), resp.missions().end()};
+}
+
 std::string MonitorState(const std::string& address) {
   auto stub = v1::SafetyMonitorService::NewStub(testing::Channel(address, "mes"));
   grpc::ClientContext ctx;
@@ -245,6 +254,7 @@ TEST(Faults, Kill9EachServiceDuringAMission) {
       {"ilot-sim", nullptr, 0},
   };
   int round = 2;
+  uint64_t running_at_kill = 0;  // the mission RUNNING when the mission service was killed
   for (const Case& c : cases) {
     SCOPED_TRACE(c.service);
     testing::ServiceProcess* p = nullptr;
@@ -259,6 +269,16 @@ TEST(Faults, Kill9EachServiceDuringAMission) {
           << c.flag << " set before the kill\n"
           << MonitorState(cell.monitor->address()) << cell.Logs();
       moving = Moving(Truth(sim).controller());
+    }
+    if (std::string(c.service) == "mission") {  // kill it while a mission runs
+      const auto start = Clock::now();
+      while (running_at_kill == 0 && Clock::now() - start < seconds(30)) {
+        for (const v1::Mission& m : List(cell.mission->address())) {
+          if (m.state() == v1::MISSION_STATE_RUNNING) running_at_kill = m.id();
+        }
+        if (running_at_kill == 0) std::this_thread::sleep_for(milliseconds(50));
+      }
+      EXPECT_NE(running_at_kill, 0u) << "no mission running before the kill\n" << cell.Logs();
     }
     p->Stop(SIGKILL);
     if (c.flag != nullptr) {
@@ -316,7 +336,7 @@ TEST(Faults, Kill9EachServiceDuringAMission) {
     int submitted = 0;
     for (const auto& e : ev) {
       submitted += e.type() == v1::MISSION_EVENT_TYPE_SUBMITTED;
-      recovered |= e.type() == v1::MISSION_EVENT_TYPE_RECOVERED;
+      recovered |= id == running_at_kill && e.type() == v1::MISSION_EVENT_TYPE_RECOVERED;
     }
     EXPECT_EQ(submitted, 1) << "mission " << id << ": a retried Submit made a second one";
     // Its state now is the state after its last event.
@@ -328,8 +348,9 @@ TEST(Faults, Kill9EachServiceDuringAMission) {
     ASSERT_TRUE(stub->Get(&ctx, g, &m).ok());
     EXPECT_EQ(m.state(), ev.back().state()) << "mission " << id;
   }
-  // The mission killed while one ran: RECOVERED (the restart rule).
-  EXPECT_TRUE(recovered) << "no RECOVERED event after kill -9 of the mission service";
+  // The mission running when its service was killed: RECOVERED (the restart rule).
+  EXPECT_TRUE(recovered) << "mission " << running_at_kill
+                         << ": no RECOVERED event after kill -9 of the mission service";
   // The MES watcher saw the same sequence through its reconnects, none twice.
   std::this_thread::sleep_for(milliseconds(500));
   watcher.Stop();

@@ -29,3 +29,8 @@ ilot_test(NAME rpc_security_test SOURCES test/security_test.cc
           DEPS ilot::rpc_server ilot::rpc_client ilot::proto)
 ilot_test(NAME rpc_limits_test SOURCES test/limits_test.cc
           DEPS ilot::rpc_server ilot::rpc_client ilot::proto ilot::scenario)
+# Every unary client call sets a deadline (streams rely on keepalive): a lint over the sources.
+find_program(ILOT_RPC_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+add_test(NAME rpc_deadlines_lint
+         COMMAND ${ILOT_RPC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test/check_deadlines.py ${CMAKE_SOURCE_DIR})
+set_tests_properties(rpc_deadlines_lint PROPERTIES LABELS script TIMEOUT 60)
