@@ -59,7 +59,7 @@ add_test(NAME ilot_up_test COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/ilot_up_test
 set_tests_properties(ilot_up_test PROPERTIES LABELS script TIMEOUT 600 RUN_SERIAL TRUE)
 # fault_itest kills every service of a cell in turn; its MES watcher is the C++ MES client.
 target_link_libraries(fault_itest PRIVATE ilot::mes_client)
-set_tests_properties(fault_itest PROPERTIES TIMEOUT 300)
+set_tests_properties(fault_itest PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 # The cell under MES load (bench/load_bench.cc), short: 15 s (the note's figures: 60 s, the default).
 add_test(NAME load_itest COMMAND ilot-bench load --duration-s 15 --tls-dir ${CMAKE_BINARY_DIR}/test-certs
          WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})

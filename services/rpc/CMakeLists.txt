@@ -34,3 +34,5 @@ find_program(ILOT_RPC_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 add_test(NAME rpc_deadlines_lint
          COMMAND ${ILOT_RPC_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/test/check_deadlines.py ${CMAKE_SOURCE_DIR})
 set_tests_properties(rpc_deadlines_lint PROPERTIES LABELS script TIMEOUT 60)
+ilot_test(NAME rpc_latest_stream_test SOURCES test/latest_stream_test.cc
+          DEPS ilot::rpc_server ilot::rpc_client ilot::proto)
