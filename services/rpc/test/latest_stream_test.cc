@@ -38,8 +38,8 @@ v1::RiskSample Sample(uint64_t seq) {
 TEST(LatestStream, ASlowReaderGetsTheLatestValueNotABacklog) {
   const std::string dir = ::testing::TempDir() + "/ilot_latest_stream_test_certs";
   ASSERT_EQ(std::system(("bash scripts/dev_certs.sh " + dir + " >/dev/null").c_str()), 0);
-  auto o = ServerOptions::FromArgs(ports::kSafetyMonitor, {"--listen", "127.0.0.1:0",
-                                                           "--metrics-listen", "", "--tls-dir", dir});
+  auto o = ServerOptions::FromArgs(
+      ports::kSafetyMonitor, {"--listen", "127.0.0.1:0", "--metrics-listen", "", "--tls-dir", dir});
   ASSERT_TRUE(o.status.ok()) << o.status;
   RiskOnly impl;
   auto server = Server::Start(o, {&impl});
