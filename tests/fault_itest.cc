@@ -10,7 +10,9 @@
 //    services/mission/README.md allows (RUNNING goes on after a RECOVERED event), the event
 //    sequence of the cell is 1..N without gap or duplicate and an MES watcher that reconnected
 //    through every restart saw exactly that sequence;
-//  - the mission database passes `PRAGMA integrity_check` and the LUT its checksums.
+//  - the mission database passes `PRAGMA integrity_check`; lut-job (which built the cell's LUT),
+//    killed in the middle of another build, leaves its cache intact: every LUT passes its
+//    checksums under its own hash, and the cell's LUT is still a cache hit.
 // The robot first runs the scenario's own cycle under the monitor; once a mission runs, planning
 // (which on this coarse 5 cm grid finds the SCARA's start in collision, see mission_itest.cc)
 // holds it at its start, so missions wait in RUNNING with a long move timeout: what is checked
@@ -19,6 +21,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
@@ -32,6 +35,7 @@
 #include "ilot/rpc/client.h"
 #include "ilot/util/subprocess.h"
 #include "ilot/util/text_file.h"
+#include "ilot/v1/lut.grpc.pb.h"
 #include "ilot/v1/mission.grpc.pb.h"
 #include "ilot/v1/safety.grpc.pb.h"
 #include "ilot/v1/sim.grpc.pb.h"
@@ -76,14 +80,66 @@ Files MakeFiles() {
       "         reach_max: 0.2}\n";
   f.scenario = f.dir + "/cell.yaml";
   std::ofstream(f.scenario) << s;
-  auto model = robot::RobotModel::Load(kPlanningRobot);
-  auto grid = grid::ParseGrid(kCoarseGrid);
-  EXPECT_TRUE(model.ok() && grid.ok());
-  lut::BuildOptions o;
-  o.grid = *grid;
-  f.lut = f.dir + "/scara-coarse.lut";
-  EXPECT_TRUE(lut::BuildLut(*model, o, f.lut).ok());
   return f;
+}
+
+// lut-job builds (or finds in its cache) the SCARA LUT on `cell_m` cells over the coarse grid's
+// box; the job's end.
+v1::SubmitBuildRequest ScaraBuild(double cell_m) {
+  v1::SubmitBuildRequest req;
+  auto robot = util::ReadTextFile(kPlanningRobot);
+  EXPECT_TRUE(robot.ok());
+  req.set_robot_yaml(*robot);
+  auto* g = req.mutable_grid();
+  g->mutable_origin_m()->set_x(-0.6);
+  g->mutable_origin_m()->set_y(-0.7);
+  g->mutable_origin_m()->set_z(-0.25);
+  g->set_cell_m(cell_m);
+  g->set_nx(static_cast<uint32_t>(std::lround(1.6 / cell_m)));
+  g->set_ny(static_cast<uint32_t>(std::lround(1.6 / cell_m)));
+  g->set_nz(static_cast<uint32_t>(std::lround(0.9 / cell_m)));
+  return req;
+}
+
+v1::SubmitBuildResponse SubmitBuild(const std::string& address, const v1::SubmitBuildRequest& r) {
+  auto stub = v1::LutJobService::NewStub(testing::Channel(address, "ops"));
+  grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, seconds(30));
+  v1::SubmitBuildResponse resp;
+  const grpc::Status st = stub->SubmitBuild(&ctx, r, &resp);
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  return resp;
+}
+
+v1::JobProgress WaitJob(const std::string& address, const std::string& job) {
+  auto stub = v1::LutJobService::NewStub(testing::Channel(address, "ops"));
+  grpc::ClientContext ctx;
+  rpc::SetDeadline(ctx, std::chrono::minutes(3));
+  v1::WatchJobRequest w;
+  w.set_job_id(job);
+  auto reader = stub->WatchJob(&ctx, w);
+  v1::JobProgress p, last;
+  while (reader->Read(&p)) last = p;
+  reader->Finish();
+  return last;
+}
+
+// Every LUT in lut-job's cache passes its checksums (header, body, its name's hash); no
+// temporary is left under a LUT's name.
+void ExpectCacheIntact(const std::string& cache) {
+  int luts = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(cache)) {
+    if (!e.is_regular_file() || e.path().extension() != ".lut") continue;
+    if (e.path().string().find("/jobs/") != std::string::npos) continue;  // a job's shards
+    ++luts;
+    auto l = lut::LutFile::Open(e.path().string());
+    EXPECT_TRUE(l.ok()) << e.path() << ": " << l.status();
+    if (l.ok()) {
+      EXPECT_NE(e.path().filename().string().find(l->content_hash_hex()), std::string::npos)
+          << e.path() << " holds " << l->content_hash_hex();
+    }
+  }
+  EXPECT_GE(luts, 1);
 }
 
 bool Moving(const v1::ControllerState& c) {
@@ -202,9 +258,16 @@ std::string Sqlite(const std::string& db, const std::string& sql) {
 
 TEST(Faults, Kill9EachServiceDuringAMission) {
   const Files f = MakeFiles();
+  // The cell's LUT from lut-job's cache, as `ilot up` gets it.
+  const std::string cache = f.dir + "/luts";
+  testing::ServiceProcess lut_job(ILOT_BIN_DIR "/lut-job", {"--cache", cache});
+  ASSERT_TRUE(lut_job.Start()) << lut_job.log();
+  const v1::SubmitBuildResponse built = SubmitBuild(lut_job.address(), ScaraBuild(0.05));
+  const v1::JobProgress done = WaitJob(lut_job.address(), built.job_id());
+  ASSERT_EQ(done.state(), v1::JobProgress::STATE_DONE) << done.DebugString() << lut_job.log();
   testing::CellConfig config;
   config.scenario = f.scenario;
-  config.lut = f.lut;
+  config.lut = done.lut().path();
   config.planning_robot = kPlanningRobot;
   config.grid = kCoarseGrid;
   config.db = f.dir + "/cell.db";
@@ -252,16 +315,22 @@ TEST(Faults, Kill9EachServiceDuringAMission) {
       {"planning", nullptr, 0},
       {"mission", nullptr, 0},
       {"ilot-sim", nullptr, 0},
+      {"lut-job", nullptr, 0},  // killed mid-build (a finer LUT)
   };
   int round = 2;
   uint64_t running_at_kill = 0;  // the mission RUNNING when the mission service was killed
   for (const Case& c : cases) {
     SCOPED_TRACE(c.service);
-    testing::ServiceProcess* p = nullptr;
+    testing::ServiceProcess* p = std::string(c.service) == "lut-job" ? &lut_job : nullptr;
     for (const auto& [name, proc] : cell.All()) {
       if (name == c.service) p = proc;
     }
     ASSERT_NE(p, nullptr);
+    if (p == &lut_job) {  // a build running when it dies
+      const v1::SubmitBuildResponse r = SubmitBuild(lut_job.address(), ScaraBuild(0.02));
+      EXPECT_FALSE(r.cached());
+      std::this_thread::sleep_for(milliseconds(300));
+    }
     bool moving = false;
     if (c.flag != nullptr) {
       ASSERT_TRUE(WaitTruth(sim, seconds(30),
@@ -362,7 +431,10 @@ TEST(Faults, Kill9EachServiceDuringAMission) {
   // Integrity of what is on disk, after a clean stop of the mission service.
   EXPECT_EQ(cell.mission->Stop(SIGTERM) & 0x7f, 0) << cell.mission->log();
   EXPECT_EQ(Sqlite(f.dir + "/cell.db", "PRAGMA integrity_check;"), "ok\n");
-  EXPECT_TRUE(lut::LutFile::Open(f.lut).ok());
+  // The LUT cache after kill -9 mid-build: intact, and the cell's LUT is still a verified hit.
+  ExpectCacheIntact(cache);
+  EXPECT_TRUE(SubmitBuild(lut_job.address(), ScaraBuild(0.05)).cached()) << lut_job.log();
+  EXPECT_TRUE(lut::LutFile::Open(done.lut().path()).ok());
 }
 
 }  // namespace
