@@ -1,7 +1,12 @@
-# The mission service (services/mission, planned: it lands with its own issue), added to the cell
-# once its binary is in the image:
+# The MES-facing part of the cell, added to compose.yaml with a second -f:
 #   podman-compose -f deploy/compose/compose.yaml -f deploy/compose/mission.yaml up -d
-# Its SQLite database is on the named volume mission-db: a restarted container finds every mission.
+# mission: the mission service (services/mission); its SQLite database is on the named volume
+# mission-db, so a restarted or re-created container finds every mission (and a mission it was
+# running goes on: services/mission/README.md, restart rule).
+# plc-gateway: ilot-plc-gateway (clients/plc_gateway), Modbus TCP for the cell's PLC on
+# 127.0.0.1:${ILOT_PLC_MODBUS_PORT:-1502}, a client of the mission service (role plc); its health
+# check reads its Modbus heartbeat (ilot-healthcheck, mbpoll). It has no gRPC server and no
+# /metrics: the mission service's ilot_rpc_total{method=~".*Mission.*"} counts its calls.
 version: "3"
 
 volumes:
@@ -30,6 +35,30 @@ services:
               --metrics-listen, "127.0.0.1:${ILOT_MISSION_METRICS:-9467}"]
     volumes:
       - mission-db:/var/lib/ilot/mission
+      - ${ILOT_TLS_HOST_DIR:-./certs}:/etc/ilot/tls:ro
+    healthcheck:
+      test: ["CMD", "/usr/local/bin/ilot-healthcheck"]
+      interval: 10s
+      timeout: 5s
+      retries: 3
+      start_period: 30s
+
+  plc-gateway:
+    image: ${ILOT_IMAGE:-localhost/ilot:latest}
+    network_mode: host
+    restart: unless-stopped
+    stop_grace_period: 10s
+    user: "10001:10001"
+    read_only: true
+    environment:
+      ILOT_SERVICE: plc-gateway
+      ILOT_HEALTH_ADDR: 127.0.0.1:${ILOT_PLC_MODBUS_PORT:-1502}
+    command: [/usr/local/bin/ilot-plc-gateway,
+              --scenario, "${ILOT_SCENARIO:-/opt/ilot/scenarios/scara-table.yaml}",
+              --mission, "127.0.0.1:${ILOT_MISSION_PORT:-50067}",
+              --listen-modbus, "127.0.0.1:${ILOT_PLC_MODBUS_PORT:-1502}",
+              --gateway-id, "${ILOT_PLC_GATEWAY_ID:-plc-gateway}"]
+    volumes:
       - ${ILOT_TLS_HOST_DIR:-./certs}:/etc/ilot/tls:ro
     healthcheck:
       test: ["CMD", "/usr/local/bin/ilot-healthcheck"]

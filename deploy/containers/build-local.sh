@@ -7,7 +7,7 @@
 #    Containerfile's build stage does;
 # 2. every shared library the executables load (ldd), the dynamic loader and the few base tools
 #    the manifests' shell commands use (sh, mkdir, ls, wc, sleep, cat, rm, env: Debian slim has
-#    them) are copied from this machine;
+#    them; mbpoll, package mbpoll: the PLC gateway's health check) are copied from this machine;
 # 3. each copied file must belong to a package of runtime-packages.txt (the Containerfile's
 #    apt-get list), and the list must hold nothing more: otherwise the script fails and names
 #    the package, so the two images cannot drift apart. --check-only stops here (no podman needed);
@@ -51,7 +51,7 @@ for d in bin sbin lib lib64; do ln -sfn "usr/$d" "$rootfs/$d"; done
 
 "$here/stage.sh" "$bin" "$src" "$rootfs"
 
-base_tools=(sh dash mkdir ls wc sleep cat rm env)
+base_tools=(sh dash mkdir ls wc sleep cat rm env mbpoll)
 elves=()
 for f in "$rootfs"/usr/local/bin/*; do
   head -c 4 "$f" | grep -q ELF && elves+=("$f")

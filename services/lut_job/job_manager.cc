@@ -124,7 +124,7 @@ JobManager::~JobManager() {
   {
     std::lock_guard<std::mutex> lock(mu_);
     stopping_ = true;
-    for (auto& job : queue_) Fail(*job, "service stopping");
+    for (auto& job : queue_) Fail(*job, "service stopping", BuildOutcome::kCancelled);
     queue_.clear();
     for (auto& [id, job] : jobs_) {
       job->cancel = true;
@@ -135,12 +135,13 @@ JobManager::~JobManager() {
   for (auto& t : runners_) t.join();
 }
 
-void JobManager::Fail(Job& job, const std::string& why) {
+void JobManager::Fail(Job& job, const std::string& why, BuildOutcome outcome) {
   job.snap.state = JobState::kFailed;
   job.snap.error = why;
   ++job.snap.version;
   running_by_hash_.erase(job.snap.content_hash);
   builds_failed_.fetch_add(1);
+  if (options_.on_build_end) options_.on_build_end(outcome);
   cv_.notify_all();
 }
 
@@ -240,13 +241,13 @@ absl::StatusOr<SubmitResult> JobManager::Submit(const BuildRequest& req) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (stopping_) {
-      Fail(*job, "service stopping");
+      Fail(*job, "service stopping", BuildOutcome::kCancelled);
       return absl::UnavailableError("service stopping");
     }
     job->worker_args = std::move(args);
     job->shards = req.shards;
     if (job->cancel) {
-      Fail(*job, "cancelled");
+      Fail(*job, "cancelled", BuildOutcome::kCancelled);
     } else {
       queue_.push_back(job);
     }
@@ -266,7 +267,7 @@ absl::Status JobManager::Cancel(const std::string& job_id) {
   job.cancel = true;
   if (auto q = std::find(queue_.begin(), queue_.end(), it->second); q != queue_.end()) {
     queue_.erase(q);
-    Fail(job, "cancelled");
+    Fail(job, "cancelled", BuildOutcome::kCancelled);
     std::error_code ec;
     fs::remove_all(JobDir(job_id), ec);
   } else if (job.wake.valid()) {
@@ -300,7 +301,8 @@ void JobManager::Run(const std::shared_ptr<Job>& job) {
   auto fail = [&](const absl::Status& st) {
     fs::remove_all(dir, ec);
     std::lock_guard<std::mutex> lock(mu_);
-    Fail(*job, std::string(st.message()));
+    Fail(*job, std::string(st.message()),
+         absl::IsCancelled(st) ? BuildOutcome::kCancelled : BuildOutcome::kFailed);
   };
   if (!shards_status.ok()) return fail(shards_status);
   {
@@ -326,6 +328,7 @@ void JobManager::Run(const std::shared_ptr<Job>& job) {
   ++job->snap.version;
   running_by_hash_.erase(job->snap.content_hash);
   builds_done_.fetch_add(1);
+  if (options_.on_build_end) options_.on_build_end(BuildOutcome::kDone);
   cv_.notify_all();
 }
 

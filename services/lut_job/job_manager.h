@@ -39,6 +39,11 @@ namespace ilot::lutjob {
 
 enum class JobState { kRunning, kMerging, kDone, kFailed };
 
+/// How a build that was queued ended (cache hits and joined requests are not builds):
+/// done, failed (a shard worker, the merge, the job's files or the result's verification), or
+/// cancelled (CancelJob, or the service stopping before it ended).
+enum class BuildOutcome { kDone, kFailed, kCancelled };
+
 struct LutSummary {
   std::string content_hash;
   std::string path;
@@ -96,6 +101,10 @@ struct JobManagerOptions {
   /// Times the builds (rate, ETA, build seconds) and the kill grace; not owned, it must outlive
   /// the manager.
   const util::Clock* clock = &util::RealClock::Instance();
+  /// Called once for every build when it ends (the service's ilot_lut_builds_total{result}),
+  /// from the thread that ended it and with the manager's lock held: it must be quick and must
+  /// not call the manager. Empty: nothing is reported.
+  std::function<void(BuildOutcome)> on_build_end;
 };
 
 class JobManager {
@@ -137,7 +146,8 @@ class JobManager {
   void Run(const std::shared_ptr<Job>& job);
   /// Runs the job's shard workers until every one is reaped; OK when all succeeded.
   absl::Status RunShards(Job& job, const std::vector<std::string>& shard_paths);
-  void Fail(Job& job, const std::string& why);  // requires mu_
+  /// Ends the job as failed with `why`; `outcome` is what on_build_end reports. Requires mu_.
+  void Fail(Job& job, const std::string& why, BuildOutcome outcome = BuildOutcome::kFailed);
   /// The LUT at `path`; its header's content hash must be `hash`; `verify_body` checks the
   /// body checksum too (every cache hit).
   absl::StatusOr<LutSummary> Summarise(const std::string& path, const std::string& hash,

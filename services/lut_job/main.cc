@@ -5,6 +5,7 @@
 
 #include <filesystem>
 
+#include "build_metrics.h"
 #include "ilot/rpc/server.h"
 #include "job_manager.h"
 #include "lut_job_service.h"
@@ -27,9 +28,11 @@ int main(int argc, char** argv) {
   }
   const auto options = ilot::rpc::ServerOptions::FromArgs(ilot::rpc::ports::kLutJob, args);
   auto registry = std::make_shared<prometheus::Registry>();
+  ilot::lutjob::BuildMetrics build_metrics(*registry);  // outlives the manager
   ilot::lutjob::JobManagerOptions job_options;
   job_options.cache_dir = *cache;
   job_options.worker = {worker};
+  job_options.on_build_end = build_metrics.Callback();
   auto jobs = ilot::lutjob::JobManager::Create(std::move(job_options));
   if (!jobs.ok()) {
     std::fprintf(stderr, "lut-job: %s (--cache)\n", std::string(jobs.status().message()).c_str());

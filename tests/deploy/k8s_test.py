@@ -235,6 +235,11 @@ def expand(text: str, env: dict, where: str) -> str:
     return re.sub(r"\$\(([^()]*)\)", sub, text)
 
 
+# Workloads that serve no gRPC (not in the port table): name -> (ILOT_SERVICE, container port,
+# Service port). The PLC gateway speaks Modbus TCP; its probes read its heartbeat.
+MODBUS_WORKLOADS = {"ilot-plc-gateway": ("plc-gateway", 1502, 502)}
+
+
 def container_env(container: dict, configmaps: dict, where: str) -> dict:
     env = {}
     for src in container.get("envFrom", []):
@@ -329,21 +334,37 @@ class Overlays(unittest.TestCase):
                     name = o["metadata"]["name"]
                     if c in spec.get("initContainers", []):
                         continue
+                    for probe in ("livenessProbe", "readinessProbe"):
+                        self.assertEqual(c[probe]["exec"]["command"],
+                                         ["/usr/local/bin/ilot-healthcheck"], f"{cw} {probe}")
+                    self.assertEqual(tmpl["metadata"]["labels"].get("ilot.io/cell"), cell, cw)
+                    if name in MODBUS_WORKLOADS:
+                        service, port, _ = MODBUS_WORKLOADS[name]
+                        self.assertIn(f"0.0.0.0:{port}", args, cw)
+                        self.assertEqual(env.get("ILOT_SERVICE"), service, cw)
+                        self.assertEqual(env.get("ILOT_HEALTH_ADDR"), f"127.0.0.1:{port}", cw)
+                        self.assertEqual([p["containerPort"] for p in c["ports"]], [port], cw)
+                        self.assertNotIn("prometheus.io/scrape",
+                                         tmpl["metadata"].get("annotations", {}), cw)
+                        continue
                     grpc, metrics = ports[name]
                     self.assertIn(f"0.0.0.0:{grpc}", args, cw)
                     self.assertIn(f"0.0.0.0:{metrics}", args, cw)
                     self.assertEqual(env.get("ILOT_SERVICE"), name, cw)
                     self.assertEqual(env.get("ILOT_HEALTH_ADDR"), f"127.0.0.1:{grpc}", cw)
-                    for probe in ("livenessProbe", "readinessProbe"):
-                        self.assertEqual(c[probe]["exec"]["command"],
-                                         ["/usr/local/bin/ilot-healthcheck"], f"{cw} {probe}")
                     self.assertEqual(tmpl["metadata"]["annotations"]["prometheus.io/port"],
                                      str(metrics), cw)
-                    self.assertEqual(tmpl["metadata"]["labels"].get("ilot.io/cell"), cell, cw)
+            for name in MODBUS_WORKLOADS:
+                self.assertIn(("Deployment", name), kinds, f"{cell}: no Deployment {name}")
+                self.assertIn(("Service", name), kinds, f"{cell}: no Service {name}")
             for name, svc in services.items():
                 selected = [o for o, t in pod_specs(objs) if svc["spec"]["selector"].items()
                             <= t["metadata"]["labels"].items()]
                 self.assertEqual(len(selected), 1, f"{cell}: Service {name} selects {selected}")
+                if name in MODBUS_WORKLOADS:
+                    self.assertEqual([(p["port"], p["targetPort"]) for p in svc["spec"]["ports"]],
+                                     [(MODBUS_WORKLOADS[name][2], "modbus")], f"{cell}: {name}")
+                    continue
                 grpc, metrics = ports[name]
                 self.assertEqual(sorted(p["port"] for p in svc["spec"]["ports"]),
                                  sorted([grpc, metrics]), f"{cell}: Service {name}")
@@ -428,6 +449,10 @@ class Overlays(unittest.TestCase):
                 if labels:
                     allowed.add(labels["app.kubernetes.io/name"])
             self.assertEqual(allowed, {"ilot-mes-client", "ilot-plc-gateway"}, cell)
+            # The gateway's pods carry the label the policy lets in.
+            names = {t["metadata"]["labels"].get("app.kubernetes.io/name")
+                     for _, t in pod_specs(objs)}
+            self.assertIn("ilot-plc-gateway", names, cell)
 
     def test_pdb_covers_the_control_loop(self):
         for cell in OVERLAYS:

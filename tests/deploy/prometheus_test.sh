@@ -35,5 +35,6 @@ mutate "separation alert while stopped" 's/ilot_safety_speed_override > 0/ilot_s
 mutate "latency budget 150 -> 250 ms" 's/le) (rate(ilot_safety_e2e_latency_seconds_bucket\[5m\]))) > 0.150/le) (rate(ilot_safety_e2e_latency_seconds_bucket[5m]))) > 0.250/'
 mutate "stale inputs: never-received ignored" 's/ or ilot_safety_input_age_seconds < 0//'
 mutate "stop rate 2 -> 4 a minute" 's/\* 60 > 2/* 60 > 4/'
+mutate "LUT build failures: cancelled counted" 's/ilot_lut_builds_total{result="failed"}/ilot_lut_builds_total{result=~"failed|cancelled"}/'
 mutate "mission aborts: wrong event type" 's/type="ABORTED"/type="COMPLETED"/'
 echo "prometheus_test: ok"

@@ -97,7 +97,11 @@ class Containerfile(unittest.TestCase):
         binaries = [l.split()[0] for l in
                     (ROOT / "deploy/containers/binaries.txt").read_text().splitlines()
                     if l.strip() and not l.startswith("#")]
-        self.assertEqual(set(binaries) - {"ilotctl"}, set(port_table()))
+        # Every gRPC service of the port table, the CLI and the PLC gateway (Modbus, no gRPC).
+        self.assertEqual(set(binaries) - {"ilotctl", "ilot-plc-gateway"}, set(port_table()))
+        self.assertIn("ilot-plc-gateway", binaries)
+        self.assertIn("mbpoll", (ROOT / "deploy/containers/runtime-packages.txt").read_text()
+                      .split(), "the gateway's health check runs mbpoll")
 
 
 class Compose(unittest.TestCase):
@@ -108,6 +112,16 @@ class Compose(unittest.TestCase):
         cell = self.load("compose.yaml")
         mission = self.load("mission.yaml")
         services = {**cell["services"], **mission["services"]}
+        gateway = services.pop("plc-gateway")
+        self.assertEqual(gateway["network_mode"], "host")
+        self.assertEqual(gateway["restart"], "unless-stopped")
+        self.assertEqual(gateway["healthcheck"]["test"], ["CMD", "/usr/local/bin/ilot-healthcheck"])
+        self.assertEqual(gateway["environment"]["ILOT_SERVICE"], "plc-gateway")
+        gw = " ".join(gateway["command"])
+        self.assertIn("--listen-modbus 127.0.0.1:1502", gw)
+        self.assertEqual(gateway["environment"]["ILOT_HEALTH_ADDR"], "127.0.0.1:1502")
+        self.assertIn(f"--mission 127.0.0.1:{port_table()['mission'][0]}", gw)
+        self.assertIn("./certs:/etc/ilot/tls:ro", gateway["volumes"])
         table = port_table()
         self.assertEqual(set(services), set(table))
         seen = []
@@ -126,6 +140,7 @@ class Compose(unittest.TestCase):
             for peer, port in re.findall(r"--(\w+)[ =]127\.0\.0\.1:(\d+)", command):
                 if peer not in ("listen",):
                     self.assertIn(int(port), [p for pair in table.values() for p in pair], name)
+        self.assertNotIn(1502, seen, "the PLC gateway's Modbus port is taken")
         self.assertEqual(len(seen), len(set(seen)), "two services share a port")
 
     def test_volumes(self):

@@ -21,6 +21,7 @@ resources:
   - planning.yaml
   - safety-monitor.yaml
   - mission.yaml
+  - plc-gateway.yaml
   - network-policy.yaml
   - pod-disruption-budget.yaml
 images:

@@ -160,6 +160,25 @@ tests:
           - exp_labels: {severity: warning, instance: l, cell: cell-1}
             exp_annotations: {summary: "lut-job refused 1 LUT builds in 15 min (cell-1)"}
 
+  # A failed build fires; done and cancelled builds do not.
+  - interval: 1m
+    input_series:
+      - series: 'ilot_lut_builds_total{result="done", instance="l", cell="cell-1"}'
+        values: '0+2x20'
+      - series: 'ilot_lut_builds_total{result="cancelled", instance="l", cell="cell-1"}'
+        values: '0 1 1 2 2 3 3 3 3 3 3'
+      - series: 'ilot_lut_builds_total{result="failed", instance="l", cell="cell-1"}'
+        values: '0 0 0 0 0 1 1 1 1 1 1 1 1 1 1 1 1 1 1 1 1'
+    alert_rule_test:
+      - eval_time: 4m
+        alertname: IlotLutBuildFailed
+        exp_alerts: []
+      - eval_time: 6m
+        alertname: IlotLutBuildFailed
+        exp_alerts:
+          - exp_labels: {severity: warning, instance: l, cell: cell-1}
+            exp_annotations: {summary: "1 LUT builds failed in lut-job in 15 min (cell-1)"}
+
   - interval: 1m
     input_series:
       - series: 'kube_job_status_failed{job_name="ilot-lut-baxter-shards", namespace="cell-1"}'

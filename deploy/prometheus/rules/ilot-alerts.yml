@@ -92,6 +92,15 @@ groups:
         annotations:
           summary: "lut-job refused {{ $value }} LUT builds in 15 min ({{ $labels.cell }})"
 
+      - alert: IlotLutBuildFailed
+        # A build lut-job accepted and then failed (a shard worker, the merge or the result's
+        # verification; services/lut_job/build_metrics.h). Cancelled builds are result="cancelled".
+        expr: sum by (cell, instance) (increase(ilot_lut_builds_total{result="failed"}[15m])) > 0
+        labels:
+          severity: warning
+        annotations:
+          summary: "{{ $value }} LUT builds failed in lut-job in 15 min ({{ $labels.cell }})"
+
       - alert: IlotLutBuildJobFailed
         # The cluster build (deploy/k8s: the Indexed Job and its merge Job), kube-state-metrics.
         expr: kube_job_status_failed{job_name=~"ilot-lut-.*"} > 0
