@@ -11,7 +11,10 @@
 # Health: `podman healthcheck run ilot_planning_1` (podman schedules health checks with systemd
 # timers only; without systemd they run on demand).
 # Every ${ILOT_*} has the default shown; tests/deploy/container_test.py runs this file on free
-# ports. The cell is the scara-table scenario with planar planning on a 5 cm grid (as the
+# ports. The cell's own scenario: the services that read one mount ILOT_CELL_HOST_DIR (default:
+# the repository's scenarios/) at /etc/ilot/cell, so ILOT_SCENARIO=/etc/ilot/cell/<file> runs a
+# scenario of the plant's without a new image (as deploy/k8s's ConfigMap ilot-scenario); its
+# robot model as an image path (model: /opt/ilot/robots/<file>). The cell is the scara-table scenario with planar planning on a 5 cm grid (as the
 # safety integration test): cspace builds its LUT into the volume on first start (seconds).
 version: "3"
 
@@ -55,6 +58,7 @@ services:
               --listen, "127.0.0.1:${ILOT_SIM_PORT:-50064}",
               --metrics-listen, "127.0.0.1:${ILOT_SIM_METRICS:-9464}"]
     volumes:
+      - ${ILOT_CELL_HOST_DIR:-../../scenarios}:/etc/ilot/cell:ro
       - ${ILOT_TLS_HOST_DIR:-./certs}:/etc/ilot/tls:ro
     healthcheck: *health
 
@@ -69,6 +73,7 @@ services:
               --listen, "127.0.0.1:${ILOT_PERCEPTION_PORT:-50065}",
               --metrics-listen, "127.0.0.1:${ILOT_PERCEPTION_METRICS:-9465}"]
     volumes:
+      - ${ILOT_CELL_HOST_DIR:-../../scenarios}:/etc/ilot/cell:ro
       - ${ILOT_TLS_HOST_DIR:-./certs}:/etc/ilot/tls:ro
     healthcheck: *health
 
@@ -92,6 +97,7 @@ services:
         --listen 127.0.0.1:${ILOT_CSPACE_PORT:-50062}
         --metrics-listen 127.0.0.1:${ILOT_CSPACE_METRICS:-9462}
     volumes:
+      - ${ILOT_CELL_HOST_DIR:-../../scenarios}:/etc/ilot/cell:ro
       - luts:/var/lib/ilot/luts
       - ${ILOT_TLS_HOST_DIR:-./certs}:/etc/ilot/tls:ro
     healthcheck: *health
@@ -126,5 +132,6 @@ services:
               --listen, "127.0.0.1:${ILOT_SAFETY_PORT:-50066}",
               --metrics-listen, "127.0.0.1:${ILOT_SAFETY_METRICS:-9466}"]
     volumes:
+      - ${ILOT_CELL_HOST_DIR:-../../scenarios}:/etc/ilot/cell:ro
       - ${ILOT_TLS_HOST_DIR:-./certs}:/etc/ilot/tls:ro
     healthcheck: *health

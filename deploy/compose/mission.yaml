@@ -34,6 +34,7 @@ services:
               --listen, "127.0.0.1:${ILOT_MISSION_PORT:-50067}",
               --metrics-listen, "127.0.0.1:${ILOT_MISSION_METRICS:-9467}"]
     volumes:
+      - ${ILOT_CELL_HOST_DIR:-../../scenarios}:/etc/ilot/cell:ro
       - mission-db:/var/lib/ilot/mission
       - ${ILOT_TLS_HOST_DIR:-./certs}:/etc/ilot/tls:ro
     healthcheck:
@@ -59,6 +60,7 @@ services:
               --listen-modbus, "127.0.0.1:${ILOT_PLC_MODBUS_PORT:-1502}",
               --gateway-id, "${ILOT_PLC_GATEWAY_ID:-plc-gateway}"]
     volumes:
+      - ${ILOT_CELL_HOST_DIR:-../../scenarios}:/etc/ilot/cell:ro
       - ${ILOT_TLS_HOST_DIR:-./certs}:/etc/ilot/tls:ro
     healthcheck:
       test: ["CMD", "/usr/local/bin/ilot-healthcheck"]
