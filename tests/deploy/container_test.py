@@ -362,8 +362,14 @@ class ContainerCell(unittest.TestCase):
     def replay(self, mission_id, after=0):
         """Every event of a mission after `after` (Watch after_sequence), until its final one."""
         p = self.mission_cli("watch", "--id", str(mission_id), "--after", str(after),
-                             "--until-done", timeout=60)
-        return [json.loads(l) for l in p.stdout.splitlines() if l.strip()]
+                             "--until-done", check=False, timeout=60)
+        events = [json.loads(l) for l in p.stdout.splitlines() if l.strip()]
+        # Exit 0 for a mission that completed, 1 for one that ended ABORTED or CANCELLED.
+        final = events[-1]["state"] if events else None
+        want = {"MISSION_STATE_COMPLETED": 0, "MISSION_STATE_ABORTED": 1,
+                "MISSION_STATE_CANCELLED": 1}
+        self.assertEqual(p.returncode, want.get(final, -1), p.stdout[-2000:] + p.stderr)
+        return events
 
     def start_mes(self, name, cycles, key):
         """ilot-mes-example (role mes) in the background: submits, follows events through

@@ -152,6 +152,10 @@ class Compose(unittest.TestCase):
         self.assertIn("mission-db:/var/lib/ilot/mission", mission["services"]["mission"]["volumes"])
         self.assertIn("mission-db", mission["volumes"])
         self.assertIn("--db /var/lib/ilot/mission/", " ".join(mission["services"]["mission"]["command"]))
+        # Every service that reads the scenario can read the cell's own file (ILOT_CELL_HOST_DIR).
+        for name, svc in {**cell["services"], **mission["services"]}.items():
+            if "--scenario" in " ".join(svc["command"]):
+                self.assertIn("../../scenarios:/etc/ilot/cell:ro", svc["volumes"], name)
 
     def test_interpolation_needs_defaults(self):
         with self.assertRaisesRegex(AssertionError, "no default"):
