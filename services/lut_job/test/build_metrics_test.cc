@@ -84,8 +84,8 @@ TEST(BuildMetrics, EverySeriesIsExportedAtZeroBeforeAnyBuild) {
 TEST(BuildMetrics, AFailedBuildIncrementsFailedOnly) {
   prometheus::Registry registry;
   BuildMetrics metrics(registry);
-  auto dut = Manager(CacheDir("fail"), {"/bin/sh", "-c", "echo boom >&2; exit 3", "fake-worker"},
-                     metrics);
+  auto dut =
+      Manager(CacheDir("fail"), {"/bin/sh", "-c", "echo boom >&2; exit 3", "fake-worker"}, metrics);
   ASSERT_NE(dut, nullptr);
   auto sub = dut->Submit(ScaraRequest(-0.6));
   ASSERT_TRUE(sub.ok()) << sub.status();
@@ -98,9 +98,9 @@ TEST(BuildMetrics, AFailedBuildIncrementsFailedOnly) {
 TEST(BuildMetrics, ACancelledBuildIsNotAFailure) {
   prometheus::Registry registry;
   BuildMetrics metrics(registry);
-  auto dut = Manager(CacheDir("cancel"),
-                     {"/bin/sh", "-c", "echo progress 1 100; exec /bin/sleep 60", "fake-worker"},
-                     metrics);
+  auto dut =
+      Manager(CacheDir("cancel"),
+              {"/bin/sh", "-c", "echo progress 1 100; exec /bin/sleep 60", "fake-worker"}, metrics);
   ASSERT_NE(dut, nullptr);
   auto sub = dut->Submit(ScaraRequest(-0.6));
   ASSERT_TRUE(sub.ok()) << sub.status();
