@@ -50,7 +50,8 @@ spec:
             exec: {command: [/usr/local/bin/ilot-healthcheck]}
             periodSeconds: 5
             timeoutSeconds: 5
-          # Measured in the container test (tests/deploy/container_test.py prints it).
+          # Measured in the container test (tests/deploy/container_test.py prints it): peak RSS
+          # 25 MiB, 0.25 s CPU in its first minute (heartbeat 10 Hz, Watch + Telemetry followers).
           resources:
             requests: {cpu: 50m, memory: 32Mi}
             limits: {memory: 128Mi}
