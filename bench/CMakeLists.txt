@@ -4,7 +4,7 @@ file(GLOB _bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.c
 add_executable(ilot-bench ilot_bench.cc ${_bench_sources})
 ilot_warnings(ilot-bench)
 target_link_libraries(ilot-bench PRIVATE ilot::util)
-foreach(lib robot lut npy edt skeleton planning trajectory cspace perception sim scene scenario
+foreach(lib robot lut npy edt skeleton planning planning_near trajectory cspace perception sim scene scenario
     risk replan)
   if(TARGET ilot_${lib})
     target_link_libraries(ilot-bench PRIVATE ilot::${lib})

@@ -9,3 +9,10 @@ ilot_test(NAME planning_test SOURCES test/planning_test.cc DEPS ilot::planning)
 target_include_directories(planning_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../skeleton/test)
 ilot_test(NAME planner_contract_test SOURCES test/planner_contract_test.cc DEPS ilot::planning)
 target_include_directories(planner_contract_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../skeleton/test)
+# Exact checks (FCL) and planning next to surfaces (issue 14): a library of its own, so the
+# grid planners' users that need no exact check link no FCL.
+ilot_library(NAME planning_near
+  SOURCES src/exact_check.cc src/near.cc
+  DEPS ilot::planning ilot::robot ilot::robot_fcl ilot::grid ilot::util absl::status absl::statusor
+       absl::strings absl::str_format)
+ilot_test(NAME near_test SOURCES test/near_test.cc DEPS ilot::planning_near ilot::maps ilot::scene)
