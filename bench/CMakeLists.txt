@@ -17,7 +17,7 @@ foreach(f IN LISTS _bench_deps)
 endforeach()
 
 # Quick benchmark runs as CTest smoke tests: the real code, reduced sizes, JSON on stdout.
-foreach(b lut edt perception sim scenarios safety e2e)
+foreach(b lut edt perception sim scenarios safety e2e near)
   add_test(NAME bench_${b}_quick COMMAND ilot-bench ${b} --quick WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(bench_${b}_quick PROPERTIES LABELS bench TIMEOUT 600 RUN_SERIAL TRUE)
 endforeach()
