@@ -167,8 +167,8 @@ int RunRobot(const RobotCase& rc, const std::string& lut, int scenes, int pairs,
         path_min = std::numeric_limits<double>::infinity();
         for (size_t i = 0; i + 1 < joints.size(); ++i) {
           const Eigen::VectorXd d = joints[i + 1] - joints[i];
-          const int n = std::max(1, static_cast<int>(std::ceil(d.cwiseAbs().maxCoeff() /
-                                                               (0.25 * kDeg))));
+          const int n =
+              std::max(1, static_cast<int>(std::ceil(d.cwiseAbs().maxCoeff() / (0.25 * kDeg))));
           for (int t = (i == 0 ? 0 : 1); t <= n; ++t)
             path_min = std::min(path_min, ref.MinDistance(joints[i] + d * (double(t) / n)));
         }
@@ -179,12 +179,11 @@ int RunRobot(const RobotCase& rc, const std::string& lut, int scenes, int pairs,
       if (per_pair) {
         std::string segs;
         for (const auto& sg : r.segments) {
-          absl::StrAppendFormat(&segs, "%s{\"kind\":\"%s\",\"points\":%zu,\"min_clearance_m\":%s}",
-                                segs.empty() ? "" : ",", ilot::planning::SegmentKindName(sg.kind),
-                                sg.joints.size(),
-                                std::isinf(sg.min_clearance_m)
-                                    ? "null"
-                                    : absl::StrFormat("%.4f", sg.min_clearance_m));
+          absl::StrAppendFormat(
+              &segs, "%s{\"kind\":\"%s\",\"points\":%zu,\"min_clearance_m\":%s}",
+              segs.empty() ? "" : ",", ilot::planning::SegmentKindName(sg.kind), sg.joints.size(),
+              std::isinf(sg.min_clearance_m) ? "null"
+                                             : absl::StrFormat("%.4f", sg.min_clearance_m));
         }
         absl::PrintF(
             "{\"bench\":\"near\",\"robot\":\"%s\",\"scene_seed\":%u,\"pair\":%d,"
@@ -205,8 +204,8 @@ int RunRobot(const RobotCase& rc, const std::string& lut, int scenes, int pairs,
       "\"baseline_refused_clear_share\":%.4f,\"collisions\":%d,\"found_share\":%.4f,"
       "\"connected_share\":%.4f,\"min_clearance_m\":%.4f,\"plan_ms_p50\":%.2f,"
       "\"plan_ms_p99\":%.2f,\"margin_m\":%.3f,\"connect_margin_m\":%.3f}\n",
-      rc.name, lut_used.empty() ? "projector" : lut_used, scenes, total, no_pair,
-      refused_clear / n, baseline_refused_clear / n, collisions, found / n, connected / n,
+      rc.name, lut_used.empty() ? "projector" : lut_used, scenes, total, no_pair, refused_clear / n,
+      baseline_refused_clear / n, collisions, found / n, connected / n,
       std::isinf(min_clear) ? 0.0 : min_clear, Percentile(plan_ms, 0.5), Percentile(plan_ms, 0.99),
       opt.margin_m, opt.connect_margin_m);
   std::fflush(stdout);

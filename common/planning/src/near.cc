@@ -178,6 +178,7 @@ NearPlan PlanNear(Planner& planner, const CSpaceGrid& grid, const ExactChecker& 
   };
   Connection sc, gc;
   std::vector<int64_t> s_excluded, g_excluded;
+  double grid_checked_m = std::numeric_limits<double>::infinity();
   for (int attempt = 0; attempt < std::max(1, options.max_plans); ++attempt) {
     if (!end(start, s_cell, true, s_excluded, &sc)) return done();
     if (!end(goal, g_cell, false, g_excluded, &gc)) return done();
@@ -187,6 +188,24 @@ NearPlan PlanNear(Planner& planner, const CSpaceGrid& grid, const ExactChecker& 
         planner.Plan(grid, {.start = sc.cell, .goal = gc.cell, .stop = stop, .clock = &clock});
     out.status = out.grid.status;
     out.detail = out.grid.detail;
+    grid_checked_m = std::numeric_limits<double>::infinity();
+    if (out.status == PlanStatus::kSuccess && options.grid_check_below_cells > 0) {
+      // Edges near obstacles: the C-space judged only their ends' cell centres.
+      const auto& j = out.grid.joints;
+      for (size_t i = 0; i + 1 < j.size(); ++i) {
+        if (grid.DistanceAt(grid.CoordsOf(j[i])) >= options.grid_check_below_cells &&
+            grid.DistanceAt(grid.CoordsOf(j[i + 1])) >= options.grid_check_below_cells)
+          continue;
+        const SegmentCheck e = exact.CheckJointSegment(j[i], j[i + 1], options.connect_margin_m);
+        grid_checked_m = std::min(grid_checked_m, e.min_clearance_m);
+        if (!e.ok) {
+          out.status = PlanStatus::kGoalUnreachable;
+          out.detail = absl::StrCat("grid path edge ", i,
+                                    " near an obstacle fails the exact check: ", e.detail);
+          break;
+        }
+      }
+    }
     if (out.status != PlanStatus::kGoalUnreachable) break;
     if (!out.start_connected && !out.goal_connected) break;  // nothing else to try
     if (out.start_connected) s_excluded.push_back(sc.cell);
@@ -202,7 +221,7 @@ NearPlan PlanNear(Planner& planner, const CSpaceGrid& grid, const ExactChecker& 
   g.joints = out.grid.joints;
   if (!out.start_connected) g.joints.insert(g.joints.begin(), start);
   if (!out.goal_connected) g.joints.push_back(goal);
-  g.min_clearance_m = std::numeric_limits<double>::infinity();
+  g.min_clearance_m = grid_checked_m;
   g.min_clearance_cells = out.grid.min_clearance;
   out.segments.push_back(std::move(g));
   if (out.goal_connected) {

@@ -522,6 +522,25 @@ std::vector<robot::Shape> Scenario::RobotShapes0(std::span<const double> q) cons
   return out;
 }
 
+const char* ToString(StationKind kind) {
+  switch (kind) {
+    case StationKind::kVia:
+      return "via";
+    case StationKind::kPick:
+      return "pick";
+    case StationKind::kPlace:
+      return "place";
+  }
+  return "via";
+}
+
+std::optional<Eigen::Vector3d> Station::ApproachDirection0(const robot::RobotModel& robot) const {
+  if (!approach) return std::nullopt;
+  if (approach->frame == StationApproach::Frame::kBase) return approach->direction;
+  const Eigen::Matrix3d R_0F = robot.X_W0().linear().transpose() * robot.Flange(q).linear();
+  return (R_0F * approach->direction).normalized();
+}
+
 int Scenario::FindStation(const std::string& station) const {
   for (std::size_t i = 0; i < stations.size(); ++i) {
     if (stations[i].name == station) return static_cast<int>(i);
@@ -668,13 +687,51 @@ absl::StatusOr<Zone> ReadZone(const Reader& rd, const YAML::Node& n, const std::
 
 absl::StatusOr<Station> ReadStation(const Reader& rd, const YAML::Node& n, const std::string& f,
                                     const Scenario& sc) {
-  ILOT_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "joints"}));
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "joints", "kind", "approach"}));
   Station s;
   ILOT_ASSIGN_OR_RETURN(s.name, rd.String(n, "name", f, std::nullopt));
   if (sc.FindStation(s.name) >= 0)
     return rd.Error(n["name"], f + ".name", "duplicate station name");
   if (!n["joints"].IsDefined()) return rd.Error(n, f + ".joints", "required field is missing");
   ILOT_ASSIGN_OR_RETURN(s.q, ReadJointMap(rd, n["joints"], f + ".joints", sc.robot, sc.q_initial));
+  std::string kind;
+  ILOT_ASSIGN_OR_RETURN(kind, rd.String(n, "kind", f, "via"));
+  if (kind == "via") {
+    s.kind = StationKind::kVia;
+  } else if (kind == "pick") {
+    s.kind = StationKind::kPick;
+  } else if (kind == "place") {
+    s.kind = StationKind::kPlace;
+  } else {
+    return rd.Error(n["kind"], f + ".kind", "expected pick, place or via");
+  }
+  const YAML::Node ap = Reader::Child(n, "approach");
+  if (ap.IsDefined()) {
+    const std::string fa = f + ".approach";
+    if (!ap.IsMap()) return rd.Error(ap, fa, "expected {direction: [x, y, z], distance_m: d}");
+    ILOT_RETURN_IF_ERROR(rd.Keys(ap, fa, {"direction", "distance_m", "frame"}));
+    StationApproach a;
+    ILOT_ASSIGN_OR_RETURN(a.direction,
+                          rd.Vec3InRange(ap, "direction", fa, std::nullopt, -1e3, 1e3, ""));
+    const double norm = a.direction.norm();
+    if (!(norm > 1e-6)) return rd.Error(ap["direction"], fa + ".direction", "must not be zero");
+    a.direction /= norm;
+    ILOT_ASSIGN_OR_RETURN(a.distance_m, rd.Positive(ap, "distance_m", fa, std::nullopt));
+    if (a.distance_m > kMaxApproachM) {
+      return rd.Error(ap["distance_m"], fa + ".distance_m",
+                      absl::StrFormat("%g m is more than %g m", a.distance_m, kMaxApproachM));
+    }
+    std::string frame;
+    ILOT_ASSIGN_OR_RETURN(frame, rd.String(ap, "frame", fa, "base"));
+    if (frame == "base") {
+      a.frame = StationApproach::Frame::kBase;
+    } else if (frame == "tool") {
+      a.frame = StationApproach::Frame::kTool;
+    } else {
+      return rd.Error(ap["frame"], fa + ".frame", "expected base or tool");
+    }
+    s.approach = a;
+  }
   return s;
 }
 

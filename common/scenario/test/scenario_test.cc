@@ -271,6 +271,61 @@ TEST(Scenario, ParsesFieldsAndUnits) {
   EXPECT_NE(sc.sensors[0].tof.seed, sc.sensors[2].lidar.seed);
 }
 
+// Stations may declare what they are for and a straight approach (issue 14).
+TEST(Scenario, StationApproachFieldsAndErrors) {
+  std::string text = SmallYaml();
+  const std::string from = "{name: b, joints: {q1: 60, q2: -30, q3: -0.1}}";
+  const auto at = text.find(from);
+  ASSERT_NE(at, std::string::npos);
+  auto with = [&](const std::string& b) {
+    std::string t = text;
+    t.replace(at, from.size(), b);
+    return Scenario::Parse(t, kFakeSource);
+  };
+  auto ok = with(
+      "{name: b, joints: {q1: 60, q2: -30, q3: -0.1}, kind: pick, approach: {direction: [0, 0, "
+      "-2], distance_m: 0.08}}");
+  ASSERT_TRUE(ok.ok()) << ok.status();
+  const Station& b = ok->stations[1];
+  EXPECT_EQ(b.kind, StationKind::kPick);
+  ASSERT_TRUE(b.approach.has_value());
+  EXPECT_NEAR(b.approach->direction.z(), -1.0, 1e-12);  // normalised
+  EXPECT_NEAR(b.approach->distance_m, 0.08, 1e-12);
+  EXPECT_NEAR(b.ApproachDirection0(ok->robot)->z(), -1.0, 1e-12);
+  EXPECT_FALSE(ok->stations[0].approach.has_value());  // old stations stay as they were
+  EXPECT_EQ(ok->stations[0].kind, StationKind::kVia);
+  // Tool frame: resolved by the flange orientation at the station.
+  auto tool = with(
+      "{name: b, joints: {q1: 60, q2: -30, q3: -0.1}, approach: {direction: [0, 0, 1], "
+      "distance_m: 0.05, frame: tool}}");
+  ASSERT_TRUE(tool.ok()) << tool.status();
+  EXPECT_NEAR(tool->stations[1].ApproachDirection0(tool->robot)->norm(), 1.0, 1e-12);
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"approach: {direction: [0, 0, 0], distance_m: 0.1}", "approach.direction: must not be zero"},
+      {"approach: {direction: [0, 0, -1], distance_m: -0.1}", "approach.distance_m: must be > 0"},
+      {"approach: {direction: [0, 0, -1], distance_m: .nan}",
+       "approach.distance_m: must be a finite number"},
+      {"approach: {direction: [0, 0, -1], distance_m: .inf}",
+       "approach.distance_m: must be a finite number"},
+      {"approach: {direction: [0, 0, -1], distance_m: 2}", "approach.distance_m: 2 m is more"},
+      {"approach: {direction: [0, .nan, -1], distance_m: 0.1}", "approach.direction"},
+      {"approach: {direction: [0, -1], distance_m: 0.1}", "approach.direction"},
+      {"approach: {direction: [0, 0, -1]}", "approach.distance_m: required field is missing"},
+      {"approach: {direction: [0, 0, -1], distance_m: 0.1, frame: world}",
+       "approach.frame: expected base or tool"},
+      {"approach: {direction: [0, 0, -1], distance: 0.1}", "approach.distance: unknown field"},
+      {"approach: 3", "approach: expected {direction"},
+      {"kind: grab", "kind: expected pick, place or via"},
+  };
+  for (const auto& [field, want] : bad) {
+    auto sc = with("{name: b, joints: {q1: 60, q2: -30, q3: -0.1}, " + field + "}");
+    ASSERT_FALSE(sc.ok()) << field;
+    const std::string msg(sc.status().message());
+    EXPECT_NE(msg.find("stations[1]." + want), std::string::npos) << "got: " << msg;
+    EXPECT_EQ(msg.rfind(std::string(kFakeSource) + ":", 0), 0u) << msg;  // file:line:col
+  }
+}
+
 TEST(Scenario, MovableSchedule) {
   const Scenario sc = Small();
   const Movable& cart = sc.movables[0];

@@ -46,6 +46,11 @@ struct NearOptions {
   int max_radius_cells = 10;          ///< Chebyshev search radius around the exact configuration
   double connect_speed_scale = 0.25;  ///< connecting segments: share of the nominal speed
   double approach_speed_scale = 0.5;  ///< approach / retreat: share of the collaborative speed
+  /// Grid path edges with an end at D < this (C-cells: the ascent chains and any stretch near
+  /// an obstacle, where the C-space margin delta does not hold) are exact-checked at
+  /// connect_margin_m; a failing edge gives the connecting cells up like an unreachable plan.
+  /// <= 0: no grid edge is checked.
+  double grid_check_below_cells = 3.0;
   /// A grid plan that finds no path from a connected cell (a pocket of free C-space) is tried
   /// again from the next connecting cells, at most this many plans in all.
   int max_plans = 3;
@@ -54,8 +59,9 @@ struct NearOptions {
 struct NearSegment {
   SegmentKind kind = SegmentKind::kGrid;
   std::vector<Eigen::VectorXd> joints{};  ///< planning joints, first = previous segment's last
-  /// Exact clearance lower bound (connect, approach, retreat), m; grid segments: +inf (their
-  /// margin is the C-space's; measure them with ExactChecker if needed).
+  /// Exact clearance lower bound (connect, approach, retreat), m; grid segments: over the
+  /// edges near obstacles that were checked (NearOptions::grid_check_below_cells), +inf if none
+  /// (elsewhere their margin is the C-space's delta).
   double min_clearance_m = 0.0;
   double min_clearance_cells = 0.0;  ///< grid segments: min D along the path, C-cells
   double speed_scale = 1.0;          ///< share of the nominal (speed-modulated) speed

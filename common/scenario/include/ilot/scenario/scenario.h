@@ -63,10 +63,31 @@ struct Zone {
   bool Contains(const Eigen::Vector3d& p_W) const;
 };
 
+/// How the tool point arrives at a station (scenarios/README.md, `approach:`): the last
+/// `distance_m` in a straight line along `direction`, exact-checked at collaborative speed, and
+/// back along it for the retreat (planning::PlanApproach).
+struct StationApproach {
+  enum class Frame { kBase, kTool };
+  /// Unit vector: in the robot base frame 0 (kBase) or the flange frame at the station (kTool).
+  Eigen::Vector3d direction = Eigen::Vector3d(0, 0, -1);
+  Frame frame = Frame::kBase;
+  double distance_m = 0.10;  ///< finite, in (0, kMaxApproachM]
+};
+inline constexpr double kMaxApproachM = 0.5;
+
+/// What a station is for (optional `kind:`; missions may pick or place at any station).
+enum class StationKind { kVia, kPick, kPlace };
+const char* ToString(StationKind kind);
+
 /// A named robot configuration (full joint vector, rad / m).
 struct Station {
   std::string name;
   std::vector<double> q;
+  StationKind kind = StationKind::kVia;
+  std::optional<StationApproach> approach;  ///< none: the station is reached through the grid
+  /// The approach direction in the robot base frame 0 at this station (the tool frame's resolved
+  /// by forward kinematics of `robot` at q); nullopt without an approach.
+  std::optional<Eigen::Vector3d> ApproachDirection0(const robot::RobotModel& robot) const;
 };
 
 struct SensorSpec {
