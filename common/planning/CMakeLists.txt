@@ -15,4 +15,4 @@ ilot_library(NAME planning_near
   SOURCES src/exact_check.cc src/near.cc
   DEPS ilot::planning ilot::robot ilot::robot_fcl ilot::grid ilot::util absl::status absl::statusor
        absl::strings absl::str_format)
-ilot_test(NAME near_test SOURCES test/near_test.cc DEPS ilot::planning_near ilot::maps ilot::scene)
+ilot_test(NAME near_test SOURCES test/near_test.cc DEPS ilot::planning_near ilot::maps ilot::scene ilot::scenario)

@@ -47,28 +47,37 @@ struct ExactChecker::Impl {
   ExactCheckOptions options;
   Eigen::Isometry3d X_0W = Eigen::Isometry3d::Identity();
   std::vector<Geom> cells, statics;
+  std::vector<robot::Shape> static_shapes;
   std::vector<double> lipschitz;  // per joint (all joints)
+
+  std::vector<double> wrist;  // full joint vector whose non-planning values are used
 
   std::vector<double> Full(const Eigen::VectorXd& q) const {
     const std::vector<double> v(q.data(), q.data() + q.size());
     if (static_cast<size_t>(q.size()) == robot->joints().size()) return v;
-    return robot->FullConfig(v);
+    std::vector<double> out = wrist;
+    for (size_t i = 0; i < v.size() && i < out.size(); ++i) out[i] = v[i];
+    return out;
   }
 
   double ClearanceFull(const std::vector<double>& q) const {
     double best = std::numeric_limits<double>::infinity();
     if (cells.empty() && statics.empty()) return best;
-    for (const robot::Shape& world : robot->WorldShapes(q)) {
-      const Geom body = MakeGeom(world.Transformed(X_0W));
-      for (const std::vector<Geom>* list : {&statics, &cells}) {
-        for (const Geom& o : *list) {
-          const double lower = (body.center - o.center).norm() - body.bound - o.bound;
-          if (lower >= best) continue;
-          fcl::DistanceRequestd req;
-          fcl::DistanceResultd res;
-          const double d = fcl::distance(body.geom.get(), body.X, o.geom.get(), o.X, req, res);
-          best = std::min(best, std::max(0.0, d));
-          if (best <= 0.0) return 0.0;
+    const std::vector<Eigen::Isometry3d> X = robot->Forward(q);
+    for (const robot::Body& b : robot->bodies()) {
+      if (b.envelope || b.frame == 0) continue;
+      for (const robot::Shape& shape : b.shapes) {
+        const Geom body = MakeGeom(shape.Transformed(X_0W * X[static_cast<size_t>(b.frame)]));
+        for (const std::vector<Geom>* list : {&statics, &cells}) {
+          for (const Geom& o : *list) {
+            const double lower = (body.center - o.center).norm() - body.bound - o.bound;
+            if (lower >= best) continue;
+            fcl::DistanceRequestd req;
+            fcl::DistanceResultd res;
+            const double d = fcl::distance(body.geom.get(), body.X, o.geom.get(), o.X, req, res);
+            best = std::min(best, std::max(0.0, d));
+            if (best <= 0.0) return 0.0;
+          }
         }
       }
     }
@@ -85,6 +94,7 @@ ExactChecker::ExactChecker(const robot::RobotModel& robot, ExactCheckOptions opt
   if (!(m.options.cartesian_step_m > 0.0))
     m.options.cartesian_step_m = ExactCheckOptions{}.cartesian_step_m;
   m.X_0W = robot.X_W0().inverse();
+  m.wrist = robot.FullConfig({});
   // R_k: joint k (between frames k and k+1) moves the bodies of frames >= k+1. A point of such
   // a body in frame f is at most sum_{j=k}^{f-1} reach(j) + (its shape's bounding radius about
   // the frame-f origin) from the origin of frame k, which lies on joint k's axis.
@@ -118,24 +128,35 @@ ExactChecker::ExactChecker(ExactChecker&&) noexcept = default;
 ExactChecker& ExactChecker::operator=(ExactChecker&&) noexcept = default;
 
 absl::Status ExactChecker::SetCells(const grid::WorkspaceGrid& grid,
-                                    std::span<const uint8_t> labels) {
+                                    std::span<const uint8_t> labels, bool skip_explained) {
   if (static_cast<int64_t>(labels.size()) != grid.Cells()) {
     return absl::InvalidArgumentError(
         absl::StrCat("labels: ", labels.size(), " cells, the grid has ", grid.Cells()));
   }
   std::vector<Geom> out;
-  const auto occupied = [](uint8_t l) { return l == 1 || l == 2; };
+  const double explain_r = 0.5 * std::sqrt(3.0) * grid.cell_m;
+  const auto occupied_cell = [&](int64_t c) {
+    const uint8_t l = labels[static_cast<size_t>(c)];
+    if (l == 2) return true;
+    if (l != 1) return false;
+    if (!skip_explained) return true;
+    const Eigen::Vector3d p = grid.Center(c);
+    for (const robot::Shape& s : impl_->static_shapes) {
+      if (robot::DistanceToPoint(s, p) <= explain_r) return false;
+    }
+    return true;
+  };
   const int nx = grid.dims[0];
   for (int k = 0; k < grid.dims[2]; ++k) {
     for (int j = 0; j < grid.dims[1]; ++j) {
       const int64_t row = grid.Flat(0, j, k);
       for (int i = 0; i < nx;) {
-        if (!occupied(labels[static_cast<size_t>(row + i)])) {
+        if (!occupied_cell(row + i)) {
           ++i;
           continue;
         }
         int e = i;
-        while (e < nx && occupied(labels[static_cast<size_t>(row + e)])) ++e;
+        while (e < nx && occupied_cell(row + e)) ++e;
         // Cells i .. e-1 of this row: one box.
         const Eigen::Vector3d lo = grid.origin_0 + grid.cell_m * Eigen::Vector3d(i, j, k);
         const Eigen::Vector3d hi = grid.origin_0 + grid.cell_m * Eigen::Vector3d(e, j + 1, k + 1);
@@ -148,8 +169,21 @@ absl::Status ExactChecker::SetCells(const grid::WorkspaceGrid& grid,
   return absl::OkStatus();
 }
 
+absl::Status ExactChecker::SetWrist(std::span<const double> full_q) {
+  if (full_q.size() != impl_->robot->joints().size()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "wrist: ", full_q.size(), " joint values, the robot has ", impl_->robot->joints().size()));
+  }
+  for (const double v : full_q) {
+    if (!std::isfinite(v)) return absl::InvalidArgumentError("wrist: joint values must be finite");
+  }
+  impl_->wrist.assign(full_q.begin(), full_q.end());
+  return absl::OkStatus();
+}
+
 void ExactChecker::SetStatic(std::vector<robot::Shape> shapes_0) {
   impl_->statics.clear();
+  impl_->static_shapes = shapes_0;
   for (const robot::Shape& s : shapes_0) impl_->statics.push_back(MakeGeom(s));
 }
 

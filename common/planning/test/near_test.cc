@@ -7,13 +7,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <numbers>
 #include <random>
+#include <sstream>
 
 #include "ilot/maps/cspace_maps.h"
 #include "ilot/planning/exact_check.h"
 #include "ilot/planning/grid_planners.h"
 #include "ilot/robot/inverse_kinematics.h"
+#include "ilot/scenario/scenario.h"
 #include "ilot/scene/pipeline.h"
 #include "ilot/scene/workspace_clearance.h"
 
@@ -24,6 +27,23 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 robot::RobotModel Load(const std::string& path) {
   auto r = robot::RobotModel::Load(path);
+  EXPECT_TRUE(r.ok()) << r.status();
+  return *std::move(r);
+}
+
+/// Baxter without its frame-0 body (the S0 column, fixed to the base): ExactChecker leaves
+/// frame-0 bodies out (nothing planning does changes their distances), so the brute-force
+/// reference, which measures every body, gets the same robot without it.
+robot::RobotModel BaxterWithoutColumn() {
+  std::ifstream in("robots/baxter-right.yaml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string text = ss.str();
+  const auto at = text.find("  - name: upper_shoulder");
+  const auto end = text.find("  - name: lower_shoulder");
+  EXPECT_TRUE(at != std::string::npos && end != std::string::npos && at < end);
+  text.erase(at, end - at);
+  auto r = robot::RobotModel::Parse(text, "robots/baxter-right.yaml");
   EXPECT_TRUE(r.ok()) << r.status();
   return *std::move(r);
 }
@@ -59,7 +79,7 @@ scene::Scene CellScene(const grid::WorkspaceGrid& g, const std::vector<uint8_t>&
 }
 
 TEST(ExactChecker, ClearanceMatchesBruteForceOnShapesAndCells) {
-  const robot::RobotModel robot = Load("robots/baxter-right.yaml");
+  const robot::RobotModel robot = BaxterWithoutColumn();
   const grid::WorkspaceGrid g{Eigen::Vector3d(0.3, -0.6, -0.5), 0.05, {14, 24, 8}};
   std::mt19937 rng(7);
   std::vector<uint8_t> labels(static_cast<size_t>(g.Cells()), 0);
@@ -94,7 +114,7 @@ TEST(ExactChecker, ClearanceMatchesBruteForceOnShapesAndCells) {
 }
 
 TEST(ExactChecker, SegmentBoundIsConservative) {
-  const robot::RobotModel robot = Load("robots/baxter-right.yaml");
+  const robot::RobotModel robot = BaxterWithoutColumn();
   scene::Scene s;
   s.objects.push_back({.name = "table",
                        .shape = robot::Shape::Box({0.75, -0.2, -0.42}, {0.25, 0.45, 0.02}),
@@ -288,6 +308,113 @@ TEST(PlanApproach, StraightDownAndBackWithChecks) {
   const ApproachPlan b = PlanApproach(blocked, blocked, station, {});
   EXPECT_FALSE(b.ok);
   EXPECT_NE(b.detail.find("approach"), std::string::npos) << b.detail;
+}
+
+/// A shipped scenario's cell as the planning side sees it: the static solids away from the
+/// robot's base (those within 20 cm of it, pedestal and torso, are the robot's own mount) voxelised
+/// into the robot's grid (the semantic grid perception would give) and projected, plus the exact
+/// checker on the same solids and cells.
+struct Cell {
+  scenario::Scenario sc;
+  std::unique_ptr<scene::OfflinePipeline> pipe;
+  std::vector<robot::Shape> statics;
+};
+Cell LoadCell(const std::string& file, std::vector<robot::Shape> extra = {}) {
+  auto sc = scenario::Scenario::Load(file);
+  EXPECT_TRUE(sc.ok()) << sc.status();
+  Cell c{.sc = *std::move(sc), .pipe = nullptr, .statics = {}};
+  scene::Scene s;
+  for (const robot::Shape& shape : c.sc.StaticShapes0()) {
+    if (robot::DistanceToPoint(shape, Eigen::Vector3d::Zero()) < 0.2) continue;  // the mount
+    c.statics.push_back(shape);
+  }
+  for (const robot::Shape& shape : extra) c.statics.push_back(shape);
+  for (const robot::Shape& shape : c.statics) s.objects.push_back({"solid", shape, false});
+  auto p = scene::OfflinePipeline::Create(c.sc.robot, std::nullopt, "");
+  EXPECT_TRUE(p.ok()) << p.status();
+  c.pipe = std::make_unique<scene::OfflinePipeline>(*std::move(p));
+  EXPECT_TRUE(c.pipe->SetScene(s, 1.5).ok());
+  return c;
+}
+
+Eigen::VectorXd Planning(const robot::RobotModel& robot, const std::vector<double>& q) {
+  Eigen::VectorXd out(robot.planning_dofs());
+  for (int a = 0; a < out.size(); ++a) out[a] = q[static_cast<size_t>(a)];
+  return out;
+}
+
+/// Plans `start` (planning joints) -> `to` station with its approach; checks every segment and
+/// returns the end of the retreat (the pre-grasp), where the next move starts.
+Eigen::VectorXd ExpectStationPlan(const Cell& c, const Eigen::VectorXd& start,
+                                  const std::string& to, double max_station_clearance_m) {
+  const scenario::Station& b = c.sc.stations[static_cast<size_t>(c.sc.FindStation(to))];
+  EXPECT_TRUE(b.approach.has_value()) << to;
+  if (!b.approach) return start;
+  ExactChecker exact(c.sc.robot);
+  EXPECT_TRUE(exact.SetWrist(b.q).ok());
+  exact.SetStatic(c.statics);
+  EXPECT_TRUE(exact.SetCells(c.pipe->grid(), c.pipe->labels(), /*skip_explained=*/true).ok());
+  const Eigen::VectorXd station = Planning(c.sc.robot, b.q);
+  const double at_station = exact.Clearance(station);
+  EXPECT_GT(at_station, 0.005) << to;
+  EXPECT_LT(at_station, max_station_clearance_m) << to << ": a pick next to the surface";
+  SkeletonAStar planner({.skeleton = {.delta = 2.0}});
+  const StationPlan p = PlanToStation(planner, c.pipe->maps().grid, exact, exact, start, station,
+                                      Approach{.direction_0 = *b.ApproachDirection0(c.sc.robot),
+                                               .distance_m = b.approach->distance_m});
+  EXPECT_EQ(p.plan.status, PlanStatus::kSuccess) << "-> " << to << ": " << p.plan.detail;
+  EXPECT_TRUE(p.approach.ok) << p.approach.detail;
+  if (p.plan.status != PlanStatus::kSuccess || p.plan.segments.size() < 2) return start;
+  const NearSegment& last = p.plan.segments.back();
+  EXPECT_EQ(last.kind, SegmentKind::kApproach);
+  EXPECT_TRUE(last.joints.back().isApprox(station, 1e-9));
+  EXPECT_GE(last.min_clearance_m, NearOptions{}.approach_margin_m);
+  EXPECT_GE(p.approach.retreat.min_clearance_m, NearOptions{}.approach_margin_m);
+  // Every waypoint of the whole plan, and the retreat, is clear of the solids.
+  for (const Eigen::VectorXd& q : p.plan.Joints()) EXPECT_GT(exact.Clearance(q), 0.0);
+  EXPECT_TRUE(p.approach.retreat.joints.front().isApprox(station, 1e-9));
+  return p.approach.retreat.joints.back();
+}
+
+TEST(NearScenario, CookingIslandPickOneCmAboveTheTableAndPlaceIntoABin) {
+  // A bin on the former output table around the place station's tool point: four walls.
+  auto sc = scenario::Scenario::Load("scenarios/cooking-island.yaml");
+  ASSERT_TRUE(sc.ok()) << sc.status();
+  const scenario::Station& place = sc->stations[static_cast<size_t>(sc->FindStation("out_place"))];
+  // The flange at the place station, in the base frame, and the table top under it.
+  const Eigen::Vector3d fp =
+      sc->X_W0().inverse() * sc->X_W_R * sc->robot.Flange(place.q).translation();
+  const auto statics0 = sc->StaticShapes0();
+  const robot::Shape& table = statics0[static_cast<size_t>(
+      std::find_if(sc->background.begin(), sc->background.end(),
+                   [](const scenario::Solid& x) { return x.name == "former_out_table"; }) -
+      sc->background.begin())];
+  const double table_top = table.a.z() + table.half.z();
+  std::vector<robot::Shape> bin;
+  const double r = 0.15, h = 0.03;  // a 30 x 30 x 6 cm bin
+  for (int side = 0; side < 4; ++side) {
+    const Eigen::Vector3d d = side < 2 ? Eigen::Vector3d(side == 0 ? r : -r, 0, 0)
+                                       : Eigen::Vector3d(0, side == 2 ? r : -r, 0);
+    const Eigen::Vector3d half =
+        side < 2 ? Eigen::Vector3d(0.005, r, h) : Eigen::Vector3d(r, 0.005, h);
+    bin.push_back(robot::Shape::Box(Eigen::Vector3d(fp.x(), fp.y(), table_top + h) + d, half));
+  }
+  const Cell c = LoadCell("scenarios/cooking-island.yaml", bin);
+  const auto q = [&](const char* name) {
+    return Planning(c.sc.robot, c.sc.stations[static_cast<size_t>(c.sc.FindStation(name))].q);
+  };
+  // Pick 1 cm above the table, retreat, place into the bin (the part's bottom inside it).
+  const Eigen::VectorXd after_pick = ExpectStationPlan(c, q("above_out"), "out_pick", 0.015);
+  ExpectStationPlan(c, after_pick, "out_place", 0.05);
+}
+
+TEST(NearScenario, BaxterTableBinsWithStraightApproach) {
+  const Cell c = LoadCell("scenarios/baxter-table.yaml");
+  const auto q = [&](const char* name) {
+    return Planning(c.sc.robot, c.sc.stations[static_cast<size_t>(c.sc.FindStation(name))].q);
+  };
+  const Eigen::VectorXd after = ExpectStationPlan(c, q("left_bin"), "right_bin", 10.0);
+  ExpectStationPlan(c, after, "left_bin", 10.0);
 }
 
 }  // namespace

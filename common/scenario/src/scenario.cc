@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <numbers>
 #include <set>
+#include <type_traits>
+#include <variant>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -507,6 +509,34 @@ sim::Scene Scenario::StaticScene() const {
   for (const Solid& s : background) scene.Add({s.shape, sim::Label::kBackground, s.colour, -1});
   for (const Solid& s : obstacles) scene.Add({s.shape, sim::Label::kObstacle, s.colour, -1});
   return scene;
+}
+
+std::vector<robot::Shape> Scenario::StaticShapes0() const {
+  const Eigen::Isometry3d X_0W = X_W0().inverse();
+  std::vector<robot::Shape> out;
+  auto add = [&](const sim::Shape& shape) {
+    std::visit(
+        [&](const auto& s) {
+          using T = std::decay_t<decltype(s)>;
+          if constexpr (std::is_same_v<T, sim::Box>) {
+            const Eigen::Isometry3d X = X_0W * s.X_WB;
+            out.push_back(robot::Shape::Box(X.translation(), s.half_extents_m, X.linear()));
+          } else if constexpr (std::is_same_v<T, sim::Cylinder>) {
+            const Eigen::Isometry3d X = X_0W * s.X_WB;
+            const Eigen::Vector3d h = X.linear().col(2) * s.half_height_m;
+            out.push_back(
+                robot::Shape::Cylinder(X.translation() - h, X.translation() + h, s.radius_m));
+          } else if constexpr (std::is_same_v<T, sim::Sphere>) {
+            out.push_back(robot::Shape::Sphere(X_0W * s.center_W, s.radius_m));
+          } else {
+            out.push_back(robot::Shape::Capsule(X_0W * s.a_W, X_0W * s.b_W, s.radius_m));
+          }
+        },
+        shape);
+  };
+  for (const Solid& s : background) add(s.shape);
+  for (const Solid& s : obstacles) add(s.shape);
+  return out;
 }
 
 std::vector<robot::Shape> Scenario::RobotShapesW(std::span<const double> q) const {

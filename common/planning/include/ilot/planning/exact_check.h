@@ -2,8 +2,9 @@
 // (issue 14): the C-space grid refuses configurations a few cm from a table because a C-cell is
 // judged at its centre against workspace cells inflated by their circumscribed radius, plus the
 // planner's delta margin. ExactChecker measures the real thing: the robot's real bodies
-// (RobotModel::WorldShapes: every non-envelope body, attached tools and grasped parts included;
-// the wrist joints that are not planned take the model's rest values) against
+// (every non-envelope body that moves, i.e. of frames >= 1, attached tools and grasped parts
+// included; the wrist joints that are not planned take the model's rest values or SetWrist's;
+// bodies of frame 0 are fixed to the base, nothing planning does changes their distances) against
 //   - the occupied and human cells of the current semantic grid, as boxes (runs of consecutive
 //     occupied cells along x are merged into one box: the union is exactly the cells), and
 //   - static scene geometry (shapes in the robot base frame 0),
@@ -72,10 +73,20 @@ class ExactChecker {
   ExactChecker& operator=(ExactChecker&&) noexcept;
 
   /// Replaces the semantic-grid obstacles: cells whose label is 1 (obstacle) or 2 (human) become
-  /// boxes. @returns InvalidArgument when labels.size() != grid.Cells().
-  absl::Status SetCells(const grid::WorkspaceGrid& grid, std::span<const uint8_t> labels);
+  /// boxes. With `skip_explained`, an obstacle cell whose centre is within half a cell diagonal
+  /// (sqrt(3)/2 cell_m) of a static shape (SetStatic, call it first) is left out: the static
+  /// geometry is known exactly there, and its cells stand up to a cell above a table top (a pick
+  /// 1 cm above it would always "collide" with them). Human cells are never left out.
+  /// @returns InvalidArgument when labels.size() != grid.Cells().
+  absl::Status SetCells(const grid::WorkspaceGrid& grid, std::span<const uint8_t> labels,
+                        bool skip_explained = false);
   /// Replaces the static scene geometry (shapes in the robot base frame 0).
   void SetStatic(std::vector<robot::Shape> shapes_0);
+  /// The values the non-planning (wrist) joints take in planning-joint configurations: those of
+  /// `full_q` (one value per joint; its planning joints are ignored). Default: the model's rest
+  /// values (RobotModel::FullConfig). @returns InvalidArgument on a wrong size or a non-finite
+  /// value.
+  absl::Status SetWrist(std::span<const double> full_q);
   /// Number of obstacle boxes / shapes currently checked against.
   [[nodiscard]] size_t obstacle_count() const;
 

@@ -177,6 +177,9 @@ struct Scenario {
 
   /// Background and static obstacles as a scene (label background / obstacle).
   sim::Scene StaticScene() const;
+  /// Background and static obstacles as robot::Shape in the robot base frame 0 (exact checks
+  /// of planning next to surfaces, planning::ExactChecker::SetStatic).
+  std::vector<robot::Shape> StaticShapes0() const;
   /// World-frame collision shapes of the robot at the full joint vector q.
   std::vector<robot::Shape> RobotShapesW(std::span<const double> q) const;
   /// The same shapes in the robot base frame 0.
