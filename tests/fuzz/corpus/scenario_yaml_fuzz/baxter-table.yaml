@@ -33,8 +33,11 @@ zones:
   - {name: table, kind: collaborative, polygon: [[0.45, -1.0], [1.5, -1.0], [1.5, 1.0], [0.45, 1.0]]}
   - {name: operator_side, kind: human_only, polygon: [[1.5, -1.5], [3.4, -1.5], [3.4, 1.5], [1.5, 1.5]]}
 stations:
-  - {name: left_bin, joints: {S0: 45, S1: 10, E0: 0, E1: 70, W1: 40}}
-  - {name: right_bin, joints: {S0: -20, S1: 10, E0: 0, E1: 70, W1: 40}}
+  # The cycle's bins above the table (issue 14): reached along a straight 10 cm line down.
+  - {name: left_bin, kind: place, joints: {S0: 45, S1: 10, E0: 0, E1: 70, W1: 40},
+     approach: {direction: [0, 0, -1], distance_m: 0.10}}
+  - {name: right_bin, kind: pick, joints: {S0: -20, S1: 10, E0: 0, E1: 70, W1: 40},
+     approach: {direction: [0, 0, -1], distance_m: 0.10}}
 sensors:
   - {name: lidar, type: lidar, xy: [0.3, 0.0], height: 0.20, yaw_deg: 0, angle_min_deg: -135,
      angle_max_deg: 135, increment_deg: 0.25, max_range_m: 8, rate_hz: 15, noise_m: 0.01}

@@ -63,6 +63,13 @@ stations:
   - {name: above_press, joints: {base: 180, shoulder: -60, elbow: -30, wrist1: -90, wrist2: 90}}
   - {name: former_out, joints: {base: 0, shoulder: -20, elbow: -60, wrist1: -10, wrist2: 90}}
   - {name: above_out, joints: {base: 0, shoulder: -60, elbow: -30, wrist1: -90, wrist2: 90}}
+  # Picks and places next to the former output table (issue 14): the tool point 1 cm above the
+  # table top at the station, reached along a straight 10 cm line down (the pre-grasp is 10 cm
+  # above), exact-checked at collaborative speed, and the same line back up for the retreat.
+  - {name: out_pick, kind: pick, joints: {base: 347.16, shoulder: 23.27, elbow: -83.53, wrist1: -10, wrist2: 90},
+     approach: {direction: [0, 0, -1], distance_m: 0.10}}
+  - {name: out_place, kind: place, joints: {base: 329.17, shoulder: 23.15, elbow: -46.75, wrist1: -10, wrist2: 90},
+     approach: {direction: [0, 0, -1], distance_m: 0.10}}
 sensors:
   - {name: tof_east, type: tof, width: 320, height: 240, fx: 260, fy: 260, xyz: [2.3, -2.3, 2.6],
      look_at: [0, 0, 0.6], rate_hz: 30, noise_m: 0.008, dropout: 0.01, max_range_m: 7}
