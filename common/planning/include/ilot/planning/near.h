@@ -22,6 +22,8 @@
 // "Free" C-cell: occupancy 0 and D > 0 (what every ilot planner accepts as a start or goal).
 // Candidates are the free cells within a growing Chebyshev radius (max_radius_cells), tried
 // nearest first (joint-space distance to the exact configuration), at most max_candidates.
+// Configurations are planning joints (the grid's axes); the other (wrist) joints take the
+// ExactChecker's wrist values (ExactChecker::SetWrist: a station's own) all along the plan.
 // Units: joints rad (m), clearances m (exact) or C-cells (grid D).
 #pragma once
 #include <optional>
