@@ -15,6 +15,18 @@ bool FreeCell(const CSpaceGrid& grid, int64_t cell) {
          grid.distance[static_cast<size_t>(cell)] > 0.0F;
 }
 
+/// b moved by whole periods on the grid's periodic axes to be nearest a (the short way round, as
+/// the path is driven).
+Eigen::VectorXd Unwrapped(const CSpaceGrid& grid, const Eigen::VectorXd& a, Eigen::VectorXd b) {
+  for (int k = 0; k < grid.topology.Rank() && k < b.size(); ++k) {
+    if (!grid.topology.Periodic(k)) continue;
+    const double period =
+        grid.topology.Dim(k) * (grid.resolution.empty() ? 1.0 : grid.resolution[k]);
+    b[k] -= period * std::round((b[k] - a[k]) / period);
+  }
+  return b;
+}
+
 struct Connection {
   bool ok = false;
   int64_t cell = -1;
@@ -196,7 +208,8 @@ NearPlan PlanNear(Planner& planner, const CSpaceGrid& grid, const ExactChecker& 
         if (grid.DistanceAt(grid.CoordsOf(j[i])) >= options.grid_check_below_cells &&
             grid.DistanceAt(grid.CoordsOf(j[i + 1])) >= options.grid_check_below_cells)
           continue;
-        const SegmentCheck e = exact.CheckJointSegment(j[i], j[i + 1], options.connect_margin_m);
+        const SegmentCheck e = exact.CheckJointSegment(j[i], Unwrapped(grid, j[i], j[i + 1]),
+                                                       options.connect_margin_m);
         grid_checked_m = std::min(grid_checked_m, e.min_clearance_m);
         if (!e.ok) {
           out.status = PlanStatus::kGoalUnreachable;
