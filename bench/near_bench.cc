@@ -4,7 +4,8 @@
 // sampled with an exact clearance of 1-5 cm (robot's real bodies vs the scene's shapes and its
 // occupied cells as boxes). Each pair is planned by the plain skeleton planner (the baseline: it
 // refuses C-obstacle cells) and by planning::PlanNear (connections checked exactly). Every found
-// path is densified (<= 0.25 deg per joint step) and checked again, independently, with
+// path is densified (<= 0.25 deg per joint step, the short way round on periodic axes) and
+// checked again, independently, with
 // scene::WorkspaceClearance against the same geometry.
 // One JSON line per pair, one summary line per robot:
 //   refused_clear_share   pairs refused with START/GOAL_IN_COLLISION although the refused end is
@@ -166,7 +167,13 @@ int RunRobot(const RobotCase& rc, const std::string& lut, int scenes, int pairs,
         const auto joints = r.Joints();
         path_min = std::numeric_limits<double>::infinity();
         for (size_t i = 0; i + 1 < joints.size(); ++i) {
-          const Eigen::VectorXd d = joints[i + 1] - joints[i];
+          // The short way round on periodic axes, as the path is driven.
+          Eigen::VectorXd d = joints[i + 1] - joints[i];
+          for (int a = 0; a < d.size(); ++a) {
+            if (!g.topology.Periodic(a)) continue;
+            const double period = g.topology.Dim(a) * g.resolution[static_cast<size_t>(a)];
+            d[a] -= period * std::round(d[a] / period);
+          }
           const int n =
               std::max(1, static_cast<int>(std::ceil(d.cwiseAbs().maxCoeff() / (0.25 * kDeg))));
           for (int t = (i == 0 ? 0 : 1); t <= n; ++t)
