@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <numbers>
 #include <set>
+#include <type_traits>
+#include <variant>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -509,6 +511,34 @@ sim::Scene Scenario::StaticScene() const {
   return scene;
 }
 
+std::vector<robot::Shape> Scenario::StaticShapes0() const {
+  const Eigen::Isometry3d X_0W = X_W0().inverse();
+  std::vector<robot::Shape> out;
+  auto add = [&](const sim::Shape& shape) {
+    std::visit(
+        [&](const auto& s) {
+          using T = std::decay_t<decltype(s)>;
+          if constexpr (std::is_same_v<T, sim::Box>) {
+            const Eigen::Isometry3d X = X_0W * s.X_WB;
+            out.push_back(robot::Shape::Box(X.translation(), s.half_extents_m, X.linear()));
+          } else if constexpr (std::is_same_v<T, sim::Cylinder>) {
+            const Eigen::Isometry3d X = X_0W * s.X_WB;
+            const Eigen::Vector3d h = X.linear().col(2) * s.half_height_m;
+            out.push_back(
+                robot::Shape::Cylinder(X.translation() - h, X.translation() + h, s.radius_m));
+          } else if constexpr (std::is_same_v<T, sim::Sphere>) {
+            out.push_back(robot::Shape::Sphere(X_0W * s.center_W, s.radius_m));
+          } else {
+            out.push_back(robot::Shape::Capsule(X_0W * s.a_W, X_0W * s.b_W, s.radius_m));
+          }
+        },
+        shape);
+  };
+  for (const Solid& s : background) add(s.shape);
+  for (const Solid& s : obstacles) add(s.shape);
+  return out;
+}
+
 std::vector<robot::Shape> Scenario::RobotShapesW(std::span<const double> q) const {
   std::vector<robot::Shape> out = robot.WorldShapes(q);
   for (auto& s : out) s = s.Transformed(X_W_R);
@@ -520,6 +550,25 @@ std::vector<robot::Shape> Scenario::RobotShapes0(std::span<const double> q) cons
   const Eigen::Isometry3d X_0R = robot.X_W0().inverse();
   for (auto& s : out) s = s.Transformed(X_0R);
   return out;
+}
+
+const char* ToString(StationKind kind) {
+  switch (kind) {
+    case StationKind::kVia:
+      return "via";
+    case StationKind::kPick:
+      return "pick";
+    case StationKind::kPlace:
+      return "place";
+  }
+  return "via";
+}
+
+std::optional<Eigen::Vector3d> Station::ApproachDirection0(const robot::RobotModel& robot) const {
+  if (!approach) return std::nullopt;
+  if (approach->frame == StationApproach::Frame::kBase) return approach->direction;
+  const Eigen::Matrix3d R_0F = robot.X_W0().linear().transpose() * robot.Flange(q).linear();
+  return (R_0F * approach->direction).normalized();
 }
 
 int Scenario::FindStation(const std::string& station) const {
@@ -668,13 +717,51 @@ absl::StatusOr<Zone> ReadZone(const Reader& rd, const YAML::Node& n, const std::
 
 absl::StatusOr<Station> ReadStation(const Reader& rd, const YAML::Node& n, const std::string& f,
                                     const Scenario& sc) {
-  ILOT_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "joints"}));
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, f, {"name", "joints", "kind", "approach"}));
   Station s;
   ILOT_ASSIGN_OR_RETURN(s.name, rd.String(n, "name", f, std::nullopt));
   if (sc.FindStation(s.name) >= 0)
     return rd.Error(n["name"], f + ".name", "duplicate station name");
   if (!n["joints"].IsDefined()) return rd.Error(n, f + ".joints", "required field is missing");
   ILOT_ASSIGN_OR_RETURN(s.q, ReadJointMap(rd, n["joints"], f + ".joints", sc.robot, sc.q_initial));
+  std::string kind;
+  ILOT_ASSIGN_OR_RETURN(kind, rd.String(n, "kind", f, "via"));
+  if (kind == "via") {
+    s.kind = StationKind::kVia;
+  } else if (kind == "pick") {
+    s.kind = StationKind::kPick;
+  } else if (kind == "place") {
+    s.kind = StationKind::kPlace;
+  } else {
+    return rd.Error(n["kind"], f + ".kind", "expected pick, place or via");
+  }
+  const YAML::Node ap = Reader::Child(n, "approach");
+  if (ap.IsDefined()) {
+    const std::string fa = f + ".approach";
+    if (!ap.IsMap()) return rd.Error(ap, fa, "expected {direction: [x, y, z], distance_m: d}");
+    ILOT_RETURN_IF_ERROR(rd.Keys(ap, fa, {"direction", "distance_m", "frame"}));
+    StationApproach a;
+    ILOT_ASSIGN_OR_RETURN(a.direction,
+                          rd.Vec3InRange(ap, "direction", fa, std::nullopt, -1e3, 1e3, ""));
+    const double norm = a.direction.norm();
+    if (!(norm > 1e-6)) return rd.Error(ap["direction"], fa + ".direction", "must not be zero");
+    a.direction /= norm;
+    ILOT_ASSIGN_OR_RETURN(a.distance_m, rd.Positive(ap, "distance_m", fa, std::nullopt));
+    if (a.distance_m > kMaxApproachM) {
+      return rd.Error(ap["distance_m"], fa + ".distance_m",
+                      absl::StrFormat("%g m is more than %g m", a.distance_m, kMaxApproachM));
+    }
+    std::string frame;
+    ILOT_ASSIGN_OR_RETURN(frame, rd.String(ap, "frame", fa, "base"));
+    if (frame == "base") {
+      a.frame = StationApproach::Frame::kBase;
+    } else if (frame == "tool") {
+      a.frame = StationApproach::Frame::kTool;
+    } else {
+      return rd.Error(ap["frame"], fa + ".frame", "expected base or tool");
+    }
+    s.approach = a;
+  }
   return s;
 }
 
