@@ -392,9 +392,31 @@ void SemanticGrid::FuseLidar(const PlanarLidar& lidar, std::span<const float> ra
   }
 }
 
+absl::Status SemanticGrid::SetFixedRobot(const std::vector<std::uint32_t>& cells) {
+  if (updated_)
+    return absl::FailedPreconditionError("the fixed robot is set before the first update");
+  for (std::uint32_t c : cells) {
+    if (c >= spec_.Cells()) {
+      return absl::InvalidArgumentError(absl::StrCat("fixed robot cell ", c, " out of range"));
+    }
+    if (flags_[c] & kBackgroundFlag) {
+      return absl::InvalidArgumentError(absl::StrCat("fixed robot cell ", c, " is background"));
+    }
+  }
+  fixed_robot_.assign(spec_.Cells(), 0);
+  for (std::uint32_t c : cells) {
+    fixed_robot_[c] = 1;
+    flags_[c] |= kRobotFlag;
+  }
+  return absl::OkStatus();
+}
+
 void SemanticGrid::MarkRobot(const std::vector<Capsule>& robot_W) {
-  for (std::uint32_t c : robot_cells_)
-    flags_[c] &= static_cast<std::uint8_t>(~(kRobotFlag | kClaimableFlag));
+  for (std::uint32_t c : robot_cells_) {
+    const bool fixed = !fixed_robot_.empty() && fixed_robot_[c] != 0;
+    flags_[c] &=
+        static_cast<std::uint8_t>(~(fixed ? kClaimableFlag : (kRobotFlag | kClaimableFlag)));
+  }
   robot_cells_.clear();
   const double a = spec_.cell_m;
   for (const Capsule& cap : robot_W) {

@@ -48,14 +48,32 @@ std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& 
 }
 
 std::vector<std::uint32_t> BackgroundCells(const Scenario& sc, const grid::WorkspaceGrid& spec,
-                                           double inflate_cells) {
+                                           double inflate_cells, bool robot_body) {
   sim::Scene bg;
-  for (const Solid& s : sc.background) bg.Add({s.shape, sim::Label::kBackground, s.colour, -1});
+  for (const Solid& s : sc.background) {
+    if (s.robot_body == robot_body) bg.Add({s.shape, sim::Label::kBackground, s.colour, -1});
+  }
+  if (bg.size() == 0) return {};
   std::vector<std::uint32_t> cells;
   const double inflate = inflate_cells * spec.cell_m;
   const Eigen::Isometry3d X_W0 = sc.X_W0();
   for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
     if (bg.FindContaining(X_W0 * spec.Center(c), sim::Label::kBackground, inflate) >= 0) {
+      cells.push_back(c);
+    }
+  }
+  return cells;
+}
+
+std::vector<std::uint32_t> RobotFixedCells(const Scenario& sc, const grid::WorkspaceGrid& spec) {
+  const std::vector<robot::Shape> fixed = sc.robot.PlanningShapes(true, true)[0];
+  const double radius = 0.5 * std::sqrt(3.0) * spec.cell_m;  // as lut::CellProjector tests a cell
+  std::vector<std::uint32_t> cells;
+  for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
+    const Eigen::Vector3d p = spec.Center(c);
+    if (std::any_of(fixed.begin(), fixed.end(), [&](const robot::Shape& f) {
+          return robot::DistanceToPoint(f, p) <= radius;
+        })) {
       cells.push_back(c);
     }
   }
@@ -114,11 +132,31 @@ absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
   }
   // The cells touching a solid (centre within half a cell diagonal) are background proper; the
   // rest of the inflation is margin, which a person's cells may take.
-  const std::vector<std::uint32_t> bg = BackgroundCells(scenario, rig->grid_->spec());
-  const std::vector<std::uint32_t> core = BackgroundCells(scenario, rig->grid_->spec(), 0.87);
+  // The robot's own fixed volume (its bodies on frame 0, which no joint moves) is never
+  // background: a solid drawn into it (Baxter's torso beside the shoulder column) would touch every
+  // configuration (a LUT maps a cell touching a fixed body to the whole C-space) and refuse every
+  // plan. MarkRobot labels those cells robot at every update instead.
+  std::vector<std::uint32_t> fixed = RobotFixedCells(scenario, rig->grid_->spec());
+  {
+    const std::vector<std::uint32_t> body =
+        BackgroundCells(scenario, rig->grid_->spec(), 0.87, /*robot_body=*/true);
+    std::vector<std::uint32_t> both;
+    std::set_union(fixed.begin(), fixed.end(), body.begin(), body.end(), std::back_inserter(both));
+    fixed = std::move(both);
+  }
+  auto minus_fixed = [&](std::vector<std::uint32_t> cells) {
+    std::vector<std::uint32_t> out;
+    std::set_difference(cells.begin(), cells.end(), fixed.begin(), fixed.end(),
+                        std::back_inserter(out));
+    return out;
+  };
+  const std::vector<std::uint32_t> bg = minus_fixed(BackgroundCells(scenario, rig->grid_->spec()));
+  const std::vector<std::uint32_t> core =
+      minus_fixed(BackgroundCells(scenario, rig->grid_->spec(), 0.87));
   std::vector<std::uint32_t> margin;
   std::set_difference(bg.begin(), bg.end(), core.begin(), core.end(), std::back_inserter(margin));
   if (absl::Status st = rig->grid_->SetBackground(bg, margin); !st.ok()) return st;
+  if (absl::Status st = rig->grid_->SetFixedRobot(fixed); !st.ok()) return st;
   return rig;
 }
 

@@ -93,12 +93,16 @@ absl::StatusOr<Eigen::Isometry3d> ReadCameraPose(const Reader& rd, const YAML::N
 }
 
 absl::StatusOr<Solid> ReadSolid(const Reader& rd, const YAML::Node& n, const std::string& field,
-                                sim::Rgb default_colour) {
+                                sim::Rgb default_colour, bool background = false) {
   if (!n.IsMap()) return rd.Error(n, field, "expected a map with a 'type'");
-  ILOT_RETURN_IF_ERROR(rd.Keys(
-      n, field,
-      {"name", "type", "center", "size", "rpy_deg", "radius", "height", "a", "b", "colour"}));
+  std::set<std::string> keys = {"name",   "type",   "center", "size", "rpy_deg",
+                                "radius", "height", "a",      "b",    "colour"};
+  if (background) keys.insert("robot_body");
+  ILOT_RETURN_IF_ERROR(rd.Keys(n, field, keys));
   Solid s;
+  if (background) {
+    ILOT_ASSIGN_OR_RETURN(s.robot_body, rd.Bool(n, "robot_body", field, false));
+  }
   std::string type;
   ILOT_ASSIGN_OR_RETURN(s.name, rd.String(n, "name", field, ""));
   ILOT_ASSIGN_OR_RETURN(type, rd.String(n, "type", field, std::nullopt));
@@ -160,8 +164,8 @@ absl::StatusOr<std::vector<Solid>> ReadSolids(const Reader& rd, const YAML::Node
   for (std::size_t i = 0; i < n.size(); ++i) {
     Solid s;
     ILOT_ASSIGN_OR_RETURN(
-        s,
-        ReadSolid(rd, n[i], absl::StrCat(field, key.empty() ? "" : ".", key, "[", i, "]"), colour));
+        s, ReadSolid(rd, n[i], absl::StrCat(field, key.empty() ? "" : ".", key, "[", i, "]"),
+                     colour, key == "background"));
     out.push_back(std::move(s));
   }
   return out;

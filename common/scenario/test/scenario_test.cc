@@ -359,6 +359,8 @@ TEST(Scenario, ErrorsNameFileLineAndField) {
        "robot.model: cannot open"},
       {"rate_Hz: 15, noise_m: 0.005", "rate_hz: 15, noise_m: 0.005",
        "sensors[0].rate_hz: required field is missing"},
+      {"type: box, robot_body: 3, center: [0, 0, 0.73]", "type: box, center: [0, 0, 0.73]",
+       "background[1].robot_body"},
   };
   for (const BadCase& c : cases) {
     std::string text = SmallYaml();
@@ -852,6 +854,51 @@ TEST(PerceptionRig, RejectsUnknownSensorsAndKindMismatch) {
   ASSERT_TRUE(ok.ok());
   EXPECT_FALSE(ok->has_value());  // joint state only: nothing to fuse
   EXPECT_GT(BackgroundCells(sc, rig->grid().spec()).size(), 100u);
+}
+
+// The robot's own structure is no obstacle: the cells touching its fixed bodies (frame 0, as the
+// LUT tests a cell: centre within the circumscribed radius) and those of `robot_body` solids
+// (Baxter's torso, pedestal, head and parked arm) are labelled robot, never background. Drawn as
+// background they touched every configuration and refused every plan.
+TEST(PerceptionRig, TheRobotsOwnBodyIsRobotNotBackground) {
+  absl::StatusOr<Scenario> sc = Scenario::Load("scenarios/baxter-table.yaml");
+  ASSERT_TRUE(sc.ok()) << sc.status();
+  int bodies = 0;
+  for (const Solid& s : sc->background) bodies += s.robot_body;
+  EXPECT_EQ(bodies, 4);  // pedestal, torso, head, parked left arm
+  auto rig = PerceptionRig::Create(*sc);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  auto sim = CellSimulator::Create(*sc);
+  ASSERT_TRUE(sim.ok());
+  bool fused = false;
+  for (int k = 0; k < 10; ++k) {
+    for (const sensors::SensorBundle& b : (*sim)->Step(1.0 / 15)) {
+      auto up = (*rig)->Feed(b);
+      ASSERT_TRUE(up.ok()) << up.status();
+      fused = fused || up->has_value();
+    }
+  }
+  ASSERT_TRUE(fused);
+  const grid::WorkspaceGrid& spec = (*rig)->grid().spec();
+  const std::vector<robot::Shape> fixed = sc->robot.PlanningShapes(true, true)[0];
+  ASSERT_FALSE(fixed.empty());
+  const double radius = 0.5 * std::sqrt(3.0) * spec.cell_m;
+  int touching = 0;
+  for (std::uint32_t c = 0; c < spec.Cells(); ++c) {
+    for (const robot::Shape& f : fixed) {
+      if (robot::DistanceToPoint(f, spec.Center(c)) > radius) continue;
+      ++touching;
+      EXPECT_EQ((*rig)->grid().label(c), perception::CellLabel::kRobot) << "cell " << c;
+      break;
+    }
+  }
+  EXPECT_GT(touching, 10);
+  int torso = 0;
+  for (std::uint32_t c : BackgroundCells(*sc, spec, 0.87, /*robot_body=*/true)) {
+    ++torso;
+    EXPECT_EQ((*rig)->grid().label(c), perception::CellLabel::kRobot) << "cell " << c;
+  }
+  EXPECT_GT(torso, 100);
 }
 
 }  // namespace

@@ -16,10 +16,10 @@ robot:
 background:
   - {name: floor, type: box, center: [1.0, 0, -0.05], size: [8, 8, 0.1], colour: [110, 110, 110]}
   - {name: wall, type: box, center: [3.6, 0, 1.2], size: [0.2, 8, 2.4], colour: [190, 190, 170]}
-  - {name: pedestal, type: cylinder, center: [0.0, 0, 0.4], radius: 0.2, height: 0.8, colour: [60, 60, 60]}
-  - {name: torso, type: box, center: [-0.05, 0, 1.1], size: [0.3, 0.35, 0.6], colour: [200, 30, 30]}
-  - {name: head, type: sphere, center: [0.0, 0, 1.55], radius: 0.12, colour: [40, 40, 40]}
-  - {name: left_arm_parked, type: capsule, a: [0.06, 0.26, 0.93], b: [0.2, 0.35, 0.55], radius: 0.07, colour: [200, 30, 30]}
+  - {name: pedestal, type: cylinder, center: [0.0, 0, 0.4], radius: 0.2, height: 0.8, colour: [60, 60, 60], robot_body: true}
+  - {name: torso, type: box, center: [-0.05, 0, 1.1], size: [0.3, 0.35, 0.6], colour: [200, 30, 30], robot_body: true}
+  - {name: head, type: sphere, center: [0.0, 0, 1.55], radius: 0.12, colour: [40, 40, 40], robot_body: true}
+  - {name: left_arm_parked, type: capsule, a: [0.06, 0.26, 0.93], b: [0.2, 0.35, 0.55], radius: 0.07, colour: [200, 30, 30], robot_body: true}
   - {name: table_top, type: box, center: [1.0, 0, 0.73], size: [0.6, 1.0, 0.04], colour: [150, 100, 60]}
   - {name: table_leg_1, type: cylinder, center: [0.73, -0.47, 0.355], radius: 0.025, height: 0.71, colour: [90, 90, 90]}
   - {name: table_leg_2, type: cylinder, center: [0.73, 0.47, 0.355], radius: 0.025, height: 0.71, colour: [90, 90, 90]}

@@ -115,6 +115,11 @@ class SemanticGrid {
   /// where a ray ends there (a hand on a table is human, not background).
   absl::Status SetBackground(const std::vector<std::uint32_t>& cells,
                              const std::vector<std::uint32_t>& margin = {});
+  /// Once, before the first update: cells of the robot's own fixed body (its base column, the
+  /// torso or pedestal it is mounted on), labelled robot at every update like the volumes of
+  /// FrameInput::robot_W. @returns InvalidArgument for a cell out of range or one that is
+  /// background, FailedPrecondition after the first update.
+  absl::Status SetFixedRobot(const std::vector<std::uint32_t>& cells);
 
   /// Fuses one set of frames. Returns InvalidArgument (grid untouched) for an unknown
   /// sensor id, a camera given twice, a wrong image/scan size, non-finite robot volumes, or a
@@ -187,6 +192,7 @@ class SemanticGrid {
   std::vector<Rgb8> colour_;
   std::vector<std::uint8_t> reach_col_;  // per (i, j) column: within a person's reach
   std::vector<std::uint32_t> robot_cells_;
+  std::vector<std::uint8_t> fixed_robot_;  ///< 1: SetFixedRobot's cells (empty: none)
   std::vector<std::uint32_t> background_margin_;
   std::vector<std::uint32_t> visit_stamp_;
   std::uint32_t stamp_counter_ = 0;

@@ -40,10 +40,11 @@ std::vector<perception::Capsule> HumanCapsules0(const Scenario& scenario, const 
 
 /// Background cells: centres (frame 0, tested against the W-frame solids) within `inflate_cells`
 /// cells of a background solid (default 2.6: surfaces seen at grazing angles thicken by about two
-/// cells, see semantic_grid.h).
+/// cells, see semantic_grid.h). `robot_body`: of the solids marked robot_body instead (the
+/// robot's own fixed structure, labelled robot).
 std::vector<std::uint32_t> BackgroundCells(const Scenario& scenario,
                                            const grid::WorkspaceGrid& spec,
-                                           double inflate_cells = 2.6);
+                                           double inflate_cells = 2.6, bool robot_body = false);
 
 class PerceptionRig {
  public:

@@ -31,6 +31,11 @@ struct Solid {
   std::string name;
   sim::Shape shape;
   sim::Rgb colour;
+  /// Background only (`robot_body: true`): part of the robot's own fixed body (Baxter's torso, a
+  /// pedestal the arm is bolted to). Perception labels its cells robot, not background: the
+  /// robot's own structure is no C-space obstacle (self-collision is the controller's job,
+  /// THESIS-DIGEST.md §2), else its inflated cells would touch every configuration.
+  bool robot_body = false;
 };
 
 /// Pose of a movable object at a schedule time. The object is present from this key until the
