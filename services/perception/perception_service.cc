@@ -211,9 +211,10 @@ void PerceptionServiceImpl::Flush(v1::IngestSummary* summary) {
 }
 
 void PerceptionServiceImpl::Publish(const perception::GridUpdate& up) {
-  // The update's delta first, then its people: a people update says the grid is current to its
-  // source time (the safety monitor's grid watchdog in a still cell).
-  if (!up.changes.empty()) {
+  // The update's delta first, then its people. A delta goes out for every fused instant, empty
+  // when no cell changed: it says the grid is current to its source time, so cspace publishes
+  // an update for it too and the safety monitor's C-space input stays fresh in a still cell.
+  {
     auto d = std::make_shared<v1::GridDelta>();
     d->mutable_header()->set_sequence(++seq_);
     d->mutable_header()->set_source_time_unix_ns(up.stamp_ns);

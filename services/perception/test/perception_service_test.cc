@@ -189,5 +189,29 @@ TEST_F(PerceptionIngest, AnInstantIsFusedWhenItsLastFrameArrives) {
   }
 }
 
+// A still cell changes no cell, yet every fused instant sends a delta (empty then): it says the
+// grid is current to its source time, so cspace projects and publishes it and the safety
+// monitor's C-space input stays fresh (it went stale and stopped a still robot).
+TEST_F(PerceptionIngest, EveryFusedInstantSendsADeltaEvenWithoutChanges) {
+  grpc::ClientContext grid_ctx;
+  grid_ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  auto grid = stub_->GridUpdates(&grid_ctx, v1::SubscribeRequest());
+  v1::GridDelta snapshot;
+  ASSERT_TRUE(grid->Read(&snapshot));
+  ASSERT_TRUE(snapshot.snapshot());
+  const v1::IngestSummary s = Ingest({Tof(kUnix0 + 1 * kMs), Tof(kUnix0 + 2 * kMs)});
+  EXPECT_EQ(s.grid_updates(), 2u);
+  std::vector<int64_t> sources;
+  v1::GridDelta d;
+  while (sources.size() < 2 && grid->Read(&d)) {
+    if (!d.snapshot()) sources.push_back(d.header().source_time_unix_ns());
+  }
+  EXPECT_EQ(sources, (std::vector<int64_t>{kUnix0 + 1 * kMs, kUnix0 + 2 * kMs}));
+  EXPECT_EQ(d.cells_size(), 0);  // the second frame, the same as the first: nothing changed
+  grid_ctx.TryCancel();
+  while (grid->Read(&d)) {
+  }
+}
+
 }  // namespace
 }  // namespace ilot::perceptionsvc
