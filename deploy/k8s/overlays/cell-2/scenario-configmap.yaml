@@ -24,10 +24,10 @@ data:
     background:
       - {name: floor, type: box, center: [1.0, 0, -0.05], size: [8, 8, 0.1], colour: [110, 110, 110]}
       - {name: wall, type: box, center: [3.6, 0, 1.2], size: [0.2, 8, 2.4], colour: [190, 190, 170]}
-      - {name: pedestal, type: cylinder, center: [0.0, 0, 0.4], radius: 0.2, height: 0.8, colour: [60, 60, 60]}
-      - {name: torso, type: box, center: [-0.05, 0, 1.1], size: [0.3, 0.35, 0.6], colour: [200, 30, 30]}
-      - {name: head, type: sphere, center: [0.0, 0, 1.55], radius: 0.12, colour: [40, 40, 40]}
-      - {name: left_arm_parked, type: capsule, a: [0.06, 0.26, 0.93], b: [0.2, 0.35, 0.55], radius: 0.07, colour: [200, 30, 30]}
+      - {name: pedestal, type: cylinder, center: [0.0, 0, 0.4], radius: 0.2, height: 0.8, colour: [60, 60, 60], robot_body: true}
+      - {name: torso, type: box, center: [-0.05, 0, 1.1], size: [0.3, 0.35, 0.6], colour: [200, 30, 30], robot_body: true}
+      - {name: head, type: sphere, center: [0.0, 0, 1.55], radius: 0.12, colour: [40, 40, 40], robot_body: true}
+      - {name: left_arm_parked, type: capsule, a: [0.06, 0.26, 0.93], b: [0.2, 0.35, 0.55], radius: 0.07, colour: [200, 30, 30], robot_body: true}
       - {name: table_top, type: box, center: [1.0, 0, 0.73], size: [0.6, 1.0, 0.04], colour: [150, 100, 60]}
       - {name: table_leg_1, type: cylinder, center: [0.73, -0.47, 0.355], radius: 0.025, height: 0.71, colour: [90, 90, 90]}
       - {name: table_leg_2, type: cylinder, center: [0.73, 0.47, 0.355], radius: 0.025, height: 0.71, colour: [90, 90, 90]}
@@ -41,8 +41,11 @@ data:
       - {name: table, kind: collaborative, polygon: [[0.45, -1.0], [1.5, -1.0], [1.5, 1.0], [0.45, 1.0]]}
       - {name: operator_side, kind: human_only, polygon: [[1.5, -1.5], [3.4, -1.5], [3.4, 1.5], [1.5, 1.5]]}
     stations:
-      - {name: left_bin, joints: {S0: 45, S1: 10, E0: 0, E1: 70, W1: 40}}
-      - {name: right_bin, joints: {S0: -20, S1: 10, E0: 0, E1: 70, W1: 40}}
+      # The cycle's bins above the table (issue 14): reached along a straight 10 cm line down.
+      - {name: left_bin, kind: place, joints: {S0: 45, S1: 10, E0: 0, E1: 70, W1: 40},
+         approach: {direction: [0, 0, -1], distance_m: 0.10}}
+      - {name: right_bin, kind: pick, joints: {S0: -20, S1: 10, E0: 0, E1: 70, W1: 40},
+         approach: {direction: [0, 0, -1], distance_m: 0.10}}
     sensors:
       - {name: lidar, type: lidar, xy: [0.3, 0.0], height: 0.20, yaw_deg: 0, angle_min_deg: -135,
          angle_max_deg: 135, increment_deg: 0.25, max_range_m: 8, rate_hz: 15, noise_m: 0.01}
