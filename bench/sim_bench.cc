@@ -14,12 +14,14 @@
 
 #include "ilot/scenario/cell_simulator.h"
 #include "ilot/util/cli.h"
+#include "ilot/util/large_buffers.h"
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
 int RunSimBench(const ilot::cli::Args& args) {
+  ilot::util::KeepLargeBuffers();  // as ilot-sim runs it
   const bool quick = ilot::cli::HasFlag(args, "--quick");
   const double sim_s = quick ? 1.0 : 4.0, dt = 1.0 / 30.0;
   const std::optional<std::string> only = ilot::cli::Flag(args, "--scenario");

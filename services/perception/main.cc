@@ -16,9 +16,11 @@
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
 #include "ilot/scenario/perception_rig.h"
+#include "ilot/util/large_buffers.h"
 #include "perception_service.h"
 
 int main(int argc, char** argv) {
+  ilot::util::KeepLargeBuffers();  // megabyte frames at sensor rate: no page faults per frame
   ilot::rpc::BlockTerminationSignals();
   const ilot::cli::Args args(argv + 1, argv + argc);
   const auto path = ilot::cli::Flag(args, "--scenario");

@@ -12,11 +12,13 @@
 #include <optional>
 
 #include "ilot/rpc/server.h"
+#include "ilot/util/large_buffers.h"
 #include "ilot/util/text_file.h"
 #include "ilot/util/yaml_reader.h"
 #include "sim_service.h"
 
 int main(int argc, char** argv) {
+  ilot::util::KeepLargeBuffers();  // megabyte frames at sensor rate: no page faults per frame
   ilot::rpc::BlockTerminationSignals();
   const ilot::cli::Args args(argv + 1, argv + argc);
   const auto path = ilot::cli::Flag(args, "--scenario");
