@@ -59,25 +59,13 @@ struct Files {
 Files MakeFiles() {
   Files f;
   f.dir = testing::FreshTempDir("fault_itest");
-  auto text = util::ReadTextFile("scenarios/scara-table.yaml");
-  EXPECT_TRUE(text.ok()) << text.status();
-  std::string s = *text;
-  const std::string robot = "../robots/";
-  s.replace(s.find(robot), robot.size(), std::filesystem::absolute("robots").string() + "/");
-  const std::string safety = s.substr(s.find("\nsafety:") + 1);
-  s = s.substr(0, s.find("people:"));
-  // The LiDAR of safety_itest: people are tracked, moving obstacles not taken for people.
-  s += "  - {name: lidar, type: lidar, xy: [-0.45, 0.75], height: 0.20, yaw_deg: 0,\n"
-       "     angle_min_deg: -90, angle_max_deg: 90, increment_deg: 0.5, max_range_m: 6,\n"
-       "     rate_hz: 15, noise_m: 0.01}\n";
-  s += safety;
-  s +=
+  const std::string s = testing::ScaraTableWithLidar(
       "people:\n"
       "  - name: operator\n"
       "    colour: [60, 90, 200]\n"
       "    script:\n"
       "      - {type: reach, position: [1.6, 1.4], heading_deg: -90, period_s: 3.0, reach_s: 0.1,\n"
-      "         reach_max: 0.2}\n";
+      "         reach_max: 0.2}\n");
   f.scenario = f.dir + "/cell.yaml";
   std::ofstream(f.scenario) << s;
   return f;

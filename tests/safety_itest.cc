@@ -21,7 +21,6 @@
 #include "ilot/lut/lut_file.h"
 #include "ilot/robot/robot_model.h"
 #include "ilot/rpc/client.h"
-#include "ilot/util/text_file.h"
 #include "ilot/v1/controller.grpc.pb.h"
 #include "ilot/v1/safety.grpc.pb.h"
 #include "ilot/v1/sim.grpc.pb.h"
@@ -44,20 +43,7 @@ struct Cell {
 Cell MakeCell() {
   Cell c;
   c.dir = testing::FreshTempDir("safety_itest");
-  auto text = util::ReadTextFile("scenarios/scara-table.yaml");
-  EXPECT_TRUE(text.ok()) << text.status();
-  std::string s = *text;
-  const std::string robot = "../robots/";
-  s.replace(s.find(robot), robot.size(), std::filesystem::absolute("robots").string() + "/");
-  const std::string safety = s.substr(s.find("\nsafety:") + 1);
-  s = s.substr(0, s.find("people:"));
-  // A leg-height LiDAR along the aisle: people are tracked (and moving obstacles are not taken
-  // for people, as they are with the camera alone).
-  s += "  - {name: lidar, type: lidar, xy: [-0.45, 0.75], height: 0.20, yaw_deg: 0,\n"
-       "     angle_min_deg: -90, angle_max_deg: 90, increment_deg: 0.5, max_range_m: 6,\n"
-       "     rate_hz: 15, noise_m: 0.01}\n";
-  s += safety;
-  s +=
+  const std::string s = testing::ScaraTableWithLidar(
       "people:\n"
       "  - name: operator\n"
       "    colour: [60, 90, 200]\n"
@@ -69,7 +55,7 @@ Cell MakeCell() {
       "      - {type: reach, position: [0.35, 0.62], heading_deg: -90, period_s: 2.0, reach_s: "
       "1.5,\n"
       "         reach_max: 0.55, both_arms: true, duration_s: 5}\n"
-      "      - {type: walk, waypoints: [[0.35, 0.62], [1.6, 1.4]], speed: 1.0}\n";
+      "      - {type: walk, waypoints: [[0.35, 0.62], [1.6, 1.4]], speed: 1.0}\n");
   c.scenario = c.dir + "/cell.yaml";
   std::ofstream(c.scenario) << s;
   auto model = robot::RobotModel::Load(kPlanningRobot);

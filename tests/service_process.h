@@ -85,6 +85,26 @@ inline std::string FreshTempDir(const std::string& name) {
   return d.string();
 }
 
+/// scenarios/scara-table.yaml with the robot path made absolute (the text is written elsewhere),
+/// a leg-height LiDAR along the aisle added (people are tracked, moving obstacles are not taken
+/// for people as with the camera alone) and `people_yaml` (a whole `people:` section) instead of
+/// its own people. Empty when the file cannot be read (the services then refuse it).
+inline std::string ScaraTableWithLidar(const std::string& people_yaml) {
+  std::ifstream in("scenarios/scara-table.yaml");
+  std::stringstream buf;
+  buf << in.rdbuf();
+  std::string s = buf.str();
+  if (s.empty()) return s;
+  const std::string robot = "../robots/";
+  s.replace(s.find(robot), robot.size(), std::filesystem::absolute("robots").string() + "/");
+  const std::string safety = s.substr(s.find("\nsafety:") + 1);
+  s = s.substr(0, s.find("people:"));
+  s += "  - {name: lidar, type: lidar, xy: [-0.45, 0.75], height: 0.20, yaw_deg: 0,\n"
+       "     angle_min_deg: -90, angle_max_deg: 90, increment_deg: 0.5, max_range_m: 6,\n"
+       "     rate_hz: 15, noise_m: 0.01}\n";
+  return s + safety + people_yaml;
+}
+
 /// Two distinct loopback ports that were free a moment ago (both bound at once, then released).
 inline bool FreePorts(int* a, int* b) {
   util::UniqueFd fds[2];
