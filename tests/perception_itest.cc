@@ -525,9 +525,13 @@ std::vector<v1::SensorInput> BadInputs(const Templates& templates, int64_t h, in
   unknown.mutable_frame()->set_sensor("tof_ceiling");
   bad.push_back(unknown);
   v1::SensorInput small = frame(templates.tof, h + 1'000'000);
-  small.mutable_frame()->mutable_depth()->set_width(320);
-  small.mutable_frame()->mutable_depth()->set_height(240);
-  small.mutable_frame()->mutable_depth()->mutable_depth_m()->resize(320 * 240 * 4);
+  // Half the camera's own size (the scenario's cameras differ: 640 x 480 and 320 x 240).
+  const int small_w = templates.tof.depth().width() / 2,
+            small_h = templates.tof.depth().height() / 2;
+  small.mutable_frame()->mutable_depth()->set_width(small_w);
+  small.mutable_frame()->mutable_depth()->set_height(small_h);
+  small.mutable_frame()->mutable_depth()->mutable_depth_m()->resize(static_cast<size_t>(small_w) *
+                                                                    small_h * 4);
   bad.push_back(small);
   v1::SensorInput nan = frame(templates.tof, h + 1'000'000);
   const float q = std::numeric_limits<float>::quiet_NaN();

@@ -98,6 +98,10 @@ struct SemanticGrid::CameraState {
     std::size_t n_pending = 0;
   };
   std::vector<Shard> shards;
+  // Per pixel: the nearest near face (z - h) of the fixed robot's cells (SetFixedRobot: its
+  // torso, head, pedestal) whose image covers it, +inf where none; empty when the grid has none.
+  // Built at the first update (PrepareStaticOcclusion).
+  std::vector<float> static_near;
   const float* depth = nullptr;
   const cv::Mat* bgr = nullptr;
 };
@@ -280,6 +284,80 @@ void SemanticGrid::FuseCamera(CameraState& cam, std::size_t shard) {
   }
 }
 
+void SemanticGrid::PrepareStaticOcclusion() {
+  std::vector<std::uint8_t> is_static(spec_.Cells(), 0);
+  bool any = false;
+  for (std::size_t c = 0; c < is_static.size(); ++c) {
+    is_static[c] = !fixed_robot_.empty() && fixed_robot_[c];
+    any |= is_static[c] != 0;
+  }
+  if (!any) return;
+  const float h = params_.hit_half_depth_factor * static_cast<float>(spec_.cell_m);
+  for (auto& cam : cameras_) {
+    const int width = cam->model.width, height = cam->model.height;
+    cam->static_near.assign(static_cast<std::size_t>(width) * height, kInf);
+    const float fx = static_cast<float>(cam->model.fx), fy = static_cast<float>(cam->model.fy);
+    for (const CameraState::Shard& sh : cam->shards) {
+      for (const CameraState::Entry& e : sh.entries) {
+        if (!is_static[e.cell]) continue;
+        const int u = static_cast<int>(e.pixel % static_cast<std::uint32_t>(width));
+        const int v = static_cast<int>(e.pixel / static_cast<std::uint32_t>(width));
+        const int du = RimHalfWidth(fx, cam->rim_r_m, e.z_m, h);
+        const int dv = RimHalfWidth(fy, cam->rim_r_m, e.z_m, h);
+        const float near = e.z_m - h;
+        for (int y = std::max(0, v - dv); y <= std::min(height - 1, v + dv); ++y) {
+          float* row = cam->static_near.data() + static_cast<std::size_t>(y) * width;
+          for (int x = std::max(0, u - du); x <= std::min(width - 1, u + du); ++x)
+            row[x] = std::min(row[x], near);
+        }
+      }
+    }
+  }
+}
+
+int SemanticGrid::OccludedByStaticOrRobot(const CameraState& cam, int u0, int u1, int v0, int v1,
+                                          float lo) const {
+  // A return nearer than the fixed robot there (by more than depth noise) must lie on the moving
+  // arm's surface; anything else is a person, a part, an obstacle (a hand over the arm too: it
+  // is inside the arm's inflated volume, not on its surface). The background is no such
+  // occluder: a person's feet on the floor lie within noise of it.
+  const float tol = params_.free_margin_m;
+  const int width = cam.model.width;
+  const bool have_static = !cam.static_near.empty();
+  bool any = false;  // some return is nearer (else the coarse window's occluder is elsewhere)
+  const Eigen::Matrix3d& R = cam.model.X_WC.linear();
+  const Eigen::Vector3d& t = cam.model.X_WC.translation();
+  for (int y = v0; y <= v1; ++y) {
+    const float* d = cam.depth + static_cast<std::size_t>(y) * width;
+    const float* sn =
+        have_static ? cam.static_near.data() + static_cast<std::size_t>(y) * width : nullptr;
+    for (int x = u0; x <= u1; ++x) {
+      const float z = d[x];
+      if (!(z > 0.0f && z < lo)) continue;
+      any = true;
+      if (sn != nullptr && z >= sn[x] - tol) continue;
+      const double zd = static_cast<double>(z);
+      const Eigen::Vector3d p_C((x - cam.model.cu) / cam.model.fx * zd,
+                                (y - cam.model.cv) / cam.model.fy * zd, zd);
+      if (!OnRobotSurface(R * p_C + t)) return 2;
+    }
+  }
+  return any ? 1 : 0;
+}
+
+bool SemanticGrid::OnRobotSurface(const Eigen::Vector3d& p_W) const {
+  // The volumes stick out of the real bodies by at most their radius' rounding (scenario::
+  // RobotCapsules); a return that far inside or within free_margin_m outside is the robot's.
+  const double tol = static_cast<double>(params_.free_margin_m);
+  for (const Capsule& cap : robot_volumes_) {
+    const Eigen::Vector3d ab = cap.b_W - cap.a_W;
+    const double l2 = ab.squaredNorm();
+    const double s = l2 > 1e-18 ? std::clamp((p_W - cap.a_W).dot(ab) / l2, 0.0, 1.0) : 0.0;
+    if ((p_W - cap.a_W - s * ab).norm() <= cap.radius_m + tol) return true;
+  }
+  return false;
+}
+
 void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
   CameraState::Shard& sh = cam.shards[shard];
   const float h = params_.hit_half_depth_factor * static_cast<float>(spec_.cell_m);
@@ -329,6 +407,21 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
     const int u0 = std::max(0, u - du), u1 = std::min(width - 1, u + du);
     const int v0 = std::max(0, v - dv), v1 = std::min(height - 1, v + dv);
     if (!cam.pyramid.AnyInRange(cam.depth, u0, u1, v0, v1, z - h, z + h)) {
+      // Hidden in part by the robot itself only (its fixed torso or head, the surface of its
+      // arm): this camera does not see that part of the cell, and nothing else is in front of
+      // it. It is not observed by this camera (knowledge ages; another camera's view decides),
+      // not partly hidden.
+      // (No nearer return in the footprint: the coarse window's occluder is in the rim, the
+      // box holding the image of the whole cell.)
+      int occluders = OccludedByStaticOrRobot(cam, u0, u1, v0, v1, z - h);
+      if (occluders == 0) {
+        const int ru = RimHalfWidth(fx, cam.rim_r_m, z, h),
+                  rv = RimHalfWidth(fy, cam.rim_r_m, z, h);
+        occluders =
+            OccludedByStaticOrRobot(cam, std::max(0, u - ru), std::min(width - 1, u + ru),
+                                    std::max(0, v - rv), std::min(height - 1, v + rv), z - h);
+      }
+      const bool known_occluders_only = occluders == 1;
       // A robot cell's label does not depend on the bits, only its claim by a person does
       // (ClaimForPeople: hit cells), for which a ray of its rim ending in it is enough.
       const int ru = RimHalfWidth(fx, cam.rim_r_m, z, h), rv = RimHalfWidth(fy, cam.rim_r_m, z, h);
@@ -336,7 +429,8 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
           (fl & kClaimableFlag) &&
           cam.pyramid.AnyInRange(cam.depth, std::max(0, u - ru), std::min(width - 1, u + ru),
                                  std::max(0, v - rv), std::min(height - 1, v + rv), z - h, z + h);
-      obs[p.cell] = static_cast<std::uint8_t>(o | kPartial | (robot_rim_hit ? kHit : 0));
+      obs[p.cell] = static_cast<std::uint8_t>(o | (known_occluders_only ? 0 : kPartial) |
+                                              (robot_rim_hit ? kHit : 0));
       continue;
     }
     if (colour_may_change) {
@@ -411,6 +505,37 @@ absl::Status SemanticGrid::SetFixedRobot(const std::vector<std::uint32_t>& cells
   return absl::OkStatus();
 }
 
+namespace {
+
+/// Calls fn(cell) for every cell of `spec` whose centre is within `r` of the capsule's axis.
+template <typename Fn>
+void ForEachCellInCapsule(const grid::WorkspaceGrid& spec, const Capsule& cap, double r, Fn&& fn) {
+  const double a = spec.cell_m;
+  const Eigen::Vector3d lo_W = cap.a_W.cwiseMin(cap.b_W) - Eigen::Vector3d::Constant(r);
+  const Eigen::Vector3d hi_W = cap.a_W.cwiseMax(cap.b_W) + Eigen::Vector3d::Constant(r);
+  const Eigen::Vector3d lo = (lo_W - spec.origin_0) / a, hi = (hi_W - spec.origin_0) / a;
+  const int i0 = std::max(0, static_cast<int>(std::floor(lo.x())));
+  const int j0 = std::max(0, static_cast<int>(std::floor(lo.y())));
+  const int k0 = std::max(0, static_cast<int>(std::floor(lo.z())));
+  const int i1 = std::min(spec.dims[0] - 1, static_cast<int>(std::floor(hi.x())));
+  const int j1 = std::min(spec.dims[1] - 1, static_cast<int>(std::floor(hi.y())));
+  const int k1 = std::min(spec.dims[2] - 1, static_cast<int>(std::floor(hi.z())));
+  const Eigen::Vector3d ab = cap.b_W - cap.a_W;
+  const double l2 = ab.squaredNorm();
+  for (int k = k0; k <= k1; ++k) {
+    for (int j = j0; j <= j1; ++j) {
+      for (int i = i0; i <= i1; ++i) {
+        const Eigen::Vector3d p = spec.origin_0 + a * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
+        const double s = l2 > 1e-18 ? std::clamp((p - cap.a_W).dot(ab) / l2, 0.0, 1.0) : 0.0;
+        if ((p - cap.a_W - s * ab).squaredNorm() <= r * r)
+          fn(static_cast<std::uint32_t>(spec.Flat(i, j, k)));
+      }
+    }
+  }
+}
+
+}  // namespace
+
 void SemanticGrid::MarkRobot(const std::vector<Capsule>& robot_W) {
   for (std::uint32_t c : robot_cells_) {
     const bool fixed = !fixed_robot_.empty() && fixed_robot_[c] != 0;
@@ -418,34 +543,22 @@ void SemanticGrid::MarkRobot(const std::vector<Capsule>& robot_W) {
         static_cast<std::uint8_t>(~(fixed ? kClaimableFlag : (kRobotFlag | kClaimableFlag)));
   }
   robot_cells_.clear();
-  const double a = spec_.cell_m;
+  robot_volumes_ = robot_W;
   for (const Capsule& cap : robot_W) {
-    const double rr = cap.radius_m + params_.robot_margin_m;
-    const Eigen::Vector3d lo_W = cap.a_W.cwiseMin(cap.b_W) - Eigen::Vector3d::Constant(rr);
-    const Eigen::Vector3d hi_W = cap.a_W.cwiseMax(cap.b_W) + Eigen::Vector3d::Constant(rr);
-    const Eigen::Vector3d lo = (lo_W - spec_.origin_0) / a, hi = (hi_W - spec_.origin_0) / a;
-    const int i0 = std::max(0, static_cast<int>(std::floor(lo.x())));
-    const int j0 = std::max(0, static_cast<int>(std::floor(lo.y())));
-    const int k0 = std::max(0, static_cast<int>(std::floor(lo.z())));
-    const int i1 = std::min(spec_.dims[0] - 1, static_cast<int>(std::floor(hi.x())));
-    const int j1 = std::min(spec_.dims[1] - 1, static_cast<int>(std::floor(hi.y())));
-    const int k1 = std::min(spec_.dims[2] - 1, static_cast<int>(std::floor(hi.z())));
-    const Eigen::Vector3d ab = cap.b_W - cap.a_W;
-    const double l2 = ab.squaredNorm();
-    for (int k = k0; k <= k1; ++k) {
-      for (int j = j0; j <= j1; ++j) {
-        for (int i = i0; i <= i1; ++i) {
-          const std::uint32_t c = spec_.Flat(i, j, k);
-          if (flags_[c] & kRobotFlag) continue;
-          const Eigen::Vector3d p = spec_.origin_0 + a * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
-          const double s = l2 > 1e-18 ? std::clamp((p - cap.a_W).dot(ab) / l2, 0.0, 1.0) : 0.0;
-          if ((p - cap.a_W - s * ab).squaredNorm() <= rr * rr) {
-            flags_[c] |= kRobotFlag;
-            robot_cells_.push_back(c);
-          }
-        }
-      }
-    }
+    ForEachCellInCapsule(spec_, cap, cap.radius_m + params_.robot_margin_m, [&](std::uint32_t c) {
+      if (flags_[c] & kRobotFlag) return;
+      flags_[c] |= kRobotFlag;
+      robot_cells_.push_back(c);
+    });
+  }
+}
+
+void SemanticGrid::LabelRobotShadow(const std::vector<Capsule>& robot_cspace_W) {
+  std::uint8_t* next = next_labels_.data();
+  for (const Capsule& cap : robot_cspace_W) {
+    ForEachCellInCapsule(spec_, cap, cap.radius_m, [&](std::uint32_t c) {
+      if (next[c] == L(CellLabel::kUnknown)) next[c] = L(CellLabel::kRobot);
+    });
   }
 }
 
@@ -685,9 +798,13 @@ absl::Status SemanticGrid::Validate(const FrameInput& frame) const {
                                                      lidars_[l.lidar].num_beams));
     }
   }
-  for (const Capsule& c : frame.robot_W) {
-    if (!Finite(c.a_W) || !Finite(c.b_W) || !std::isfinite(c.radius_m) || c.radius_m < 0) {
-      return absl::InvalidArgumentError("non-finite robot volume");
+  for (const auto* volumes : {&frame.robot_W, &frame.robot_cspace_W}) {
+    for (const Capsule& c : *volumes) {
+      if (!Finite(c.a_W) || !Finite(c.b_W) || !std::isfinite(c.radius_m) || c.radius_m < 0) {
+        return absl::InvalidArgumentError(volumes == &frame.robot_W
+                                              ? "non-finite robot volume"
+                                              : "non-finite robot_cspace_W volume");
+      }
     }
   }
   return absl::OkStatus();
@@ -811,7 +928,10 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   const float dt_s =
       updated_ ? static_cast<float>(static_cast<double>(frame.stamp_ns - last_stamp_ns_) * 1e-9)
                : 0.0f;
-  if (!updated_) first_stamp_ns_ = frame.stamp_ns;
+  if (!updated_) {
+    first_stamp_ns_ = frame.stamp_ns;
+    PrepareStaticOcclusion();
+  }
   last_stamp_ns_ = frame.stamp_ns;
   updated_ = true;
 
@@ -826,6 +946,7 @@ absl::StatusOr<GridUpdate> SemanticGrid::Update(const FrameInput& frame) {
   FuseCameras(frame);
   FuseLidars(frame);
   UpdateCells(dt_s);
+  LabelRobotShadow(frame.robot_cspace_W);
   LabelHumans();
   if (NewObstacleWindowS() > 0.0) LabelNewObstaclesHuman(frame.stamp_ns);
   ClaimForPeople();

@@ -90,7 +90,8 @@ struct Rig {
 
   /// One frame of every sensor; the LiDAR sees `lidar_scene` if given (legs hidden).
   GridUpdate Step(const sim::Scene& scene, double dt_s = 0.1,
-                  const std::vector<Capsule>& robot = {}, const sim::Scene* lidar_scene = nullptr) {
+                  const std::vector<Capsule>& robot = {}, const sim::Scene* lidar_scene = nullptr,
+                  const std::vector<Capsule>& robot_cspace = {}) {
     std::vector<sim::DepthImage> depth;
     for (auto& c : cams) depth.push_back(c.Render(scene));
     std::vector<sim::LidarScan> scans;
@@ -105,6 +106,7 @@ struct Rig {
       in.lidar.push_back({static_cast<int>(i), scans[i].ranges_m});
     }
     in.robot_W = robot;
+    in.robot_cspace_W = robot_cspace;
     absl::StatusOr<GridUpdate> up = grid->Update(in);
     EXPECT_TRUE(up.ok()) << up.status();
     return up.ok() ? *up : GridUpdate{};
@@ -305,6 +307,58 @@ TEST(MinMaxPyramid, AnyInRangeMatchesBruteForceOnSmoothDepth) {
   }
   EXPECT_GT(found, 300);
   EXPECT_LT(found, 2700);
+}
+
+// FrameInput::robot_cspace_W (the robot as its C-space sees it at its C-cell): the unknown cells
+// inside (the box's hidden inside and shadow here) are the robot's own shadow, labelled robot;
+// seen cells inside keep their label (the box's faces stay obstacle, free air stays free).
+TEST(SemanticGrid, UnknownCellsOfTheRobotsCSpaceVolumeAreRobot) {
+  Rig rig;
+  sim::Scene scene = rig.base;
+  rig.LoadBackground(scene);
+  scene.AddBox(At(1.0, 0.3, 0.15), {0.15, 0.15, 0.15}, Label::kObstacle, {200, 40, 40});
+  const std::vector<Capsule> volume = {Capsule{{0.9, 0.3, 0.15}, {1.4, 0.3, 0.15}, 0.2}};
+  for (int f = 0; f < 3; ++f) rig.Step(scene, 0.1, {}, nullptr, volume);
+  EXPECT_EQ(rig.At3(1.0, 0.3, 0.1), CellLabel::kRobot);       // inside the box: unknown before
+  EXPECT_EQ(rig.At3(1.25, 0.3, 0.1), CellLabel::kRobot);      // in its shadow: unknown before
+  EXPECT_EQ(rig.At3(0.86, 0.3, 0.15), CellLabel::kObstacle);  // a face: seen, kept
+  EXPECT_EQ(rig.At3(1.0, 0.3, 0.29), CellLabel::kObstacle);
+  // Outside the volume nothing changes; without it the shadow is unknown again.
+  EXPECT_EQ(rig.At3(1.0, 0.3, 0.45), CellLabel::kFree);
+  rig.Step(scene);
+  EXPECT_EQ(rig.At3(1.25, 0.3, 0.1), CellLabel::kUnknown);
+  FrameInput bad;
+  bad.robot_cspace_W = {Capsule{{1, 0, 0}, Eigen::Vector3d(std::nan(""), 0, 0), 0.1}};
+  EXPECT_EQ(rig.grid->Validate(bad).code(), absl::StatusCode::kInvalidArgument);
+}
+
+// A cell that one camera sees partly hidden by the robot's arm only, and the other camera sees
+// through, is free (the arm is no unknown thing in front of it); partly hidden by anything else
+// (a box of the same shape that is not the robot) it turns unknown as before.
+TEST(SemanticGrid, PartlyHiddenByTheArmOnlyIsNotPartlyHidden) {
+  auto count = [](bool as_robot) {
+    Rig rig(/*two_cameras=*/true);
+    sim::Scene scene = rig.base;
+    rig.LoadBackground(scene);
+    // A thin horizontal bar high in front of camera 0, hiding cells behind it in part.
+    const Capsule bar{{0.45, -0.4, 1.2}, {0.45, 0.4, 1.2}, 0.04};
+    scene.AddCapsule(bar.a_W, bar.b_W, bar.radius_m, as_robot ? Label::kRobot : Label::kObstacle,
+                     {200, 30, 30});
+    for (int f = 0; f < 4; ++f)
+      rig.Step(scene, 0.1, as_robot ? std::vector<Capsule>{bar} : std::vector<Capsule>{});
+    std::size_t unknown = 0;
+    // Cells well away from the bar (beyond its robot margin), down the line of sight.
+    for (std::uint32_t c = 0; c < rig.spec.Cells(); ++c) {
+      const Eigen::Vector3d p = rig.spec.Center(c);
+      if (p.z() < 0.5 || p.z() > 1.1 || p.x() < 0.6 || p.x() > 1.2 || std::abs(p.y()) > 0.3)
+        continue;
+      unknown += rig.grid->label(c) == CellLabel::kUnknown;
+    }
+    return unknown;
+  };
+  const std::size_t robot = count(true), other = count(false);
+  EXPECT_GT(other, 20u) << "the bar hides some cells in part";
+  EXPECT_LT(robot, other / 2) << "robot " << robot << " other " << other;
 }
 
 TEST(SemanticGrid, BoxObstacleFreeAirAndHiddenSpace) {

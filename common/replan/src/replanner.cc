@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 
 namespace ilot::replan {
 
@@ -51,13 +52,37 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
     out.total_ms = clock_->MsSince(t0);
     return out;
   };
-  const planning::PlanResult plan = planner_->Plan(
-      g, {.start = g.CellAtJoints(current), .goal = g.CellAtJoints(goal), .stop = stop});
+  // A goal whose C-cell is a C-obstacle (often only for now: a cell the arm itself hides from
+  // every camera) is approached: the plan ends at the nearest clear C-cell within
+  // options_.goal_detour_cells, and the status stays kGoalInCollision.
+  const int64_t asked_cell = g.CellAtJoints(goal);
+  int64_t goal_cell = asked_cell;
+  Eigen::VectorXd target = goal;
+  bool detour = false;
+  if (options_.goal_detour_cells > 0 && goal_cell >= 0 &&
+      (g.occupancy[static_cast<size_t>(goal_cell)] != 0 ||
+       !(g.distance[static_cast<size_t>(goal_cell)] > 0.0F))) {
+    const int64_t near = maps::NearestClearCell(g, goal_cell, 0.0);
+    if (near >= 0 && g.topology.Distance(near, goal_cell) <= options_.goal_detour_cells) {
+      detour = true;
+      target = g.JointsOfCell(near);
+      goal_cell = near;
+    }
+  }
+  const planning::PlanResult plan =
+      planner_->Plan(g, {.start = g.CellAtJoints(current), .goal = goal_cell, .stop = stop});
   r.plan_ms = plan.plan_time_s * 1e3;
   r.status = plan.status;
   r.reason = std::string(planning::PlanStatusName(plan.status));
   if (!plan.detail.empty()) absl::StrAppend(&r.reason, ": ", plan.detail);
   if (plan.status != planning::PlanStatus::kSuccess) return stay(r);
+  if (detour) {
+    r.status = planning::PlanStatus::kGoalInCollision;
+    r.reason = absl::StrFormat(
+        "GOAL_IN_COLLISION: the goal's C-cell is a C-obstacle; approaching the nearest clear "
+        "C-cell, %.2f C-cells from it",
+        g.topology.Distance(goal_cell, asked_cell));
+  }
   const int n = static_cast<int>(current.size());
   const trajectory::JointLimits limits{Eigen::VectorXd::Constant(n, options_.max_velocity),
                                        Eigen::VectorXd::Constant(n, options_.max_acceleration)};
@@ -87,8 +112,12 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
   // A planner path, densified, fused with the remainder and timed.
   auto drive = [&](const std::vector<Eigen::VectorXd>& states) {
     trajectory::Path fresh{current};
-    for (const Eigen::VectorXd& q : states) fresh.push_back(q);
-    fresh.push_back(goal);
+    // The plan starts at the centre of the robot's C-cell: going back there first would turn a
+    // robot already on its way round at every replan (at sensor rate it would never leave the
+    // cell). It goes on to the next cell instead; the segment stays in the two cells.
+    const size_t skip = states.size() >= 2 && g.CellAtJoints(states[0]) == g.CellAtJoints(current);
+    for (size_t i = skip; i < states.size(); ++i) fresh.push_back(states[i]);
+    fresh.push_back(target);
     fresh = maps::Densify(g, fresh, 0.5);
     Driven d{.path = fresh, .timed = absl::UnknownError("not timed"), .fused = false};
     if (!rest.empty()) {

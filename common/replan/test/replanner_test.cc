@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <numbers>
 #include <random>
 
@@ -79,6 +80,70 @@ TEST(Replanner, PlansAroundObstaclesFusesAndStopsWhenBlocked) {
   ASSERT_EQ(blocked.trajectory.waypoints.size(), 1u);
   EXPECT_LT((blocked.trajectory.waypoints[0].q - now).norm(), 1e-12);
   EXPECT_EQ(blocked.trajectory.waypoints[0].qdot.norm(), 0.0);
+}
+
+// The C-cell (i, j) of SCARA joints, and back (its centre).
+std::pair<int, int> CellOf(const robot::RobotModel& robot, const Eigen::VectorXd& q) {
+  return {static_cast<int>(std::floor((q[0] - robot.axes()[0].min) / robot.axes()[0].step)),
+          static_cast<int>(std::floor((q[1] - robot.axes()[1].min) / robot.axes()[1].step))};
+}
+
+// A goal whose C-cell is a C-obstacle but has a clear cell within goal_detour_cells: the robot
+// is brought to that nearest clear cell (status kGoalInCollision, the detour in the reason, the
+// trajectory ends clear of obstacles); deeper inside, or with the detour off, it stays.
+TEST(Replanner, AGoalInACObstacleIsApproachedToTheNearestClearCell) {
+  const auto robot = Scara();
+  const std::vector<uint8_t> none(static_cast<size_t>(robot.CSpaceCells()), 0);
+  const Eigen::VectorXd start = Deg(-60, -60), goal = Deg(60, 60);
+  const auto [gi, gj] = CellOf(robot, goal);
+  const auto small = Disc(robot, gi, gj, 1);  // the goal cell and its 4 neighbours
+  auto dut = Replanner::Create(robot, {});
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  ASSERT_TRUE(dut->Update(small, none).ok());
+  const ReplanResult r = dut->Replan(start, goal);
+  EXPECT_EQ(r.status, planning::PlanStatus::kGoalInCollision) << r.reason;
+  EXPECT_NE(r.reason.find("approaching the nearest clear C-cell"), std::string::npos) << r.reason;
+  ASSERT_GE(r.trajectory.waypoints.size(), 3u);
+  const Eigen::VectorXd end = r.trajectory.waypoints.back().q;
+  const auto [ei, ej] = CellOf(robot, end);
+  EXPECT_EQ(small[static_cast<size_t>(ei * robot.CSpaceDims()[1] + ej)], 0) << "ends clear";
+  EXPECT_LE(std::hypot(ei - gi, ej - gj), 3.0 + 1e-9);
+  for (double c : r.clearance) EXPECT_GT(c, 0.0);
+  // Deep inside a large obstacle (the nearest clear cell 8 cells away): refused, stays.
+  ASSERT_TRUE(dut->Update(Disc(robot, gi, gj, 8), none).ok());
+  const ReplanResult deep = dut->Replan(start, goal);
+  EXPECT_EQ(deep.status, planning::PlanStatus::kGoalInCollision);
+  ASSERT_EQ(deep.trajectory.waypoints.size(), 1u);
+  // Detour off: the small obstacle is refused as by any planner.
+  auto strict = Replanner::Create(robot, {.goal_detour_cells = 0});
+  ASSERT_TRUE(strict.ok());
+  ASSERT_TRUE(strict->Update(small, none).ok());
+  const ReplanResult refused = strict->Replan(start, goal);
+  EXPECT_EQ(refused.status, planning::PlanStatus::kGoalInCollision);
+  EXPECT_EQ(refused.trajectory.waypoints.size(), 1u);
+}
+
+// Replanning at sensor rate from a robot on its way out of its C-cell: the new trajectory does
+// not lead back to that cell's centre first (it would hold the robot there), it goes on.
+TEST(Replanner, ARobotLeavingItsCellIsNotSentBackToItsCentre) {
+  const auto robot = Scara();
+  auto dut = Replanner::Create(robot, {});
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  const std::vector<uint8_t> none(static_cast<size_t>(robot.CSpaceCells()), 0);
+  ASSERT_TRUE(dut->Update(none, none).ok());
+  const Eigen::VectorXd start = Deg(-60, -60), goal = Deg(60, 60);
+  // The robot 0.4 of a cell past its cell's centre towards the goal.
+  const auto [si, sj] = CellOf(robot, start);
+  Eigen::VectorXd now(2);
+  for (int a = 0; a < 2; ++a) {
+    const auto& ax = robot.axes()[static_cast<size_t>(a)];
+    now[a] = ax.Center(a == 0 ? si : sj) + 0.4 * ax.step;
+  }
+  const ReplanResult r = dut->Replan(now, goal);
+  ASSERT_EQ(r.status, planning::PlanStatus::kSuccess) << r.reason;
+  ASSERT_GE(r.trajectory.waypoints.size(), 2u);
+  const Eigen::VectorXd step = r.trajectory.waypoints[1].q - now;
+  EXPECT_GT(step.dot(goal - now), 0.0) << "the first move heads for the goal";
 }
 
 // maps_ms and total_ms come from the injected clock: time that does not move measures zero,

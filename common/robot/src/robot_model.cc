@@ -657,6 +657,28 @@ std::vector<std::vector<Shape>> RobotModel::PlanningShapes(bool robot, bool tool
   return out;
 }
 
+std::vector<double> RobotModel::CellCentreConfig(std::span<const double> q) const {
+  std::vector<double> out(q.begin(), q.end());
+  for (const CSpaceAxis& ax : axes_) {
+    const auto j = static_cast<size_t>(ax.joint);
+    int i = static_cast<int>(std::floor((out[j] - ax.min) / ax.step));
+    i = ax.periodic ? ((i % ax.cells) + ax.cells) % ax.cells : std::clamp(i, 0, ax.cells - 1);
+    out[j] = ax.Center(i);
+  }
+  return out;
+}
+
+std::vector<Shape> RobotModel::PlanningWorldShapes(std::span<const double> q, bool robot,
+                                                   bool tools) const {
+  const auto X = Forward(q);
+  const std::vector<std::vector<Shape>> per_frame = PlanningShapes(robot, tools);
+  std::vector<Shape> out;
+  for (size_t k = 0; k < per_frame.size(); ++k) {
+    for (const Shape& s : per_frame[k]) out.push_back(s.Transformed(X[k]));
+  }
+  return out;
+}
+
 std::vector<Shape> RobotModel::WorldShapes(std::span<const double> q) const {
   const auto X = Forward(q);
   std::vector<Shape> out;

@@ -160,6 +160,13 @@ std::optional<JointTrajectory> CellSimulator::CycleTrajectory(const Scenario& sc
   return tr;
 }
 
+bool CellSimulator::AtRobot(const std::vector<double>& q) const {
+  for (std::size_t j = 0; j < q.size(); ++j) {
+    if (std::abs(q[j] - q_[j]) > kReachedTolerance) return false;
+  }
+  return true;
+}
+
 absl::Status CellSimulator::SetTrajectory(JointTrajectory trajectory) {
   const auto& joints = scenario_.robot.joints();
   if (trajectory.points.empty()) return absl::InvalidArgumentError("trajectory has no points");
@@ -190,6 +197,18 @@ absl::Status CellSimulator::SetTrajectory(JointTrajectory trajectory) {
     }
   }
   AdvanceRobot(now_ns_);
+  if (!trajectory.loop) {
+    // Leading points where the robot already is are reached: go on from the last of them now.
+    std::size_t reached = 0;
+    while (reached + 1 < trajectory.points.size() && AtRobot(trajectory.points[reached].q))
+      ++reached;
+    if (reached > 0) {
+      const double t0 = trajectory.points[reached - 1].t_s;
+      trajectory.points.erase(trajectory.points.begin(),
+                              trajectory.points.begin() + static_cast<std::ptrdiff_t>(reached));
+      for (auto& p : trajectory.points) p.t_s -= t0;
+    }
+  }
   trajectory_ = std::move(trajectory);
   traj_start_q_ = q_;
   tau_s_ = 0.0;

@@ -97,6 +97,18 @@ PerceptionRig::PerceptionRig(const Scenario& scenario, perception::GridParams pa
       X_0W_(X_W0_.inverse()),
       grid_(std::make_unique<perception::SemanticGrid>(scenario.grid, params)) {}
 
+std::vector<perception::Capsule> RobotCSpaceCapsules0(const Scenario& scenario,
+                                                      const grid::WorkspaceGrid& spec,
+                                                      std::span<const double> q) {
+  const robot::RobotModel& robot = scenario.robot;
+  std::vector<robot::Shape> shapes = robot.PlanningWorldShapes(robot.CellCentreConfig(q));
+  const Eigen::Isometry3d X_0R = robot.X_W0().inverse();
+  for (auto& s : shapes) s = s.Transformed(X_0R);
+  std::vector<perception::Capsule> out = RobotCapsules(shapes);
+  for (auto& c : out) c.radius_m += spec.CircumRadius();
+  return out;
+}
+
 absl::StatusOr<std::unique_ptr<PerceptionRig>> PerceptionRig::Create(
     const Scenario& scenario, perception::GridParams params) {
   const Eigen::Isometry3d X_W0 = scenario.X_W0();
@@ -202,6 +214,7 @@ absl::StatusOr<std::optional<perception::GridUpdate>> PerceptionRig::Feed(
   if (in.depth.empty() && in.lidar.empty()) return std::optional<perception::GridUpdate>();
   const std::vector<double> q = joints_ ? joints_->q : scenario_.q_initial;
   in.robot_W = RobotCapsules(scenario_.RobotShapes0(q));  // grid frame: base frame 0
+  in.robot_cspace_W = RobotCSpaceCapsules0(scenario_, grid_->spec(), q);
   absl::StatusOr<perception::GridUpdate> up = grid_->Update(in);
   if (!up.ok()) return up.status();
   return std::optional<perception::GridUpdate>(*std::move(up));

@@ -603,6 +603,35 @@ TEST(CellSimulator, TrajectorySpeedOverrideAndProtectiveStop) {
   EXPECT_TRUE(sim->trajectory_done());
 }
 
+// A planner re-sends its plan faster than its first segment lasts; the plan's first points are
+// where the robot already is: they count as reached, the robot goes on at once. Without it the
+// robot would wait out their times at every re-send and never move.
+TEST(CellSimulator, LeadingPointsWhereTheRobotIsCountAsReached) {
+  const Scenario sc = Small();
+  auto sim = *CellSimulator::Create(sc);
+  const std::vector<double> start = sim->joint_positions(), goal = sc.stations[1].q;
+  std::vector<double> near = start;
+  near[0] += 0.5 * CellSimulator::kReachedTolerance;
+  // {0.5 s: here, 1.5 s: goal} is {0 s: here, 1 s: goal}: after 0.5 s, half way.
+  ASSERT_TRUE(sim->SetTrajectory({{{0.5, near}, {1.5, goal}}, false}).ok());
+  sim->Step(0.5);
+  EXPECT_NEAR(sim->joint_positions()[0], 0.5 * (start[0] + goal[0]), 1e-9);
+  // Re-sent every 0.1 s, the same kind of plan still moves the robot: after 1 s it is past half
+  // way (each re-send covers a tenth of what is left). Waiting out the first point's 0.2 s at
+  // every re-send, it would never leave.
+  auto again = *CellSimulator::Create(sc);
+  for (int k = 0; k < 10; ++k) {
+    ASSERT_TRUE(again->SetTrajectory({{{0.2, again->joint_positions()}, {1.2, goal}}, false}).ok());
+    again->Step(0.1);
+  }
+  EXPECT_GT((again->joint_positions()[0] - start[0]) / (goal[0] - start[0]), 0.6);
+  // A first point elsewhere is approached over its time, as before.
+  auto far = *CellSimulator::Create(sc);
+  ASSERT_TRUE(far->SetTrajectory({{{1.0, goal}}, false}).ok());
+  far->Step(0.5);
+  EXPECT_NEAR(far->joint_positions()[0], 0.5 * (start[0] + goal[0]), 1e-9);
+}
+
 TEST(CellSimulator, CycleLoopsBetweenStations) {
   const Scenario sc = *Scenario::Load("scenarios/scara-table.yaml");
   auto sim = *CellSimulator::Create(sc);

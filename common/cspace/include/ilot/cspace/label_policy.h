@@ -6,6 +6,10 @@
 //   free, robot                   -> free (the robot's own cells must not block it)
 // Changing a row of this table changes what the robot may collide with: it is reviewed as a
 // safety change, and label_policy_test pins every row.
+// What reaches this table as unknown is perception's (semantic_grid.h): cells of the robot's own
+// C-space volume at its current C-cell that nobody sees (the arm's shadow) are labelled robot
+// there, and a cell hidden in part by the robot alone is not "partly hidden" for that camera;
+// everything else nobody sees stays unknown, a C-obstacle.
 //
 //   absl::StatusOr<Label> k = ProjectionLabel(wire_label);  // InvalidArgument for a bad code
 #pragma once

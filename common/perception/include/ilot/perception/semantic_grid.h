@@ -15,7 +15,9 @@
 //   else min < z - h <= max -> partly hidden, cannot tell: knowledge drops by
 //                              partial_knowledge_loss (so it turns unknown, never stays free);
 //                              another sensor's miss does not keep it free either (it turns
-//                              unknown: a surface may lie in its hidden part)
+//                              unknown: a surface may lie in its hidden part); but when every
+//                              nearer return lies on the robot itself (its fixed body, the
+//                              surface of its arm), the cell is just not observed by this camera
 //   otherwise                                       -> hidden: not observed (knowledge ages)
 // Hits win over misses across sensors (cell_update.h: the per-cell state machine). The window is up
 // to 2x the footprint, so surfaces seen at grazing angles thicken by about a cell toward the camera
@@ -63,8 +65,10 @@ struct GridParams {
   /// scara-table (ilot-bench scenarios), 0.05 m labels 30 % of the seen robot cells obstacle or
   /// human instead of robot (robot recall 0.91 -> 0.70), 0.035 m 72 %. Tight, because the
   /// volumes themselves are (scenario::RobotCapsules: the collision shapes, boxes as 1-4 capsules
-  /// that stick out by at most their radius).
-  double robot_margin_m = 0.08;
+  /// that stick out by at most their radius). 0.10 since the blockers bench (`ilot-bench
+  /// blockers`): at 0.08 the arm's own surface returns 8-9 cm from its volumes (1-3 cells) put
+  /// baxter-table's start and stations in C-space collision; at 0.10 none.
+  double robot_margin_m = 0.10;
   double person_seed_radius_m = 0.3;
   /// A tracked person with at least this many fresh (not prior-obstacle) cells in the seed disc
   /// at least person_support_min_height_m above the floor (a torso, a head: not a cart) is
@@ -153,6 +157,15 @@ class SemanticGrid {
   void PrepareCamera(CameraState& cam, const DepthFrame& frame);
   void FuseCamera(CameraState& cam, std::size_t shard);
   void ResolvePartial(CameraState& cam, std::size_t shard);
+  /// Once, at the first update: each camera's image of the fixed robot (CameraState).
+  void PrepareStaticOcclusion();
+  /// p_W within free_margin_m of this frame's robot volumes (FrameInput::robot_W, no margin).
+  bool OnRobotSurface(const Eigen::Vector3d& p_W) const;
+  /// The returns of pixels [u0, u1] x [v0, v1] nearer than `lo` (the cell's near face): 0 none,
+  /// 1 all on the fixed robot or on the surface of this frame's robot volumes (the cell is
+  /// partly hidden by the robot only), 2 some elsewhere.
+  int OccludedByStaticOrRobot(const CameraState& cam, int u0, int u1, int v0, int v1,
+                              float lo) const;
   /// Every camera of the frame into obs_ (pyramids, then shards of disjoint cells).
   void FuseCameras(const FrameInput& frame);
   void FuseLidar(const PlanarLidar& lidar, std::span<const float> ranges_m);
@@ -161,6 +174,8 @@ class SemanticGrid {
   /// The leg detections of every LiDAR of the frame (VetoesLeg applied).
   std::vector<LegDetection> DetectLegs(const FrameInput& frame) const;
   void MarkRobot(const std::vector<Capsule>& robot_W);
+  /// FrameInput::robot_cspace_W: cells of those volumes whose base label is unknown become robot.
+  void LabelRobotShadow(const std::vector<Capsule>& robot_cspace_W);
   /// Flags the robot cells a person's cells may claim this update (ClaimForPeople): only those
   /// are scanned for the rays that end in them.
   void MarkClaimable();
@@ -192,6 +207,7 @@ class SemanticGrid {
   std::vector<Rgb8> colour_;
   std::vector<std::uint8_t> reach_col_;  // per (i, j) column: within a person's reach
   std::vector<std::uint32_t> robot_cells_;
+  std::vector<Capsule> robot_volumes_;     ///< this frame's FrameInput::robot_W
   std::vector<std::uint8_t> fixed_robot_;  ///< 1: SetFixedRobot's cells (empty: none)
   std::vector<std::uint32_t> background_margin_;
   std::vector<std::uint32_t> visit_stamp_;

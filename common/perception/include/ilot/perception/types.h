@@ -63,6 +63,13 @@ struct FrameInput {
   std::vector<DepthFrame> depth;
   std::vector<LidarFrame> lidar;
   std::vector<Capsule> robot_W;  ///< the robot's bounding volumes at stamp_ns
+  /// The robot as its C-space sees it at its current C-cell (optional): the LUT's bodies and
+  /// envelopes at the C-cell's centre configuration, each radius already inflated by the cell
+  /// circumradius (no robot_margin_m is added). A cell whose base label is unknown and whose
+  /// centre lies inside is labelled robot: it is the robot's own shadow, and counting it as a
+  /// C-obstacle would put the robot's current C-cell in collision with itself (see
+  /// GridParams::robot_margin_m and cspace/label_policy.h). Seen cells keep their label.
+  std::vector<Capsule> robot_cspace_W;
 };
 
 struct CellChange {

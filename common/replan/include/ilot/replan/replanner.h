@@ -40,6 +40,11 @@ struct ReplanOptions {
   /// the saturation clearance (collaborative_max / lambda)^2). Checked on the final trajectory:
   /// the raw skeleton path is fused and timed too, and kept if it reaches the goal sooner.
   bool taut = true;
+  /// A goal in a C-obstacle cell is approached: the plan ends at the nearest clear C-cell when
+  /// it is at most this far (C-cells; the status stays kGoalInCollision, with the detour in the
+  /// reason). The cells the arm hides from every camera are unknown, hence C-obstacles, until
+  /// the arm moves; approaching lets the cameras see them. 0: refuse (stay) as any planner does.
+  double goal_detour_cells = 3.0;
 };
 
 struct ReplanResult {

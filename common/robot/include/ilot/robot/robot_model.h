@@ -118,6 +118,14 @@ class RobotModel {
   /// Full joint vector from planning joints: the others take their fixed values (fixed mode) or
   /// `rest` (envelope mode: any value is enclosed).
   [[nodiscard]] std::vector<double> FullConfig(std::span<const double> q_planning) const;
+  /// q (full vector) with each planning joint moved to the centre of its C-cell (the cell the
+  /// planner's grids put q in: floor((q - min) / step), wrapped on periodic axes, clamped on the
+  /// others): the configuration the LUT's C-obstacle of that C-cell was computed at.
+  [[nodiscard]] std::vector<double> CellCentreConfig(std::span<const double> q) const;
+  /// World-frame shapes of what the LUT projects (PlanningShapes(robot, tools): envelopes
+  /// included) at configuration q (full vector).
+  [[nodiscard]] std::vector<Shape> PlanningWorldShapes(std::span<const double> q, bool robot = true,
+                                                       bool tools = true) const;
   /// World poses of frames 0..n (index k = after joint k). q has one value per joint.
   [[nodiscard]] std::vector<Eigen::Isometry3d> Forward(std::span<const double> q) const;
   /// Pose of the flange (last frame times the flange offset).

@@ -72,8 +72,12 @@ class CellSimulator {
 
   /// Replaces the commanded trajectory, starting now. InvalidArgument (nothing changes) for a
   /// wrong joint count, non-increasing or negative times, a value outside the joint limits, or
-  /// a loop whose last point differs from the first.
+  /// a loop whose last point differs from the first. Leading points where the robot already is
+  /// (every joint within kReachedTolerance) count as reached: the robot goes on from the last of
+  /// them at once (the later points keep their times after it), so a planner that re-sends its
+  /// plan faster than the plan's first segment lasts does not hold the robot at that point.
   absl::Status SetTrajectory(JointTrajectory trajectory);
+  static constexpr double kReachedTolerance = 1e-3;  ///< rad or m
   /// Trajectory time advances at `factor` times real time; clamped to [0, 1].
   void SetSpeedOverride(double factor);
   /// While engaged the robot holds still, whatever the override; releasing resumes.
@@ -107,6 +111,8 @@ class CellSimulator {
   static std::optional<JointTrajectory> CycleTrajectory(const Scenario& scenario);
 
  private:
+  /// Every joint of q within kReachedTolerance of the robot's position.
+  bool AtRobot(const std::vector<double>& q) const;
   CellSimulator(const Scenario& scenario, SimOptions options);
   void AdvanceRobot(std::int64_t to_ns);
   std::vector<double> TrajectoryAt(double tau_s) const;

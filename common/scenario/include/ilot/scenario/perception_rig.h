@@ -17,6 +17,7 @@
 #pragma once
 #include <memory>
 #include <optional>
+#include <span>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -34,6 +35,15 @@ struct GroundTruth;  // cell_simulator.h: the rig takes sensor frames, not the s
 /// radius hypot(shortest, middle / k)): they enclose the box and stick out by at most their
 /// radius at its ends. The grid adds GridParams::robot_margin_m (robots/README.md).
 std::vector<perception::Capsule> RobotCapsules(const std::vector<robot::Shape>& shapes);
+
+/// The robot as its LUT sees it at the C-cell of configuration q (full vector): the bodies and
+/// envelopes the LUT projects (RobotModel::PlanningWorldShapes) at the C-cell's centre
+/// (RobotModel::CellCentreConfig), as capsules in the grid's frame (robot base frame 0), each
+/// inflated by the grid cell's circumradius: every workspace cell whose LUT entry holds that
+/// C-cell has its centre inside (the LUT's own test). Perception's FrameInput::robot_cspace_W.
+std::vector<perception::Capsule> RobotCSpaceCapsules0(const Scenario& scenario,
+                                                      const grid::WorkspaceGrid& spec,
+                                                      std::span<const double> q);
 
 /// Ground-truth human capsules in the grid's frame (robot base frame 0), to compare with it.
 std::vector<perception::Capsule> HumanCapsules0(const Scenario& scenario, const GroundTruth& truth);
