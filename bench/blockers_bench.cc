@@ -1,5 +1,6 @@
 // `ilot-bench blockers [--quick] [--scenario NAME] [--seconds S] [--people] [--robot-margin M]
-//                      [--at CONFIG]`: why a robot configuration is (or is not) a C-obstacle in
+//                      [--at CONFIG] [--delta D]`: why a robot configuration is (or is not) a
+//                      C-obstacle in
 // the live perceived grid. For each shipped scenario and each of its configurations (the initial
 // one, then every station), the simulated cell starts with the robot standing at that
 // configuration (--at: at that one for all; nobody in the cell unless --people), perception
@@ -14,7 +15,11 @@
 // with the smallest distance of the blockers to the robot's collision shapes at the
 // configuration. One JSON line per configuration:
 //   scenario, config, free (no blocker at all), blockers {label: count}, unknown {why: count},
-//   min_dist_m {label: m}, fused_s.
+//   min_dist_m {label: m}, plan, fused_s.
+// With --at, "plan" is the replanner's status from there to the configuration (--delta, default
+// 2 C-cells, the planning service's). BLOCKERS_DEBUG=1 in the environment prints, on stderr, the
+// robot's shapes, the nearest human cell, the open unknown blockers and the blockers of each
+// axis neighbour of the C-cell.
 // The LUT is out/luts/<robot>.lut (or <robot>-<scenario>.lut), built when missing.
 #include <Eigen/Geometry>
 #include <algorithm>
