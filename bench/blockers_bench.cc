@@ -303,6 +303,9 @@ int RunBlockers(const ilot::cli::Args& args) {
         for (int i = 0; i < from.size(); ++i) from[i] = (*q_at)[static_cast<size_t>(i)];
         const auto r = rp->Replan(from, qp);
         plan = absl::StrCat("\"", std::string(ilot::planning::PlanStatusName(r.status)), "\"");
+        if (getenv("BLOCKERS_DEBUG"))
+          std::fprintf(stderr, "plan %s: %s (%zu waypoints)\n", config.c_str(), r.reason.c_str(),
+                       r.trajectory.waypoints.size());
       }
       std::string labels, dists;
       for (const auto& [l, n] : by_label)

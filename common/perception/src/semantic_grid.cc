@@ -412,19 +412,21 @@ void SemanticGrid::ResolvePartial(CameraState& cam, std::size_t shard) {
       // it. It is not observed by this camera (knowledge ages; another camera's view decides),
       // not partly hidden.
       // (No nearer return in the footprint: the coarse window's occluder is in the rim, the
-      // box holding the image of the whole cell.)
+      // box holding the image of the whole cell, or outside it: then, when no ray of the rim
+      // ends in the cell either, nothing hides or fills any part of the cell.)
+      const int ru = RimHalfWidth(fx, cam.rim_r_m, z, h), rv = RimHalfWidth(fy, cam.rim_r_m, z, h);
+      const int r_u0 = std::max(0, u - ru), r_u1 = std::min(width - 1, u + ru);
+      const int r_v0 = std::max(0, v - rv), r_v1 = std::min(height - 1, v + rv);
       int occluders = OccludedByStaticOrRobot(cam, u0, u1, v0, v1, z - h);
       if (occluders == 0) {
-        const int ru = RimHalfWidth(fx, cam.rim_r_m, z, h),
-                  rv = RimHalfWidth(fy, cam.rim_r_m, z, h);
-        occluders =
-            OccludedByStaticOrRobot(cam, std::max(0, u - ru), std::min(width - 1, u + ru),
-                                    std::max(0, v - rv), std::min(height - 1, v + rv), z - h);
+        occluders = OccludedByStaticOrRobot(cam, r_u0, r_u1, r_v0, r_v1, z - h);
+        if (occluders == 0 &&
+            cam.pyramid.AnyInRange(cam.depth, r_u0, r_u1, r_v0, r_v1, z - h, z + h))
+          occluders = 2;
       }
-      const bool known_occluders_only = occluders == 1;
+      const bool known_occluders_only = occluders != 2;
       // A robot cell's label does not depend on the bits, only its claim by a person does
       // (ClaimForPeople: hit cells), for which a ray of its rim ending in it is enough.
-      const int ru = RimHalfWidth(fx, cam.rim_r_m, z, h), rv = RimHalfWidth(fy, cam.rim_r_m, z, h);
       const bool robot_rim_hit =
           (fl & kClaimableFlag) &&
           cam.pyramid.AnyInRange(cam.depth, std::max(0, u - ru), std::min(width - 1, u + ru),
