@@ -22,6 +22,11 @@ absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, Repl
   if (options.taut && options.lambda > 0)
     po.shortcut_floor = std::pow(options.collaborative_max / options.lambda, 2);
   r.planner_ = std::make_unique<planning::SkeletonAStar>(po);
+  if (options.fallback_delta > 0) {
+    planning::GridPlannerOptions fo;
+    fo.skeleton.delta = options.fallback_delta;
+    r.fallback_ = std::make_unique<planning::InflatedAStar>(fo);
+  }
   return r;
 }
 
@@ -69,12 +74,25 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
       goal_cell = near;
     }
   }
-  const planning::PlanResult plan =
-      planner_->Plan(g, {.start = g.CellAtJoints(current), .goal = goal_cell, .stop = stop});
+  const planning::PlanRequest request{
+      .start = g.CellAtJoints(current), .goal = goal_cell, .stop = stop};
+  planning::PlanResult plan = planner_->Plan(g, request);
   r.plan_ms = plan.plan_time_s * 1e3;
   r.status = plan.status;
   r.reason = std::string(planning::PlanStatusName(plan.status));
   if (!plan.detail.empty()) absl::StrAppend(&r.reason, ": ", plan.detail);
+  if (plan.status == planning::PlanStatus::kGoalUnreachable && fallback_) {
+    // The skeleton does not reach (an end in a pocket thinner than delta): A* over the free
+    // cells with D > fallback_delta; the speed modulation slows the robot there.
+    planning::PlanResult near = fallback_->Plan(g, request);
+    r.plan_ms += near.plan_time_s * 1e3;
+    if (near.status == planning::PlanStatus::kSuccess) {
+      r.status = near.status;
+      r.reason = absl::StrFormat("SUCCESS: by A* over cells with D > %g (the skeleton: %s)",
+                                 options_.fallback_delta, r.reason);
+      plan = std::move(near);
+    }
+  }
   if (plan.status != planning::PlanStatus::kSuccess) return stay(r);
   if (detour) {
     r.status = planning::PlanStatus::kGoalInCollision;

@@ -146,6 +146,43 @@ TEST(Replanner, ARobotLeavingItsCellIsNotSentBackToItsCentre) {
   EXPECT_GT(step.dot(goal - now), 0.0) << "the first move heads for the goal";
 }
 
+// A goal in a pocket thinner than delta (D <= delta all round it, so the skeleton's ascent from
+// it ends off the skeleton): the skeleton planner gives kGoalUnreachable, the fallback A* over
+// cells with D > fallback_delta reaches it (slowly, near the walls); with the fallback off the
+// robot stays.
+TEST(Replanner, AGoalInAThinPocketIsReachedByTheFallback) {
+  const auto robot = Scara();
+  const std::vector<uint8_t> none(static_cast<size_t>(robot.CSpaceCells()), 0);
+  const auto dims = robot.CSpaceDims();
+  // A 3 x 3 pocket around the goal's cell (D = 2 at its centre: a strict local maximum) walled
+  // in, reached through a neck one cell wide (D = 1).
+  const Eigen::VectorXd start = Deg(-60, -60), goal = Deg(60, 60);
+  const auto [gi, gj] = CellOf(robot, goal);
+  std::vector<uint8_t> occ(static_cast<size_t>(robot.CSpaceCells()), 0);
+  for (int i = 0; i < dims[0]; ++i) {
+    for (int j = 0; j < dims[1]; ++j) {
+      const bool pocket = std::abs(i - gi) <= 1 && std::abs(j - gj) <= 1;
+      const bool neck = i >= gi - 8 && i < gi - 1 && j == gj;
+      const bool box = i >= gi - 8 && i <= gi + 3 && std::abs(j - gj) <= 3;
+      if (box && !pocket && !neck) occ[static_cast<size_t>(i * dims[1] + j)] = 1;
+    }
+  }
+  auto strict = Replanner::Create(robot, {.fallback_delta = 0});
+  ASSERT_TRUE(strict.ok());
+  ASSERT_TRUE(strict->Update(occ, none).ok());
+  const ReplanResult refused = strict->Replan(start, goal);
+  ASSERT_EQ(refused.status, planning::PlanStatus::kGoalUnreachable) << refused.reason;
+  EXPECT_EQ(refused.trajectory.waypoints.size(), 1u);
+  auto dut = Replanner::Create(robot, {});
+  ASSERT_TRUE(dut.ok());
+  ASSERT_TRUE(dut->Update(occ, none).ok());
+  const ReplanResult r = dut->Replan(start, goal);
+  ASSERT_EQ(r.status, planning::PlanStatus::kSuccess) << r.reason;
+  EXPECT_NE(r.reason.find("by A*"), std::string::npos) << r.reason;
+  EXPECT_LT((r.trajectory.waypoints.back().q - goal).norm(), 1e-9);
+  for (double c : r.clearance) EXPECT_GT(c, 0.0);
+}
+
 // maps_ms and total_ms come from the injected clock: time that does not move measures zero,
 // time moved by hand measures exactly that.
 TEST(Replanner, TimesOnTheInjectedClock) {

@@ -45,6 +45,10 @@ struct ReplanOptions {
   /// reason). The cells the arm hides from every camera are unknown, hence C-obstacles, until
   /// the arm moves; approaching lets the cameras see them. 0: refuse (stay) as any planner does.
   double goal_detour_cells = 3.0;
+  /// When the skeleton planner finds no path (kGoalUnreachable: start or goal in a pocket
+  /// thinner than delta), A* over the cells with D > this (planning::InflatedAStar) is tried;
+  /// 0: no fallback.
+  double fallback_delta = 0.5;
 };
 
 struct ReplanResult {
@@ -82,6 +86,7 @@ class Replanner {
   std::vector<double> period_;
   maps::CSpaceMaps maps_;
   std::unique_ptr<planning::SkeletonAStar> planner_;
+  std::unique_ptr<planning::InflatedAStar> fallback_;  ///< null when fallback_delta <= 0
   std::optional<trajectory::Path> previous_;
   double last_maps_ms_ = 0;
 };
