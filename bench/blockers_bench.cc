@@ -43,6 +43,7 @@
 #include "ilot/scenario/perception_rig.h"
 #include "ilot/util/cli.h"
 #include "ilot/util/large_buffers.h"
+#include "scenario_lut.h"
 
 namespace {
 
@@ -130,22 +131,8 @@ int RunBlockers(const ilot::cli::Args& args) {
     if (!loaded.ok()) return fail(loaded.status());
     const Scenario& base = *loaded;
     const auto& robot = base.robot;
-    const bool reference = robot.reference_grid() && *robot.reference_grid() == base.grid;
-    const std::string path = reference ? "out/luts/" + robot.name() + ".lut"
-                                       : "out/luts/" + robot.name() + "-" + base.name + ".lut";
-    const auto hash = ilot::lut::ContentHash(robot, base.grid, {});
-    auto src = ilot::cspace::RunSource::Open(path, hash);
-    if (!src.ok()) {
-      std::fprintf(stderr, "blockers bench: building %s\n", path.c_str());
-      std::error_code ec;
-      std::filesystem::create_directories("out/luts", ec);
-      ilot::lut::BuildOptions o;
-      o.grid = base.grid;
-      o.threads = 2;
-      if (auto st = ilot::lut::BuildLut(robot, o, path); !st.ok()) return fail(st.status());
-      src = ilot::cspace::RunSource::Open(path, hash);
-      if (!src.ok()) return fail(src.status());
-    }
+    auto src = bench::OpenOrBuildScenarioLut(base, "blockers bench");
+    if (!src.ok()) return fail(src.status());
     auto shared_src = std::make_shared<ilot::cspace::RunSource>(*std::move(src));
     auto proj = ilot::cspace::CSpaceProjection::Create(shared_src);
     if (!proj.ok()) return fail(proj.status());
@@ -189,6 +176,8 @@ int RunBlockers(const ilot::cli::Args& args) {
       const int64_t target = cgrid.CellAtJoints(qp);
       if (target < 0) return fail(absl::InvalidArgumentError(config + ": outside the C-space"));
       const auto& grid = (*rig)->grid();
+      // The robot's real shapes at the configuration (distances of the blockers to it).
+      const auto shapes = ilot::scenario::RobotCapsules(base.RobotShapes0(q));
       if (getenv("BLOCKERS_DEBUG")) {
         // Blockers of the 2n axis neighbours of the C-cell, by label.
         const auto& topo = cgrid.topology;
@@ -198,7 +187,6 @@ int RunBlockers(const ilot::cli::Args& args) {
             if (nb < 0) continue;
             std::map<std::string, int> n_by;
             double dmin = 1e9;
-            const auto shp = ilot::scenario::RobotCapsules(base.RobotShapes0(q));
             for (uint32_t c = 0; c < grid.spec().Cells(); ++c) {
               const CellLabel l = grid.label(c);
               if (*ilot::cspace::ProjectionLabel(static_cast<uint8_t>(l)) ==
@@ -215,7 +203,7 @@ int RunBlockers(const ilot::cli::Args& args) {
                              pw.x(), pw.y(), pw.z(), double{grid.occupancy(c)},
                              double{grid.knowledge(c)});
               }
-              for (const auto& cap : shp)
+              for (const auto& cap : shapes)
                 dmin = std::min(
                     dmin, SegmentDistance(grid.spec().Center(c), cap.a_W, cap.b_W) - cap.radius_m);
             }
@@ -226,14 +214,13 @@ int RunBlockers(const ilot::cli::Args& args) {
         }
       }
       if (getenv("BLOCKERS_DEBUG")) {
-        const auto shp = ilot::scenario::RobotCapsules(base.RobotShapes0(q));
         double best = 1e9;
         Eigen::Vector3d where = Eigen::Vector3d::Zero();
         int n_h = 0;
         for (uint32_t c = 0; c < grid.spec().Cells(); ++c) {
           if (grid.label(c) != CellLabel::kHuman) continue;
           ++n_h;
-          for (const auto& cap : shp) {
+          for (const auto& cap : shapes) {
             const double d =
                 SegmentDistance(grid.spec().Center(c), cap.a_W, cap.b_W) - cap.radius_m;
             if (d < best) {
@@ -247,7 +234,6 @@ int RunBlockers(const ilot::cli::Args& args) {
       }
       std::vector<Eigen::Isometry3d> X_0C;
       for (const auto& c : cams) X_0C.push_back((*rig)->X_0W() * c.X_WC);
-      const auto shapes = ilot::scenario::RobotCapsules(base.RobotShapes0(q));
       if (getenv("BLOCKERS_DEBUG")) {
         for (const auto& cap : shapes) {
           const Eigen::Vector3d a = (*rig)->X_W0() * cap.a_W, b = (*rig)->X_W0() * cap.b_W;

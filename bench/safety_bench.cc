@@ -120,6 +120,7 @@
 #include "ilot/scenario/safety_setup.h"
 #include "ilot/util/cli.h"
 #include "ilot/util/clock.h"
+#include "scenario_lut.h"
 
 namespace {
 
@@ -196,24 +197,8 @@ std::vector<uint8_t> WholeCSpaceCells(ilot::cspace::RunSource& lut) {
 // The scenario's LUT (cached in out/luts/).
 absl::StatusOr<ilot::cspace::CSpaceProjection> OpenProjection(const Scenario& sc,
                                                               std::vector<uint8_t>* whole) {
-  const auto& robot = sc.robot;
-  const bool reference = robot.reference_grid() && *robot.reference_grid() == sc.grid;
-  const std::string path = reference ? "out/luts/" + robot.name() + ".lut"
-                                     : "out/luts/" + robot.name() + "-" + sc.name + ".lut";
-  const auto hash = ilot::lut::ContentHash(robot, sc.grid, {});
-  auto src = ilot::cspace::RunSource::Open(path, hash);
-  if (!src.ok()) {
-    std::fprintf(stderr, "safety bench: building %s (%s)\n", path.c_str(),
-                 ilot::grid::FormatGrid(sc.grid).c_str());
-    std::error_code ec;
-    std::filesystem::create_directories("out/luts", ec);
-    ilot::lut::BuildOptions o;
-    o.grid = sc.grid;
-    o.threads = 2;
-    if (auto st = ilot::lut::BuildLut(robot, o, path); !st.ok()) return st.status();
-    src = ilot::cspace::RunSource::Open(path, hash);
-    if (!src.ok()) return src.status();
-  }
+  auto src = bench::OpenOrBuildScenarioLut(sc, "safety bench");
+  if (!src.ok()) return src.status();
   auto source = std::make_shared<ilot::cspace::RunSource>(*std::move(src));
   *whole = WholeCSpaceCells(*source);
   return ilot::cspace::CSpaceProjection::Create(std::move(source));
