@@ -1,12 +1,11 @@
 // `ilot-bench blockers [--quick] [--scenario NAME] [--seconds S] [--people] [--robot-margin M]
-//                      [--at CONFIG] [--delta D]`: why a robot configuration is (or is not) a
-//                      C-obstacle in
-// the live perceived grid. For each shipped scenario and each of its configurations (the initial
-// one, then every station), the simulated cell starts with the robot standing at that
-// configuration (--at: at that one for all; nobody in the cell unless --people), perception
-// fuses S simulated seconds (default 2, --quick 1), and every perceived cell whose label is a
-// C-obstacle (cspace/label_policy.h) and whose LUT runs contain the configuration's C-cell is
-// counted, by label. Unknown blockers are split by why nobody sees them:
+//                      [--at CONFIG] [--delta D] [--drive CONFIG [--exact]]`: why a robot
+// configuration is (or is not) a C-obstacle in the live perceived grid. For each shipped scenario
+// and each of its configurations (the initial one, then every station), the simulated cell starts
+// with the robot standing at that configuration (--at: at that one for all; nobody in the cell
+// unless --people), perception fuses S simulated seconds (default 2, --quick 1), and every
+// perceived cell whose label is a C-obstacle (cspace/label_policy.h) and whose LUT runs contain the
+// configuration's C-cell is counted, by label. Unknown blockers are split by why nobody sees them:
 //   out_of_view      in no ToF camera's frustum and range
 //   shadow_robot     every camera that frames it looks at it through robot cells
 //   shadow_static    every camera that frames it looks through background or obstacle cells
@@ -20,10 +19,19 @@
 // 2 C-cells, the planning service's). BLOCKERS_DEBUG=1 in the environment prints, on stderr, the
 // robot's shapes, the nearest human cell, the open unknown blockers and the blockers of each
 // axis neighbour of the C-cell.
+// --drive CONFIG: after S seconds standing at --at (default: the initial configuration), the
+// robot drives to CONFIG as the live cell drives it (every fused update projected with the
+// product's label policy and replanned from the measured joints, trajectories to the simulator at
+// once; no safety monitor), for at most 40 s; every change of the replan outcome is printed on
+// stderr with the blockers of the robot's and the goal's C-cells, and one JSON line says whether
+// the mission executor's tolerance (0.02 rad) was reached: scenario, drive_to, reached,
+// reached_s, replans, outcomes {status: count}, exact. --exact: the replanner gets the exact
+// checker on the perceived grid, as the planning service with --perception does.
 // The LUT is out/luts/<robot>.lut (or <robot>-<scenario>.lut), built when missing.
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
@@ -38,6 +46,7 @@
 #include "ilot/cspace/label_policy.h"
 #include "ilot/cspace/run_source.h"
 #include "ilot/lut/lut_file.h"
+#include "ilot/planning/exact_check.h"
 #include "ilot/replan/replanner.h"
 #include "ilot/scenario/cell_simulator.h"
 #include "ilot/scenario/perception_rig.h"
@@ -100,6 +109,179 @@ int WhyUnseen(const ilot::perception::SemanticGrid& grid,
   return by_robot && by_static ? 3 : by_robot ? 1 : 2;
 }
 
+/// The perceived cells that make C-cell `target` a C-obstacle: counts by label, the smallest
+/// distance of each label's cells to the robot's `shapes`, and why the unknown ones are unseen.
+struct Blockers {
+  std::map<std::string, int> by_label;
+  std::map<std::string, double> min_dist;
+  std::array<int, 5> why{};
+  [[nodiscard]] std::string Labels() const {
+    std::string out;
+    for (const auto& [l, n] : by_label)
+      absl::StrAppend(&out, out.empty() ? "" : ",", "\"", l, "\":", n);
+    return out;
+  }
+};
+
+absl::StatusOr<Blockers> CountBlockers(const ilot::perception::SemanticGrid& grid,
+                                       ilot::cspace::RunSource& src, int64_t target,
+                                       const std::vector<ilot::perception::Capsule>& shapes,
+                                       const std::vector<Eigen::Isometry3d>& X_0C,
+                                       const std::vector<ilot::sim::DepthCameraConfig>& cams,
+                                       const Eigen::Isometry3d& X_W0, const std::string& config) {
+  Blockers out;
+  for (uint32_t c = 0; c < grid.spec().Cells(); ++c) {
+    const CellLabel l = grid.label(c);
+    auto pl = ilot::cspace::ProjectionLabel(static_cast<uint8_t>(l));
+    if (!pl.ok()) return pl.status();
+    if (*pl == ilot::cspace::Label::kFree) continue;
+    bool hit = false;
+    if (auto st = src.ForEachRun(c,
+                                 [&](uint32_t start, uint32_t len) {
+                                   hit |= target >= start && target < int64_t{start} + len;
+                                 });
+        !st.ok())
+      return st;
+    if (!hit) continue;
+    const std::string ln = ilot::perception::ToString(l);
+    ++out.by_label[ln];
+    double d = std::numeric_limits<double>::infinity();
+    for (const auto& cap : shapes)
+      d = std::min(d, SegmentDistance(grid.spec().Center(c), cap.a_W, cap.b_W) - cap.radius_m);
+    auto [it, fresh] = out.min_dist.try_emplace(ln, d);
+    if (!fresh) it->second = std::min(it->second, d);
+    if (l == CellLabel::kUnknown) {
+      const int w = WhyUnseen(grid, X_0C, cams, c);
+      ++out.why[static_cast<size_t>(w)];
+      if (getenv("BLOCKERS_DEBUG") && w == 4) {
+        const Eigen::Vector3d pw = X_W0 * grid.spec().Center(c);
+        std::fprintf(stderr, "open %s %.3f %.3f %.3f occ %.2f know %.2f\n", config.c_str(), pw.x(),
+                     pw.y(), pw.z(), double{grid.occupancy(c)}, double{grid.knowledge(c)});
+      }
+    }
+  }
+  return out;
+}
+
+/// --drive: the robot drives from `from` to `goal` in the simulated cell as the live cell does
+/// it (every fused update is projected with the product's label policy and replanned from the
+/// measured joints, the trajectory goes to the simulator at once); nothing gates it. Every
+/// change of the replan outcome is printed with the blockers of the robot's and the goal's
+/// C-cells; one JSON line at the end.
+absl::Status Drive(const Scenario& base, bool people, double settle_s,
+                   const ilot::perception::GridParams& params, ilot::cspace::RunSource& src,
+                   ilot::cspace::CSpaceProjection& proj, ilot::replan::Replanner& rp,
+                   const std::vector<ilot::sim::DepthCameraConfig>& cams,
+                   const std::vector<double>& from, const std::vector<double>& goal,
+                   const std::string& goal_name, bool with_exact) {
+  constexpr double kDriveS = 40.0, kTolerance = 0.02;  // the mission executor's arrival tolerance
+  const auto& robot = base.robot;
+  const int n = robot.planning_dofs();
+  Scenario sc = base;
+  sc.q_initial = from;
+  sc.cycle.reset();
+  if (!people) sc.people.clear();
+  auto sim = ilot::scenario::CellSimulator::Create(sc);
+  if (!sim.ok()) return sim.status();
+  auto rig = ilot::scenario::PerceptionRig::Create(sc, params);
+  if (!rig.ok()) return rig.status();
+  std::vector<Eigen::Isometry3d> X_0C;
+  for (const auto& c : cams) X_0C.push_back((*rig)->X_0W() * c.X_WC);
+  const auto& cgrid = rp.maps().grid;
+  Eigen::VectorXd qg(n);
+  for (int i = 0; i < n; ++i) qg[i] = goal[static_cast<size_t>(i)];
+  auto here = [&] {
+    Eigen::VectorXd h(n);
+    for (int i = 0; i < n; ++i) h[i] = (*sim)->joint_positions()[static_cast<size_t>(i)];
+    return h;
+  };
+  std::map<std::string, int> outcomes;
+  std::string last;
+  int replans = 0;
+  double reached_s = -1;
+  rp.Reset();
+  std::vector<uint8_t> labels_u8;
+  ilot::planning::ExactChecker exact(robot);
+  std::vector<double> replan_ms;  // exact checker update + replan, wall time
+  while ((*sim)->now_s() < settle_s + kDriveS && reached_s < 0) {
+    for (const auto& b : (*sim)->Step(1.0 / 30.0)) {
+      auto up = (*rig)->Feed(b);
+      if (!up.ok()) return up.status();
+      if (!up->has_value() || (*sim)->now_s() < settle_s) continue;
+      const auto& grid = (*rig)->grid();
+      labels_u8.resize(grid.spec().Cells());
+      for (uint32_t c = 0; c < grid.spec().Cells(); ++c)
+        labels_u8[c] = static_cast<uint8_t>(
+            *ilot::cspace::ProjectionLabel(static_cast<uint8_t>(grid.label(c))));
+      if (auto st = proj.ApplyLabels(labels_u8); !st.ok()) return st;
+      proj.Publish();
+      if (auto st = rp.Update(proj.obstacle(), proj.human()); !st.ok()) return st;
+      const auto t_exact = std::chrono::steady_clock::now();
+      if (with_exact) {
+        if (auto st = exact.SetCells(grid.spec(), labels_u8); !st.ok()) return st;
+        if (auto st = exact.SetWrist((*sim)->joint_positions()); !st.ok()) return st;
+      }
+      const Eigen::VectorXd h = here();
+      const auto r = rp.Replan(h, qg, {}, with_exact ? &exact : nullptr);
+      replan_ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_exact)
+              .count());
+      ++replans;
+      const std::string status(ilot::planning::PlanStatusName(r.status));
+      ++outcomes[status];
+      if (status != last) {
+        std::string ends;
+        for (const auto& [what, q] : {std::pair{"robot", h}, std::pair{"goal", qg}}) {
+          std::vector<double> full = robot.FullConfig(std::vector<double>(q.data(), q.data() + n));
+          for (size_t j = static_cast<size_t>(n); j < full.size(); ++j)
+            full[j] = (*sim)->joint_positions()[j];
+          const auto shapes = ilot::scenario::RobotCapsules(base.RobotShapes0(full));
+          auto counted = CountBlockers(grid, src, cgrid.CellAtJoints(q), shapes, X_0C, cams,
+                                       (*rig)->X_W0(), what);
+          if (!counted.ok()) return counted.status();
+          const auto& w = counted->why;
+          absl::StrAppend(&ends, " ", what, " {", counted->Labels(),
+                          absl::StrFormat("} unknown out/robot/static/mixed/open %d/%d/%d/%d/%d",
+                                          w[0], w[1], w[2], w[3], w[4]));
+        }
+        std::fprintf(stderr, "%6.2f s  %s  |q-goal| %.3f rad%s\n  %s\n", (*sim)->now_s(),
+                     status.c_str(), (h - qg).cwiseAbs().maxCoeff(), ends.c_str(),
+                     r.reason.c_str());
+        last = status;
+      }
+      ilot::scenario::JointTrajectory jt;
+      for (const auto& wp : r.trajectory.waypoints) {
+        std::vector<double> f = robot.FullConfig(std::vector<double>(wp.q.data(), wp.q.data() + n));
+        for (size_t j = static_cast<size_t>(n); j < f.size(); ++j)
+          f[j] = (*sim)->joint_positions()[j];
+        jt.points.push_back({wp.t, std::move(f)});
+      }
+      if (!jt.points.empty()) {
+        if (auto st = (*sim)->SetTrajectory(std::move(jt)); !st.ok()) return st;
+      }
+      if ((here() - qg).cwiseAbs().maxCoeff() <= kTolerance) reached_s = (*sim)->now_s() - settle_s;
+    }
+  }
+  std::sort(replan_ms.begin(), replan_ms.end());
+  auto pct = [&](double p) {
+    return replan_ms.empty()
+               ? 0.0
+               : replan_ms[static_cast<size_t>(p * static_cast<double>(replan_ms.size() - 1))];
+  };
+  std::string counts;
+  for (const auto& [s, k] : outcomes)
+    absl::StrAppend(&counts, counts.empty() ? "" : ",", "\"", s, "\":", k);
+  std::printf(
+      "{\"bench\":\"blockers\",\"scenario\":\"%s\",\"drive_to\":\"%s\",\"reached\":%s,"
+      "\"reached_s\":%.2f,\"replans\":%d,\"outcomes\":{%s},\"exact\":%s,"
+      "\"replan_ms_p50\":%.2f,\"replan_ms_p99\":%.2f,\"replan_ms_max\":%.2f}\n",
+      base.name.c_str(), goal_name.c_str(), reached_s >= 0 ? "true" : "false", reached_s, replans,
+      counts.c_str(), with_exact ? "true" : "false", pct(0.5), pct(0.99),
+      replan_ms.empty() ? 0.0 : replan_ms.back());
+  std::fflush(stdout);
+  return absl::OkStatus();
+}
+
 int RunBlockers(const ilot::cli::Args& args) {
   ilot::util::KeepLargeBuffers();
   const bool quick = ilot::cli::HasFlag(args, "--quick");
@@ -121,7 +303,16 @@ int RunBlockers(const ilot::cli::Args& args) {
   }
   params.robot_margin_m = *margin;
   const std::optional<std::string> only = ilot::cli::Flag(args, "--scenario");
-  for (const char* name : {"scara-table", "baxter-table", "cooking-island"}) {
+  constexpr std::array<const char*, 3> kScenarios = {"scara-table", "baxter-table",
+                                                     "cooking-island"};
+  if (only && std::find(kScenarios.begin(), kScenarios.end(), *only) == kScenarios.end()) {
+    std::fprintf(stderr,
+                 "blockers bench: --scenario: '%s' is none of scara-table, baxter-table, "
+                 "cooking-island\n",
+                 only->c_str());
+    return 2;
+  }
+  for (const char* name : kScenarios) {
     if (only && *only != name) continue;
     auto fail = [&](const absl::Status& st) {
       std::fprintf(stderr, "blockers bench: %s: %s\n", name, st.ToString().c_str());
@@ -154,6 +345,20 @@ int RunBlockers(const ilot::cli::Args& args) {
       if (at && config == *at) q_at = &q;
     }
     if (at && !q_at) return fail(absl::InvalidArgumentError("--at: no configuration " + *at));
+    if (const auto goal_name = ilot::cli::Flag(args, "--drive")) {
+      const std::vector<double>* q_goal = nullptr;
+      for (const auto& [config, q] : configs) {
+        if (config == *goal_name) q_goal = &q;
+      }
+      if (!q_goal)
+        return fail(absl::InvalidArgumentError("--drive: no configuration " + *goal_name));
+      if (auto st = Drive(base, people, *seconds, params, *shared_src, *proj, *rp, cams,
+                          q_at ? *q_at : base.q_initial, *q_goal, *goal_name,
+                          ilot::cli::HasFlag(args, "--exact"));
+          !st.ok())
+        return fail(st);
+      continue;
+    }
     for (const auto& [config, q] : configs) {
       Scenario sc = base;
       sc.q_initial = q_at ? *q_at : q;
@@ -241,39 +446,10 @@ int RunBlockers(const ilot::cli::Args& args) {
                        a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), cap.radius_m);
         }
       }
-      std::map<std::string, int> by_label;
-      std::map<std::string, double> min_dist;
-      std::array<int, 5> why{};
-      for (uint32_t c = 0; c < grid.spec().Cells(); ++c) {
-        const CellLabel l = grid.label(c);
-        auto pl = ilot::cspace::ProjectionLabel(static_cast<uint8_t>(l));
-        if (!pl.ok()) return fail(pl.status());
-        if (*pl == ilot::cspace::Label::kFree) continue;
-        bool hit = false;
-        if (auto st = shared_src->ForEachRun(
-                c, [&](uint32_t start,
-                       uint32_t len) { hit |= target >= start && target < int64_t{start} + len; });
-            !st.ok())
-          return fail(st);
-        if (!hit) continue;
-        const std::string ln = ilot::perception::ToString(l);
-        ++by_label[ln];
-        double d = std::numeric_limits<double>::infinity();
-        for (const auto& cap : shapes)
-          d = std::min(d, SegmentDistance(grid.spec().Center(c), cap.a_W, cap.b_W) - cap.radius_m);
-        auto [it, fresh] = min_dist.try_emplace(ln, d);
-        if (!fresh) it->second = std::min(it->second, d);
-        if (l == CellLabel::kUnknown) {
-          const int w = WhyUnseen(grid, X_0C, cams, c);
-          ++why[static_cast<size_t>(w)];
-          if (getenv("BLOCKERS_DEBUG") && w == 4) {
-            const Eigen::Vector3d pw = (*rig)->X_W0() * grid.spec().Center(c);
-            std::fprintf(stderr, "open %s %.3f %.3f %.3f occ %.2f know %.2f\n", config.c_str(),
-                         pw.x(), pw.y(), pw.z(), double{grid.occupancy(c)},
-                         double{grid.knowledge(c)});
-          }
-        }
-      }
+      auto counted =
+          CountBlockers(grid, *shared_src, target, shapes, X_0C, cams, (*rig)->X_W0(), config);
+      if (!counted.ok()) return fail(counted.status());
+      const auto& [by_label, min_dist, why] = *counted;
       // Plannable from where the robot stands (--at) in the perceived C-space?
       std::string plan = "null";
       if (q_at) {

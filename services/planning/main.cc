@@ -1,9 +1,15 @@
 // planning: replans on every C-space update from the cspace service and streams trajectories.
-//   planning --robot FILE --cspace ADDR [--lut-hash HEX] [--delta 2] [--kh 1.5]
-//            [--listen 127.0.0.1:50063]
+//   planning --robot FILE --cspace ADDR [--perception ADDR] [--lut-hash HEX] [--delta 2]
+//            [--kh 1.5] [--listen 127.0.0.1:50063]
+// --perception: follow that perception service's grid for the exact checks of starts and goals in
+// C-obstacle cells (planning_service.h); without it they are refused or approached. Not yet
+// given by `ilot up` nor the deployments: a replan that connects takes 6-500 ms on Baxter
+// (`ilot-bench blockers --drive right_bin --exact`), longer than a sensor period, and a newer
+// C-space update stops a running replan, so at 30 Hz such replans would never be published.
 // The cspace service must serve a LUT of this robot with its C-space dims (and, with --lut-hash,
 // that very LUT); otherwise planning does not use it and its health is NOT_SERVING, the reason
 // in GetStatus (cspace_error).
+#include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
 #include "planning_service.h"
 
@@ -13,12 +19,11 @@ int main(int argc, char** argv) {
   const auto robot_path = ilot::cli::Flag(args, "--robot");
   const auto cspace = ilot::cli::Flag(args, "--cspace");
   if (!robot_path || !cspace) {
-    std::fprintf(
-        stderr,
-        "usage: planning --robot FILE --cspace ADDR [--lut-hash HEX] [--delta CELLS] [--kh K]\n"
-        "                [--listen ADDR]\n"
-        "                %s\n",
-        ilot::rpc::Security::Usage());
+    std::fprintf(stderr,
+                 "usage: planning --robot FILE --cspace ADDR [--perception ADDR] [--lut-hash HEX]\n"
+                 "                [--delta CELLS] [--kh K] [--listen ADDR]\n"
+                 "                %s\n",
+                 ilot::rpc::Security::Usage());
     return 2;
   }
   auto fail = [](const absl::Status& st) {
@@ -51,6 +56,9 @@ int main(int argc, char** argv) {
                                                  ilot::util::RealClock::Instance(), lut_hash);
   auto server = ilot::rpc::Server::Start(options_rpc, {&service}, registry);
   if (!server.ok()) return fail(server.status());
+  if (const auto perception = ilot::cli::Flag(args, "--perception")) {
+    service.FollowGrid(ilot::rpc::MakeChannel(*perception, *options_rpc.credentials), *perception);
+  }
   service.SetHealthListener([s = server->get()](bool serving) { s->SetServing(serving); });
   ilot::rpc::WaitForTerminationSignal();
   service.Close();

@@ -10,9 +10,12 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "ilot/cspace/cspace_projection.h"
 #include "ilot/cspace/cspace_runs.h"
+#include "ilot/cspace/label_policy.h"
 #include "ilot/robot/inverse_kinematics.h"
 #include "ilot/rpc/client.h"
+#include "ilot/rpc/grid_convert.h"
 #include "ilot/rpc/server.h"
 
 namespace ilot::planningsvc {
@@ -64,6 +67,7 @@ PlanningServiceImpl::PlanningServiceImpl(robot::RobotModel robot, replan::Replan
       credentials_(std::move(credentials)),
       clock_(clock),
       replanner_(std::move(replanner)),
+      exact_(robot_),
       replan_ms_(
           prometheus::BuildHistogram()
               .Name("ilot_planning_replan_ms")
@@ -77,7 +81,11 @@ PlanningServiceImpl::PlanningServiceImpl(robot::RobotModel robot, replan::Replan
       rejected_(prometheus::BuildCounter()
                     .Name("ilot_planning_rejected_cspace_updates_total")
                     .Help("C-space updates ignored, by reason (runs: malformed run-length grids)")
-                    .Register(registry)) {
+                    .Register(registry)),
+      rejected_grid_(prometheus::BuildCounter()
+                         .Name("ilot_planning_rejected_grid_deltas_total")
+                         .Help("Perception grid deltas refused, by reason (grid, cell, label)")
+                         .Register(registry)) {
   replan_thread_ = std::thread([this] { ReplanLoop(); });
   sub_thread_ = std::thread([this] { SubscribeLoop(); });
 }
@@ -86,6 +94,7 @@ PlanningServiceImpl::~PlanningServiceImpl() { Close(); }
 
 void PlanningServiceImpl::Close() {
   if (closed_.exchange(true)) return;
+  if (grid_follower_) grid_follower_->Close();
   trajectories_.Close();
   {
     std::lock_guard<std::mutex> lock(mu_);
@@ -126,6 +135,73 @@ void PlanningServiceImpl::RequestReplanLocked() {
   pending_replan_ = true;
   ++work_seq_;
   work_cv_.notify_one();
+}
+
+void PlanningServiceImpl::FollowGrid(std::shared_ptr<grpc::Channel> channel,
+                                     const std::string& address) {
+  std::shared_ptr<v1::PerceptionService::Stub> stub =
+      v1::PerceptionService::NewStub(std::move(channel));
+  grid_follower_ = std::make_unique<rpc::StreamFollower<v1::GridDelta>>(
+      "planning", "perception GridUpdates at " + address,
+      [stub](grpc::ClientContext* ctx) { return stub->GridUpdates(ctx, v1::SubscribeRequest()); },
+      [this](const v1::GridDelta& delta) {
+        (void)OfferGrid(delta);  // a refused delta is counted and logged; go on
+      });
+}
+
+absl::Status PlanningServiceImpl::OfferGrid(const v1::GridDelta& delta) {
+  auto reject = [&](const char* reason, const std::string& msg) {
+    rejected_grid_.Add({{"reason", reason}}).Increment();
+    rpc::Log("planning", "WARN", "rejected grid delta: " + msg);
+    return absl::InvalidArgumentError(msg);
+  };
+  std::lock_guard<std::mutex> lock(mu_);
+  std::optional<grid::WorkspaceGrid> spec = ws_grid_;
+  if (delta.has_grid()) {
+    const v1::WorkspaceGrid& p = delta.grid();
+    const double o[3] = {p.origin_m().x(), p.origin_m().y(), p.origin_m().z()};
+    for (int a = 0; a < 3; ++a) {
+      if (!std::isfinite(o[a]) || std::abs(o[a]) > kMaxGoalDistanceM)
+        return reject(
+            "grid", absl::StrCat("grid.origin_m.", std::string(1, static_cast<char>('x' + a)),
+                                 " = ", o[a], " is not finite within +-", kMaxGoalDistanceM, " m"));
+    }
+    if (!std::isfinite(p.cell_m()) || !(p.cell_m() > 0.0) || p.cell_m() > 1.0)
+      return reject("grid", absl::StrCat("grid.cell_m = ", p.cell_m(), " is not in (0, 1] m"));
+    const int64_t cells = int64_t{p.nx()} * p.ny() * p.nz();
+    if (p.nx() == 0 || p.ny() == 0 || p.nz() == 0 || cells > kMaxGridCells)
+      return reject("grid", absl::StrCat("grid.nx * ny * nz = ", cells, " is not in [1, ",
+                                         kMaxGridCells, "]"));
+    const grid::WorkspaceGrid g = rpc::FromProto(p);
+    if (!delta.snapshot() && ws_grid_ &&
+        (g.dims != ws_grid_->dims || g.cell_m != ws_grid_->cell_m ||
+         !g.origin_0.isApprox(ws_grid_->origin_0, 0.0)))
+      return reject("grid", "grid: a delta's grid differs from its snapshot's");
+    spec = g;
+  }
+  if (!spec) return reject("grid", "grid: the first message must be a snapshot with its grid");
+  if (!delta.snapshot() && !ws_grid_)
+    return reject("grid", "snapshot: a delta came before any snapshot");
+  if (delta.labels().size() != static_cast<size_t>(delta.cells_size())) {
+    return reject("size", absl::StrCat("labels has ", delta.labels().size(), " bytes for ",
+                                       delta.cells_size(), " cells"));
+  }
+  const size_t n = static_cast<size_t>(spec->Cells());
+  std::vector<std::pair<uint32_t, uint8_t>> cells;
+  cells.reserve(static_cast<size_t>(delta.cells_size()));
+  for (int i = 0; i < delta.cells_size(); ++i) {
+    if (delta.cells(i) >= n)
+      return reject("cell",
+                    absl::StrCat("cells[", i, "] = ", delta.cells(i), " is outside the grid"));
+    auto l = cspace::ProjectionLabel(static_cast<uint8_t>(delta.labels()[static_cast<size_t>(i)]));
+    if (!l.ok()) return reject("label", absl::StrCat("labels[", i, "]: ", l.status().message()));
+    cells.emplace_back(delta.cells(i), static_cast<uint8_t>(*l));
+  }
+  if (delta.snapshot()) ws_labels_.assign(n, static_cast<uint8_t>(cspace::Label::kFree));
+  for (const auto& [c, l] : cells) ws_labels_[c] = l;
+  ws_grid_ = spec;
+  pending_ws_ = true;
+  return absl::OkStatus();
 }
 
 std::string PlanningServiceImpl::CheckCSpaceInfo(const robot::RobotModel& robot,
@@ -253,13 +329,15 @@ void PlanningServiceImpl::SubscribeLoop() {
 }
 
 void PlanningServiceImpl::ReplanLoop() {
-  std::vector<uint8_t> obstacle, human;
+  std::vector<uint8_t> obstacle, human, ws_labels;
   v1::StreamHeader last_source;
   uint64_t cspace_seq = 0;
-  bool have_maps = false;
+  bool have_maps = false, have_ws = false;
   while (true) {
     bool maps = false, reset = false;
     std::optional<Eigen::VectorXd> goal, state;
+    std::vector<double> state_all;
+    std::optional<grid::WorkspaceGrid> ws_grid;
     uint64_t work = 0;
     std::function<void()> hook;
     {
@@ -277,6 +355,12 @@ void PlanningServiceImpl::ReplanLoop() {
       pending_maps_ = pending_reset_ = pending_replan_ = false;
       goal = goal_;
       state = state_;
+      state_all = state_all_;
+      if (pending_ws_) {
+        ws_labels = ws_labels_;
+        ws_grid = ws_grid_;
+        pending_ws_ = false;
+      }
       work = work_seq_.load();
       hook = before_replan_hook_;
     }
@@ -289,12 +373,22 @@ void PlanningServiceImpl::ReplanLoop() {
       have_maps = true;
     }
     if (reset) replanner_.Reset();
+    if (ws_grid) {
+      if (auto st = exact_.SetCells(*ws_grid, ws_labels); st.ok()) {
+        have_ws = true;
+      } else {
+        rpc::Log("planning", "ERROR", "exact checks: " + std::string(st.message()));
+      }
+    }
+    // The exact checks need the real wrist: without every joint's value they are not made.
+    const bool exact = have_ws && !state_all.empty() && exact_.SetWrist(state_all).ok();
     if (!goal || !state || !have_maps) continue;
     if (hook) hook();
     const replan::ReplanResult r =
         replanner_.Replan(*state, *goal, planning::StopCondition([this, work] {
           return closed_.load() || work_seq_.load(std::memory_order_relaxed) != work;
-        }));
+        }),
+                          exact ? &exact_ : nullptr);
     if (r.status == planning::PlanStatus::kStopped) {
       // Newer inputs are pending: the loop replans on them at once.
       outcomes_.Add({{"status", std::string(planning::PlanStatusName(r.status))}}).Increment();
@@ -397,9 +491,29 @@ grpc::Status PlanningServiceImpl::SetRobotState(grpc::ServerContext*, const v1::
     }
     q[i] = v;
   }
+  std::vector<double> all(req->all_positions_rad_or_m().begin(),
+                          req->all_positions_rad_or_m().end());
+  if (!all.empty()) {
+    const auto& joints = robot_.joints();
+    if (all.size() != joints.size()) {
+      return {grpc::StatusCode::INVALID_ARGUMENT,
+              absl::StrCat("all_positions_rad_or_m needs ", joints.size(), " joint values, got ",
+                           all.size())};
+    }
+    for (size_t i = 0; i < all.size(); ++i) {
+      const auto& j = joints[i];
+      const double margin = kStateLimitMargin * (j.max - j.min) + 1e-9;
+      if (!std::isfinite(all[i]) || all[i] < j.min - margin || all[i] > j.max + margin) {
+        return {grpc::StatusCode::INVALID_ARGUMENT,
+                absl::StrCat("all_positions_rad_or_m: joint ", j.name, " = ", all[i],
+                             " is not finite within its limits [", j.min, ", ", j.max, "]")};
+      }
+    }
+  }
   std::lock_guard<std::mutex> lock(mu_);
   const bool first = !state_;
   state_ = q;
+  state_all_ = std::move(all);
   if (first) RequestReplanLocked();
   return grpc::Status::OK;
 }
@@ -421,6 +535,7 @@ grpc::Status PlanningServiceImpl::GetStatus(grpc::ServerContext*,
   resp->set_cspace_connected(connected_.load());
   resp->set_last_status(last_status_);
   resp->set_cspace_error(cspace_error_);
+  resp->set_exact_checks(ws_grid_.has_value() && !state_all_.empty());
   return grpc::Status::OK;
 }
 

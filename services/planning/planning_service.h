@@ -16,6 +16,17 @@
 // equal to it. A cspace service that differs is not used: GetStatus gives the reason
 // (cspace_error), the health listener is told NOT_SERVING, and the check is repeated every 2 s
 // (the cspace service may be restarted with the right LUT), SERVING again once it passes.
+//
+// Exact checks (issue 14): with FollowGrid, planning also follows perception's GridUpdates (the
+// semantic grid, as cspace's projection labels: free / obstacle / human). Once it has a grid
+// snapshot and a robot state with every joint (RobotState.all_positions_rad_or_m, which the
+// safety monitor forwards), a start or goal whose C-cell is a C-obstacle but whose exact
+// configuration is clear is joined to the free C-space by exact-checked segments
+// (replan::ReplanOptions::near) instead of being refused or only approached. The robot's own
+// shadow (cells the arm hides from every camera, unknown, hence C-obstacles) otherwise keeps the
+// C-cells next to the arm blocked, and with them the last C-cell before a station. The exact
+// check does not see a grasped part (cspace's SetPart changes the LUT only): the connections
+// are a few centimetres, at reduced speed, and the part's own C-space is the grid's.
 #pragma once
 #include <prometheus/counter.h>
 #include <prometheus/histogram.h>
@@ -28,11 +39,15 @@
 #include <optional>
 #include <thread>
 
+#include "ilot/grid/workspace_grid.h"
+#include "ilot/planning/exact_check.h"
 #include "ilot/replan/replanner.h"
 #include "ilot/rpc/latest_stream.h"
 #include "ilot/rpc/security.h"
+#include "ilot/rpc/stream_follower.h"
 #include "ilot/util/clock.h"
 #include "ilot/v1/cspace.grpc.pb.h"
+#include "ilot/v1/perception.grpc.pb.h"
 #include "ilot/v1/planning.grpc.pb.h"
 
 namespace ilot::planningsvc {
@@ -42,6 +57,8 @@ namespace ilot::planningsvc {
 inline constexpr double kStateLimitMargin = 0.05;
 /// Largest |x|, |y|, |z| of a Cartesian goal (m); beyond, or not finite: INVALID_ARGUMENT.
 inline constexpr double kMaxGoalDistanceM = 100;
+/// Largest workspace grid planning mirrors for its exact checks (cells; perception's are 400k).
+inline constexpr int64_t kMaxGridCells = int64_t{1} << 25;
 
 /// The wire form of a replan outcome (one value per planning::PlanStatus, never UNSPECIFIED).
 v1::PlanStatus ToProto(planning::PlanStatus status);
@@ -77,6 +94,14 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
   static std::string CheckCSpaceInfo(const robot::RobotModel& robot, const v1::CSpaceInfo& info,
                                      const std::string& expected_lut_hash);
 
+  /// Follows the GridUpdates stream of the PerceptionService on `channel` (`address` for the
+  /// logs) for the exact checks (see the header comment); reconnects with backoff.
+  void FollowGrid(std::shared_ptr<grpc::Channel> channel, const std::string& address);
+  /// Applies one grid delta (FollowGrid's callback, and tests): a snapshot replaces the grid, a
+  /// delta must be on the snapshot's grid. An invalid delta is refused whole (InvalidArgument
+  /// naming the field, counted in ilot_planning_rejected_grid_deltas_total) and changes nothing.
+  absl::Status OfferGrid(const v1::GridDelta& delta);
+
   /// Test hook: called on the replan thread, without mu_, just before each replan starts.
   void SetBeforeReplanHookForTest(std::function<void()> hook);
   /// Feeds a C-space state as the subscription thread does (tests without a cspace service).
@@ -109,8 +134,14 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
   std::condition_variable cv_;       ///< reconnect wait of the subscription thread
   std::condition_variable work_cv_;  ///< wakes the replan thread
   replan::Replanner replanner_;      ///< replan thread only
+  planning::ExactChecker exact_;     ///< replan thread only (after robot_: it refers to it)
   // Inputs and status, guarded by mu_.
   std::optional<Eigen::VectorXd> goal_, state_;
+  std::vector<double> state_all_;  ///< every joint (RobotState.all_positions_rad_or_m), or empty
+  std::optional<grid::WorkspaceGrid>
+      ws_grid_;                     ///< perception's grid (FollowGrid), once a snapshot came
+  std::vector<uint8_t> ws_labels_;  ///< cspace::Label per cell of ws_grid_
+  bool pending_ws_ = false;         ///< ws_labels_ changed since the replan thread took them
   std::vector<uint8_t> pending_obstacle_, pending_human_;  ///< newest C-space, not yet in maps
   bool pending_maps_ = false, pending_reset_ = false, pending_replan_ = false;
   v1::StreamHeader pending_source_;
@@ -131,6 +162,8 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
   prometheus::Histogram& replan_ms_;
   prometheus::Family<prometheus::Counter>& outcomes_;
   prometheus::Family<prometheus::Counter>& rejected_;
+  prometheus::Family<prometheus::Counter>& rejected_grid_;
+  std::unique_ptr<rpc::StreamFollower<v1::GridDelta>> grid_follower_;
 };
 
 }  // namespace ilot::planningsvc

@@ -337,6 +337,7 @@ void SafetyServiceImpl::ControlLoop() {
       for (const robot::CSpaceAxis& a : robot.axes()) {
         state.add_positions(cs.positions_rad_or_m(a.joint));
       }
+      *state.mutable_all_positions_rad_or_m() = cs.positions_rad_or_m();
       grpc::ClientContext pctx;
       rpc::SetDeadline(pctx, kCallTimeout);
       v1::SetRobotStateResponse presp;

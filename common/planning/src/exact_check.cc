@@ -3,6 +3,7 @@
 #include <fcl/fcl.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -47,6 +48,12 @@ struct ExactChecker::Impl {
   ExactCheckOptions options;
   Eigen::Isometry3d X_0W = Eigen::Isometry3d::Identity();
   std::vector<Geom> cells, statics;
+  // The cells' boxes by bucket (kBucketCells^3 grid cells; a box never leaves its bucket), so a
+  // query visits only the buckets within reach of a body.
+  Eigen::Vector3d bucket_origin = Eigen::Vector3d::Zero();
+  double bucket_m = 1.0;
+  std::array<int, 3> buckets{0, 0, 0};
+  std::vector<std::vector<uint32_t>> bucket_items;
   std::vector<robot::Shape> static_shapes;
   std::vector<double> lipschitz;  // per joint (all joints)
 
@@ -68,20 +75,45 @@ struct ExactChecker::Impl {
       if (b.envelope || b.frame == 0) continue;
       for (const robot::Shape& shape : b.shapes) {
         const Geom body = MakeGeom(shape.Transformed(X_0W * X[static_cast<size_t>(b.frame)]));
-        for (const std::vector<Geom>* list : {&statics, &cells}) {
-          for (const Geom& o : *list) {
-            const double lower = (body.center - o.center).norm() - body.bound - o.bound;
-            if (lower >= best) continue;
-            fcl::DistanceRequestd req;
-            fcl::DistanceResultd res;
-            const double d = fcl::distance(body.geom.get(), body.X, o.geom.get(), o.X, req, res);
-            best = std::min(best, std::max(0.0, d));
-            if (best <= 0.0) return 0.0;
+        auto visit = [&](const Geom& o) {
+          const double lower = (body.center - o.center).norm() - body.bound - o.bound;
+          if (lower >= best) return;
+          fcl::DistanceRequestd req;
+          fcl::DistanceResultd res;
+          const double d = fcl::distance(body.geom.get(), body.X, o.geom.get(), o.X, req, res);
+          best = std::min(best, std::max(0.0, d));
+        };
+        for (const Geom& o : statics) visit(o);
+        if (best <= 0.0) return 0.0;
+        if (cells.empty()) continue;
+        // Boxes in buckets outside the cube of half-side `reach` about the body's bounding
+        // centre are farther than min(best, kSearchCapM) from the body: they cannot lower a
+        // clearance that is reported up to kSearchCapM.
+        const double reach = body.bound + std::min(best, kSearchCapM);
+        std::array<int, 3> lo{}, hi{};
+        bool any = true;
+        for (int a = 0; a < 3; ++a) {
+          lo[a] = std::max(
+              0,
+              static_cast<int>(std::floor((body.center[a] - reach - bucket_origin[a]) / bucket_m)));
+          hi[a] = std::min(
+              buckets[a] - 1,
+              static_cast<int>(std::floor((body.center[a] + reach - bucket_origin[a]) / bucket_m)));
+          any = any && lo[a] <= hi[a];
+        }
+        if (!any) continue;
+        for (int z = lo[2]; z <= hi[2]; ++z) {
+          for (int y = lo[1]; y <= hi[1]; ++y) {
+            for (int x = lo[0]; x <= hi[0]; ++x) {
+              const size_t k = static_cast<size_t>(x + buckets[0] * (y + buckets[1] * z));
+              for (uint32_t i : bucket_items[k]) visit(cells[i]);
+            }
           }
         }
+        if (best <= 0.0) return 0.0;
       }
     }
-    return best;
+    return cells.empty() ? best : std::min(best, kSearchCapM);
   }
 };
 
@@ -134,6 +166,12 @@ absl::Status ExactChecker::SetCells(const grid::WorkspaceGrid& grid,
         absl::StrCat("labels: ", labels.size(), " cells, the grid has ", grid.Cells()));
   }
   std::vector<Geom> out;
+  constexpr int kB = kBucketCells;
+  Impl& m = *impl_;
+  m.bucket_origin = grid.origin_0;
+  m.bucket_m = kB * grid.cell_m;
+  for (int a = 0; a < 3; ++a) m.buckets[static_cast<size_t>(a)] = (grid.dims[a] + kB - 1) / kB;
+  m.bucket_items.assign(static_cast<size_t>(m.buckets[0]) * m.buckets[1] * m.buckets[2], {});
   const double explain_r = 0.5 * std::sqrt(3.0) * grid.cell_m;
   const auto occupied_cell = [&](int64_t c) {
     const uint8_t l = labels[static_cast<size_t>(c)];
@@ -156,16 +194,19 @@ absl::Status ExactChecker::SetCells(const grid::WorkspaceGrid& grid,
           continue;
         }
         int e = i;
-        while (e < nx && occupied_cell(row + e)) ++e;
-        // Cells i .. e-1 of this row: one box.
+        while (e < nx && e / kB == i / kB && occupied_cell(row + e)) ++e;
+        // Cells i .. e-1 of this row (within one bucket): one box.
         const Eigen::Vector3d lo = grid.origin_0 + grid.cell_m * Eigen::Vector3d(i, j, k);
         const Eigen::Vector3d hi = grid.origin_0 + grid.cell_m * Eigen::Vector3d(e, j + 1, k + 1);
+        m.bucket_items[static_cast<size_t>(i / kB +
+                                           m.buckets[0] * (j / kB + m.buckets[1] * (k / kB)))]
+            .push_back(static_cast<uint32_t>(out.size()));
         out.push_back(MakeGeom(robot::Shape::Box(0.5 * (lo + hi), 0.5 * (hi - lo))));
         i = e;
       }
     }
   }
-  impl_->cells = std::move(out);
+  m.cells = std::move(out);
   return absl::OkStatus();
 }
 

@@ -103,7 +103,8 @@ TEST(ExactChecker, ClearanceMatchesBruteForceOnShapesAndCells) {
   int contacts = 0, clear = 0;
   for (int i = 0; i < 60; ++i) {
     const Eigen::VectorXd q = RandomQ(robot, rng);
-    const double a = dut.Clearance(q), b = ref.MinDistance(q);
+    // Exact up to kSearchCapM (beyond, the checker reports the cap: a lower bound).
+    const double a = dut.Clearance(q), b = std::min(ref.MinDistance(q), kSearchCapM);
     EXPECT_NEAR(a, b, 1e-6) << "sample " << i;
     (a == 0 ? contacts : clear)++;
   }

@@ -1,6 +1,8 @@
 #include "ilot/replan/replanner.h"
 
+#include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -42,12 +44,27 @@ double Replanner::ClearanceAt(const Eigen::VectorXd& q) const {
 }
 
 ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal,
-                               const planning::StopCondition& stop) {
+                               const planning::StopCondition& stop,
+                               const planning::ExactChecker* exact) {
   const int64_t t0 = clock_->MonotonicNs();
   ReplanResult r;
   r.maps_ms = last_maps_ms_;
   const planning::CSpaceGrid& g = maps_.grid;
-  const trajectory::DistanceFn dist = [this](const Eigen::VectorXd& q) { return ClearanceAt(q); };
+  // Connected plans: the C-cells of their exact-checked connecting segments are driven at the
+  // clearance floor (ReplanOptions::near); every other point at its own clearance.
+  std::vector<int64_t> connect_cells;
+  const double connect_floor = std::max(
+      options_.d_secu,
+      std::pow(options_.near.connect_speed_scale * options_.collaborative_max / options_.lambda,
+               2));
+  const trajectory::DistanceFn dist = [&](const Eigen::VectorXd& q) {
+    const double d = ClearanceAt(q);
+    if (connect_cells.empty() || d >= connect_floor) return d;
+    const int64_t c = g.CellAtJoints(q);
+    return std::find(connect_cells.begin(), connect_cells.end(), c) != connect_cells.end()
+               ? connect_floor
+               : d;
+  };
   auto stay = [&](ReplanResult& out) {
     out.path = {current};
     trajectory::Waypoint w{current, Eigen::VectorXd::Zero(current.size()), 0.0};
@@ -57,6 +74,35 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
     out.total_ms = clock_->MsSince(t0);
     return out;
   };
+  const auto blocked = [&](int64_t cell) {
+    return cell >= 0 && (g.occupancy[static_cast<size_t>(cell)] != 0 ||
+                         !(g.distance[static_cast<size_t>(cell)] > 0.0F));
+  };
+  // An end in a C-obstacle cell whose exact configuration is clear: exact-checked connections.
+  std::optional<planning::NearPlan> exact_plan;
+  std::string near_refusal;
+  if (exact != nullptr && (blocked(g.CellAtJoints(current)) || blocked(g.CellAtJoints(goal)))) {
+    exact_plan =
+        planning::PlanNear(*planner_, g, *exact, current, goal, options_.near, stop, *clock_);
+    r.plan_ms += exact_plan->plan_time_s * 1e3;
+    if (exact_plan->status == planning::PlanStatus::kGoalUnreachable && fallback_) {
+      // As below: the connected cells in a pocket thinner than delta, A* over D > fallback_delta.
+      exact_plan =
+          planning::PlanNear(*fallback_, g, *exact, current, goal, options_.near, stop, *clock_);
+      r.plan_ms += exact_plan->plan_time_s * 1e3;
+    }
+    if (exact_plan->status == planning::PlanStatus::kStopped) {
+      r.status = exact_plan->status;
+      r.reason = "STOPPED";
+      return stay(r);
+    }
+    if (exact_plan->status != planning::PlanStatus::kSuccess) {
+      near_refusal = absl::StrCat(
+          " (exact connection: ", std::string(planning::PlanStatusName(exact_plan->status)), ": ",
+          exact_plan->detail, ")");
+      exact_plan.reset();
+    }
+  }
   // A goal whose C-cell is a C-obstacle (often only for now: a cell the arm itself hides from
   // every camera) is approached: the plan ends at the nearest clear C-cell within
   // options_.goal_detour_cells, and the status stays kGoalInCollision.
@@ -64,9 +110,7 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
   int64_t goal_cell = asked_cell;
   Eigen::VectorXd target = goal;
   bool detour = false;
-  if (options_.goal_detour_cells > 0 && goal_cell >= 0 &&
-      (g.occupancy[static_cast<size_t>(goal_cell)] != 0 ||
-       !(g.distance[static_cast<size_t>(goal_cell)] > 0.0F))) {
+  if (!exact_plan && options_.goal_detour_cells > 0 && blocked(goal_cell)) {
     const int64_t near = maps::NearestClearCell(g, goal_cell, 0.0);
     if (near >= 0 && g.topology.Distance(near, goal_cell) <= options_.goal_detour_cells) {
       detour = true;
@@ -76,12 +120,29 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
   }
   const planning::PlanRequest request{
       .start = g.CellAtJoints(current), .goal = goal_cell, .stop = stop};
-  planning::PlanResult plan = planner_->Plan(g, request);
-  r.plan_ms = plan.plan_time_s * 1e3;
+  planning::PlanResult plan;
+  if (exact_plan) {
+    plan.status = planning::PlanStatus::kSuccess;
+    plan.joints = exact_plan->Joints();
+    r.start_connected = exact_plan->start_connected;
+    r.goal_connected = exact_plan->goal_connected;
+  } else {
+    plan = planner_->Plan(g, request);
+    r.plan_ms += plan.plan_time_s * 1e3;
+  }
   r.status = plan.status;
   r.reason = std::string(planning::PlanStatusName(plan.status));
   if (!plan.detail.empty()) absl::StrAppend(&r.reason, ": ", plan.detail);
-  if (plan.status == planning::PlanStatus::kGoalUnreachable && fallback_) {
+  if (exact_plan) {
+    absl::StrAppendFormat(
+        &r.reason, ": %s%s joined by exact-checked segments (clear by %.3f m)",
+        r.start_connected ? "start" : "",
+        r.start_connected && r.goal_connected ? " and goal"
+        : r.goal_connected                    ? "goal"
+                                              : "",
+        r.start_connected ? exact_plan->start_clearance_m : exact_plan->goal_clearance_m);
+  }
+  if (!exact_plan && plan.status == planning::PlanStatus::kGoalUnreachable && fallback_) {
     // The skeleton does not reach (an end in a pocket thinner than delta): A* over the free
     // cells with D > fallback_delta; the speed modulation slows the robot there.
     planning::PlanResult near = fallback_->Plan(g, request);
@@ -93,13 +154,16 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
       plan = std::move(near);
     }
   }
-  if (plan.status != planning::PlanStatus::kSuccess) return stay(r);
+  if (plan.status != planning::PlanStatus::kSuccess) {
+    r.reason += near_refusal;
+    return stay(r);
+  }
   if (detour) {
     r.status = planning::PlanStatus::kGoalInCollision;
     r.reason = absl::StrFormat(
         "GOAL_IN_COLLISION: the goal's C-cell is a C-obstacle; approaching the nearest clear "
-        "C-cell, %.2f C-cells from it",
-        g.topology.Distance(goal_cell, asked_cell));
+        "C-cell, %.2f C-cells from it%s",
+        g.topology.Distance(goal_cell, asked_cell), near_refusal);
   }
   const int n = static_cast<int>(current.size());
   const trajectory::JointLimits limits{Eigen::VectorXd::Constant(n, options_.max_velocity),
@@ -109,7 +173,15 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
       std::vector<double>(static_cast<size_t>(n), options_.collaborative_max)};
   // The remainder of the previous path, from its point nearest to the robot on.
   trajectory::Path rest;
-  if (previous_ && previous_->size() > 1) {
+  if (exact_plan) {
+    for (const planning::NearSegment& seg : exact_plan->segments) {
+      if (seg.kind != planning::SegmentKind::kConnectStart &&
+          seg.kind != planning::SegmentKind::kConnectGoal)
+        continue;
+      for (const Eigen::VectorXd& q : maps::Densify(g, seg.joints, 0.1))
+        connect_cells.push_back(g.CellAtJoints(q));
+    }
+  } else if (previous_ && previous_->size() > 1) {
     size_t k = 0;
     double best = std::numeric_limits<double>::infinity();
     for (size_t i = 0; i < previous_->size(); ++i) {
@@ -135,7 +207,7 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
     // cell). It goes on to the next cell instead; the segment stays in the two cells.
     const size_t skip = states.size() >= 2 && g.CellAtJoints(states[0]) == g.CellAtJoints(current);
     for (size_t i = skip; i < states.size(); ++i) fresh.push_back(states[i]);
-    fresh.push_back(target);
+    if (!fresh.back().isApprox(target, 0.0)) fresh.push_back(target);
     fresh = maps::Densify(g, fresh, 0.5);
     Driven d{.path = fresh, .timed = absl::UnknownError("not timed"), .fused = false};
     if (!rest.empty()) {

@@ -255,5 +255,57 @@ TEST(Replanner, TautIsNeverSlowerThanRaw) {
   EXPECT_GE(compared, 6);
 }
 
+// A start whose C-cell is a C-obstacle (the C-space is conservative by a C-cell and an inflated
+// workspace cell: the arm's own shadow blocks the cells next to it) but whose exact configuration
+// is clear: with an exact checker it is joined to the free C-space by an exact-checked segment,
+// driven slower than the open C-space allows, and the plan reaches the goal; without one, or when
+// the exact check says the robot touches something, it is refused and the robot stays.
+TEST(Replanner, AStartInACObstacleThatIsExactlyClearIsConnected) {
+  const auto robot = Scara();
+  const std::vector<uint8_t> none(static_cast<size_t>(robot.CSpaceCells()), 0);
+  const Eigen::VectorXd start = Deg(-60, -60), goal = Deg(60, 60);
+  const auto [si, sj] = CellOf(robot, start);
+  const auto around_start = Disc(robot, si, sj, 2);
+  auto dut = Replanner::Create(robot, {});
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  ASSERT_TRUE(dut->Update(around_start, none).ok());
+  const ReplanResult grid_only = dut->Replan(start, goal);
+  EXPECT_EQ(grid_only.status, planning::PlanStatus::kStartInCollision) << grid_only.reason;
+  EXPECT_EQ(grid_only.trajectory.waypoints.size(), 1u);
+
+  planning::ExactChecker clear(robot);  // nothing near the robot
+  const ReplanResult r = dut->Replan(start, goal, {}, &clear);
+  ASSERT_EQ(r.status, planning::PlanStatus::kSuccess) << r.reason;
+  EXPECT_TRUE(r.start_connected);
+  EXPECT_FALSE(r.goal_connected);
+  EXPECT_FALSE(r.fused);
+  EXPECT_NE(r.reason.find("exact-checked"), std::string::npos) << r.reason;
+  const auto& w = r.trajectory.waypoints;
+  ASSERT_GE(w.size(), 3u);
+  EXPECT_LT((w.front().q - start).norm(), 1e-9);
+  EXPECT_LT((w.back().q - goal).norm(), 1e-9);
+  EXPECT_FALSE(r.trajectory.stopped_early);
+  // In the blocked cells the robot moves, at most at the connection's speed: lambda sqrt(floor)
+  // with floor = max(d_secu, (0.25 * 1 / 0.5)^2) = 1 C-cell, 0.5 rad/s.
+  bool moved_in_blocked = false;
+  for (const auto& p : w) {
+    const auto [i, j] = CellOf(robot, p.q);
+    if (around_start[static_cast<size_t>(i * robot.CSpaceDims()[1] + j)] == 0) continue;
+    EXPECT_LE(p.qdot.cwiseAbs().maxCoeff(), 0.5 + 1e-6);
+    moved_in_blocked |= p.qdot.cwiseAbs().maxCoeff() > 1e-3;
+  }
+  EXPECT_TRUE(moved_in_blocked);
+
+  // Something touching the first link at the start: still refused, the exact reason given.
+  planning::ExactChecker touching(robot);
+  const auto X = robot.Forward(robot.FullConfig({start.data(), 2}));
+  touching.SetStatic({robot::Shape::Sphere(X[1].translation(), 0.05)});
+  ASSERT_LT(touching.Clearance(start), 0.02);
+  const ReplanResult refused = dut->Replan(start, goal, {}, &touching);
+  EXPECT_EQ(refused.status, planning::PlanStatus::kStartInCollision) << refused.reason;
+  EXPECT_NE(refused.reason.find("exact"), std::string::npos) << refused.reason;
+  EXPECT_EQ(refused.trajectory.waypoints.size(), 1u);
+}
+
 }  // namespace
 }  // namespace ilot::replan

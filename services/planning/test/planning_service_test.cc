@@ -7,8 +7,11 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <future>
 #include <limits>
+#include <memory>
+#include <optional>
 #include <tuple>
 #include <vector>
 
@@ -35,19 +38,32 @@ v1::PlanningStatus Status(PlanningServiceImpl& dut) {
   return s;
 }
 
-TEST(PlanningService, AnswersDuringAReplanAndANewerUpdateStopsIt) {
-  auto robot = robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
-  ASSERT_TRUE(robot.ok()) << robot.status();
-  auto replanner = replan::Replanner::Create(*robot, {});
-  ASSERT_TRUE(replanner.ok()) << replanner.status();
-  const size_t cells = static_cast<size_t>(robot->CSpaceCells());
+// The SCARA's planning service, insecure, with no cspace service behind it (its subscription
+// keeps retrying; the tests offer C-space states).
+struct ScaraPlanning {
+  std::optional<robot::RobotModel> robot;
   prometheus::Registry registry;
-  // No cspace service listens there: the subscription keeps retrying, the test offers states.
-  rpc::Security insecure;
-  insecure.insecure = true;
-  auto credentials = rpc::Credentials::Load(insecure);
-  ASSERT_TRUE(credentials.ok()) << credentials.status();
-  PlanningServiceImpl dut(*robot, *std::move(replanner), "127.0.0.1:1", *credentials, registry);
+  std::unique_ptr<PlanningServiceImpl> dut;
+  ScaraPlanning() {
+    auto r = robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
+    EXPECT_TRUE(r.ok()) << r.status();
+    auto replanner = replan::Replanner::Create(*r, {});
+    EXPECT_TRUE(replanner.ok()) << replanner.status();
+    rpc::Security insecure;
+    insecure.insecure = true;
+    auto credentials = rpc::Credentials::Load(insecure);
+    EXPECT_TRUE(credentials.ok()) << credentials.status();
+    robot = *r;
+    dut = std::make_unique<PlanningServiceImpl>(*std::move(r), *std::move(replanner), "127.0.0.1:1",
+                                                *credentials, registry);
+  }
+};
+
+TEST(PlanningService, AnswersDuringAReplanAndANewerUpdateStopsIt) {
+  ScaraPlanning cell;
+  PlanningServiceImpl& dut = *cell.dut;
+  prometheus::Registry& registry = cell.registry;
+  const size_t cells = static_cast<size_t>(cell.robot->CSpaceCells());
 
   std::promise<void> entered, release;
   std::shared_future<void> released = release.get_future().share();
@@ -101,16 +117,9 @@ TEST(PlanningService, AnswersDuringAReplanAndANewerUpdateStopsIt) {
 // Joint values far outside the limits (1e300) in SetRobotState and non-finite or absurd
 // Cartesian goals are INVALID_ARGUMENT naming the field (a NaN goal was NOT_FOUND from IK).
 TEST(PlanningService, OutOfRangeStatesAndNonFiniteGoalsAreInvalidArguments) {
-  auto robot = robot::RobotModel::Load("robots/abb-irb910sc-2d.yaml");
-  ASSERT_TRUE(robot.ok()) << robot.status();
-  auto replanner = replan::Replanner::Create(*robot, {});
-  ASSERT_TRUE(replanner.ok()) << replanner.status();
-  prometheus::Registry registry;
-  rpc::Security insecure;
-  insecure.insecure = true;
-  auto credentials = rpc::Credentials::Load(insecure);
-  ASSERT_TRUE(credentials.ok()) << credentials.status();
-  PlanningServiceImpl dut(*robot, *std::move(replanner), "127.0.0.1:1", *credentials, registry);
+  ScaraPlanning cell;
+  const auto& robot = cell.robot;
+  PlanningServiceImpl& dut = *cell.dut;
   auto state = [&](double q0) {
     v1::RobotState s;
     s.add_positions(q0);
@@ -262,6 +271,108 @@ TEST(PlanningService, RefusesAnotherRobotsCSpaceAndIsNotServing) {
     dut.Close();
     cspace->Shutdown(std::chrono::system_clock::now());
   }
+}
+
+// Perception's grid for the exact checks (FollowGrid's deltas): refused whole, with the field
+// named, when malformed; and once a grid and a robot state with every joint are there, a start
+// whose C-cell is a C-obstacle but which nothing is near is connected instead of refused.
+TEST(PlanningService, WithAGridAndTheWholeJointStateAStartInACObstacleIsConnected) {
+  ScaraPlanning cell;
+  const auto& robot = cell.robot;
+  PlanningServiceImpl& dut = *cell.dut;
+
+  // Malformed grid deltas.
+  v1::GridDelta snap;
+  snap.set_snapshot(true);
+  auto* g = snap.mutable_grid();
+  g->mutable_origin_m()->set_x(-1.0);
+  g->mutable_origin_m()->set_y(-1.0);
+  g->mutable_origin_m()->set_z(-0.5);
+  g->set_cell_m(0.1);
+  g->set_nx(20);
+  g->set_ny(20);
+  g->set_nz(10);
+  auto refused = [&](const v1::GridDelta& d, const std::string& field) {
+    const absl::Status st = dut.OfferGrid(d);
+    EXPECT_EQ(st.code(), absl::StatusCode::kInvalidArgument) << field;
+    EXPECT_NE(st.message().find(field), std::string::npos) << st.message();
+  };
+  v1::GridDelta early;
+  early.add_cells(0);
+  early.set_labels(std::string(1, '\0'));
+  refused(early, "snapshot");
+  v1::GridDelta bad = snap;
+  bad.mutable_grid()->set_cell_m(std::numeric_limits<double>::quiet_NaN());
+  refused(bad, "grid.cell_m");
+  bad = snap;
+  bad.mutable_grid()->set_nz(0);
+  refused(bad, "grid.nx * ny * nz");
+  bad = snap;
+  bad.add_cells(20 * 20 * 10);
+  bad.set_labels(std::string(1, '\0'));
+  refused(bad, "cells[0]");
+  bad = snap;
+  bad.add_cells(0);
+  bad.set_labels(std::string(1, static_cast<char>(200)));
+  refused(bad, "labels[0]");
+  ASSERT_TRUE(dut.OfferGrid(snap).ok());  // every cell free
+  v1::GridDelta other;
+  *other.mutable_grid() = snap.grid();
+  other.mutable_grid()->set_nx(21);
+  refused(other, "differs from its snapshot");
+
+  // Every joint: the right count, finite, within the limits.
+  const Eigen::VectorXd start = (Eigen::VectorXd(2) << -1.0, 1.0).finished();
+  v1::RobotState state;
+  for (int i = 0; i < 2; ++i) state.add_positions(start[i]);
+  v1::SetRobotStateResponse sr;
+  v1::RobotState wrong = state;
+  wrong.add_all_positions_rad_or_m(0.0);
+  if (robot->joints().size() == 1) wrong.add_all_positions_rad_or_m(0.0);
+  EXPECT_EQ(dut.SetRobotState(nullptr, &wrong, &sr).error_code(), grpc::INVALID_ARGUMENT);
+  wrong = state;
+  for (size_t j = 0; j < robot->joints().size(); ++j)
+    wrong.add_all_positions_rad_or_m(std::numeric_limits<double>::quiet_NaN());
+  const grpc::Status nan = dut.SetRobotState(nullptr, &wrong, &sr);
+  EXPECT_EQ(nan.error_code(), grpc::INVALID_ARGUMENT);
+  EXPECT_NE(nan.error_message().find("all_positions_rad_or_m"), std::string::npos);
+
+  // The start's C-cell and its neighbours are C-obstacles; nothing is near in the grid.
+  const auto dims = robot->CSpaceDims();
+  std::vector<uint8_t> obstacle(static_cast<size_t>(robot->CSpaceCells()), 0);
+  const auto& ax = robot->axes();
+  const int si = static_cast<int>(std::floor((start[0] - ax[0].min) / ax[0].step));
+  const int sj = static_cast<int>(std::floor((start[1] - ax[1].min) / ax[1].step));
+  for (int i = si - 1; i <= si + 1; ++i)
+    for (int j = sj - 1; j <= sj + 1; ++j) obstacle[static_cast<size_t>(i * dims[1] + j)] = 1;
+  const std::vector<uint8_t> none(obstacle.size(), 0);
+  auto replanned = [&](uint64_t n) {
+    for (int i = 0; i < 600 && Status(dut).trajectories() < n; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    return Status(dut);
+  };
+  // Planning joints only: no exact checks, refused.
+  dut.OfferCSpaceForTest(obstacle, none, 1);
+  ASSERT_TRUE(dut.SetRobotState(nullptr, &state, &sr).ok());
+  v1::SetGoalRequest goal;
+  goal.mutable_joints()->add_values(1.0);
+  goal.mutable_joints()->add_values(-1.0);
+  v1::SetGoalResponse gr;
+  ASSERT_TRUE(dut.SetGoal(nullptr, &goal, &gr).ok());
+  v1::PlanningStatus s = replanned(1);
+  ASSERT_GE(s.trajectories(), 1U);
+  EXPECT_EQ(s.last_status(), v1::PLAN_STATUS_START_IN_COLLISION);
+  EXPECT_FALSE(s.exact_checks());
+  // Every joint: connected.
+  for (size_t j = 0; j < robot->joints().size(); ++j)
+    state.add_all_positions_rad_or_m(j < 2 ? start[static_cast<int>(j)] : 0.0);
+  ASSERT_TRUE(dut.SetRobotState(nullptr, &state, &sr).ok());
+  const uint64_t before = s.trajectories();
+  dut.OfferCSpaceForTest(obstacle, none, 2);
+  s = replanned(before + 1);
+  ASSERT_GT(s.trajectories(), before);
+  EXPECT_EQ(s.last_status(), v1::PLAN_STATUS_SUCCESS);
+  EXPECT_TRUE(s.exact_checks());
 }
 
 }  // namespace

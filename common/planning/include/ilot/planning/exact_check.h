@@ -6,7 +6,8 @@
 // included; the wrist joints that are not planned take the model's rest values or SetWrist's;
 // bodies of frame 0 are fixed to the base, nothing planning does changes their distances) against
 //   - the occupied and human cells of the current semantic grid, as boxes (runs of consecutive
-//     occupied cells along x are merged into one box: the union is exactly the cells), and
+//     occupied cells along x, within one bucket of kBucketCells^3 cells, are merged into one box:
+//     the union is exactly the cells), and
 //   - static scene geometry (shapes in the robot base frame 0),
 // with FCL primitive distances (robot::ToFcl, the shapes the LUT's brute-force reference uses).
 //
@@ -43,6 +44,13 @@
 #include "ilot/robot/robot_model.h"
 
 namespace ilot::planning {
+
+/// Clearances are exact up to this, m; a larger one is reported as this (a lower bound). Every
+/// margin the planners check is far below it; it bounds the cells a query visits.
+inline constexpr double kSearchCapM = 0.3;
+/// Grid cells per side of the buckets the cells' boxes are kept in (a query visits the buckets
+/// within reach of each body; a run of cells is split into boxes at bucket borders).
+inline constexpr int kBucketCells = 4;
 
 struct ExactCheckOptions {
   /// No body point moves more than this between two samples of a segment, m (> 0).
@@ -91,7 +99,8 @@ class ExactChecker {
   [[nodiscard]] size_t obstacle_count() const;
 
   /// Minimum distance between the robot's real bodies at q and every obstacle, m: 0 in contact,
-  /// +inf without obstacles.
+  /// +inf without obstacles; with grid cells, at most kSearchCapM (a larger clearance is
+  /// reported as kSearchCapM).
   [[nodiscard]] double Clearance(const Eigen::VectorXd& q) const;
   /// The straight joint-space motion a -> b (joints interpolated linearly, no wrapping),
   /// ok when its clearance bound is >= margin_m.

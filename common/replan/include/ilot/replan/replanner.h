@@ -20,6 +20,7 @@
 #include "absl/status/statusor.h"
 #include "ilot/maps/cspace_maps.h"
 #include "ilot/planning/grid_planners.h"
+#include "ilot/planning/near.h"
 #include "ilot/robot/robot_model.h"
 #include "ilot/trajectory/trajectory.h"
 #include "ilot/util/clock.h"
@@ -49,6 +50,19 @@ struct ReplanOptions {
   /// thinner than delta), A* over the cells with D > this (planning::InflatedAStar) is tried;
   /// 0: no fallback.
   double fallback_delta = 0.5;
+  /// With an exact checker (Replan's `exact`): a start or goal whose C-cell is a C-obstacle but
+  /// whose exact configuration is clear by near.margin_m is joined to the nearest free C-cell by
+  /// an exact-checked straight segment (planning::PlanNear, issue 14) instead of being refused
+  /// or detoured. The C-space is conservative by a C-cell and an inflated workspace cell: the
+  /// arm's own shadow (cells it hides from every camera, unknown) makes the C-cells next to the
+  /// robot C-obstacles though nothing is within centimetres of the real bodies. The connecting
+  /// segments are driven at the speed of clearance max(d_secu, (near.connect_speed_scale *
+  /// collaborative_max / lambda)^2) C-cells, never faster than the speed modulation elsewhere,
+  /// and such a plan is not fused with the previous path (only the checked segments are driven).
+  /// The grid part is trusted as a plan without exact checks is (grid_check_below_cells 0), and
+  /// one grid plan is made (max_plans 1): exact checks of grid edges and re-plans from other
+  /// connecting cells cost 100s of ms on Baxter (`ilot-bench blockers --drive --exact`).
+  planning::NearOptions near{.grid_check_below_cells = 0.0, .max_plans = 1};
 };
 
 struct ReplanResult {
@@ -59,6 +73,8 @@ struct ReplanResult {
   std::vector<double> clearance;           ///< D_adapt at every waypoint, C-cells
   double maps_ms = 0, plan_ms = 0, total_ms = 0;
   bool fused = false;  ///< blended with the previous path
+  /// Start / goal joined by exact-checked segments (ReplanOptions::near).
+  bool start_connected = false, goal_connected = false;
 };
 
 class Replanner {
@@ -72,8 +88,11 @@ class Replanner {
   /// and a trajectory that stays at `current`. `stop` (e.g. "a newer C-space update arrived")
   /// ends the plan early with PlanStatus::kStopped: the result then stays at `current` too, and
   /// the previous path is kept for the next replan's fusion.
+  /// `exact` (optional, the current semantic grid set): connects a start / goal in a C-obstacle
+  /// cell by exact-checked segments (ReplanOptions::near); the result's reason says so.
   ReplanResult Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal,
-                      const planning::StopCondition& stop = {});
+                      const planning::StopCondition& stop = {},
+                      const planning::ExactChecker* exact = nullptr);
   /// Forgets the current path (a new goal starts without fusion).
   void Reset() { previous_.reset(); }
   [[nodiscard]] const maps::CSpaceMaps& maps() const { return maps_; }
