@@ -217,11 +217,11 @@ absl::Status Drive(const Scenario& base, bool people, double settle_s,
       proj.Publish();
       if (auto st = rp.Update(proj.obstacle(), proj.human()); !st.ok()) return st;
       const auto t_exact = std::chrono::steady_clock::now();
-      if (with_exact) {
+      const Eigen::VectorXd h = here();
+      if (with_exact && rp.EndsBlocked(h, qg)) {  // as the planning service: only when needed
         if (auto st = exact.SetCells(grid.spec(), labels_u8); !st.ok()) return st;
         if (auto st = exact.SetWrist((*sim)->joint_positions()); !st.ok()) return st;
       }
-      const Eigen::VectorXd h = here();
       const auto r = rp.Replan(h, qg, {}, with_exact ? &exact : nullptr);
       replan_ms.push_back(
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_exact)

@@ -296,7 +296,8 @@ int RunUp(const cli::Args& args) {
   auto cspace = start("cspace", {"--lut", *lut, "--scenario", *cell_scenario, "--perception",
                                  (*perception)->address()});
   if (!cspace.ok()) return fail(cspace.status());
-  auto planning = start("planning", {"--robot", robot_path, "--cspace", (*cspace)->address()});
+  auto planning = start("planning", {"--robot", robot_path, "--cspace", (*cspace)->address(),
+                                     "--perception", (*perception)->address()});
   if (!planning.ok()) return fail(planning.status());
   auto sim = start("ilot-sim", {"--scenario", *cell_scenario});
   if (!sim.ok()) return fail(sim.status());

@@ -110,6 +110,7 @@ services:
     command: [/usr/local/bin/planning,
               --robot, "/opt/ilot/robots/${ILOT_PLANNING_ROBOT:-abb-irb910sc-2d.yaml}",
               --cspace, "127.0.0.1:${ILOT_CSPACE_PORT:-50062}",
+              --perception, "127.0.0.1:${ILOT_PERCEPTION_PORT:-50065}",
               --listen, "127.0.0.1:${ILOT_PLANNING_PORT:-50063}",
               --metrics-listen, "127.0.0.1:${ILOT_PLANNING_METRICS:-9463}"]
     volumes:

@@ -2,13 +2,8 @@
 //   planning --robot FILE --cspace ADDR [--perception ADDR] [--lut-hash HEX] [--delta 2]
 //            [--kh 1.5] [--listen 127.0.0.1:50063]
 // --perception: follow that perception service's grid for the exact checks of starts and goals in
-// C-obstacle cells (planning_service.h); without it they are refused or approached. Not yet
-// given by `ilot up` nor the deployments: a replan that connects takes 6-500 ms on Baxter
-// (`ilot-bench blockers --drive right_bin --exact`), longer than a sensor period, and a newer
-// C-space update stops a running replan, so at 30 Hz such replans would never be published.
-// The cspace service must serve a LUT of this robot with its C-space dims (and, with --lut-hash,
-// that very LUT); otherwise planning does not use it and its health is NOT_SERVING, the reason
-// in GetStatus (cspace_error).
+// C-obstacle cells (planning_service.h); without it they are refused or approached. `ilot up` and
+// the deployments give it.
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/server.h"
 #include "planning_service.h"

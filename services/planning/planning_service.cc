@@ -332,13 +332,15 @@ void PlanningServiceImpl::ReplanLoop() {
   std::vector<uint8_t> obstacle, human, ws_labels;
   v1::StreamHeader last_source;
   uint64_t cspace_seq = 0;
-  bool have_maps = false, have_ws = false;
+  bool have_maps = false, have_ws = false, ws_fresh = false;
+  bool after_stop = false;  // the previous replan was stopped: this one is not, by C-space
+  std::optional<grid::WorkspaceGrid> ws_spec;  // of ws_labels
   while (true) {
     bool maps = false, reset = false;
     std::optional<Eigen::VectorXd> goal, state;
     std::vector<double> state_all;
     std::optional<grid::WorkspaceGrid> ws_grid;
-    uint64_t work = 0;
+    uint64_t work = 0, goal_at = 0;
     std::function<void()> hook;
     {
       std::unique_lock<std::mutex> lock(mu_);
@@ -362,6 +364,7 @@ void PlanningServiceImpl::ReplanLoop() {
         pending_ws_ = false;
       }
       work = work_seq_.load();
+      goal_at = goal_seq_.load();
       hook = before_replan_hook_;
     }
     // Without mu_ from here on: the maps, the plan, the timing.
@@ -374,23 +377,34 @@ void PlanningServiceImpl::ReplanLoop() {
     }
     if (reset) replanner_.Reset();
     if (ws_grid) {
-      if (auto st = exact_.SetCells(*ws_grid, ws_labels); st.ok()) {
-        have_ws = true;
-      } else {
-        rpc::Log("planning", "ERROR", "exact checks: " + std::string(st.message()));
-      }
+      ws_spec = *ws_grid;
+      ws_fresh = true;  // the checker takes the cells when a replan needs them
     }
-    // The exact checks need the real wrist: without every joint's value they are not made.
-    const bool exact = have_ws && !state_all.empty() && exact_.SetWrist(state_all).ok();
     if (!goal || !state || !have_maps) continue;
+    // The exact checks need the real wrist: without every joint's value they are not made.
+    // The checker takes the newest cells only when an end is blocked (a few ms on Baxter).
+    bool exact = false;
+    if (ws_spec && !state_all.empty() && replanner_.EndsBlocked(*state, *goal)) {
+      if (ws_fresh) {
+        if (auto st = exact_.SetCells(*ws_spec, ws_labels); st.ok()) {
+          have_ws = true;
+        } else {
+          rpc::Log("planning", "ERROR", "exact checks: " + std::string(st.message()));
+        }
+        ws_fresh = false;
+      }
+      exact = have_ws && exact_.SetWrist(state_all).ok();
+    }
     if (hook) hook();
     const replan::ReplanResult r =
-        replanner_.Replan(*state, *goal, planning::StopCondition([this, work] {
-          return closed_.load() || work_seq_.load(std::memory_order_relaxed) != work;
+        replanner_.Replan(*state, *goal, planning::StopCondition([this, work, goal_at, after_stop] {
+          return closed_.load() || goal_seq_.load(std::memory_order_relaxed) != goal_at ||
+                 (!after_stop && work_seq_.load(std::memory_order_relaxed) != work);
         }),
                           exact ? &exact_ : nullptr);
+    after_stop = r.status == planning::PlanStatus::kStopped;
     if (r.status == planning::PlanStatus::kStopped) {
-      // Newer inputs are pending: the loop replans on them at once.
+      // Newer inputs are pending: the loop replans on them at once (and lets that one finish).
       outcomes_.Add({{"status", std::string(planning::PlanStatusName(r.status))}}).Increment();
       continue;
     }
@@ -462,6 +476,7 @@ grpc::Status PlanningServiceImpl::SetGoal(grpc::ServerContext*, const v1::SetGoa
   }
   std::lock_guard<std::mutex> lock(mu_);
   goal_ = goal;
+  ++goal_seq_;
   pending_reset_ = true;  // a new goal starts without fusion
   for (int i = 0; i < n; ++i) resp->add_goal(goal[i]);
   RequestReplanLocked();

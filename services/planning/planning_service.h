@@ -8,7 +8,10 @@
 // during a replan. Every new piece of work (a C-space update, a goal, the first robot state)
 // bumps work_seq_; a running replan whose inputs are older stops (planning::StopCondition,
 // PlanStatus::kStopped, not published, counted in ilot_planning_outcomes_total) and the replan
-// thread starts over on the newest inputs.
+// thread starts over on the newest inputs. A replan that comes right after a stopped one is not
+// stopped by newer C-space updates (only by a new goal or Close): replans slower than the
+// update period (exact-checked connections, 20-70 ms on Baxter) would otherwise never be
+// published, and the safety monitor stops a robot whose trajectory goes stale.
 //
 // The cspace service is checked at every connection (GetInfo) before its stream is used: its
 // robot must be planning's robot (by name), its C-space dims planning's C-space dims (per axis),
@@ -153,6 +156,7 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
   std::function<void()> before_replan_hook_;
   /// Bumped under mu_ by every new piece of work; a replan started at another value stops.
   std::atomic<uint64_t> work_seq_{0};
+  std::atomic<uint64_t> goal_seq_{0};  ///< bumped by every SetGoal (stops any replan)
   rpc::LatestStream<v1::Trajectory> trajectories_;
   std::atomic<bool> closed_{false};
   std::atomic<bool> connected_{false};

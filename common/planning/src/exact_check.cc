@@ -70,14 +70,19 @@ struct ExactChecker::Impl {
   double ClearanceFull(const std::vector<double>& q) const {
     double best = std::numeric_limits<double>::infinity();
     if (cells.empty() && statics.empty()) return best;
+    // With cells, clearances are reported up to kSearchCapM: nothing farther needs measuring.
+    if (!cells.empty()) best = kSearchCapM;
     const std::vector<Eigen::Isometry3d> X = robot->Forward(q);
     for (const robot::Body& b : robot->bodies()) {
       if (b.envelope || b.frame == 0) continue;
       for (const robot::Shape& shape : b.shapes) {
-        const Geom body = MakeGeom(shape.Transformed(X_0W * X[static_cast<size_t>(b.frame)]));
+        const robot::Shape shape_0 = shape.Transformed(X_0W * X[static_cast<size_t>(b.frame)]);
+        const Geom body = MakeGeom(shape_0);
         auto visit = [&](const Geom& o) {
-          const double lower = (body.center - o.center).norm() - body.bound - o.bound;
-          if (lower >= best) return;
+          // Lower bounds first (bounding spheres, then the body's exact distance to the
+          // obstacle's bounding centre); FCL's GJK only for what may come nearer than best.
+          if ((body.center - o.center).norm() - body.bound - o.bound >= best) return;
+          if (robot::DistanceToPoint(shape_0, o.center) - o.bound >= best) return;
           fcl::DistanceRequestd req;
           fcl::DistanceResultd res;
           const double d = fcl::distance(body.geom.get(), body.X, o.geom.get(), o.X, req, res);
@@ -113,7 +118,7 @@ struct ExactChecker::Impl {
         if (best <= 0.0) return 0.0;
       }
     }
-    return cells.empty() ? best : std::min(best, kSearchCapM);
+    return best;
   }
 };
 

@@ -8,6 +8,15 @@
 #include "absl/strings/str_format.h"
 
 namespace ilot::replan {
+namespace {
+
+/// A C-obstacle cell, or one no planner starts from / ends in (D <= 0).
+bool Blocked(const planning::CSpaceGrid& g, int64_t cell) {
+  return cell >= 0 && (g.occupancy[static_cast<size_t>(cell)] != 0 ||
+                       !(g.distance[static_cast<size_t>(cell)] > 0.0F));
+}
+
+}  // namespace
 
 absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, ReplanOptions options,
                                             const util::Clock& clock) {
@@ -17,6 +26,7 @@ absl::StatusOr<Replanner> Replanner::Create(const robot::RobotModel& robot, Repl
   r.clock_ = &clock;
   r.options_ = options;
   r.period_ = maps::Periods(robot);
+  for (const auto& axis : robot.axes()) r.period_step_.push_back(axis.step);
   r.options_.fusion.period = r.period_;
   r.maps_ = *std::move(maps);
   planning::GridPlannerOptions po;
@@ -41,6 +51,11 @@ absl::Status Replanner::Update(std::span<const uint8_t> obstacle, std::span<cons
 
 double Replanner::ClearanceAt(const Eigen::VectorXd& q) const {
   return maps_.grid.DistanceAt(maps_.grid.CoordsOf(q));
+}
+
+bool Replanner::EndsBlocked(const Eigen::VectorXd& current, const Eigen::VectorXd& goal) const {
+  const planning::CSpaceGrid& g = maps_.grid;
+  return Blocked(g, g.CellAtJoints(current)) || Blocked(g, g.CellAtJoints(goal));
 }
 
 ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal,
@@ -74,14 +89,37 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
     out.total_ms = clock_->MsSince(t0);
     return out;
   };
-  const auto blocked = [&](int64_t cell) {
-    return cell >= 0 && (g.occupancy[static_cast<size_t>(cell)] != 0 ||
-                         !(g.distance[static_cast<size_t>(cell)] > 0.0F));
-  };
   // An end in a C-obstacle cell whose exact configuration is clear: exact-checked connections.
   std::optional<planning::NearPlan> exact_plan;
   std::string near_refusal;
-  if (exact != nullptr && (blocked(g.CellAtJoints(current)) || blocked(g.CellAtJoints(goal)))) {
+  if (exact != nullptr && EndsBlocked(current, goal)) {
+    // The last stretch: a goal within direct_goal_cells is driven to straight from where the
+    // robot is when that segment passes the exact check. (The connection PlanNear would make
+    // starts at a cell centre; from the robot's cell, going back there first at every replan
+    // would hold the robot short of the goal.)
+    bool near_goal = true;
+    for (int a = 0; a < current.size() && near_goal; ++a) {
+      near_goal = std::abs(goal[a] - current[a]) <=
+                  options_.direct_goal_cells * period_step_[static_cast<size_t>(a)];
+    }
+    if (near_goal) {
+      const int64_t t_direct = clock_->MonotonicNs();
+      planning::SegmentCheck direct =
+          exact->CheckJointSegment(current, goal, options_.near.connect_margin_m);
+      r.plan_ms += clock_->MsSince(t_direct);
+      if (direct.ok && exact->Clearance(goal) >= options_.near.margin_m) {
+        exact_plan.emplace();
+        exact_plan->status = planning::PlanStatus::kSuccess;
+        exact_plan->goal_connected = true;
+        exact_plan->goal_clearance_m = direct.min_clearance_m;
+        exact_plan->segments.push_back({.kind = planning::SegmentKind::kConnectGoal,
+                                        .joints = {current, goal},
+                                        .min_clearance_m = direct.min_clearance_m,
+                                        .speed_scale = options_.near.connect_speed_scale});
+      }
+    }
+  }
+  if (exact != nullptr && !exact_plan && EndsBlocked(current, goal)) {
     exact_plan =
         planning::PlanNear(*planner_, g, *exact, current, goal, options_.near, stop, *clock_);
     r.plan_ms += exact_plan->plan_time_s * 1e3;
@@ -110,7 +148,7 @@ ReplanResult Replanner::Replan(const Eigen::VectorXd& current, const Eigen::Vect
   int64_t goal_cell = asked_cell;
   Eigen::VectorXd target = goal;
   bool detour = false;
-  if (!exact_plan && options_.goal_detour_cells > 0 && blocked(goal_cell)) {
+  if (!exact_plan && options_.goal_detour_cells > 0 && Blocked(g, goal_cell)) {
     const int64_t near = maps::NearestClearCell(g, goal_cell, 0.0);
     if (near >= 0 && g.topology.Distance(near, goal_cell) <= options_.goal_detour_cells) {
       detour = true;

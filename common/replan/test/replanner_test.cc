@@ -307,5 +307,35 @@ TEST(Replanner, AStartInACObstacleThatIsExactlyClearIsConnected) {
   EXPECT_EQ(refused.trajectory.waypoints.size(), 1u);
 }
 
+// The last stretch to a goal whose C-cell is a C-obstacle (the arm's own shadow): from a robot
+// within direct_goal_cells, the plan is the straight exact-checked segment to the goal, not back
+// through its cell's centre (at sensor rate that would hold the robot short of the goal).
+TEST(Replanner, ANearGoalInACObstacleIsReachedStraightFromWhereTheRobotIs) {
+  const auto robot = Scara();
+  const std::vector<uint8_t> none(static_cast<size_t>(robot.CSpaceCells()), 0);
+  const Eigen::VectorXd goal = Deg(60, 60);
+  const auto [gi, gj] = CellOf(robot, goal);
+  auto dut = Replanner::Create(robot, {});
+  ASSERT_TRUE(dut.ok()) << dut.status();
+  ASSERT_TRUE(dut->Update(Disc(robot, gi, gj, 0), none).ok());  // the goal's cell only
+  // The robot in the next cell, off its centre.
+  const auto& ax = robot.axes();
+  Eigen::VectorXd now(2);
+  now << ax[0].Center(gi - 1) + 0.3 * ax[0].step, ax[1].Center(gj) - 0.2 * ax[1].step;
+  planning::ExactChecker clear(robot);
+  const ReplanResult r = dut->Replan(now, goal, {}, &clear);
+  ASSERT_EQ(r.status, planning::PlanStatus::kSuccess) << r.reason;
+  EXPECT_TRUE(r.goal_connected);
+  const auto& w = r.trajectory.waypoints;
+  ASSERT_GE(w.size(), 2u);
+  EXPECT_LT((w.back().q - goal).norm(), 1e-9);
+  const Eigen::VectorXd d = (goal - now).normalized();
+  for (const auto& p : w) {
+    const Eigen::VectorXd off = (p.q - now) - d * d.dot(p.q - now);
+    EXPECT_LT(off.norm(), 1e-9) << "on the straight segment";
+  }
+  EXPECT_FALSE(r.trajectory.stopped_early);
+}
+
 }  // namespace
 }  // namespace ilot::replan

@@ -25,6 +25,8 @@ spec:
             - "/etc/ilot/robots/$(ILOT_PLANNING_ROBOT)"
             - --cspace
             - "cspace:50062"
+            - --perception
+            - "perception:50065"
             - --listen
             - "0.0.0.0:50063"
             - --metrics-listen

@@ -375,5 +375,51 @@ TEST(PlanningService, WithAGridAndTheWholeJointStateAStartInACObstacleIsConnecte
   EXPECT_TRUE(s.exact_checks());
 }
 
+// A replan right after a stopped one is not stopped by a newer C-space update (replans slower
+// than the update period would never be published otherwise); the update is planned next.
+TEST(PlanningService, AReplanAfterAStoppedOneFinishes) {
+  ScaraPlanning cell;
+  PlanningServiceImpl& dut = *cell.dut;
+  const size_t cells = static_cast<size_t>(cell.robot->CSpaceCells());
+  std::promise<void> entered1, entered2, release1, release2;
+  std::shared_future<void> released1 = release1.get_future().share();
+  std::shared_future<void> released2 = release2.get_future().share();
+  int hooks = 0;  // replan thread only
+  dut.SetBeforeReplanHookForTest([&] {
+    ++hooks;
+    if (hooks == 1) {
+      entered1.set_value();
+      released1.wait();
+    } else if (hooks == 2) {
+      entered2.set_value();
+      released2.wait();
+    }
+  });
+  const std::vector<uint8_t> none(cells, 0);
+  dut.OfferCSpaceForTest(none, none, 1);
+  v1::RobotState state;
+  state.add_positions(-1.0);
+  state.add_positions(1.0);
+  v1::SetRobotStateResponse sr;
+  ASSERT_TRUE(dut.SetRobotState(nullptr, &state, &sr).ok());
+  v1::SetGoalRequest goal;
+  goal.mutable_joints()->add_values(1.0);
+  goal.mutable_joints()->add_values(-1.0);
+  v1::SetGoalResponse gr;
+  ASSERT_TRUE(dut.SetGoal(nullptr, &goal, &gr).ok());
+  // Replan 1 is held; a newer update stops it.
+  ASSERT_EQ(entered1.get_future().wait_for(std::chrono::seconds(60)), std::future_status::ready);
+  dut.OfferCSpaceForTest(none, none, 2);
+  release1.set_value();
+  // Replan 2 (after the stop) is held; a newer update does not stop it.
+  ASSERT_EQ(entered2.get_future().wait_for(std::chrono::seconds(60)), std::future_status::ready);
+  dut.OfferCSpaceForTest(none, none, 3);
+  release2.set_value();
+  for (int i = 0; i < 600 && Status(dut).trajectories() < 2; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_GE(Status(dut).trajectories(), 2U);  // replan 2, then replan 3 on update 3
+  EXPECT_EQ(Outcomes(cell.registry, "STOPPED"), 1.0);
+}
+
 }  // namespace
 }  // namespace ilot::planningsvc

@@ -63,6 +63,11 @@ struct ReplanOptions {
   /// one grid plan is made (max_plans 1): exact checks of grid edges and re-plans from other
   /// connecting cells cost 100s of ms on Baxter (`ilot-bench blockers --drive --exact`).
   planning::NearOptions near{.grid_check_below_cells = 0.0, .max_plans = 1};
+  /// With an exact checker and an end in a C-obstacle cell: a goal within this many C-cells of
+  /// the robot along every axis is driven to on the straight joint segment from where the robot
+  /// is, when that segment passes the exact check (near.connect_margin_m) and the goal is clear
+  /// by near.margin_m; at the connection's speed.
+  double direct_goal_cells = 2.0;
 };
 
 struct ReplanResult {
@@ -93,6 +98,9 @@ class Replanner {
   ReplanResult Replan(const Eigen::VectorXd& current, const Eigen::VectorXd& goal,
                       const planning::StopCondition& stop = {},
                       const planning::ExactChecker* exact = nullptr);
+  /// Whether the C-cell of `current` or of `goal` is a C-obstacle (occupied or D <= 0): only
+  /// then does Replan use an exact checker (a caller may prepare one for it only then).
+  [[nodiscard]] bool EndsBlocked(const Eigen::VectorXd& current, const Eigen::VectorXd& goal) const;
   /// Forgets the current path (a new goal starts without fusion).
   void Reset() { previous_.reset(); }
   [[nodiscard]] const maps::CSpaceMaps& maps() const { return maps_; }
@@ -103,6 +111,7 @@ class Replanner {
   const util::Clock* clock_ = nullptr;  // never null after Create
   ReplanOptions options_;
   std::vector<double> period_;
+  std::vector<double> period_step_;  ///< C-cell size per planning axis (rad or m)
   maps::CSpaceMaps maps_;
   std::unique_ptr<planning::SkeletonAStar> planner_;
   std::unique_ptr<planning::InflatedAStar> fallback_;  ///< null when fallback_delta <= 0
