@@ -22,8 +22,8 @@ deploy/prometheus's jobs and rules. Asserts:
     replay from sequence 0 and one from the last sequence seen before the kill agree; the cell's
     sequences have no gap), both missions listed, the same idempotency key makes no second
     mission; then both are cancelled (by ops; by the PLC's command register);
-  - a one-task mission through the MES client completes: an expectedFailure, planning refuses
-    the start in C-space collision through unobserved cells (deploy/README.md, Known gaps);
+  - a one-task mission through the MES client completes: an expectedFailure, scara-table's
+    stations put the tool into the table (deploy/README.md, Known gaps);
   - lut-job counts its builds in ilot_lut_builds_total{result} (Prometheus sees the done one).
   container_test.py BIN_DIR TLS_DIR
 Exit 77 (skipped, with the reason) without podman, podman-compose, prometheus or mbpoll, or with
@@ -515,11 +515,11 @@ class ContainerCell(unittest.TestCase):
                                                      self.mission_cli("list", "--all").stdout)},
                          {mission_id, plc_id})
 
-    # Known broken (deploy/README.md, Known gaps): the stale:cspace hold of a still robot is
-    # fixed (every fused instant sends a grid delta); what remains is that cells no sensor has
-    # observed count as C-obstacles and put the start and the stations in C-space collision
-    # (PLAN_STATUS_START_IN_COLLISION). expectedFailure: when the services are fixed this test
-    # reports an unexpected success, i.e. it fails, and the decorator must go.
+    # Known broken (deploy/README.md, Known gaps): the stale:cspace hold and the arm's own shadow
+    # are fixed (grid deltas at every fused instant; exact-checked connections); what remains is
+    # scara-table's stations, whose tool touches the table (the exact check refuses them).
+    # expectedFailure: when that is fixed this test reports an unexpected success, i.e. it
+    # fails, and the decorator must go.
     @unittest.expectedFailure
     def test_7_a_short_mission_completes(self):
         """One pick-and-place task through the MES client on the simulated cell: COMPLETED."""
