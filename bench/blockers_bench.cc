@@ -31,7 +31,6 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
@@ -51,6 +50,7 @@
 #include "ilot/scenario/cell_simulator.h"
 #include "ilot/scenario/perception_rig.h"
 #include "ilot/util/cli.h"
+#include "ilot/util/clock.h"
 #include "ilot/util/large_buffers.h"
 #include "scenario_lut.h"
 
@@ -163,6 +163,20 @@ absl::StatusOr<Blockers> CountBlockers(const ilot::perception::SemanticGrid& gri
   return out;
 }
 
+/// The perceived grid into the replanner's C-space as the cspace service projects it (the
+/// product's label policy); `labels` gets the projection label of every cell.
+absl::Status ProjectInto(const ilot::perception::SemanticGrid& grid,
+                         ilot::cspace::CSpaceProjection& proj, ilot::replan::Replanner& rp,
+                         std::vector<uint8_t>& labels) {
+  labels.resize(grid.spec().Cells());
+  for (uint32_t c = 0; c < grid.spec().Cells(); ++c)
+    labels[c] =
+        static_cast<uint8_t>(*ilot::cspace::ProjectionLabel(static_cast<uint8_t>(grid.label(c))));
+  if (auto st = proj.ApplyLabels(labels); !st.ok()) return st;
+  proj.Publish();
+  return rp.Update(proj.obstacle(), proj.human());
+}
+
 /// --drive: the robot drives from `from` to `goal` in the simulated cell as the live cell does
 /// it (every fused update is projected with the product's label policy and replanned from the
 /// measured joints, the trajectory goes to the simulator at once); nothing gates it. Every
@@ -203,39 +217,35 @@ absl::Status Drive(const Scenario& base, bool people, double settle_s,
   std::vector<uint8_t> labels_u8;
   ilot::planning::ExactChecker exact(robot);
   std::vector<double> replan_ms;  // exact checker update + replan, wall time
+  const ilot::util::Clock& clock = ilot::util::RealClock::Instance();
+  // A planning configuration with the other (wrist) joints where the simulated robot has them.
+  auto full = [&](const Eigen::VectorXd& q) {
+    std::vector<double> f = robot.FullConfig(std::vector<double>(q.data(), q.data() + n));
+    for (size_t j = static_cast<size_t>(n); j < f.size(); ++j) f[j] = (*sim)->joint_positions()[j];
+    return f;
+  };
   while ((*sim)->now_s() < settle_s + kDriveS && reached_s < 0) {
     for (const auto& b : (*sim)->Step(1.0 / 30.0)) {
       auto up = (*rig)->Feed(b);
       if (!up.ok()) return up.status();
       if (!up->has_value() || (*sim)->now_s() < settle_s) continue;
       const auto& grid = (*rig)->grid();
-      labels_u8.resize(grid.spec().Cells());
-      for (uint32_t c = 0; c < grid.spec().Cells(); ++c)
-        labels_u8[c] = static_cast<uint8_t>(
-            *ilot::cspace::ProjectionLabel(static_cast<uint8_t>(grid.label(c))));
-      if (auto st = proj.ApplyLabels(labels_u8); !st.ok()) return st;
-      proj.Publish();
-      if (auto st = rp.Update(proj.obstacle(), proj.human()); !st.ok()) return st;
-      const auto t_exact = std::chrono::steady_clock::now();
+      if (auto st = ProjectInto(grid, proj, rp, labels_u8); !st.ok()) return st;
+      const int64_t t_exact = clock.MonotonicNs();
       const Eigen::VectorXd h = here();
       if (with_exact && rp.EndsBlocked(h, qg)) {  // as the planning service: only when needed
         if (auto st = exact.SetCells(grid.spec(), labels_u8); !st.ok()) return st;
         if (auto st = exact.SetWrist((*sim)->joint_positions()); !st.ok()) return st;
       }
       const auto r = rp.Replan(h, qg, {}, with_exact ? &exact : nullptr);
-      replan_ms.push_back(
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_exact)
-              .count());
+      replan_ms.push_back(clock.MsSince(t_exact));
       ++replans;
       const std::string status(ilot::planning::PlanStatusName(r.status));
       ++outcomes[status];
       if (status != last) {
         std::string ends;
         for (const auto& [what, q] : {std::pair{"robot", h}, std::pair{"goal", qg}}) {
-          std::vector<double> full = robot.FullConfig(std::vector<double>(q.data(), q.data() + n));
-          for (size_t j = static_cast<size_t>(n); j < full.size(); ++j)
-            full[j] = (*sim)->joint_positions()[j];
-          const auto shapes = ilot::scenario::RobotCapsules(base.RobotShapes0(full));
+          const auto shapes = ilot::scenario::RobotCapsules(base.RobotShapes0(full(q)));
           auto counted = CountBlockers(grid, src, cgrid.CellAtJoints(q), shapes, X_0C, cams,
                                        (*rig)->X_W0(), what);
           if (!counted.ok()) return counted.status();
@@ -251,10 +261,7 @@ absl::Status Drive(const Scenario& base, bool people, double settle_s,
       }
       ilot::scenario::JointTrajectory jt;
       for (const auto& wp : r.trajectory.waypoints) {
-        std::vector<double> f = robot.FullConfig(std::vector<double>(wp.q.data(), wp.q.data() + n));
-        for (size_t j = static_cast<size_t>(n); j < f.size(); ++j)
-          f[j] = (*sim)->joint_positions()[j];
-        jt.points.push_back({wp.t, std::move(f)});
+        jt.points.push_back({wp.t, full(wp.q)});
       }
       if (!jt.points.empty()) {
         if (auto st = (*sim)->SetTrajectory(std::move(jt)); !st.ok()) return st;
@@ -453,13 +460,8 @@ int RunBlockers(const ilot::cli::Args& args) {
       // Plannable from where the robot stands (--at) in the perceived C-space?
       std::string plan = "null";
       if (q_at) {
-        std::vector<uint8_t> labels_u8(grid.spec().Cells());
-        for (uint32_t c = 0; c < grid.spec().Cells(); ++c)
-          labels_u8[c] = static_cast<uint8_t>(
-              *ilot::cspace::ProjectionLabel(static_cast<uint8_t>(grid.label(c))));
-        if (auto st = proj->ApplyLabels(labels_u8); !st.ok()) return fail(st);
-        proj->Publish();
-        if (auto st = rp->Update(proj->obstacle(), proj->human()); !st.ok()) return fail(st);
+        std::vector<uint8_t> labels_u8;
+        if (auto st = ProjectInto(grid, *proj, *rp, labels_u8); !st.ok()) return fail(st);
         rp->Reset();
         Eigen::VectorXd from(robot.planning_dofs());
         for (int i = 0; i < from.size(); ++i) from[i] = (*q_at)[static_cast<size_t>(i)];

@@ -7,6 +7,7 @@
 #include "ilot/cspace/label_policy.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/grid_convert.h"
+#include "ilot/rpc/grid_follower.h"
 #include "ilot/rpc/server.h"
 
 namespace ilot::cspacesvc {
@@ -100,22 +101,13 @@ absl::StatusOr<v1::CSpaceUpdate> CSpaceServiceImpl::ApplyDelta(const v1::GridDel
       return reject("grid", std::string(st.message()));
     }
   }
-  if (delta.labels().size() != static_cast<size_t>(delta.cells_size())) {
-    return reject("size", absl::StrCat("labels has ", delta.labels().size(), " bytes for ",
-                                       delta.cells_size(), " cells"));
-  }
-  std::vector<cspace::LabelledCell> cells;
-  cells.reserve(static_cast<size_t>(delta.cells_size()));
-  for (int i = 0; i < delta.cells_size(); ++i) {
-    if (delta.cells(i) >= static_cast<uint64_t>(g.Cells())) {
-      return reject("cell", absl::StrCat("cell ", delta.cells(i), " is outside the grid"));
-    }
-    auto l = cspace::ProjectionLabel(static_cast<uint8_t>(delta.labels()[static_cast<size_t>(i)]));
-    if (!l.ok()) return reject("label", std::string(l.status().message()));
-    cells.push_back({static_cast<int64_t>(delta.cells(i)), *l});
-  }
+  auto cells = cspace::ProjectionCells(
+      std::span<const uint32_t>(delta.cells().data(), static_cast<size_t>(delta.cells_size())),
+      delta.labels(), g.Cells());
+  if (!cells.ok()) return reject("cells", std::string(cells.status().message()));
   const int64_t t0 = clock_.MonotonicNs();
-  const absl::Status st = delta.snapshot() ? projection_.Rebuild(cells) : projection_.Apply(cells);
+  const absl::Status st =
+      delta.snapshot() ? projection_.Rebuild(*cells) : projection_.Apply(*cells);
   if (!st.ok()) return reject("apply", std::string(st.message()));
   const uint32_t changed = static_cast<uint32_t>(projection_.Publish().size());
   const double ms = clock_.MsSince(t0);
@@ -146,14 +138,11 @@ grpc::Status CSpaceServiceImpl::Project(
 
 void CSpaceServiceImpl::FollowGrid(std::shared_ptr<grpc::Channel> channel,
                                    const std::string& address) {
-  std::shared_ptr<v1::PerceptionService::Stub> stub =
-      v1::PerceptionService::NewStub(std::move(channel));
-  follower_ = std::make_unique<rpc::StreamFollower<v1::GridDelta>>(
-      "cspace", "perception GridUpdates at " + address,
-      [stub](grpc::ClientContext* ctx) { return stub->GridUpdates(ctx, v1::SubscribeRequest()); },
-      [this](const v1::GridDelta& delta) {
-        (void)ProjectAndPublish(delta);  // a refused delta is counted and logged; go on
-      });
+  follower_ = rpc::FollowGridUpdates("cspace", std::move(channel), address,
+                                     [this](const v1::GridDelta& delta) {
+                                       // A refused delta is counted and logged; go on.
+                                       (void)ProjectAndPublish(delta);
+                                     });
 }
 
 grpc::Status CSpaceServiceImpl::Subscribe(grpc::ServerContext* ctx,

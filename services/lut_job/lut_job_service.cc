@@ -48,33 +48,6 @@ void ToProto(const JobSnapshot& s, v1::JobProgress* p) {
   if (s.lut) ToProto(*s.lut, p->mutable_lut());
 }
 
-// The request's grid as a workspace grid, each field checked (finite, within the grid limits of
-// ilot/grid/workspace_grid.h) before any conversion, so that an error names the field.
-absl::StatusOr<grid::WorkspaceGrid> GridFromRequest(const v1::WorkspaceGrid& p) {
-  const double origin[3] = {p.origin_m().x(), p.origin_m().y(), p.origin_m().z()};
-  const char* names[3] = {"x", "y", "z"};
-  for (int a = 0; a < 3; ++a) {
-    if (!std::isfinite(origin[a]) || std::abs(origin[a]) > grid::kMaxOriginM) {
-      return absl::InvalidArgumentError(absl::StrCat("grid.origin_m.", names[a], ": ", origin[a],
-                                                     " is not a finite value within +-",
-                                                     grid::kMaxOriginM, " m"));
-    }
-  }
-  if (!std::isfinite(p.cell_m()) || p.cell_m() < grid::kMinCellM || p.cell_m() > grid::kMaxCellM) {
-    return absl::InvalidArgumentError(absl::StrCat("grid.cell_m: ", p.cell_m(), " is outside [",
-                                                   grid::kMinCellM, ", ", grid::kMaxCellM, "] m"));
-  }
-  const uint32_t dims[3] = {p.nx(), p.ny(), p.nz()};
-  const char* dim_names[3] = {"nx", "ny", "nz"};
-  for (int a = 0; a < 3; ++a) {
-    if (dims[a] < 1 || dims[a] > static_cast<uint32_t>(grid::kMaxCellsPerAxis)) {
-      return absl::InvalidArgumentError(absl::StrCat("grid.", dim_names[a], ": ", dims[a],
-                                                     " is outside 1..", grid::kMaxCellsPerAxis));
-    }
-  }
-  return rpc::FromProto(p);
-}
-
 bool Finished(const JobSnapshot& s) {
   return s.state == JobState::kDone || s.state == JobState::kFailed;
 }
@@ -115,7 +88,7 @@ grpc::Status LutJobServiceImpl::SubmitBuild(grpc::ServerContext*, const v1::Subm
   r.robot_yaml = req->robot_yaml();
   r.part_yaml.assign(req->part_yaml().begin(), req->part_yaml().end());
   if (req->has_grid()) {
-    auto g = GridFromRequest(req->grid());
+    auto g = rpc::CheckedFromProto(req->grid());
     if (!g.ok()) return rpc::ToGrpc(g.status());
     r.grid = *g;
   }

@@ -16,6 +16,7 @@
 #include "ilot/robot/inverse_kinematics.h"
 #include "ilot/rpc/client.h"
 #include "ilot/rpc/grid_convert.h"
+#include "ilot/rpc/grid_follower.h"
 #include "ilot/rpc/server.h"
 
 namespace ilot::planningsvc {
@@ -139,14 +140,10 @@ void PlanningServiceImpl::RequestReplanLocked() {
 
 void PlanningServiceImpl::FollowGrid(std::shared_ptr<grpc::Channel> channel,
                                      const std::string& address) {
-  std::shared_ptr<v1::PerceptionService::Stub> stub =
-      v1::PerceptionService::NewStub(std::move(channel));
-  grid_follower_ = std::make_unique<rpc::StreamFollower<v1::GridDelta>>(
-      "planning", "perception GridUpdates at " + address,
-      [stub](grpc::ClientContext* ctx) { return stub->GridUpdates(ctx, v1::SubscribeRequest()); },
-      [this](const v1::GridDelta& delta) {
-        (void)OfferGrid(delta);  // a refused delta is counted and logged; go on
-      });
+  grid_follower_ = rpc::FollowGridUpdates("planning", std::move(channel), address,
+                                          [this](const v1::GridDelta& delta) {
+                                            (void)OfferGrid(delta);  // refused: counted, logged
+                                          });
 }
 
 absl::Status PlanningServiceImpl::OfferGrid(const v1::GridDelta& delta) {
@@ -158,47 +155,24 @@ absl::Status PlanningServiceImpl::OfferGrid(const v1::GridDelta& delta) {
   std::lock_guard<std::mutex> lock(mu_);
   std::optional<grid::WorkspaceGrid> spec = ws_grid_;
   if (delta.has_grid()) {
-    const v1::WorkspaceGrid& p = delta.grid();
-    const double o[3] = {p.origin_m().x(), p.origin_m().y(), p.origin_m().z()};
-    for (int a = 0; a < 3; ++a) {
-      if (!std::isfinite(o[a]) || std::abs(o[a]) > kMaxGoalDistanceM)
-        return reject(
-            "grid", absl::StrCat("grid.origin_m.", std::string(1, static_cast<char>('x' + a)),
-                                 " = ", o[a], " is not finite within +-", kMaxGoalDistanceM, " m"));
-    }
-    if (!std::isfinite(p.cell_m()) || !(p.cell_m() > 0.0) || p.cell_m() > 1.0)
-      return reject("grid", absl::StrCat("grid.cell_m = ", p.cell_m(), " is not in (0, 1] m"));
-    const int64_t cells = int64_t{p.nx()} * p.ny() * p.nz();
-    if (p.nx() == 0 || p.ny() == 0 || p.nz() == 0 || cells > kMaxGridCells)
-      return reject("grid", absl::StrCat("grid.nx * ny * nz = ", cells, " is not in [1, ",
-                                         kMaxGridCells, "]"));
-    const grid::WorkspaceGrid g = rpc::FromProto(p);
-    if (!delta.snapshot() && ws_grid_ &&
-        (g.dims != ws_grid_->dims || g.cell_m != ws_grid_->cell_m ||
-         !g.origin_0.isApprox(ws_grid_->origin_0, 0.0)))
+    auto g = rpc::CheckedFromProto(delta.grid());
+    if (!g.ok()) return reject("grid", std::string(g.status().message()));
+    if (!delta.snapshot() && ws_grid_ && !(*g == *ws_grid_))
       return reject("grid", "grid: a delta's grid differs from its snapshot's");
-    spec = g;
+    spec = *g;
   }
   if (!spec) return reject("grid", "grid: the first message must be a snapshot with its grid");
   if (!delta.snapshot() && !ws_grid_)
     return reject("grid", "snapshot: a delta came before any snapshot");
-  if (delta.labels().size() != static_cast<size_t>(delta.cells_size())) {
-    return reject("size", absl::StrCat("labels has ", delta.labels().size(), " bytes for ",
-                                       delta.cells_size(), " cells"));
-  }
-  const size_t n = static_cast<size_t>(spec->Cells());
-  std::vector<std::pair<uint32_t, uint8_t>> cells;
-  cells.reserve(static_cast<size_t>(delta.cells_size()));
-  for (int i = 0; i < delta.cells_size(); ++i) {
-    if (delta.cells(i) >= n)
-      return reject("cell",
-                    absl::StrCat("cells[", i, "] = ", delta.cells(i), " is outside the grid"));
-    auto l = cspace::ProjectionLabel(static_cast<uint8_t>(delta.labels()[static_cast<size_t>(i)]));
-    if (!l.ok()) return reject("label", absl::StrCat("labels[", i, "]: ", l.status().message()));
-    cells.emplace_back(delta.cells(i), static_cast<uint8_t>(*l));
-  }
-  if (delta.snapshot()) ws_labels_.assign(n, static_cast<uint8_t>(cspace::Label::kFree));
-  for (const auto& [c, l] : cells) ws_labels_[c] = l;
+  auto cells = cspace::ProjectionCells(
+      std::span<const uint32_t>(delta.cells().data(), static_cast<size_t>(delta.cells_size())),
+      delta.labels(), spec->Cells());
+  if (!cells.ok()) return reject("cells", std::string(cells.status().message()));
+  if (delta.snapshot())
+    ws_labels_.assign(static_cast<size_t>(spec->Cells()),
+                      static_cast<uint8_t>(cspace::Label::kFree));
+  for (const cspace::LabelledCell& c : *cells)
+    ws_labels_[static_cast<size_t>(c.cell)] = static_cast<uint8_t>(c.label);
   ws_grid_ = spec;
   pending_ws_ = true;
   return absl::OkStatus();

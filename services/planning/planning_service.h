@@ -45,12 +45,11 @@
 #include "ilot/grid/workspace_grid.h"
 #include "ilot/planning/exact_check.h"
 #include "ilot/replan/replanner.h"
+#include "ilot/rpc/grid_follower.h"
 #include "ilot/rpc/latest_stream.h"
 #include "ilot/rpc/security.h"
-#include "ilot/rpc/stream_follower.h"
 #include "ilot/util/clock.h"
 #include "ilot/v1/cspace.grpc.pb.h"
-#include "ilot/v1/perception.grpc.pb.h"
 #include "ilot/v1/planning.grpc.pb.h"
 
 namespace ilot::planningsvc {
@@ -60,8 +59,6 @@ namespace ilot::planningsvc {
 inline constexpr double kStateLimitMargin = 0.05;
 /// Largest |x|, |y|, |z| of a Cartesian goal (m); beyond, or not finite: INVALID_ARGUMENT.
 inline constexpr double kMaxGoalDistanceM = 100;
-/// Largest workspace grid planning mirrors for its exact checks (cells; perception's are 400k).
-inline constexpr int64_t kMaxGridCells = int64_t{1} << 25;
 
 /// The wire form of a replan outcome (one value per planning::PlanStatus, never UNSPECIFIED).
 v1::PlanStatus ToProto(planning::PlanStatus status);
@@ -101,8 +98,9 @@ class PlanningServiceImpl final : public v1::PlanningService::Service {
   /// logs) for the exact checks (see the header comment); reconnects with backoff.
   void FollowGrid(std::shared_ptr<grpc::Channel> channel, const std::string& address);
   /// Applies one grid delta (FollowGrid's callback, and tests): a snapshot replaces the grid, a
-  /// delta must be on the snapshot's grid. An invalid delta is refused whole (InvalidArgument
-  /// naming the field, counted in ilot_planning_rejected_grid_deltas_total) and changes nothing.
+  /// delta must be on the snapshot's grid (rpc::CheckedFromProto, cspace::ProjectionCells). An
+  /// invalid delta is refused whole (InvalidArgument naming the field, counted in
+  /// ilot_planning_rejected_grid_deltas_total) and changes nothing.
   absl::Status OfferGrid(const v1::GridDelta& delta);
 
   /// Test hook: called on the replan thread, without mu_, just before each replan starts.

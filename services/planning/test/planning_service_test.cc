@@ -59,6 +59,20 @@ struct ScaraPlanning {
   }
 };
 
+// The SCARA's state (-1, 1) rad and goal (1, -1) rad: the first replan follows.
+void StateAndGoal(PlanningServiceImpl& dut) {
+  v1::RobotState state;
+  state.add_positions(-1.0);
+  state.add_positions(1.0);
+  v1::SetRobotStateResponse sr;
+  ASSERT_TRUE(dut.SetRobotState(nullptr, &state, &sr).ok());
+  v1::SetGoalRequest goal;
+  goal.mutable_joints()->add_values(1.0);
+  goal.mutable_joints()->add_values(-1.0);
+  v1::SetGoalResponse gr;
+  ASSERT_TRUE(dut.SetGoal(nullptr, &goal, &gr).ok());
+}
+
 TEST(PlanningService, AnswersDuringAReplanAndANewerUpdateStopsIt) {
   ScaraPlanning cell;
   PlanningServiceImpl& dut = *cell.dut;
@@ -75,16 +89,7 @@ TEST(PlanningService, AnswersDuringAReplanAndANewerUpdateStopsIt) {
     }
   });
   dut.OfferCSpaceForTest(std::vector<uint8_t>(cells, 0), std::vector<uint8_t>(cells, 0), 1);
-  v1::RobotState state;
-  state.add_positions(-1.0);
-  state.add_positions(1.0);
-  v1::SetRobotStateResponse state_resp;
-  ASSERT_TRUE(dut.SetRobotState(nullptr, &state, &state_resp).ok());
-  v1::SetGoalRequest goal;
-  goal.mutable_joints()->add_values(1.0);
-  goal.mutable_joints()->add_values(-1.0);
-  v1::SetGoalResponse goal_resp;
-  ASSERT_TRUE(dut.SetGoal(nullptr, &goal, &goal_resp).ok());
+  ASSERT_NO_FATAL_FAILURE(StateAndGoal(dut));
 
   // The replan thread is now inside a replan (held in the hook). The service answers.
   ASSERT_EQ(entered.get_future().wait_for(std::chrono::seconds(60)), std::future_status::ready);
@@ -97,7 +102,7 @@ TEST(PlanningService, AnswersDuringAReplanAndANewerUpdateStopsIt) {
   EXPECT_EQ(during.cspace_updates(), 1U);
   EXPECT_EQ(during.trajectories(), 0U);
   // So does SetGoal (same goal again) and a newer C-space state, which stops that replan.
-  ASSERT_TRUE(dut.SetGoal(nullptr, &goal, &goal_resp).ok());
+  ASSERT_NO_FATAL_FAILURE(StateAndGoal(dut));  // the same goal again
   dut.OfferCSpaceForTest(std::vector<uint8_t>(cells, 0), std::vector<uint8_t>(cells, 0), 2);
   release.set_value();
 
@@ -306,7 +311,7 @@ TEST(PlanningService, WithAGridAndTheWholeJointStateAStartInACObstacleIsConnecte
   refused(bad, "grid.cell_m");
   bad = snap;
   bad.mutable_grid()->set_nz(0);
-  refused(bad, "grid.nx * ny * nz");
+  refused(bad, "grid.nz");
   bad = snap;
   bad.add_cells(20 * 20 * 10);
   bad.set_labels(std::string(1, '\0'));
@@ -353,12 +358,7 @@ TEST(PlanningService, WithAGridAndTheWholeJointStateAStartInACObstacleIsConnecte
   };
   // Planning joints only: no exact checks, refused.
   dut.OfferCSpaceForTest(obstacle, none, 1);
-  ASSERT_TRUE(dut.SetRobotState(nullptr, &state, &sr).ok());
-  v1::SetGoalRequest goal;
-  goal.mutable_joints()->add_values(1.0);
-  goal.mutable_joints()->add_values(-1.0);
-  v1::SetGoalResponse gr;
-  ASSERT_TRUE(dut.SetGoal(nullptr, &goal, &gr).ok());
+  ASSERT_NO_FATAL_FAILURE(StateAndGoal(dut));  // the start is (-1, 1)
   v1::PlanningStatus s = replanned(1);
   ASSERT_GE(s.trajectories(), 1U);
   EXPECT_EQ(s.last_status(), v1::PLAN_STATUS_START_IN_COLLISION);
@@ -397,16 +397,7 @@ TEST(PlanningService, AReplanAfterAStoppedOneFinishes) {
   });
   const std::vector<uint8_t> none(cells, 0);
   dut.OfferCSpaceForTest(none, none, 1);
-  v1::RobotState state;
-  state.add_positions(-1.0);
-  state.add_positions(1.0);
-  v1::SetRobotStateResponse sr;
-  ASSERT_TRUE(dut.SetRobotState(nullptr, &state, &sr).ok());
-  v1::SetGoalRequest goal;
-  goal.mutable_joints()->add_values(1.0);
-  goal.mutable_joints()->add_values(-1.0);
-  v1::SetGoalResponse gr;
-  ASSERT_TRUE(dut.SetGoal(nullptr, &goal, &gr).ok());
+  ASSERT_NO_FATAL_FAILURE(StateAndGoal(dut));
   // Replan 1 is held; a newer update stops it.
   ASSERT_EQ(entered1.get_future().wait_for(std::chrono::seconds(60)), std::future_status::ready);
   dut.OfferCSpaceForTest(none, none, 2);

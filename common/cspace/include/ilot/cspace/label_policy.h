@@ -14,6 +14,9 @@
 //   absl::StatusOr<Label> k = ProjectionLabel(wire_label);  // InvalidArgument for a bad code
 #pragma once
 #include <cstdint>
+#include <span>
+#include <string_view>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "ilot/cspace/cspace_projection.h"
@@ -24,5 +27,13 @@ namespace ilot::cspace {
 /// perception::CellLabel and of the wire's v1::CellLabel (0 unknown, 1 free, 2 robot,
 /// 3 background, 4 human, 5 obstacle). @returns InvalidArgument for any other code.
 absl::StatusOr<Label> ProjectionLabel(uint8_t perception_label);
+
+/// The cells of a grid delta as the wire gives them (flat indices, one label code byte each) in
+/// projection classes. @returns InvalidArgument naming the entry when the counts differ
+/// ("labels has N bytes for M cells"), a cell is >= grid_cells ("cells[i] = c is outside the
+/// grid") or a code is unknown ("labels[i]: ..."); nothing is returned then.
+absl::StatusOr<std::vector<LabelledCell>> ProjectionCells(std::span<const uint32_t> cells,
+                                                          std::string_view labels,
+                                                          int64_t grid_cells);
 
 }  // namespace ilot::cspace
